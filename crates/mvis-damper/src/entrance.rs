@@ -42,8 +42,8 @@ pub const LAMINAR_REYNOLDS_LIMIT: f64 = 2300.0;
 pub struct EntranceLaw {
     /// R_h [Pa·s/m³].
     pub laminar_resistance_pa_s_m3: f64,
-    /// A_g [m²].
-    pub orifice_area_m2: f64,
+    /// 1/A_g [1/m²].
+    pub inverse_orifice_area_per_m2: f64,
     /// α1 [(s/m)^(3/4)].
     pub alpha1: f64,
     /// α2 [s/m].
@@ -65,7 +65,7 @@ impl EntranceLaw {
         let g = rho * d * d / (mu * lg);
         Self {
             laminar_resistance_pa_s_m3: params.laminar_resistance_pa_s_m3(),
-            orifice_area_m2: params.orifice_area_m2(),
+            inverse_orifice_area_per_m2: 1.0 / params.orifice_area_m2(),
             alpha1: LANGHAAR_DEVELOPING_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g.powf(0.75),
             alpha2: LANGHAAR_DEVELOPED_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g,
             switch_speed_m_s: 1.0 / (LANGHAAR_DEVELOPMENT_LENGTH * g),
@@ -88,7 +88,8 @@ impl EntranceLaw {
     /// The resistance R = c(u)·R_h for an orifice flow Q [m³/s] of either sign [Pa·s/m³].
     #[inline]
     pub fn resistance_for_flow(&self, flow_m3_s: f64) -> f64 {
-        self.laminar_resistance_pa_s_m3 * self.factor(flow_m3_s.abs() / self.orifice_area_m2)
+        self.laminar_resistance_pa_s_m3
+            * self.factor(flow_m3_s.abs() * self.inverse_orifice_area_per_m2)
     }
 
     /// The orifice Reynolds number Re = ρud/μ at a mean orifice speed u [m/s].

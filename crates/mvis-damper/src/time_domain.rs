@@ -153,50 +153,52 @@ impl FluidDamperModel {
         let k2 = self.inertance_gain_m4_per_kg;
         let a1 = k2 * resistance;
         let a3 = k1 * k2;
-        let mu = -0.5 * a1;
-        let q2 = 0.25 * a1 * a1 - a3;
+        let half_a1 = 0.5 * a1;
+        let q2 = half_a1 * half_a1 - a3;
         // e = e^{μh}cosh(qh), em1 = e − 1, o = e^{μh}sinh(qh)/q, all without cancellation.
-        let (em1, o) = if q2 > 0.0 {
-            let q = q2.sqrt();
-            let m1 = ((mu + q) * h).exp_m1();
-            let m2 = ((mu - q) * h).exp_m1();
-            let o = if 2.0 * q * h > 0.5 {
-                (m1 - m2) / (2.0 * q)
-            } else {
-                (1.0 + m2) * (2.0 * q * h).exp_m1() / (2.0 * q)
-            };
-            (0.5 * (m1 + m2), o)
-        } else if q2 < 0.0 {
+        let (em1, o) = if q2 < 0.0 {
             let w = (-q2).sqrt();
             let (s_half, c_half) = (0.5 * w * h).sin_cos();
             let sin_wh = 2.0 * s_half * c_half;
             let cos_wh_m1 = -2.0 * s_half * s_half;
-            let em = (mu * h).exp_m1();
+            let em = (-half_a1 * h).exp_m1();
             (em * (1.0 + cos_wh_m1) + cos_wh_m1, (1.0 + em) * sin_wh / w)
+        } else if q2 > 0.0 {
+            let q = q2.sqrt();
+            let inv_2q = 0.5 / q;
+            let m1 = ((q - half_a1) * h).exp_m1();
+            let m2 = ((-half_a1 - q) * h).exp_m1();
+            let o = if 2.0 * q * h > 0.5 {
+                (m1 - m2) * inv_2q
+            } else {
+                (1.0 + m2) * (2.0 * q * h).exp_m1() * inv_2q
+            };
+            (0.5 * (m1 + m2), o)
         } else {
-            let em = (mu * h).exp_m1();
+            let em = (-half_a1 * h).exp_m1();
             (em, h * (1.0 + em))
         };
         let e = 1.0 + em1;
         // A − μI = [[A1/2, −k1], [k2, −A1/2]].
-        let half_a1 = 0.5 * a1;
         let phi = [[e + o * half_a1, -o * k1], [o * k2, e - o * half_a1]];
         // First column of N = Φ − I.
         let n00 = em1 + o * half_a1;
         let n10 = o * k2;
-        // A⁻¹ = (1/A3)·[[−A1, k1], [−k2, 0]].
-        let gamma00 = (-a1 * n00 + k1 * n10) / a3;
-        let gamma10 = -k2 * n00 / a3;
+        // A⁻¹ = (1/A3)·[[−A1, k1], [−k2, 0]]; Γ0 = A⁻¹N, J = A⁻¹(Γ0 − h·I).
+        let inv_a3 = 1.0 / a3;
+        let gamma00 = (k1 * n10 - a1 * n00) * inv_a3;
+        let gamma10 = -k2 * n00 * inv_a3;
         let r0 = gamma00 - h;
-        let j00 = (-a1 * r0 + k1 * gamma10) / a3;
-        let j10 = -k2 * r0 / a3;
+        let j00 = (k1 * gamma10 - a1 * r0) * inv_a3;
+        let j10 = -k2 * r0 * inv_a3;
         let b = k1 * self.piston_area_m2;
+        let b_over_h = b / h;
         Discretisation {
             resistance_pa_s_m3: resistance,
             dt_s: h,
             phi,
-            g0: [b * (gamma00 - j00 / h), b * (gamma10 - j10 / h)],
-            g1: [b * j00 / h, b * j10 / h],
+            g0: [b * gamma00 - b_over_h * j00, b * gamma10 - b_over_h * j10],
+            g1: [b_over_h * j00, b_over_h * j10],
         }
     }
 }

@@ -1,1 +1,34 @@
-//! placeholder
+//! # mvis-model
+//!
+//! The scenario schema: TOML files with `deny_unknown_fields` and units in every key, parsed
+//! and validated into immutable models. Every error names the file, the field (as a TOML
+//! path) and the reason; the library never panics on user input.
+//!
+//! ```
+//! use mvis_model::DamperScenario;
+//! let text = r#"
+//! [damper]
+//! piston_diameter_m = 0.025
+//! chamber_length_m = 0.05
+//! orifice_diameter_m = 0.002
+//! orifice_length_m = 0.01
+//! density_kg_m3 = 903.0
+//! kinematic_viscosity_cst = 200.0
+//! bulk_modulus_pa = 1e8
+//! [[case]]
+//! name = "50hz"
+//! amplitude_m = 1e-3
+//! frequency_hz = 50.0
+//! "#;
+//! let s = DamperScenario::from_toml("inline.toml".as_ref(), text).unwrap();
+//! assert_eq!(s.cases[0].params.kinematic_viscosity_cst, 200.0);
+//! let bad = text.replace("200.0", "-1.0");
+//! let err = DamperScenario::from_toml("inline.toml".as_ref(), &bad).unwrap_err();
+//! assert!(err.to_string().contains("damper.kinematic_viscosity_cst"));
+//! ```
+
+pub mod damper_scenario;
+mod error;
+
+pub use damper_scenario::{DamperCase, DamperScenario, TimeDomainSettings};
+pub use error::ModelError;

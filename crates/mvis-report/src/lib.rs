@@ -1,1 +1,36 @@
-//! placeholder
+//! # mvis-report
+//!
+//! Tables and figures: `summary.json`, CSV, SVG plots. Every file is written atomically
+//! (temporary sibling, then rename), so a failed run never leaves a half-written table.
+//!
+//! ```
+//! use mvis_report::plot::{Chart, Series, render_svg};
+//! let chart = Chart { title: "t".into(), x_label: "x [m]".into(), y_label: "y [N]".into(),
+//!                     series: vec![Series::solid("a", vec![(0.0, 0.0), (1.0, 2.0)])] };
+//! let svg = render_svg(&[chart], 400, 300).unwrap();
+//! assert!(svg.starts_with("<svg"));
+//! ```
+
+mod atomic;
+pub mod damper_report;
+pub mod plot;
+
+pub use atomic::write_atomic;
+
+use std::path::PathBuf;
+
+/// Errors writing reports.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file could not be written.
+    #[error("{path}: cannot write: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A figure or JSON document could not be rendered.
+    #[error("rendering failed: {0}")]
+    Plot(String),
+}

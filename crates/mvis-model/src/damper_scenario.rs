@@ -1,0 +1,392 @@
+//! The `mvis damper` scenario: one damper and a list of harmonic cases.
+//!
+//! ```toml
+//! title = "Paper Table 4"                # optional
+//!
+//! [damper]                               # all seven fields required
+//! piston_diameter_m = 0.025              # D [m]
+//! chamber_length_m = 0.050               # L [m]; each chamber holds A_P·L
+//! orifice_diameter_m = 0.002             # d [m]
+//! orifice_length_m = 0.010               # L_g [m]
+//! density_kg_m3 = 903.0                  # ρ [kg/m³]
+//! kinematic_viscosity_cst = 200.0        # ν [cSt] = 1e-6 m²/s
+//! bulk_modulus_pa = 100e6                # β [Pa]
+//!
+//! [[case]]                               # one or more
+//! name = "5hz"                           # used for file names: [A-Za-z0-9_.-]
+//! amplitude_m = 1e-3                     # x0 [m]
+//! frequency_hz = 5.0                     # f [Hz]
+//! # any [damper] field may be overridden here, e.g. orifice_diameter_m = 0.0012
+//!
+//! [time_domain]                          # optional, defaults shown
+//! steps_per_cycle = 2000                 # time-domain steps per excitation period
+//! history_cycles = 5                     # length of the CSV/plot history from rest
+//! history_samples_per_cycle = 200        # CSV rows per period
+//! min_cycles = 5                         # settle at least this many periods …
+//! max_cycles = 2000                      # … and at most this many
+//! settle_tolerance = 1e-9                # until peak and loop area repeat to this
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use mvis_damper::{DamperError, DamperParams, entrance::LAMINAR_REYNOLDS_LIMIT};
+use serde::Deserialize;
+
+use crate::ModelError;
+
+/// The `[damper]` table: every field of [`DamperParams`], all required.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamperTable {
+    /// D [m].
+    pub piston_diameter_m: f64,
+    /// L [m].
+    pub chamber_length_m: f64,
+    /// d [m].
+    pub orifice_diameter_m: f64,
+    /// L_g [m].
+    pub orifice_length_m: f64,
+    /// ρ [kg/m³].
+    pub density_kg_m3: f64,
+    /// ν [cSt].
+    pub kinematic_viscosity_cst: f64,
+    /// β [Pa].
+    pub bulk_modulus_pa: f64,
+}
+
+impl From<&DamperTable> for DamperParams {
+    fn from(t: &DamperTable) -> Self {
+        Self {
+            piston_diameter_m: t.piston_diameter_m,
+            chamber_length_m: t.chamber_length_m,
+            orifice_diameter_m: t.orifice_diameter_m,
+            orifice_length_m: t.orifice_length_m,
+            density_kg_m3: t.density_kg_m3,
+            kinematic_viscosity_cst: t.kinematic_viscosity_cst,
+            bulk_modulus_pa: t.bulk_modulus_pa,
+        }
+    }
+}
+
+/// One `[[case]]`: a harmonic excitation, optionally overriding damper fields.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseTable {
+    /// Case name, used in file names.
+    pub name: String,
+    /// x0 [m].
+    pub amplitude_m: f64,
+    /// f [Hz].
+    pub frequency_hz: f64,
+    /// Override of D [m].
+    pub piston_diameter_m: Option<f64>,
+    /// Override of L [m].
+    pub chamber_length_m: Option<f64>,
+    /// Override of d [m].
+    pub orifice_diameter_m: Option<f64>,
+    /// Override of L_g [m].
+    pub orifice_length_m: Option<f64>,
+    /// Override of ρ [kg/m³].
+    pub density_kg_m3: Option<f64>,
+    /// Override of ν [cSt].
+    pub kinematic_viscosity_cst: Option<f64>,
+    /// Override of β [Pa].
+    pub bulk_modulus_pa: Option<f64>,
+}
+
+/// The optional `[time_domain]` table.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeDomainTable {
+    /// Steps per excitation period (default 2000).
+    pub steps_per_cycle: Option<usize>,
+    /// Periods of history from rest written to CSV and plots (default 5).
+    pub history_cycles: Option<usize>,
+    /// CSV rows per period (default 200; must divide `steps_per_cycle`).
+    pub history_samples_per_cycle: Option<usize>,
+    /// Minimum periods before the steady cycle is taken (default 5).
+    pub min_cycles: Option<usize>,
+    /// Maximum periods (default 2000).
+    pub max_cycles: Option<usize>,
+    /// Relative cycle-to-cycle change of peak and loop area that counts as steady (1e-9).
+    pub settle_tolerance: Option<f64>,
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamperScenarioFile {
+    /// Optional title for reports.
+    pub title: Option<String>,
+    /// Optional free text.
+    pub description: Option<String>,
+    /// The damper.
+    pub damper: DamperTable,
+    /// The cases (TOML `[[case]]`).
+    #[serde(rename = "case")]
+    pub cases: Vec<CaseTable>,
+    /// Time-domain settings.
+    #[serde(default)]
+    pub time_domain: TimeDomainTable,
+}
+
+/// Validated time-domain settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeDomainSettings {
+    /// Steps per period.
+    pub steps_per_cycle: usize,
+    /// Periods of history from rest.
+    pub history_cycles: usize,
+    /// History rows per period.
+    pub history_samples_per_cycle: usize,
+    /// Minimum settling periods.
+    pub min_cycles: usize,
+    /// Maximum settling periods.
+    pub max_cycles: usize,
+    /// Steady-cycle tolerance.
+    pub settle_tolerance: f64,
+}
+
+impl Default for TimeDomainSettings {
+    fn default() -> Self {
+        Self {
+            steps_per_cycle: 2000,
+            history_cycles: 5,
+            history_samples_per_cycle: 200,
+            min_cycles: 5,
+            max_cycles: 2000,
+            settle_tolerance: 1e-9,
+        }
+    }
+}
+
+/// One validated case.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DamperCase {
+    /// Name.
+    pub name: String,
+    /// x0 [m].
+    pub amplitude_m: f64,
+    /// f [Hz].
+    pub frequency_hz: f64,
+    /// The damper with the case's overrides applied.
+    pub params: DamperParams,
+}
+
+/// A validated `mvis damper` scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DamperScenario {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The file's text (recorded in outputs).
+    pub source_text: String,
+    /// Title (the file stem if none).
+    pub title: String,
+    /// Cases, in file order.
+    pub cases: Vec<DamperCase>,
+    /// Time-domain settings.
+    pub time_domain: TimeDomainSettings,
+    /// Physically doubtful but accepted inputs.
+    pub warnings: Vec<String>,
+}
+
+fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl DamperScenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(path, &text)
+    }
+
+    /// Validates scenario text; `path` is used in messages only.
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        let file: DamperScenarioFile = toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let base = DamperParams::from(&file.damper);
+        base.validate()
+            .map_err(|e| damper_error(path, "damper", e))?;
+        if file.cases.is_empty() {
+            return Err(invalid(path, "case", "at least one [[case]] is required"));
+        }
+        let mut cases = Vec::with_capacity(file.cases.len());
+        let mut warnings = Vec::new();
+        for (i, c) in file.cases.iter().enumerate() {
+            let label = format!("case[{i}] ({:?})", c.name);
+            if c.name.is_empty()
+                || !c
+                    .name
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch))
+            {
+                return Err(invalid(
+                    path,
+                    format!("{label}.name"),
+                    "must be non-empty and use only letters, digits, '_', '-' and '.'",
+                ));
+            }
+            if cases.iter().any(|k: &DamperCase| k.name == c.name) {
+                return Err(invalid(
+                    path,
+                    format!("{label}.name"),
+                    "duplicate case name",
+                ));
+            }
+            for (field, value) in [
+                ("amplitude_m", c.amplitude_m),
+                ("frequency_hz", c.frequency_hz),
+            ] {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(invalid(
+                        path,
+                        format!("{label}.{field}"),
+                        format!("{value} must be finite and strictly positive"),
+                    ));
+                }
+            }
+            let params = DamperParams {
+                piston_diameter_m: c.piston_diameter_m.unwrap_or(base.piston_diameter_m),
+                chamber_length_m: c.chamber_length_m.unwrap_or(base.chamber_length_m),
+                orifice_diameter_m: c.orifice_diameter_m.unwrap_or(base.orifice_diameter_m),
+                orifice_length_m: c.orifice_length_m.unwrap_or(base.orifice_length_m),
+                density_kg_m3: c.density_kg_m3.unwrap_or(base.density_kg_m3),
+                kinematic_viscosity_cst: c
+                    .kinematic_viscosity_cst
+                    .unwrap_or(base.kinematic_viscosity_cst),
+                bulk_modulus_pa: c.bulk_modulus_pa.unwrap_or(base.bulk_modulus_pa),
+            };
+            params
+                .validate()
+                .map_err(|e| damper_error(path, &label, e))?;
+            if c.amplitude_m > 0.2 * params.chamber_length_m {
+                warnings.push(format!(
+                    "{label}: amplitude_m = {} m is {:.0} % of chamber_length_m; the model assumes a small stroke (V1 = V2 = V0)",
+                    c.amplitude_m,
+                    100.0 * c.amplitude_m / params.chamber_length_m
+                ));
+            }
+            // Peak orifice Reynolds number if all piston flow went through the orifice.
+            let u = params.piston_area_m2()
+                * c.amplitude_m
+                * 2.0
+                * std::f64::consts::PI
+                * c.frequency_hz
+                / params.orifice_area_m2();
+            let re = params.density_kg_m3 * u * params.orifice_diameter_m
+                / params.dynamic_viscosity_pa_s();
+            if re > LAMINAR_REYNOLDS_LIMIT {
+                warnings.push(format!(
+                    "{label}: orifice Reynolds number may reach {re:.0}, above the laminar limit {LAMINAR_REYNOLDS_LIMIT}; R_h and the Langhaar law assume laminar flow"
+                ));
+            }
+            cases.push(DamperCase {
+                name: c.name.clone(),
+                amplitude_m: c.amplitude_m,
+                frequency_hz: c.frequency_hz,
+                params,
+            });
+        }
+        let time_domain = time_domain_settings(path, &file.time_domain)?;
+        let title = file.title.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Ok(Self {
+            path: path.to_path_buf(),
+            source_text: text.to_string(),
+            title,
+            cases,
+            time_domain,
+            warnings,
+        })
+    }
+}
+
+fn damper_error(path: &Path, table: &str, e: DamperError) -> ModelError {
+    match e {
+        DamperError::InvalidParameter {
+            field,
+            value,
+            reason,
+        } => invalid(
+            path,
+            format!("{table}.{field}"),
+            format!("{value}: {reason}"),
+        ),
+    }
+}
+
+fn time_domain_settings(
+    path: &Path,
+    t: &TimeDomainTable,
+) -> Result<TimeDomainSettings, ModelError> {
+    let d = TimeDomainSettings::default();
+    let s = TimeDomainSettings {
+        steps_per_cycle: t.steps_per_cycle.unwrap_or(d.steps_per_cycle),
+        history_cycles: t.history_cycles.unwrap_or(d.history_cycles),
+        history_samples_per_cycle: t
+            .history_samples_per_cycle
+            .unwrap_or(d.history_samples_per_cycle),
+        min_cycles: t.min_cycles.unwrap_or(d.min_cycles),
+        max_cycles: t.max_cycles.unwrap_or(d.max_cycles),
+        settle_tolerance: t.settle_tolerance.unwrap_or(d.settle_tolerance),
+    };
+    if !(20..=1_000_000).contains(&s.steps_per_cycle) {
+        return Err(invalid(
+            path,
+            "time_domain.steps_per_cycle",
+            format!("{} is outside 20..=1000000", s.steps_per_cycle),
+        ));
+    }
+    if s.history_samples_per_cycle == 0
+        || !s
+            .steps_per_cycle
+            .is_multiple_of(s.history_samples_per_cycle)
+    {
+        return Err(invalid(
+            path,
+            "time_domain.history_samples_per_cycle",
+            format!(
+                "{} must be positive and divide steps_per_cycle = {}",
+                s.history_samples_per_cycle, s.steps_per_cycle
+            ),
+        ));
+    }
+    if s.history_cycles == 0 || s.history_cycles > 10_000 {
+        return Err(invalid(
+            path,
+            "time_domain.history_cycles",
+            "must be in 1..=10000",
+        ));
+    }
+    if s.min_cycles < 2 || s.max_cycles < s.min_cycles {
+        return Err(invalid(
+            path,
+            "time_domain.min_cycles",
+            format!(
+                "need 2 <= min_cycles ({}) <= max_cycles ({})",
+                s.min_cycles, s.max_cycles
+            ),
+        ));
+    }
+    if !(s.settle_tolerance.is_finite() && s.settle_tolerance > 0.0) {
+        return Err(invalid(
+            path,
+            "time_domain.settle_tolerance",
+            "must be finite and positive",
+        ));
+    }
+    Ok(s)
+}
