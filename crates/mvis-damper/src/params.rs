@@ -9,7 +9,12 @@ use std::f64::consts::PI;
 use crate::DamperError;
 
 /// Geometry and oil of a single-tube fluid viscous damper (paper Fig. 1).
+///
+/// With the `serde` feature this is also the `[damper]` table of scenario files (unknown
+/// keys rejected).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct DamperParams {
     /// Piston diameter D [m]; the piston area is A_P = πD²/4.
     pub piston_diameter_m: f64,

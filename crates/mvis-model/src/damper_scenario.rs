@@ -34,40 +34,6 @@ use serde::Deserialize;
 
 use crate::ModelError;
 
-/// The `[damper]` table: every field of [`DamperParams`], all required.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DamperTable {
-    /// D [m].
-    pub piston_diameter_m: f64,
-    /// L [m].
-    pub chamber_length_m: f64,
-    /// d [m].
-    pub orifice_diameter_m: f64,
-    /// L_g [m].
-    pub orifice_length_m: f64,
-    /// ρ [kg/m³].
-    pub density_kg_m3: f64,
-    /// ν [cSt].
-    pub kinematic_viscosity_cst: f64,
-    /// β [Pa].
-    pub bulk_modulus_pa: f64,
-}
-
-impl From<&DamperTable> for DamperParams {
-    fn from(t: &DamperTable) -> Self {
-        Self {
-            piston_diameter_m: t.piston_diameter_m,
-            chamber_length_m: t.chamber_length_m,
-            orifice_diameter_m: t.orifice_diameter_m,
-            orifice_length_m: t.orifice_length_m,
-            density_kg_m3: t.density_kg_m3,
-            kinematic_viscosity_cst: t.kinematic_viscosity_cst,
-            bulk_modulus_pa: t.bulk_modulus_pa,
-        }
-    }
-}
-
 /// One `[[case]]`: a harmonic excitation, optionally overriding damper fields.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,7 +87,7 @@ pub struct DamperScenarioFile {
     /// Optional free text.
     pub description: Option<String>,
     /// The damper.
-    pub damper: DamperTable,
+    pub damper: DamperParams,
     /// The cases (TOML `[[case]]`).
     #[serde(rename = "case")]
     pub cases: Vec<CaseTable>,
@@ -214,7 +180,7 @@ impl DamperScenario {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        let base = DamperParams::from(&file.damper);
+        let base = file.damper;
         base.validate()
             .map_err(|e| damper_error(path, "damper", e))?;
         if file.cases.is_empty() {

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use mvis_analysis::damper_cases::CaseResult;
-use mvis_damper::SteadyHarmonic;
+use mvis_damper::{DamperParams, SteadyHarmonic};
 use mvis_model::DamperScenario;
 use serde::Serialize;
 
@@ -78,20 +78,9 @@ pub struct TimeDomainJson {
 /// Damper parameters and derived quantities, for reference.
 #[derive(Clone, Debug, Serialize)]
 pub struct DamperJson {
-    /// D [m].
-    pub piston_diameter_m: f64,
-    /// L [m].
-    pub chamber_length_m: f64,
-    /// d [m].
-    pub orifice_diameter_m: f64,
-    /// L_g [m].
-    pub orifice_length_m: f64,
-    /// ρ [kg/m³].
-    pub density_kg_m3: f64,
-    /// ν [cSt].
-    pub kinematic_viscosity_cst: f64,
-    /// β [Pa].
-    pub bulk_modulus_pa: f64,
+    /// The scenario fields (SI, ν in cSt).
+    #[serde(flatten)]
+    pub params: DamperParams,
     /// R_h [Pa·s/m³].
     pub laminar_resistance_pa_s_m3: f64,
     /// K0 [N/m].
@@ -188,13 +177,7 @@ fn case_json(r: &CaseResult) -> CaseJson {
             peak_resistance_factor_minus_one: td.peak_resistance_factor_minus_one,
         },
         damper: DamperJson {
-            piston_diameter_m: p.piston_diameter_m,
-            chamber_length_m: p.chamber_length_m,
-            orifice_diameter_m: p.orifice_diameter_m,
-            orifice_length_m: p.orifice_length_m,
-            density_kg_m3: p.density_kg_m3,
-            kinematic_viscosity_cst: p.kinematic_viscosity_cst,
-            bulk_modulus_pa: p.bulk_modulus_pa,
+            params: *p,
             laminar_resistance_pa_s_m3: d.laminar_resistance_pa_s_m3,
             oil_stiffness_n_per_m: d.oil_stiffness_n_per_m,
             low_frequency_damping_n_s_per_m: d.low_frequency_damping_n_s_per_m,
