@@ -1,6 +1,8 @@
 //! `mvis damper` end to end: the summary.json contract, the paper's numbers through the CLI,
 //! the files written, bad input, and determinism across thread counts.
 
+#![allow(clippy::unwrap_used, missing_docs)]
+
 use mvis_test_support::{list_dir, repo_path, run_mvis, run_mvis_env, stderr, stdout};
 use serde_json::Value;
 

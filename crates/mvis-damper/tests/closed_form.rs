@@ -2,6 +2,8 @@
 //! equations (classical RK4 at a step far below every time scale), in all three root cases.
 //! Tolerance: 1e-6 of the force amplitude at every sample, transient included.
 
+#![allow(clippy::unwrap_used, missing_docs)]
+
 use std::f64::consts::PI;
 
 use mvis_damper::{DamperParams, LinearDamper, RootCase};

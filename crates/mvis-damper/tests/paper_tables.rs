@@ -2,6 +2,8 @@
 //!
 //! D = 25 mm, L = 50 mm, ρ = 903 kg/m³, β = 100 MPa, x0 = 1 mm throughout.
 
+#![allow(clippy::unwrap_used, missing_docs)]
+
 use std::f64::consts::PI;
 
 use mvis_damper::{

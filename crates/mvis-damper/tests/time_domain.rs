@@ -1,6 +1,8 @@
 //! The time-domain step against the closed form (linear law), against an independent RK4
 //! integration (entrance law), its stability at stiff parameters, and the energy balance.
 
+#![allow(clippy::unwrap_used, missing_docs)]
+
 use std::f64::consts::PI;
 
 use mvis_damper::harmonic::{run_sine, steady_cycle};
