@@ -1,0 +1,503 @@
+//! The linearised isolator about equilibrium: rigid-body states plus strut internal states.
+//!
+//! Coordinates: q_p = [displacement of the payload COM; small rotation] (base axes), and for
+//! a free base q_b likewise about the bus COM. The strut elongations are δ = J_p·q_p − J_b·q_b
+//! with the Jacobians of [`crate::geometry`], and the tensions f = C·x_s + D_δ·δ + D_v·δ̇.
+//!
+//! ```text
+//! M·q̈ = −Jᵀ·f + G·q̇ + B_w·w           (G: gyrostat term [h]× on the payload rotation)
+//! ẋ_s = A_s·x_s + B_δ·δ + B_v·δ̇
+//! ```
+//!
+//! exact for the linear strut laws; `fluid_entrance` is linearised at u = 0 (R = R_h). The
+//! wrench input w is applied at the payload COM; the prescribed base motion input (q_b, q̇_b)
+//! drives motion transmissibility.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
+use num_complex::Complex64;
+
+use crate::geometry::skew;
+use crate::{Hexapod, HexapodError, StrutSpec};
+
+/// Mass properties of a rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassProperties {
+    /// m [kg].
+    pub mass_kg: f64,
+    /// COM in the body frame (= base frame at rest) [m].
+    pub com_m: Vector3<f64>,
+    /// Inertia about the COM, body axes [kg·m²].
+    pub inertia_kg_m2: Matrix3<f64>,
+}
+
+impl MassProperties {
+    /// Checks mass > 0 and inertia symmetric positive definite (triangle inequalities hold
+    /// automatically for a physical body and are checked too).
+    pub fn validate(&self, what: &'static str) -> Result<(), HexapodError> {
+        let bad = |reason: String| HexapodError::InvalidMass { what, reason };
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return Err(bad(format!(
+                "mass {} kg must be finite and strictly positive",
+                self.mass_kg
+            )));
+        }
+        if !self.com_m.iter().all(|v| v.is_finite())
+            || !self.inertia_kg_m2.iter().all(|v| v.is_finite())
+        {
+            return Err(bad("COM and inertia must be finite".into()));
+        }
+        let i = &self.inertia_kg_m2;
+        let asym = (i - i.transpose()).abs().max();
+        if asym > 1e-9 * i.abs().max() {
+            return Err(bad(format!(
+                "inertia tensor is not symmetric (asymmetry {asym:e} kg·m²)"
+            )));
+        }
+        let eig = i.symmetric_eigenvalues();
+        let min = eig.min();
+        if !(min > 0.0) {
+            return Err(bad(format!(
+                "inertia tensor is not positive definite (principal moments {:?} kg·m²)",
+                eig.as_slice()
+            )));
+        }
+        let (a, b, c) = (eig[0], eig[1], eig[2]);
+        let tol = 1e-9 * (a + b + c);
+        if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+            return Err(bad(format!(
+                "principal moments {:?} kg·m² violate the triangle inequality",
+                eig.as_slice()
+            )));
+        }
+        Ok(())
+    }
+
+    /// The 6×6 mass matrix about the COM, diag(m·I, I_com).
+    pub fn mass_matrix(&self) -> Matrix6<f64> {
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.mass_kg));
+        m.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&self.inertia_kg_m2);
+        m
+    }
+}
+
+/// How the base is held.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BaseKind {
+    /// Rigidly fixed (force transmissibility).
+    Fixed,
+    /// Prescribed motion (motion transmissibility).
+    Prescribed,
+    /// A free body (the spacecraft bus).
+    Free(MassProperties),
+}
+
+/// Everything the linear model needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Isolator {
+    /// Payload.
+    pub payload: MassProperties,
+    /// Geometry.
+    pub hexapod: Hexapod,
+    /// The six struts.
+    pub struts: [StrutSpec; 6],
+    /// Base.
+    pub base: BaseKind,
+    /// Constant internal angular momentum of the payload (a spinning rotor), payload frame
+    /// [N·m·s].
+    pub internal_momentum_n_m_s: Vector3<f64>,
+}
+
+/// Which part of the state vector a state belongs to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateLayout {
+    /// Number of rigid-body coordinates (6 or 12).
+    pub n_q: usize,
+    /// Offsets of each strut's internal states (and their count).
+    pub strut_offsets: [(usize, usize); 6],
+    /// Total number of states.
+    pub n: usize,
+}
+
+/// The linear model ẋ = A·x + B_w·w + B_b·[q_b; q̇_b], tension f = C_f·x + D_b·[q_b; q̇_b].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearModel {
+    /// A (n×n).
+    pub a: DMatrix<f64>,
+    /// Wrench input at the payload COM (n×6).
+    pub b_wrench: DMatrix<f64>,
+    /// Prescribed-base input [q_b; q̇_b] about the base origin (n×12); zero unless prescribed.
+    pub b_base: DMatrix<f64>,
+    /// Strut tensions from the state (6×n).
+    pub c_tension: DMatrix<f64>,
+    /// Strut tensions from the prescribed-base input (6×12).
+    pub d_tension_base: DMatrix<f64>,
+    /// Layout.
+    pub layout: StateLayout,
+    /// The mass matrix of the rigid coordinates (n_q×n_q).
+    pub mass: DMatrix<f64>,
+    /// The parallel-spring stiffness matrix of the rigid coordinates, Jᵀ·diag(k_a)·J.
+    pub parallel_stiffness: DMatrix<f64>,
+    /// Potential-energy weights of all internal states (n, zero for rigid states).
+    pub potential_weights: DVector<f64>,
+    /// Kinetic-energy weights of all internal states (n, zero for rigid states).
+    pub kinetic_weights: DVector<f64>,
+    /// The base-side Jacobian about the base origin, for reaction wrenches: W = J_b0ᵀ·f.
+    pub base_jacobian_origin: Matrix6<f64>,
+}
+
+impl Isolator {
+    /// Validates all parts.
+    pub fn validate(&self) -> Result<(), HexapodError> {
+        self.payload.validate("payload")?;
+        if let BaseKind::Free(b) = &self.base {
+            b.validate("base")?;
+        }
+        for (i, s) in self.struts.iter().enumerate() {
+            s.validate().map_err(|e| e.in_strut(i))?;
+        }
+        Ok(())
+    }
+
+    /// The static stiffness about the payload COM (base fixed): Jᵀ·diag(k_static)·J, where a
+    /// strut's static stiffness is k_a (every damper law relaxes at zero frequency).
+    pub fn static_stiffness_about_com(&self) -> Matrix6<f64> {
+        let k: [f64; 6] = std::array::from_fn(|i| self.struts[i].parallel_stiffness_n_per_m);
+        self.hexapod.stiffness_matrix(&k, &self.payload.com_m)
+    }
+
+    /// Builds the linear model.
+    pub fn linearise(&self) -> Result<LinearModel, HexapodError> {
+        self.validate()?;
+        let free = matches!(self.base, BaseKind::Free(_));
+        let n_q = if free { 12 } else { 6 };
+        let spaces: Vec<_> = self.struts.iter().map(|s| s.state_space()).collect();
+        let mut strut_offsets = [(0, 0); 6];
+        let mut off = 2 * n_q;
+        for (i, ss) in spaces.iter().enumerate() {
+            strut_offsets[i] = (off, ss.a.nrows());
+            off += ss.a.nrows();
+        }
+        let n = off;
+        let jp = self.hexapod.jacobian_at_rest(&self.payload.com_m);
+        let base_com = match &self.base {
+            BaseKind::Free(b) => b.com_m,
+            _ => Vector3::zeros(),
+        };
+        let jb = self.hexapod.base_jacobian_at_rest(&base_com);
+        let jb0 = self.hexapod.base_jacobian_at_rest(&Vector3::zeros());
+        // J (6×n_q): δ = J·q.
+        let mut j = DMatrix::zeros(6, n_q);
+        j.view_mut((0, 0), (6, 6)).copy_from(&jp);
+        if free {
+            j.view_mut((0, 6), (6, 6)).copy_from(&(-jb));
+        }
+        let mut mass = DMatrix::zeros(n_q, n_q);
+        mass.view_mut((0, 0), (6, 6))
+            .copy_from(&self.payload.mass_matrix());
+        if let BaseKind::Free(b) = &self.base {
+            mass.view_mut((6, 6), (6, 6)).copy_from(&b.mass_matrix());
+        }
+        let mass_inv = mass
+            .clone()
+            .try_inverse()
+            .ok_or(HexapodError::InvalidMass {
+                what: "payload",
+                reason: "mass matrix is singular".into(),
+            })?;
+        // Tension rows: f = C_x·x + D_δ·J·q + D_v·J·q̇ (+ prescribed base terms).
+        let mut c_tension = DMatrix::zeros(6, n);
+        let mut d_tension_base = DMatrix::zeros(6, 12);
+        let mut a = DMatrix::zeros(n, n);
+        let mut b_base = DMatrix::zeros(n, 12);
+        let mut potential_weights = DVector::zeros(n);
+        let mut kinetic_weights = DVector::zeros(n);
+        for (i, ss) in spaces.iter().enumerate() {
+            let (o, k) = strut_offsets[i];
+            let ji = j.row(i).clone_owned();
+            let jbi = jb0.row(i).clone_owned();
+            for c in 0..n_q {
+                c_tension[(i, c)] += ss.d_elongation * ji[c];
+                c_tension[(i, n_q + c)] += ss.d_rate * ji[c];
+            }
+            for c in 0..k {
+                c_tension[(i, o + c)] = ss.c[c];
+                potential_weights[o + c] = ss.potential_weights[c];
+                kinetic_weights[o + c] = ss.kinetic_weights[c];
+            }
+            // Prescribed base: δ gains −J_b0·q_b.
+            if matches!(self.base, BaseKind::Prescribed) {
+                for c in 0..6 {
+                    d_tension_base[(i, c)] = -ss.d_elongation * jbi[c];
+                    d_tension_base[(i, 6 + c)] = -ss.d_rate * jbi[c];
+                }
+            }
+            // Internal states.
+            if k > 0 {
+                a.view_mut((o, o), (k, k)).copy_from(&ss.a);
+                for r in 0..k {
+                    for c in 0..n_q {
+                        a[(o + r, c)] += ss.b_elongation[r] * ji[c];
+                        a[(o + r, n_q + c)] += ss.b_rate[r] * ji[c];
+                    }
+                    if matches!(self.base, BaseKind::Prescribed) {
+                        for c in 0..6 {
+                            b_base[(o + r, c)] = -ss.b_elongation[r] * jbi[c];
+                            b_base[(o + r, 6 + c)] = -ss.b_rate[r] * jbi[c];
+                        }
+                    }
+                }
+            }
+        }
+        // q̇ rows.
+        for c in 0..n_q {
+            a[(c, n_q + c)] = 1.0;
+        }
+        // q̈ rows: M⁻¹(−Jᵀ·f + G·q̇).
+        let jt = j.transpose();
+        let force_rows = -(&mass_inv * &jt) * &c_tension; // n_q × n
+        add_block(&mut a, n_q, 0, &force_rows);
+        let mut g = DMatrix::zeros(n_q, n_q);
+        g.view_mut((3, 3), (3, 3))
+            .copy_from(&skew(&self.internal_momentum_n_m_s));
+        let gyro = &mass_inv * g;
+        add_block(&mut a, n_q, n_q, &gyro);
+        let mut b_wrench = DMatrix::zeros(n, 6);
+        b_wrench
+            .view_mut((n_q, 0), (n_q, 6))
+            .copy_from(&mass_inv.view((0, 0), (n_q, 6)));
+        add_block(&mut b_base, n_q, 0, &(-(&mass_inv * &jt) * &d_tension_base));
+        let ka = DMatrix::from_diagonal(&DVector::from_iterator(
+            6,
+            self.struts.iter().map(|s| s.parallel_stiffness_n_per_m),
+        ));
+        let parallel_stiffness = &jt * ka * &j;
+        Ok(LinearModel {
+            a,
+            b_wrench,
+            b_base,
+            c_tension,
+            d_tension_base,
+            layout: StateLayout {
+                n_q,
+                strut_offsets,
+                n,
+            },
+            mass,
+            parallel_stiffness,
+            potential_weights,
+            kinetic_weights,
+            base_jacobian_origin: jb0,
+        })
+    }
+}
+
+/// m[r0.., c0..] += block.
+fn add_block(m: &mut DMatrix<f64>, r0: usize, c0: usize, block: &DMatrix<f64>) {
+    for r in 0..block.nrows() {
+        for c in 0..block.ncols() {
+            m[(r0 + r, c0 + c)] += block[(r, c)];
+        }
+    }
+}
+
+/// One eigenmode of the linear model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mode {
+    /// The eigenvalue λ [1/s] (Im ≥ 0 of a pair).
+    pub eigenvalue: Complex64,
+    /// Undamped natural frequency |λ|/2π [Hz].
+    pub frequency_hz: f64,
+    /// Damped frequency Im λ/2π [Hz].
+    pub damped_frequency_hz: f64,
+    /// Damping ratio −Re λ/|λ|.
+    pub damping_ratio: f64,
+    /// Rigid-body part of the eigenvector (n_q numbers), phase-aligned to its largest
+    /// component and scaled to unit largest magnitude.
+    pub shape: Vec<f64>,
+    /// Fraction of kinetic energy in the rigid bodies (the rest in the oil columns).
+    pub rigid_kinetic_fraction: f64,
+}
+
+/// Modes split into rigid-body modes and strut internal modes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Modes {
+    /// The n_q rigid-body modes, by frequency.
+    pub rigid: Vec<Mode>,
+    /// The strut internal modes (fluid columns, relaxation), by frequency.
+    pub strut: Vec<Mode>,
+}
+
+impl LinearModel {
+    /// All eigenvalues of A: balanced first (the states span Pa to m³/s, so A's entries span
+    /// many decades), then a real Schur decomposition with a bounded iteration count.
+    pub fn eigenvalues(&self) -> Vec<Complex64> {
+        let (balanced, _) = balance(&self.a);
+        match nalgebra::linalg::Schur::try_new(balanced, f64::EPSILON, 10_000) {
+            Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// The eigenvector for eigenvalue λ by inverse iteration (on the balanced matrix, mapped
+    /// back to the original states).
+    pub fn eigenvector(&self, lambda: Complex64) -> DVector<Complex64> {
+        let n = self.a.nrows();
+        let (balanced, scale) = balance(&self.a);
+        let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
+        let m = DMatrix::from_fn(n, n, |r, c| {
+            Complex64::new(balanced[(r, c)], 0.0)
+                - if r == c {
+                    shift
+                } else {
+                    Complex64::new(0.0, 0.0)
+                }
+        });
+        let lu = m.lu();
+        let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
+        for _ in 0..3 {
+            if let Some(x) = lu.solve(&v) {
+                let norm = x.norm();
+                v = x / Complex64::new(norm, 0.0);
+            }
+        }
+        // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
+        for (k, s) in scale.iter().enumerate() {
+            v[k] *= Complex64::new(*s, 0.0);
+        }
+        let norm = v.norm();
+        v / Complex64::new(norm, 0.0)
+    }
+
+    /// Modes: the rigid ones are the n_q eigen-pairs with the largest rigid-body share of
+    /// kinetic energy (complex pairs counted once, real eigenvalues one by one).
+    pub fn modes(&self) -> Modes {
+        let n_q = self.layout.n_q;
+        let mut candidates = Vec::new();
+        for lambda in self.eigenvalues() {
+            if lambda.im < -1e-9 * lambda.norm() {
+                continue; // the conjugate of a pair already listed
+            }
+            let v = self.eigenvector(lambda);
+            // Kinetic energies of the rigid part (q̇ = λ·q) and the oil columns.
+            let mut ke_rigid = 0.0;
+            for r in 0..n_q {
+                for c in 0..n_q {
+                    ke_rigid += (v[n_q + r].conj() * v[n_q + c]).re * self.mass[(r, c)];
+                }
+            }
+            let ke_internal: f64 = (0..self.layout.n)
+                .map(|k| self.kinetic_weights[k] * v[k].norm_sqr())
+                .sum();
+            let frac = if ke_rigid + ke_internal > 0.0 {
+                ke_rigid / (ke_rigid + ke_internal)
+            } else {
+                0.0
+            };
+            // Shape: the q part, aligned to its largest component.
+            let (imax, _) = (0..n_q)
+                .map(|k| (k, v[k].norm()))
+                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            let pivot = v[imax];
+            let shape = (0..n_q)
+                .map(|k| {
+                    if pivot.norm() > 0.0 {
+                        (v[k] / pivot).re
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let w = lambda.norm();
+            candidates.push(Mode {
+                eigenvalue: lambda,
+                frequency_hz: w / std::f64::consts::TAU,
+                damped_frequency_hz: lambda.im.abs() / std::f64::consts::TAU,
+                damping_ratio: if w > 0.0 { -lambda.re / w } else { 0.0 },
+                shape,
+                rigid_kinetic_fraction: frac,
+            });
+        }
+        // Rank by rigid share (ties: oscillatory first, then lower frequency).
+        candidates.sort_by(|a, b| {
+            b.rigid_kinetic_fraction
+                .total_cmp(&a.rigid_kinetic_fraction)
+                .then((b.eigenvalue.im > 0.0).cmp(&(a.eigenvalue.im > 0.0)))
+                .then(a.frequency_hz.total_cmp(&b.frequency_hz))
+        });
+        let strut = candidates.split_off(n_q.min(candidates.len()));
+        let mut rigid = candidates;
+        rigid.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+        let mut strut = strut;
+        strut.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+        Modes { rigid, strut }
+    }
+
+    /// The highest frequency [rad/s] among modes in which the rigid bodies carry at least
+    /// `min_fraction` of the kinetic energy: these are the modes an explicit rigid-body step
+    /// must resolve.
+    pub fn highest_rigid_frequency_rad_s(&self, modes: &Modes, min_fraction: f64) -> f64 {
+        modes
+            .rigid
+            .iter()
+            .chain(modes.strut.iter())
+            .filter(|m| m.rigid_kinetic_fraction >= min_fraction)
+            .map(|m| m.eigenvalue.norm())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Balances a square matrix by a diagonal similarity D⁻¹·A·D with powers of two
+/// (Parlett–Reinsch, as LAPACK's gebal), so that row and column norms match. Returns the
+/// balanced matrix and the diagonal of D.
+pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let mut d = vec![1.0; n];
+    let radix = 2.0f64;
+    for _ in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let (mut cc, mut rr) = (c, r);
+            while cc < rr / radix {
+                cc *= radix;
+                rr /= radix;
+                f *= radix;
+            }
+            while cc >= rr * radix {
+                cc /= radix;
+                rr *= radix;
+                f /= radix;
+            }
+            if (cc + rr) < 0.95 * s {
+                converged = false;
+                d[i] *= f;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                }
+                for j in 0..n {
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    (m, d)
+}

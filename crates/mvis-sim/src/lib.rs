@@ -1,0 +1,48 @@
+//! # mvis-sim
+//!
+//! Time-domain simulation of the hexapod isolator on rapier3d-f64: the payload (and a free
+//! bus) as rapier rigid bodies, the six struts as force elements computed from the exact
+//! current geometry every step, each advancing its own damper state.
+//!
+//! MuJoCo-style split: an immutable [`SimModel`] and a mutable [`SimState`], stepped with
+//! [`step`]. Measured rapier pitfalls handled here (DESIGN.md §4):
+//! - one solver iteration per step (`num_solver_iterations = 1`): with the default 4 substeps
+//!   a force held across substeps makes the scheme gain energy; with 1 it is symplectic Euler;
+//! - bodies never sleep (`can_sleep(false)`), or micro-vibration would freeze;
+//! - the velocity and angular-velocity clamps are disabled;
+//! - rapier's API is glam; conversion to nalgebra happens in [`convert`] only.
+//!
+//! Step order (t_n → t_n+1): apply the strut tensions f_n (from the geometry and damper
+//! states at t_n), the disturbance wrench and the gyrostat torque; rapier steps; the new
+//! geometry gives δ_n+1 and δ̇_n+1; each damper advances with its elongation and rate taken
+//! linear over the step; the tensions f_n+1 are computed for the next step.
+//!
+//! Assumptions and limitations: rigid payload and bus; massless struts; no gravity (orbit);
+//! symplectic Euler is first order, so dt must give ≥ 100–200 steps per period of every mode
+//! and excitation of interest ([`check_dt`]).
+//!
+//! ```
+//! use mvis_hexapod::*;
+//! use mvis_sim::{SimModel, SimState, Inputs, step};
+//! use nalgebra::{Matrix3, Vector3};
+//! let hexapod = CubicGeometry { cube_edge_m: 0.2, cube_center_height_m: 0.1,
+//!     base_plane_z_m: 0.0, top_plane_z_m: 0.15 }.build().unwrap();
+//! let strut = StrutSpec { parallel_stiffness_n_per_m: 2e4,
+//!     law: DamperLaw::Dashpot { damping_n_s_per_m: 20.0 } };
+//! let isolator = Isolator { payload: MassProperties { mass_kg: 20.0,
+//!     com_m: Vector3::new(0.0, 0.0, 0.2), inertia_kg_m2: Matrix3::from_diagonal_element(0.3) },
+//!     hexapod, struts: [strut; 6], base: BaseKind::Fixed, internal_momentum_n_m_s: Vector3::zeros() };
+//! let model = SimModel::new(isolator, 1e-4).unwrap();
+//! let mut state = SimState::new(&model);
+//! let mut inputs = Inputs::default();
+//! inputs.force_n = Vector3::new(0.0, 0.0, 1.0);
+//! for _ in 0..100 { step(&model, &mut state, &inputs).unwrap(); }
+//! assert!(state.payload_pose().translation.vector.z > 0.0);
+//! ```
+
+pub mod convert;
+mod world;
+
+pub use world::{
+    DtCheck, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step,
+};

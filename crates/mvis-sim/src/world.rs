@@ -1,0 +1,599 @@
+use mvis_hexapod::{BaseKind, Isolator, LinearModel, Strut, StrutState};
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use rapier3d_f64::prelude::{
+    BroadPhaseBvh, CCDSolver, ColliderSet, ImpulseJointSet, IntegrationParameters, IslandManager,
+    MassProperties as RapierMass, MultibodyJointSet, NarrowPhase, PhysicsPipeline,
+    RigidBodyBuilder, RigidBodyHandle, RigidBodySet, SoftBodySet,
+};
+
+use crate::convert::{mat_to_glam, pose_to_na, to_glam, to_na};
+
+/// Simulation errors.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum SimError {
+    /// The model is invalid.
+    #[error(transparent)]
+    Model(#[from] mvis_hexapod::HexapodError),
+    /// The step is too long for the model's modes.
+    #[error(
+        "dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps_per_period:.1} steps per period; at least {min_steps} needed): use dt_s ≤ {suggested_dt_s:.3e} s"
+    )]
+    DtTooLarge {
+        /// The requested step [s].
+        dt_s: f64,
+        /// The highest rigid-body-coupled mode [Hz].
+        frequency_hz: f64,
+        /// Steps per period of that mode.
+        steps_per_period: f64,
+        /// The minimum accepted.
+        min_steps: f64,
+        /// A step giving 200 steps per period [s].
+        suggested_dt_s: f64,
+    },
+    /// An input is not a finite number.
+    #[error("invalid input at t = {t_s:.6} s: {reason}")]
+    InvalidInput {
+        /// Simulation time [s].
+        t_s: f64,
+        /// What was wrong.
+        reason: String,
+    },
+    /// The run blew up.
+    #[error("diverged at t = {t_s:.6} s in strut {strut}: {reason}")]
+    Diverged {
+        /// Simulation time [s].
+        t_s: f64,
+        /// The strut where it was detected.
+        strut: usize,
+        /// What was seen.
+        reason: String,
+    },
+}
+
+/// The result of [`check_dt`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DtCheck {
+    /// The highest frequency the explicit rigid-body step must resolve [Hz].
+    pub highest_frequency_hz: f64,
+    /// Steps per period of that mode at the requested dt.
+    pub steps_per_period: f64,
+    /// The recommended dt (200 steps per period) [s].
+    pub recommended_dt_s: f64,
+}
+
+/// Minimum steps per period of the highest rigid-body-coupled mode that a run accepts.
+/// Symplectic Euler is stable up to ω·dt = 2 (π steps per period); below 10 steps its
+/// frequency error exceeds 1.6 %, which no user wants.
+pub const MIN_STEPS_PER_PERIOD: f64 = 10.0;
+/// Steps per period used for the recommended dt.
+pub const RECOMMENDED_STEPS_PER_PERIOD: f64 = 200.0;
+
+/// Checks dt against the linearised model's modes in which the rigid bodies carry at least
+/// 1 % of the kinetic energy.
+pub fn check_dt(linear: &LinearModel, dt_s: f64) -> Result<DtCheck, SimError> {
+    let modes = linear.modes();
+    let w = linear.highest_rigid_frequency_rad_s(&modes, 0.01);
+    let f = w / std::f64::consts::TAU;
+    let steps = if f > 0.0 {
+        1.0 / (f * dt_s)
+    } else {
+        f64::INFINITY
+    };
+    let recommended = if f > 0.0 {
+        1.0 / (f * RECOMMENDED_STEPS_PER_PERIOD)
+    } else {
+        dt_s
+    };
+    if !(dt_s.is_finite() && dt_s > 0.0) || steps < MIN_STEPS_PER_PERIOD {
+        return Err(SimError::DtTooLarge {
+            dt_s,
+            frequency_hz: f,
+            steps_per_period: steps,
+            min_steps: MIN_STEPS_PER_PERIOD,
+            suggested_dt_s: recommended,
+        });
+    }
+    Ok(DtCheck {
+        highest_frequency_hz: f,
+        steps_per_period: steps,
+        recommended_dt_s: recommended,
+    })
+}
+
+/// The immutable simulation model.
+#[derive(Clone, Debug)]
+pub struct SimModel {
+    /// The isolator.
+    pub isolator: Isolator,
+    /// Prepared struts.
+    pub struts: [Strut; 6],
+    /// Rest lengths L0 [m].
+    pub rest_lengths_m: [f64; 6],
+    /// Step [s].
+    pub dt_s: f64,
+    /// The linearised model (modes, dt check).
+    pub linear: LinearModel,
+    /// The dt check.
+    pub dt_check: DtCheck,
+}
+
+impl SimModel {
+    /// Builds and validates the model; rejects a dt that cannot resolve the highest mode.
+    pub fn new(isolator: Isolator, dt_s: f64) -> Result<Self, SimError> {
+        isolator.validate()?;
+        let mut struts = Vec::with_capacity(6);
+        for (i, s) in isolator.struts.iter().enumerate() {
+            struts.push(s.build().map_err(|e| e.in_strut(i))?);
+        }
+        let struts: [Strut; 6] = std::array::from_fn(|i| struts[i]);
+        let linear = isolator.linearise()?;
+        let dt_check = check_dt(&linear, dt_s)?;
+        Ok(Self {
+            rest_lengths_m: isolator.hexapod.rest_lengths_m(),
+            isolator,
+            struts,
+            dt_s,
+            linear,
+            dt_check,
+        })
+    }
+}
+
+/// Inputs applied during one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    /// External force on the payload, base (world) frame [N].
+    pub force_n: Vector3<f64>,
+    /// External torque on the payload, base (world) frame [N·m].
+    pub torque_n_m: Vector3<f64>,
+    /// Where the force acts, payload frame [m] (`None`: the payload COM).
+    pub application_point_m: Option<Vector3<f64>>,
+    /// Internal angular momentum h of the payload (a rotor), payload frame [N·m·s].
+    pub internal_momentum_n_m_s: Vector3<f64>,
+    /// Its rate relative to the payload, ḣ_rel, payload frame [N·m].
+    pub internal_momentum_rate_n_m: Vector3<f64>,
+    /// Prescribed base pose at the end of the step (base kind `prescribed`).
+    pub base_pose: Isometry3<f64>,
+    /// Prescribed base velocity of the base origin at the end of the step, world [m/s].
+    pub base_velocity_m_s: Vector3<f64>,
+    /// Prescribed base angular velocity at the end of the step, world [rad/s].
+    pub base_angular_velocity_rad_s: Vector3<f64>,
+}
+
+impl Default for Inputs {
+    fn default() -> Self {
+        Self {
+            force_n: Vector3::zeros(),
+            torque_n_m: Vector3::zeros(),
+            application_point_m: None,
+            internal_momentum_n_m_s: Vector3::zeros(),
+            internal_momentum_rate_n_m: Vector3::zeros(),
+            base_pose: Isometry3::identity(),
+            base_velocity_m_s: Vector3::zeros(),
+            base_angular_velocity_rad_s: Vector3::zeros(),
+        }
+    }
+}
+
+/// Per-strut outputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StrutOutput {
+    /// Length L [m].
+    pub length_m: f64,
+    /// Elongation δ = L − L0 [m].
+    pub elongation_m: f64,
+    /// Elongation rate δ̇ [m/s].
+    pub rate_m_s: f64,
+    /// Tension f [N].
+    pub tension_n: f64,
+    /// ΔP [Pa] (fluid laws; 0 otherwise).
+    pub pressure_difference_pa: f64,
+    /// Q [m³/s] (fluid laws; 0 otherwise).
+    pub flow_m3_s: f64,
+}
+
+/// Outputs after a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput {
+    /// Time [s].
+    pub t_s: f64,
+    /// Payload pose (base frame).
+    pub payload_pose: Isometry3<f64>,
+    /// Payload COM velocity, world [m/s].
+    pub payload_velocity_m_s: Vector3<f64>,
+    /// Payload angular velocity, world [rad/s].
+    pub payload_angular_velocity_rad_s: Vector3<f64>,
+    /// Base pose.
+    pub base_pose: Isometry3<f64>,
+    /// Struts.
+    pub struts: [StrutOutput; 6],
+    /// Force the struts exert on the base, base frame [N].
+    pub base_reaction_force_n: Vector3<f64>,
+    /// Moment the struts exert on the base about the base origin, base frame [N·m].
+    pub base_reaction_torque_n_m: Vector3<f64>,
+}
+
+/// The mutable simulation state: the rapier world and the strut states.
+pub struct SimState {
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    payload: RigidBodyHandle,
+    base: Option<RigidBodyHandle>,
+    /// Strut internal states.
+    pub strut_states: [StrutState; 6],
+    /// The last output (geometry and tensions at the current time).
+    pub output: StepOutput,
+    /// Steps taken.
+    pub steps: u64,
+    prescribed_base: (Isometry3<f64>, Vector3<f64>, Vector3<f64>),
+}
+
+fn rapier_mass(m: &mvis_hexapod::MassProperties) -> RapierMass {
+    RapierMass::with_inertia_matrix(to_glam(&m.com_m), m.mass_kg, mat_to_glam(&m.inertia_kg_m2))
+}
+
+impl SimState {
+    /// The state at rest (all struts at their rest length, dampers relaxed).
+    pub fn new(model: &SimModel) -> Self {
+        let mut bodies = RigidBodySet::new();
+        let builder = |m: &mvis_hexapod::MassProperties| {
+            RigidBodyBuilder::dynamic()
+                .additional_mass_properties(rapier_mass(m))
+                .can_sleep(false)
+                .gyroscopic_forces_enabled(true)
+                .allow_fast_rotation(true)
+                .linear_damping(0.0)
+                .angular_damping(0.0)
+                .build()
+        };
+        let payload = bodies.insert(builder(&model.isolator.payload));
+        let base = match &model.isolator.base {
+            BaseKind::Free(m) => Some(bodies.insert(builder(m))),
+            _ => None,
+        };
+        let mut params = IntegrationParameters::default();
+        params.dt = model.dt_s;
+        params.num_solver_iterations = 1;
+        params.normalized_max_linear_velocity = f64::MAX;
+        let mut state = Self {
+            pipeline: PhysicsPipeline::new(),
+            params,
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            payload,
+            base,
+            strut_states: [StrutState::default(); 6],
+            output: StepOutput {
+                t_s: 0.0,
+                payload_pose: Isometry3::identity(),
+                payload_velocity_m_s: Vector3::zeros(),
+                payload_angular_velocity_rad_s: Vector3::zeros(),
+                base_pose: Isometry3::identity(),
+                struts: [StrutOutput::default(); 6],
+                base_reaction_force_n: Vector3::zeros(),
+                base_reaction_torque_n_m: Vector3::zeros(),
+            },
+            steps: 0,
+            prescribed_base: (Isometry3::identity(), Vector3::zeros(), Vector3::zeros()),
+        };
+        // A zero-length step makes rapier take the mass properties in.
+        state.params.dt = 0.0;
+        state.rapier_step();
+        state.params.dt = model.dt_s;
+        state.output = state.measure(model, 0.0);
+        state
+    }
+
+    fn rapier_step(&mut self) {
+        self.pipeline.step(
+            rapier3d_f64::glamx::DVec3::ZERO,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+
+    /// Payload pose (body frame = payload frame) in the base/world frame.
+    pub fn payload_pose(&self) -> Isometry3<f64> {
+        pose_to_na(self.bodies[self.payload].position())
+    }
+
+    /// Sets the payload's velocity (initial conditions for free-response runs).
+    pub fn set_payload_velocity(
+        &mut self,
+        model: &SimModel,
+        linear_m_s: &Vector3<f64>,
+        angular_rad_s: &Vector3<f64>,
+    ) {
+        let b = &mut self.bodies[self.payload];
+        b.set_linvel(to_glam(linear_m_s), true);
+        b.set_angvel(to_glam(angular_rad_s), true);
+        self.output = self.measure(model, self.output.t_s);
+    }
+
+    /// Moves the payload (initial conditions); the damper states are left as they are.
+    pub fn set_payload_pose(&mut self, model: &SimModel, pose: &Isometry3<f64>) {
+        let b = &mut self.bodies[self.payload];
+        b.set_position(crate::convert::pose_to_glam(pose), true);
+        // Let rapier update its world COM, then re-measure.
+        self.params.dt = 0.0;
+        self.rapier_step();
+        self.params.dt = model.dt_s;
+        self.output = self.measure(model, self.output.t_s);
+    }
+
+    /// Payload world COM [m], COM velocity [m/s], angular velocity [rad/s], world inertia
+    /// [kg·m²], mass [kg].
+    pub fn payload_kinematics(
+        &self,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>, f64) {
+        let b = &self.bodies[self.payload];
+        let r = pose_to_na(b.position()).rotation.to_rotation_matrix();
+        let i_body = self.payload_inertia_body();
+        let i_world = r * i_body * r.transpose();
+        (
+            to_na(b.center_of_mass()),
+            to_na(b.linvel()),
+            to_na(b.angvel()),
+            i_world,
+            b.mass(),
+        )
+    }
+
+    fn payload_inertia_body(&self) -> Matrix3<f64> {
+        let mp = &self.bodies[self.payload].mass_properties().local_mprops;
+        let q = crate::convert::quat_to_na(mp.principal_inertia_local_frame);
+        let r = q.to_rotation_matrix();
+        let d = Matrix3::from_diagonal(&to_na(mp.principal_inertia()));
+        r * d * r.transpose()
+    }
+
+    fn base_pose_and_velocity(
+        &self,
+        model: &SimModel,
+    ) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        // Returns pose, velocity of the base origin, angular velocity, world COM of the base.
+        match (&model.isolator.base, self.base) {
+            (BaseKind::Free(_), Some(h)) => {
+                let b = &self.bodies[h];
+                let pose = pose_to_na(b.position());
+                let com = to_na(b.center_of_mass());
+                let w = to_na(b.angvel());
+                let v_origin = to_na(b.linvel()) + w.cross(&(pose.translation.vector - com));
+                (pose, v_origin, w, com)
+            }
+            (BaseKind::Prescribed, _) => {
+                let (p, v, w) = self.prescribed_base;
+                (p, v, w, p.translation.vector)
+            }
+            _ => (
+                Isometry3::identity(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+            ),
+        }
+    }
+
+    /// Geometry, rates and tensions at the current state.
+    fn measure(&self, model: &SimModel, t_s: f64) -> StepOutput {
+        let pb = &self.bodies[self.payload];
+        let pose = pose_to_na(pb.position());
+        let com = to_na(pb.center_of_mass());
+        let v = to_na(pb.linvel());
+        let w = to_na(pb.angvel());
+        let (base_pose, vb, wb, _) = self.base_pose_and_velocity(model);
+        let hex = &model.isolator.hexapod;
+        let mut struts = [StrutOutput::default(); 6];
+        let mut force = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        for i in 0..6 {
+            let p = pose
+                .transform_point(&Point3::from(hex.payload_anchors_m[i]))
+                .coords;
+            let b = base_pose
+                .transform_point(&Point3::from(hex.base_anchors_m[i]))
+                .coords;
+            let l = p - b;
+            let len = l.norm();
+            let s = l / len;
+            let vp = v + w.cross(&(p - com));
+            let vbp = vb + wb.cross(&(b - base_pose.translation.vector));
+            let rate = s.dot(&(vp - vbp));
+            let delta = len - model.rest_lengths_m[i];
+            let st = &self.strut_states[i];
+            let tension = model.struts[i].tension_n(st, delta, rate);
+            struts[i] = StrutOutput {
+                length_m: len,
+                elongation_m: delta,
+                rate_m_s: rate,
+                tension_n: tension,
+                pressure_difference_pa: st.fluid.pressure_difference_pa,
+                flow_m3_s: st.fluid.flow_m3_s,
+            };
+            // Force on the base: +f·s at b (world); about the base origin, in base axes.
+            let fb = s * tension;
+            force += fb;
+            torque += (b - base_pose.translation.vector).cross(&fb);
+        }
+        let rb_inv = base_pose.rotation.inverse();
+        StepOutput {
+            t_s,
+            payload_pose: pose,
+            payload_velocity_m_s: v,
+            payload_angular_velocity_rad_s: w,
+            base_pose,
+            struts,
+            base_reaction_force_n: rb_inv * force,
+            base_reaction_torque_n_m: rb_inv * torque,
+        }
+    }
+}
+
+/// Advances the simulation by one step of `model.dt_s` and returns the outputs at the new
+/// time. Errors (NaN, runaway) name the time and the strut.
+pub fn step(
+    model: &SimModel,
+    state: &mut SimState,
+    inputs: &Inputs,
+) -> Result<StepOutput, SimError> {
+    let dt = model.dt_s;
+    let before = state.output;
+    let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+    if !(finite(&inputs.force_n)
+        && finite(&inputs.torque_n_m)
+        && inputs.application_point_m.as_ref().is_none_or(finite)
+        && finite(&inputs.internal_momentum_n_m_s)
+        && finite(&inputs.internal_momentum_rate_n_m)
+        && finite(&inputs.base_velocity_m_s)
+        && finite(&inputs.base_angular_velocity_rad_s)
+        && finite(&inputs.base_pose.translation.vector))
+    {
+        return Err(SimError::InvalidInput {
+            t_s: before.t_s,
+            reason: "non-finite force, torque, momentum or base motion".into(),
+        });
+    }
+    let hex = &model.isolator.hexapod;
+    // Forces at t_n.
+    {
+        let pose = before.payload_pose;
+        let (base_pose, _, _, base_com) = state.base_pose_and_velocity(model);
+        let pb = &state.bodies[state.payload];
+        let com = to_na(pb.center_of_mass());
+        let w = to_na(pb.angvel());
+        let mut f_payload = Vector3::zeros();
+        let mut t_payload = Vector3::zeros();
+        let mut f_base = Vector3::zeros();
+        let mut t_base = Vector3::zeros();
+        for i in 0..6 {
+            let p = pose
+                .transform_point(&Point3::from(hex.payload_anchors_m[i]))
+                .coords;
+            let b = base_pose
+                .transform_point(&Point3::from(hex.base_anchors_m[i]))
+                .coords;
+            let s = (p - b) / before.struts[i].length_m;
+            let f = s * before.struts[i].tension_n;
+            f_payload -= f;
+            t_payload -= (p - com).cross(&f);
+            f_base += f;
+            t_base += (b - base_com).cross(&f);
+        }
+        // Disturbance wrench.
+        let point = match inputs.application_point_m {
+            Some(pt) => pose.transform_point(&Point3::from(pt)).coords,
+            None => com,
+        };
+        f_payload += inputs.force_n;
+        t_payload += (point - com).cross(&inputs.force_n) + inputs.torque_n_m;
+        // Gyrostat: torque on the housing −(ω × h + ḣ_rel), h in world axes.
+        let h_w = pose.rotation * inputs.internal_momentum_n_m_s;
+        let hdot_w = pose.rotation * inputs.internal_momentum_rate_n_m;
+        t_payload -= w.cross(&h_w) + hdot_w;
+        let pb = &mut state.bodies[state.payload];
+        pb.reset_forces(false);
+        pb.reset_torques(false);
+        pb.add_force(to_glam(&f_payload), false);
+        pb.add_torque(to_glam(&t_payload), false);
+        if let Some(h) = state.base {
+            let bb = &mut state.bodies[h];
+            bb.reset_forces(false);
+            bb.reset_torques(false);
+            bb.add_force(to_glam(&f_base), false);
+            bb.add_torque(to_glam(&t_base), false);
+        }
+    }
+    if matches!(model.isolator.base, BaseKind::Prescribed) {
+        state.prescribed_base = (
+            inputs.base_pose,
+            inputs.base_velocity_m_s,
+            inputs.base_angular_velocity_rad_s,
+        );
+    }
+    state.rapier_step();
+    state.steps += 1;
+    let t = state.steps as f64 * dt;
+    // New geometry; the tensions in `after` still use the old damper states.
+    let mut after = state.measure(model, t);
+    for i in 0..6 {
+        let (b, a) = (before.struts[i], after.struts[i]);
+        model.struts[i].advance(
+            &mut state.strut_states[i],
+            dt,
+            b.elongation_m,
+            a.elongation_m,
+            b.rate_m_s,
+            a.rate_m_s,
+        );
+        let st = &state.strut_states[i];
+        let tension = model.struts[i].tension_n(st, a.elongation_m, a.rate_m_s);
+        let s_out = &mut after.struts[i];
+        s_out.tension_n = tension;
+        s_out.pressure_difference_pa = st.fluid.pressure_difference_pa;
+        s_out.flow_m3_s = st.fluid.flow_m3_s;
+        if !(tension.is_finite() && a.elongation_m.is_finite() && a.rate_m_s.is_finite()) {
+            return Err(SimError::Diverged {
+                t_s: t,
+                strut: i,
+                reason: "non-finite elongation, rate or tension".into(),
+            });
+        }
+        if a.elongation_m.abs() > 0.5 * model.rest_lengths_m[i] {
+            return Err(SimError::Diverged {
+                t_s: t,
+                strut: i,
+                reason: format!(
+                    "elongation {:.3e} m exceeds half the rest length {:.3e} m (runaway motion; reduce dt_s or check the inputs)",
+                    a.elongation_m, model.rest_lengths_m[i]
+                ),
+            });
+        }
+    }
+    // Base reaction with the updated tensions.
+    let base_pose = after.base_pose;
+    let mut force = Vector3::zeros();
+    let mut torque = Vector3::zeros();
+    for i in 0..6 {
+        let p = after
+            .payload_pose
+            .transform_point(&Point3::from(hex.payload_anchors_m[i]))
+            .coords;
+        let b = base_pose
+            .transform_point(&Point3::from(hex.base_anchors_m[i]))
+            .coords;
+        let f = (p - b) / after.struts[i].length_m * after.struts[i].tension_n;
+        force += f;
+        torque += (b - base_pose.translation.vector).cross(&f);
+    }
+    let rb_inv = base_pose.rotation.inverse();
+    after.base_reaction_force_n = rb_inv * force;
+    after.base_reaction_torque_n_m = rb_inv * torque;
+    state.output = after;
+    Ok(after)
+}

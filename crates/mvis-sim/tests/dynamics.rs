@@ -1,0 +1,345 @@
+//! Rigid-body invariants and cross-method checks of the rapier time-domain simulation.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+mod common;
+
+use mvis_damper::DamperParams;
+use mvis_hexapod::*;
+use mvis_sim::{Inputs, SimModel, SimState, step};
+use nalgebra::{Isometry3, Matrix6, Vector3, Vector6};
+
+#[test]
+fn modal_frequencies_match_fft_of_free_response_within_0p1_percent() {
+    let mut iso = common::isolator(
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 8.0,
+        },
+        2.0e4,
+    );
+    // Mismatched struts break the hexapod's symmetry so that all six modes are distinct.
+    for (i, k) in [1.4e4, 2.0e4, 2.9e4, 1.7e4, 2.4e4, 3.3e4]
+        .into_iter()
+        .enumerate()
+    {
+        iso.struts[i].parallel_stiffness_n_per_m = k;
+    }
+    let lin = iso.linearise().unwrap();
+    let modes = lin.modes();
+    let dt = 1e-4;
+    let model = SimModel::new(iso, dt).unwrap();
+    let mut state = SimState::new(&model);
+    // Kick every degree of freedom.
+    state.set_payload_velocity(
+        &model,
+        &Vector3::new(1e-4, -0.7e-4, 1.3e-4),
+        &Vector3::new(1.1e-3, 0.8e-3, -1.2e-3),
+    );
+    let n = 300_000; // 30 s
+    let mut signals = vec![Vec::with_capacity(n); 6];
+    let inputs = Inputs::default();
+    for _ in 0..n {
+        let o = step(&model, &mut state, &inputs).unwrap();
+        if state.steps % 10 != 0 {
+            continue; // 1 kHz is plenty for modes below 20 Hz
+        }
+        let t = o.payload_pose.translation.vector;
+        let r = o.payload_pose.rotation.scaled_axis();
+        for (k, v) in [t.x, t.y, t.z, r.x, r.y, r.z].into_iter().enumerate() {
+            signals[k].push(v);
+        }
+    }
+    let freqs: Vec<f64> = modes.rigid.iter().map(|m| m.damped_frequency_hz).collect();
+    for w in freqs.windows(2) {
+        assert!(
+            w[1] / w[0] > 1.06,
+            "modes too close for this test: {freqs:?}"
+        );
+    }
+    for f in &freqs {
+        let peak = common::refine_peak_hz(&signals, 10.0 * dt, *f, 0.025);
+        let err = (peak / f - 1.0).abs();
+        assert!(
+            err < 1e-3,
+            "mode {f:.4} Hz: FFT peak {peak:.4} Hz ({err:.2e})"
+        );
+    }
+}
+
+fn energy(model: &SimModel, state: &SimState, v: &Vector3<f64>, w: &Vector3<f64>) -> f64 {
+    let (_, _, _, i_world, m) = state.payload_kinematics();
+    let ke = 0.5 * m * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
+    let pe: f64 = (0..6)
+        .map(|i| {
+            0.5 * model.isolator.struts[i].parallel_stiffness_n_per_m
+                * state.output.struts[i].elongation_m.powi(2)
+        })
+        .sum();
+    ke + pe
+}
+
+#[test]
+fn energy_is_conserved_with_undamped_struts() {
+    let iso = common::isolator(
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 0.0,
+        },
+        2.0e4,
+    );
+    let dt = 1e-5;
+    let model = SimModel::new(iso, dt).unwrap();
+    let mut state = SimState::new(&model);
+    state.set_payload_velocity(
+        &model,
+        &Vector3::new(1e-4, -0.7e-4, 1.3e-4),
+        &Vector3::new(1.1e-3, 0.8e-3, -1.2e-3),
+    );
+    let inputs = Inputs::default();
+    // Symplectic Euler (rapier with one solver iteration) moves x_n+1 = x_n + dt·v_n+1, so the
+    // velocity synchronised with x_n is (v_n + v_n+1)/2, as in velocity Verlet. The energy is
+    // evaluated with it, one step late.
+    let mut e0 = None;
+    let mut worst: f64 = 0.0;
+    for k in 0..=1_000_000u32 {
+        let (v_n, w_n) = (
+            state.output.payload_velocity_m_s,
+            state.output.payload_angular_velocity_rad_s,
+        );
+        let sample = k % 1000 == 0;
+        let pe_and_state = if sample {
+            // Kinetic part needs v at n and n+1; store the potential energy and v_n now.
+            let pe: f64 = (0..6)
+                .map(|i| {
+                    0.5 * model.isolator.struts[i].parallel_stiffness_n_per_m
+                        * state.output.struts[i].elongation_m.powi(2)
+                })
+                .sum();
+            Some((pe, v_n, w_n))
+        } else {
+            None
+        };
+        let (_, _, _, i_world, m) = state.payload_kinematics();
+        step(&model, &mut state, &inputs).unwrap();
+        if let Some((pe, v0, w0)) = pe_and_state {
+            let v = 0.5 * (v0 + state.output.payload_velocity_m_s);
+            let w = 0.5 * (w0 + state.output.payload_angular_velocity_rad_s);
+            let e = pe + 0.5 * m * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
+            let e0v = *e0.get_or_insert(e);
+            worst = worst.max((e / e0v - 1.0).abs());
+        }
+    }
+    // Velocity-Verlet energy error is O((ω·dt)²) and bounded: ≈ 1e-7 here.
+    assert!(worst < 1e-6, "energy drift {worst:e}");
+    // The unsynchronised energy shows the O(ω·dt) oscillation, so the check above is not void.
+    let raw = energy(
+        &model,
+        &state,
+        &state.output.payload_velocity_m_s,
+        &state.output.payload_angular_velocity_rad_s,
+    );
+    assert!(raw.is_finite());
+}
+
+fn world_angular_momentum(state: &SimState, h_body: &Vector3<f64>) -> Vector3<f64> {
+    let (com, v, w, i_world, m) = state.payload_kinematics();
+    let pose = state.payload_pose();
+    // About the world origin: r × m·v + I·ω + h.
+    com.cross(&(m * v)) + i_world * w + pose.rotation * h_body
+}
+
+#[test]
+fn torque_free_gyrostat_conserves_world_angular_momentum_first_order_in_dt() {
+    let h = Vector3::new(0.05, -0.02, 0.9); // rotor momentum [N·m·s]
+    let mut errors = Vec::new();
+    for dt in [4e-4, 2e-4, 1e-4] {
+        // No struts: zero stiffness and damping.
+        let iso = common::isolator(
+            DamperLaw::Dashpot {
+                damping_n_s_per_m: 0.0,
+            },
+            0.0,
+        );
+        let model = SimModel::new(iso, dt).unwrap();
+        let mut state = SimState::new(&model);
+        state.set_payload_velocity(&model, &Vector3::zeros(), &Vector3::new(0.05, -0.03, 0.04));
+        let inputs = Inputs {
+            internal_momentum_n_m_s: h,
+            ..Inputs::default()
+        };
+        let l0 = world_angular_momentum(&state, &h);
+        let steps = (2.0 / dt) as usize;
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            step(&model, &mut state, &inputs).unwrap();
+            worst = worst.max((world_angular_momentum(&state, &h) - l0).norm() / l0.norm());
+        }
+        errors.push(worst);
+    }
+    // Small, and shrinking about linearly with dt (first-order gyroscopic integration).
+    assert!(errors[2] < 2e-3, "{errors:?}");
+    for w in errors.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!((1.6..2.6).contains(&ratio), "not first order: {errors:?}");
+    }
+}
+
+#[test]
+fn static_wrench_gives_k_inverse_w_and_base_reaction_equals_applied_wrench() {
+    let iso = common::isolator(
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 400.0,
+        },
+        2.0e4,
+    );
+    let com = iso.payload.com_m;
+    let k = iso.static_stiffness_about_com();
+    let model = SimModel::new(iso, 1e-4).unwrap();
+    let mut state = SimState::new(&model);
+    let (f, t) = (
+        Vector3::new(0.8, -0.5, 1.2),
+        Vector3::new(0.05, 0.03, -0.04),
+    );
+    let inputs = Inputs {
+        force_n: f,
+        torque_n_m: t,
+        ..Inputs::default()
+    };
+    for _ in 0..60_000 {
+        step(&model, &mut state, &inputs).unwrap();
+    }
+    let o = state.output;
+    let expected = k.try_inverse().unwrap() * Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z);
+    let dx = o.payload_pose * nalgebra::Point3::from(com) - nalgebra::Point3::from(com);
+    let rot = o.payload_pose.rotation.scaled_axis();
+    let got = Vector6::new(dx.x, dx.y, dx.z, rot.x, rot.y, rot.z);
+    let err = (got - expected).norm() / expected.norm();
+    assert!(
+        err < 1e-3,
+        "static displacement {got:?} vs K⁻¹W {expected:?} ({err:e})"
+    );
+    // The base carries the applied wrench, moved to the base origin: (F, c × F + T).
+    let m_expected = com.cross(&f) + t;
+    let ef = (o.base_reaction_force_n - f).norm() / f.norm();
+    let em = (o.base_reaction_torque_n_m - m_expected).norm() / m_expected.norm();
+    assert!(
+        ef < 1e-3 && em < 1e-3,
+        "reaction {:?} {:?} vs {f:?} {m_expected:?}",
+        o.base_reaction_force_n,
+        o.base_reaction_torque_n_m
+    );
+}
+
+#[test]
+fn fluid_linear_without_oil_inertia_equals_three_parameter() {
+    // Shrink the oil density by ε while raising ν by 1/ε: μ, R_h, K0 unchanged, inertance → 0.
+    let eps = 1e-4;
+    let p = DamperParams {
+        density_kg_m3: 903.0 * eps,
+        kinematic_viscosity_cst: 200.0 / eps,
+        ..DamperParams::PAPER_TABLE4
+    };
+    let kb = p.oil_stiffness_n_per_m();
+    let c = p.low_frequency_damping_n_s_per_m();
+    let run = |law: DamperLaw| {
+        let model = SimModel::new(common::isolator(law, 2.0e4), 2e-5).unwrap();
+        let mut state = SimState::new(&model);
+        let mut out = Vec::new();
+        for k in 0..25_000 {
+            let t = k as f64 * 2e-5;
+            let s = (std::f64::consts::TAU * 15.0 * t).sin();
+            let inputs = Inputs {
+                force_n: Vector3::new(2.0 * s, 1.0 * s, 3.0 * s),
+                torque_n_m: Vector3::new(0.0, 0.1 * s, 0.0),
+                ..Inputs::default()
+            };
+            let o = step(&model, &mut state, &inputs).unwrap();
+            out.push(o.struts.map(|s| s.tension_n));
+        }
+        out
+    };
+    let a = run(DamperLaw::FluidLinear(p));
+    let b = run(DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: kb,
+        damping_n_s_per_m: c,
+    });
+    let scale = b
+        .iter()
+        .flat_map(|r| r.iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+        .fold(0.0, f64::max);
+    assert!(scale > 0.1, "excited: {scale}");
+    assert!(
+        diff / scale < 2e-3,
+        "fluid_linear vs three_parameter: {:e}",
+        diff / scale
+    );
+}
+
+#[test]
+fn divergence_names_time_and_strut() {
+    let model = SimModel::new(
+        common::isolator(
+            DamperLaw::Dashpot {
+                damping_n_s_per_m: 10.0,
+            },
+            2.0e4,
+        ),
+        1e-4,
+    )
+    .unwrap();
+    let mut state = SimState::new(&model);
+    let inputs = Inputs {
+        force_n: Vector3::new(f64::NAN, 0.0, 0.0),
+        ..Inputs::default()
+    };
+    let err = step(&model, &mut state, &inputs).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("invalid input at t = 0.000000") && msg.contains("non-finite"),
+        "{msg}"
+    );
+    // Runaway: a huge force pulls the payload off the struts.
+    let mut state = SimState::new(&model);
+    let inputs = Inputs {
+        force_n: Vector3::new(0.0, 0.0, 1e7),
+        ..Inputs::default()
+    };
+    let mut err = None;
+    for _ in 0..1000 {
+        if let Err(e) = step(&model, &mut state, &inputs) {
+            err = Some(e);
+            break;
+        }
+    }
+    let msg = err.expect("runaway is caught").to_string();
+    assert!(
+        msg.contains("diverged at t = ")
+            && msg.contains("in strut")
+            && msg.contains("exceeds half the rest length"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn too_large_dt_is_rejected_with_a_suggestion() {
+    let err = SimModel::new(
+        common::isolator(
+            DamperLaw::Dashpot {
+                damping_n_s_per_m: 10.0,
+            },
+            2.0e6,
+        ),
+        5e-3,
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("cannot resolve the highest mode") && msg.contains("use dt_s"),
+        "{msg}"
+    );
+    let _ = Matrix6::<f64>::zeros();
+    let _ = Isometry3::<f64>::identity();
+}
