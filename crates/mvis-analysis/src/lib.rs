@@ -1,8 +1,8 @@
 //! # mvis-analysis
 //!
-//! The analyses behind the `mvis` commands. So far: [`damper_cases`], the three-way
-//! evaluation (linear closed form, equivalent-linear closed form, time domain) of the
-//! harmonic cases of an `mvis damper` scenario.
+//! The analyses behind the `mvis` commands: [`damper_cases`], the three-way evaluation
+//! (linear closed form, equivalent-linear closed form, time domain) of the harmonic cases of
+//! an `mvis damper` scenario; [`modes`], the linearised isolator's modes.
 //!
 //! ```
 //! use mvis_analysis::damper_cases::evaluate_case;
@@ -15,3 +15,6 @@
 //! ```
 
 pub mod damper_cases;
+pub mod modes;
+
+pub use modes::{AnalysisError, ModesAnalysis, analyse_modes};

@@ -146,6 +146,8 @@ pub struct LinearModel {
     pub kinetic_weights: DVector<f64>,
     /// The base-side Jacobian about the base origin, for reaction wrenches: W = J_b0ᵀ·f.
     pub base_jacobian_origin: Matrix6<f64>,
+    /// δ = J·q (6×n_q).
+    pub elongation_jacobian: DMatrix<f64>,
 }
 
 impl Isolator {
@@ -290,6 +292,7 @@ impl Isolator {
             potential_weights,
             kinetic_weights,
             base_jacobian_origin: jb0,
+            elongation_jacobian: j,
         })
     }
 }
@@ -301,6 +304,25 @@ fn add_block(m: &mut DMatrix<f64>, r0: usize, c0: usize, block: &DMatrix<f64>) {
             m[(r0 + r, c0 + c)] += block[(r, c)];
         }
     }
+}
+
+/// Minimum steps per period of the highest rigid-body-coupled mode that a run accepts.
+/// Symplectic Euler is stable up to ω·dt = 2 (π steps per period); below 10 steps its
+/// frequency error exceeds 1.6 %, which no user wants.
+pub const MIN_STEPS_PER_PERIOD: f64 = 10.0;
+/// Steps per period used for the recommended dt.
+pub const RECOMMENDED_STEPS_PER_PERIOD: f64 = 200.0;
+
+/// How a time step compares with the model's modes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DtCheck {
+    /// The highest frequency the explicit rigid-body step must resolve [Hz]: the fastest
+    /// mode in which the rigid bodies carry at least 1 % of the kinetic energy.
+    pub highest_frequency_hz: f64,
+    /// Steps per period of that mode at the requested dt.
+    pub steps_per_period: f64,
+    /// The recommended dt (200 steps per period) [s].
+    pub recommended_dt_s: f64,
 }
 
 /// One eigenmode of the linear model.
@@ -373,12 +395,47 @@ impl LinearModel {
 
     /// Modes: the rigid ones are the n_q eigen-pairs with the largest rigid-body share of
     /// kinetic energy (complex pairs counted once, real eigenvalues one by one).
+    ///
+    /// A free base adds rigid-body motions of the whole system: eigenvalues at zero (double,
+    /// numerically split by ~√ε). They are reported as zero-frequency modes with shapes from
+    /// the null space of the strut Jacobian (motions that stretch no strut).
     pub fn modes(&self) -> Modes {
         let n_q = self.layout.n_q;
+        let eigenvalues = self.eigenvalues();
+        let scale = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        let zero_tol = 1e-6 * scale;
+        let n_zero = eigenvalues.iter().filter(|l| l.norm() <= zero_tol).count();
+        let mut zero_modes = Vec::new();
+        if n_zero >= 2 {
+            // Rigid motions: the null space of J = ∂δ/∂q (smallest eigenvalues of JᵀJ).
+            let j = self.c_tension_rigid_jacobian();
+            let jtj = j.transpose() * &j;
+            let eig = jtj.symmetric_eigen();
+            let mut idx: Vec<usize> = (0..n_q).collect();
+            idx.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
+            for &k in idx.iter().take(n_zero / 2) {
+                let v = eig.eigenvectors.column(k);
+                let (imax, _) = (0..n_q)
+                    .map(|r| (r, v[r].abs()))
+                    .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+                let pivot = v[imax];
+                zero_modes.push(Mode {
+                    eigenvalue: Complex64::new(0.0, 0.0),
+                    frequency_hz: 0.0,
+                    damped_frequency_hz: 0.0,
+                    damping_ratio: 0.0,
+                    shape: (0..n_q).map(|r| v[r] / pivot).collect(),
+                    rigid_kinetic_fraction: 1.0,
+                });
+            }
+        }
         let mut candidates = Vec::new();
-        for lambda in self.eigenvalues() {
+        for lambda in eigenvalues {
             if lambda.im < -1e-9 * lambda.norm() {
                 continue; // the conjugate of a pair already listed
+            }
+            if n_zero >= 2 && lambda.norm() <= zero_tol {
+                continue; // reported as a zero-frequency rigid motion
             }
             let v = self.eigenvector(lambda);
             // Kinetic energies of the rigid part (q̇ = λ·q) and the oil columns.
@@ -427,12 +484,43 @@ impl LinearModel {
                 .then((b.eigenvalue.im > 0.0).cmp(&(a.eigenvalue.im > 0.0)))
                 .then(a.frequency_hz.total_cmp(&b.frequency_hz))
         });
-        let strut = candidates.split_off(n_q.min(candidates.len()));
-        let mut rigid = candidates;
+        let n_elastic = n_q.saturating_sub(zero_modes.len());
+        let strut = candidates.split_off(n_elastic.min(candidates.len()));
+        let mut rigid = zero_modes;
+        rigid.extend(candidates);
         rigid.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
         let mut strut = strut;
         strut.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
         Modes { rigid, strut }
+    }
+
+    /// ∂δ/∂q (6×n_q): the elongations from the rigid coordinates.
+    fn c_tension_rigid_jacobian(&self) -> DMatrix<f64> {
+        self.elongation_jacobian.clone()
+    }
+
+    /// Compares a time step with the modes.
+    pub fn dt_check(&self, dt_s: f64) -> DtCheck {
+        let modes = self.modes();
+        self.dt_check_with(&modes, dt_s)
+    }
+
+    /// [`Self::dt_check`] with modes already computed.
+    pub fn dt_check_with(&self, modes: &Modes, dt_s: f64) -> DtCheck {
+        let f = self.highest_rigid_frequency_rad_s(modes, 0.01) / std::f64::consts::TAU;
+        DtCheck {
+            highest_frequency_hz: f,
+            steps_per_period: if f > 0.0 {
+                1.0 / (f * dt_s)
+            } else {
+                f64::INFINITY
+            },
+            recommended_dt_s: if f > 0.0 {
+                1.0 / (f * RECOMMENDED_STEPS_PER_PERIOD)
+            } else {
+                1e-3
+            },
+        }
     }
 
     /// The highest frequency [rad/s] among modes in which the rigid bodies carry at least

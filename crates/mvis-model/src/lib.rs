@@ -29,6 +29,10 @@
 
 pub mod damper_scenario;
 mod error;
+pub mod isolator_scenario;
+pub mod urdf;
 
 pub use damper_scenario::{DamperCase, DamperScenario, TimeDomainSettings};
 pub use error::ModelError;
+pub use isolator_scenario::IsolatorScenario;
+pub use urdf::{UrdfModel, VisualBox};

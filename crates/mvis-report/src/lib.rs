@@ -13,6 +13,7 @@
 
 mod atomic;
 pub mod damper_report;
+pub mod modes_report;
 pub mod plot;
 
 pub use atomic::write_atomic;

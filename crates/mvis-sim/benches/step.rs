@@ -1,1 +1,155 @@
-fn main() {}
+//! Time-step benchmarks (issue target: one full step, rapier plus six `fluid_entrance` struts
+//! plus force application, ≤ 4 µs median), next to a bare rapier step of the same body so the
+//! struts' overhead is visible.
+#![allow(missing_docs, clippy::unwrap_used)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mvis_damper::DamperParams;
+use mvis_hexapod::{BaseKind, CubicGeometry, DamperLaw, Isolator, MassProperties, StrutSpec};
+use mvis_sim::{Inputs, SimModel, SimState, step};
+use nalgebra::{Matrix3, Vector3};
+use rapier3d_f64::glamx::{DMat3, DVec3};
+use rapier3d_f64::prelude::{
+    BroadPhaseBvh, CCDSolver, ColliderSet, ImpulseJointSet, IntegrationParameters, IslandManager,
+    MultibodyJointSet, NarrowPhase, PhysicsPipeline, RigidBodyBuilder, RigidBodySet, SoftBodySet,
+};
+
+fn isolator(law: DamperLaw) -> Isolator {
+    let hexapod = CubicGeometry {
+        cube_edge_m: 0.25,
+        cube_center_height_m: 0.10,
+        base_plane_z_m: 0.02,
+        top_plane_z_m: 0.17,
+    }
+    .build()
+    .unwrap();
+    Isolator {
+        payload: MassProperties {
+            mass_kg: 24.0,
+            com_m: Vector3::new(0.002, -0.001, 0.10),
+            inertia_kg_m2: Matrix3::new(
+                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
+            ),
+        },
+        hexapod,
+        struts: [StrutSpec {
+            parallel_stiffness_n_per_m: 2e4,
+            law,
+        }; 6],
+        base: BaseKind::Fixed,
+        internal_momentum_n_m_s: Vector3::zeros(),
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let damper = DamperParams {
+        piston_diameter_m: 0.008,
+        chamber_length_m: 0.05,
+        orifice_diameter_m: 0.0012,
+        orifice_length_m: 0.01,
+        density_kg_m3: 960.0,
+        kinematic_viscosity_cst: 100.0,
+        bulk_modulus_pa: 1e9,
+    };
+    let mut g = c.benchmark_group("sim_step");
+    for (name, law) in [
+        ("fluid_entrance_x6", DamperLaw::FluidEntrance(damper)),
+        ("fluid_linear_x6", DamperLaw::FluidLinear(damper)),
+        (
+            "dashpot_x6",
+            DamperLaw::Dashpot {
+                damping_n_s_per_m: 10.0,
+            },
+        ),
+    ] {
+        let model = SimModel::new(isolator(law), 1e-5).unwrap();
+        let mut state = SimState::new(&model);
+        let mut k = 0u64;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                // A 100 Hz, 2 N disturbance so that every strut moves each step.
+                k += 1;
+                let s = (std::f64::consts::TAU * 100.0 * k as f64 * 1e-5).sin();
+                let inputs = Inputs {
+                    force_n: Vector3::new(2.0 * s, 1.0 * s, 0.5 * s),
+                    ..Inputs::default()
+                };
+                black_box(step(&model, &mut state, black_box(&inputs)).unwrap().struts[0].tension_n)
+            })
+        });
+    }
+    // The bare rapier step: the same body, one solver iteration, a force and a torque applied.
+    g.bench_function("bare_rapier", |b| {
+        let mut bodies = RigidBodySet::new();
+        let inertia = DMat3::from_cols(
+            DVec3::new(0.42, 0.008, -0.004),
+            DVec3::new(0.008, 0.45, 0.006),
+            DVec3::new(-0.004, 0.006, 0.36),
+        );
+        let h = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .additional_mass_properties(
+                    rapier3d_f64::prelude::MassProperties::with_inertia_matrix(
+                        DVec3::new(0.002, -0.001, 0.1),
+                        24.0,
+                        inertia,
+                    ),
+                )
+                .can_sleep(false)
+                .allow_fast_rotation(true)
+                .build(),
+        );
+        let mut params = IntegrationParameters::default();
+        params.dt = 1e-5;
+        params.num_solver_iterations = 1;
+        let (mut pipeline, mut islands, mut bp, mut np) = (
+            PhysicsPipeline::new(),
+            IslandManager::new(),
+            BroadPhaseBvh::new(),
+            NarrowPhase::new(),
+        );
+        let (mut colliders, mut ij, mut mj, mut sb, mut ccd) = (
+            ColliderSet::new(),
+            ImpulseJointSet::new(),
+            MultibodyJointSet::new(),
+            SoftBodySet::new(),
+            CCDSolver::new(),
+        );
+        b.iter(|| {
+            let rb = &mut bodies[h];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(DVec3::new(0.0, 0.0, 1e-3), false);
+            rb.add_torque(DVec3::new(1e-4, 0.0, 0.0), false);
+            pipeline.step(
+                DVec3::ZERO,
+                &params,
+                &mut islands,
+                &mut bp,
+                &mut np,
+                &mut bodies,
+                &mut colliders,
+                &mut ij,
+                &mut mj,
+                &mut sb,
+                &mut ccd,
+                &(),
+                &(),
+            );
+            black_box(bodies[h].translation().z)
+        })
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("linear");
+    let iso = isolator(DamperLaw::FluidEntrance(damper));
+    g.bench_function("linearise_and_modes_fluid", |b| {
+        b.iter(|| black_box(iso.linearise().unwrap().modes()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

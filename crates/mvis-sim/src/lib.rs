@@ -41,8 +41,7 @@
 //! ```
 
 pub mod convert;
+pub use mvis_hexapod::linear::DtCheck;
 mod world;
 
-pub use world::{
-    DtCheck, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step,
-};
+pub use world::{Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step};

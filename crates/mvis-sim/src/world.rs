@@ -1,3 +1,4 @@
+use mvis_hexapod::linear::DtCheck;
 use mvis_hexapod::{BaseKind, Isolator, LinearModel, Strut, StrutState};
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use rapier3d_f64::prelude::{
@@ -50,54 +51,23 @@ pub enum SimError {
     },
 }
 
-/// The result of [`check_dt`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DtCheck {
-    /// The highest frequency the explicit rigid-body step must resolve [Hz].
-    pub highest_frequency_hz: f64,
-    /// Steps per period of that mode at the requested dt.
-    pub steps_per_period: f64,
-    /// The recommended dt (200 steps per period) [s].
-    pub recommended_dt_s: f64,
-}
-
-/// Minimum steps per period of the highest rigid-body-coupled mode that a run accepts.
-/// Symplectic Euler is stable up to ω·dt = 2 (π steps per period); below 10 steps its
-/// frequency error exceeds 1.6 %, which no user wants.
-pub const MIN_STEPS_PER_PERIOD: f64 = 10.0;
-/// Steps per period used for the recommended dt.
-pub const RECOMMENDED_STEPS_PER_PERIOD: f64 = 200.0;
-
-/// Checks dt against the linearised model's modes in which the rigid bodies carry at least
-/// 1 % of the kinetic energy.
+/// Checks dt against the linearised model: rejects fewer than
+/// [`MIN_STEPS_PER_PERIOD`](mvis_hexapod::linear::MIN_STEPS_PER_PERIOD) steps per period of the
+/// highest rigid-body-coupled mode, with a suggested dt.
 pub fn check_dt(linear: &LinearModel, dt_s: f64) -> Result<DtCheck, SimError> {
-    let modes = linear.modes();
-    let w = linear.highest_rigid_frequency_rad_s(&modes, 0.01);
-    let f = w / std::f64::consts::TAU;
-    let steps = if f > 0.0 {
-        1.0 / (f * dt_s)
-    } else {
-        f64::INFINITY
-    };
-    let recommended = if f > 0.0 {
-        1.0 / (f * RECOMMENDED_STEPS_PER_PERIOD)
-    } else {
-        dt_s
-    };
-    if !(dt_s.is_finite() && dt_s > 0.0) || steps < MIN_STEPS_PER_PERIOD {
+    let c = linear.dt_check(dt_s);
+    if !(dt_s.is_finite() && dt_s > 0.0)
+        || c.steps_per_period < mvis_hexapod::linear::MIN_STEPS_PER_PERIOD
+    {
         return Err(SimError::DtTooLarge {
             dt_s,
-            frequency_hz: f,
-            steps_per_period: steps,
-            min_steps: MIN_STEPS_PER_PERIOD,
-            suggested_dt_s: recommended,
+            frequency_hz: c.highest_frequency_hz,
+            steps_per_period: c.steps_per_period,
+            min_steps: mvis_hexapod::linear::MIN_STEPS_PER_PERIOD,
+            suggested_dt_s: c.recommended_dt_s,
         });
     }
-    Ok(DtCheck {
-        highest_frequency_hz: f,
-        steps_per_period: steps,
-        recommended_dt_s: recommended,
-    })
+    Ok(c)
 }
 
 /// The immutable simulation model.
@@ -363,6 +333,32 @@ impl SimState {
             i_world,
             b.mass(),
         )
+    }
+
+    /// The free bus's world COM, COM velocity, angular velocity, world inertia and mass
+    /// (`None` unless the base is free).
+    pub fn base_kinematics(
+        &self,
+    ) -> Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>, f64)> {
+        let h = self.base?;
+        let b = &self.bodies[h];
+        let r = pose_to_na(b.position()).rotation.to_rotation_matrix();
+        let i_body = Self::inertia_body(b);
+        Some((
+            to_na(b.center_of_mass()),
+            to_na(b.linvel()),
+            to_na(b.angvel()),
+            r * i_body * r.transpose(),
+            b.mass(),
+        ))
+    }
+
+    fn inertia_body(b: &rapier3d_f64::prelude::RigidBody) -> Matrix3<f64> {
+        let mp = &b.mass_properties().local_mprops;
+        let q = crate::convert::quat_to_na(mp.principal_inertia_local_frame);
+        let r = q.to_rotation_matrix();
+        let d = Matrix3::from_diagonal(&to_na(mp.principal_inertia()));
+        r * d * r.transpose()
     }
 
     fn payload_inertia_body(&self) -> Matrix3<f64> {

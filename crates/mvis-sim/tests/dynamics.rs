@@ -343,3 +343,85 @@ fn too_large_dt_is_rejected_with_a_suggestion() {
     let _ = Matrix6::<f64>::zeros();
     let _ = Isometry3::<f64>::identity();
 }
+
+#[test]
+fn prescribed_base_offset_carries_the_payload_along() {
+    let mut iso = common::isolator(
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 400.0,
+        },
+        2.0e4,
+    );
+    iso.base = BaseKind::Prescribed;
+    let model = SimModel::new(iso, 1e-4).unwrap();
+    let mut state = SimState::new(&model);
+    let offset = Vector3::new(1e-4, -2e-4, 3e-4);
+    let rot = nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(2e-4, 1e-4, -3e-4));
+    let base_pose = Isometry3::from_parts(nalgebra::Translation3::from(offset), rot);
+    let inputs = Inputs {
+        base_pose,
+        ..Inputs::default()
+    };
+    for _ in 0..60_000 {
+        step(&model, &mut state, &inputs).unwrap();
+    }
+    // At rest the struts are unloaded again only if the payload followed the base rigidly.
+    let o = state.output;
+    let rel = base_pose.inverse() * o.payload_pose;
+    assert!(
+        rel.translation.vector.norm() < 1e-9,
+        "{:?}",
+        rel.translation
+    );
+    assert!(rel.rotation.angle() < 1e-9);
+    assert!(
+        o.struts
+            .iter()
+            .all(|s| s.elongation_m.abs() < 1e-10 && s.tension_n.abs() < 1e-5)
+    );
+}
+
+#[test]
+fn free_bus_and_payload_conserve_total_momentum() {
+    let mut iso = common::isolator(
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 50.0,
+        },
+        2.0e4,
+    );
+    let bus = MassProperties {
+        mass_kg: 600.0,
+        com_m: Vector3::new(0.0, 0.0, -0.6),
+        inertia_kg_m2: nalgebra::Matrix3::new(180.0, 2.0, -1.5, 2.0, 210.0, 1.0, -1.5, 1.0, 150.0),
+    };
+    iso.base = BaseKind::Free(bus);
+    let model = SimModel::new(iso, 1e-4).unwrap();
+    let mut state = SimState::new(&model);
+    state.set_payload_velocity(
+        &model,
+        &Vector3::new(1e-3, -2e-3, 1.5e-3),
+        &Vector3::new(0.01, -0.02, 0.015),
+    );
+    let momentum = |s: &SimState| {
+        let (com, v, w, i, m) = s.payload_kinematics();
+        let (bcom, bv, bw, bi, bm) = s.base_kinematics().unwrap();
+        (
+            m * v + bm * bv,
+            com.cross(&(m * v)) + i * w + bcom.cross(&(bm * bv)) + bi * bw,
+        )
+    };
+    let (p0, l0) = momentum(&state);
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for _ in 0..20_000 {
+        step(&model, &mut state, &Inputs::default()).unwrap();
+        let (p, l) = momentum(&state);
+        worst.0 = worst.0.max((p - p0).norm() / p0.norm());
+        worst.1 = worst.1.max((l - l0).norm() / l0.norm());
+    }
+    // Strut forces act in equal and opposite pairs along the strut line: linear momentum is
+    // exact to rounding, angular momentum to the first-order gyroscopic integration.
+    assert!(worst.0 < 1e-10, "linear momentum {:e}", worst.0);
+    assert!(worst.1 < 1e-4, "angular momentum {:e}", worst.1);
+    // The struts did work: the payload moved relative to the bus.
+    assert!(state.output.struts.iter().any(|s| s.tension_n.abs() > 1e-3));
+}

@@ -45,6 +45,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Linearise the isolator about equilibrium and list its modes (rigid-body and strut
+    /// internal), the stiffness matrix about the payload COM, and the recommended dt.
+    Modes {
+        /// Isolator scenario TOML ([payload], [hexapod], [strut], [base], [simulation]).
+        scenario: PathBuf,
+        /// Output folder (default: out/modes/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also print summary.json to stdout.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// A failure with its exit code.
@@ -86,6 +98,11 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             out,
             json,
         } => damper(cli, scenario.as_deref(), out.as_deref(), *json),
+        Command::Modes {
+            scenario,
+            out,
+            json,
+        } => modes(cli, scenario, out.as_deref(), *json),
     }
 }
 
@@ -158,6 +175,107 @@ fn damper(
             "\nwrote {} (summary.json, per-case CSV and SVG plots)",
             out_dir.display()
         );
+    }
+    Ok(())
+}
+
+fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
+    out.map(Path::to_path_buf).unwrap_or_else(|| {
+        let stem = scenario
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| kind.into());
+        PathBuf::from("out").join(kind).join(stem)
+    })
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(value).context("serialising summary")?;
+    mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
+        .context("writing summary.json")?;
+    Ok(())
+}
+
+fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
+    let sc = mvis_model::IsolatorScenario::load(scenario)?;
+    for w in &sc.warnings {
+        if !cli.quiet {
+            eprintln!("warning: {}: {w}", scenario.display());
+        }
+    }
+    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| Failure {
+        code: 2,
+        error: anyhow::Error::new(e).context(scenario.display().to_string()),
+    })?;
+    let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
+    let dir = out_dir_for("modes", scenario, out);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_json(&dir.join("summary.json"), &summary)?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).context("serialising summary")?
+        );
+    } else if !cli.quiet {
+        println!("{}", summary.title);
+        println!(
+            "payload {:.3} kg, COM [{:.4}, {:.4}, {:.4}] m, struts: {}",
+            summary.payload_mass_kg,
+            summary.payload_com_m[0],
+            summary.payload_com_m[1],
+            summary.payload_com_m[2],
+            summary.strut_laws.join(", ")
+        );
+        println!("\nrigid-body modes");
+        println!(
+            "{:>3} {:>12} {:>10} {:>10}   shape [x y z rx ry rz] (unit max)",
+            "#", "f_n [Hz]", "zeta", "f_d [Hz]"
+        );
+        for (i, m) in summary.modes.iter().enumerate() {
+            let shape: Vec<String> = m.shape.iter().map(|v| format!("{v:+.3}")).collect();
+            println!(
+                "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
+                i + 1,
+                m.frequency_hz,
+                m.damping_ratio,
+                m.damped_frequency_hz,
+                shape.join(" ")
+            );
+        }
+        if !summary.strut_modes.is_empty() {
+            println!("\nstrut internal modes");
+            println!(
+                "{:>3} {:>12} {:>10} {:>10}",
+                "#", "f_n [Hz]", "zeta", "f_d [Hz]"
+            );
+            for (i, m) in summary.strut_modes.iter().enumerate() {
+                println!(
+                    "{:>3} {:>12.4} {:>10.4} {:>10.4}",
+                    i + 1,
+                    m.frequency_hz,
+                    m.damping_ratio,
+                    m.damped_frequency_hz
+                );
+            }
+        }
+        println!("\nstatic stiffness about the payload COM [N/m | N/rad | N·m/m | N·m/rad]");
+        for row in &summary.stiffness_matrix_about_com {
+            let r: Vec<String> = row.iter().map(|v| format!("{v:>11.4e}")).collect();
+            println!("  {}", r.join(" "));
+        }
+        println!(
+            "\ndt: {:.3e} s{} gives {:.0} steps per period of the highest rigid-body-coupled mode ({:.1} Hz); recommended {:.3e} s",
+            summary.dt.dt_s,
+            if summary.dt.requested {
+                ""
+            } else {
+                " (recommended)"
+            },
+            summary.dt.steps_per_period,
+            summary.dt.highest_frequency_hz,
+            summary.dt.recommended_dt_s
+        );
+        println!("wrote {}", dir.join("summary.json").display());
     }
     Ok(())
 }

@@ -1,0 +1,75 @@
+//! `mvis modes`: the linearised isolator's modes, its stiffness matrix and a dt check.
+
+use mvis_hexapod::linear::{DtCheck, MIN_STEPS_PER_PERIOD};
+use mvis_hexapod::{HexapodError, Isolator, LinearModel, Modes};
+use nalgebra::Matrix6;
+
+/// Everything `mvis modes` reports.
+#[derive(Clone, Debug)]
+pub struct ModesAnalysis {
+    /// The linear model.
+    pub linear: LinearModel,
+    /// Its modes.
+    pub modes: Modes,
+    /// Static stiffness about the payload COM, Jᵀ·diag(k_a)·J.
+    pub stiffness_about_com: Matrix6<f64>,
+    /// The dt check at the requested dt (or the recommended one if none was given).
+    pub dt: DtCheck,
+    /// The dt checked [s].
+    pub dt_s: f64,
+    /// Whether a dt was requested.
+    pub dt_requested: bool,
+}
+
+/// Errors of the analyses.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// The model is invalid.
+    #[error(transparent)]
+    Model(#[from] HexapodError),
+    /// The requested time step cannot resolve the model.
+    #[error(
+        "simulation.dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
+    )]
+    DtTooLarge {
+        /// The requested step [s].
+        dt_s: f64,
+        /// The mode [Hz].
+        frequency_hz: f64,
+        /// Steps per period.
+        steps: f64,
+        /// The minimum.
+        min: f64,
+        /// The suggestion [s].
+        suggested: f64,
+    },
+}
+
+/// Linearises, finds the modes and checks dt.
+pub fn analyse_modes(
+    isolator: &Isolator,
+    dt_s: Option<f64>,
+) -> Result<ModesAnalysis, AnalysisError> {
+    let linear = isolator.linearise()?;
+    let modes = linear.modes();
+    let probe = linear.dt_check_with(&modes, 1.0);
+    let dt = dt_s.unwrap_or(probe.recommended_dt_s);
+    let check = linear.dt_check_with(&modes, dt);
+    if check.steps_per_period < MIN_STEPS_PER_PERIOD {
+        return Err(AnalysisError::DtTooLarge {
+            dt_s: dt,
+            frequency_hz: check.highest_frequency_hz,
+            steps: check.steps_per_period,
+            min: MIN_STEPS_PER_PERIOD,
+            suggested: check.recommended_dt_s,
+        });
+    }
+    Ok(ModesAnalysis {
+        stiffness_about_com: isolator.static_stiffness_about_com(),
+        linear,
+        modes,
+        dt: check,
+        dt_s: dt,
+        dt_requested: dt_s.is_some(),
+    })
+}

@@ -1,0 +1,582 @@
+//! The isolator scenario (`mvis modes`, `mvis run`, …): payload, hexapod, struts, base and
+//! simulation settings. Field by field, with units and defaults, in `docs/scenario.md`.
+
+use std::path::{Path, PathBuf};
+
+use mvis_damper::DamperParams;
+use mvis_hexapod::{
+    BaseKind, CubicGeometry, DamperLaw, GeneralGeometry, Hexapod, Isolator, MassProperties,
+    StrutSpec,
+};
+use nalgebra::{Matrix3, Vector3};
+use serde::Deserialize;
+
+use crate::ModelError;
+use crate::urdf::{UrdfModel, VisualBox};
+
+/// `[payload]` (and the mass part of `[base]`): a URDF link or inline mass properties.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyTable {
+    /// URDF file, relative to the scenario file.
+    pub urdf: Option<String>,
+    /// Link name in the URDF.
+    pub link: Option<String>,
+    /// Inline mass [kg].
+    pub mass_kg: Option<f64>,
+    /// Inline COM, payload frame [m].
+    pub com_m: Option<[f64; 3]>,
+    /// Inline inertia about the COM, payload axes [kg·m²].
+    pub inertia_kg_m2: Option<[[f64; 3]; 3]>,
+    /// Box size for displays when there is no URDF visual [m].
+    pub box_size_m: Option<[f64; 3]>,
+}
+
+/// `[hexapod]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HexapodTable {
+    /// `explicit` (default when anchors are given), `general`, `cubic` or `urdf`.
+    pub geometry: Option<String>,
+    /// Explicit base anchors [m].
+    pub base_anchors_m: Option<Vec<[f64; 3]>>,
+    /// Explicit payload anchors [m].
+    pub payload_anchors_m: Option<Vec<[f64; 3]>>,
+    /// general: [m].
+    pub base_radius_m: Option<f64>,
+    /// general: [m].
+    pub top_radius_m: Option<f64>,
+    /// general: [deg].
+    pub base_half_spacing_deg: Option<f64>,
+    /// general: [deg].
+    pub top_half_spacing_deg: Option<f64>,
+    /// general: [m].
+    pub height_m: Option<f64>,
+    /// general: z of the base anchor plane [m] (default 0).
+    pub base_z_m: Option<f64>,
+    /// cubic: [m].
+    pub cube_edge_m: Option<f64>,
+    /// cubic: [m].
+    pub cube_center_height_m: Option<f64>,
+    /// cubic: [m] (default 0).
+    pub base_plane_z_m: Option<f64>,
+    /// cubic: [m].
+    pub top_plane_z_m: Option<f64>,
+    /// urdf: the file with the anchor links (default: the payload's URDF).
+    pub urdf: Option<String>,
+    /// urdf: base anchor link prefix (default `base_anchor_`).
+    pub base_anchor_prefix: Option<String>,
+    /// urdf: payload anchor link prefix (default `payload_anchor_`).
+    pub payload_anchor_prefix: Option<String>,
+}
+
+/// Strut fields shared by `[strut]` and `[[strut.override]]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrutFields {
+    /// `dashpot` | `three_parameter` | `fluid_linear` | `fluid_entrance`.
+    pub law: Option<String>,
+    /// Parallel stiffness k_a [N/m].
+    pub stiffness_n_per_m: Option<f64>,
+    /// Damping c [N·s/m] (dashpot, three_parameter).
+    pub damping_n_s_per_m: Option<f64>,
+    /// Series stiffness k_b [N/m] (three_parameter).
+    pub series_stiffness_n_per_m: Option<f64>,
+    /// The fluid damper (fluid laws).
+    pub damper: Option<DamperParams>,
+}
+
+/// `[strut]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrutTable {
+    /// Law (default `fluid_entrance`).
+    pub law: Option<String>,
+    /// k_a [N/m].
+    pub stiffness_n_per_m: Option<f64>,
+    /// c [N·s/m].
+    pub damping_n_s_per_m: Option<f64>,
+    /// k_b [N/m].
+    pub series_stiffness_n_per_m: Option<f64>,
+    /// The fluid damper.
+    pub damper: Option<DamperParams>,
+    /// Per-strut overrides.
+    #[serde(rename = "override", default)]
+    pub overrides: Vec<StrutOverride>,
+}
+
+/// `[[strut.override]]`: any strut field, for one strut.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrutOverride {
+    /// Strut index 0–5.
+    pub index: usize,
+    /// Law.
+    pub law: Option<String>,
+    /// k_a [N/m].
+    pub stiffness_n_per_m: Option<f64>,
+    /// c [N·s/m].
+    pub damping_n_s_per_m: Option<f64>,
+    /// k_b [N/m].
+    pub series_stiffness_n_per_m: Option<f64>,
+    /// The fluid damper (replaces the whole table).
+    pub damper: Option<DamperParams>,
+}
+
+/// `[base]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseTable {
+    /// `fixed` (default) | `prescribed` | `free`.
+    pub kind: Option<String>,
+    /// free: URDF with the bus link.
+    pub urdf: Option<String>,
+    /// free: bus link name.
+    pub link: Option<String>,
+    /// free: inline mass [kg].
+    pub mass_kg: Option<f64>,
+    /// free: inline COM [m].
+    pub com_m: Option<[f64; 3]>,
+    /// free: inline inertia [kg·m²].
+    pub inertia_kg_m2: Option<[[f64; 3]; 3]>,
+    /// Box size for displays [m].
+    pub box_size_m: Option<[f64; 3]>,
+}
+
+/// `[simulation]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationTable {
+    /// Step [s] (default: the recommended one, 200 steps per period of the highest mode).
+    pub dt_s: Option<f64>,
+    /// Duration [s] (default 1).
+    pub duration_s: Option<f64>,
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IsolatorScenarioFile {
+    /// Title.
+    pub title: Option<String>,
+    /// Free text.
+    pub description: Option<String>,
+    /// Payload.
+    pub payload: BodyTable,
+    /// Geometry.
+    pub hexapod: HexapodTable,
+    /// Struts.
+    pub strut: StrutTable,
+    /// Base.
+    #[serde(default)]
+    pub base: BaseTable,
+    /// Simulation settings.
+    #[serde(default)]
+    pub simulation: SimulationTable,
+}
+
+/// A validated isolator scenario.
+#[derive(Clone, Debug)]
+pub struct IsolatorScenario {
+    /// The file.
+    pub path: PathBuf,
+    /// Its text.
+    pub source_text: String,
+    /// Title.
+    pub title: String,
+    /// The physical model.
+    pub isolator: Isolator,
+    /// Requested step [s], if given.
+    pub dt_s: Option<f64>,
+    /// Duration [s].
+    pub duration_s: f64,
+    /// Payload display boxes (root frame).
+    pub payload_visuals: Vec<VisualBox>,
+    /// Base display boxes.
+    pub base_visuals: Vec<VisualBox>,
+    /// URDF files used, with their text (recorded in outputs).
+    pub urdf_files: Vec<(PathBuf, String)>,
+    /// Doubtful but accepted inputs.
+    pub warnings: Vec<String>,
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    urdfs: Vec<UrdfModel>,
+}
+
+impl Ctx<'_> {
+    fn invalid(&self, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+        ModelError::Invalid {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn urdf(&mut self, field: &str, rel: &str) -> Result<usize, ModelError> {
+        let p = self.path.parent().unwrap_or(Path::new(".")).join(rel);
+        if let Some(i) = self.urdfs.iter().position(|u| u.path == p) {
+            return Ok(i);
+        }
+        if !p.exists() {
+            return Err(self.invalid(
+                field,
+                format!(
+                    "{} does not exist (paths are relative to the scenario file)",
+                    p.display()
+                ),
+            ));
+        }
+        self.urdfs.push(UrdfModel::load(&p)?);
+        Ok(self.urdfs.len() - 1)
+    }
+}
+
+fn positive(ctx: &Ctx, field: &str, v: f64) -> Result<f64, ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(ctx.invalid(field, format!("{v} must be finite and strictly positive")))
+    }
+}
+
+fn require<T: Copy>(ctx: &Ctx, field: &str, v: Option<T>, why: &str) -> Result<T, ModelError> {
+    v.ok_or_else(|| ctx.invalid(field, format!("is required {why}")))
+}
+
+fn body(
+    ctx: &mut Ctx,
+    table: &str,
+    urdf: &Option<String>,
+    link: &Option<String>,
+    mass: Option<f64>,
+    com: Option<[f64; 3]>,
+    inertia: Option<[[f64; 3]; 3]>,
+    box_size: Option<[f64; 3]>,
+) -> Result<(MassProperties, Vec<VisualBox>), ModelError> {
+    let (mp, mut visuals) = if let Some(u) = urdf {
+        if mass.is_some() || com.is_some() || inertia.is_some() {
+            return Err(ctx.invalid(
+                format!("{table}.urdf"),
+                "give either urdf/link or mass_kg/com_m/inertia_kg_m2, not both",
+            ));
+        }
+        let link = link
+            .clone()
+            .ok_or_else(|| ctx.invalid(format!("{table}.link"), "is required with urdf"))?;
+        let i = ctx.urdf(&format!("{table}.urdf"), u)?;
+        let m = &ctx.urdfs[i];
+        (m.mass_properties(&link)?, m.visual_boxes(&link)?)
+    } else {
+        let m = require(ctx, &format!("{table}.mass_kg"), mass, "(or urdf and link)")?;
+        let c = require(ctx, &format!("{table}.com_m"), com, "with mass_kg")?;
+        let i = require(
+            ctx,
+            &format!("{table}.inertia_kg_m2"),
+            inertia,
+            "with mass_kg",
+        )?;
+        let mp = MassProperties {
+            mass_kg: m,
+            com_m: Vector3::from(c),
+            inertia_kg_m2: Matrix3::from_fn(|r, k| i[r][k]),
+        };
+        mp.validate("inertia").map_err(|e| {
+            ctx.invalid(
+                format!("{table}.inertia_kg_m2"),
+                crate::urdf::mass_reason(e),
+            )
+        })?;
+        (mp, Vec::new())
+    };
+    if visuals.is_empty() {
+        let size = box_size.unwrap_or([0.2, 0.2, 0.1]);
+        visuals.push(VisualBox {
+            size_m: Vector3::from(size),
+            root_from_box: nalgebra::Isometry3::translation(mp.com_m.x, mp.com_m.y, mp.com_m.z),
+        });
+    }
+    Ok((mp, visuals))
+}
+
+fn anchors6(
+    ctx: &Ctx,
+    field: &str,
+    v: &Option<Vec<[f64; 3]>>,
+) -> Result<[Vector3<f64>; 6], ModelError> {
+    let v = v
+        .as_ref()
+        .ok_or_else(|| ctx.invalid(field, "is required for geometry = \"explicit\""))?;
+    if v.len() != 6 {
+        return Err(ctx.invalid(field, format!("needs exactly 6 points, found {}", v.len())));
+    }
+    Ok(std::array::from_fn(|i| Vector3::from(v[i])))
+}
+
+fn law(ctx: &Ctx, field: &str, name: &str, f: &StrutFields) -> Result<StrutSpec, ModelError> {
+    let k = require(
+        ctx,
+        &format!("{field}.stiffness_n_per_m"),
+        f.stiffness_n_per_m,
+        "(the parallel stiffness k_a)",
+    )?;
+    let law = match name {
+        "dashpot" => DamperLaw::Dashpot {
+            damping_n_s_per_m: require(ctx, &format!("{field}.damping_n_s_per_m"), f.damping_n_s_per_m, "for law = \"dashpot\"")?,
+        },
+        "three_parameter" => DamperLaw::ThreeParameter {
+            series_stiffness_n_per_m: require(
+                ctx,
+                &format!("{field}.series_stiffness_n_per_m"),
+                f.series_stiffness_n_per_m,
+                "for law = \"three_parameter\"",
+            )?,
+            damping_n_s_per_m: require(ctx, &format!("{field}.damping_n_s_per_m"), f.damping_n_s_per_m, "for law = \"three_parameter\"")?,
+        },
+        "fluid_linear" | "fluid_entrance" => {
+            let d = f.damper.ok_or_else(|| ctx.invalid(format!("{field}.damper"), format!("a [strut.damper] table is required for law = {name:?}")))?;
+            if name == "fluid_linear" { DamperLaw::FluidLinear(d) } else { DamperLaw::FluidEntrance(d) }
+        }
+        other => {
+            return Err(ctx.invalid(
+                format!("{field}.law"),
+                format!("unknown law {other:?}; expected dashpot, three_parameter, fluid_linear or fluid_entrance"),
+            ))
+        }
+    };
+    let spec = StrutSpec {
+        parallel_stiffness_n_per_m: k,
+        law,
+    };
+    spec.validate().map_err(|e| match e {
+        mvis_hexapod::HexapodError::InvalidStrut { field: f2, reason } => {
+            ctx.invalid(format!("{field}.{f2}"), reason)
+        }
+        other => ctx.invalid(field, other.to_string()),
+    })?;
+    Ok(spec)
+}
+
+impl IsolatorScenario {
+    /// Reads and validates a scenario file (and the URDF files it names).
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(path, &text)
+    }
+
+    /// Validates scenario text; URDF paths resolve relative to `path`'s folder.
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        let file: IsolatorScenarioFile = toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let mut ctx = Ctx {
+            path,
+            urdfs: Vec::new(),
+        };
+        let mut warnings = Vec::new();
+        let p = &file.payload;
+        let (payload, payload_visuals) = body(
+            &mut ctx,
+            "payload",
+            &p.urdf,
+            &p.link,
+            p.mass_kg,
+            p.com_m,
+            p.inertia_kg_m2,
+            p.box_size_m,
+        )?;
+
+        // Base.
+        let b = &file.base;
+        let kind = b.kind.as_deref().unwrap_or("fixed");
+        let (base, base_visuals) = match kind {
+            "fixed" | "prescribed" => {
+                if b.mass_kg.is_some() || b.urdf.is_some() {
+                    warnings.push(format!(
+                        "base.kind = {kind:?}: the bus mass properties are ignored"
+                    ));
+                }
+                let size = b.box_size_m.unwrap_or([0.5, 0.5, 0.05]);
+                let vis = VisualBox {
+                    size_m: Vector3::from(size),
+                    root_from_box: nalgebra::Isometry3::translation(0.0, 0.0, -0.5 * size[2]),
+                };
+                (
+                    if kind == "fixed" {
+                        BaseKind::Fixed
+                    } else {
+                        BaseKind::Prescribed
+                    },
+                    vec![vis],
+                )
+            }
+            "free" => {
+                let (mp, vis) = body(
+                    &mut ctx,
+                    "base",
+                    &b.urdf,
+                    &b.link,
+                    b.mass_kg,
+                    b.com_m,
+                    b.inertia_kg_m2,
+                    b.box_size_m,
+                )?;
+                (BaseKind::Free(mp), vis)
+            }
+            other => {
+                return Err(ctx.invalid(
+                    "base.kind",
+                    format!("unknown kind {other:?}; expected fixed, prescribed or free"),
+                ));
+            }
+        };
+
+        // Geometry.
+        let h = &file.hexapod;
+        let geometry = h.geometry.clone().unwrap_or_else(|| {
+            if h.base_anchors_m.is_some() {
+                "explicit".into()
+            } else {
+                String::new()
+            }
+        });
+        let hexapod_err = |e: mvis_hexapod::HexapodError| match e {
+            mvis_hexapod::HexapodError::InvalidGeometry { field, reason } => {
+                ctx_invalid(path, format!("hexapod.{field}"), reason)
+            }
+            other => ctx_invalid(path, "hexapod", other.to_string()),
+        };
+        let hexapod = match geometry.as_str() {
+            "explicit" => Hexapod::new(
+                anchors6(&ctx, "hexapod.base_anchors_m", &h.base_anchors_m)?,
+                anchors6(&ctx, "hexapod.payload_anchors_m", &h.payload_anchors_m)?,
+            )
+            .map_err(hexapod_err)?,
+            "general" => GeneralGeometry {
+                base_radius_m: require(&ctx, "hexapod.base_radius_m", h.base_radius_m, "for geometry = \"general\"")?,
+                top_radius_m: require(&ctx, "hexapod.top_radius_m", h.top_radius_m, "for geometry = \"general\"")?,
+                base_half_spacing_deg: require(&ctx, "hexapod.base_half_spacing_deg", h.base_half_spacing_deg, "for geometry = \"general\"")?,
+                top_half_spacing_deg: require(&ctx, "hexapod.top_half_spacing_deg", h.top_half_spacing_deg, "for geometry = \"general\"")?,
+                height_m: require(&ctx, "hexapod.height_m", h.height_m, "for geometry = \"general\"")?,
+                base_z_m: h.base_z_m.unwrap_or(0.0),
+            }
+            .build()
+            .map_err(hexapod_err)?,
+            "cubic" => CubicGeometry {
+                cube_edge_m: require(&ctx, "hexapod.cube_edge_m", h.cube_edge_m, "for geometry = \"cubic\"")?,
+                cube_center_height_m: require(&ctx, "hexapod.cube_center_height_m", h.cube_center_height_m, "for geometry = \"cubic\"")?,
+                base_plane_z_m: h.base_plane_z_m.unwrap_or(0.0),
+                top_plane_z_m: require(&ctx, "hexapod.top_plane_z_m", h.top_plane_z_m, "for geometry = \"cubic\"")?,
+            }
+            .build()
+            .map_err(hexapod_err)?,
+            "urdf" => {
+                let rel = h.urdf.clone().or_else(|| p.urdf.clone()).ok_or_else(|| {
+                    ctx.invalid("hexapod.urdf", "is required for geometry = \"urdf\" when the payload is not a URDF")
+                })?;
+                let i = ctx.urdf("hexapod.urdf", &rel)?;
+                let m = &ctx.urdfs[i];
+                let base_anchors = m.anchors(h.base_anchor_prefix.as_deref().unwrap_or("base_anchor_"))?;
+                let payload_anchors = m.anchors(h.payload_anchor_prefix.as_deref().unwrap_or("payload_anchor_"))?;
+                Hexapod::new(base_anchors, payload_anchors).map_err(hexapod_err)?
+            }
+            "" => {
+                return Err(ctx.invalid("hexapod.geometry", "is required: \"cubic\", \"general\", \"urdf\" or \"explicit\" (with base_anchors_m and payload_anchors_m)"))
+            }
+            other => return Err(ctx.invalid("hexapod.geometry", format!("unknown geometry {other:?}; expected explicit, general, cubic or urdf"))),
+        };
+
+        // Struts.
+        let s = &file.strut;
+        let base_fields = StrutFields {
+            law: s.law.clone(),
+            stiffness_n_per_m: s.stiffness_n_per_m,
+            damping_n_s_per_m: s.damping_n_s_per_m,
+            series_stiffness_n_per_m: s.series_stiffness_n_per_m,
+            damper: s.damper,
+        };
+        let base_law = s.law.clone().unwrap_or_else(|| "fluid_entrance".into());
+        let default_spec = law(&ctx, "strut", &base_law, &base_fields)?;
+        let mut struts = [default_spec; 6];
+        let mut seen = [false; 6];
+        for (n, o) in s.overrides.iter().enumerate() {
+            let field = format!("strut.override[{n}]");
+            if o.index > 5 {
+                return Err(ctx.invalid(
+                    format!("{field}.index"),
+                    format!("{} is not a strut index (0 to 5)", o.index),
+                ));
+            }
+            if seen[o.index] {
+                return Err(ctx.invalid(
+                    format!("{field}.index"),
+                    format!("strut {} is overridden twice", o.index),
+                ));
+            }
+            seen[o.index] = true;
+            let merged = StrutFields {
+                law: o.law.clone().or_else(|| base_fields.law.clone()),
+                stiffness_n_per_m: o.stiffness_n_per_m.or(base_fields.stiffness_n_per_m),
+                damping_n_s_per_m: o.damping_n_s_per_m.or(base_fields.damping_n_s_per_m),
+                series_stiffness_n_per_m: o
+                    .series_stiffness_n_per_m
+                    .or(base_fields.series_stiffness_n_per_m),
+                damper: o.damper.or(base_fields.damper),
+            };
+            let name = merged.law.clone().unwrap_or_else(|| base_law.clone());
+            struts[o.index] = law(&ctx, &field, &name, &merged)?;
+        }
+
+        // Simulation.
+        let sim = &file.simulation;
+        if let Some(dt) = sim.dt_s {
+            positive(&ctx, "simulation.dt_s", dt)?;
+        }
+        let duration_s = positive(&ctx, "simulation.duration_s", sim.duration_s.unwrap_or(1.0))?;
+
+        let isolator = Isolator {
+            payload,
+            hexapod,
+            struts,
+            base,
+            internal_momentum_n_m_s: Vector3::zeros(),
+        };
+        isolator
+            .validate()
+            .map_err(|e| ctx.invalid("strut", e.to_string()))?;
+        let title = file.title.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Ok(Self {
+            path: path.to_path_buf(),
+            source_text: text.to_string(),
+            title,
+            isolator,
+            dt_s: sim.dt_s,
+            duration_s,
+            payload_visuals,
+            base_visuals,
+            urdf_files: ctx
+                .urdfs
+                .iter()
+                .map(|u| (u.path.clone(), u.text.clone()))
+                .collect(),
+            warnings,
+        })
+    }
+}
+
+fn ctx_invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
