@@ -14,7 +14,10 @@
 //! assert!((r.equivalent_linear.steady.force_amplitude_n - 42.0).abs() < 0.42); // paper: 42 N
 //! ```
 
+pub mod cmg_run;
 pub mod damper_cases;
+pub mod disturbance;
 pub mod modes;
+pub mod spectrum;
 
 pub use modes::{AnalysisError, ModesAnalysis, analyse_modes};

@@ -173,6 +173,9 @@ pub struct IsolatorScenarioFile {
     /// Simulation settings.
     #[serde(default)]
     pub simulation: SimulationTable,
+    /// The disturbance (default: none).
+    #[serde(default)]
+    pub disturbance: crate::disturbance::DisturbanceTable,
 }
 
 /// A validated isolator scenario.
@@ -198,6 +201,8 @@ pub struct IsolatorScenario {
     pub urdf_files: Vec<(PathBuf, String)>,
     /// Doubtful but accepted inputs.
     pub warnings: Vec<String>,
+    /// The disturbance.
+    pub disturbance: crate::Disturbance,
 }
 
 struct Ctx<'a> {
@@ -539,12 +544,21 @@ impl IsolatorScenario {
         }
         let duration_s = positive(&ctx, "simulation.duration_s", sim.duration_s.unwrap_or(1.0))?;
 
+        let disturbance = crate::disturbance::resolve(path, &file.disturbance, payload.com_m)?;
+        // A spinning rotor makes the payload a gyrostat in the linear model too: h at t = 0.
+        let internal_momentum_n_m_s = match &disturbance {
+            crate::Disturbance::Cmg(spec) => spec
+                .build()
+                .map(|m| m.evaluate(0.0).momentum_n_m_s)
+                .unwrap_or_else(|_| Vector3::zeros()),
+            _ => Vector3::zeros(),
+        };
         let isolator = Isolator {
             payload,
             hexapod,
             struts,
             base,
-            internal_momentum_n_m_s: Vector3::zeros(),
+            internal_momentum_n_m_s,
         };
         isolator
             .validate()
@@ -569,6 +583,7 @@ impl IsolatorScenario {
                 .map(|u| (u.path.clone(), u.text.clone()))
                 .collect(),
             warnings,
+            disturbance,
         })
     }
 }

@@ -28,11 +28,13 @@
 //! ```
 
 pub mod damper_scenario;
+pub mod disturbance;
 mod error;
 pub mod isolator_scenario;
 pub mod urdf;
 
 pub use damper_scenario::{DamperCase, DamperScenario, TimeDomainSettings};
+pub use disturbance::{Disturbance, DisturbanceScenario};
 pub use error::ModelError;
 pub use isolator_scenario::IsolatorScenario;
 pub use urdf::{UrdfModel, VisualBox};

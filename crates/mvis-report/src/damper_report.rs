@@ -248,22 +248,22 @@ fn decomposition_chart(r: &CaseResult) -> Vec<Chart> {
         h.iter().map(|row| (row.t_s, f(row))).collect::<Vec<_>>()
     };
     vec![
-        Chart {
-            title: format!("{}: linear law (R = R_h), decomposition", r.case.name),
-            x_label: "time [s]".into(),
-            y_label: "force [N]".into(),
-            series: vec![
+        Chart::new(
+            format!("{}: linear law (R = R_h), decomposition", r.case.name),
+            "time [s]",
+            "force [N]",
+            vec![
                 Series::solid("F (total)", pick(|r| r.linear_force_n)),
                 Series::solid("F_damping = c_eq·ẋ", pick(|r| r.linear_damping_n)),
                 Series::solid("F_elastic = k_eq·x", pick(|r| r.linear_elastic_n)),
                 Series::solid("F_transient", pick(|r| r.linear_transient_n)),
             ],
-        },
-        Chart {
-            title: format!("{}: entrance effect, decomposition", r.case.name),
-            x_label: "time [s]".into(),
-            y_label: "force [N]".into(),
-            series: vec![
+        ),
+        Chart::new(
+            format!("{}: entrance effect, decomposition", r.case.name),
+            "time [s]",
+            "force [N]",
+            vec![
                 Series::solid("F (time domain)", pick(|r| r.entrance_force_n)),
                 Series::solid(
                     "F_damping (equivalent-linear)",
@@ -282,7 +282,7 @@ fn decomposition_chart(r: &CaseResult) -> Vec<Chart> {
                     pick(|r| r.entrance_equivalent_linear_force_n),
                 ),
             ],
-        },
+        ),
     ]
 }
 
@@ -307,11 +307,11 @@ fn time_domain_loop(r: &CaseResult) -> Vec<(f64, f64)> {
 }
 
 fn hysteresis_chart(r: &CaseResult) -> Chart {
-    Chart {
-        title: format!("{}: hysteresis loop (steady cycle)", r.case.name),
-        x_label: "displacement x [mm]".into(),
-        y_label: "force [N]".into(),
-        series: vec![
+    Chart::new(
+        format!("{}: hysteresis loop (steady cycle)", r.case.name),
+        "displacement x [mm]",
+        "force [N]",
+        vec![
             Series::solid("entrance effect, time domain", time_domain_loop(r)),
             Series::dashed(
                 "entrance effect, equivalent-linear",
@@ -319,7 +319,7 @@ fn hysteresis_chart(r: &CaseResult) -> Chart {
             ),
             Series::dashed("linear (R = R_h)", ellipse(&r.linear, 400)),
         ],
-    }
+    )
 }
 
 fn label(r: &CaseResult) -> String {
@@ -356,11 +356,8 @@ pub fn write_damper_outputs(
     }
     if results.len() > 1 {
         let title = &scenario.title;
-        let overlay = |title: String, x_label: &str, y_label: &str, series: Vec<Series>| Chart {
-            title,
-            x_label: x_label.into(),
-            y_label: y_label.into(),
-            series,
+        let overlay = |title: String, x_label: &str, y_label: &str, series: Vec<Series>| {
+            Chart::new(title, x_label, y_label, series)
         };
         let hyst = overlay(
             format!("{title}: hysteresis loops (entrance effect, time domain)"),

@@ -5,14 +5,14 @@
 //!
 //! ```
 //! use mvis_report::plot::{Chart, Series, render_svg};
-//! let chart = Chart { title: "t".into(), x_label: "x [m]".into(), y_label: "y [N]".into(),
-//!                     series: vec![Series::solid("a", vec![(0.0, 0.0), (1.0, 2.0)])] };
+//! let chart = Chart::new("t", "x [m]", "y [N]", vec![Series::solid("a", vec![(0.0, 0.0), (1.0, 2.0)])]);
 //! let svg = render_svg(&[chart], 400, 300).unwrap();
 //! assert!(svg.starts_with("<svg"));
 //! ```
 
 mod atomic;
 pub mod damper_report;
+pub mod disturbance_report;
 pub mod modes_report;
 pub mod plot;
 

@@ -17,6 +17,17 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    /// A solid line.
+    Solid,
+    /// A dashed line (closed-form references drawn over simulated curves).
+    Dashed,
+    /// Circle markers, no line (expected spectral lines, sampled points).
+    Markers,
+}
+
 /// One curve.
 #[derive(Clone, Debug)]
 pub struct Series {
@@ -24,8 +35,8 @@ pub struct Series {
     pub label: String,
     /// (x, y) points.
     pub points: Vec<(f64, f64)>,
-    /// Dashed line (for closed-form references drawn over simulated curves).
-    pub dashed: bool,
+    /// Drawing style.
+    pub style: Style,
 }
 
 impl Series {
@@ -34,7 +45,7 @@ impl Series {
         Self {
             label: label.into(),
             points,
-            dashed: false,
+            style: Style::Solid,
         }
     }
     /// A dashed series.
@@ -42,7 +53,15 @@ impl Series {
         Self {
             label: label.into(),
             points,
-            dashed: true,
+            style: Style::Dashed,
+        }
+    }
+    /// A marker series.
+    pub fn markers(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            style: Style::Markers,
         }
     }
 }
@@ -58,14 +77,37 @@ pub struct Chart {
     pub y_label: String,
     /// Curves.
     pub series: Vec<Series>,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
 }
 
-fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+impl Chart {
+    /// A chart with linear axes.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        series: Vec<Series>,
+    ) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series,
+            log_x: false,
+            log_y: false,
+        }
+    }
+}
+
+fn bounds(series: &[Series], log_x: bool, log_y: bool) -> ((f64, f64), (f64, f64)) {
     let mut xr = (f64::INFINITY, f64::NEG_INFINITY);
     let mut yr = (f64::INFINITY, f64::NEG_INFINITY);
     for s in series {
         for &(x, y) in &s.points {
-            if x.is_finite() && y.is_finite() {
+            if x.is_finite() && y.is_finite() && (!log_x || x > 0.0) && (!log_y || y > 0.0) {
                 xr = (xr.0.min(x), xr.1.max(x));
                 yr = (yr.0.min(y), yr.1.max(y));
             }
@@ -84,53 +126,113 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
         }
         (r.0 - frac * span, r.1 + frac * span)
     };
+    if log_y {
+        // Pad by a factor, and keep at most 8 decades below the maximum.
+        let hi = yr.1 * 1.5;
+        let lo = (yr.0 / 1.5).max(hi * 1e-8);
+        let x = if log_x { (xr.0, xr.1) } else { pad(xr, 0.0) };
+        return (
+            x,
+            if lo.is_finite() && hi.is_finite() && lo < hi {
+                (lo, hi)
+            } else {
+                (1e-12, 1.0)
+            },
+        );
+    }
+    if log_x {
+        return ((xr.0, xr.1), pad(yr, 0.06));
+    }
     (pad(xr, 0.0), pad(yr, 0.06))
+}
+
+/// A compact tick label: `0`, `250`, `0.015`, `1e-6`.
+pub fn tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.1e}");
+        return s.replace(".0e", "e");
+    }
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+macro_rules! draw_into {
+    ($area:expr, $chart:expr, $xspec:expr, $yspec:expr) => {{
+        let chart = $chart;
+        let mut ctx = ChartBuilder::on($area)
+            .caption(&chart.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d($xspec, $yspec)
+            .map_err(|e| e.to_string())?;
+        ctx.configure_mesh()
+            .x_desc(&chart.x_label)
+            .y_desc(&chart.y_label)
+            .x_label_formatter(&|v: &f64| tick_label(*v))
+            .y_label_formatter(&|v: &f64| tick_label(*v))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, s) in chart.series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let style = color.stroke_width(2);
+            let pts = s.points.iter().copied().filter(|(x, y)| {
+                x.is_finite()
+                    && y.is_finite()
+                    && (!chart.log_x || *x > 0.0)
+                    && (!chart.log_y || *y > 0.0)
+            });
+            let legend = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            };
+            match s.style {
+                Style::Solid => {
+                    ctx.draw_series(LineSeries::new(pts, style))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.clone())
+                        .legend(legend);
+                }
+                Style::Dashed => {
+                    ctx.draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.clone())
+                        .legend(legend);
+                }
+                Style::Markers => {
+                    ctx.draw_series(pts.map(|p| Circle::new(p, 4, color.stroke_width(2))))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.stroke_width(2)));
+                }
+            }
+        }
+        ctx.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    }};
 }
 
 fn draw_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     chart: &Chart,
 ) -> Result<(), String> {
-    let ((x0, x1), (y0, y1)) = bounds(&chart.series);
-    let mut ctx = ChartBuilder::on(area)
-        .caption(&chart.title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    ctx.configure_mesh()
-        .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    for (i, s) in chart.series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let style = color.stroke_width(2);
-        if s.dashed {
-            ctx.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))
-                .map_err(|e| e.to_string())?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-        } else {
-            ctx.draw_series(LineSeries::new(s.points.iter().copied(), style))
-                .map_err(|e| e.to_string())?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-        }
+    let ((x0, x1), (y0, y1)) = bounds(&chart.series, chart.log_x, chart.log_y);
+    match (chart.log_x, chart.log_y) {
+        (false, false) => draw_into!(area, chart, x0..x1, y0..y1),
+        (true, false) => draw_into!(area, chart, (x0..x1).log_scale(), y0..y1),
+        (false, true) => draw_into!(area, chart, x0..x1, (y0..y1).log_scale()),
+        (true, true) => draw_into!(area, chart, (x0..x1).log_scale(), (y0..y1).log_scale()),
     }
-    ctx.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(())
 }
 
 /// Renders charts stacked vertically into one SVG document.

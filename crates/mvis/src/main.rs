@@ -45,6 +45,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Evaluate the scenario's [disturbance] alone over its duration: wrench time history,
+    /// amplitude spectrum with the expected lines, summary.json and plots.
+    Disturbance {
+        /// Scenario TOML with a [disturbance] section (and optionally [simulation]).
+        scenario: PathBuf,
+        /// Output folder (default: out/disturbance/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also print summary.json to stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Linearise the isolator about equilibrium and list its modes (rigid-body and strut
     /// internal), the stiffness matrix about the payload COM, and the recommended dt.
     Modes {
@@ -103,6 +115,11 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             out,
             json,
         } => modes(cli, scenario, out.as_deref(), *json),
+        Command::Disturbance {
+            scenario,
+            out,
+            json,
+        } => disturbance(cli, scenario, out.as_deref(), *json),
     }
 }
 
@@ -193,6 +210,55 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure>
     let text = serde_json::to_string_pretty(value).context("serialising summary")?;
     mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
         .context("writing summary.json")?;
+    Ok(())
+}
+
+fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
+    let sc = mvis_model::DisturbanceScenario::load(scenario)?;
+    let bar = progress(cli, 1, "evaluating disturbance");
+    let run =
+        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s)
+            .map_err(|e| Failure {
+            code: 2,
+            error: anyhow::Error::new(e).context(scenario.display().to_string()),
+        })?;
+    bar.finish_and_clear();
+    let dir = out_dir_for("disturbance", scenario, out);
+    mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
+        .with_context(|| format!("writing outputs into {}", dir.display()))?;
+    let summary = mvis_report::disturbance_report::summary(&sc, &run);
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).context("serialising summary")?
+        );
+    } else if !cli.quiet {
+        println!(
+            "{} ({} disturbance, {} s at {} s)",
+            summary.title, summary.kind, summary.duration_s, summary.sample_dt_s
+        );
+        if let Some(rpm) = summary.spin_rate_rpm {
+            println!(
+                "spin {rpm:.1} rpm, rotor momentum {:?} N·m·s",
+                summary.momentum_n_m_s.unwrap_or_default()
+            );
+        }
+        println!(
+            "{:>12} {:>14} {:>18} {:>14} {:>14}",
+            "f [Hz]", "kind", "source", "expected", "measured"
+        );
+        for l in &summary.lines {
+            println!(
+                "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
+                l.frequency_hz, l.kind, l.source, l.amplitude, l.measured_amplitude
+            );
+        }
+        println!(
+            "RMS |F| = {:.4e} N, RMS |T| = {:.4e} N·m",
+            summary.force_rms_n, summary.torque_rms_n_m
+        );
+        println!("wrote {}", dir.display());
+    }
     Ok(())
 }
 

@@ -1,0 +1,548 @@
+//! The `[disturbance]` section: a CMG (or wheel), a sine wrench, or nothing.
+//!
+//! ```toml
+//! [disturbance]
+//! kind = "cmg"                  # cmg | sine | none
+//! preset = "hr16_100"           # optional: hr16_100 | cmg_example; fields below override it
+//! seed = 1                      # phases of the harmonics and the noise
+//! harmonics_csv = "../../models/wheel_harmonics_example.csv"   # optional, relative to the scenario
+//!
+//! [disturbance.rotor]
+//! center_m = [0.0, 0.0, 0.1]    # payload frame (default: the payload COM)
+//! spin_axis = [0.0, 0.0, 1.0]   # at gimbal angle 0
+//! spin_inertia_kg_m2 = 0.159
+//! speed_rpm = 6000.0            # or ramp_from_rpm, ramp_to_rpm, ramp_start_s, ramp_duration_s
+//!
+//! [disturbance.gimbal]
+//! axis = [1.0, 0.0, 0.0]        # ⟂ spin_axis
+//! initial_angle_deg = 0.0
+//! rate_deg_s = 0.0              # or rate_profile = [[t_s, rate_deg_s], …] (piecewise linear)
+//!
+//! [disturbance.imbalance]
+//! static_kg_m = 4.8e-6
+//! static_phase_deg = 0.0
+//! dynamic_kg_m2 = 1.54e-6
+//! dynamic_phase_deg = 0.0
+//!
+//! [[disturbance.harmonic]]      # any number; added to harmonics_csv
+//! harmonic = 2.0                # h_i
+//! coefficient = 2.8e-6          # C_i [N/Hz² or N·m/Hz²]
+//! kind = "radial_force"         # radial_force | axial_force | radial_torque
+//!
+//! [disturbance.broadband]       # optional
+//! force_psd_n2_per_hz = 1e-8
+//! torque_psd_n2m2_per_hz = 0.0
+//! band_hz = [10.0, 500.0]
+//! lines = 64
+//! ```
+//!
+//! `kind = "sine"`: `force_n` [N], `torque_n_m` [N·m] (amplitudes, base axes), `frequency_hz`,
+//! `point_m` (payload frame, default the payload COM).
+
+use std::path::Path;
+
+use mvis_cmg::{
+    Broadband, CmgSpec, GimbalRate, Harmonic, HarmonicKind, SpinProfile, parse_harmonics_csv,
+};
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use crate::ModelError;
+
+/// `[disturbance.rotor]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotorTable {
+    /// [m], payload frame.
+    pub center_m: Option<[f64; 3]>,
+    /// Unit vector (normalised).
+    pub spin_axis: Option<[f64; 3]>,
+    /// J_s [kg·m²].
+    pub spin_inertia_kg_m2: Option<f64>,
+    /// Constant speed [rpm].
+    pub speed_rpm: Option<f64>,
+    /// Run-up start speed [rpm].
+    pub ramp_from_rpm: Option<f64>,
+    /// Run-up end speed [rpm].
+    pub ramp_to_rpm: Option<f64>,
+    /// Run-up start [s] (default 0).
+    pub ramp_start_s: Option<f64>,
+    /// Run-up length [s].
+    pub ramp_duration_s: Option<f64>,
+}
+
+/// `[disturbance.gimbal]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GimbalTable {
+    /// Axis, payload frame.
+    pub axis: Option<[f64; 3]>,
+    /// θ0 [deg].
+    pub initial_angle_deg: Option<f64>,
+    /// Constant rate [deg/s].
+    pub rate_deg_s: Option<f64>,
+    /// Piecewise-linear rate: [[t_s, rate_deg_s], …].
+    pub rate_profile: Option<Vec<[f64; 2]>>,
+}
+
+/// `[disturbance.imbalance]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImbalanceTable {
+    /// U_s [kg·m].
+    pub static_kg_m: Option<f64>,
+    /// φ_s [deg].
+    pub static_phase_deg: Option<f64>,
+    /// U_d [kg·m²].
+    pub dynamic_kg_m2: Option<f64>,
+    /// φ_d [deg].
+    pub dynamic_phase_deg: Option<f64>,
+}
+
+/// `[[disturbance.harmonic]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HarmonicTable {
+    /// h_i.
+    pub harmonic: f64,
+    /// C_i [N/Hz² or N·m/Hz²].
+    pub coefficient: f64,
+    /// radial_force | axial_force | radial_torque.
+    pub kind: String,
+}
+
+/// `[disturbance.broadband]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BroadbandTable {
+    /// [N²/Hz] per axis.
+    pub force_psd_n2_per_hz: Option<f64>,
+    /// [N²·m²/Hz] per axis.
+    pub torque_psd_n2m2_per_hz: Option<f64>,
+    /// [low, high] [Hz].
+    pub band_hz: [f64; 2],
+    /// Lines (default 64).
+    pub lines: Option<usize>,
+}
+
+/// `[disturbance]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceTable {
+    /// cmg | sine | none.
+    pub kind: Option<String>,
+    /// hr16_100 | cmg_example.
+    pub preset: Option<String>,
+    /// Seed (default 1).
+    pub seed: Option<u64>,
+    /// Harmonic table file.
+    pub harmonics_csv: Option<String>,
+    /// Rotor.
+    pub rotor: Option<RotorTable>,
+    /// Gimbal.
+    pub gimbal: Option<GimbalTable>,
+    /// Imbalance.
+    pub imbalance: Option<ImbalanceTable>,
+    /// Inline harmonics.
+    #[serde(rename = "harmonic", default)]
+    pub harmonics: Vec<HarmonicTable>,
+    /// Noise.
+    pub broadband: Option<BroadbandTable>,
+    /// sine: force amplitude [N].
+    pub force_n: Option<[f64; 3]>,
+    /// sine: torque amplitude [N·m].
+    pub torque_n_m: Option<[f64; 3]>,
+    /// sine: frequency [Hz].
+    pub frequency_hz: Option<f64>,
+    /// sine: application point, payload frame [m].
+    pub point_m: Option<[f64; 3]>,
+}
+
+/// A resolved disturbance.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Disturbance {
+    /// Nothing applied.
+    None,
+    /// A wrench F·sin(2πft), T·sin(2πft) at a point.
+    Sine {
+        /// Force amplitude, base axes [N].
+        force_n: Vector3<f64>,
+        /// Torque amplitude, base axes [N·m].
+        torque_n_m: Vector3<f64>,
+        /// f [Hz].
+        frequency_hz: f64,
+        /// Application point, payload frame [m].
+        point_m: Vector3<f64>,
+    },
+    /// A CMG or wheel.
+    Cmg(Box<CmgSpec>),
+}
+
+fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+/// Resolves `[disturbance]`; `default_point_m` (the payload COM) is used where no rotor centre
+/// or sine point is given.
+pub fn resolve(
+    path: &Path,
+    t: &DisturbanceTable,
+    default_point_m: Vector3<f64>,
+) -> Result<Disturbance, ModelError> {
+    let kind = t
+        .kind
+        .as_deref()
+        .unwrap_or(if t.preset.is_some() { "cmg" } else { "none" });
+    let cmg_only = t.preset.is_some()
+        || t.rotor.is_some()
+        || t.gimbal.is_some()
+        || t.imbalance.is_some()
+        || !t.harmonics.is_empty()
+        || t.harmonics_csv.is_some()
+        || t.broadband.is_some();
+    let sine_only = t.force_n.is_some()
+        || t.torque_n_m.is_some()
+        || t.frequency_hz.is_some()
+        || t.point_m.is_some();
+    match kind {
+        "none" => {
+            if cmg_only || sine_only {
+                return Err(invalid(
+                    path,
+                    "disturbance.kind",
+                    "is \"none\" but other disturbance fields are set",
+                ));
+            }
+            Ok(Disturbance::None)
+        }
+        "sine" => {
+            if cmg_only {
+                return Err(invalid(
+                    path,
+                    "disturbance.kind",
+                    "is \"sine\" but CMG fields (preset, rotor, gimbal, imbalance, harmonic, broadband) are set",
+                ));
+            }
+            let f = t.frequency_hz.ok_or_else(|| {
+                invalid(
+                    path,
+                    "disturbance.frequency_hz",
+                    "is required for kind = \"sine\"",
+                )
+            })?;
+            if !(f.is_finite() && f > 0.0) {
+                return Err(invalid(
+                    path,
+                    "disturbance.frequency_hz",
+                    format!("{f} must be finite and strictly positive"),
+                ));
+            }
+            let force = Vector3::from(t.force_n.unwrap_or([0.0; 3]));
+            let torque = Vector3::from(t.torque_n_m.unwrap_or([0.0; 3]));
+            if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
+                return Err(invalid(
+                    path,
+                    "disturbance.force_n",
+                    "force and torque must be finite",
+                ));
+            }
+            Ok(Disturbance::Sine {
+                force_n: force,
+                torque_n_m: torque,
+                frequency_hz: f,
+                point_m: t.point_m.map(Vector3::from).unwrap_or(default_point_m),
+            })
+        }
+        "cmg" => {
+            if sine_only {
+                return Err(invalid(
+                    path,
+                    "disturbance.kind",
+                    "is \"cmg\" but sine fields (force_n, torque_n_m, frequency_hz, point_m) are set",
+                ));
+            }
+            cmg(path, t, default_point_m).map(|c| Disturbance::Cmg(Box::new(c)))
+        }
+        other => Err(invalid(
+            path,
+            "disturbance.kind",
+            format!("unknown kind {other:?}; expected cmg, sine or none"),
+        )),
+    }
+}
+
+fn cmg(
+    path: &Path,
+    t: &DisturbanceTable,
+    default_center: Vector3<f64>,
+) -> Result<CmgSpec, ModelError> {
+    let center = t
+        .rotor
+        .as_ref()
+        .and_then(|r| r.center_m)
+        .map(Vector3::from)
+        .unwrap_or(default_center);
+    let mut spec = match t.preset.as_deref() {
+        None => CmgSpec {
+            static_imbalance_kg_m: 0.0,
+            dynamic_imbalance_kg_m2: 0.0,
+            spin_inertia_kg_m2: 0.0,
+            ..CmgSpec::hr16_100(center)
+        },
+        Some("hr16_100") => CmgSpec::hr16_100(center),
+        Some("cmg_example") => CmgSpec::cmg_example(center),
+        Some(other) => {
+            return Err(invalid(
+                path,
+                "disturbance.preset",
+                format!("unknown preset {other:?}; expected hr16_100 or cmg_example"),
+            ));
+        }
+    };
+    if t.preset.is_none() {
+        let r = t.rotor.as_ref();
+        if r.and_then(|r| r.speed_rpm.or(r.ramp_to_rpm)).is_none() {
+            return Err(invalid(
+                path,
+                "disturbance.rotor.speed_rpm",
+                "is required without a preset (or give ramp_from_rpm/ramp_to_rpm/ramp_duration_s)",
+            ));
+        }
+    }
+    spec.seed = t.seed.unwrap_or(spec.seed);
+    if let Some(r) = &t.rotor {
+        if let Some(a) = r.spin_axis {
+            spec.spin_axis = Vector3::from(a);
+        }
+        if let Some(j) = r.spin_inertia_kg_m2 {
+            spec.spin_inertia_kg_m2 = j;
+        }
+        let ramp =
+            r.ramp_from_rpm.is_some() || r.ramp_to_rpm.is_some() || r.ramp_duration_s.is_some();
+        if ramp {
+            if r.speed_rpm.is_some() {
+                return Err(invalid(
+                    path,
+                    "disturbance.rotor.speed_rpm",
+                    "give either speed_rpm or the ramp_* fields, not both",
+                ));
+            }
+            let need = |v: Option<f64>, f: &str| {
+                v.ok_or_else(|| {
+                    invalid(
+                        path,
+                        format!("disturbance.rotor.{f}"),
+                        "is required for a run-up",
+                    )
+                })
+            };
+            spec.spin = SpinProfile::Ramp {
+                from_rpm: need(r.ramp_from_rpm, "ramp_from_rpm")?,
+                to_rpm: need(r.ramp_to_rpm, "ramp_to_rpm")?,
+                start_s: r.ramp_start_s.unwrap_or(0.0),
+                duration_s: need(r.ramp_duration_s, "ramp_duration_s")?,
+            };
+        } else if let Some(s) = r.speed_rpm {
+            spec.spin = SpinProfile::Constant { speed_rpm: s };
+        }
+    }
+    if let Some(g) = &t.gimbal {
+        if let Some(a) = g.axis {
+            spec.gimbal_axis = Vector3::from(a);
+        }
+        if let Some(a) = g.initial_angle_deg {
+            spec.gimbal_initial_angle_rad = a.to_radians();
+        }
+        match (g.rate_deg_s, &g.rate_profile) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    path,
+                    "disturbance.gimbal.rate_profile",
+                    "give either rate_deg_s or rate_profile, not both",
+                ));
+            }
+            (Some(r), None) => spec.gimbal_rate = GimbalRate::Constant(r.to_radians()),
+            (None, Some(p)) => {
+                spec.gimbal_rate =
+                    GimbalRate::Profile(p.iter().map(|[t, r]| (*t, r.to_radians())).collect())
+            }
+            (None, None) => {}
+        }
+    }
+    if let Some(i) = &t.imbalance {
+        spec.static_imbalance_kg_m = i.static_kg_m.unwrap_or(spec.static_imbalance_kg_m);
+        spec.dynamic_imbalance_kg_m2 = i.dynamic_kg_m2.unwrap_or(spec.dynamic_imbalance_kg_m2);
+        spec.static_phase_rad = i
+            .static_phase_deg
+            .map(f64::to_radians)
+            .unwrap_or(spec.static_phase_rad);
+        spec.dynamic_phase_rad = i
+            .dynamic_phase_deg
+            .map(f64::to_radians)
+            .unwrap_or(spec.dynamic_phase_rad);
+    }
+    if let Some(rel) = &t.harmonics_csv {
+        let p = path.parent().unwrap_or(Path::new(".")).join(rel);
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            invalid(
+                path,
+                "disturbance.harmonics_csv",
+                format!("{}: {e}", p.display()),
+            )
+        })?;
+        spec.harmonics = parse_harmonics_csv(&text).map_err(|e| ModelError::Invalid {
+            path: p.clone(),
+            field: "harmonic table".into(),
+            reason: e.to_string(),
+        })?;
+    }
+    for (i, h) in t.harmonics.iter().enumerate() {
+        let kind = HarmonicKind::parse(&h.kind).ok_or_else(|| {
+            invalid(
+                path,
+                format!("disturbance.harmonic[{i}].kind"),
+                format!(
+                    "{:?} is not radial_force, axial_force or radial_torque",
+                    h.kind
+                ),
+            )
+        })?;
+        spec.harmonics.push(Harmonic {
+            harmonic: h.harmonic,
+            coefficient: h.coefficient,
+            kind,
+        });
+    }
+    if let Some(b) = &t.broadband {
+        spec.broadband = Some(Broadband {
+            force_psd_n2_per_hz: b.force_psd_n2_per_hz.unwrap_or(0.0),
+            torque_psd_n2m2_per_hz: b.torque_psd_n2m2_per_hz.unwrap_or(0.0),
+            band_hz: (b.band_hz[0], b.band_hz[1]),
+            lines: b.lines.unwrap_or(64),
+        });
+    }
+    spec.build().map_err(|e| match e {
+        mvis_cmg::CmgError::Invalid { field, reason } => {
+            invalid(path, format!("disturbance.{field}"), reason)
+        }
+        other => invalid(path, "disturbance", other.to_string()),
+    })?;
+    Ok(spec)
+}
+
+/// A file read only for its `[disturbance]` and `[simulation]` (for `mvis disturbance`):
+/// the other sections may be present and are left to the isolator parser.
+#[derive(Clone, Debug)]
+pub struct DisturbanceScenario {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// Its text.
+    pub source_text: String,
+    /// Title.
+    pub title: String,
+    /// The disturbance.
+    pub disturbance: Disturbance,
+    /// Duration [s] (default 1).
+    pub duration_s: f64,
+    /// Sample step [s] (default 1e-4).
+    pub dt_s: f64,
+}
+
+const SECTIONS: [&str; 11] = [
+    "title",
+    "description",
+    "payload",
+    "hexapod",
+    "strut",
+    "base",
+    "simulation",
+    "disturbance",
+    "transmissibility",
+    "recording",
+    "analysis",
+];
+
+impl DisturbanceScenario {
+    /// Reads a scenario's disturbance.
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let parse = |e: toml::de::Error| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        };
+        let table: toml::Table = toml::from_str(&text).map_err(parse)?;
+        for k in table.keys() {
+            if !SECTIONS.contains(&k.as_str()) {
+                return Err(invalid(
+                    path,
+                    k.clone(),
+                    format!("unknown section; expected one of {}", SECTIONS.join(", ")),
+                ));
+            }
+        }
+        let d: DisturbanceTable = match table.get("disturbance") {
+            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
+                invalid(path, "disturbance", e.to_string().trim_end().to_string())
+            })?,
+            None => {
+                return Err(invalid(
+                    path,
+                    "disturbance",
+                    "the file has no [disturbance] section",
+                ));
+            }
+        };
+        let sim: crate::isolator_scenario::SimulationTable = match table.get("simulation") {
+            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
+                invalid(path, "simulation", e.to_string().trim_end().to_string())
+            })?,
+            None => Default::default(),
+        };
+        let disturbance = resolve(path, &d, Vector3::zeros())?;
+        let duration_s = sim.duration_s.unwrap_or(1.0);
+        let dt_s = sim.dt_s.unwrap_or(1e-4);
+        for (f, v) in [
+            ("simulation.duration_s", duration_s),
+            ("simulation.dt_s", dt_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(
+                    path,
+                    f,
+                    format!("{v} must be finite and strictly positive"),
+                ));
+            }
+        }
+        if duration_s / dt_s > 5e7 {
+            return Err(invalid(
+                path,
+                "simulation.duration_s",
+                format!("{duration_s} s at dt_s = {dt_s} s is more than 5e7 samples"),
+            ));
+        }
+        let title = table
+            .get("title")
+            .and_then(|v| v.as_str())
+            .map(str::to_string)
+            .unwrap_or_else(|| {
+                path.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            });
+        Ok(Self {
+            path: path.to_path_buf(),
+            source_text: text,
+            title,
+            disturbance,
+            duration_s,
+            dt_s,
+        })
+    }
+}
