@@ -5,7 +5,9 @@
 //! (sin) and 16 (cos), whose truncation error is below 6e-17. Checked against libm in the
 //! tests: |error| < 1e-14 over |x| ≤ 1e6.
 
+#[allow(clippy::excessive_precision)]
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17; // the first 33 bits of π/2
+#[allow(clippy::excessive_precision)]
 const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11; // π/2 − PIO2_HI
 const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 

@@ -318,16 +318,15 @@ impl CmgSpec {
             }
             _ => {}
         }
-        if let GimbalRate::Profile(p) = &self.gimbal_rate {
-            if p.is_empty()
+        if let GimbalRate::Profile(p) = &self.gimbal_rate
+            && (p.is_empty()
                 || p.windows(2).any(|w| !(w[1].0 > w[0].0))
-                || p.iter().any(|(t, r)| !(t.is_finite() && r.is_finite()))
-            {
-                return bad(
-                    "gimbal.rate_profile",
-                    "needs finite [t_s, rate_deg_s] points with strictly increasing times".into(),
-                );
-            }
+                || p.iter().any(|(t, r)| !(t.is_finite() && r.is_finite())))
+        {
+            return bad(
+                "gimbal.rate_profile",
+                "needs finite [t_s, rate_deg_s] points with strictly increasing times".into(),
+            );
         }
         for (i, h) in self.harmonics.iter().enumerate() {
             if !(h.harmonic.is_finite()

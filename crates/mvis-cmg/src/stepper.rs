@@ -83,7 +83,7 @@ impl<'a> CmgStepper<'a> {
             self.k += 1;
             return self.model.evaluate(t);
         }
-        if self.k > 0 && self.k % RESYNC_STEPS == 0 {
+        if self.k > 0 && self.k.is_multiple_of(RESYNC_STEPS) {
             self.resync();
         }
         let sample = self

@@ -44,4 +44,6 @@ pub mod convert;
 pub use mvis_hexapod::linear::DtCheck;
 mod world;
 
-pub use world::{Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step};
+pub use world::{
+    BodyKinematics, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step,
+};

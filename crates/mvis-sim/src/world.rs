@@ -183,6 +183,21 @@ pub struct StepOutput {
     pub base_reaction_torque_n_m: Vector3<f64>,
 }
 
+/// A rigid body's state in world coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyKinematics {
+    /// World COM [m].
+    pub com_m: Vector3<f64>,
+    /// COM velocity [m/s].
+    pub velocity_m_s: Vector3<f64>,
+    /// Angular velocity [rad/s].
+    pub angular_velocity_rad_s: Vector3<f64>,
+    /// Inertia about the COM, world axes [kg·m²].
+    pub inertia_world_kg_m2: Matrix3<f64>,
+    /// Mass [kg].
+    pub mass_kg: f64,
+}
+
 /// The mutable simulation state: the rapier world and the strut states.
 pub struct SimState {
     pipeline: PhysicsPipeline,
@@ -230,10 +245,12 @@ impl SimState {
             BaseKind::Free(m) => Some(bodies.insert(builder(m))),
             _ => None,
         };
-        let mut params = IntegrationParameters::default();
-        params.dt = model.dt_s;
-        params.num_solver_iterations = 1;
-        params.normalized_max_linear_velocity = f64::MAX;
+        let params = IntegrationParameters {
+            dt: model.dt_s,
+            num_solver_iterations: 1,
+            normalized_max_linear_velocity: f64::MAX,
+            ..Default::default()
+        };
         let mut state = Self {
             pipeline: PhysicsPipeline::new(),
             params,
@@ -317,52 +334,30 @@ impl SimState {
         self.output = self.measure(model, self.output.t_s);
     }
 
-    /// Payload world COM [m], COM velocity [m/s], angular velocity [rad/s], world inertia
-    /// [kg·m²], mass [kg].
-    pub fn payload_kinematics(
-        &self,
-    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>, f64) {
-        let b = &self.bodies[self.payload];
-        let r = pose_to_na(b.position()).rotation.to_rotation_matrix();
-        let i_body = self.payload_inertia_body();
-        let i_world = r * i_body * r.transpose();
-        (
-            to_na(b.center_of_mass()),
-            to_na(b.linvel()),
-            to_na(b.angvel()),
-            i_world,
-            b.mass(),
-        )
+    /// The payload's world kinematics.
+    pub fn payload_kinematics(&self) -> BodyKinematics {
+        Self::kinematics(&self.bodies[self.payload])
     }
 
-    /// The free bus's world COM, COM velocity, angular velocity, world inertia and mass
-    /// (`None` unless the base is free).
-    pub fn base_kinematics(
-        &self,
-    ) -> Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>, f64)> {
-        let h = self.base?;
-        let b = &self.bodies[h];
+    /// The free bus's world kinematics (`None` unless the base is free).
+    pub fn base_kinematics(&self) -> Option<BodyKinematics> {
+        Some(Self::kinematics(&self.bodies[self.base?]))
+    }
+
+    fn kinematics(b: &rapier3d_f64::prelude::RigidBody) -> BodyKinematics {
         let r = pose_to_na(b.position()).rotation.to_rotation_matrix();
         let i_body = Self::inertia_body(b);
-        Some((
-            to_na(b.center_of_mass()),
-            to_na(b.linvel()),
-            to_na(b.angvel()),
-            r * i_body * r.transpose(),
-            b.mass(),
-        ))
+        BodyKinematics {
+            com_m: to_na(b.center_of_mass()),
+            velocity_m_s: to_na(b.linvel()),
+            angular_velocity_rad_s: to_na(b.angvel()),
+            inertia_world_kg_m2: r * i_body * r.transpose(),
+            mass_kg: b.mass(),
+        }
     }
 
     fn inertia_body(b: &rapier3d_f64::prelude::RigidBody) -> Matrix3<f64> {
         let mp = &b.mass_properties().local_mprops;
-        let q = crate::convert::quat_to_na(mp.principal_inertia_local_frame);
-        let r = q.to_rotation_matrix();
-        let d = Matrix3::from_diagonal(&to_na(mp.principal_inertia()));
-        r * d * r.transpose()
-    }
-
-    fn payload_inertia_body(&self) -> Matrix3<f64> {
-        let mp = &self.bodies[self.payload].mass_properties().local_mprops;
         let q = crate::convert::quat_to_na(mp.principal_inertia_local_frame);
         let r = q.to_rotation_matrix();
         let d = Matrix3::from_diagonal(&to_na(mp.principal_inertia()));

@@ -66,7 +66,8 @@ fn modal_frequencies_match_fft_of_free_response_within_0p1_percent() {
 }
 
 fn energy(model: &SimModel, state: &SimState, v: &Vector3<f64>, w: &Vector3<f64>) -> f64 {
-    let (_, _, _, i_world, m) = state.payload_kinematics();
+    let k = state.payload_kinematics();
+    let (i_world, m) = (k.inertia_world_kg_m2, k.mass_kg);
     let ke = 0.5 * m * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
     let pe: f64 = (0..6)
         .map(|i| {
@@ -117,7 +118,8 @@ fn energy_is_conserved_with_undamped_struts() {
         } else {
             None
         };
-        let (_, _, _, i_world, m) = state.payload_kinematics();
+        let kin = state.payload_kinematics();
+        let (i_world, m) = (kin.inertia_world_kg_m2, kin.mass_kg);
         step(&model, &mut state, &inputs).unwrap();
         if let Some((pe, v0, w0)) = pe_and_state {
             let v = 0.5 * (v0 + state.output.payload_velocity_m_s);
@@ -140,7 +142,14 @@ fn energy_is_conserved_with_undamped_struts() {
 }
 
 fn world_angular_momentum(state: &SimState, h_body: &Vector3<f64>) -> Vector3<f64> {
-    let (com, v, w, i_world, m) = state.payload_kinematics();
+    let k = state.payload_kinematics();
+    let (com, v, w, i_world, m) = (
+        k.com_m,
+        k.velocity_m_s,
+        k.angular_velocity_rad_s,
+        k.inertia_world_kg_m2,
+        k.mass_kg,
+    );
     let pose = state.payload_pose();
     // About the world origin: r × m·v + I·ω + h.
     com.cross(&(m * v)) + i_world * w + pose.rotation * h_body

@@ -1,0 +1,147 @@
+//! `mvis disturbance` end to end: the lines of summary.json against the model, the CSV and
+//! plot files, determinism, and bad input.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use mvis_test_support::{list_dir, run_mvis, stderr, stdout};
+use serde_json::Value;
+
+const EXE: &str = env!("CARGO_BIN_EXE_mvis");
+
+fn run(scenario: &str, dir: &std::path::Path) -> Value {
+    let o = run_mvis(
+        EXE,
+        &[
+            "disturbance",
+            scenario,
+            "--out",
+            dir.to_str().unwrap(),
+            "--json",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&stdout(&o)).unwrap()
+}
+
+#[test]
+fn hr16_lines_are_measured_at_their_expected_amplitudes() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = run("scenarios/disturbance/hr16_wheel.toml", dir.path());
+    assert_eq!(v["kind"], "cmg");
+    assert!((v["spin_rate_rpm"].as_f64().unwrap() - 6000.0).abs() < 1e-9);
+    let lines = v["lines"].as_array().unwrap();
+    assert_eq!(
+        lines.len(),
+        14,
+        "imbalance terms plus the 12 harmonics of the table"
+    );
+    for l in lines {
+        for k in ["frequency_hz", "kind", "amplitude"] {
+            assert!(!l[k].is_null(), "{k}");
+        }
+        let (a, m) = (
+            l["amplitude"].as_f64().unwrap(),
+            l["measured_amplitude"].as_f64().unwrap(),
+        );
+        assert!((m / a - 1.0).abs() < 5e-3, "{l}");
+    }
+    let fund = lines
+        .iter()
+        .find(|l| l["source"] == "static_imbalance")
+        .unwrap();
+    assert!((fund["frequency_hz"].as_f64().unwrap() - 100.0).abs() < 1e-9);
+    assert!((fund["amplitude"].as_f64().unwrap() / 1.90 - 1.0).abs() < 5e-3);
+    let files = list_dir(dir.path());
+    for f in [
+        "disturbance.csv",
+        "spectrum.csv",
+        "summary.json",
+        "disturbance_spectrum.svg",
+        "disturbance_time.svg",
+    ] {
+        assert!(files.contains(&f.to_string()), "{f} in {files:?}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("disturbance.csv")).unwrap();
+    assert!(csv.starts_with("t_s,fx_n,fy_n,fz_n,mx_n_m,my_n_m,mz_n_m,"));
+    assert_eq!(csv.lines().count(), 1 + 20_000);
+}
+
+#[test]
+fn same_scenario_same_bytes() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run("scenarios/disturbance/cmg_runup.toml", a.path());
+    run("scenarios/disturbance/cmg_runup.toml", b.path());
+    for f in list_dir(a.path()) {
+        assert_eq!(
+            std::fs::read(a.path().join(&f)).unwrap(),
+            std::fs::read(b.path().join(&f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn bad_disturbance_input_is_rejected_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr99\"\n",
+            vec!["disturbance.preset", "hr99"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[disturbance.gimbal]\naxis = [0.0, 0.0, 1.0]\n",
+            vec!["disturbance.gimbal.axis", "perpendicular"],
+        ),
+        (
+            "[disturbance]\nkind = \"sine\"\nforce_n = [1.0, 0.0, 0.0]\n",
+            vec!["disturbance.frequency_hz", "required"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\nspeed = 3\n",
+            vec!["unknown field `speed`"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\n[disturbance.rotor]\nspin_inertia_kg_m2 = 0.1\n",
+            vec!["disturbance.rotor.speed_rpm", "required"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[[disturbance.harmonic]]\nharmonic = 2.0\ncoefficient = 1e-6\nkind = \"sideways\"\n",
+            vec!["disturbance.harmonic[0].kind", "sideways"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\nharmonics_csv = \"nope.csv\"\n",
+            vec!["disturbance.harmonics_csv", "nope.csv"],
+        ),
+        (
+            "[simulation]\ndt_s = 1e-4\n",
+            vec!["no [disturbance] section"],
+        ),
+        (
+            "[disturbanse]\nkind = \"none\"\n",
+            vec!["disturbanse", "unknown section"],
+        ),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let o = run_mvis(
+            EXE,
+            &[
+                "disturbance",
+                p.to_str().unwrap(),
+                "--out",
+                dir.path().join("o").to_str().unwrap(),
+            ],
+        );
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
+        assert!(
+            err.contains(&format!("bad{i}.toml")),
+            "case {i} names the file: {err}"
+        );
+        for n in needles {
+            assert!(err.contains(n), "case {i} lacks {n:?}: {err}");
+        }
+    }
+}
