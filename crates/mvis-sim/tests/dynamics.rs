@@ -412,12 +412,12 @@ fn free_bus_and_payload_conserve_total_momentum() {
         &Vector3::new(0.01, -0.02, 0.015),
     );
     let momentum = |s: &SimState| {
-        let (com, v, w, i, m) = s.payload_kinematics();
-        let (bcom, bv, bw, bi, bm) = s.base_kinematics().unwrap();
-        (
-            m * v + bm * bv,
-            com.cross(&(m * v)) + i * w + bcom.cross(&(bm * bv)) + bi * bw,
-        )
+        let (p, b) = (s.payload_kinematics(), s.base_kinematics().unwrap());
+        let lin = |k: &mvis_sim::BodyKinematics| k.mass_kg * k.velocity_m_s;
+        let ang = |k: &mvis_sim::BodyKinematics| {
+            k.com_m.cross(&lin(k)) + k.inertia_world_kg_m2 * k.angular_velocity_rad_s
+        };
+        (lin(&p) + lin(&b), ang(&p) + ang(&b))
     };
     let (p0, l0) = momentum(&state);
     let mut worst: (f64, f64) = (0.0, 0.0);
