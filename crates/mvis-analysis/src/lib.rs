@@ -19,5 +19,6 @@ pub mod damper_cases;
 pub mod disturbance;
 pub mod modes;
 pub mod spectrum;
+pub mod transmissibility;
 
 pub use modes::{AnalysisError, ModesAnalysis, analyse_modes};

@@ -165,6 +165,13 @@ impl StrutSpec {
 
     /// The linear state-space form (for `fluid_entrance`, linearised at u = 0: R = R_h).
     pub fn state_space(&self) -> StrutStateSpace {
+        self.state_space_with_resistance_factor(1.0)
+    }
+
+    /// The state-space form with the orifice resistance scaled by `factor` (R = factor·R_h):
+    /// the equivalent-linear strut at a given orifice speed amplitude. Ignored by the
+    /// non-fluid laws.
+    pub fn state_space_with_resistance_factor(&self, factor: f64) -> StrutStateSpace {
         let ka = self.parallel_stiffness_n_per_m;
         match self.law {
             DamperLaw::Dashpot {
@@ -197,7 +204,7 @@ impl StrutSpec {
             DamperLaw::FluidLinear(p) | DamperLaw::FluidEntrance(p) => {
                 let k1 = p.compliance_gain_pa_per_m3();
                 let k2 = p.inertance_gain_m4_per_kg();
-                let r = p.laminar_resistance_pa_s_m3();
+                let r = factor * p.laminar_resistance_pa_s_m3();
                 let ap = p.piston_area_m2();
                 StrutStateSpace {
                     a: DMatrix::from_row_slice(2, 2, &[0.0, -k1, k2, -k2 * r]),

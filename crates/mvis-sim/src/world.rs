@@ -323,6 +323,27 @@ impl SimState {
         self.output = self.measure(model, self.output.t_s);
     }
 
+    /// Sets the prescribed base pose and velocity at the current time (initial conditions of a
+    /// prescribed-base run); ignored for other base kinds.
+    pub fn set_prescribed_base(
+        &mut self,
+        model: &SimModel,
+        pose: &Isometry3<f64>,
+        velocity_m_s: &Vector3<f64>,
+        angular_velocity_rad_s: &Vector3<f64>,
+    ) {
+        if matches!(model.isolator.base, BaseKind::Prescribed) {
+            self.prescribed_base = (*pose, *velocity_m_s, *angular_velocity_rad_s);
+            self.output = self.measure(model, self.output.t_s);
+        }
+    }
+
+    /// Sets the strut internal states (initial conditions) and re-measures the tensions.
+    pub fn set_strut_states(&mut self, model: &SimModel, states: [StrutState; 6]) {
+        self.strut_states = states;
+        self.output = self.measure(model, self.output.t_s);
+    }
+
     /// Moves the payload (initial conditions); the damper states are left as they are.
     pub fn set_payload_pose(&mut self, model: &SimModel, pose: &Isometry3<f64>) {
         let b = &mut self.bodies[self.payload];

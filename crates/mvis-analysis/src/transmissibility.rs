@@ -1,0 +1,498 @@
+//! Transmissibility (DESIGN.md §6): linear FRF, equivalent-linear FRF, and the nonlinear
+//! stepped sine in the time domain.
+//!
+//! - **Force** (fixed base): T_F[o, j] = base reaction wrench about the base origin (o) per
+//!   unit disturbance wrench at the reference point (j); axes fx fy fz mx my mz.
+//! - **Motion** (prescribed base): T_X[o, j] = payload motion at the reference point per unit
+//!   base motion at the base origin; axes x y z rx ry rz.
+//!
+//! Complex values use the sine convention: an input a·sin ωt produces the output
+//! Im(T·a·e^{jωt}).
+
+use std::f64::consts::TAU;
+
+use mvis_damper::{EntranceLaw, FluidDamperState};
+use mvis_hexapod::{BaseKind, DamperLaw, HexapodError, Isolator, LinearModel, StrutState};
+use mvis_sim::{Inputs, SimError, SimModel, SimState, step};
+use nalgebra::{DMatrix, Isometry3, Translation3, UnitQuaternion, Vector3};
+use num_complex::Complex64;
+use rayon::prelude::*;
+
+/// Force or motion transmissibility.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// Wrench → base reaction wrench.
+    Force,
+    /// Base motion → payload motion.
+    Motion,
+}
+
+impl Kind {
+    /// `force` | `motion`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Force => "force",
+            Self::Motion => "motion",
+        }
+    }
+
+    /// Axis names of inputs and outputs.
+    pub fn axes(self) -> [&'static str; 6] {
+        match self {
+            Self::Force => ["fx", "fy", "fz", "mx", "my", "mz"],
+            Self::Motion => ["x", "y", "z", "rx", "ry", "rz"],
+        }
+    }
+}
+
+/// How a point was computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// Linearised at u = 0.
+    Linear,
+    /// fluid_entrance struts with R at the fixed point of their orifice-speed amplitudes.
+    EquivalentLinear,
+    /// Nonlinear stepped sine.
+    TimeDomain,
+}
+
+impl Method {
+    /// `linear` | `equivalent_linear` | `time_domain`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::EquivalentLinear => "equivalent_linear",
+            Self::TimeDomain => "time_domain",
+        }
+    }
+}
+
+/// What to compute.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spec {
+    /// Force or motion.
+    pub kind: Kind,
+    /// Frequencies [Hz].
+    pub frequencies_hz: Vec<f64>,
+    /// Input axes (0–5).
+    pub inputs: Vec<usize>,
+    /// Excitation amplitude per input axis [N, N·m, m or rad].
+    pub excitation_amplitude: f64,
+    /// Reference point, payload frame [m].
+    pub reference_point_m: Vector3<f64>,
+    /// Stepped sine: relative change of the fundamental between consecutive windows that
+    /// counts as settled.
+    pub settle_tolerance: f64,
+    /// Stepped sine: minimum steps per excitation period.
+    pub min_steps_per_cycle: usize,
+    /// Stepped sine: cycles per DFT window.
+    pub window_cycles: usize,
+    /// Stepped sine: maximum windows before giving up settling (the last one is used and
+    /// flagged).
+    pub max_windows: usize,
+}
+
+/// One input/output pair at one frequency.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Kind.
+    pub kind: Kind,
+    /// Method.
+    pub method: Method,
+    /// Input axis.
+    pub input: usize,
+    /// Output axis.
+    pub output: usize,
+    /// Frequency [Hz].
+    pub frequency_hz: f64,
+    /// Excitation amplitude [N, N·m, m or rad].
+    pub excitation_amplitude: f64,
+    /// Complex transmissibility (sine convention).
+    pub value: Complex64,
+    /// Total harmonic distortion of the output, harmonics 2–5 (0 for the linear methods).
+    pub thd: f64,
+    /// Whether the stepped sine settled within `max_windows`.
+    pub settled: bool,
+}
+
+/// Errors.
+#[derive(Debug, thiserror::Error)]
+pub enum TransmissibilityError {
+    /// The model is invalid.
+    #[error(transparent)]
+    Model(#[from] HexapodError),
+    /// The simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A singular frequency response (undamped resonance exactly on a frequency).
+    #[error("the frequency response is singular at {0} Hz")]
+    Singular(f64),
+    /// Bad request.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+fn model_for(isolator: &Isolator, kind: Kind) -> Isolator {
+    let mut iso = isolator.clone();
+    iso.base = match kind {
+        Kind::Force => BaseKind::Fixed,
+        Kind::Motion => BaseKind::Prescribed,
+    };
+    iso
+}
+
+fn frf(lin: &LinearModel, kind: Kind, w: f64, p: &Vector3<f64>) -> Option<DMatrix<Complex64>> {
+    match kind {
+        Kind::Force => lin.force_transmissibility(w, p),
+        Kind::Motion => lin.motion_transmissibility(w, p),
+    }
+}
+
+fn check(isolator: &Isolator, spec: &Spec) -> Result<(), TransmissibilityError> {
+    if matches!(isolator.base, BaseKind::Free(_)) {
+        return Err(TransmissibilityError::Invalid("transmissibility needs base.kind = \"fixed\" or \"prescribed\" (a free bus has no reaction to measure)".into()));
+    }
+    if spec
+        .frequencies_hz
+        .iter()
+        .any(|f| !(f.is_finite() && *f > 0.0))
+    {
+        return Err(TransmissibilityError::Invalid(
+            "frequencies must be finite and positive".into(),
+        ));
+    }
+    if spec.inputs.iter().any(|i| *i > 5) {
+        return Err(TransmissibilityError::Invalid("input axes are 0–5".into()));
+    }
+    Ok(())
+}
+
+/// The linear FRF at every frequency, for the requested inputs and all six outputs.
+pub fn linear(isolator: &Isolator, spec: &Spec) -> Result<Vec<Point>, TransmissibilityError> {
+    check(isolator, spec)?;
+    let lin = model_for(isolator, spec.kind).linearise()?;
+    let mut out = Vec::with_capacity(spec.frequencies_hz.len() * spec.inputs.len() * 6);
+    for &f in &spec.frequencies_hz {
+        let t = frf(&lin, spec.kind, TAU * f, &spec.reference_point_m)
+            .ok_or(TransmissibilityError::Singular(f))?;
+        push_matrix(&mut out, spec, Method::Linear, f, &t);
+    }
+    Ok(out)
+}
+
+fn push_matrix(out: &mut Vec<Point>, spec: &Spec, method: Method, f: f64, t: &DMatrix<Complex64>) {
+    for &j in &spec.inputs {
+        for o in 0..6 {
+            out.push(Point {
+                kind: spec.kind,
+                method,
+                input: j,
+                output: o,
+                frequency_hz: f,
+                excitation_amplitude: spec.excitation_amplitude,
+                value: t[(o, j)],
+                thd: 0.0,
+                settled: true,
+            });
+        }
+    }
+}
+
+/// Per-strut orifice data for the equivalent-linear fixed point.
+fn entrance_laws(isolator: &Isolator) -> [Option<(EntranceLaw, usize)>; 6] {
+    std::array::from_fn(|i| match isolator.struts[i].law {
+        DamperLaw::FluidEntrance(p) => Some((EntranceLaw::new(&p), i)),
+        _ => None,
+    })
+}
+
+/// The equivalent-linear FRF at the excitation amplitude: for each input axis and frequency,
+/// every `fluid_entrance` strut's resistance is evaluated at the amplitude of its own steady
+/// orifice speed, iterated to a fixed point. Returns the points and the converged factors.
+pub fn equivalent_linear(
+    isolator: &Isolator,
+    spec: &Spec,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    check(isolator, spec)?;
+    let iso = model_for(isolator, spec.kind);
+    let laws = entrance_laws(&iso);
+    let base = iso.linearise()?;
+    let mut out = Vec::new();
+    for &f in &spec.frequencies_hz {
+        let w = TAU * f;
+        for &j in &spec.inputs {
+            let mut factors = [1.0; 6];
+            let mut t = frf(&base, spec.kind, w, &spec.reference_point_m)
+                .ok_or(TransmissibilityError::Singular(f))?;
+            if laws.iter().any(Option::is_some) {
+                for _ in 0..200 {
+                    let lin = iso.linearise_with_resistance_factors(&factors)?;
+                    let x = match spec.kind {
+                        Kind::Force => lin.wrench_state_response(w, &spec.reference_point_m),
+                        Kind::Motion => lin.base_state_response(w),
+                    }
+                    .ok_or(TransmissibilityError::Singular(f))?;
+                    t = frf(&lin, spec.kind, w, &spec.reference_point_m)
+                        .ok_or(TransmissibilityError::Singular(f))?;
+                    let mut change: f64 = 0.0;
+                    let mut next = factors;
+                    for (i, law) in laws.iter().enumerate() {
+                        if let Some((law, _)) = law {
+                            let (o, _) = lin.layout.strut_offsets[i];
+                            let q_amp = x[(o + 1, j)].norm() * spec.excitation_amplitude;
+                            let c = law.factor(q_amp * law.inverse_orifice_area_per_m2);
+                            // Relaxed update: the map is decreasing in c, so plain iteration
+                            // can oscillate.
+                            next[i] = 0.5 * (factors[i] + c);
+                            change = change.max((c / factors[i] - 1.0).abs());
+                        }
+                    }
+                    factors = next;
+                    if change < 1e-10 {
+                        break;
+                    }
+                }
+            }
+            for o in 0..6 {
+                out.push(Point {
+                    kind: spec.kind,
+                    method: Method::EquivalentLinear,
+                    input: j,
+                    output: o,
+                    frequency_hz: f,
+                    excitation_amplitude: spec.excitation_amplitude,
+                    value: t[(o, j)],
+                    thd: 0.0,
+                    settled: true,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The nonlinear stepped sine: every (input, frequency) pair is an independent time-domain
+/// run, warm-started from the linear steady state, settled until two consecutive windows'
+/// fundamentals agree, then analysed by single-bin DFTs over whole cycles (fundamental and
+/// harmonics 2–5). Runs in parallel; results are identical to a serial run.
+pub fn stepped_sine(
+    isolator: &Isolator,
+    spec: &Spec,
+    on_done: impl Fn() + Sync,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    check(isolator, spec)?;
+    let iso = model_for(isolator, spec.kind);
+    let lin = iso.linearise()?;
+    let dt_modes = lin.dt_check(1.0).recommended_dt_s;
+    let jobs: Vec<(usize, f64)> = spec
+        .inputs
+        .iter()
+        .flat_map(|&j| spec.frequencies_hz.iter().map(move |&f| (j, f)))
+        .collect();
+    let results: Result<Vec<Vec<Point>>, TransmissibilityError> = jobs
+        .par_iter()
+        .map(|&(j, f)| {
+            let r = one_sine(&iso, &lin, spec, j, f, dt_modes);
+            on_done();
+            r
+        })
+        .collect();
+    // Order as the linear methods: by frequency, then input, then output.
+    let mut points: Vec<Point> = results?.into_iter().flatten().collect();
+    points.sort_by(|a, b| {
+        a.frequency_hz
+            .total_cmp(&b.frequency_hz)
+            .then(a.input.cmp(&b.input))
+            .then(a.output.cmp(&b.output))
+    });
+    Ok(points)
+}
+
+fn one_sine(
+    iso: &Isolator,
+    lin: &LinearModel,
+    spec: &Spec,
+    j: usize,
+    f: f64,
+    dt_modes: f64,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    let w = TAU * f;
+    let period = 1.0 / f;
+    let steps_per_cycle = ((period / dt_modes).ceil() as usize).max(spec.min_steps_per_cycle);
+    let dt = period / steps_per_cycle as f64;
+    let model = SimModel::new(iso.clone(), dt)?;
+    let mut state = SimState::new(&model);
+    let a = spec.excitation_amplitude;
+    let p = spec.reference_point_m;
+    // Warm start from the linear steady state x(t) = Im(X·a·e^{jωt}) at t = 0.
+    let x = match spec.kind {
+        Kind::Force => lin.wrench_state_response(w, &p),
+        Kind::Motion => lin.base_state_response(w),
+    }
+    .ok_or(TransmissibilityError::Singular(f))?;
+    let col = |k: usize| x[(k, j)] * a;
+    let n_q = lin.layout.n_q;
+    let mut strut_states = [StrutState::default(); 6];
+    for (i, s) in strut_states.iter_mut().enumerate() {
+        let (o, k) = lin.layout.strut_offsets[i];
+        match k {
+            1 => s.dashpot_elongation_m = col(o).im,
+            2 => {
+                let mut fl = FluidDamperState::default();
+                fl.pressure_difference_pa = col(o).im;
+                fl.flow_m3_s = col(o + 1).im;
+                fl.flow_rate_m3_s2 = (col(o + 1) * Complex64::new(0.0, w)).im;
+                s.fluid = fl;
+            }
+            _ => {}
+        }
+    }
+    state.set_strut_states(&model, strut_states);
+    let c = iso.payload.com_m;
+    let dc = Vector3::new(col(0).im, col(1).im, col(2).im);
+    let theta = Vector3::new(col(3).im, col(4).im, col(5).im);
+    let rot = UnitQuaternion::from_scaled_axis(theta);
+    let pose = Isometry3::from_parts(Translation3::from(c + dc - rot * c), rot);
+    state.set_payload_pose(&model, &pose);
+    let v = Vector3::new(col(n_q).im, col(n_q + 1).im, col(n_q + 2).im);
+    let om = Vector3::new(col(n_q + 3).im, col(n_q + 4).im, col(n_q + 5).im);
+    let base_at = |t: f64| -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (s, cs) = (w * t).sin_cos();
+        let mut q = [0.0; 6];
+        let mut qd = [0.0; 6];
+        q[j] = a * s;
+        qd[j] = a * w * cs;
+        let rot = UnitQuaternion::from_scaled_axis(Vector3::new(q[3], q[4], q[5]));
+        (
+            Isometry3::from_parts(Translation3::new(q[0], q[1], q[2]), rot),
+            Vector3::new(qd[0], qd[1], qd[2]),
+            Vector3::new(qd[3], qd[4], qd[5]),
+        )
+    };
+    if spec.kind == Kind::Motion {
+        let (bp, bv, bw) = base_at(0.0);
+        state.set_prescribed_base(&model, &bp, &bv, &bw);
+    }
+    state.set_payload_velocity(&model, &v, &om);
+
+    // Settle and measure.
+    let window = spec.window_cycles.max(1) * steps_per_cycle;
+    let mut last: Option<[Complex64; 6]> = None;
+    let mut settled = false;
+    let mut harmonics = [[Complex64::new(0.0, 0.0); 5]; 6];
+    let mut n = 0u64;
+    for _ in 0..spec.max_windows.max(2) {
+        let mut acc = [[Complex64::new(0.0, 0.0); 5]; 6];
+        for _ in 0..window {
+            let t0 = n as f64 * dt;
+            let mut inputs = Inputs::default();
+            match spec.kind {
+                Kind::Force => {
+                    // The force is held over the step: sample it at mid-step.
+                    let s = a * (w * (t0 + 0.5 * dt)).sin();
+                    let mut e = [0.0; 6];
+                    e[j] = s;
+                    inputs.force_n = Vector3::new(e[0], e[1], e[2]);
+                    inputs.torque_n_m = Vector3::new(e[3], e[4], e[5]);
+                    inputs.application_point_m = Some(p);
+                }
+                Kind::Motion => {
+                    let (bp, bv, bw) = base_at(t0 + dt);
+                    inputs.base_pose = bp;
+                    inputs.base_velocity_m_s = bv;
+                    inputs.base_angular_velocity_rad_s = bw;
+                }
+            }
+            let out = step(&model, &mut state, &inputs)?;
+            n += 1;
+            let y: [f64; 6] = match spec.kind {
+                Kind::Force => {
+                    let (fo, to) = (out.base_reaction_force_n, out.base_reaction_torque_n_m);
+                    [fo.x, fo.y, fo.z, to.x, to.y, to.z]
+                }
+                Kind::Motion => {
+                    let pp = out
+                        .payload_pose
+                        .transform_point(&nalgebra::Point3::from(p))
+                        .coords
+                        - p;
+                    let r = out.payload_pose.rotation.scaled_axis();
+                    [pp.x, pp.y, pp.z, r.x, r.y, r.z]
+                }
+            };
+            let phase = w * n as f64 * dt;
+            for k in 0..5 {
+                let e = Complex64::from_polar(1.0, -((k + 1) as f64) * phase);
+                for o in 0..6 {
+                    acc[o][k] += y[o] * e;
+                }
+            }
+        }
+        let scale = 2.0 / window as f64;
+        for o in 0..6 {
+            for k in 0..5 {
+                acc[o][k] *= scale;
+            }
+        }
+        let fund: [Complex64; 6] = std::array::from_fn(|o| acc[o][0]);
+        harmonics = acc;
+        if let Some(prev) = last {
+            let big = fund
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max)
+                .max(f64::MIN_POSITIVE);
+            let change = fund
+                .iter()
+                .zip(&prev)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max)
+                / big;
+            if change <= spec.settle_tolerance {
+                settled = true;
+                break;
+            }
+        }
+        last = Some(fund);
+    }
+    Ok((0..6)
+        .map(|o| {
+            let h = &harmonics[o];
+            let fund = h[0].norm();
+            let thd = if fund > 0.0 {
+                (h[1..].iter().map(|z| z.norm_sqr()).sum::<f64>()).sqrt() / fund
+            } else {
+                0.0
+            };
+            Point {
+                kind: spec.kind,
+                method: Method::TimeDomain,
+                input: j,
+                output: o,
+                frequency_hz: f,
+                excitation_amplitude: a,
+                // Sine convention: y = Im(Y·e^{jωt}) has single-bin DFT −j·Y.
+                value: h[0] * Complex64::new(0.0, 1.0) / a,
+                thd,
+                settled,
+            }
+        })
+        .collect())
+}
+
+/// Log- or linearly spaced frequencies.
+pub fn frequency_grid(start_hz: f64, stop_hz: f64, points: usize, log: bool) -> Vec<f64> {
+    if points <= 1 {
+        return vec![start_hz];
+    }
+    (0..points)
+        .map(|k| {
+            let u = k as f64 / (points - 1) as f64;
+            if log {
+                start_hz * (stop_hz / start_hz).powf(u)
+            } else {
+                start_hz + (stop_hz - start_hz) * u
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,338 @@
+//! Transmissibility: time-domain stepped sine against the linear FRF for every linear law,
+//! the single-strut closed form, the static limit, and the entrance-effect regimes.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use mvis_analysis::transmissibility::*;
+use mvis_damper::{DamperParams, LinearDamper};
+use mvis_hexapod::*;
+use nalgebra::{Matrix3, Vector3};
+use num_complex::Complex64;
+
+fn damper() -> DamperParams {
+    DamperParams {
+        piston_diameter_m: 0.008,
+        chamber_length_m: 0.05,
+        orifice_diameter_m: 0.0012,
+        orifice_length_m: 0.01,
+        density_kg_m3: 960.0,
+        kinematic_viscosity_cst: 100.0,
+        bulk_modulus_pa: 1e9,
+    }
+}
+
+fn isolator(law: DamperLaw, com: Vector3<f64>, inertia: Matrix3<f64>) -> Isolator {
+    let hexapod = CubicGeometry {
+        cube_edge_m: 0.25,
+        cube_center_height_m: 0.10,
+        base_plane_z_m: 0.02,
+        top_plane_z_m: 0.17,
+    }
+    .build()
+    .unwrap();
+    Isolator {
+        payload: MassProperties {
+            mass_kg: 24.0,
+            com_m: com,
+            inertia_kg_m2: inertia,
+        },
+        hexapod,
+        struts: [StrutSpec {
+            parallel_stiffness_n_per_m: 2e4,
+            law,
+        }; 6],
+        base: BaseKind::Fixed,
+        internal_momentum_n_m_s: Vector3::zeros(),
+    }
+}
+
+fn generic(law: DamperLaw) -> Isolator {
+    isolator(
+        law,
+        Vector3::new(0.002, -0.001, 0.10),
+        Matrix3::new(0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36),
+    )
+}
+
+fn spec(kind: Kind, freqs: Vec<f64>, inputs: Vec<usize>, amp: f64, point: Vector3<f64>) -> Spec {
+    Spec {
+        kind,
+        frequencies_hz: freqs,
+        inputs,
+        excitation_amplitude: amp,
+        reference_point_m: point,
+        settle_tolerance: 1e-5,
+        min_steps_per_cycle: 400,
+        window_cycles: 2,
+        max_windows: 400,
+    }
+}
+
+fn db(z: Complex64) -> f64 {
+    20.0 * z.norm().log10()
+}
+
+/// Compares time domain with linear on the pairs that carry signal (|T| above −60 dB of the
+/// column's largest entry), returning the worst (dB, deg) errors.
+fn compare(iso: &Isolator, s: &Spec) -> (f64, f64) {
+    let lin = linear(iso, s).unwrap();
+    let td = stepped_sine(iso, s, || {}).unwrap();
+    assert_eq!(lin.len(), td.len());
+    let mut worst = (0.0f64, 0.0f64);
+    for (l, t) in lin.iter().zip(&td) {
+        assert_eq!(
+            (l.input, l.output, l.frequency_hz),
+            (t.input, t.output, t.frequency_hz)
+        );
+        assert!(t.settled, "{t:?}");
+        let col_max = lin
+            .iter()
+            .filter(|p| p.input == l.input && p.frequency_hz == l.frequency_hz)
+            .map(|p| p.value.norm())
+            .fold(0.0, f64::max);
+        if l.value.norm() < 1e-3 * col_max {
+            continue;
+        }
+        let e_db = (db(t.value) - db(l.value)).abs();
+        let e_deg = (t.value / l.value).arg().to_degrees().abs();
+        worst = (worst.0.max(e_db), worst.1.max(e_deg));
+        assert!(
+            e_db < 0.1 && e_deg < 1.0,
+            "{:?} {} → {} at {} Hz: {:.4} dB, {:.3}°",
+            l.method,
+            l.input,
+            l.output,
+            l.frequency_hz,
+            e_db,
+            e_deg
+        );
+    }
+    worst
+}
+
+fn grid() -> Vec<f64> {
+    frequency_grid(1.0, 1000.0, 10, true)
+}
+
+#[test]
+fn stepped_sine_matches_linear_frf_dashpot() {
+    let iso = generic(DamperLaw::Dashpot {
+        damping_n_s_per_m: 60.0,
+    });
+    let w = compare(
+        &iso,
+        &spec(Kind::Force, grid(), vec![0, 2, 4], 1.0, iso.payload.com_m),
+    );
+    eprintln!("dashpot force: {w:?}");
+}
+
+#[test]
+fn stepped_sine_matches_linear_frf_three_parameter() {
+    let iso = generic(DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: 1.2e5,
+        damping_n_s_per_m: 150.0,
+    });
+    let w = compare(
+        &iso,
+        &spec(
+            Kind::Force,
+            grid(),
+            vec![1, 3, 5],
+            1.0,
+            Vector3::new(0.0, 0.0, 0.15),
+        ),
+    );
+    eprintln!("three_parameter force: {w:?}");
+}
+
+#[test]
+fn stepped_sine_matches_linear_frf_fluid_linear() {
+    let iso = generic(DamperLaw::FluidLinear(damper()));
+    let w = compare(
+        &iso,
+        &spec(Kind::Force, grid(), vec![0, 2, 3], 1.0, iso.payload.com_m),
+    );
+    eprintln!("fluid_linear force: {w:?}");
+}
+
+#[test]
+fn stepped_sine_matches_linear_frf_motion() {
+    let iso = generic(DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: 1.2e5,
+        damping_n_s_per_m: 150.0,
+    });
+    let w = compare(
+        &iso,
+        &spec(Kind::Motion, grid(), vec![0, 2, 4], 1e-6, iso.payload.com_m),
+    );
+    eprintln!("three_parameter motion: {w:?}");
+}
+
+#[test]
+fn single_strut_axis_equals_the_damper_closed_form() {
+    // Cubic hexapod, COM at the cube centre, diagonal inertia: z translation is decoupled and
+    // sees two struts' worth of dynamic stiffness (Σ s_z² = 2): T_zz = 2H/(m·s² + 2H), with
+    // H(s) = k_a + H_damper(s) from the damper crate's closed form.
+    let iso = isolator(
+        DamperLaw::FluidLinear(damper()),
+        Vector3::new(0.0, 0.0, 0.10),
+        Matrix3::from_diagonal(&Vector3::new(0.42, 0.45, 0.36)),
+    );
+    let s = spec(
+        Kind::Force,
+        frequency_grid(0.5, 2000.0, 40, true),
+        vec![2],
+        1.0,
+        iso.payload.com_m,
+    );
+    let pts = linear(&iso, &s).unwrap();
+    let d = LinearDamper::laminar(&damper());
+    for p in pts.iter().filter(|p| p.output == 2) {
+        let sj = Complex64::new(0.0, std::f64::consts::TAU * p.frequency_hz);
+        let h = 2.0 * (d.transfer(sj) + 2e4);
+        let expected = h / (sj * sj * 24.0 + h);
+        assert!(
+            (p.value / expected - 1.0).norm() < 1e-9,
+            "{} Hz: {} vs {}",
+            p.frequency_hz,
+            p.value,
+            expected
+        );
+    }
+}
+
+#[test]
+fn force_transmissibility_tends_to_the_rigid_wrench_transfer_at_low_frequency() {
+    // T_F(0) = [[I, 0], [P×, I]]: the base carries the wrench, moved to its origin.
+    let iso = generic(DamperLaw::FluidLinear(damper()));
+    let p = Vector3::new(0.03, -0.02, 0.16);
+    let pts = linear(
+        &iso,
+        &spec(Kind::Force, vec![1e-3], (0..6).collect(), 1.0, p),
+    )
+    .unwrap();
+    let px = mvis_hexapod::geometry::skew(&p);
+    for pt in &pts {
+        let (o, j) = (pt.output, pt.input);
+        let expected = if o == j {
+            1.0
+        } else if o >= 3 && j < 3 {
+            px[(o - 3, j)]
+        } else {
+            0.0
+        };
+        assert!(
+            (pt.value - expected).norm() < 1e-5,
+            "T[{o},{j}] = {} vs {expected}",
+            pt.value
+        );
+    }
+    // And the motion transmissibility tends to identity (the payload follows the base).
+    let pts = linear(
+        &iso,
+        &spec(
+            Kind::Motion,
+            vec![1e-3],
+            (0..6).collect(),
+            1e-6,
+            iso.payload.com_m,
+        ),
+    )
+    .unwrap();
+    for pt in &pts {
+        let expected = if pt.output == pt.input { 1.0 } else { 0.0 };
+        // Off-diagonal: a base rotation moves the COM by θ × c.
+        if pt.input >= 3 && pt.output < 3 {
+            continue;
+        }
+        assert!(
+            (pt.value - expected).norm() < 1e-5,
+            "T_X[{},{}] = {}",
+            pt.output,
+            pt.input,
+            pt.value
+        );
+    }
+}
+
+#[test]
+fn entrance_effect_converges_at_small_amplitude_and_departs_at_large() {
+    let iso = generic(DamperLaw::FluidEntrance(damper()));
+    let f = frequency_grid(2.0, 80.0, 12, true);
+    let small = spec(Kind::Force, f.clone(), vec![2], 1e-3, iso.payload.com_m);
+    let lin = linear(&iso, &small).unwrap();
+    let eq = equivalent_linear(&iso, &small).unwrap();
+    let td = stepped_sine(&iso, &small, || {}).unwrap();
+    for ((l, e), t) in lin
+        .iter()
+        .zip(&eq)
+        .zip(&td)
+        .filter(|((l, _), _)| l.output == 2)
+    {
+        assert!(
+            (db(e.value) - db(l.value)).abs() < 1e-3,
+            "small amplitude: eq-lin ≈ linear at {} Hz",
+            l.frequency_hz
+        );
+        assert!(
+            (db(t.value) - db(e.value)).abs() < 0.05,
+            "small amplitude: time domain ≈ eq-lin at {} Hz",
+            l.frequency_hz
+        );
+    }
+    // Large amplitude (400 N, centimetre strokes): the entrance effect raises the orifice
+    // resistance. Documented direction (DESIGN.md §6): the extra damping cuts the resonance
+    // peak and lifts the roll-off. Above 1.5× the resonance both nonlinear methods sit above
+    // linear and agree with each other; at the resonance the equivalent-linear peak is lower
+    // (the time domain there is strongly non-sinusoidal, THD ≈ 20 %, and not compared).
+    let large = spec(Kind::Force, f, vec![2], 400.0, iso.payload.com_m);
+    let eq = equivalent_linear(&iso, &large).unwrap();
+    let td = stepped_sine(&iso, &large, || {}).unwrap();
+    let lin = linear(&iso, &large).unwrap();
+    let zz = |v: &[Point]| {
+        v.iter()
+            .filter(|p| p.output == 2)
+            .copied()
+            .collect::<Vec<_>>()
+    };
+    let (lin, eq, td) = (zz(&lin), zz(&eq), zz(&td));
+    let peak = lin
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.value.norm().total_cmp(&b.1.value.norm()))
+        .unwrap()
+        .0;
+    let f_res = lin[peak].frequency_hz;
+    assert!(
+        db(eq[peak].value) < db(lin[peak].value) - 0.2,
+        "peak cut: eq {} vs lin {}",
+        db(eq[peak].value),
+        db(lin[peak].value)
+    );
+    let mut checked = 0;
+    for ((l, e), t) in lin.iter().zip(&eq).zip(&td) {
+        eprintln!(
+            "{:8.3} Hz  lin {:7.3} dB  eq {:7.3} dB  td {:7.3} dB thd {:.4}",
+            l.frequency_hz,
+            db(l.value),
+            db(e.value),
+            db(t.value),
+            t.thd
+        );
+        if l.frequency_hz > 1.5 * f_res {
+            checked += 1;
+            assert!(
+                db(e.value) > db(l.value) + 0.03 && db(t.value) > db(l.value) + 0.03,
+                "{} Hz: roll-off lifted",
+                l.frequency_hz
+            );
+            assert!(
+                (db(t.value) - db(e.value)).abs() < 0.05,
+                "{} Hz: td {} vs eq {}",
+                l.frequency_hz,
+                db(t.value),
+                db(e.value)
+            );
+        }
+    }
+    assert!(checked >= 5);
+}
