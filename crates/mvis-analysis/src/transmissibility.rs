@@ -385,7 +385,11 @@ fn one_sine(
         let mut acc = [[Complex64::new(0.0, 0.0); 5]; 6];
         for _ in 0..window {
             let t0 = n as f64 * dt;
-            let mut inputs = Inputs::default();
+            // A spinning rotor (constant momentum) is part of the isolator in both domains.
+            let mut inputs = Inputs {
+                internal_momentum_n_m_s: iso.internal_momentum_n_m_s,
+                ..Inputs::default()
+            };
             match spec.kind {
                 Kind::Force => {
                     // The force is held over the step: sample it at mid-step.
@@ -492,6 +496,151 @@ pub fn frequency_grid(start_hz: f64, stop_hz: f64, points: usize, log: bool) -> 
                 start_hz * (stop_hz / start_hz).powf(u)
             } else {
                 start_hz + (stop_hz - start_hz) * u
+            }
+        })
+        .collect()
+}
+
+/// Runs every method of a scenario's request. `on_point` is called once per stepped-sine run.
+pub fn run_request(
+    isolator: &Isolator,
+    req: &mvis_model::transmissibility::TransmissibilityRequest,
+    on_point: impl Fn() + Sync,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    let spec = spec_from_request(isolator, req);
+    let mut out = Vec::new();
+    for m in &req.methods {
+        match m.as_str() {
+            "linear" => out.extend(linear(isolator, &spec)?),
+            "equivalent_linear" => out.extend(equivalent_linear(isolator, &spec)?),
+            "time_domain" => out.extend(stepped_sine(isolator, &spec, &on_point)?),
+            other => {
+                return Err(TransmissibilityError::Invalid(format!(
+                    "unknown method {other}"
+                )));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The analysis spec of a scenario request.
+pub fn spec_from_request(
+    isolator: &Isolator,
+    req: &mvis_model::transmissibility::TransmissibilityRequest,
+) -> Spec {
+    Spec {
+        kind: if req.kind == "motion" {
+            Kind::Motion
+        } else {
+            Kind::Force
+        },
+        frequencies_hz: req.frequencies_hz.clone(),
+        inputs: req.inputs.clone(),
+        excitation_amplitude: req.excitation_amplitude,
+        reference_point_m: req
+            .reference_point_m
+            .map(Vector3::from)
+            .unwrap_or(isolator.payload.com_m),
+        settle_tolerance: req.settle_tolerance,
+        min_steps_per_cycle: req.min_steps_per_cycle,
+        window_cycles: req.window_cycles,
+        max_windows: req.max_windows,
+    }
+}
+
+/// Curve metrics of one input/output pair.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairMetrics {
+    /// Method.
+    pub method: Method,
+    /// Input axis.
+    pub input: usize,
+    /// Output axis.
+    pub output: usize,
+    /// Peak |T| and its frequency [Hz].
+    pub peak_magnitude: f64,
+    /// Frequency of the peak [Hz].
+    pub peak_frequency_hz: f64,
+    /// First frequency above the peak where |T| falls below 1 (0 dB), log-interpolated
+    /// (diagonal pairs only).
+    pub corner_frequency_hz: Option<f64>,
+    /// |T| in dB at the attenuation frequencies (log-interpolated; None outside the grid).
+    pub attenuation_db: Vec<(f64, Option<f64>)>,
+    /// Slope of |T| in dB per decade over the last decade of the grid.
+    pub high_frequency_slope_db_per_decade: Option<f64>,
+}
+
+fn interp_db(f: &[f64], db: &[f64], at: f64) -> Option<f64> {
+    if f.is_empty() || at < f[0] || at > f[f.len() - 1] {
+        return None;
+    }
+    for w in 0..f.len().saturating_sub(1) {
+        if at >= f[w] && at <= f[w + 1] {
+            let u = (at.ln() - f[w].ln()) / (f[w + 1].ln() - f[w].ln());
+            return Some(db[w] + u * (db[w + 1] - db[w]));
+        }
+    }
+    (f.len() == 1).then(|| db[0])
+}
+
+/// Metrics of every (method, input, output) curve in `points`.
+pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<PairMetrics> {
+    let mut keys: Vec<(Method, usize, usize)> = points
+        .iter()
+        .map(|p| (p.method, p.input, p.output))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .map(|(method, input, output)| {
+            let mut curve: Vec<&Point> = points
+                .iter()
+                .filter(|p| p.method == method && p.input == input && p.output == output)
+                .collect();
+            curve.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+            let f: Vec<f64> = curve.iter().map(|p| p.frequency_hz).collect();
+            let mag: Vec<f64> = curve.iter().map(|p| p.value.norm()).collect();
+            let db: Vec<f64> = mag.iter().map(|m| 20.0 * m.max(1e-300).log10()).collect();
+            let (ipk, pk) = mag
+                .iter()
+                .enumerate()
+                .fold((0, 0.0), |a, (i, m)| if *m > a.1 { (i, *m) } else { a });
+            let corner = if input == output {
+                (ipk..f.len().saturating_sub(1))
+                    .find(|&i| mag[i] >= 1.0 && mag[i + 1] < 1.0)
+                    .map(|i| {
+                        let u = (0.0 - db[i]) / (db[i + 1] - db[i]);
+                        (f[i].ln() + u * (f[i + 1].ln() - f[i].ln())).exp()
+                    })
+            } else {
+                None
+            };
+            let slope = f.last().and_then(|&fmax| {
+                let sel: Vec<usize> = (0..f.len()).filter(|&i| f[i] >= fmax / 10.0).collect();
+                if sel.len() < 2 || f[sel[0]] >= fmax {
+                    return None;
+                }
+                let n = sel.len() as f64;
+                let xs: Vec<f64> = sel.iter().map(|&i| f[i].log10()).collect();
+                let ys: Vec<f64> = sel.iter().map(|&i| db[i]).collect();
+                let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+                let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+                let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+                (sxx > 0.0).then(|| sxy / sxx)
+            });
+            PairMetrics {
+                method,
+                input,
+                output,
+                peak_magnitude: pk,
+                peak_frequency_hz: f.get(ipk).copied().unwrap_or(0.0),
+                corner_frequency_hz: corner,
+                attenuation_db: attenuation_frequencies_hz
+                    .iter()
+                    .map(|&a| (a, interp_db(&f, &db, a)))
+                    .collect(),
+                high_frequency_slope_db_per_decade: slope,
             }
         })
         .collect()

@@ -168,6 +168,28 @@ fn stepped_sine_matches_linear_frf_motion() {
 }
 
 #[test]
+fn stepped_sine_matches_linear_frf_with_a_spinning_rotor() {
+    // Bug pinned: the stepped sine once ignored the rotor momentum that the linear model
+    // includes, so the gyroscopically split rocking modes disagreed by a factor of two.
+    let mut iso = generic(DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: 1.2e5,
+        damping_n_s_per_m: 150.0,
+    });
+    iso.internal_momentum_n_m_s = Vector3::new(0.0, 0.0, 20.0);
+    let w = compare(
+        &iso,
+        &spec(
+            Kind::Force,
+            frequency_grid(1.0, 100.0, 8, true),
+            vec![3, 4],
+            1.0,
+            iso.payload.com_m,
+        ),
+    );
+    eprintln!("three_parameter with rotor: {w:?}");
+}
+
+#[test]
 fn single_strut_axis_equals_the_damper_closed_form() {
     // Cubic hexapod, COM at the cube centre, diagonal inertia: z translation is decoupled and
     // sees two struts' worth of dynamic stiffness (Σ s_z² = 2): T_zz = 2H/(m·s² + 2H), with

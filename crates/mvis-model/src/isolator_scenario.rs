@@ -151,6 +151,10 @@ pub struct SimulationTable {
     pub dt_s: Option<f64>,
     /// Duration [s] (default 1).
     pub duration_s: Option<f64>,
+    /// CMG run: initial transient discarded before the spectra [s] (default 20 % of the run).
+    pub settle_s: Option<f64>,
+    /// CMG run: bands for the RMS table [[low, high], …] [Hz].
+    pub rms_bands_hz: Option<Vec<[f64; 2]>>,
 }
 
 /// The whole file.
@@ -176,7 +180,34 @@ pub struct IsolatorScenarioFile {
     /// The disturbance (default: none).
     #[serde(default)]
     pub disturbance: crate::disturbance::DisturbanceTable,
+    /// Transmissibility analyses (optional).
+    pub transmissibility: Option<crate::transmissibility::TransmissibilityTable>,
+    /// Recording options (optional).
+    pub recording: Option<RecordingTable>,
 }
+
+/// `[recording]`: what `mvis run` records and how often.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingTable {
+    /// Record rate [Hz] (decimation of the simulation steps; default 1000).
+    pub rate_hz: Option<f64>,
+    /// Channels to record (default all): poses, scene, struts, twist, disturbance, base_wrench.
+    pub channels: Option<Vec<String>>,
+    /// Visual exaggeration of the payload motion in the 3D scenes (default: auto).
+    pub exaggeration: Option<f64>,
+}
+
+/// The channel groups `[recording] channels` may name.
+pub const RECORDING_CHANNELS: [&str; 7] = [
+    "poses",
+    "scene",
+    "struts",
+    "twist",
+    "disturbance",
+    "base_wrench",
+    "transmissibility",
+];
 
 /// A validated isolator scenario.
 #[derive(Clone, Debug)]
@@ -203,6 +234,14 @@ pub struct IsolatorScenario {
     pub warnings: Vec<String>,
     /// The disturbance.
     pub disturbance: crate::Disturbance,
+    /// The transmissibility request, if any.
+    pub transmissibility: Option<crate::transmissibility::TransmissibilityRequest>,
+    /// Recording options.
+    pub recording: RecordingTable,
+    /// CMG run settle time [s].
+    pub settle_s: f64,
+    /// CMG run RMS bands [Hz].
+    pub rms_bands_hz: Vec<[f64; 2]>,
 }
 
 struct Ctx<'a> {
@@ -543,6 +582,49 @@ impl IsolatorScenario {
             positive(&ctx, "simulation.dt_s", dt)?;
         }
         let duration_s = positive(&ctx, "simulation.duration_s", sim.duration_s.unwrap_or(1.0))?;
+        let settle_s = sim.settle_s.unwrap_or(0.2 * duration_s);
+        if !(settle_s.is_finite() && settle_s >= 0.0 && settle_s < duration_s) {
+            return Err(ctx.invalid(
+                "simulation.settle_s",
+                format!("{settle_s} must be in [0, duration_s = {duration_s})"),
+            ));
+        }
+        let rms_bands_hz = sim
+            .rms_bands_hz
+            .clone()
+            .unwrap_or_else(|| vec![[1.0, 10.0], [10.0, 100.0], [100.0, 1000.0]]);
+        for b in &rms_bands_hz {
+            if !(b[0].is_finite() && b[1].is_finite() && b[0] >= 0.0 && b[1] > b[0]) {
+                return Err(ctx.invalid(
+                    "simulation.rms_bands_hz",
+                    format!("band {b:?} must satisfy 0 ≤ low < high"),
+                ));
+            }
+        }
+        let transmissibility = match &file.transmissibility {
+            Some(t) => Some(crate::transmissibility::resolve(path, t)?),
+            None => None,
+        };
+        let recording = file.recording.clone().unwrap_or_default();
+        if let Some(r) = recording.rate_hz {
+            positive(&ctx, "recording.rate_hz", r)?;
+        }
+        if let Some(e) = recording.exaggeration {
+            positive(&ctx, "recording.exaggeration", e)?;
+        }
+        if let Some(ch) = &recording.channels {
+            for c in ch {
+                if !RECORDING_CHANNELS.contains(&c.as_str()) {
+                    return Err(ctx.invalid(
+                        "recording.channels",
+                        format!(
+                            "unknown channel {c:?}; expected {}",
+                            RECORDING_CHANNELS.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
 
         let disturbance = crate::disturbance::resolve(path, &file.disturbance, payload.com_m)?;
         // A spinning rotor makes the payload a gyrostat in the linear model too: h at t = 0.
@@ -584,6 +666,10 @@ impl IsolatorScenario {
                 .collect(),
             warnings,
             disturbance,
+            transmissibility,
+            recording,
+            settle_s,
+            rms_bands_hz,
         })
     }
 }

@@ -11,10 +11,13 @@
 //! ```
 
 mod atomic;
+pub mod compare;
 pub mod damper_report;
 pub mod disturbance_report;
 pub mod modes_report;
 pub mod plot;
+pub mod run_report;
+pub mod transmissibility_report;
 
 pub use atomic::write_atomic;
 
@@ -30,6 +33,16 @@ pub enum ReportError {
         path: PathBuf,
         /// The OS error.
         source: std::io::Error,
+    },
+    /// A CSV file is malformed.
+    #[error("{path}: line {line}: {reason}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// Why.
+        reason: String,
     },
     /// A figure or JSON document could not be rendered.
     #[error("rendering failed: {0}")]

@@ -11,6 +11,8 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvis_model::{DamperScenario, ModelError};
 
+mod run;
+
 /// The scenario `mvis damper` runs when none is given.
 const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
 
@@ -21,10 +23,13 @@ const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
     about = "Satellite micro-vibration isolation: fluid-damper struts, hexapods, CMG disturbances",
     after_help = "Examples:\n  mvis damper                                  # paper Table 4, into out/damper/table4\n  mvis damper scenarios/paper/table5_case1_diameter.toml --out out/fig27\n  mvis damper my_damper.toml --json            # print summary.json to stdout\n\nExit codes: 0 ok, 1 failed analysis, 2 bad input."
 )]
-struct Cli {
+pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
     #[arg(long, short, global = true)]
-    quiet: bool,
+    pub(crate) quiet: bool,
+    /// Worker threads for parallel sweeps (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
     #[command(subcommand)]
     command: Command,
 }
@@ -44,6 +49,44 @@ enum Command {
         /// Also print summary.json to stdout.
         #[arg(long)]
         json: bool,
+    },
+    /// The main job: modes, the CMG (or sine) time-domain run and the transmissibility
+    /// analyses of a scenario, into one folder, with a printed summary.
+    Run {
+        /// Isolator scenario TOML (default: scenarios/default.toml).
+        scenario: Option<PathBuf>,
+        /// Output folder (default: out/run/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also print summary.json to stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Transmissibility analyses of the scenario's [transmissibility] section:
+    /// transmissibility.csv, summary.json and Bode plots.
+    Transmissibility {
+        /// Isolator scenario TOML with a [transmissibility] section.
+        scenario: PathBuf,
+        /// Output folder (default: out/transmissibility/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also print summary.json to stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Regression check: compare a new transmissibility.csv against a golden one; exits 1
+    /// with a table of the worst deviations if any row is beyond tolerance.
+    Compare {
+        /// The golden (reference) transmissibility.csv.
+        golden: PathBuf,
+        /// The new transmissibility.csv.
+        new: PathBuf,
+        /// Magnitude tolerance [dB].
+        #[arg(long, default_value_t = 0.1)]
+        tolerance_db: f64,
+        /// Phase tolerance [deg].
+        #[arg(long, default_value_t = 1.0)]
+        tolerance_deg: f64,
     },
     /// Evaluate the scenario's [disturbance] alone over its duration: wrench time history,
     /// amplitude spectrum with the expected lines, summary.json and plots.
@@ -72,9 +115,9 @@ enum Command {
 }
 
 /// A failure with its exit code.
-struct Failure {
-    code: u8,
-    error: anyhow::Error,
+pub(crate) struct Failure {
+    pub(crate) code: u8,
+    pub(crate) error: anyhow::Error,
 }
 
 impl From<ModelError> for Failure {
@@ -104,7 +147,32 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli) -> Result<(), Failure> {
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .map_err(|e| Failure {
+                code: 2,
+                error: anyhow::anyhow!("--threads {n}: {e}"),
+            })?;
+    }
     match &cli.command {
+        Command::Run {
+            scenario,
+            out,
+            json,
+        } => run::run(cli, scenario.as_deref(), out.as_deref(), *json),
+        Command::Transmissibility {
+            scenario,
+            out,
+            json,
+        } => run::transmissibility(cli, scenario, out.as_deref(), *json),
+        Command::Compare {
+            golden,
+            new,
+            tolerance_db,
+            tolerance_deg,
+        } => run::compare(cli, golden, new, *tolerance_db, *tolerance_deg),
         Command::Damper {
             scenario,
             out,
@@ -125,7 +193,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
 
 /// Resolves a default scenario path: relative to the working directory, else to the
 /// repository this binary was built from.
-fn default_scenario(rel: &str) -> PathBuf {
+pub(crate) fn default_scenario(rel: &str) -> PathBuf {
     let here = PathBuf::from(rel);
     if here.exists() {
         return here;
@@ -134,7 +202,7 @@ fn default_scenario(rel: &str) -> PathBuf {
     if repo.exists() { repo } else { here }
 }
 
-fn progress(cli: &Cli, len: u64, what: &str) -> ProgressBar {
+pub(crate) fn progress(cli: &Cli, len: u64, what: &str) -> ProgressBar {
     if cli.quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -196,7 +264,7 @@ fn damper(
     Ok(())
 }
 
-fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
+pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
     out.map(Path::to_path_buf).unwrap_or_else(|| {
         let stem = scenario
             .file_stem()
@@ -206,7 +274,7 @@ fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
     })
 }
 
-fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
+pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
     let text = serde_json::to_string_pretty(value).context("serialising summary")?;
     mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
         .context("writing summary.json")?;

@@ -1,0 +1,268 @@
+//! The `[transmissibility]` section.
+//!
+//! ```toml
+//! [transmissibility]
+//! kind = "force"                         # force (fixed base) | motion (prescribed base)
+//! methods = ["linear", "time_domain"]    # linear | equivalent_linear | time_domain
+//! start_hz = 1.0                         # or frequencies_hz = [1.0, 2.0, …]
+//! stop_hz = 1000.0
+//! points = 50
+//! spacing = "log"                        # log (default) | linear
+//! inputs = ["fx", "fy", "fz", "mx", "my", "mz"]   # default all six; x … rz for motion
+//! excitation_amplitude = 1.0             # N or N·m (force); m or rad (motion)
+//! reference_point_m = [0.0, 0.0, 0.1]    # payload frame; default the payload COM
+//! attenuation_frequencies_hz = [100.0]   # reported in summary.json
+//! ```
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::ModelError;
+
+/// `[transmissibility]` as written.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransmissibilityTable {
+    /// force | motion.
+    pub kind: Option<String>,
+    /// Methods.
+    pub methods: Option<Vec<String>>,
+    /// Explicit frequencies [Hz].
+    pub frequencies_hz: Option<Vec<f64>>,
+    /// Grid start [Hz].
+    pub start_hz: Option<f64>,
+    /// Grid stop [Hz].
+    pub stop_hz: Option<f64>,
+    /// Grid points.
+    pub points: Option<usize>,
+    /// log | linear.
+    pub spacing: Option<String>,
+    /// Input axes by name.
+    pub inputs: Option<Vec<String>>,
+    /// Excitation amplitude per input [N, N·m, m or rad].
+    pub excitation_amplitude: Option<f64>,
+    /// Reference point, payload frame [m].
+    pub reference_point_m: Option<[f64; 3]>,
+    /// Frequencies for the attenuation table [Hz].
+    pub attenuation_frequencies_hz: Option<Vec<f64>>,
+    /// Stepped sine: settle tolerance (default 1e-5).
+    pub settle_tolerance: Option<f64>,
+    /// Stepped sine: minimum steps per period (default 400).
+    pub min_steps_per_cycle: Option<usize>,
+    /// Stepped sine: cycles per DFT window (default 2).
+    pub window_cycles: Option<usize>,
+    /// Stepped sine: maximum windows (default 400).
+    pub max_windows: Option<usize>,
+}
+
+/// A validated transmissibility request.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransmissibilityRequest {
+    /// `force` or `motion`.
+    pub kind: String,
+    /// Methods, in the order linear, equivalent_linear, time_domain.
+    pub methods: Vec<String>,
+    /// Frequencies [Hz].
+    pub frequencies_hz: Vec<f64>,
+    /// Input axes 0–5.
+    pub inputs: Vec<usize>,
+    /// Amplitude.
+    pub excitation_amplitude: f64,
+    /// Reference point (None: the payload COM).
+    pub reference_point_m: Option<[f64; 3]>,
+    /// Attenuation frequencies [Hz].
+    pub attenuation_frequencies_hz: Vec<f64>,
+    /// Settle tolerance.
+    pub settle_tolerance: f64,
+    /// Minimum steps per period.
+    pub min_steps_per_cycle: usize,
+    /// Cycles per window.
+    pub window_cycles: usize,
+    /// Maximum windows.
+    pub max_windows: usize,
+}
+
+const FORCE_AXES: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
+const MOTION_AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+fn invalid(path: &Path, field: &str, reason: impl Into<String>) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: format!("transmissibility.{field}"),
+        reason: reason.into(),
+    }
+}
+
+/// Validates `[transmissibility]`.
+pub fn resolve(
+    path: &Path,
+    t: &TransmissibilityTable,
+) -> Result<TransmissibilityRequest, ModelError> {
+    let kind = t.kind.clone().unwrap_or_else(|| "force".into());
+    let axes = match kind.as_str() {
+        "force" => FORCE_AXES,
+        "motion" => MOTION_AXES,
+        other => {
+            return Err(invalid(
+                path,
+                "kind",
+                format!("unknown kind {other:?}; expected force or motion"),
+            ));
+        }
+    };
+    let mut methods = t.methods.clone().unwrap_or_else(|| vec!["linear".into()]);
+    for m in &methods {
+        if !["linear", "equivalent_linear", "time_domain"].contains(&m.as_str()) {
+            return Err(invalid(
+                path,
+                "methods",
+                format!("unknown method {m:?}; expected linear, equivalent_linear or time_domain"),
+            ));
+        }
+    }
+    if methods.is_empty() {
+        return Err(invalid(path, "methods", "needs at least one method"));
+    }
+    let order = |m: &String| {
+        ["linear", "equivalent_linear", "time_domain"]
+            .iter()
+            .position(|x| x == m)
+            .unwrap_or(3)
+    };
+    methods.sort_by_key(order);
+    methods.dedup();
+    let frequencies_hz = match (&t.frequencies_hz, t.start_hz, t.stop_hz, t.points) {
+        (Some(f), None, None, None) => f.clone(),
+        (None, Some(a), Some(b), Some(n)) => {
+            if !(a.is_finite() && a > 0.0 && b.is_finite() && b > a) {
+                return Err(invalid(
+                    path,
+                    "start_hz",
+                    format!("need 0 < start_hz ({a}) < stop_hz ({b})"),
+                ));
+            }
+            if !(2..=100_000).contains(&n) {
+                return Err(invalid(
+                    path,
+                    "points",
+                    format!("{n} must be in 2..=100000"),
+                ));
+            }
+            let log = match t.spacing.as_deref().unwrap_or("log") {
+                "log" => true,
+                "linear" => false,
+                other => {
+                    return Err(invalid(
+                        path,
+                        "spacing",
+                        format!("unknown spacing {other:?}; expected log or linear"),
+                    ));
+                }
+            };
+            (0..n)
+                .map(|k| {
+                    let u = k as f64 / (n - 1) as f64;
+                    if log {
+                        a * (b / a).powf(u)
+                    } else {
+                        a + (b - a) * u
+                    }
+                })
+                .collect()
+        }
+        (None, None, None, None) => {
+            return Err(invalid(
+                path,
+                "frequencies_hz",
+                "give frequencies_hz, or start_hz, stop_hz and points",
+            ));
+        }
+        _ => {
+            return Err(invalid(
+                path,
+                "frequencies_hz",
+                "give either frequencies_hz or all of start_hz, stop_hz and points, not a mix",
+            ));
+        }
+    };
+    if frequencies_hz.is_empty() || frequencies_hz.iter().any(|f| !(f.is_finite() && *f > 0.0)) {
+        return Err(invalid(
+            path,
+            "frequencies_hz",
+            "frequencies must be finite and strictly positive",
+        ));
+    }
+    let inputs = match &t.inputs {
+        None => (0..6).collect(),
+        Some(names) => {
+            let mut v = Vec::new();
+            for n in names {
+                let i = axes.iter().position(|a| a == n).ok_or_else(|| {
+                    invalid(
+                        path,
+                        "inputs",
+                        format!(
+                            "unknown axis {n:?} for kind = {kind:?}; expected {}",
+                            axes.join(", ")
+                        ),
+                    )
+                })?;
+                if !v.contains(&i) {
+                    v.push(i);
+                }
+            }
+            v
+        }
+    };
+    let amp = t
+        .excitation_amplitude
+        .unwrap_or(if kind == "force" { 1.0 } else { 1e-6 });
+    if !(amp.is_finite() && amp > 0.0) {
+        return Err(invalid(
+            path,
+            "excitation_amplitude",
+            format!("{amp} must be finite and strictly positive"),
+        ));
+    }
+    let att = t
+        .attenuation_frequencies_hz
+        .clone()
+        .unwrap_or_else(|| vec![100.0]);
+    if att.iter().any(|f| !(f.is_finite() && *f > 0.0)) {
+        return Err(invalid(
+            path,
+            "attenuation_frequencies_hz",
+            "frequencies must be finite and strictly positive",
+        ));
+    }
+    let settle_tolerance = t.settle_tolerance.unwrap_or(1e-5);
+    if !(settle_tolerance.is_finite() && settle_tolerance > 0.0) {
+        return Err(invalid(
+            path,
+            "settle_tolerance",
+            "must be finite and strictly positive",
+        ));
+    }
+    let min_steps_per_cycle = t.min_steps_per_cycle.unwrap_or(400);
+    if min_steps_per_cycle < 20 {
+        return Err(invalid(
+            path,
+            "min_steps_per_cycle",
+            format!("{min_steps_per_cycle} is below 20"),
+        ));
+    }
+    Ok(TransmissibilityRequest {
+        kind,
+        methods,
+        frequencies_hz,
+        inputs,
+        excitation_amplitude: amp,
+        reference_point_m: t.reference_point_m,
+        attenuation_frequencies_hz: att,
+        settle_tolerance,
+        min_steps_per_cycle,
+        window_cycles: t.window_cycles.unwrap_or(2).max(1),
+        max_windows: t.max_windows.unwrap_or(400).max(2),
+    })
+}

@@ -1,0 +1,245 @@
+//! `transmissibility.csv` (DESIGN.md §7 contract), its `summary.json` block, and Bode plots.
+//!
+//! CSV columns, one row per (method, input, output, frequency):
+//! `kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use mvis_analysis::transmissibility::{Kind, Method, PairMetrics, Point};
+use serde::Serialize;
+
+use crate::plot::{Chart, Series, render_svg};
+use crate::{ReportError, write_atomic};
+
+/// The contract header.
+pub const CSV_HEADER: &str =
+    "kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd";
+
+/// The CSV text.
+pub fn csv(points: &[Point]) -> String {
+    let mut out = String::with_capacity(points.len() * 96);
+    out.push_str(CSV_HEADER);
+    out.push('\n');
+    for p in points {
+        let axes = p.kind.axes();
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{}",
+            p.kind.as_str(),
+            p.method.as_str(),
+            axes[p.input],
+            axes[p.output],
+            p.frequency_hz,
+            p.excitation_amplitude,
+            p.value.norm(),
+            p.value.arg().to_degrees(),
+            p.thd
+        );
+    }
+    out
+}
+
+/// One pair's metrics in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct PairJson {
+    /// linear | equivalent_linear | time_domain.
+    pub method: &'static str,
+    /// Input axis name.
+    pub input: &'static str,
+    /// Output axis name.
+    pub output: &'static str,
+    /// Peak |T|.
+    pub peak_magnitude: f64,
+    /// Peak |T| [dB].
+    pub peak_db: f64,
+    /// Frequency of the peak [Hz].
+    pub peak_frequency_hz: f64,
+    /// 0 dB crossing above the peak [Hz] (diagonal pairs).
+    pub corner_frequency_hz: Option<f64>,
+    /// |T| [dB] at the requested frequencies.
+    pub attenuation_db: Vec<AttenuationJson>,
+    /// Slope over the last decade [dB/decade].
+    pub high_frequency_slope_db_per_decade: Option<f64>,
+}
+
+/// |T| at one frequency.
+#[derive(Clone, Debug, Serialize)]
+pub struct AttenuationJson {
+    /// [Hz].
+    pub frequency_hz: f64,
+    /// |T| [dB] (negative: attenuation).
+    pub magnitude_db: Option<f64>,
+}
+
+/// The transmissibility block of `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TransmissibilitySummary {
+    /// force | motion.
+    pub kind: &'static str,
+    /// Methods run.
+    pub methods: Vec<&'static str>,
+    /// Number of frequencies.
+    pub frequencies: usize,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+    /// Stepped-sine points that did not settle.
+    pub unsettled_points: usize,
+    /// Largest THD seen in the stepped sine.
+    pub max_thd: f64,
+    /// Per pair.
+    pub pairs: Vec<PairJson>,
+}
+
+/// Builds the block.
+pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> TransmissibilitySummary {
+    let axes = kind.axes();
+    let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
+    methods.sort();
+    methods.dedup();
+    let mut freqs: Vec<u64> = points.iter().map(|p| p.frequency_hz.to_bits()).collect();
+    freqs.sort();
+    freqs.dedup();
+    TransmissibilitySummary {
+        kind: kind.as_str(),
+        methods: methods.iter().map(|m| m.as_str()).collect(),
+        frequencies: freqs.len(),
+        excitation_amplitude: points
+            .first()
+            .map(|p| p.excitation_amplitude)
+            .unwrap_or(0.0),
+        unsettled_points: points.iter().filter(|p| !p.settled).count(),
+        max_thd: points.iter().map(|p| p.thd).fold(0.0, f64::max),
+        pairs: metrics
+            .iter()
+            .map(|m| PairJson {
+                method: m.method.as_str(),
+                input: axes[m.input],
+                output: axes[m.output],
+                peak_magnitude: m.peak_magnitude,
+                peak_db: 20.0 * m.peak_magnitude.max(1e-300).log10(),
+                peak_frequency_hz: m.peak_frequency_hz,
+                corner_frequency_hz: m.corner_frequency_hz,
+                attenuation_db: m
+                    .attenuation_db
+                    .iter()
+                    .map(|(f, d)| AttenuationJson {
+                        frequency_hz: *f,
+                        magnitude_db: *d,
+                    })
+                    .collect(),
+                high_frequency_slope_db_per_decade: m.high_frequency_slope_db_per_decade,
+            })
+            .collect(),
+    }
+}
+
+fn curve(points: &[Point], method: Method, input: usize, output: usize) -> Vec<&Point> {
+    let mut c: Vec<&Point> = points
+        .iter()
+        .filter(|p| p.method == method && p.input == input && p.output == output)
+        .collect();
+    c.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    c
+}
+
+/// Bode charts (magnitude in dB and phase in degrees over log frequency) of the diagonal
+/// pairs: one figure per input axis with every method, plus an overview of all diagonal
+/// pairs. Returns (file name, SVG).
+pub fn bode_svgs(
+    kind: Kind,
+    points: &[Point],
+    title: &str,
+) -> Result<Vec<(String, String)>, ReportError> {
+    let axes = kind.axes();
+    let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
+    inputs.sort();
+    inputs.dedup();
+    let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
+    methods.sort();
+    methods.dedup();
+    let mag_series = |c: &[&Point]| {
+        c.iter()
+            .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
+            .collect::<Vec<_>>()
+    };
+    let phase_series = |c: &[&Point]| {
+        c.iter()
+            .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
+            .collect::<Vec<_>>()
+    };
+    let style = |m: Method, label: String, pts: Vec<(f64, f64)>| match m {
+        Method::Linear => Series::solid(label, pts),
+        Method::EquivalentLinear => Series::dashed(label, pts),
+        Method::TimeDomain => Series::markers(label, pts),
+    };
+    let mut out = Vec::new();
+    let unit = match kind {
+        Kind::Force => "|T_F|",
+        Kind::Motion => "|T_X|",
+    };
+    for &j in &inputs {
+        let mut mag = Chart::new(
+            format!("{title}: {} {} → {}", kind.as_str(), axes[j], axes[j]),
+            "frequency [Hz]",
+            format!("{unit} [dB]"),
+            Vec::new(),
+        );
+        let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
+        mag.log_x = true;
+        ph.log_x = true;
+        for &m in &methods {
+            let c = curve(points, m, j, j);
+            mag.series.push(style(m, m.as_str().into(), mag_series(&c)));
+            ph.series
+                .push(style(m, m.as_str().into(), phase_series(&c)));
+        }
+        out.push((
+            format!("bode_{}_{}.svg", kind.as_str(), axes[j]),
+            render_svg(&[mag, ph], 1000, 420)?,
+        ));
+    }
+    // Overview: the diagonal pairs of the first method (linear if present).
+    if let Some(&m) = methods.first() {
+        let mut mag = Chart::new(
+            format!(
+                "{title}: {} transmissibility, diagonal ({})",
+                kind.as_str(),
+                m.as_str()
+            ),
+            "frequency [Hz]",
+            format!("{unit} [dB]"),
+            Vec::new(),
+        );
+        mag.log_x = true;
+        for &j in &inputs {
+            mag.series.push(Series::solid(
+                format!("{} → {}", axes[j], axes[j]),
+                mag_series(&curve(points, m, j, j)),
+            ));
+        }
+        out.push((
+            format!("bode_{}.svg", kind.as_str()),
+            render_svg(&[mag], 1000, 520)?,
+        ));
+    }
+    Ok(out)
+}
+
+/// Writes `transmissibility.csv` and the Bode SVGs into `dir`.
+pub fn write_transmissibility(
+    dir: &Path,
+    kind: Kind,
+    points: &[Point],
+    title: &str,
+) -> Result<(), ReportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    write_atomic(&dir.join("transmissibility.csv"), csv(points).as_bytes())?;
+    for (name, svg) in bode_svgs(kind, points, title)? {
+        write_atomic(&dir.join(name), svg.as_bytes())?;
+    }
+    Ok(())
+}
