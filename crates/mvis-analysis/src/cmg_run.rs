@@ -212,7 +212,7 @@ pub fn cmg_analysis(
         }
         let accel = (out.payload_velocity_m_s - prev_v) / dt;
         prev_v = out.payload_velocity_m_s;
-        if k > settle_steps && k % stride == 0 {
+        if k > settle_steps && k.is_multiple_of(stride) {
             let f = out.base_reaction_force_n;
             let m = out.base_reaction_torque_n_m;
             // Rigid mount: the payload does not move, so the base carries the disturbance
@@ -271,7 +271,6 @@ pub fn cmg_analysis(
             .find(|m| (m.frequency_hz - l.frequency_hz).abs() < 1e-9 * l.frequency_hz.max(1.0))
         {
             m.amplitude = m.amplitude.max(l.amplitude);
-            let _ = m;
         } else {
             merged.push(l);
         }

@@ -696,3 +696,101 @@ impl LinearModel {
         Some(xp + xv * Complex64::new(0.0, omega_rad_s))
     }
 }
+
+/// A frequency-response evaluator for many frequencies: A is reduced once to Hessenberg form
+/// H = Qᵀ·A·Q, after which each frequency costs one O(n²) elimination instead of a dense LU.
+#[derive(Clone, Debug)]
+pub struct FrfSolver {
+    h: DMatrix<f64>,
+    qt_b: DMatrix<f64>,
+    c_q: DMatrix<f64>,
+}
+
+impl FrfSolver {
+    /// Prepares C·(jωI − A)⁻¹·B.
+    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Self {
+        let (q, h) = a.clone().hessenberg().unpack();
+        Self {
+            qt_b: q.transpose() * b,
+            c_q: c * &q,
+            h,
+        }
+    }
+
+    /// C·(jωI − A)⁻¹·B at ω [rad/s], or None if singular.
+    pub fn at(&self, omega_rad_s: f64) -> Option<DMatrix<Complex64>> {
+        let n = self.h.nrows();
+        let m_rhs = self.qt_b.ncols();
+        let mut m = DMatrix::from_fn(n, n, |r, c| {
+            let d = if r == c {
+                Complex64::new(0.0, omega_rad_s)
+            } else {
+                Complex64::new(0.0, 0.0)
+            };
+            d - Complex64::new(self.h[(r, c)], 0.0)
+        });
+        let mut y = self.qt_b.map(|v| Complex64::new(v, 0.0));
+        // Gaussian elimination on an upper Hessenberg matrix: one sub-diagonal per column.
+        for k in 0..n.saturating_sub(1) {
+            if m[(k + 1, k)].norm() > m[(k, k)].norm() {
+                m.swap_rows(k, k + 1);
+                y.swap_rows(k, k + 1);
+            }
+            let piv = m[(k, k)];
+            if piv.norm() == 0.0 {
+                return None;
+            }
+            let f = m[(k + 1, k)] / piv;
+            if f.norm() != 0.0 {
+                for c in k..n {
+                    let v = m[(k, c)];
+                    m[(k + 1, c)] -= f * v;
+                }
+                for c in 0..m_rhs {
+                    let v = y[(k, c)];
+                    y[(k + 1, c)] -= f * v;
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            let piv = m[(k, k)];
+            if piv.norm() == 0.0 {
+                return None;
+            }
+            for c in 0..m_rhs {
+                let mut s = y[(k, c)];
+                for j in k + 1..n {
+                    s -= m[(k, j)] * y[(j, c)];
+                }
+                y[(k, c)] = s / piv;
+            }
+        }
+        Some(self.c_q.map(|v| Complex64::new(v, 0.0)) * y)
+    }
+}
+
+impl LinearModel {
+    /// A many-frequency solver for the force transmissibility at `point_m`.
+    pub fn force_frf_solver(&self, point_m: &Vector3<f64>) -> FrfSolver {
+        let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
+        let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
+        FrfSolver::new(&self.a, &b, &(jt * &self.c_tension))
+    }
+
+    /// A many-frequency solver for the motion transmissibility at `point_m`: returns the
+    /// position and velocity parts separately (T_X = P + jω·V).
+    pub fn motion_frf_solvers(&self, point_m: &Vector3<f64>) -> (FrfSolver, FrfSolver) {
+        let n = self.layout.n;
+        let bp = self.b_base.view((0, 0), (n, 6)).clone_owned();
+        let bv = self.b_base.view((0, 6), (n, 6)).clone_owned();
+        let mut sel = DMatrix::zeros(6, n);
+        for i in 0..6 {
+            sel[(i, i)] = 1.0;
+        }
+        let c = self.motion_at_point(point_m) * sel;
+        (
+            FrfSolver::new(&self.a, &bp, &c),
+            FrfSolver::new(&self.a, &bv, &c),
+        )
+    }
+}

@@ -235,7 +235,7 @@ pub fn run(
             &sc.rms_bands_hz,
             |_, _| {
                 k += 1;
-                if k % every == 0 {
+                if k.is_multiple_of(every) {
                     bar.inc(every);
                 }
                 std::ops::ControlFlow::Continue(())

@@ -1,0 +1,82 @@
+//! Transmissibility benchmarks (issue targets: linear 6×6 FRF at 1000 frequencies ≤ 20 ms;
+//! nonlinear stepped sine, 6 inputs × 50 log-spaced frequencies 1 Hz–1 kHz with
+//! `fluid_entrance` struts, ≤ 20 s wall on two cores).
+#![allow(missing_docs, clippy::unwrap_used)]
+
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mvis_analysis::transmissibility::{Kind, Spec, frequency_grid, linear, stepped_sine};
+use mvis_damper::DamperParams;
+use mvis_hexapod::*;
+use nalgebra::{Matrix3, Vector3};
+
+fn isolator() -> Isolator {
+    let hexapod = CubicGeometry {
+        cube_edge_m: 0.25,
+        cube_center_height_m: 0.10,
+        base_plane_z_m: 0.02,
+        top_plane_z_m: 0.17,
+    }
+    .build()
+    .unwrap();
+    let damper = DamperParams {
+        piston_diameter_m: 0.005,
+        chamber_length_m: 0.039,
+        orifice_diameter_m: 0.00093,
+        orifice_length_m: 0.02,
+        density_kg_m3: 960.0,
+        kinematic_viscosity_cst: 1000.0,
+        bulk_modulus_pa: 1e8,
+    };
+    Isolator {
+        payload: MassProperties {
+            mass_kg: 24.0,
+            com_m: Vector3::new(0.002, -0.001, 0.10),
+            inertia_kg_m2: Matrix3::new(
+                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
+            ),
+        },
+        hexapod,
+        struts: [StrutSpec {
+            parallel_stiffness_n_per_m: 2e4,
+            law: DamperLaw::FluidEntrance(damper),
+        }; 6],
+        base: BaseKind::Fixed,
+        internal_momentum_n_m_s: Vector3::zeros(),
+    }
+}
+
+fn spec(points: usize) -> Spec {
+    Spec {
+        kind: Kind::Force,
+        frequencies_hz: frequency_grid(1.0, 1000.0, points, true),
+        inputs: (0..6).collect(),
+        excitation_amplitude: 1.0,
+        reference_point_m: Vector3::new(0.002, -0.001, 0.10),
+        settle_tolerance: 1e-5,
+        min_steps_per_cycle: 400,
+        window_cycles: 2,
+        max_windows: 400,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let iso = isolator();
+    let mut g = c.benchmark_group("transmissibility");
+    let s = spec(1000);
+    g.bench_function("linear_6x6_1000_frequencies", |b| {
+        b.iter(|| linear(&iso, &s).unwrap())
+    });
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(60))
+        .warm_up_time(Duration::from_secs(1));
+    let s = spec(50);
+    g.bench_function("stepped_sine_6x50_fluid_entrance", |b| {
+        b.iter(|| stepped_sine(&iso, &s, || {}).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
