@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvis_model::{DamperScenario, ModelError};
 
+mod check;
 mod run;
 
 /// The scenario `mvis damper` runs when none is given.
@@ -30,6 +31,9 @@ pub(crate) struct Cli {
     /// Worker threads for parallel sweeps (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// Override the disturbance seed (harmonic and noise phases) of the scenario.
+    #[arg(long, global = true)]
+    pub(crate) seed: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -87,6 +91,20 @@ enum Command {
         /// Phase tolerance [deg].
         #[arg(long, default_value_t = 1.0)]
         tolerance_deg: f64,
+    },
+    /// Validate a scenario (and its URDF files) without running it, and print the resolved
+    /// model: geometry, stiffness matrix, modes, recommended dt, disturbance lines.
+    Check {
+        /// Scenario TOML (isolator or damper).
+        scenario: PathBuf,
+    },
+    /// Write a commented starter scenario (DIR/scenario.toml) to edit.
+    Init {
+        /// Folder (default: the current one).
+        dir: Option<PathBuf>,
+        /// Overwrite an existing scenario.toml.
+        #[arg(long)]
+        force: bool,
     },
     /// Evaluate the scenario's [disturbance] alone over its duration: wrench time history,
     /// amplitude spectrum with the expected lines, summary.json and plots.
@@ -157,6 +175,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             })?;
     }
     match &cli.command {
+        Command::Check { scenario } => check::check(cli, scenario),
+        Command::Init { dir, force } => check::init(cli, dir.as_deref(), *force),
         Command::Run {
             scenario,
             out,
@@ -264,6 +284,13 @@ fn damper(
     Ok(())
 }
 
+/// Applies `--seed` to a disturbance.
+pub(crate) fn apply_seed(cli: &Cli, d: &mut mvis_model::Disturbance) {
+    if let (Some(seed), mvis_model::Disturbance::Cmg(spec)) = (cli.seed, d) {
+        spec.seed = seed;
+    }
+}
+
 pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
     out.map(Path::to_path_buf).unwrap_or_else(|| {
         let stem = scenario
@@ -282,7 +309,8 @@ pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(
 }
 
 fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
-    let sc = mvis_model::DisturbanceScenario::load(scenario)?;
+    let mut sc = mvis_model::DisturbanceScenario::load(scenario)?;
+    apply_seed(cli, &mut sc.disturbance);
     let bar = progress(cli, 1, "evaluating disturbance");
     let run =
         mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s)

@@ -185,7 +185,8 @@ pub fn run(
     let path: PathBuf = scenario
         .map(Path::to_path_buf)
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
-    let sc = IsolatorScenario::load(&path)?;
+    let mut sc = IsolatorScenario::load(&path)?;
+    crate::apply_seed(cli, &mut sc.disturbance);
     for w in &sc.warnings {
         if !cli.quiet {
             eprintln!("warning: {}: {w}", path.display());

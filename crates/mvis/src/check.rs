@@ -1,0 +1,198 @@
+//! `mvis check` and `mvis init`.
+
+use std::path::Path;
+
+use anyhow::Context;
+use mvis_model::{DamperScenario, Disturbance, IsolatorScenario};
+
+use crate::{Cli, Failure};
+
+/// The commented starter scenario that `mvis init` writes.
+pub const STARTER: &str = include_str!("starter.toml");
+
+pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
+    let dir = dir.unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("scenario.toml");
+    if path.exists() && !force {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!("{} exists; use --force to overwrite it", path.display()),
+        });
+    }
+    mvis_report::write_atomic(&path, STARTER.as_bytes()).context("writing the starter scenario")?;
+    if !cli.quiet {
+        println!(
+            "wrote {}\nnext: mvis check {0}   then   mvis run {0}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+fn is_damper_scenario(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("damper"))
+}
+
+pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
+    if is_damper_scenario(path) {
+        let sc = DamperScenario::load(path)?;
+        if !cli.quiet {
+            println!(
+                "{}: valid damper scenario, {} case(s)",
+                path.display(),
+                sc.cases.len()
+            );
+            for c in &sc.cases {
+                let d = c.params.derived();
+                println!(
+                    "  {:<28} x0 = {:.3e} m, f = {} Hz; K0 = {:.4e} N/m, c0 = {:.4e} N·s/m, Ω_F/2π = {:.1} Hz, roots {}",
+                    c.name,
+                    c.amplitude_m,
+                    c.frequency_hz,
+                    d.oil_stiffness_n_per_m,
+                    d.low_frequency_damping_n_s_per_m,
+                    d.fluid_natural_frequency_rad_s / std::f64::consts::TAU,
+                    d.root_case
+                );
+            }
+            for w in &sc.warnings {
+                println!("warning: {w}");
+            }
+        }
+        return Ok(());
+    }
+    let sc = IsolatorScenario::load(path)?;
+    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| Failure {
+        code: 2,
+        error: anyhow::Error::new(e).context(path.display().to_string()),
+    })?;
+    if cli.quiet {
+        return Ok(());
+    }
+    let iso = &sc.isolator;
+    println!(
+        "{}: valid isolator scenario \"{}\"",
+        path.display(),
+        sc.title
+    );
+    let p = &iso.payload;
+    println!(
+        "payload: {:.3} kg, COM [{:.4}, {:.4}, {:.4}] m",
+        p.mass_kg, p.com_m.x, p.com_m.y, p.com_m.z
+    );
+    println!(
+        "\n{:>3} {:>28} {:>28} {:>10} {:>24} {:>16}",
+        "#", "base anchor [m]", "payload anchor [m]", "L0 [m]", "unit vector", "law"
+    );
+    let l0 = iso.hexapod.rest_lengths_m();
+    for i in 0..6 {
+        let (b, q) = (
+            iso.hexapod.base_anchors_m[i],
+            iso.hexapod.payload_anchors_m[i],
+        );
+        let s = (q - b) / l0[i];
+        println!(
+            "{:>3} {:>28} {:>28} {:>10.5} {:>24} {:>16}",
+            i,
+            format!("[{:.4}, {:.4}, {:.4}]", b.x, b.y, b.z),
+            format!("[{:.4}, {:.4}, {:.4}]", q.x, q.y, q.z),
+            l0[i],
+            format!("[{:+.3}, {:+.3}, {:+.3}]", s.x, s.y, s.z),
+            iso.struts[i].law.name()
+        );
+    }
+    println!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
+    let k = &analysis.stiffness_about_com;
+    for r in 0..6 {
+        let row: Vec<String> = (0..6).map(|c| format!("{:>11.4e}", k[(r, c)])).collect();
+        println!("  {}", row.join(" "));
+    }
+    println!(
+        "\nmodes (linearised{})",
+        if iso.internal_momentum_n_m_s.norm() > 0.0 {
+            ", with the rotor momentum"
+        } else {
+            ""
+        }
+    );
+    for (i, m) in analysis.modes.rigid.iter().enumerate() {
+        println!(
+            "  {:>2}: {:>9.3} Hz, ζ = {:.4}",
+            i + 1,
+            m.frequency_hz,
+            m.damping_ratio
+        );
+    }
+    if let Some(f) = analysis
+        .modes
+        .strut
+        .iter()
+        .map(|m| m.frequency_hz)
+        .reduce(f64::min)
+    {
+        println!(
+            "  strut internal modes from {f:.1} Hz ({} in all)",
+            analysis.modes.strut.len()
+        );
+    }
+    println!(
+        "\ndt: recommended {:.3e} s (200 steps per period of {:.1} Hz){}",
+        analysis.dt.recommended_dt_s,
+        analysis.dt.highest_frequency_hz,
+        sc.dt_s
+            .map(|d| format!(
+                "; scenario {d:.3e} s = {:.0} steps per period",
+                analysis.dt.steps_per_period
+            ))
+            .unwrap_or_default()
+    );
+    match &sc.disturbance {
+        Disturbance::None => println!("disturbance: none"),
+        Disturbance::Sine {
+            force_n,
+            torque_n_m,
+            frequency_hz,
+            ..
+        } => println!(
+            "disturbance: sine at {frequency_hz} Hz, |F| = {:.3e} N, |T| = {:.3e} N·m",
+            force_n.norm(),
+            torque_n_m.norm()
+        ),
+        Disturbance::Cmg(spec) => {
+            let (_, w, _) = spec.spin.at(0.0);
+            println!(
+                "disturbance: CMG, {:.0} rpm, h = {:.3} N·m·s",
+                w * 60.0 / std::f64::consts::TAU,
+                spec.spin_inertia_kg_m2 * w
+            );
+            if let Ok(m) = spec.build() {
+                for l in m.lines_at(w) {
+                    println!(
+                        "  line {:>9.3} Hz {:>14} {:>18} {:.4e}",
+                        l.frequency_hz,
+                        l.kind.as_str(),
+                        l.source,
+                        l.amplitude
+                    );
+                }
+            }
+        }
+    }
+    if let Some(t) = &sc.transmissibility {
+        println!(
+            "transmissibility: {} via {}, {} frequencies, {} input(s)",
+            t.kind,
+            t.methods.join(" + "),
+            t.frequencies_hz.len(),
+            t.inputs.len()
+        );
+    }
+    for w in &sc.warnings {
+        println!("warning: {w}");
+    }
+    Ok(())
+}
