@@ -73,6 +73,24 @@ impl DamperParams {
                 });
             }
         }
+        let d = self.derived();
+        for (name, v) in [
+            ("R_h", d.laminar_resistance_pa_s_m3),
+            ("K0", d.oil_stiffness_n_per_m),
+            ("A1", d.a1_per_s),
+            ("A3", d.a3_per_s2),
+            ("A1² − 4·A3", d.discriminant_per_s2),
+        ] {
+            if !(v.is_finite() && (name.starts_with("A1²") || v > 0.0)) {
+                return Err(DamperError::InvalidParameter {
+                    field: "damper",
+                    value: v,
+                    reason: format!(
+                        "the parameters give {name} = {v}, outside floating-point range; check the units"
+                    ),
+                });
+            }
+        }
         if self.orifice_diameter_m >= self.piston_diameter_m {
             return Err(DamperError::InvalidParameter {
                 field: "orifice_diameter_m",

@@ -582,6 +582,20 @@ impl IsolatorScenario {
             positive(&ctx, "simulation.dt_s", dt)?;
         }
         let duration_s = positive(&ctx, "simulation.duration_s", sim.duration_s.unwrap_or(1.0))?;
+        if duration_s > 1e5 {
+            return Err(ctx.invalid(
+                "simulation.duration_s",
+                format!("{duration_s} s exceeds the 1e5 s limit of one run"),
+            ));
+        }
+        if let Some(dt) = sim.dt_s
+            && duration_s / dt > 1e10
+        {
+            return Err(ctx.invalid(
+                "simulation.dt_s",
+                format!("{dt} s over duration_s = {duration_s} s is more than 1e10 steps"),
+            ));
+        }
         let settle_s = sim.settle_s.unwrap_or(0.2 * duration_s);
         if !(settle_s.is_finite() && settle_s >= 0.0 && settle_s < duration_s) {
             return Err(ctx.invalid(

@@ -1,0 +1,80 @@
+//! Robustness: truncated, garbage and adversarial scenario and URDF files (the corpus in
+//! `tests/corpus/robustness/`) give a clear error and never a panic, through every command;
+//! and no summary is left behind by a failed command.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use mvis_test_support::{repo_path, run_mvis, stderr};
+
+const EXE: &str = env!("CARGO_BIN_EXE_mvis");
+
+#[test]
+fn every_corpus_file_fails_cleanly_in_every_command() {
+    let dir = repo_path("tests/corpus/robustness");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 30, "{}", files.len());
+    let out = tempfile::tempdir().unwrap();
+    for f in &files {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        for cmd in [
+            "check",
+            "modes",
+            "disturbance",
+            "damper",
+            "transmissibility",
+            "run",
+        ] {
+            let o_dir = out.path().join(format!("{name}_{cmd}"));
+            let o = run_mvis(
+                EXE,
+                &[
+                    cmd,
+                    f.to_str().unwrap(),
+                    "--quiet",
+                    "--out",
+                    o_dir.to_str().unwrap(),
+                ]
+                .into_iter()
+                .filter(|a| !(cmd == "check" && (*a == "--out" || *a == o_dir.to_str().unwrap())))
+                .collect::<Vec<_>>(),
+            );
+            let err = stderr(&o);
+            assert!(
+                !err.contains("panicked") && o.status.code() != Some(101),
+                "{cmd} {name}: panic\n{err}"
+            );
+            // `mvis disturbance` reads only [disturbance] and [simulation], so a defect elsewhere
+            // is not its concern: then it must succeed completely.
+            if cmd == "disturbance" && o.status.success() {
+                assert!(
+                    o_dir.join("summary.json").exists(),
+                    "{name}: success without summary.json"
+                );
+                continue;
+            }
+            assert_eq!(
+                o.status.code(),
+                Some(2),
+                "{cmd} {name}: expected a bad-input error, got {:?}\n{err}",
+                o.status.code()
+            );
+            assert!(
+                err.starts_with("error: ") && err.lines().count() <= 12,
+                "{cmd} {name}: unclear message:\n{err}"
+            );
+            assert!(
+                err.contains(".toml") || err.contains(".urdf"),
+                "{cmd} {name}: the message names no file:\n{err}"
+            );
+            assert!(
+                !o_dir.join("summary.json").exists(),
+                "{cmd} {name}: summary.json written on failure"
+            );
+        }
+    }
+}
