@@ -237,6 +237,8 @@ fn draw_chart<DB: DrawingBackend>(
 
 /// Renders charts stacked vertically into one SVG document.
 pub fn render_svg(charts: &[Chart], width: u32, height_each: u32) -> Result<String, ReportError> {
+    // Text layout needs font metrics even for SVG.
+    register_font_once()?;
     let mut svg = String::new();
     {
         let root =
@@ -252,4 +254,55 @@ pub fn render_svg(charts: &[Chart], width: u32, height_each: u32) -> Result<Stri
             .map_err(|e| ReportError::Plot(e.to_string()))?;
     }
     Ok(svg)
+}
+
+/// The font shipped with mvis for bitmap plots (DejaVu Sans; see `fonts/DejaVu-LICENSE.txt`).
+/// Bitmap text needs a font file and a fresh machine may have none, so mvis never relies on
+/// the system's fonts.
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+fn register_font_once() -> Result<(), ReportError> {
+    static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *ONCE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(ReportError::Plot(
+            "the embedded font could not be loaded".into(),
+        ))
+    }
+}
+
+/// Renders charts stacked vertically into a PNG file at `path` and returns its bytes.
+pub fn render_png(
+    charts: &[Chart],
+    width: u32,
+    height_each: u32,
+    path: &std::path::Path,
+) -> Result<Vec<u8>, ReportError> {
+    register_font_once()?;
+    let tmp = path.with_extension("png.partial.png");
+    {
+        let root = BitMapBackend::new(&tmp, (width, height_each * charts.len().max(1) as u32))
+            .into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| ReportError::Plot(e.to_string()))?;
+        let areas = root.split_evenly((charts.len().max(1), 1));
+        for (area, chart) in areas.iter().zip(charts) {
+            draw_chart(area, chart).map_err(ReportError::Plot)?;
+        }
+        root.present()
+            .map_err(|e| ReportError::Plot(e.to_string()))?;
+    }
+    let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(bytes)
 }

@@ -226,13 +226,14 @@ pub fn bode_svgs(
     Ok(out)
 }
 
-/// Writes `transmissibility.csv` and the Bode SVGs into `dir`.
+/// Writes `transmissibility.csv`, the Bode SVGs and `bode_<kind>.png` (the diagonal
+/// overview, for the Rerun recording and reports) into `dir`; returns the PNG bytes.
 pub fn write_transmissibility(
     dir: &Path,
     kind: Kind,
     points: &[Point],
     title: &str,
-) -> Result<(), ReportError> {
+) -> Result<Vec<u8>, ReportError> {
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
         path: dir.to_path_buf(),
         source,
@@ -241,5 +242,47 @@ pub fn write_transmissibility(
     for (name, svg) in bode_svgs(kind, points, title)? {
         write_atomic(&dir.join(name), svg.as_bytes())?;
     }
-    Ok(())
+    let axes = kind.axes();
+    let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
+    inputs.sort();
+    inputs.dedup();
+    let m = points
+        .iter()
+        .map(|p| p.method)
+        .min()
+        .unwrap_or(Method::Linear);
+    let mut mag = Chart::new(
+        format!(
+            "{title}: {} transmissibility ({})",
+            kind.as_str(),
+            m.as_str()
+        ),
+        "frequency [Hz]",
+        "|T| [dB]",
+        Vec::new(),
+    );
+    let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
+    mag.log_x = true;
+    ph.log_x = true;
+    for &j in &inputs {
+        let c = curve(points, m, j, j);
+        mag.series.push(Series::solid(
+            format!("{} → {}", axes[j], axes[j]),
+            c.iter()
+                .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
+                .collect(),
+        ));
+        ph.series.push(Series::solid(
+            format!("{} → {}", axes[j], axes[j]),
+            c.iter()
+                .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
+                .collect(),
+        ));
+    }
+    crate::plot::render_png(
+        &[mag, ph],
+        1000,
+        420,
+        &dir.join(format!("bode_{}.png", kind.as_str())),
+    )
 }

@@ -65,6 +65,12 @@ enum Command {
         /// Also print summary.json to stdout.
         #[arg(long)]
         json: bool,
+        /// Do not write run.mcap.
+        #[arg(long)]
+        no_mcap: bool,
+        /// Do not write run.rrd.
+        #[arg(long)]
+        no_rerun: bool,
     },
     /// Transmissibility analyses of the scenario's [transmissibility] section:
     /// transmissibility.csv, summary.json and Bode plots.
@@ -77,6 +83,12 @@ enum Command {
         /// Also print summary.json to stdout.
         #[arg(long)]
         json: bool,
+        /// Do not write run.mcap.
+        #[arg(long)]
+        no_mcap: bool,
+        /// Do not write run.rrd.
+        #[arg(long)]
+        no_rerun: bool,
     },
     /// Regression check: compare a new transmissibility.csv against a golden one; exits 1
     /// with a table of the worst deviations if any row is beyond tolerance.
@@ -181,12 +193,34 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             scenario,
             out,
             json,
-        } => run::run(cli, scenario.as_deref(), out.as_deref(), *json),
+            no_mcap,
+            no_rerun,
+        } => run::run(
+            cli,
+            scenario.as_deref(),
+            out.as_deref(),
+            *json,
+            run::Sinks {
+                mcap: !no_mcap,
+                rerun: !no_rerun,
+            },
+        ),
         Command::Transmissibility {
             scenario,
             out,
             json,
-        } => run::transmissibility(cli, scenario, out.as_deref(), *json),
+            no_mcap,
+            no_rerun,
+        } => run::transmissibility(
+            cli,
+            scenario,
+            out.as_deref(),
+            *json,
+            run::Sinks {
+                mcap: !no_mcap,
+                rerun: !no_rerun,
+            },
+        ),
         Command::Compare {
             golden,
             new,

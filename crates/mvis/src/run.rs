@@ -9,6 +9,121 @@ use serde::Serialize;
 
 use crate::{Cli, Failure, out_dir_for, progress, write_json};
 
+/// Which recordings to write.
+#[derive(Clone, Copy, Debug)]
+pub struct Sinks {
+    /// run.mcap.
+    pub mcap: bool,
+    /// run.rrd.
+    pub rerun: bool,
+}
+
+/// Set by Ctrl-C: long loops stop, recordings are finalised and marked incomplete.
+pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn install_ctrlc() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+    });
+}
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// What the recorders are told about a scenario.
+fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta {
+    let r = &sc.recording;
+    let options = mvis_record::RecordingOptions {
+        rate_hz: r.rate_hz.unwrap_or(1000.0),
+        channels: r
+            .channels
+            .as_ref()
+            .map(|c| mvis_record::Channels::from_names(c))
+            .unwrap_or(mvis_record::Channels::ALL),
+        exaggeration: r.exaggeration.unwrap_or(1000.0),
+    };
+    let boxes = |v: &[mvis_model::VisualBox]| {
+        v.iter()
+            .map(|b| mvis_record::SceneBox {
+                size_m: b.size_m,
+                pose: b.root_from_box,
+            })
+            .collect()
+    };
+    let iso = &sc.isolator;
+    let model = serde_json::json!({
+        "payload": {"mass_kg": iso.payload.mass_kg, "com_m": [iso.payload.com_m.x, iso.payload.com_m.y, iso.payload.com_m.z],
+                    "inertia_kg_m2": (0..3).map(|i| (0..3).map(|j| iso.payload.inertia_kg_m2[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>()},
+        "base_anchors_m": iso.hexapod.base_anchors_m.iter().map(|a| [a.x, a.y, a.z]).collect::<Vec<_>>(),
+        "payload_anchors_m": iso.hexapod.payload_anchors_m.iter().map(|a| [a.x, a.y, a.z]).collect::<Vec<_>>(),
+        "strut_laws": iso.struts.iter().map(|s| s.law.name()).collect::<Vec<_>>(),
+        "strut_parallel_stiffness_n_per_m": iso.struts.iter().map(|s| s.parallel_stiffness_n_per_m).collect::<Vec<_>>(),
+        "base": match iso.base { mvis_hexapod::BaseKind::Fixed => "fixed", mvis_hexapod::BaseKind::Prescribed => "prescribed", mvis_hexapod::BaseKind::Free(_) => "free" },
+        "internal_momentum_n_m_s": [iso.internal_momentum_n_m_s.x, iso.internal_momentum_n_m_s.y, iso.internal_momentum_n_m_s.z],
+    });
+    mvis_record::RunMeta {
+        title: sc.title.clone(),
+        scenario_path: sc.path.display().to_string(),
+        scenario_text: sc.source_text.clone(),
+        urdf_files: sc
+            .urdf_files
+            .iter()
+            .map(|(p, t)| (p.display().to_string(), t.clone()))
+            .collect(),
+        model_json: model.to_string(),
+        mvis_version: env!("CARGO_PKG_VERSION").to_string(),
+        base_anchors_m: iso.hexapod.base_anchors_m,
+        payload_anchors_m: iso.hexapod.payload_anchors_m,
+        payload_boxes: boxes(&sc.payload_visuals),
+        base_boxes: boxes(&sc.base_visuals),
+        rotor_center_m: match &sc.disturbance {
+            Disturbance::Cmg(spec) => Some(spec.rotor_center_m),
+            _ => None,
+        },
+        tension_scale_n,
+        options,
+    }
+}
+
+fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::Recorders, Failure> {
+    let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
+    if sinks.mcap {
+        v.push(Box::new(
+            mvis_record::mcap_sink::McapRecorder::create(&dir.join("run.mcap"))
+                .context("creating run.mcap")?,
+        ));
+    }
+    if sinks.rerun {
+        v.push(Box::new(
+            mvis_rerun::RerunRecorder::create(&dir.join("run.rrd")).context("creating run.rrd")?,
+        ));
+    }
+    Ok(mvis_record::Recorders(v))
+}
+
+/// Finalises the recorders; on an incomplete run says so on stderr.
+fn close_recorders(
+    cli: &Cli,
+    rec: &mut mvis_record::Recorders,
+    status: &mvis_record::RunStatus,
+) -> Result<(), Failure> {
+    let files = rec.finish(status).context("finalising the recordings")?;
+    if let mvis_record::RunStatus::Incomplete { reason } = status {
+        for f in &files {
+            eprintln!(
+                "note: {} is finalised and marked incomplete ({reason})",
+                f.display()
+            );
+        }
+    } else if !cli.quiet && !files.is_empty() {
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        eprintln!("recorded {}", names.join(", "));
+    }
+    Ok(())
+}
+
 /// The scenario `mvis run` runs when none is given.
 pub const DEFAULT_RUN_SCENARIO: &str = "scenarios/default.toml";
 
@@ -20,7 +135,6 @@ fn bad_input(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> 
 }
 
 /// The transmissibility part of a run.
-#[allow(dead_code)] // points and kind feed the recorders
 pub struct TransmissibilityOutcome {
     /// Points.
     pub points: Vec<Point>,
@@ -28,6 +142,8 @@ pub struct TransmissibilityOutcome {
     pub kind: Kind,
     /// The summary block.
     pub summary: mvis_report::transmissibility_report::TransmissibilitySummary,
+    /// The Bode overview as PNG.
+    pub png: Vec<u8>,
 }
 
 pub fn transmissibility_part(
@@ -50,7 +166,7 @@ pub fn transmissibility_part(
     bar.finish_and_clear();
     let m = metrics(&points, &req.attenuation_frequencies_hz);
     let summary = mvis_report::transmissibility_report::summary(spec.kind, &points, &m);
-    mvis_report::transmissibility_report::write_transmissibility(
+    let png = mvis_report::transmissibility_report::write_transmissibility(
         dir, spec.kind, &points, &sc.title,
     )
     .with_context(|| format!("writing transmissibility outputs into {}", dir.display()))?;
@@ -58,6 +174,7 @@ pub fn transmissibility_part(
         points,
         kind: spec.kind,
         summary,
+        png,
     }))
 }
 
@@ -76,7 +193,9 @@ pub fn transmissibility(
     scenario: &Path,
     out: Option<&Path>,
     json: bool,
+    sinks: Sinks,
 ) -> Result<(), Failure> {
+    install_ctrlc();
     let sc = IsolatorScenario::load(scenario)?;
     if sc.transmissibility.is_none() {
         return Err(Failure {
@@ -88,7 +207,26 @@ pub fn transmissibility(
         });
     }
     let dir = out_dir_for("transmissibility", scenario, out);
-    let t = transmissibility_part(cli, &sc, &dir)?.context("no transmissibility requested")?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut rec = open_recorders(&dir, sinks)?;
+    rec.begin(&run_meta(&sc, 1.0))
+        .context("starting the recordings")?;
+    let t = match transmissibility_part(cli, &sc, &dir) {
+        Ok(t) => t.context("no transmissibility requested")?,
+        Err(e) => {
+            close_recorders(
+                cli,
+                &mut rec,
+                &mvis_record::RunStatus::Incomplete {
+                    reason: format!("{:#}", e.error),
+                },
+            )?;
+            return Err(e);
+        }
+    };
+    rec.transmissibility(t.kind, &t.points, Some(&t.png))
+        .context("recording transmissibility")?;
+    close_recorders(cli, &mut rec, &mvis_record::RunStatus::Complete)?;
     let doc = TransmissibilityOnly {
         command: "transmissibility",
         scenario: scenario.display().to_string(),
@@ -181,7 +319,9 @@ pub fn run(
     scenario: Option<&Path>,
     out: Option<&Path>,
     json: bool,
+    sinks: Sinks,
 ) -> Result<(), Failure> {
+    install_ctrlc();
     let path: PathBuf = scenario
         .map(Path::to_path_buf)
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
@@ -198,61 +338,195 @@ pub fn run(
     let modes =
         mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| bad_input(&path, e))?;
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &modes);
-    // 2. CMG (or sine) time-domain run.
+    // 2. CMG (or sine) time-domain run, recorded.
+    let mut dt = sc.dt_s.unwrap_or(modes.dt.recommended_dt_s);
+    if sc.dt_s.is_none() {
+        // Resolve the disturbance's top line with ≥ 40 steps per period.
+        let top = match &sc.disturbance {
+            Disturbance::Cmg(spec) => spec
+                .build()
+                .map(|m| {
+                    m.lines_at(spec.spin.max_rad_s())
+                        .iter()
+                        .map(|l| l.frequency_hz)
+                        .fold(0.0, f64::max)
+                })
+                .unwrap_or(0.0),
+            Disturbance::Sine { frequency_hz, .. } => *frequency_hz,
+            Disturbance::None => 0.0,
+        };
+        if top > 0.0 {
+            dt = dt.min(1.0 / (40.0 * top));
+        }
+    }
+    // Tension colour scale: the static tension of the largest disturbance force.
+    let f_scale = match &sc.disturbance {
+        Disturbance::Cmg(spec) => spec
+            .build()
+            .map(|m| {
+                m.lines_at(spec.spin.max_rad_s())
+                    .iter()
+                    .map(|l| l.amplitude)
+                    .fold(0.0, f64::max)
+            })
+            .unwrap_or(1.0),
+        Disturbance::Sine { force_n, .. } => force_n.norm(),
+        Disturbance::None => 1.0,
+    };
+    let meta = run_meta(&sc, (f_scale * 0.2).max(1e-9));
+    // Snap dt so that the record interval is a whole number of steps: then the recording has
+    // exactly duration × rate frames.
+    let interval = 1.0 / meta.options.rate_hz;
+    if interval > dt {
+        dt = interval / (interval / dt).ceil();
+    }
+    let mut rec = open_recorders(&dir, sinks)?;
+    rec.begin(&meta).context("starting the recordings")?;
+    let mut status = mvis_record::RunStatus::Complete;
     let cmg = if matches!(sc.disturbance, Disturbance::None) {
         None
     } else {
-        let mut dt = sc.dt_s.unwrap_or(modes.dt.recommended_dt_s);
-        if sc.dt_s.is_none() {
-            // Resolve the disturbance's top line with ≥ 40 steps per period.
-            let top = match &sc.disturbance {
-                Disturbance::Cmg(spec) => spec
-                    .build()
-                    .map(|m| {
-                        m.lines_at(spec.spin.max_rad_s())
-                            .iter()
-                            .map(|l| l.frequency_hz)
-                            .fold(0.0, f64::max)
-                    })
-                    .unwrap_or(0.0),
-                Disturbance::Sine { frequency_hz, .. } => *frequency_hz,
-                Disturbance::None => 0.0,
-            };
-            if top > 0.0 {
-                dt = dt.min(1.0 / (40.0 * top));
+        let model = match mvis_sim::SimModel::new(sc.isolator.clone(), dt) {
+            Ok(m) => m,
+            Err(e) => {
+                close_recorders(
+                    cli,
+                    &mut rec,
+                    &mvis_record::RunStatus::Incomplete {
+                        reason: e.to_string(),
+                    },
+                )?;
+                return Err(bad_input(&path, e));
             }
-        }
-        let model =
-            mvis_sim::SimModel::new(sc.isolator.clone(), dt).map_err(|e| bad_input(&path, e))?;
+        };
         let steps = (sc.duration_s / dt).round() as u64;
         let bar = progress(cli, steps, "CMG time-domain run");
         let every = (steps / 200).max(1);
+        let stride = ((1.0 / (meta.options.rate_hz * dt)).round() as u64).max(1);
         let mut k = 0u64;
-        let r = mvis_analysis::cmg_run::cmg_analysis(
+        let mut prev_v = nalgebra::Vector3::zeros();
+        let mut rec_err: Option<mvis_record::RecordError> = None;
+        let result = mvis_analysis::cmg_run::cmg_analysis(
             &model,
             &sc.disturbance,
             steps,
             sc.settle_s,
             &sc.rms_bands_hz,
-            |_, _| {
+            |out, d| {
                 k += 1;
                 if k.is_multiple_of(every) {
                     bar.inc(every);
                 }
-                std::ops::ControlFlow::Continue(())
+                let accel = (out.payload_velocity_m_s - prev_v) / dt;
+                prev_v = out.payload_velocity_m_s;
+                if k.is_multiple_of(stride)
+                    && let Err(e) = rec.record(&mvis_record::Frame {
+                        out,
+                        disturbance: d,
+                        acceleration_m_s2: accel,
+                    })
+                {
+                    rec_err = Some(e);
+                    return std::ops::ControlFlow::Break(());
+                }
+                if interrupted() {
+                    std::ops::ControlFlow::Break(())
+                } else {
+                    std::ops::ControlFlow::Continue(())
+                }
             },
-        )
-        .map_err(|e| Failure {
-            code: 1,
-            error: anyhow::Error::new(e).context("CMG run"),
-        })?;
+        );
         bar.finish_and_clear();
-        mvis_report::run_report::write_cmg(&dir, &r, &sc.title)
-            .context("writing CMG run outputs")?;
+        let r = match result {
+            Ok(r) => r,
+            Err(e) => {
+                close_recorders(
+                    cli,
+                    &mut rec,
+                    &mvis_record::RunStatus::Incomplete {
+                        reason: e.to_string(),
+                    },
+                )?;
+                return Err(Failure {
+                    code: 1,
+                    error: anyhow::Error::new(e).context("CMG run"),
+                });
+            }
+        };
+        if let Some(e) = rec_err {
+            let _ = close_recorders(
+                cli,
+                &mut rec,
+                &mvis_record::RunStatus::Incomplete {
+                    reason: e.to_string(),
+                },
+            );
+            return Err(Failure {
+                code: 1,
+                error: anyhow::Error::new(e).context("recording"),
+            });
+        }
+        if interrupted() {
+            status = mvis_record::RunStatus::Incomplete {
+                reason: format!(
+                    "interrupted at t = {:.4} s of {} s",
+                    r.steps as f64 * dt,
+                    sc.duration_s
+                ),
+            };
+        }
+        if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &sc.title) {
+            close_recorders(
+                cli,
+                &mut rec,
+                &mvis_record::RunStatus::Incomplete {
+                    reason: e.to_string(),
+                },
+            )?;
+            return Err(Failure {
+                code: 1,
+                error: anyhow::Error::new(e).context("writing CMG run outputs"),
+            });
+        }
         Some(r)
     };
+    if interrupted() {
+        close_recorders(cli, &mut rec, &status)?;
+        return Err(Failure {
+            code: 130,
+            error: anyhow::anyhow!("interrupted; the recordings hold what was simulated"),
+        });
+    }
     // 3. Transmissibility.
-    let t = transmissibility_part(cli, &sc, &dir)?;
+    let t = match transmissibility_part(cli, &sc, &dir) {
+        Ok(t) => t,
+        Err(e) => {
+            close_recorders(
+                cli,
+                &mut rec,
+                &mvis_record::RunStatus::Incomplete {
+                    reason: format!("{:#}", e.error),
+                },
+            )?;
+            return Err(e);
+        }
+    };
+    if let Some(t) = &t
+        && let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png))
+    {
+        let _ = close_recorders(
+            cli,
+            &mut rec,
+            &mvis_record::RunStatus::Incomplete {
+                reason: e.to_string(),
+            },
+        );
+        return Err(Failure {
+            code: 1,
+            error: anyhow::Error::new(e).context("recording transmissibility"),
+        });
+    }
+    close_recorders(cli, &mut rec, &status)?;
     let summary = RunSummary {
         command: "run",
         scenario: path.display().to_string(),

@@ -1,0 +1,296 @@
+//! Recordings: run.mcap read back with the Rust `mcap` reader and with the independent Python
+//! `mcap` 1.6.0 (CRC validation on); run.rrd read with `rerun-sdk` 0.36.3's RrdReader and
+//! `rerun rrd verify`; interrupted runs; determinism.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+
+const EXE: &str = env!("CARGO_BIN_EXE_mvis");
+
+/// A short recorded run: the default design, 0.5 s, 500 Hz recording, a small
+/// transmissibility sweep.
+fn short_scenario(dir: &Path, extra: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("duration_s = 4.0", "duration_s = 0.5")
+        .replace("settle_s = 1.0", "settle_s = 0.1")
+        .replace("points = 50", "points = 6")
+        .replace(
+            "methods = [\"linear\", \"time_domain\"]",
+            "methods = [\"linear\"]",
+        )
+        .replace("rate_hz = 1000.0", "rate_hz = 500.0")
+        + extra;
+    let p = dir.join("short.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(dir: &Path, scenario: &Path) {
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn mcap_round_trip_with_the_rust_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    run(dir.path(), &sc);
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let topics: BTreeMap<u16, String> = summary
+        .channels
+        .iter()
+        .map(|(id, c)| (*id, c.topic.clone()))
+        .collect();
+    for t in [
+        "/tf",
+        "/scene",
+        "/struts",
+        "/payload/twist",
+        "/disturbance",
+        "/base/wrench",
+        "/transmissibility",
+    ] {
+        assert!(topics.values().any(|x| x == t), "{t} in {topics:?}");
+    }
+    for c in summary.channels.values() {
+        assert_eq!(c.message_encoding, "json");
+        let s = c.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(s.encoding, "jsonschema");
+        match c.topic.as_str() {
+            "/tf" => assert_eq!(s.name, "foxglove.FrameTransform"),
+            "/scene" => assert_eq!(s.name, "foxglove.SceneUpdate"),
+            _ => assert!(s.name.starts_with("mvis.")),
+        }
+    }
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd")
+    );
+    let stats = summary.stats.as_ref().unwrap();
+    // 0.5 s at 500 Hz = 250 recorded frames; three transforms per frame.
+    let count = |t: &str| {
+        let id = topics.iter().find(|(_, x)| *x == t).unwrap().0;
+        stats.channel_message_counts[id]
+    };
+    assert_eq!(count("/struts"), 250);
+    assert_eq!(count("/tf"), 750);
+    assert_eq!(count("/transmissibility"), 6);
+    // log_time is simulation time, monotonic per channel.
+    let mut last: BTreeMap<u16, u64> = BTreeMap::new();
+    let mut n = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let prev = last.insert(m.channel.id, m.log_time).unwrap_or(0);
+        assert!(m.log_time >= prev, "{} not monotonic", m.channel.topic);
+        if m.channel.topic == "/struts" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            assert!((v["t_s"].as_f64().unwrap() * 1e9 - m.log_time as f64).abs() < 1.0);
+            assert_eq!(v["tension_n"].as_array().unwrap().len(), 6);
+        }
+        n += 1;
+    }
+    assert_eq!(n as u64, stats.message_count);
+    // Metadata: scenario text, resolved model, version, status.
+    let names: Vec<String> = summary
+        .metadata_indexes
+        .iter()
+        .map(|m| m.name.clone())
+        .collect();
+    for want in ["mvis", "scenario", "model", "run_status"] {
+        assert!(names.iter().any(|n| n == want), "{want} in {names:?}");
+    }
+    let status = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    let md = mcap::read::metadata(&bytes, status).unwrap();
+    assert_eq!(md.metadata["complete"], "true");
+}
+
+#[test]
+fn independent_python_readers_accept_both_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    run(dir.path(), &sc);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let mcap_check = r#"
+import json, sys
+from mcap.reader import make_reader, NonSeekingReader
+path = sys.argv[1]
+with open(path, "rb") as f:
+    counts = {}
+    for schema, channel, message in NonSeekingReader(f, validate_crcs=True).iter_messages(log_time_order=False):
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        doc = json.loads(message.data)
+        if channel.topic == "/tf":
+            assert schema.name == "foxglove.FrameTransform" and schema.encoding == "jsonschema"
+            assert set(doc) >= {"timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"}, doc
+            assert set(doc["timestamp"]) == {"sec", "nsec"} and set(doc["rotation"]) == {"x", "y", "z", "w"}
+        if channel.topic == "/scene":
+            assert schema.name == "foxglove.SceneUpdate"
+            assert {"deletions", "entities"} <= set(doc)
+with open(path, "rb") as f:
+    r = make_reader(f, validate_crcs=True)
+    s = r.get_summary()
+    md = {m.name: m.metadata for m in r.iter_metadata()}
+assert md["run_status"]["complete"] == "true", md["run_status"]
+assert "scenario" in md and "text" in md["scenario"]
+print(json.dumps(counts, sort_keys=True))
+"#;
+    let (ok, out, err) = run_python(
+        &python,
+        mcap_check,
+        &[dir.path().join("run.mcap").to_str().unwrap()],
+    );
+    assert!(ok, "python mcap reader: {err}");
+    let counts: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(counts["/struts"], 250);
+    let rrd_check = r#"
+import sys, rerun as rr
+reader = rr.experimental.RrdReader(sys.argv[1])
+store = reader.store()
+schema = store.schema()
+paths = set(str(p) for p in schema.entity_paths())
+for want in ["/world/struts", "/world/payload", "/plots/struts/tension_n/s0", "/plots/base_wrench/force_n/x"]:
+    assert want in paths, (want, sorted(paths))
+rows = 0
+timelines = set()
+for chunk in reader.stream().filter(content="/plots/struts/tension_n/s0").to_chunks():
+    names = set(chunk.timeline_names)
+    timelines |= names
+    if "sim_time" in names:  # the static SeriesLines style row has no timeline
+        rows += chunk.num_rows
+assert "sim_time" in timelines and "log_time" not in timelines, timelines
+print(rows)
+"#;
+    let (ok, out, err) = run_python(
+        &python,
+        rrd_check,
+        &[dir.path().join("run.rrd").to_str().unwrap()],
+    );
+    assert!(ok, "rerun RrdReader: {err}");
+    assert_eq!(out.trim(), "250", "one row per recorded frame");
+    let rerun = python.parent().unwrap().join("rerun");
+    let o = std::process::Command::new(&rerun)
+        .args(["rrd", "verify"])
+        .arg(dir.path().join("run.rrd"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "rerun rrd verify: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn two_identical_runs_give_identical_recordings() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let sc = short_scenario(a.path(), "");
+    run(a.path(), &sc);
+    run(b.path(), &sc);
+    // MCAP: byte-identical.
+    assert_eq!(
+        std::fs::read(a.path().join("run.mcap")).unwrap(),
+        std::fs::read(b.path().join("run.mcap")).unwrap()
+    );
+    // Rerun stamps internal row ids with the wall clock: identical decoded content.
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let rerun = python.parent().unwrap().join("rerun");
+    let o = std::process::Command::new(&rerun)
+        .args(["rrd", "compare"])
+        .arg(a.path().join("run.rrd"))
+        .arg(b.path().join("run.rrd"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "rerun rrd compare: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "")
+        .to_string_lossy()
+        .into_owned();
+    // A long run, interrupted with SIGINT (Ctrl-C) after it has started recording.
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("duration_s = 0.5", "duration_s = 60.0")
+        .replace("settle_s = 0.1", "settle_s = 0.0");
+    std::fs::write(&sc, text).unwrap();
+    let child = std::process::Command::new(EXE)
+        .args(["run", &sc, "--out", dir.path().to_str().unwrap(), "--quiet"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("marked incomplete") && err.contains("interrupted"),
+        "{err}"
+    );
+    assert!(
+        !dir.path().join("summary.json").exists(),
+        "no summary for an interrupted run"
+    );
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("finalised with a summary");
+    let status = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    let md = mcap::read::metadata(&bytes, status).unwrap();
+    assert_eq!(md.metadata["complete"], "false");
+    assert!(md.metadata["reason"].contains("interrupted"));
+    assert!(mcap::MessageStream::new(&bytes).unwrap().count() > 100);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let rerun = python.parent().unwrap().join("rerun");
+    let o = std::process::Command::new(&rerun)
+        .args(["rrd", "verify"])
+        .arg(dir.path().join("run.rrd"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "interrupted run.rrd verifies: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
