@@ -70,6 +70,10 @@ pub fn run_coupled(
     Ok(steps)
 }
 
+/// The longest record analysed for the spectra (the most recent samples): 2^15 samples, a
+/// resolution of 1/(2^15·Δt) (0.075 Hz at 2.4 kHz sampling); memory stays flat with run length.
+pub const SPECTRUM_SAMPLES: usize = 1 << 15;
+
 /// One CMG line in the transmitted spectra.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LineAttenuation {
@@ -187,7 +191,7 @@ pub fn cmg_analysis(
         .min(if f_top > 0.0 { 0.25 / f_top } else { 1.0 });
     let stride = ((target / dt).floor() as u64).max(1);
     let settle_steps = (settle_s / dt).round() as u64;
-    let mut series: [Vec<f64>; 15] = Default::default();
+    let mut series: [std::collections::VecDeque<f64>; 15] = Default::default();
     let mut state = SimState::new(model);
     let mut prev_v = state.output.payload_velocity_m_s;
     let fluid: Vec<Option<(usize, mvis_damper::EntranceLaw)>> = model
@@ -223,7 +227,10 @@ pub fn cmg_analysis(
                 f.x, f.y, f.z, m.x, m.y, m.z, fr.x, fr.y, fr.z, mr.x, mr.y, mr.z, accel.x, accel.y,
                 accel.z,
             ]) {
-                slot.push(v);
+                if slot.len() == SPECTRUM_SAMPLES {
+                    slot.pop_front();
+                }
+                slot.push_back(v);
             }
         }
         sink(out, d)
@@ -233,7 +240,8 @@ pub fn cmg_analysis(
     let spectra: Vec<Vec<f64>> = series
         .iter()
         .map(|s| {
-            let (f, a) = crate::spectrum::amplitude_spectrum(s, sdt);
+            let s: Vec<f64> = s.iter().copied().collect();
+            let (f, a) = crate::spectrum::amplitude_spectrum(&s, sdt);
             freqs = f;
             a
         })

@@ -54,6 +54,9 @@ fn num(desc: &str) -> Value {
     json!({"type": "number", "description": desc})
 }
 
+/// A named per-strut quantity.
+type StrutField = fn(&mvis_sim::StrutOutput) -> f64;
+
 /// The MCAP recorder.
 pub struct McapRecorder {
     path: PathBuf,
@@ -61,10 +64,16 @@ pub struct McapRecorder {
     writer: Option<Writer<BufWriter<File>>>,
     channels: BTreeMap<&'static str, u16>,
     seq: u32,
-    meta: Option<RunMeta>,
+    meta: Option<std::rc::Rc<RunMeta>>,
     last_ns: u64,
+    last_scene_t: f64,
     finished: Option<PathBuf>,
 }
+
+/// The 3D scene is written at most this often [Hz]: it is for viewing, and a full
+/// SceneUpdate per 1 kHz frame would dominate the file and the run time. Poses (`/tf`) and
+/// every data channel keep the full record rate.
+pub const SCENE_RATE_HZ: f64 = 100.0;
 
 fn io(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError::Io {
@@ -115,6 +124,7 @@ impl McapRecorder {
             seq: 0,
             meta: None,
             last_ns: 0,
+            last_scene_t: f64::NEG_INFINITY,
             finished: None,
         })
     }
@@ -141,6 +151,25 @@ impl McapRecorder {
         let tmp = self.tmp.clone();
         self.w()?
             .write_to_known_channel(&header, &bytes)
+            .map_err(|e| io(&tmp, e))
+    }
+
+    /// Writes pre-serialised JSON text (the high-rate channels are formatted directly, without
+    /// building a JSON tree: a 1 kHz recording then costs a small fraction of the run).
+    fn write_raw(&mut self, topic: &'static str, t_ns: u64, text: &str) -> Result<(), RecordError> {
+        let Some(&channel_id) = self.channels.get(topic) else {
+            return Ok(());
+        };
+        self.seq += 1;
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.seq,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        let tmp = self.tmp.clone();
+        self.w()?
+            .write_to_known_channel(&header, text.as_bytes())
             .map_err(|e| io(&tmp, e))
     }
 
@@ -410,7 +439,7 @@ impl Recorder for McapRecorder {
             &mut channels,
         )?;
         self.channels = channels;
-        self.meta = Some(meta.clone());
+        self.meta = Some(std::rc::Rc::new(meta.clone()));
         Ok(())
     }
 
@@ -421,46 +450,105 @@ impl Recorder for McapRecorder {
         let t = f.out.t_s;
         let tn = ns(t);
         self.last_ns = tn;
+        use std::fmt::Write as _;
+        let mut buf = String::with_capacity(512);
         if self.channels.contains_key("/tf") {
-            let tf = |child: &str, parent: &str, p: &Isometry3<f64>| {
-                let q = p.rotation;
-                json!({"timestamp": stamp(t), "parent_frame_id": parent, "child_frame_id": child, "translation": v3(&p.translation.vector), "rotation": {"x": q.i, "y": q.j, "z": q.k, "w": q.w}})
-            };
-            self.write("/tf", tn, &tf("base", "world", &f.out.base_pose))?;
-            self.write("/tf", tn, &tf("payload", "world", &f.out.payload_pose))?;
-            self.write(
-                "/tf",
-                tn,
-                &tf(
-                    "payload_exaggerated",
-                    "world",
-                    &exaggerated(&f.out.payload_pose, meta.options.exaggeration),
-                ),
-            )?;
+            let (sec, nsec) = (tn / 1_000_000_000, tn % 1_000_000_000);
+            let shown = exaggerated(&f.out.payload_pose, meta.options.exaggeration);
+            for (child, p) in [
+                ("base", &f.out.base_pose),
+                ("payload", &f.out.payload_pose),
+                ("payload_exaggerated", &shown),
+            ] {
+                let (v, q) = (p.translation.vector, p.rotation);
+                buf.clear();
+                let _ = write!(
+                    buf,
+                    r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":{},"y":{},"z":{}}},"rotation":{{"x":{},"y":{},"z":{},"w":{}}}}}"#,
+                    v.x, v.y, v.z, q.i, q.j, q.k, q.w
+                );
+                self.write_raw("/tf", tn, &buf)?;
+            }
         }
-        if self.channels.contains_key("/scene") {
+        if self.channels.contains_key("/scene")
+            && t - self.last_scene_t >= 1.0 / SCENE_RATE_HZ - 1e-12
+        {
+            self.last_scene_t = t;
             let s = self.scene(&meta, f);
             self.write("/scene", tn, &s)?;
         }
+        let arr = |buf: &mut String, xs: &mut dyn Iterator<Item = f64>| {
+            buf.push('[');
+            for (i, x) in xs.enumerate() {
+                if i > 0 {
+                    buf.push(',');
+                }
+                let _ = write!(buf, "{}", if x.is_finite() { x } else { 0.0 });
+            }
+            buf.push(']');
+        };
         if self.channels.contains_key("/struts") {
             let s = &f.out.struts;
-            let col = |g: fn(&mvis_sim::StrutOutput) -> f64| s.iter().map(g).collect::<Vec<f64>>();
-            let v = json!({"t_s": t, "length_m": col(|s| s.length_m), "elongation_m": col(|s| s.elongation_m), "rate_m_s": col(|s| s.rate_m_s), "tension_n": col(|s| s.tension_n), "pressure_difference_pa": col(|s| s.pressure_difference_pa), "flow_m3_s": col(|s| s.flow_m3_s)});
-            self.write("/struts", tn, &v)?;
+            buf.clear();
+            let _ = write!(buf, r#"{{"t_s":{t}"#);
+            let fields: [(&str, StrutField); 6] = [
+                ("length_m", |s| s.length_m),
+                ("elongation_m", |s| s.elongation_m),
+                ("rate_m_s", |s| s.rate_m_s),
+                ("tension_n", |s| s.tension_n),
+                ("pressure_difference_pa", |s| s.pressure_difference_pa),
+                ("flow_m3_s", |s| s.flow_m3_s),
+            ];
+            for (name, g) in fields {
+                let _ = write!(buf, r#","{name}":"#);
+                arr(&mut buf, &mut s.iter().map(g));
+            }
+            buf.push('}');
+            self.write_raw("/struts", tn, &buf)?;
         }
-        let a3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let v3s = |v: &Vector3<f64>| [v.x, v.y, v.z];
         if self.channels.contains_key("/payload/twist") {
-            let v = json!({"t_s": t, "velocity_m_s": a3(&f.out.payload_velocity_m_s), "angular_velocity_rad_s": a3(&f.out.payload_angular_velocity_rad_s), "acceleration_m_s2": a3(&f.acceleration_m_s2)});
-            self.write("/payload/twist", tn, &v)?;
+            buf.clear();
+            let _ = write!(buf, r#"{{"t_s":{t},"velocity_m_s":"#);
+            arr(&mut buf, &mut v3s(&f.out.payload_velocity_m_s).into_iter());
+            buf.push_str(r#","angular_velocity_rad_s":"#);
+            arr(
+                &mut buf,
+                &mut v3s(&f.out.payload_angular_velocity_rad_s).into_iter(),
+            );
+            buf.push_str(r#","acceleration_m_s2":"#);
+            arr(&mut buf, &mut v3s(&f.acceleration_m_s2).into_iter());
+            buf.push('}');
+            self.write_raw("/payload/twist", tn, &buf)?;
         }
         if self.channels.contains_key("/disturbance") {
             let d = f.disturbance;
-            let v = json!({"t_s": t, "force_n": a3(&d.force_n), "torque_n_m": a3(&d.torque_n_m), "momentum_n_m_s": a3(&d.momentum_n_m_s), "spin_rate_rpm": d.spin_rate_rad_s * 60.0 / std::f64::consts::TAU, "gimbal_angle_deg": d.gimbal_angle_rad.to_degrees()});
-            self.write("/disturbance", tn, &v)?;
+            buf.clear();
+            let _ = write!(buf, r#"{{"t_s":{t},"force_n":"#);
+            arr(&mut buf, &mut v3s(&d.force_n).into_iter());
+            buf.push_str(r#","torque_n_m":"#);
+            arr(&mut buf, &mut v3s(&d.torque_n_m).into_iter());
+            buf.push_str(r#","momentum_n_m_s":"#);
+            arr(&mut buf, &mut v3s(&d.momentum_n_m_s).into_iter());
+            let _ = write!(
+                buf,
+                r#","spin_rate_rpm":{},"gimbal_angle_deg":{}}}"#,
+                d.spin_rate_rad_s * 60.0 / std::f64::consts::TAU,
+                d.gimbal_angle_rad.to_degrees()
+            );
+            self.write_raw("/disturbance", tn, &buf)?;
         }
         if self.channels.contains_key("/base/wrench") {
-            let v = json!({"t_s": t, "force_n": a3(&f.out.base_reaction_force_n), "torque_n_m": a3(&f.out.base_reaction_torque_n_m)});
-            self.write("/base/wrench", tn, &v)?;
+            buf.clear();
+            let _ = write!(buf, r#"{{"t_s":{t},"force_n":"#);
+            arr(&mut buf, &mut v3s(&f.out.base_reaction_force_n).into_iter());
+            buf.push_str(r#","torque_n_m":"#);
+            arr(
+                &mut buf,
+                &mut v3s(&f.out.base_reaction_torque_n_m).into_iter(),
+            );
+            buf.push('}');
+            self.write_raw("/base/wrench", tn, &buf)?;
         }
         Ok(())
     }

@@ -55,7 +55,7 @@ pub struct RerunRecorder {
     path: PathBuf,
     tmp: PathBuf,
     rec: Option<RecordingStream>,
-    meta: Option<RunMeta>,
+    meta: Option<std::rc::Rc<RunMeta>>,
     cols: Columns,
     last_scene_t: f64,
     frames: u64,
@@ -298,7 +298,7 @@ impl Recorder for RerunRecorder {
             .into_iter()
             .map(|(en, _)| (en.to_string(), Vec::new()))
             .collect();
-        self.meta = Some(meta.clone());
+        self.meta = Some(std::rc::Rc::new(meta.clone()));
         Ok(())
     }
 

@@ -70,6 +70,7 @@ pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
         code: 2,
         error: anyhow::Error::new(e).context(path.display().to_string()),
     })?;
+    crate::warn_dt(cli, path, &analysis);
     if cli.quiet {
         return Ok(());
     }

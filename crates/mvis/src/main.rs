@@ -22,7 +22,7 @@ const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
     name = "mvis",
     version,
     about = "Satellite micro-vibration isolation: fluid-damper struts, hexapods, CMG disturbances",
-    after_help = "Examples:\n  mvis damper                                  # paper Table 4, into out/damper/table4\n  mvis damper scenarios/paper/table5_case1_diameter.toml --out out/fig27\n  mvis damper my_damper.toml --json            # print summary.json to stdout\n\nExit codes: 0 ok, 1 failed analysis, 2 bad input."
+    after_help = "Examples:\n  mvis run                                     # the default CMG isolator → out/run/default\n  mvis check scenarios/default.toml            # validate, print the resolved model\n  mvis init my_design && mvis run my_design/scenario.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis damper scenarios/paper/table5_case1_diameter.toml   # the damper paper's Fig. 27\n\nExit codes: 0 ok, 1 failed analysis or regression, 2 bad input, 130 interrupted (recordings finalised, marked incomplete)."
 )]
 pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
@@ -316,6 +316,21 @@ fn damper(
         );
     }
     Ok(())
+}
+
+/// Warns when a requested dt is near the explicit step's limit (fewer than 100 steps per
+/// period of the highest rigid-body-coupled mode; below 10 it is rejected).
+pub(crate) fn warn_dt(cli: &Cli, path: &Path, a: &mvis_analysis::ModesAnalysis) {
+    if a.dt_requested && a.dt.steps_per_period < 100.0 && !cli.quiet {
+        eprintln!(
+            "warning: {}: simulation.dt_s = {:.3e} s gives only {:.0} steps per period of the {:.1} Hz mode (near the stability limit of π); {:.3e} s is recommended",
+            path.display(),
+            a.dt_s,
+            a.dt.steps_per_period,
+            a.dt.highest_frequency_hz,
+            a.dt.recommended_dt_s
+        );
+    }
 }
 
 /// Applies `--seed` to a disturbance.

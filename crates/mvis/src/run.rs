@@ -338,6 +338,7 @@ pub fn run(
     let modes =
         mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| bad_input(&path, e))?;
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &modes);
+    crate::warn_dt(cli, &path, &modes);
     // 2. CMG (or sine) time-domain run, recorded.
     let mut dt = sc.dt_s.unwrap_or(modes.dt.recommended_dt_s);
     if sc.dt_s.is_none() {
