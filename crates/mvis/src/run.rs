@@ -32,6 +32,28 @@ fn interrupted() -> bool {
     INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
 }
 
+/// (frequency [Hz], amplitude) of the disturbance's lines at its top speed.
+fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
+    match d {
+        Disturbance::Cmg(spec) => spec
+            .build()
+            .map(|m| {
+                m.lines_at(spec.spin.max_rad_s())
+                    .iter()
+                    .map(|l| (l.frequency_hz, l.amplitude))
+                    .collect()
+            })
+            .unwrap_or_default(),
+        Disturbance::Sine {
+            force_n,
+            torque_n_m,
+            frequency_hz,
+            ..
+        } => vec![(*frequency_hz, force_n.norm().max(torque_n_m.norm()))],
+        Disturbance::None => Vec::new(),
+    }
+}
+
 /// What the recorders are told about a scenario.
 fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta {
     let r = &sc.recording;
@@ -340,40 +362,15 @@ pub fn run(
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &modes);
     crate::warn_dt(cli, &path, &modes);
     // 2. CMG (or sine) time-domain run, recorded.
+    let lines = disturbance_lines(&sc.disturbance);
     let mut dt = sc.dt_s.unwrap_or(modes.dt.recommended_dt_s);
-    if sc.dt_s.is_none() {
+    let top = lines.iter().map(|l| l.0).fold(0.0, f64::max);
+    if sc.dt_s.is_none() && top > 0.0 {
         // Resolve the disturbance's top line with ≥ 40 steps per period.
-        let top = match &sc.disturbance {
-            Disturbance::Cmg(spec) => spec
-                .build()
-                .map(|m| {
-                    m.lines_at(spec.spin.max_rad_s())
-                        .iter()
-                        .map(|l| l.frequency_hz)
-                        .fold(0.0, f64::max)
-                })
-                .unwrap_or(0.0),
-            Disturbance::Sine { frequency_hz, .. } => *frequency_hz,
-            Disturbance::None => 0.0,
-        };
-        if top > 0.0 {
-            dt = dt.min(1.0 / (40.0 * top));
-        }
+        dt = dt.min(1.0 / (40.0 * top));
     }
-    // Tension colour scale: the static tension of the largest disturbance force.
-    let f_scale = match &sc.disturbance {
-        Disturbance::Cmg(spec) => spec
-            .build()
-            .map(|m| {
-                m.lines_at(spec.spin.max_rad_s())
-                    .iter()
-                    .map(|l| l.amplitude)
-                    .fold(0.0, f64::max)
-            })
-            .unwrap_or(1.0),
-        Disturbance::Sine { force_n, .. } => force_n.norm(),
-        Disturbance::None => 1.0,
-    };
+    // Tension colour scale: a fifth of the largest disturbance line.
+    let f_scale = lines.iter().map(|l| l.1).fold(0.0, f64::max);
     let meta = run_meta(&sc, (f_scale * 0.2).max(1e-9));
     // Snap dt so that the record interval is a whole number of steps: then the recording has
     // exactly duration × rate frames.
