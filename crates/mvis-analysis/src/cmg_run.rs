@@ -146,43 +146,15 @@ pub fn cmg_analysis(
     mut sink: impl FnMut(&StepOutput, &DisturbanceSample) -> std::ops::ControlFlow<()>,
 ) -> Result<CmgRunResult, SimError> {
     let dt = model.dt_s;
-    let (lines, point) = match disturbance {
-        Disturbance::Cmg(spec) => {
-            let m = spec.build().map_err(|e| SimError::InvalidInput {
-                t_s: 0.0,
-                reason: e.to_string(),
-            })?;
-            let (_, w, _) = spec.spin.at(0.0);
-            (m.lines_at(w), spec.rotor_center_m)
-        }
-        Disturbance::Sine {
-            force_n,
-            torque_n_m,
-            frequency_hz,
-            point_m,
-        } => {
-            let mut l = Vec::new();
-            if force_n.norm() > 0.0 {
-                l.push(mvis_cmg::Line {
-                    frequency_hz: *frequency_hz,
-                    kind: mvis_cmg::HarmonicKind::RadialForce,
-                    amplitude: force_n.norm(),
-                    harmonic: 1.0,
-                    source: "sine_force",
-                });
-            }
-            if torque_n_m.norm() > 0.0 {
-                l.push(mvis_cmg::Line {
-                    frequency_hz: *frequency_hz,
-                    kind: mvis_cmg::HarmonicKind::RadialTorque,
-                    amplitude: torque_n_m.norm(),
-                    harmonic: 1.0,
-                    source: "sine_torque",
-                });
-            }
-            (l, *point_m)
-        }
-        Disturbance::None => (Vec::new(), nalgebra::Vector3::zeros()),
+    let lines =
+        crate::disturbance::expected_lines(disturbance).map_err(|e| SimError::InvalidInput {
+            t_s: 0.0,
+            reason: e.to_string(),
+        })?;
+    let point = match disturbance {
+        Disturbance::Cmg(spec) => spec.rotor_center_m,
+        Disturbance::Sine { point_m, .. } => *point_m,
+        Disturbance::None => nalgebra::Vector3::zeros(),
     };
     // Store at ≤ 20 kHz (and at least 4 samples per period of the top line).
     let f_top = lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);

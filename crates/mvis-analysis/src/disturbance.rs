@@ -37,6 +37,48 @@ pub fn sine_sample(
     }
 }
 
+/// The lines a disturbance should show: a CMG's at its initial spin rate, a sine wrench's
+/// force and torque lines.
+pub fn expected_lines(d: &Disturbance) -> Result<Vec<Line>, CmgError> {
+    Ok(match d {
+        Disturbance::None => Vec::new(),
+        Disturbance::Cmg(spec) => {
+            let (_, w, _) = spec.spin.at(0.0);
+            spec.build()?.lines_at(w)
+        }
+        Disturbance::Sine {
+            force_n,
+            torque_n_m,
+            frequency_hz,
+            ..
+        } => {
+            let line = |kind, amplitude, source| Line {
+                frequency_hz: *frequency_hz,
+                kind,
+                amplitude,
+                harmonic: 1.0,
+                source,
+            };
+            let mut lines = Vec::new();
+            if force_n.norm() > 0.0 {
+                lines.push(line(
+                    mvis_cmg::HarmonicKind::RadialForce,
+                    force_n.norm(),
+                    "sine_force",
+                ));
+            }
+            if torque_n_m.norm() > 0.0 {
+                lines.push(line(
+                    mvis_cmg::HarmonicKind::RadialTorque,
+                    torque_n_m.norm(),
+                    "sine_torque",
+                ));
+            }
+            lines
+        }
+    })
+}
+
 /// Evaluates a disturbance over `duration_s` at `dt_s` and analyses its spectrum.
 pub fn evaluate_disturbance(
     d: &Disturbance,
@@ -55,33 +97,13 @@ pub fn evaluate_disturbance(
             let s = (0..n)
                 .map(|k| sine_sample(force_n, torque_n_m, *frequency_hz, k as f64 * dt_s))
                 .collect();
-            let mut lines = Vec::new();
-            if force_n.norm() > 0.0 {
-                lines.push(Line {
-                    frequency_hz: *frequency_hz,
-                    kind: mvis_cmg::HarmonicKind::RadialForce,
-                    amplitude: force_n.norm(),
-                    harmonic: 1.0,
-                    source: "sine_force",
-                });
-            }
-            if torque_n_m.norm() > 0.0 {
-                lines.push(Line {
-                    frequency_hz: *frequency_hz,
-                    kind: mvis_cmg::HarmonicKind::RadialTorque,
-                    amplitude: torque_n_m.norm(),
-                    harmonic: 1.0,
-                    source: "sine_torque",
-                });
-            }
-            (s, lines)
+            (s, expected_lines(d)?)
         }
         Disturbance::Cmg(spec) => {
             let model: CmgModel = spec.build()?;
             let mut stepper = CmgStepper::new(&model, 0.0, dt_s);
             let s = (0..n).map(|_| stepper.next_sample()).collect();
-            let (_, w, _) = spec.spin.at(0.0);
-            (s, model.lines_at(w))
+            (s, expected_lines(d)?)
         }
     };
     let channel = |f: fn(&DisturbanceSample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();

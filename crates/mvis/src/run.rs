@@ -146,6 +146,19 @@ fn close_recorders(
     Ok(())
 }
 
+/// Ends a failed run: finalises the recorders marked incomplete with the failure as the
+/// reason, and hands the failure back (a failure to finalise is reported, not returned, so
+/// that it cannot hide the original error).
+fn abort(cli: &Cli, rec: &mut mvis_record::Recorders, failure: Failure) -> Failure {
+    let status = mvis_record::RunStatus::Incomplete {
+        reason: format!("{:#}", failure.error),
+    };
+    if let Err(e) = close_recorders(cli, rec, &status) {
+        eprintln!("error: {:#}", e.error);
+    }
+    failure
+}
+
 /// The scenario `mvis run` runs when none is given.
 pub const DEFAULT_RUN_SCENARIO: &str = "scenarios/default.toml";
 
@@ -235,19 +248,18 @@ pub fn transmissibility(
         .context("starting the recordings")?;
     let t = match transmissibility_part(cli, &sc, &dir) {
         Ok(t) => t.context("no transmissibility requested")?,
-        Err(e) => {
-            close_recorders(
-                cli,
-                &mut rec,
-                &mvis_record::RunStatus::Incomplete {
-                    reason: format!("{:#}", e.error),
-                },
-            )?;
-            return Err(e);
-        }
+        Err(e) => return Err(abort(cli, &mut rec, e)),
     };
-    rec.transmissibility(t.kind, &t.points, Some(&t.png))
-        .context("recording transmissibility")?;
+    if let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png)) {
+        return Err(abort(
+            cli,
+            &mut rec,
+            Failure {
+                code: 1,
+                error: anyhow::Error::new(e).context("recording transmissibility"),
+            },
+        ));
+    }
     close_recorders(cli, &mut rec, &mvis_record::RunStatus::Complete)?;
     let doc = TransmissibilityOnly {
         command: "transmissibility",
@@ -387,14 +399,7 @@ pub fn run(
         let model = match mvis_sim::SimModel::new(sc.isolator.clone(), dt) {
             Ok(m) => m,
             Err(e) => {
-                close_recorders(
-                    cli,
-                    &mut rec,
-                    &mvis_record::RunStatus::Incomplete {
-                        reason: e.to_string(),
-                    },
-                )?;
-                return Err(bad_input(&path, e));
+                return Err(abort(cli, &mut rec, bad_input(&path, e)));
             }
         };
         let steps = (sc.duration_s / dt).round() as u64;
@@ -438,31 +443,25 @@ pub fn run(
         let r = match result {
             Ok(r) => r,
             Err(e) => {
-                close_recorders(
+                return Err(abort(
                     cli,
                     &mut rec,
-                    &mvis_record::RunStatus::Incomplete {
-                        reason: e.to_string(),
+                    Failure {
+                        code: 1,
+                        error: anyhow::Error::new(e).context("CMG run"),
                     },
-                )?;
-                return Err(Failure {
-                    code: 1,
-                    error: anyhow::Error::new(e).context("CMG run"),
-                });
+                ));
             }
         };
         if let Some(e) = rec_err {
-            let _ = close_recorders(
+            return Err(abort(
                 cli,
                 &mut rec,
-                &mvis_record::RunStatus::Incomplete {
-                    reason: e.to_string(),
+                Failure {
+                    code: 1,
+                    error: anyhow::Error::new(e).context("recording"),
                 },
-            );
-            return Err(Failure {
-                code: 1,
-                error: anyhow::Error::new(e).context("recording"),
-            });
+            ));
         }
         if interrupted() {
             status = mvis_record::RunStatus::Incomplete {
@@ -474,17 +473,14 @@ pub fn run(
             };
         }
         if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &sc.title) {
-            close_recorders(
+            return Err(abort(
                 cli,
                 &mut rec,
-                &mvis_record::RunStatus::Incomplete {
-                    reason: e.to_string(),
+                Failure {
+                    code: 1,
+                    error: anyhow::Error::new(e).context("writing CMG run outputs"),
                 },
-            )?;
-            return Err(Failure {
-                code: 1,
-                error: anyhow::Error::new(e).context("writing CMG run outputs"),
-            });
+            ));
         }
         Some(r)
     };
@@ -498,31 +494,19 @@ pub fn run(
     // 3. Transmissibility.
     let t = match transmissibility_part(cli, &sc, &dir) {
         Ok(t) => t,
-        Err(e) => {
-            close_recorders(
-                cli,
-                &mut rec,
-                &mvis_record::RunStatus::Incomplete {
-                    reason: format!("{:#}", e.error),
-                },
-            )?;
-            return Err(e);
-        }
+        Err(e) => return Err(abort(cli, &mut rec, e)),
     };
     if let Some(t) = &t
         && let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png))
     {
-        let _ = close_recorders(
+        return Err(abort(
             cli,
             &mut rec,
-            &mvis_record::RunStatus::Incomplete {
-                reason: e.to_string(),
+            Failure {
+                code: 1,
+                error: anyhow::Error::new(e).context("recording transmissibility"),
             },
-        );
-        return Err(Failure {
-            code: 1,
-            error: anyhow::Error::new(e).context("recording transmissibility"),
-        });
+        ));
     }
     close_recorders(cli, &mut rec, &status)?;
     let summary = RunSummary {
