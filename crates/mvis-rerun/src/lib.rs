@@ -196,6 +196,14 @@ impl RerunRecorder {
                     .unwrap_or_default()
             ))
             .enabled(true)
+            // Chunk by row count only, never by wall-clock ticks, so that the same run gives
+            // the same chunks (and `rerun rrd compare` sees identical content).
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: std::time::Duration::MAX,
+                flush_num_bytes: u64::MAX,
+                flush_num_rows: 512,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            })
             .with_blueprint(blueprint)
             .save(&tmp)
             .map_err(|e| err(&tmp, e))?;
