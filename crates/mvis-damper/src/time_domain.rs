@@ -72,6 +72,7 @@ struct Discretisation {
     phi: [[f64; 2]; 2],
     g0: [f64; 2],
     g1: [f64; 2],
+    inv_dt_per_s: f64,
 }
 
 impl FluidDamperModel {
@@ -144,10 +145,11 @@ impl FluidDamperModel {
             + disc.g1[1] * rate_end_m_s;
         state.pressure_difference_pa = p1;
         state.flow_m3_s = q1;
-        state.flow_rate_m3_s2 = (q1 - q0) / dt_s;
+        state.flow_rate_m3_s2 = (q1 - q0) * disc.inv_dt_per_s;
     }
 
     /// The exact transition of the frozen-R linear system over h.
+    #[inline(always)]
     fn discretise(&self, resistance: f64, h: f64) -> Discretisation {
         let k1 = self.compliance_gain_pa_per_m3;
         let k2 = self.inertance_gain_m4_per_kg;
@@ -155,29 +157,7 @@ impl FluidDamperModel {
         let a3 = k1 * k2;
         let half_a1 = 0.5 * a1;
         let q2 = half_a1 * half_a1 - a3;
-        // e = e^{μh}cosh(qh), em1 = e − 1, o = e^{μh}sinh(qh)/q, all without cancellation.
-        let (em1, o) = if q2 < 0.0 {
-            let w = (-q2).sqrt();
-            let (s_half, c_half) = (0.5 * w * h).sin_cos();
-            let sin_wh = 2.0 * s_half * c_half;
-            let cos_wh_m1 = -2.0 * s_half * s_half;
-            let em = (-half_a1 * h).exp_m1();
-            (em * (1.0 + cos_wh_m1) + cos_wh_m1, (1.0 + em) * sin_wh / w)
-        } else if q2 > 0.0 {
-            let q = q2.sqrt();
-            let inv_2q = 0.5 / q;
-            let m1 = ((q - half_a1) * h).exp_m1();
-            let m2 = ((-half_a1 - q) * h).exp_m1();
-            let o = if 2.0 * q * h > 0.5 {
-                (m1 - m2) * inv_2q
-            } else {
-                (1.0 + m2) * (2.0 * q * h).exp_m1() * inv_2q
-            };
-            (0.5 * (m1 + m2), o)
-        } else {
-            let em = (-half_a1 * h).exp_m1();
-            (em, h * (1.0 + em))
-        };
+        let (em1, o) = exponential_parts(-half_a1 * h, q2 * h * h, h);
         let e = 1.0 + em1;
         // A − μI = [[A1/2, −k1], [k2, −A1/2]].
         let phi = [[e + o * half_a1, -o * k1], [o * k2, e - o * half_a1]];
@@ -199,7 +179,133 @@ impl FluidDamperModel {
             phi,
             g0: [b * gamma00 - b_over_h * j00, b * gamma10 - b_over_h * j10],
             g1: [b_over_h * j00, b_over_h * j10],
+            inv_dt_per_s: 1.0 / h,
         }
+    }
+}
+
+/// The scalar parts of Φ = e^{Ah} for y = μh and x = q²h² (either sign): `em1 = E − 1` and
+/// `O`, where `E = e^{y}·C(x)`, `O = h·e^{y}·S(x)` with
+///
+/// ```text
+/// C(x) = Σ xⁿ/(2n)!   = cosh √x  (cos √−x for x < 0)
+/// S(x) = Σ xⁿ/(2n+1)! = sinh √x / √x  (sin √−x / √−x)
+/// ```
+///
+/// Both are entire in x, so one series serves all three root cases with no square root, no
+/// trigonometric call and no division. For |x| ≤ 1 the series are summed to below one ulp
+/// (Estrin's scheme, for a short dependency chain: this is the hot path of every strut
+/// step); e^y − 1 likewise for |y| ≤ ½. Larger arguments (stiff dampers at long steps) take
+/// the transcendental forms, written so that nothing overflows or cancels.
+#[inline(always)]
+fn exponential_parts(y: f64, x: f64, h: f64) -> (f64, f64) {
+    if x.abs() <= 1.0 {
+        let (cm1, s) = cosh_sinhc_series(x);
+        let em = if y.abs() <= 0.5 {
+            expm1_series(y)
+        } else {
+            y.exp_m1()
+        };
+        (em * (1.0 + cm1) + cm1, (1.0 + em) * h * s)
+    } else {
+        exponential_parts_transcendental(y, x, h)
+    }
+}
+
+/// `(C(x) − 1, S(x))` by their Taylor series, for |x| ≤ 1: truncation below 1/20! ≈ 4e-19.
+#[inline]
+fn cosh_sinhc_series(x: f64) -> (f64, f64) {
+    const C: [f64; 9] = [
+        1.0 / 2.0,
+        1.0 / 24.0,
+        1.0 / 720.0,
+        1.0 / 40_320.0,
+        1.0 / 3_628_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 87_178_291_200.0,
+        1.0 / 20_922_789_888_000.0,
+        1.0 / 6_402_373_705_728_000.0,
+    ];
+    const S: [f64; 10] = [
+        1.0,
+        1.0 / 6.0,
+        1.0 / 120.0,
+        1.0 / 5_040.0,
+        1.0 / 362_880.0,
+        1.0 / 39_916_800.0,
+        1.0 / 6_227_020_800.0,
+        1.0 / 1_307_674_368_000.0,
+        1.0 / 355_687_428_096_000.0,
+        1.0 / 121_645_100_408_832_000.0,
+    ];
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let c = (C[0] + C[1] * x)
+        + x2 * (C[2] + C[3] * x)
+        + x4 * ((C[4] + C[5] * x) + x2 * (C[6] + C[7] * x))
+        + x8 * C[8];
+    let s = (S[0] + S[1] * x)
+        + x2 * (S[2] + S[3] * x)
+        + x4 * ((S[4] + S[5] * x) + x2 * (S[6] + S[7] * x))
+        + x8 * (S[8] + S[9] * x);
+    (x * c, s)
+}
+
+/// e^y − 1 by its Taylor series, for |y| ≤ ½: truncation below 0.5¹⁴/15! ≈ 5e-17 relative.
+#[inline]
+fn expm1_series(y: f64) -> f64 {
+    const E: [f64; 14] = [
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+        1.0 / 87_178_291_200.0,
+    ];
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let y8 = y4 * y4;
+    let lo = ((E[0] + E[1] * y) + y2 * (E[2] + E[3] * y))
+        + y4 * ((E[4] + E[5] * y) + y2 * (E[6] + E[7] * y));
+    let hi = ((E[8] + E[9] * y) + y2 * (E[10] + E[11] * y)) + y4 * (E[12] + E[13] * y);
+    y * (lo + y8 * hi)
+}
+
+/// [`exponential_parts`] through exp, sin and cos, for any arguments.
+fn exponential_parts_transcendental(y: f64, x: f64, h: f64) -> (f64, f64) {
+    // e = e^y·cosh(qh), em1 = e − 1, o = e^y·sinh(qh)/q, all without cancellation.
+    if x < 0.0 {
+        let wh = (-x).sqrt();
+        let (s_half, c_half) = (0.5 * wh).sin_cos();
+        let sin_wh = 2.0 * s_half * c_half;
+        let cos_wh_m1 = -2.0 * s_half * s_half;
+        let em = y.exp_m1();
+        (
+            em * (1.0 + cos_wh_m1) + cos_wh_m1,
+            (1.0 + em) * h * sin_wh / wh,
+        )
+    } else if x > 0.0 {
+        let qh = x.sqrt();
+        let m1 = (qh + y).exp_m1();
+        let m2 = (y - qh).exp_m1();
+        let o = if 2.0 * qh > 0.5 {
+            (m1 - m2) * (0.5 * h / qh)
+        } else {
+            (1.0 + m2) * (2.0 * qh).exp_m1() * (0.5 * h / qh)
+        };
+        (0.5 * (m1 + m2), o)
+    } else {
+        let em = y.exp_m1();
+        (em, h * (1.0 + em))
     }
 }
 
@@ -266,5 +372,84 @@ impl AxialForceElement for FluidDamperElement {
 
     fn reset(&mut self) {
         self.state = FluidDamperState::default();
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::excessive_precision)]
+mod tests {
+    use super::*;
+
+    /// Against 40-digit references (mpmath: e^y·cos √−x − 1 and e^y·sin √−x / √−x, or the
+    /// cosh/sinh forms for x > 0) across the series range, including its corners: O within
+    /// 2 ulps, and E − 1 within 2 ulps of the scale of the terms it sums,
+    /// max(|E − 1|, min(1, |y| + |x|)) (E − 1 cancels when e^y − 1 and C − 1 have opposite
+    /// signs; its error on the scale of E is what Φ inherits).
+    #[test]
+    fn series_parts_match_high_precision_references() {
+        #[rustfmt::skip]
+        let refs: [(f64, f64, f64, f64); 12] = [
+            (-8e-3, -2.195e-4, -0.0080769586740929057161, 0.99199562340114363998),
+            (-0.5, -1.0, -0.67229008597754016809, 0.51037795154457280535),
+            (-0.5, 1.0, -0.064074284575721012109, 0.71279555527584915896),
+            (0.5, -1.0, -0.10919209570687138044, 1.3873511113297633557),
+            (0.5, 1.0, 1.5441098650253491231, 1.9375792053127156995),
+            (-0.3, 0.7, 0.015587000125289546238, 0.8303229309211639965),
+            (-1e-9, -2e-12, -1.0009999994989998958e-9, 0.99999999899966666717),
+            (-0.25, -0.999, -0.57888444264385003771, 0.65545554314101797994),
+            (-0.1, 0.0, -0.095162581964040431859, 0.90483741803595956814),
+            (0.0, -0.3, -0.14628729977526629894, 0.95074466511781171036),
+            (-0.45, 0.01, -0.35918104995039994221, 0.63869139669113368811),
+            (-0.02, 0.9, 0.45537834337748131221, 1.1339883809025845498),
+        ];
+        for (y, x, em1_ref, o_ref) in refs {
+            let (em1, o) = exponential_parts(y, x, 1.0);
+            let scale = em1_ref.abs().max((y.abs() + x.abs()).min(1.0));
+            let (de, d_o) = ((em1 - em1_ref) / scale, (o - o_ref) / o_ref);
+            assert!(
+                de.abs() <= 2.0 * f64::EPSILON && d_o.abs() <= 2.0 * f64::EPSILON,
+                "y = {y}, x = {x}: E − 1 off by {de:e} (of its scale), O by {d_o:e}"
+            );
+        }
+    }
+
+    /// The series path against the transcendental one over a grid of the series range,
+    /// where both are valid: they agree to the few ulps the transcendental forms lose
+    /// (relative 2e-15 of E and of O).
+    #[test]
+    fn series_parts_match_transcendental_parts() {
+        let h = 1e-5;
+        let mut worst: f64 = 0.0;
+        for i in 0..=400 {
+            let x = -1.0 + 2.0 * i as f64 / 400.0;
+            for j in 0..=100 {
+                let y = -0.5 + j as f64 / 100.0;
+                let (em1_s, o_s) = exponential_parts(y, x, h);
+                let (em1_t, o_t) = exponential_parts_transcendental(y, x, h);
+                // em1 is compared on the scale of E (it is E − 1), o on its own scale.
+                let e = 1.0 + em1_t.abs();
+                worst = worst.max((em1_s - em1_t).abs() / e);
+                worst = worst.max((o_s - o_t).abs() / o_t.abs());
+            }
+        }
+        assert!(
+            worst < 2e-15,
+            "series and transcendental parts differ by {worst:e}"
+        );
+    }
+
+    /// Tiny arguments, where the transcendental forms cancel and the series must not: E − 1
+    /// and O against their leading Taylor terms.
+    #[test]
+    fn series_parts_keep_full_precision_for_tiny_arguments() {
+        let (y, x, h) = (-1e-9, -2e-12, 1e-6);
+        let (em1, o) = exponential_parts(y, x, h);
+        let em1_ref = y + 0.5 * y * y + 0.5 * x + 0.5 * x * y;
+        let o_ref = h * (1.0 + y + x / 6.0);
+        assert!(
+            ((em1 - em1_ref) / em1_ref).abs() < 1e-14,
+            "{em1:e} vs {em1_ref:e}"
+        );
+        assert!(((o - o_ref) / o_ref).abs() < 1e-15, "{o:e} vs {o_ref:e}");
     }
 }
