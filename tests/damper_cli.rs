@@ -216,13 +216,16 @@ fn bad_input_names_file_field_and_reason_and_writes_nothing() {
         (
             "negative_viscosity.toml",
             GOOD.replace("200.0", "-5.0"),
-            vec!["damper.kinematic_viscosity_cst", "strictly positive"],
+            vec![
+                "negative_viscosity.toml:8:27: damper.kinematic_viscosity_cst",
+                "strictly positive",
+            ],
         ),
         (
             "bad_override.toml",
             format!("{GOOD}orifice_diameter_m = 0.03\n"),
             vec![
-                "case[0]",
+                "bad_override.toml:15:22: case[0]",
                 "orifice_diameter_m",
                 "smaller than piston_diameter_m",
             ],
@@ -230,7 +233,11 @@ fn bad_input_names_file_field_and_reason_and_writes_nothing() {
         (
             "zero_frequency.toml",
             GOOD.replace("frequency_hz = 50.0", "frequency_hz = 0.0"),
-            vec!["case[0]", "frequency_hz", "strictly positive"],
+            vec![
+                "zero_frequency.toml:14:16: case[0]",
+                "frequency_hz",
+                "strictly positive",
+            ],
         ),
         (
             "malformed.toml",

@@ -161,6 +161,7 @@ fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> 
         path: path.to_path_buf(),
         field: field.into(),
         reason: reason.into(),
+        location: None,
     }
 }
 
@@ -175,7 +176,12 @@ impl DamperScenario {
     }
 
     /// Validates scenario text; `path` is used in messages only.
+    /// Validation errors carry the line and column of the field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+    }
+
+    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
         let file: DamperScenarioFile = toml::from_str(text).map_err(|e| ModelError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),

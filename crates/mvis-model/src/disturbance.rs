@@ -183,6 +183,7 @@ fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> 
         path: path.to_path_buf(),
         field: field.into(),
         reason: reason.into(),
+        location: None,
     }
 }
 
@@ -398,6 +399,7 @@ fn cmg(
             path: p.clone(),
             field: "harmonic table".into(),
             reason: e.to_string(),
+            location: None,
         })?;
     }
     for (i, h) in t.harmonics.iter().enumerate() {
@@ -473,11 +475,22 @@ impl DisturbanceScenario {
             path: path.to_path_buf(),
             source,
         })?;
+        Self::from_toml(path, &text)
+    }
+
+    /// Reads a scenario's disturbance from its text; `path` is used in messages and to
+    /// resolve a harmonic table file. Validation errors carry the line and column of the
+    /// field.
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+    }
+
+    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
         let parse = |e: toml::de::Error| ModelError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         };
-        let table: toml::Table = toml::from_str(&text).map_err(parse)?;
+        let table: toml::Table = toml::from_str(text).map_err(parse)?;
         for k in table.keys() {
             if !SECTIONS.contains(&k.as_str()) {
                 return Err(invalid(
@@ -538,7 +551,7 @@ impl DisturbanceScenario {
             });
         Ok(Self {
             path: path.to_path_buf(),
-            source_text: text,
+            source_text: text.to_string(),
             title,
             disturbance,
             duration_s,

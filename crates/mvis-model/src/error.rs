@@ -1,4 +1,6 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use crate::locate::{Location, locate};
 
 use thiserror::Error;
 
@@ -23,8 +25,9 @@ pub enum ModelError {
         /// The parser's message, with line and column.
         message: String,
     },
-    /// A value is well-formed but not physical.
-    #[error("{path}: {field}: {reason}")]
+    /// A value is well-formed but not physical. Displayed as `file:line:column: field:
+    /// reason` when the field could be located in the scenario text.
+    #[error("{path}{}: {field}: {reason}", at(location))]
     Invalid {
         /// The file.
         path: PathBuf,
@@ -32,5 +35,36 @@ pub enum ModelError {
         field: String,
         /// Why it is rejected.
         reason: String,
+        /// Where the field (or the table that should hold it) is in the file.
+        location: Option<Location>,
     },
+}
+
+fn at(location: &Option<Location>) -> String {
+    location.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+impl ModelError {
+    /// Fills in the line and column of an [`Invalid`](Self::Invalid) error about the scenario
+    /// file `path` whose text is `text`, from the TOML parser's spans. Errors about other
+    /// files (a URDF, a harmonic table) and errors already located are returned unchanged.
+    pub fn located(self, path: &Path, text: &str) -> Self {
+        match self {
+            ModelError::Invalid {
+                path: p,
+                field,
+                reason,
+                location: None,
+            } if p == path => {
+                let location = locate(text, &field);
+                ModelError::Invalid {
+                    path: p,
+                    field,
+                    reason,
+                    location,
+                }
+            }
+            other => other,
+        }
+    }
 }

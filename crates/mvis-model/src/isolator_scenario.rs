@@ -255,6 +255,7 @@ impl Ctx<'_> {
             path: self.path.to_path_buf(),
             field: field.into(),
             reason: reason.into(),
+            location: None,
         }
     }
 
@@ -413,7 +414,12 @@ impl IsolatorScenario {
     }
 
     /// Validates scenario text; URDF paths resolve relative to `path`'s folder.
+    /// Validation errors carry the line and column of the field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+    }
+
+    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
         let file: IsolatorScenarioFile = toml::from_str(text).map_err(|e| ModelError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
@@ -693,5 +699,6 @@ fn ctx_invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>)
         path: path.to_path_buf(),
         field: field.into(),
         reason: reason.into(),
+        location: None,
     }
 }

@@ -31,6 +31,7 @@ pub mod damper_scenario;
 pub mod disturbance;
 mod error;
 pub mod isolator_scenario;
+pub mod locate;
 pub mod transmissibility;
 pub mod urdf;
 

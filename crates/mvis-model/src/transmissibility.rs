@@ -91,6 +91,7 @@ fn invalid(path: &Path, field: &str, reason: impl Into<String>) -> ModelError {
         path: path.to_path_buf(),
         field: format!("transmissibility.{field}"),
         reason: reason.into(),
+        location: None,
     }
 }
 

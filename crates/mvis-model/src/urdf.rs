@@ -49,6 +49,7 @@ fn err(path: &Path, element: impl Into<String>, reason: impl Into<String>) -> Mo
         path: path.to_path_buf(),
         field: element.into(),
         reason: reason.into(),
+        location: None,
     }
 }
 

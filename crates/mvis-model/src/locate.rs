@@ -1,0 +1,179 @@
+//! Where a field path points in a scenario's text: line and column from the TOML parser's
+//! spans, so that validation errors (not only syntax errors) point into the file.
+//!
+//! Field paths are those of [`ModelError::Invalid`](crate::ModelError::Invalid):
+//! dot-separated keys, array elements as `key[i]`, optionally followed by a display label in
+//! parentheses (`case[2] ("table4_50hz").orifice_diameter_m`). The walk goes as deep as the
+//! file allows: a missing key is reported at the table that should hold it.
+
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+/// A 1-based line and column (in characters) in a text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// Line, from 1.
+    pub line: usize,
+    /// Column in characters, from 1.
+    pub column: usize,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
+/// One step of a field path.
+#[derive(Debug, PartialEq)]
+enum Segment<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// Splits a field path into keys and indices, dropping parenthesised labels. The delimiters
+/// are ASCII, so scanning bytes never splits a character.
+fn segments(field: &str) -> Vec<Segment<'_>> {
+    let bytes = field.as_bytes();
+    let mut out = Vec::new();
+    fn flush<'a>(out: &mut Vec<Segment<'a>>, key: &'a str) {
+        let k = key.trim();
+        if !k.is_empty() {
+            out.push(Segment::Key(k));
+        }
+    }
+    let (mut i, mut key_start) = (0, 0);
+    while i < bytes.len() {
+        match bytes[i] {
+            b'.' => {
+                flush(&mut out, &field[key_start..i]);
+                key_start = i + 1;
+            }
+            b'[' => {
+                flush(&mut out, &field[key_start..i]);
+                let Some(close) = field[i..].find(']').map(|j| i + j) else {
+                    return out;
+                };
+                let Ok(n) = field[i + 1..close].trim().parse() else {
+                    return out;
+                };
+                out.push(Segment::Index(n));
+                i = close;
+                key_start = close + 1;
+            }
+            b'(' => {
+                flush(&mut out, &field[key_start..i]);
+                // Skip the label: up to the ')' outside a quoted string (with escapes).
+                let mut in_str = false;
+                i += 1;
+                while i < bytes.len() && (in_str || bytes[i] != b')') {
+                    match bytes[i] {
+                        b'\\' if in_str => i += 1,
+                        b'"' => in_str = !in_str,
+                        _ => {}
+                    }
+                    i += 1;
+                }
+                key_start = (i + 1).min(bytes.len());
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    flush(&mut out, &field[key_start.min(bytes.len())..]);
+    out
+}
+
+/// The location in `text` that `field` points at, if the text parses and the path's first
+/// key is in it.
+pub fn locate(text: &str, field: &str) -> Option<Location> {
+    let root = DeTable::parse(text).ok()?;
+    let mut span: Option<std::ops::Range<usize>> = None;
+    let mut current: Option<&DeValue<'_>> = None;
+    let root_table = root.get_ref();
+    for seg in segments(field) {
+        let next: Option<&Spanned<DeValue<'_>>> = match (seg, current) {
+            (Segment::Key(k), None) => find(root_table, k),
+            (Segment::Key(k), Some(DeValue::Table(t))) => find(t, k),
+            (Segment::Index(n), Some(DeValue::Array(a))) => a.get(n),
+            _ => None,
+        };
+        let Some(v) = next else { break };
+        span = Some(v.span());
+        current = Some(v.get_ref());
+    }
+    span.map(|s| offset_to_location(text, s.start))
+}
+
+fn find<'a, 'i>(t: &'a DeTable<'i>, key: &str) -> Option<&'a Spanned<DeValue<'i>>> {
+    t.iter().find(|(k, _)| k.get_ref() == key).map(|(_, v)| v)
+}
+
+/// 1-based line and character column of a byte offset.
+fn offset_to_location(text: &str, offset: usize) -> Location {
+    let before = text.get(..offset).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    Location {
+        line,
+        column: before[line_start..].chars().count() + 1,
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_paths_split_into_keys_and_indices() {
+        assert_eq!(
+            segments(r#"case[2] ("t.4 \"x\" (50 Hz)").orifice_diameter_m"#),
+            vec![
+                Segment::Key("case"),
+                Segment::Index(2),
+                Segment::Key("orifice_diameter_m")
+            ]
+        );
+        assert_eq!(
+            segments("disturbance.harmonic[1].kind"),
+            vec![
+                Segment::Key("disturbance"),
+                Segment::Key("harmonic"),
+                Segment::Index(1),
+                Segment::Key("kind")
+            ]
+        );
+        assert_eq!(segments("damper"), vec![Segment::Key("damper")]);
+    }
+
+    #[test]
+    fn values_are_located_by_line_and_column() {
+        let text = "title = \"t\"\n[damper]\npiston_diameter_m = 0.025\n  density_kg_m3 = -1.0\n\n[[case]]\nname = \"a\"\n[[case]]\nname = \"b\"\namplitude_m = 2e-3\n";
+        assert_eq!(
+            locate(text, "damper.density_kg_m3"),
+            Some(Location {
+                line: 4,
+                column: 19
+            })
+        );
+        assert_eq!(
+            locate(text, r#"case[1] ("b").amplitude_m"#),
+            Some(Location {
+                line: 10,
+                column: 15
+            })
+        );
+        // A key that is not there: the table that should hold it.
+        let missing = locate(text, "case[0].amplitude_m").unwrap();
+        assert!((6..=7).contains(&missing.line), "{missing:?}");
+        assert_eq!(locate(text, "nothing.here"), None);
+        assert_eq!(locate("not = [toml", "not"), None);
+    }
+
+    #[test]
+    fn columns_count_characters_not_bytes() {
+        let text = "title = \"Ω\" ; x\n";
+        assert_eq!(offset_to_location(text, text.find(';').unwrap()).column, 13);
+    }
+}
