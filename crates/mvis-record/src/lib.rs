@@ -15,7 +15,10 @@
 //! assert!(o.channels.contains(Channels::STRUTS));
 //! ```
 
+pub mod background;
 pub mod mcap_sink;
+
+pub use background::BackgroundRecorders;
 
 use std::path::PathBuf;
 
@@ -148,6 +151,28 @@ pub struct RunMeta {
     pub options: RecordingOptions,
 }
 
+impl Default for RunMeta {
+    /// An untitled run with no geometry, no visuals and the default options (for examples
+    /// and tests; a real run fills every field from its scenario).
+    fn default() -> Self {
+        Self {
+            title: String::new(),
+            scenario_path: String::new(),
+            scenario_text: String::new(),
+            urdf_files: Vec::new(),
+            model_json: "{}".into(),
+            mvis_version: env!("CARGO_PKG_VERSION").into(),
+            base_anchors_m: [Vector3::zeros(); 6],
+            payload_anchors_m: [Vector3::zeros(); 6],
+            payload_boxes: Vec::new(),
+            base_boxes: Vec::new(),
+            rotor_center_m: None,
+            tension_scale_n: 1.0,
+            options: RecordingOptions::default(),
+        }
+    }
+}
+
 /// One recorded instant.
 #[derive(Clone, Copy, Debug)]
 pub struct Frame<'a> {
@@ -171,8 +196,9 @@ pub enum RunStatus {
     },
 }
 
-/// A recording sink.
-pub trait Recorder {
+/// A recording sink. Sinks are `Send` so that they can run on a worker thread
+/// ([`BackgroundRecorders`]).
+pub trait Recorder: Send {
     /// Called once before the first frame.
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError>;
     /// Called for every recorded frame, in time order.

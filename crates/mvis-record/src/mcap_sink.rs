@@ -64,7 +64,7 @@ pub struct McapRecorder {
     writer: Option<Writer<BufWriter<File>>>,
     channels: BTreeMap<&'static str, u16>,
     seq: u32,
-    meta: Option<std::rc::Rc<RunMeta>>,
+    meta: Option<std::sync::Arc<RunMeta>>,
     last_ns: u64,
     last_scene_t: f64,
     finished: Option<PathBuf>,
@@ -439,7 +439,7 @@ impl Recorder for McapRecorder {
             &mut channels,
         )?;
         self.channels = channels;
-        self.meta = Some(std::rc::Rc::new(meta.clone()));
+        self.meta = Some(std::sync::Arc::new(meta.clone()));
         Ok(())
     }
 

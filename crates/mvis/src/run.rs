@@ -109,7 +109,8 @@ fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta
     }
 }
 
-fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::Recorders, Failure> {
+/// Opens the recorders on a worker thread (formatting and compression overlap the run).
+fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::BackgroundRecorders, Failure> {
     let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
     if sinks.mcap {
         v.push(Box::new(
@@ -122,13 +123,16 @@ fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::Recorders, Fa
             mvis_rerun::RerunRecorder::create(&dir.join("run.rrd")).context("creating run.rrd")?,
         ));
     }
-    Ok(mvis_record::Recorders(v))
+    Ok(
+        mvis_record::BackgroundRecorders::spawn(mvis_record::Recorders(v))
+            .context("starting the recordings")?,
+    )
 }
 
 /// Finalises the recorders; on an incomplete run says so on stderr.
 fn close_recorders(
     cli: &Cli,
-    rec: &mut mvis_record::Recorders,
+    rec: &mut mvis_record::BackgroundRecorders,
     status: &mvis_record::RunStatus,
 ) -> Result<(), Failure> {
     let files = rec.finish(status).context("finalising the recordings")?;
@@ -149,7 +153,7 @@ fn close_recorders(
 /// Ends a failed run: finalises the recorders marked incomplete with the failure as the
 /// reason, and hands the failure back (a failure to finalise is reported, not returned, so
 /// that it cannot hide the original error).
-fn abort(cli: &Cli, rec: &mut mvis_record::Recorders, failure: Failure) -> Failure {
+fn abort(cli: &Cli, rec: &mut mvis_record::BackgroundRecorders, failure: Failure) -> Failure {
     let status = mvis_record::RunStatus::Incomplete {
         reason: format!("{:#}", failure.error),
     };

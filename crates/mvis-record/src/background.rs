@@ -1,0 +1,321 @@
+//! Recorders on a worker thread, so that formatting, compression and file writes overlap the
+//! simulation instead of adding to it.
+//!
+//! The simulation thread copies each frame (a few hundred bytes) into a bounded queue and
+//! goes on; the worker owns the recorders and calls them in the same order, so the files are
+//! identical to those written in the foreground. The queue bound keeps memory flat: when
+//! the worker falls behind, the simulation waits.
+//!
+//! Errors: a failure of a recorder on the worker is reported by the next call on this side
+//! (at most a queue's length of frames later); [`begin`](BackgroundRecorders::begin),
+//! [`transmissibility`](BackgroundRecorders::transmissibility) and
+//! [`finish`](BackgroundRecorders::finish) wait for the worker and report its result.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use mvis_analysis::transmissibility::{Kind, Point};
+use mvis_cmg::DisturbanceSample;
+use mvis_sim::StepOutput;
+use nalgebra::Vector3;
+
+use crate::{Frame, RecordError, Recorders, RunMeta, RunStatus};
+
+/// Frames that may wait in the queue (about 1 s of a 1 kHz recording, < 1 MB).
+pub const QUEUE_FRAMES: usize = 1024;
+
+type Reply<T> = SyncSender<Result<T, RecordError>>;
+
+enum Message {
+    Begin(Box<RunMeta>, Reply<()>),
+    Frame(Box<(StepOutput, DisturbanceSample, Vector3<f64>)>),
+    Transmissibility(Kind, Vec<Point>, Option<Vec<u8>>, Reply<()>),
+    Finish(RunStatus, Reply<Vec<PathBuf>>),
+}
+
+/// [`Recorders`] driven from a worker thread, with the same calls.
+pub struct BackgroundRecorders {
+    tx: SyncSender<Message>,
+    failed: Arc<AtomicBool>,
+    error: Arc<Mutex<Option<RecordError>>>,
+    worker: Option<JoinHandle<()>>,
+}
+
+fn gone() -> RecordError {
+    RecordError::Encode("the recording thread stopped unexpectedly".into())
+}
+
+impl BackgroundRecorders {
+    /// Moves `recorders` onto a new worker thread.
+    pub fn spawn(recorders: Recorders) -> Result<Self, RecordError> {
+        let (tx, rx) = sync_channel(QUEUE_FRAMES);
+        let failed = Arc::new(AtomicBool::new(false));
+        let error = Arc::new(Mutex::new(None));
+        let (f, e) = (failed.clone(), error.clone());
+        let worker = std::thread::Builder::new()
+            .name("mvis-record".into())
+            .spawn(move || work(recorders, &rx, &f, &e))
+            .map_err(|e| RecordError::Encode(format!("cannot start the recording thread: {e}")))?;
+        Ok(Self {
+            tx,
+            failed,
+            error,
+            worker: Some(worker),
+        })
+    }
+
+    /// The worker's first error, if it has failed.
+    fn take_error(&self) -> Option<RecordError> {
+        if !self.failed.load(Ordering::Acquire) {
+            return None;
+        }
+        Some(
+            self.error
+                .lock()
+                .map(|mut e| e.take())
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| RecordError::Encode("recording failed earlier".into())),
+        )
+    }
+
+    fn call<T>(&self, make: impl FnOnce(Reply<T>) -> Message) -> Result<T, RecordError> {
+        if let Some(e) = self.take_error() {
+            return Err(e);
+        }
+        let (reply, answer) = sync_channel(1);
+        self.tx.send(make(reply)).map_err(|_| gone())?;
+        answer.recv().map_err(|_| gone())?
+    }
+
+    /// `begin` on all recorders (waits for them).
+    pub fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
+        self.call(|r| Message::Begin(Box::new(meta.clone()), r))
+    }
+
+    /// Queues a frame; returns an earlier failure of the worker, if any.
+    pub fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
+        if let Some(e) = self.take_error() {
+            return Err(e);
+        }
+        let owned = Box::new((*frame.out, *frame.disturbance, frame.acceleration_m_s2));
+        self.tx.send(Message::Frame(owned)).map_err(|_| gone())
+    }
+
+    /// `transmissibility` on all recorders (waits for them).
+    pub fn transmissibility(
+        &mut self,
+        kind: Kind,
+        points: &[Point],
+        png: Option<&[u8]>,
+    ) -> Result<(), RecordError> {
+        self.call(|r| Message::Transmissibility(kind, points.to_vec(), png.map(<[u8]>::to_vec), r))
+    }
+
+    /// `finish` on all recorders (each is attempted even if another failed, or failed
+    /// earlier); waits for them and returns the files.
+    pub fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
+        let (reply, answer) = sync_channel(1);
+        self.tx
+            .send(Message::Finish(status.clone(), reply))
+            .map_err(|_| gone())?;
+        let files = answer.recv().map_err(|_| gone())?;
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
+        files
+    }
+}
+
+fn work(
+    mut rec: Recorders,
+    rx: &Receiver<Message>,
+    failed: &AtomicBool,
+    error: &Mutex<Option<RecordError>>,
+) {
+    let fail = |e: RecordError| {
+        if let Ok(mut slot) = error.lock() {
+            slot.get_or_insert(e);
+        }
+        failed.store(true, Ordering::Release);
+    };
+    let mut ok = true;
+    while let Ok(m) = rx.recv() {
+        match m {
+            Message::Begin(meta, reply) => {
+                let r = rec.begin(&meta);
+                ok &= r.is_ok();
+                let _ = reply.send(r);
+            }
+            Message::Frame(f) if ok => {
+                let (out, disturbance, acceleration_m_s2) = &*f;
+                let frame = Frame {
+                    out,
+                    disturbance,
+                    acceleration_m_s2: *acceleration_m_s2,
+                };
+                if let Err(e) = rec.record(&frame) {
+                    ok = false;
+                    fail(e);
+                }
+            }
+            Message::Frame(_) => {}
+            Message::Transmissibility(kind, points, png, reply) => {
+                let r = rec.transmissibility(kind, &points, png.as_deref());
+                ok &= r.is_ok();
+                let _ = reply.send(r);
+            }
+            Message::Finish(status, reply) => {
+                let _ = reply.send(rec.finish(&status));
+                return;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::Recorder;
+
+    /// Logs the calls it gets; fails on the frame numbered `fail_at`.
+    struct Log {
+        calls: Arc<Mutex<Vec<String>>>,
+        fail_at: Option<usize>,
+        frames: usize,
+    }
+
+    impl Recorder for Log {
+        fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
+            self.calls
+                .lock()
+                .unwrap()
+                .push(format!("begin {}", meta.title));
+            Ok(())
+        }
+        fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
+            self.frames += 1;
+            if Some(self.frames) == self.fail_at {
+                return Err(RecordError::Encode("disk full".into()));
+            }
+            self.calls
+                .lock()
+                .unwrap()
+                .push(format!("frame {}", frame.out.t_s));
+            Ok(())
+        }
+        fn transmissibility(
+            &mut self,
+            _kind: Kind,
+            points: &[Point],
+            png: Option<&[u8]>,
+        ) -> Result<(), RecordError> {
+            self.calls.lock().unwrap().push(format!(
+                "tr {} {:?}",
+                points.len(),
+                png.map(|p| p.len())
+            ));
+            Ok(())
+        }
+        fn finish(&mut self, status: &RunStatus) -> Result<PathBuf, RecordError> {
+            self.calls
+                .lock()
+                .unwrap()
+                .push(format!("finish {status:?}"));
+            Ok(PathBuf::from("log"))
+        }
+    }
+
+    fn meta() -> RunMeta {
+        RunMeta {
+            title: "t".into(),
+            ..Default::default()
+        }
+    }
+
+    fn output(t_s: f64) -> StepOutput {
+        StepOutput {
+            t_s,
+            payload_pose: nalgebra::Isometry3::identity(),
+            payload_velocity_m_s: Vector3::zeros(),
+            payload_angular_velocity_rad_s: Vector3::zeros(),
+            base_pose: nalgebra::Isometry3::identity(),
+            struts: Default::default(),
+            base_reaction_force_n: Vector3::zeros(),
+            base_reaction_torque_n_m: Vector3::zeros(),
+        }
+    }
+
+    #[test]
+    fn calls_reach_the_worker_in_order() {
+        let calls = Arc::new(Mutex::new(Vec::new()));
+        let log = Log {
+            calls: calls.clone(),
+            fail_at: None,
+            frames: 0,
+        };
+        let mut bg = BackgroundRecorders::spawn(Recorders(vec![Box::new(log)])).unwrap();
+        bg.begin(&meta()).unwrap();
+        let d = DisturbanceSample::default();
+        // More frames than the queue holds: the sender must wait, not drop any.
+        let n = 3 * QUEUE_FRAMES;
+        for k in 0..n {
+            let out = output(k as f64);
+            let f = Frame {
+                out: &out,
+                disturbance: &d,
+                acceleration_m_s2: Vector3::zeros(),
+            };
+            bg.record(&f).unwrap();
+        }
+        bg.transmissibility(Kind::Force, &[], Some(&[1, 2, 3]))
+            .unwrap();
+        let files = bg.finish(&RunStatus::Complete).unwrap();
+        assert_eq!(files, vec![PathBuf::from("log")]);
+        let calls = calls.lock().unwrap();
+        let mut want = vec!["begin t".to_string()];
+        want.extend((0..n).map(|k| format!("frame {}", k as f64)));
+        want.push("tr 0 Some(3)".into());
+        want.push("finish Complete".into());
+        assert_eq!(*calls, want);
+    }
+
+    #[test]
+    fn a_worker_failure_surfaces_on_this_side_and_finish_still_runs() {
+        let calls = Arc::new(Mutex::new(Vec::new()));
+        let log = Log {
+            calls: calls.clone(),
+            fail_at: Some(5),
+            frames: 0,
+        };
+        let mut bg = BackgroundRecorders::spawn(Recorders(vec![Box::new(log)])).unwrap();
+        bg.begin(&meta()).unwrap();
+        let d = DisturbanceSample::default();
+        let mut failed_at = None;
+        for k in 0..100_000 {
+            let out = output(k as f64);
+            let f = Frame {
+                out: &out,
+                disturbance: &d,
+                acceleration_m_s2: Vector3::zeros(),
+            };
+            if let Err(e) = bg.record(&f) {
+                assert!(e.to_string().contains("disk full"), "{e}");
+                failed_at = Some(k);
+                break;
+            }
+        }
+        assert!(failed_at.is_some(), "the failure never surfaced");
+        let status = RunStatus::Incomplete {
+            reason: "disk full".into(),
+        };
+        bg.finish(&status).unwrap();
+        let calls = calls.lock().unwrap();
+        assert_eq!(calls.len(), 1 + 4 + 1, "{calls:?}");
+        assert!(calls.last().unwrap().starts_with("finish Incomplete"));
+    }
+}
