@@ -143,11 +143,11 @@ fn entrance_law_step_matches_independent_rk4() {
     let mut peak: f64 = 0.0;
     run_sine(&FluidDamperModel::entrance(&p), x0, w, spc, 3, |s| {
         let k = (s.t_s / stride).round() as usize;
-        if let Some(&(t, f)) = reference.get(k) {
-            if (t - s.t_s).abs() < 1e-12 {
-                worst = worst.max((s.force_n - f).abs());
-                peak = peak.max(f.abs());
-            }
+        if let Some(&(t, f)) = reference.get(k)
+            && (t - s.t_s).abs() < 1e-12
+        {
+            worst = worst.max((s.force_n - f).abs());
+            peak = peak.max(f.abs());
         }
     });
     // 4000 steps per cycle: within 1e-4 of the peak force everywhere, transient included.

@@ -16,6 +16,36 @@
 //! runs give files with identical content but not identical bytes (`rerun rrd compare`).
 //!
 //! The crate is separate because `rerun` brings about 400 dependencies.
+//!
+//! ```
+//! use mvis_record::{Frame, Recorder, RunMeta, RunStatus};
+//! use mvis_rerun::RerunRecorder;
+//! use nalgebra::{Isometry3, Vector3};
+//!
+//! let dir = std::env::temp_dir().join(format!("mvis-rerun-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("run.rrd");
+//! let mut rec = RerunRecorder::create(&path)?;
+//! rec.begin(&RunMeta { title: "doc example".into(), ..Default::default() })?;
+//! // One frame at rest, as a simulation would hand it over at each record instant.
+//! let out = mvis_sim::StepOutput {
+//!     t_s: 1e-3,
+//!     payload_pose: Isometry3::identity(),
+//!     payload_velocity_m_s: Vector3::zeros(),
+//!     payload_angular_velocity_rad_s: Vector3::zeros(),
+//!     base_pose: Isometry3::identity(),
+//!     struts: Default::default(),
+//!     base_reaction_force_n: Vector3::zeros(),
+//!     base_reaction_torque_n_m: Vector3::zeros(),
+//! };
+//! let disturbance = mvis_cmg::DisturbanceSample::default();
+//! rec.record(&Frame { out: &out, disturbance: &disturbance, acceleration_m_s2: Vector3::zeros() })?;
+//! // Until `finish` the file is `run.rrd.partial`; then it is complete and renamed.
+//! assert_eq!(rec.finish(&RunStatus::Complete)?, path);
+//! assert!(std::fs::metadata(&path)?.len() > 0);
+//! std::fs::remove_dir_all(&dir).ok();
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::path::{Path, PathBuf};
 
@@ -55,7 +85,7 @@ pub struct RerunRecorder {
     path: PathBuf,
     tmp: PathBuf,
     rec: Option<RecordingStream>,
-    meta: Option<std::rc::Rc<RunMeta>>,
+    meta: Option<std::sync::Arc<RunMeta>>,
     cols: Columns,
     last_scene_t: f64,
     frames: u64,
@@ -306,7 +336,7 @@ impl Recorder for RerunRecorder {
             .into_iter()
             .map(|(en, _)| (en.to_string(), Vec::new()))
             .collect();
-        self.meta = Some(std::rc::Rc::new(meta.clone()));
+        self.meta = Some(std::sync::Arc::new(meta.clone()));
         Ok(())
     }
 

@@ -101,9 +101,11 @@ fn bench(c: &mut Criterion) {
                 .allow_fast_rotation(true)
                 .build(),
         );
-        let mut params = IntegrationParameters::default();
-        params.dt = 1e-5;
-        params.num_solver_iterations = 1;
+        let params = IntegrationParameters {
+            dt: 1e-5,
+            num_solver_iterations: 1,
+            ..Default::default()
+        };
         let (mut pipeline, mut islands, mut bp, mut np) = (
             PhysicsPipeline::new(),
             IslandManager::new(),

@@ -35,11 +35,11 @@ fn modal_frequencies_match_fft_of_free_response_within_0p1_percent() {
         &Vector3::new(1.1e-3, 0.8e-3, -1.2e-3),
     );
     let n = 300_000; // 30 s
-    let mut signals = vec![Vec::with_capacity(n); 6];
+    let mut signals: Vec<Vec<_>> = (0..6).map(|_| Vec::with_capacity(n / 10)).collect();
     let inputs = Inputs::default();
     for _ in 0..n {
         let o = step(&model, &mut state, &inputs).unwrap();
-        if state.steps % 10 != 0 {
+        if !state.steps.is_multiple_of(10) {
             continue; // 1 kHz is plenty for modes below 20 Hz
         }
         let t = o.payload_pose.translation.vector;
