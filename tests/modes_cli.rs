@@ -171,7 +171,10 @@ fn error_corpus_gives_clear_messages() {
         (
             "override_index.toml",
             // Physical errors carry the line and column of the value (TOML spans).
-            &["override_index.toml:28:9: strut.override[0].index", "0 to 5"],
+            &[
+                "override_index.toml:28:9: strut.override[0].index",
+                "0 to 5",
+            ],
         ),
         ("fluid_without_damper.toml", &["strut.damper", "required"]),
         (
@@ -189,7 +192,10 @@ fn error_corpus_gives_clear_messages() {
         (
             "cubic_missing_edge.toml",
             // A missing key: the line of the table that should hold it.
-            &["cubic_missing_edge.toml:11:1: hexapod.cube_edge_m", "required"],
+            &[
+                "cubic_missing_edge.toml:11:1: hexapod.cube_edge_m",
+                "required",
+            ],
         ),
         ("bad_geometry_name.toml", &["hexapod.geometry", "octopod"]),
         (

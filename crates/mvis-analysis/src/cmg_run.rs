@@ -79,26 +79,26 @@ pub const SPECTRUM_SAMPLES: usize = 1 << 15;
 pub struct LineAttenuation {
     /// The line.
     pub line: mvis_cmg::Line,
-    /// Transmitted force amplitude at the base, √(Σ axis amplitudes²) [N].
+    /// Transmitted force amplitude at the base, √(Σ axis amplitudes²) \[N\].
     pub transmitted_force_n: f64,
-    /// The same on a rigid mount [N].
+    /// The same on a rigid mount \[N\].
     pub rigid_force_n: f64,
-    /// 20·log10(transmitted/rigid) [dB].
+    /// 20·log10(transmitted/rigid) \[dB\].
     pub force_attenuation_db: f64,
     /// Transmitted moment about the base origin [N·m].
     pub transmitted_moment_n_m: f64,
     /// The same on a rigid mount [N·m].
     pub rigid_moment_n_m: f64,
-    /// [dB].
+    /// \[dB\].
     pub moment_attenuation_db: f64,
 }
 
 /// RMS of a channel group in a band.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BandRms {
-    /// [low, high] [Hz].
+    /// [low, high] \[Hz\].
     pub band_hz: [f64; 2],
-    /// Transmitted force RMS (all three axes) [N].
+    /// Transmitted force RMS (all three axes) \[N\].
     pub force_n: f64,
     /// Transmitted moment RMS [N·m].
     pub moment_n_m: f64,
@@ -109,15 +109,15 @@ pub struct BandRms {
 /// What a CMG run produced.
 #[derive(Clone, Debug)]
 pub struct CmgRunResult {
-    /// Sample step of the stored series [s].
+    /// Sample step of the stored series \[s\].
     pub sample_dt_s: f64,
-    /// Simulation step [s].
+    /// Simulation step \[s\].
     pub dt_s: f64,
     /// Steps run.
     pub steps: u64,
-    /// Time of the first analysed sample [s] (after the settle time).
+    /// Time of the first analysed sample \[s\] (after the settle time).
     pub settle_s: f64,
-    /// Spectrum frequencies [Hz].
+    /// Spectrum frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Transmitted wrench spectra fx fy fz mx my mz (base reaction about the base origin).
     pub transmitted: [Vec<f64>; 6],

@@ -22,31 +22,31 @@ use rayon::prelude::*;
 /// One row of a case's history from rest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HistoryRow {
-    /// t [s].
+    /// t \[s\].
     pub t_s: f64,
-    /// x [m].
+    /// x \[m\].
     pub displacement_m: f64,
     /// ẋ [m/s].
     pub velocity_m_s: f64,
-    /// Linear law: total force [N].
+    /// Linear law: total force \[N\].
     pub linear_force_n: f64,
-    /// Linear law: elastic force k_eq·x [N].
+    /// Linear law: elastic force k_eq·x \[N\].
     pub linear_elastic_n: f64,
-    /// Linear law: damping force c_eq·ẋ [N].
+    /// Linear law: damping force c_eq·ẋ \[N\].
     pub linear_damping_n: f64,
-    /// Linear law: transient force [N].
+    /// Linear law: transient force \[N\].
     pub linear_transient_n: f64,
-    /// Entrance law, integrated in time: total force [N].
+    /// Entrance law, integrated in time: total force \[N\].
     pub entrance_force_n: f64,
-    /// Entrance law, equivalent-linear: elastic force [N].
+    /// Entrance law, equivalent-linear: elastic force \[N\].
     pub entrance_elastic_n: f64,
-    /// Entrance law, equivalent-linear: damping force [N].
+    /// Entrance law, equivalent-linear: damping force \[N\].
     pub entrance_damping_n: f64,
-    /// Entrance law, equivalent-linear: transient force [N].
+    /// Entrance law, equivalent-linear: transient force \[N\].
     pub entrance_transient_n: f64,
-    /// Entrance law, equivalent-linear: total force [N].
+    /// Entrance law, equivalent-linear: total force \[N\].
     pub entrance_equivalent_linear_force_n: f64,
-    /// Entrance law, time domain: ΔP [Pa].
+    /// Entrance law, time domain: ΔP \[Pa\].
     pub entrance_pressure_difference_pa: f64,
     /// Entrance law, time domain: Q [m³/s].
     pub entrance_flow_m3_s: f64,

@@ -9,13 +9,13 @@ use crate::spectrum::{amplitude_spectrum, peak_near};
 /// An evaluated disturbance.
 #[derive(Clone, Debug)]
 pub struct DisturbanceRun {
-    /// Sample step [s].
+    /// Sample step \[s\].
     pub dt_s: f64,
     /// Samples at k·dt.
     pub samples: Vec<DisturbanceSample>,
-    /// Spectrum frequencies [Hz].
+    /// Spectrum frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
-    /// Amplitude spectra of fx, fy, fz [N] and mx, my, mz [N·m] (payload axes).
+    /// Amplitude spectra of fx, fy, fz \[N\] and mx, my, mz [N·m] (payload axes).
     pub spectra: [Vec<f64>; 6],
     /// Expected lines at the initial spin rate, with the measured amplitude of the rotating
     /// (or axial) vector.

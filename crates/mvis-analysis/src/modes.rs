@@ -15,7 +15,7 @@ pub struct ModesAnalysis {
     pub stiffness_about_com: Matrix6<f64>,
     /// The dt check at the requested dt (or the recommended one if none was given).
     pub dt: DtCheck,
-    /// The dt checked [s].
+    /// The dt checked \[s\].
     pub dt_s: f64,
     /// Whether a dt was requested.
     pub dt_requested: bool,
@@ -32,15 +32,15 @@ pub enum AnalysisError {
         "simulation.dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
     )]
     DtTooLarge {
-        /// The requested step [s].
+        /// The requested step \[s\].
         dt_s: f64,
-        /// The mode [Hz].
+        /// The mode \[Hz\].
         frequency_hz: f64,
         /// Steps per period.
         steps: f64,
         /// The minimum.
         min: f64,
-        /// The suggestion [s].
+        /// The suggestion \[s\].
         suggested: f64,
     },
 }

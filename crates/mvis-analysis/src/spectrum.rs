@@ -18,7 +18,7 @@ const FLAT_TOP: [f64; 5] = [
     0.006_947_368,
 ];
 
-/// One-sided amplitude spectrum: (frequencies [Hz], amplitudes [signal units]).
+/// One-sided amplitude spectrum: (frequencies \[Hz\], amplitudes [signal units]).
 pub fn amplitude_spectrum(x: &[f64], dt_s: f64) -> (Vec<f64>, Vec<f64>) {
     let n = x.len();
     if n < 8 {

@@ -72,13 +72,13 @@ impl Method {
 pub struct Spec {
     /// Force or motion.
     pub kind: Kind,
-    /// Frequencies [Hz].
+    /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Input axes (0–5).
     pub inputs: Vec<usize>,
     /// Excitation amplitude per input axis [N, N·m, m or rad].
     pub excitation_amplitude: f64,
-    /// Reference point, payload frame [m].
+    /// Reference point, payload frame \[m\].
     pub reference_point_m: Vector3<f64>,
     /// Stepped sine: relative change of the fundamental between consecutive windows that
     /// counts as settled.
@@ -103,7 +103,7 @@ pub struct Point {
     pub input: usize,
     /// Output axis.
     pub output: usize,
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub frequency_hz: f64,
     /// Excitation amplitude [N, N·m, m or rad].
     pub excitation_amplitude: f64,
@@ -558,9 +558,9 @@ pub struct PairMetrics {
     pub input: usize,
     /// Output axis.
     pub output: usize,
-    /// Peak |T| and its frequency [Hz].
+    /// Peak |T| and its frequency \[Hz\].
     pub peak_magnitude: f64,
-    /// Frequency of the peak [Hz].
+    /// Frequency of the peak \[Hz\].
     pub peak_frequency_hz: f64,
     /// First frequency above the peak where |T| falls below 1 (0 dB), log-interpolated
     /// (diagonal pairs only).

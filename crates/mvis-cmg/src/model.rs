@@ -29,21 +29,21 @@ use crate::rng::SplitMix64;
 /// The rotor's speed against time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SpinProfile {
-    /// Constant speed [rpm].
+    /// Constant speed \[rpm\].
     Constant {
-        /// Ω [rpm].
+        /// Ω \[rpm\].
         speed_rpm: f64,
     },
     /// A linear run-up (or run-down) from `from_rpm` to `to_rpm` over `duration_s`, starting at
     /// `start_s`; constant before and after.
     Ramp {
-        /// Speed before the ramp [rpm].
+        /// Speed before the ramp \[rpm\].
         from_rpm: f64,
-        /// Speed after the ramp [rpm].
+        /// Speed after the ramp \[rpm\].
         to_rpm: f64,
-        /// Ramp start [s].
+        /// Ramp start \[s\].
         start_s: f64,
-        /// Ramp length [s].
+        /// Ramp length \[s\].
         duration_s: f64,
     },
 }
@@ -51,7 +51,7 @@ pub enum SpinProfile {
 const RPM: f64 = TAU / 60.0;
 
 impl SpinProfile {
-    /// (φ [rad], Ω [rad/s], Ω̇ [rad/s²]) at t.
+    /// (φ \[rad\], Ω [rad/s], Ω̇ [rad/s²]) at t.
     pub fn at(&self, t_s: f64) -> (f64, f64, f64) {
         match *self {
             Self::Constant { speed_rpm } => {
@@ -99,12 +99,12 @@ impl SpinProfile {
 pub enum GimbalRate {
     /// Constant rate [rad/s] (0: a fixed gimbal, i.e. a reaction wheel).
     Constant(f64),
-    /// Piecewise-linear rate through (t [s], rate [rad/s]) points, held outside them.
+    /// Piecewise-linear rate through (t \[s\], rate [rad/s]) points, held outside them.
     Profile(Vec<(f64, f64)>),
 }
 
 impl GimbalRate {
-    /// (angle increment since t = 0 [rad], rate [rad/s]) at t.
+    /// (angle increment since t = 0 \[rad\], rate [rad/s]) at t.
     pub fn at(&self, t_s: f64) -> (f64, f64) {
         match self {
             Self::Constant(r) => (r * t_s, *r),
@@ -134,9 +134,9 @@ impl GimbalRate {
 /// What an empirical harmonic excites.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum HarmonicKind {
-    /// A force rotating in the rotor plane [N].
+    /// A force rotating in the rotor plane \[N\].
     RadialForce,
-    /// A force along the spin axis [N].
+    /// A force along the spin axis \[N\].
     AxialForce,
     /// A torque rotating in the rotor plane [N·m].
     RadialTorque,
@@ -181,7 +181,7 @@ pub struct Broadband {
     pub force_psd_n2_per_hz: f64,
     /// One-sided torque PSD per axis [N²·m²/Hz].
     pub torque_psd_n2m2_per_hz: f64,
-    /// Band [Hz].
+    /// Band \[Hz\].
     pub band_hz: (f64, f64),
     /// Number of lines spanning the band.
     pub lines: usize,
@@ -190,7 +190,7 @@ pub struct Broadband {
 /// The disturbance source description (immutable).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CmgSpec {
-    /// Rotor centre, payload frame [m].
+    /// Rotor centre, payload frame \[m\].
     pub rotor_center_m: Vector3<f64>,
     /// Spin axis at gimbal angle 0, payload frame (normalised on build).
     pub spin_axis: Vector3<f64>,
@@ -200,17 +200,17 @@ pub struct CmgSpec {
     pub spin: SpinProfile,
     /// Gimbal axis, payload frame (normalised on build; must be ⟂ to the spin axis).
     pub gimbal_axis: Vector3<f64>,
-    /// θ0 [rad].
+    /// θ0 \[rad\].
     pub gimbal_initial_angle_rad: f64,
     /// Gimbal rate.
     pub gimbal_rate: GimbalRate,
     /// U_s [kg·m].
     pub static_imbalance_kg_m: f64,
-    /// φ_s [rad].
+    /// φ_s \[rad\].
     pub static_phase_rad: f64,
     /// U_d [kg·m²].
     pub dynamic_imbalance_kg_m2: f64,
-    /// φ_d [rad].
+    /// φ_d \[rad\].
     pub dynamic_phase_rad: f64,
     /// Empirical harmonics.
     pub harmonics: Vec<Harmonic>,
@@ -429,7 +429,7 @@ pub struct CmgModel {
     g: Unit<Vector3<f64>>,
     /// The harmonics grouped by kind: (h, C, α) for radial force, axial force, radial torque.
     grouped: [Vec<(f64, f64, f64)>; 3],
-    /// α_i of each harmonic [rad].
+    /// α_i of each harmonic \[rad\].
     pub phases: Vec<f64>,
     broadband: Option<BroadbandLines>,
 }
@@ -437,7 +437,7 @@ pub struct CmgModel {
 /// The disturbance at one instant, payload frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DisturbanceSample {
-    /// Force on the payload at the rotor centre [N].
+    /// Force on the payload at the rotor centre \[N\].
     pub force_n: Vector3<f64>,
     /// Torque on the payload about the rotor centre [N·m] (imbalance, harmonics, noise; the
     /// gyroscopic torque is applied by the simulation from the momentum below).
@@ -448,9 +448,9 @@ pub struct DisturbanceSample {
     pub momentum_rate_n_m: Vector3<f64>,
     /// Ω [rad/s].
     pub spin_rate_rad_s: f64,
-    /// φ [rad].
+    /// φ \[rad\].
     pub spin_angle_rad: f64,
-    /// θ_g [rad].
+    /// θ_g \[rad\].
     pub gimbal_angle_rad: f64,
     /// Gimbal rate [rad/s].
     pub gimbal_rate_rad_s: f64,
@@ -461,7 +461,7 @@ pub struct DisturbanceSample {
 /// One expected spectral line of the disturbance at a given spin rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Line {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub frequency_hz: f64,
     /// What it is.
     pub kind: HarmonicKind,
@@ -536,7 +536,7 @@ impl CmgModel {
         }
     }
 
-    /// The disturbance at time t [s].
+    /// The disturbance at time t \[s\].
     pub fn evaluate(&self, t_s: f64) -> DisturbanceSample {
         let s = &self.spec;
         let (phi, w, wdot) = s.spin.at(t_s);

@@ -7,15 +7,15 @@ use crate::{FluidDamperModel, FluidDamperState};
 /// One sample of a prescribed-motion run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SineSample {
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub t_s: f64,
-    /// Piston displacement x [m].
+    /// Piston displacement x \[m\].
     pub displacement_m: f64,
     /// Piston velocity ẋ [m/s].
     pub velocity_m_s: f64,
-    /// Resisting force F = A_P·ΔP [N].
+    /// Resisting force F = A_P·ΔP \[N\].
     pub force_n: f64,
-    /// ΔP [Pa].
+    /// ΔP \[Pa\].
     pub pressure_difference_pa: f64,
     /// Q [m³/s].
     pub flow_m3_s: f64,
@@ -61,9 +61,9 @@ pub fn run_sine(
 /// Peak force and dissipated energy of one closed cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleMetrics {
-    /// max |F| over the cycle [N].
+    /// max |F| over the cycle \[N\].
     pub peak_force_n: f64,
-    /// Loop area ∮F dx [J] (trapezoidal), the energy dissipated in the cycle.
+    /// Loop area ∮F dx \[J\] (trapezoidal), the energy dissipated in the cycle.
     pub energy_per_cycle_j: f64,
 }
 

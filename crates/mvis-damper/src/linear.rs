@@ -37,7 +37,7 @@ pub struct LinearDamper {
 /// The steady harmonic response to `x = x0·sin ωt`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SteadyHarmonic {
-    /// Excitation amplitude x0 [m].
+    /// Excitation amplitude x0 \[m\].
     pub amplitude_m: f64,
     /// Excitation frequency ω [rad/s].
     pub omega_rad_s: f64,
@@ -45,27 +45,27 @@ pub struct SteadyHarmonic {
     pub stiffness_n_per_m: f64,
     /// c_eq = Im H(jω)/ω [N·s/m]: the damping force is c_eq·ẋ.
     pub damping_n_s_per_m: f64,
-    /// x0·|H(jω)| [N].
+    /// x0·|H(jω)| \[N\].
     pub force_amplitude_n: f64,
-    /// Phase of the force ahead of the displacement, arg H(jω) [rad].
+    /// Phase of the force ahead of the displacement, arg H(jω) \[rad\].
     pub phase_rad: f64,
-    /// Energy dissipated per cycle, π·c_eq·ω·x0² [J] (the area of the hysteresis loop).
+    /// Energy dissipated per cycle, π·c_eq·ω·x0² \[J\] (the area of the hysteresis loop).
     pub energy_per_cycle_j: f64,
 }
 
 /// The resisting force split as in the paper §4.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForceDecomposition {
-    /// Elastic force k_eq·x [N].
+    /// Elastic force k_eq·x \[N\].
     pub elastic_n: f64,
-    /// Damping force c_eq·ẋ [N].
+    /// Damping force c_eq·ẋ \[N\].
     pub damping_n: f64,
-    /// Transient force from the poles of H(s) [N]; decays to zero.
+    /// Transient force from the poles of H(s) \[N\]; decays to zero.
     pub transient_n: f64,
 }
 
 impl ForceDecomposition {
-    /// The total pressure-gradient force F = elastic + damping + transient [N].
+    /// The total pressure-gradient force F = elastic + damping + transient \[N\].
     pub fn total_n(&self) -> f64 {
         self.elastic_n + self.damping_n + self.transient_n
     }
@@ -191,25 +191,25 @@ pub enum TransientTerms {
     Complex {
         /// s1 [rad/s].
         pole: Complex64,
-        /// Residue at s1 [N].
+        /// Residue at s1 \[N\].
         residue: Complex64,
     },
     /// `residue1·e^{pole1·t} + residue2·e^{pole2·t}`.
     DistinctReal {
         /// s1 [1/s].
         pole1: f64,
-        /// Residue at s1 [N].
+        /// Residue at s1 \[N\].
         residue1: f64,
         /// s2 [1/s].
         pole2: f64,
-        /// Residue at s2 [N].
+        /// Residue at s2 \[N\].
         residue2: f64,
     },
     /// `(constant + slope·t)·e^{pole·t}`.
     Repeated {
         /// n = −A1/2 [1/s].
         pole: f64,
-        /// [N].
+        /// \[N\].
         constant: f64,
         /// [N/s].
         slope: f64,
@@ -217,7 +217,7 @@ pub enum TransientTerms {
 }
 
 impl TransientTerms {
-    /// The transient force at time t [s] after the start [N].
+    /// The transient force at time t \[s\] after the start \[N\].
     pub fn at(&self, t_s: f64) -> f64 {
         match *self {
             Self::Complex { pole, residue } => 2.0 * (residue * (pole * t_s).exp()).re,
@@ -255,7 +255,7 @@ pub struct SineResponse {
 }
 
 impl SineResponse {
-    /// Displacement x(t) [m].
+    /// Displacement x(t) \[m\].
     pub fn displacement_m(&self, t_s: f64) -> f64 {
         self.steady.amplitude_m * (self.steady.omega_rad_s * t_s).sin()
     }
@@ -265,7 +265,7 @@ impl SineResponse {
         self.steady.amplitude_m * self.steady.omega_rad_s * (self.steady.omega_rad_s * t_s).cos()
     }
 
-    /// The force and its decomposition at time t [s].
+    /// The force and its decomposition at time t \[s\].
     pub fn at(&self, t_s: f64) -> ForceDecomposition {
         ForceDecomposition {
             elastic_n: self.steady.stiffness_n_per_m * self.displacement_m(t_s),

@@ -16,19 +16,19 @@ use crate::DamperError;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct DamperParams {
-    /// Piston diameter D [m]; the piston area is A_P = πD²/4.
+    /// Piston diameter D \[m\]; the piston area is A_P = πD²/4.
     pub piston_diameter_m: f64,
-    /// Chamber length L [m]; each chamber holds V0 = A_P·L.
+    /// Chamber length L \[m\]; each chamber holds V0 = A_P·L.
     pub chamber_length_m: f64,
-    /// Orifice diameter d [m]; the orifice area is A_g = πd²/4.
+    /// Orifice diameter d \[m\]; the orifice area is A_g = πd²/4.
     pub orifice_diameter_m: f64,
-    /// Orifice length L_g [m].
+    /// Orifice length L_g \[m\].
     pub orifice_length_m: f64,
     /// Oil density ρ [kg/m³].
     pub density_kg_m3: f64,
-    /// Oil kinematic viscosity ν [cSt] (1 cSt = 1e-6 m²/s).
+    /// Oil kinematic viscosity ν \[cSt\] (1 cSt = 1e-6 m²/s).
     pub kinematic_viscosity_cst: f64,
-    /// Oil bulk modulus β [Pa].
+    /// Oil bulk modulus β \[Pa\].
     pub bulk_modulus_pa: f64,
 }
 
@@ -104,17 +104,17 @@ impl DamperParams {
         Ok(())
     }
 
-    /// Piston area A_P = πD²/4 [m²].
+    /// Piston area A_P = πD²/4 \[m²\].
     pub fn piston_area_m2(&self) -> f64 {
         0.25 * PI * self.piston_diameter_m * self.piston_diameter_m
     }
 
-    /// Orifice area A_g = πd²/4 [m²].
+    /// Orifice area A_g = πd²/4 \[m²\].
     pub fn orifice_area_m2(&self) -> f64 {
         0.25 * PI * self.orifice_diameter_m * self.orifice_diameter_m
     }
 
-    /// Volume of each chamber at rest, V0 = A_P·L [m³].
+    /// Volume of each chamber at rest, V0 = A_P·L \[m³\].
     ///
     /// This is the reading that reproduces the paper's tables (A_P·L/2 does not).
     pub fn chamber_volume_m3(&self) -> f64 {
@@ -194,11 +194,11 @@ impl DamperParams {
 /// Derived quantities of the linear model (R = R_h).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Derived {
-    /// A_P [m²].
+    /// A_P \[m²\].
     pub piston_area_m2: f64,
-    /// A_g [m²].
+    /// A_g \[m²\].
     pub orifice_area_m2: f64,
-    /// V0 = A_P·L [m³].
+    /// V0 = A_P·L \[m³\].
     pub chamber_volume_m3: f64,
     /// μ [Pa·s].
     pub dynamic_viscosity_pa_s: f64,

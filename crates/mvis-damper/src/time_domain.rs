@@ -40,7 +40,7 @@ pub enum ResistanceLaw {
 /// The immutable part of a time-domain damper.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluidDamperModel {
-    /// A_P [m²].
+    /// A_P \[m²\].
     pub piston_area_m2: f64,
     /// k1 = 2β/V0 [Pa/m³].
     pub compliance_gain_pa_per_m3: f64,
@@ -55,7 +55,7 @@ pub struct FluidDamperModel {
 /// The mutable state of a time-domain damper.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FluidDamperState {
-    /// ΔP = P1 − P2 [Pa].
+    /// ΔP = P1 − P2 \[Pa\].
     pub pressure_difference_pa: f64,
     /// Orifice volume flow Q from chamber 1 to chamber 2 [m³/s].
     pub flow_m3_s: f64,
@@ -96,7 +96,7 @@ impl FluidDamperModel {
         }
     }
 
-    /// The resisting force F = A_P·ΔP [N] of a state.
+    /// The resisting force F = A_P·ΔP \[N\] of a state.
     #[inline]
     pub fn force_n(&self, state: &FluidDamperState) -> f64 {
         self.piston_area_m2 * state.pressure_difference_pa
@@ -314,7 +314,7 @@ fn exponential_parts_transcendental(y: f64, x: f64, h: f64) -> (f64, f64) {
 /// Sign convention: elongation δ and its rate are positive when the element extends; the
 /// returned tension is positive when the element pulls its two ends together.
 pub trait AxialForceElement {
-    /// The current tension [N].
+    /// The current tension \[N\].
     fn tension_n(&self) -> f64;
     /// Advances the internal state by `dt_s`, the elongation rate going linearly from
     /// `rate_start_m_s` to `rate_end_m_s`, the elongation ending at `elongation_end_m`.
@@ -341,7 +341,7 @@ impl FluidDamperElement {
         }
     }
 
-    /// ΔP [Pa].
+    /// ΔP \[Pa\].
     pub fn pressure_difference_pa(&self) -> f64 {
         self.state.pressure_difference_pa
     }

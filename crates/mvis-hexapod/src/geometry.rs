@@ -11,22 +11,22 @@ use crate::HexapodError;
 /// The six anchor pairs of a hexapod.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hexapod {
-    /// b_i in the base frame [m].
+    /// b_i in the base frame \[m\].
     pub base_anchors_m: [Vector3<f64>; 6],
-    /// p_i in the payload frame [m] (equal to the base frame at rest).
+    /// p_i in the payload frame \[m\] (equal to the base frame at rest).
     pub payload_anchors_m: [Vector3<f64>; 6],
 }
 
 /// One strut's geometry at a given pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StrutGeometry {
-    /// l_i = r + R·p_i − b_i, from base anchor to payload anchor, base frame [m].
+    /// l_i = r + R·p_i − b_i, from base anchor to payload anchor, base frame \[m\].
     pub vector_m: Vector3<f64>,
-    /// L_i = |l_i| [m].
+    /// L_i = |l_i| \[m\].
     pub length_m: f64,
     /// s_i = l_i/L_i.
     pub unit: Vector3<f64>,
-    /// The payload anchor in the base frame, r + R·p_i [m].
+    /// The payload anchor in the base frame, r + R·p_i \[m\].
     pub payload_anchor_m: Vector3<f64>,
 }
 
@@ -35,17 +35,17 @@ pub struct StrutGeometry {
 /// each base anchor joins the nearer anchor of the neighbouring top pair.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GeneralGeometry {
-    /// Radius of the base anchor circle [m].
+    /// Radius of the base anchor circle \[m\].
     pub base_radius_m: f64,
-    /// Radius of the payload anchor circle [m].
+    /// Radius of the payload anchor circle \[m\].
     pub top_radius_m: f64,
-    /// Half the angular spacing of a base anchor pair [deg].
+    /// Half the angular spacing of a base anchor pair \[deg\].
     pub base_half_spacing_deg: f64,
-    /// Half the angular spacing of a payload anchor pair [deg].
+    /// Half the angular spacing of a payload anchor pair \[deg\].
     pub top_half_spacing_deg: f64,
-    /// z of the base anchor plane [m].
+    /// z of the base anchor plane \[m\].
     pub base_z_m: f64,
-    /// Height of the payload anchor plane above the base anchor plane [m].
+    /// Height of the payload anchor plane above the base anchor plane \[m\].
     pub height_m: f64,
 }
 
@@ -54,13 +54,13 @@ pub struct GeneralGeometry {
 /// in pairs. Each strut runs along its edge line between the two cut planes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CubicGeometry {
-    /// Cube edge length [m].
+    /// Cube edge length \[m\].
     pub cube_edge_m: f64,
-    /// Height of the cube centre [m] (base frame).
+    /// Height of the cube centre \[m\] (base frame).
     pub cube_center_height_m: f64,
-    /// z of the base cut plane [m] (the base anchors).
+    /// z of the base cut plane \[m\] (the base anchors).
     pub base_plane_z_m: f64,
-    /// z of the top cut plane [m] (the payload anchors).
+    /// z of the top cut plane \[m\] (the payload anchors).
     pub top_plane_z_m: f64,
 }
 
@@ -239,7 +239,7 @@ impl Hexapod {
         Ok(h)
     }
 
-    /// Strut lengths at rest L0_i [m].
+    /// Strut lengths at rest L0_i \[m\].
     pub fn rest_lengths_m(&self) -> [f64; 6] {
         std::array::from_fn(|i| (self.payload_anchors_m[i] - self.base_anchors_m[i]).norm())
     }
@@ -304,7 +304,7 @@ impl Hexapod {
     }
 }
 
-/// The skew matrix [v]× with [v]×·w = v × w.
+/// The skew matrix \[v\]× with \[v\]×·w = v × w.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }

@@ -22,9 +22,9 @@ use crate::{Hexapod, HexapodError, StrutSpec};
 /// Mass properties of a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MassProperties {
-    /// m [kg].
+    /// m \[kg\].
     pub mass_kg: f64,
-    /// COM in the body frame (= base frame at rest) [m].
+    /// COM in the body frame (= base frame at rest) \[m\].
     pub com_m: Vector3<f64>,
     /// Inertia about the COM, body axes [kg·m²].
     pub inertia_kg_m2: Matrix3<f64>,
@@ -148,7 +148,7 @@ pub struct LinearModel {
     pub base_jacobian_origin: Matrix6<f64>,
     /// δ = J·q (6×n_q).
     pub elongation_jacobian: DMatrix<f64>,
-    /// The payload COM the rigid coordinates refer to [m].
+    /// The payload COM the rigid coordinates refer to \[m\].
     pub payload_com_m: Vector3<f64>,
 }
 
@@ -333,12 +333,12 @@ pub const RECOMMENDED_STEPS_PER_PERIOD: f64 = 200.0;
 /// How a time step compares with the model's modes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DtCheck {
-    /// The highest frequency the explicit rigid-body step must resolve [Hz]: the fastest
+    /// The highest frequency the explicit rigid-body step must resolve \[Hz\]: the fastest
     /// mode in which the rigid bodies carry at least 1 % of the kinetic energy.
     pub highest_frequency_hz: f64,
     /// Steps per period of that mode at the requested dt.
     pub steps_per_period: f64,
-    /// The recommended dt (200 steps per period) [s].
+    /// The recommended dt (200 steps per period) \[s\].
     pub recommended_dt_s: f64,
 }
 
@@ -347,9 +347,9 @@ pub struct DtCheck {
 pub struct Mode {
     /// The eigenvalue λ [1/s] (Im ≥ 0 of a pair).
     pub eigenvalue: Complex64,
-    /// Undamped natural frequency |λ|/2π [Hz].
+    /// Undamped natural frequency |λ|/2π \[Hz\].
     pub frequency_hz: f64,
-    /// Damped frequency Im λ/2π [Hz].
+    /// Damped frequency Im λ/2π \[Hz\].
     pub damped_frequency_hz: f64,
     /// Damping ratio −Re λ/|λ|.
     pub damping_ratio: f64,

@@ -93,7 +93,7 @@ pub struct StrutStateSpace {
 /// A strut's mutable state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StrutState {
-    /// three_parameter: dashpot elongation y [m].
+    /// three_parameter: dashpot elongation y \[m\].
     pub dashpot_elongation_m: f64,
     /// fluid laws: ΔP, Q.
     pub fluid: FluidDamperState,
@@ -235,14 +235,14 @@ impl StrutSpec {
 }
 
 impl Strut {
-    /// Tension f = k_a·δ + f_d [N] for elongation δ [m] and rate δ̇ [m/s].
+    /// Tension f = k_a·δ + f_d \[N\] for elongation δ \[m\] and rate δ̇ [m/s].
     #[inline]
     pub fn tension_n(&self, state: &StrutState, elongation_m: f64, rate_m_s: f64) -> f64 {
         let ka = self.spec.parallel_stiffness_n_per_m;
         ka * elongation_m + self.damper_force_n(state, elongation_m, rate_m_s)
     }
 
-    /// The damper part f_d [N].
+    /// The damper part f_d \[N\].
     #[inline]
     pub fn damper_force_n(&self, state: &StrutState, elongation_m: f64, rate_m_s: f64) -> f64 {
         match self.spec.law {

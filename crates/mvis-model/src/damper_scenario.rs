@@ -40,23 +40,23 @@ use crate::ModelError;
 pub struct CaseTable {
     /// Case name, used in file names.
     pub name: String,
-    /// x0 [m].
+    /// x0 \[m\].
     pub amplitude_m: f64,
-    /// f [Hz].
+    /// f \[Hz\].
     pub frequency_hz: f64,
-    /// Override of D [m].
+    /// Override of D \[m\].
     pub piston_diameter_m: Option<f64>,
-    /// Override of L [m].
+    /// Override of L \[m\].
     pub chamber_length_m: Option<f64>,
-    /// Override of d [m].
+    /// Override of d \[m\].
     pub orifice_diameter_m: Option<f64>,
-    /// Override of L_g [m].
+    /// Override of L_g \[m\].
     pub orifice_length_m: Option<f64>,
     /// Override of ρ [kg/m³].
     pub density_kg_m3: Option<f64>,
-    /// Override of ν [cSt].
+    /// Override of ν \[cSt\].
     pub kinematic_viscosity_cst: Option<f64>,
-    /// Override of β [Pa].
+    /// Override of β \[Pa\].
     pub bulk_modulus_pa: Option<f64>,
 }
 
@@ -131,9 +131,9 @@ impl Default for TimeDomainSettings {
 pub struct DamperCase {
     /// Name.
     pub name: String,
-    /// x0 [m].
+    /// x0 \[m\].
     pub amplitude_m: f64,
-    /// f [Hz].
+    /// f \[Hz\].
     pub frequency_hz: f64,
     /// The damper with the case's overrides applied.
     pub params: DamperParams,

@@ -36,7 +36,7 @@
 //! lines = 64
 //! ```
 //!
-//! `kind = "sine"`: `force_n` [N], `torque_n_m` [N·m] (amplitudes, base axes), `frequency_hz`,
+//! `kind = "sine"`: `force_n` \[N\], `torque_n_m` [N·m] (amplitudes, base axes), `frequency_hz`,
 //! `point_m` (payload frame, default the payload COM).
 
 use std::path::Path;
@@ -53,21 +53,21 @@ use crate::ModelError;
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotorTable {
-    /// [m], payload frame.
+    /// \[m\], payload frame.
     pub center_m: Option<[f64; 3]>,
     /// Unit vector (normalised).
     pub spin_axis: Option<[f64; 3]>,
     /// J_s [kg·m²].
     pub spin_inertia_kg_m2: Option<f64>,
-    /// Constant speed [rpm].
+    /// Constant speed \[rpm\].
     pub speed_rpm: Option<f64>,
-    /// Run-up start speed [rpm].
+    /// Run-up start speed \[rpm\].
     pub ramp_from_rpm: Option<f64>,
-    /// Run-up end speed [rpm].
+    /// Run-up end speed \[rpm\].
     pub ramp_to_rpm: Option<f64>,
-    /// Run-up start [s] (default 0).
+    /// Run-up start \[s\] (default 0).
     pub ramp_start_s: Option<f64>,
-    /// Run-up length [s].
+    /// Run-up length \[s\].
     pub ramp_duration_s: Option<f64>,
 }
 
@@ -77,7 +77,7 @@ pub struct RotorTable {
 pub struct GimbalTable {
     /// Axis, payload frame.
     pub axis: Option<[f64; 3]>,
-    /// θ0 [deg].
+    /// θ0 \[deg\].
     pub initial_angle_deg: Option<f64>,
     /// Constant rate [deg/s].
     pub rate_deg_s: Option<f64>,
@@ -91,11 +91,11 @@ pub struct GimbalTable {
 pub struct ImbalanceTable {
     /// U_s [kg·m].
     pub static_kg_m: Option<f64>,
-    /// φ_s [deg].
+    /// φ_s \[deg\].
     pub static_phase_deg: Option<f64>,
     /// U_d [kg·m²].
     pub dynamic_kg_m2: Option<f64>,
-    /// φ_d [deg].
+    /// φ_d \[deg\].
     pub dynamic_phase_deg: Option<f64>,
 }
 
@@ -119,7 +119,7 @@ pub struct BroadbandTable {
     pub force_psd_n2_per_hz: Option<f64>,
     /// [N²·m²/Hz] per axis.
     pub torque_psd_n2m2_per_hz: Option<f64>,
-    /// [low, high] [Hz].
+    /// [low, high] \[Hz\].
     pub band_hz: [f64; 2],
     /// Lines (default 64).
     pub lines: Option<usize>,
@@ -148,13 +148,13 @@ pub struct DisturbanceTable {
     pub harmonics: Vec<HarmonicTable>,
     /// Noise.
     pub broadband: Option<BroadbandTable>,
-    /// sine: force amplitude [N].
+    /// sine: force amplitude \[N\].
     pub force_n: Option<[f64; 3]>,
     /// sine: torque amplitude [N·m].
     pub torque_n_m: Option<[f64; 3]>,
-    /// sine: frequency [Hz].
+    /// sine: frequency \[Hz\].
     pub frequency_hz: Option<f64>,
-    /// sine: application point, payload frame [m].
+    /// sine: application point, payload frame \[m\].
     pub point_m: Option<[f64; 3]>,
 }
 
@@ -165,13 +165,13 @@ pub enum Disturbance {
     None,
     /// A wrench F·sin(2πft), T·sin(2πft) at a point.
     Sine {
-        /// Force amplitude, base axes [N].
+        /// Force amplitude, base axes \[N\].
         force_n: Vector3<f64>,
         /// Torque amplitude, base axes [N·m].
         torque_n_m: Vector3<f64>,
-        /// f [Hz].
+        /// f \[Hz\].
         frequency_hz: f64,
-        /// Application point, payload frame [m].
+        /// Application point, payload frame \[m\].
         point_m: Vector3<f64>,
     },
     /// A CMG or wheel.
@@ -448,9 +448,9 @@ pub struct DisturbanceScenario {
     pub title: String,
     /// The disturbance.
     pub disturbance: Disturbance,
-    /// Duration [s] (default 1).
+    /// Duration \[s\] (default 1).
     pub duration_s: f64,
-    /// Sample step [s] (default 1e-4).
+    /// Sample step \[s\] (default 1e-4).
     pub dt_s: f64,
 }
 

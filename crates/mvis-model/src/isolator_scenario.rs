@@ -22,13 +22,13 @@ pub struct BodyTable {
     pub urdf: Option<String>,
     /// Link name in the URDF.
     pub link: Option<String>,
-    /// Inline mass [kg].
+    /// Inline mass \[kg\].
     pub mass_kg: Option<f64>,
-    /// Inline COM, payload frame [m].
+    /// Inline COM, payload frame \[m\].
     pub com_m: Option<[f64; 3]>,
     /// Inline inertia about the COM, payload axes [kg·m²].
     pub inertia_kg_m2: Option<[[f64; 3]; 3]>,
-    /// Box size for displays when there is no URDF visual [m].
+    /// Box size for displays when there is no URDF visual \[m\].
     pub box_size_m: Option<[f64; 3]>,
 }
 
@@ -38,29 +38,29 @@ pub struct BodyTable {
 pub struct HexapodTable {
     /// `explicit` (default when anchors are given), `general`, `cubic` or `urdf`.
     pub geometry: Option<String>,
-    /// Explicit base anchors [m].
+    /// Explicit base anchors \[m\].
     pub base_anchors_m: Option<Vec<[f64; 3]>>,
-    /// Explicit payload anchors [m].
+    /// Explicit payload anchors \[m\].
     pub payload_anchors_m: Option<Vec<[f64; 3]>>,
-    /// general: [m].
+    /// general: \[m\].
     pub base_radius_m: Option<f64>,
-    /// general: [m].
+    /// general: \[m\].
     pub top_radius_m: Option<f64>,
-    /// general: [deg].
+    /// general: \[deg\].
     pub base_half_spacing_deg: Option<f64>,
-    /// general: [deg].
+    /// general: \[deg\].
     pub top_half_spacing_deg: Option<f64>,
-    /// general: [m].
+    /// general: \[m\].
     pub height_m: Option<f64>,
-    /// general: z of the base anchor plane [m] (default 0).
+    /// general: z of the base anchor plane \[m\] (default 0).
     pub base_z_m: Option<f64>,
-    /// cubic: [m].
+    /// cubic: \[m\].
     pub cube_edge_m: Option<f64>,
-    /// cubic: [m].
+    /// cubic: \[m\].
     pub cube_center_height_m: Option<f64>,
-    /// cubic: [m] (default 0).
+    /// cubic: \[m\] (default 0).
     pub base_plane_z_m: Option<f64>,
-    /// cubic: [m].
+    /// cubic: \[m\].
     pub top_plane_z_m: Option<f64>,
     /// urdf: the file with the anchor links (default: the payload's URDF).
     pub urdf: Option<String>,
@@ -133,13 +133,13 @@ pub struct BaseTable {
     pub urdf: Option<String>,
     /// free: bus link name.
     pub link: Option<String>,
-    /// free: inline mass [kg].
+    /// free: inline mass \[kg\].
     pub mass_kg: Option<f64>,
-    /// free: inline COM [m].
+    /// free: inline COM \[m\].
     pub com_m: Option<[f64; 3]>,
     /// free: inline inertia [kg·m²].
     pub inertia_kg_m2: Option<[[f64; 3]; 3]>,
-    /// Box size for displays [m].
+    /// Box size for displays \[m\].
     pub box_size_m: Option<[f64; 3]>,
 }
 
@@ -147,13 +147,13 @@ pub struct BaseTable {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationTable {
-    /// Step [s] (default: the recommended one, 200 steps per period of the highest mode).
+    /// Step \[s\] (default: the recommended one, 200 steps per period of the highest mode).
     pub dt_s: Option<f64>,
-    /// Duration [s] (default 1).
+    /// Duration \[s\] (default 1).
     pub duration_s: Option<f64>,
-    /// CMG run: initial transient discarded before the spectra [s] (default 20 % of the run).
+    /// CMG run: initial transient discarded before the spectra \[s\] (default 20 % of the run).
     pub settle_s: Option<f64>,
-    /// CMG run: bands for the RMS table [[low, high], …] [Hz].
+    /// CMG run: bands for the RMS table [[low, high], …] \[Hz\].
     pub rms_bands_hz: Option<Vec<[f64; 2]>>,
 }
 
@@ -190,7 +190,7 @@ pub struct IsolatorScenarioFile {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecordingTable {
-    /// Record rate [Hz] (decimation of the simulation steps; default 1000).
+    /// Record rate \[Hz\] (decimation of the simulation steps; default 1000).
     pub rate_hz: Option<f64>,
     /// Channels to record (default all): poses, scene, struts, twist, disturbance, base_wrench.
     pub channels: Option<Vec<String>>,
@@ -220,9 +220,9 @@ pub struct IsolatorScenario {
     pub title: String,
     /// The physical model.
     pub isolator: Isolator,
-    /// Requested step [s], if given.
+    /// Requested step \[s\], if given.
     pub dt_s: Option<f64>,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration_s: f64,
     /// Payload display boxes (root frame).
     pub payload_visuals: Vec<VisualBox>,
@@ -238,9 +238,9 @@ pub struct IsolatorScenario {
     pub transmissibility: Option<crate::transmissibility::TransmissibilityRequest>,
     /// Recording options.
     pub recording: RecordingTable,
-    /// CMG run settle time [s].
+    /// CMG run settle time \[s\].
     pub settle_s: f64,
-    /// CMG run RMS bands [Hz].
+    /// CMG run RMS bands \[Hz\].
     pub rms_bands_hz: Vec<[f64; 2]>,
 }
 

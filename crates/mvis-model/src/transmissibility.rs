@@ -28,11 +28,11 @@ pub struct TransmissibilityTable {
     pub kind: Option<String>,
     /// Methods.
     pub methods: Option<Vec<String>>,
-    /// Explicit frequencies [Hz].
+    /// Explicit frequencies \[Hz\].
     pub frequencies_hz: Option<Vec<f64>>,
-    /// Grid start [Hz].
+    /// Grid start \[Hz\].
     pub start_hz: Option<f64>,
-    /// Grid stop [Hz].
+    /// Grid stop \[Hz\].
     pub stop_hz: Option<f64>,
     /// Grid points.
     pub points: Option<usize>,
@@ -42,9 +42,9 @@ pub struct TransmissibilityTable {
     pub inputs: Option<Vec<String>>,
     /// Excitation amplitude per input [N, N·m, m or rad].
     pub excitation_amplitude: Option<f64>,
-    /// Reference point, payload frame [m].
+    /// Reference point, payload frame \[m\].
     pub reference_point_m: Option<[f64; 3]>,
-    /// Frequencies for the attenuation table [Hz].
+    /// Frequencies for the attenuation table \[Hz\].
     pub attenuation_frequencies_hz: Option<Vec<f64>>,
     /// Stepped sine: settle tolerance (default 1e-5).
     pub settle_tolerance: Option<f64>,
@@ -63,7 +63,7 @@ pub struct TransmissibilityRequest {
     pub kind: String,
     /// Methods, in the order linear, equivalent_linear, time_domain.
     pub methods: Vec<String>,
-    /// Frequencies [Hz].
+    /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Input axes 0–5.
     pub inputs: Vec<usize>,
@@ -71,7 +71,7 @@ pub struct TransmissibilityRequest {
     pub excitation_amplitude: f64,
     /// Reference point (None: the payload COM).
     pub reference_point_m: Option<[f64; 3]>,
-    /// Attenuation frequencies [Hz].
+    /// Attenuation frequencies \[Hz\].
     pub attenuation_frequencies_hz: Vec<f64>,
     /// Settle tolerance.
     pub settle_tolerance: f64,

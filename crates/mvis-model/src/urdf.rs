@@ -16,7 +16,7 @@ use crate::ModelError;
 /// A box visual, posed in the root frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VisualBox {
-    /// Edge lengths [m].
+    /// Edge lengths \[m\].
     pub size_m: Vector3<f64>,
     /// Pose of the box centre in the root frame.
     pub root_from_box: Isometry3<f64>,
@@ -175,7 +175,7 @@ impl UrdfModel {
         Ok(mp)
     }
 
-    /// The position of a link's origin in the root frame [m].
+    /// The position of a link's origin in the root frame \[m\].
     pub fn link_origin(&self, name: &str) -> Result<Vector3<f64>, ModelError> {
         self.link(name)?;
         self.poses
@@ -190,7 +190,7 @@ impl UrdfModel {
             })
     }
 
-    /// The six anchors `{prefix}0` … `{prefix}5` (fixed child links), root frame [m].
+    /// The six anchors `{prefix}0` … `{prefix}5` (fixed child links), root frame \[m\].
     pub fn anchors(&self, prefix: &str) -> Result<[Vector3<f64>; 6], ModelError> {
         let mut out = [Vector3::zeros(); 6];
         for (i, a) in out.iter_mut().enumerate() {

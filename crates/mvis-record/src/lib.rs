@@ -7,6 +7,8 @@
 //!
 //! Both sinks write to a temporary sibling and rename on [`Recorder::finish`]; a failed or
 //! interrupted run still finishes its recorders, with the status recorded in the file.
+//! [`BackgroundRecorders`] runs the sinks on a worker thread, so that a recorded run costs
+//! little more wall time than an unrecorded one (`tools/bench-recording`).
 //!
 //! ```
 //! use mvis_record::{RecordingOptions, Channels};
@@ -92,7 +94,7 @@ impl Channels {
 /// How to record.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RecordingOptions {
-    /// Record rate [Hz].
+    /// Record rate \[Hz\].
     pub rate_hz: f64,
     /// Channel groups.
     pub channels: Channels,
@@ -114,7 +116,7 @@ impl Default for RecordingOptions {
 /// A display box posed in the base frame at rest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SceneBox {
-    /// Edge lengths [m].
+    /// Edge lengths \[m\].
     pub size_m: Vector3<f64>,
     /// Pose of the centre at rest (base frame).
     pub pose: Isometry3<f64>,
@@ -135,17 +137,17 @@ pub struct RunMeta {
     pub model_json: String,
     /// mvis version.
     pub mvis_version: String,
-    /// Base anchors (base frame) [m].
+    /// Base anchors (base frame) \[m\].
     pub base_anchors_m: [Vector3<f64>; 6],
-    /// Payload anchors (payload frame) [m].
+    /// Payload anchors (payload frame) \[m\].
     pub payload_anchors_m: [Vector3<f64>; 6],
     /// Payload display boxes.
     pub payload_boxes: Vec<SceneBox>,
     /// Base display boxes.
     pub base_boxes: Vec<SceneBox>,
-    /// Rotor centre (payload frame) [m], if there is a rotor.
+    /// Rotor centre (payload frame) \[m\], if there is a rotor.
     pub rotor_center_m: Option<Vector3<f64>>,
-    /// Tension that maps to full colour in the scene [N].
+    /// Tension that maps to full colour in the scene \[N\].
     pub tension_scale_n: f64,
     /// Options.
     pub options: RecordingOptions,

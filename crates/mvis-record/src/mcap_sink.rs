@@ -70,7 +70,7 @@ pub struct McapRecorder {
     finished: Option<PathBuf>,
 }
 
-/// The 3D scene is written at most this often [Hz]: it is for viewing, and a full
+/// The 3D scene is written at most this often \[Hz\]: it is for viewing, and a full
 /// SceneUpdate per 1 kHz frame would dominate the file and the run time. Poses (`/tf`) and
 /// every data channel keep the full record rate.
 pub const SCENE_RATE_HZ: f64 = 100.0;

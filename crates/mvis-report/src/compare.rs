@@ -63,15 +63,15 @@ pub fn parse_csv(path: &Path) -> Result<BTreeMap<Key, (f64, f64)>, ReportError> 
 pub struct Deviation {
     /// kind, method, input, output.
     pub pair: String,
-    /// [Hz].
+    /// \[Hz\].
     pub frequency_hz: f64,
-    /// Golden |T| [dB].
+    /// Golden |T| \[dB\].
     pub golden_db: f64,
-    /// New |T| [dB].
+    /// New |T| \[dB\].
     pub new_db: f64,
-    /// New − golden [dB].
+    /// New − golden \[dB\].
     pub delta_db: f64,
-    /// New − golden phase, wrapped to ±180 [deg].
+    /// New − golden phase, wrapped to ±180 \[deg\].
     pub delta_deg: f64,
 }
 

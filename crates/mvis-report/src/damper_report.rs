@@ -16,15 +16,15 @@ use crate::{ReportError, write_atomic};
 /// The `linear` and `equivalent_linear` blocks of `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SteadyJson {
-    /// x0·|H(jω)| [N].
+    /// x0·|H(jω)| \[N\].
     pub force_amplitude_n: f64,
     /// k_eq [N/m].
     pub stiffness_n_per_m: f64,
     /// c_eq [N·s/m].
     pub damping_n_s_per_m: f64,
-    /// π·c_eq·ω·x0² [J].
+    /// π·c_eq·ω·x0² \[J\].
     pub energy_per_cycle_j: f64,
-    /// arg H(jω) [deg].
+    /// arg H(jω) \[deg\].
     pub phase_deg: f64,
 }
 
@@ -59,9 +59,9 @@ pub struct EquivalentLinearJson {
 /// The `time_domain` block.
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeDomainJson {
-    /// Peak |F| of the steady cycle [N].
+    /// Peak |F| of the steady cycle \[N\].
     pub force_amplitude_n: f64,
-    /// Loop area ∮F dx of the steady cycle [J].
+    /// Loop area ∮F dx of the steady cycle \[J\].
     pub energy_per_cycle_j: f64,
     /// Periods simulated until the cycle repeated.
     pub cycles_run: usize,
@@ -91,7 +91,7 @@ pub struct DamperJson {
     pub a1_per_s: f64,
     /// A3 [1/s²].
     pub a3_per_s2: f64,
-    /// Ω_F/2π [Hz].
+    /// Ω_F/2π \[Hz\].
     pub fluid_natural_frequency_hz: f64,
     /// Δ [1/s²].
     pub discriminant_per_s2: f64,
@@ -102,9 +102,9 @@ pub struct DamperJson {
 pub struct CaseJson {
     /// Case name.
     pub name: String,
-    /// f [Hz].
+    /// f \[Hz\].
     pub frequency_hz: f64,
-    /// x0 [m].
+    /// x0 \[m\].
     pub amplitude_m: f64,
     /// `complex` | `distinct_real` | `repeated` (linear model).
     pub root_case: &'static str,

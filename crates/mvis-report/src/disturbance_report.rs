@@ -15,7 +15,7 @@ use crate::{ReportError, write_atomic};
 /// One line of `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct LineJson {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub frequency_hz: f64,
     /// radial_force | axial_force | radial_torque.
     pub kind: &'static str,
@@ -42,19 +42,19 @@ pub struct DisturbanceSummary {
     pub mvis_version: &'static str,
     /// cmg | sine | none.
     pub kind: &'static str,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration_s: f64,
-    /// Sample step [s].
+    /// Sample step \[s\].
     pub sample_dt_s: f64,
-    /// Spin rate at t = 0 [rpm] (CMG only).
+    /// Spin rate at t = 0 \[rpm\] (CMG only).
     pub spin_rate_rpm: Option<f64>,
     /// Rotor momentum at t = 0 [N·m·s] (CMG only).
     pub momentum_n_m_s: Option<[f64; 3]>,
-    /// Spectrum bin width [Hz].
+    /// Spectrum bin width \[Hz\].
     pub frequency_resolution_hz: f64,
     /// Expected lines.
     pub lines: Vec<LineJson>,
-    /// RMS of |F| over the run [N].
+    /// RMS of |F| over the run \[N\].
     pub force_rms_n: f64,
     /// RMS of |T| over the run [N·m].
     pub torque_rms_n_m: f64,

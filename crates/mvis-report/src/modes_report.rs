@@ -8,7 +8,7 @@ use serde::Serialize;
 /// One mode.
 #[derive(Clone, Debug, Serialize)]
 pub struct ModeJson {
-    /// Undamped natural frequency |λ|/2π [Hz].
+    /// Undamped natural frequency |λ|/2π \[Hz\].
     pub frequency_hz: f64,
     /// Damping ratio −Re λ/|λ|.
     pub damping_ratio: f64,
@@ -17,7 +17,7 @@ pub struct ModeJson {
     /// Bus mode shape (free base only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub base_shape: Option<Vec<f64>>,
-    /// Damped frequency Im λ/2π [Hz].
+    /// Damped frequency Im λ/2π \[Hz\].
     pub damped_frequency_hz: f64,
     /// Re λ [1/s].
     pub eigenvalue_re_per_s: f64,
@@ -48,15 +48,15 @@ fn mode_json(m: &Mode) -> ModeJson {
 /// The dt block.
 #[derive(Clone, Debug, Serialize)]
 pub struct DtJson {
-    /// The dt checked [s].
+    /// The dt checked \[s\].
     pub dt_s: f64,
     /// Whether the scenario gave it.
     pub requested: bool,
-    /// Highest frequency to resolve [Hz].
+    /// Highest frequency to resolve \[Hz\].
     pub highest_frequency_hz: f64,
     /// Steps per period at dt.
     pub steps_per_period: f64,
-    /// Recommended dt [s].
+    /// Recommended dt \[s\].
     pub recommended_dt_s: f64,
 }
 
@@ -77,9 +77,9 @@ pub struct ModesSummary {
     pub strut_modes: Vec<ModeJson>,
     /// Static stiffness about the payload COM [N/m, N/rad, N·m/m, N·m/rad].
     pub stiffness_matrix_about_com: Vec<Vec<f64>>,
-    /// Payload mass [kg] and COM [m].
+    /// Payload mass \[kg\] and COM \[m\].
     pub payload_mass_kg: f64,
-    /// Payload COM [m].
+    /// Payload COM \[m\].
     pub payload_com_m: [f64; 3],
     /// Strut laws.
     pub strut_laws: Vec<&'static str>,

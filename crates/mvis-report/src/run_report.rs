@@ -13,7 +13,7 @@ use crate::{ReportError, write_atomic};
 /// One line of the attenuation table.
 #[derive(Clone, Debug, Serialize)]
 pub struct LineJson {
-    /// [Hz].
+    /// \[Hz\].
     pub frequency_hz: f64,
     /// radial_force | axial_force | radial_torque.
     pub kind: &'static str,
@@ -21,26 +21,26 @@ pub struct LineJson {
     pub source: &'static str,
     /// Disturbance amplitude [N or N·m].
     pub disturbance_amplitude: f64,
-    /// Transmitted force at the base [N].
+    /// Transmitted force at the base \[N\].
     pub transmitted_force_n: f64,
-    /// Rigid-mount force [N].
+    /// Rigid-mount force \[N\].
     pub rigid_force_n: f64,
-    /// [dB] (negative: attenuation).
+    /// \[dB\] (negative: attenuation).
     pub force_attenuation_db: Option<f64>,
     /// Transmitted moment about the base origin [N·m].
     pub transmitted_moment_n_m: f64,
     /// Rigid-mount moment [N·m].
     pub rigid_moment_n_m: f64,
-    /// [dB].
+    /// \[dB\].
     pub moment_attenuation_db: Option<f64>,
 }
 
 /// One band.
 #[derive(Clone, Debug, Serialize)]
 pub struct BandJson {
-    /// [low, high] [Hz].
+    /// [low, high] \[Hz\].
     pub band_hz: [f64; 2],
-    /// Transmitted force RMS [N].
+    /// Transmitted force RMS \[N\].
     pub force_rms_n: f64,
     /// Transmitted moment RMS [N·m].
     pub moment_rms_n_m: f64,
@@ -51,13 +51,13 @@ pub struct BandJson {
 /// The `cmg_run` block.
 #[derive(Clone, Debug, Serialize)]
 pub struct CmgRunJson {
-    /// Simulation step [s].
+    /// Simulation step \[s\].
     pub dt_s: f64,
     /// Steps.
     pub steps: u64,
-    /// Analysed from [s].
+    /// Analysed from \[s\].
     pub settle_s: f64,
-    /// Spectrum resolution [Hz].
+    /// Spectrum resolution \[Hz\].
     pub frequency_resolution_hz: f64,
     /// Lines.
     pub lines: Vec<LineJson>,

@@ -51,13 +51,13 @@ pub struct PairJson {
     pub output: &'static str,
     /// Peak |T|.
     pub peak_magnitude: f64,
-    /// Peak |T| [dB].
+    /// Peak |T| \[dB\].
     pub peak_db: f64,
-    /// Frequency of the peak [Hz].
+    /// Frequency of the peak \[Hz\].
     pub peak_frequency_hz: f64,
-    /// 0 dB crossing above the peak [Hz] (diagonal pairs).
+    /// 0 dB crossing above the peak \[Hz\] (diagonal pairs).
     pub corner_frequency_hz: Option<f64>,
-    /// |T| [dB] at the requested frequencies.
+    /// |T| \[dB\] at the requested frequencies.
     pub attenuation_db: Vec<AttenuationJson>,
     /// Slope over the last decade [dB/decade].
     pub high_frequency_slope_db_per_decade: Option<f64>,
@@ -66,9 +66,9 @@ pub struct PairJson {
 /// |T| at one frequency.
 #[derive(Clone, Debug, Serialize)]
 pub struct AttenuationJson {
-    /// [Hz].
+    /// \[Hz\].
     pub frequency_hz: f64,
-    /// |T| [dB] (negative: attenuation).
+    /// |T| \[dB\] (negative: attenuation).
     pub magnitude_db: Option<f64>,
 }
 

@@ -20,21 +20,21 @@ pub enum SimError {
         "dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps_per_period:.1} steps per period; at least {min_steps} needed): use dt_s ≤ {suggested_dt_s:.3e} s"
     )]
     DtTooLarge {
-        /// The requested step [s].
+        /// The requested step \[s\].
         dt_s: f64,
-        /// The highest rigid-body-coupled mode [Hz].
+        /// The highest rigid-body-coupled mode \[Hz\].
         frequency_hz: f64,
         /// Steps per period of that mode.
         steps_per_period: f64,
         /// The minimum accepted.
         min_steps: f64,
-        /// A step giving 200 steps per period [s].
+        /// A step giving 200 steps per period \[s\].
         suggested_dt_s: f64,
     },
     /// An input is not a finite number.
     #[error("invalid input at t = {t_s:.6} s: {reason}")]
     InvalidInput {
-        /// Simulation time [s].
+        /// Simulation time \[s\].
         t_s: f64,
         /// What was wrong.
         reason: String,
@@ -42,7 +42,7 @@ pub enum SimError {
     /// The run blew up.
     #[error("diverged at t = {t_s:.6} s in strut {strut}: {reason}")]
     Diverged {
-        /// Simulation time [s].
+        /// Simulation time \[s\].
         t_s: f64,
         /// The strut where it was detected.
         strut: usize,
@@ -77,9 +77,9 @@ pub struct SimModel {
     pub isolator: Isolator,
     /// Prepared struts.
     pub struts: [Strut; 6],
-    /// Rest lengths L0 [m].
+    /// Rest lengths L0 \[m\].
     pub rest_lengths_m: [f64; 6],
-    /// Step [s].
+    /// Step \[s\].
     pub dt_s: f64,
     /// The linearised model (modes, dt check).
     pub linear: LinearModel,
@@ -112,11 +112,11 @@ impl SimModel {
 /// Inputs applied during one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inputs {
-    /// External force on the payload, base (world) frame [N].
+    /// External force on the payload, base (world) frame \[N\].
     pub force_n: Vector3<f64>,
     /// External torque on the payload, base (world) frame [N·m].
     pub torque_n_m: Vector3<f64>,
-    /// Where the force acts, payload frame [m] (`None`: the payload COM).
+    /// Where the force acts, payload frame \[m\] (`None`: the payload COM).
     pub application_point_m: Option<Vector3<f64>>,
     /// Internal angular momentum h of the payload (a rotor), payload frame [N·m·s].
     pub internal_momentum_n_m_s: Vector3<f64>,
@@ -148,15 +148,15 @@ impl Default for Inputs {
 /// Per-strut outputs.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StrutOutput {
-    /// Length L [m].
+    /// Length L \[m\].
     pub length_m: f64,
-    /// Elongation δ = L − L0 [m].
+    /// Elongation δ = L − L0 \[m\].
     pub elongation_m: f64,
     /// Elongation rate δ̇ [m/s].
     pub rate_m_s: f64,
-    /// Tension f [N].
+    /// Tension f \[N\].
     pub tension_n: f64,
-    /// ΔP [Pa] (fluid laws; 0 otherwise).
+    /// ΔP \[Pa\] (fluid laws; 0 otherwise).
     pub pressure_difference_pa: f64,
     /// Q [m³/s] (fluid laws; 0 otherwise).
     pub flow_m3_s: f64,
@@ -165,7 +165,7 @@ pub struct StrutOutput {
 /// Outputs after a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutput {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
     /// Payload pose (base frame).
     pub payload_pose: Isometry3<f64>,
@@ -177,7 +177,7 @@ pub struct StepOutput {
     pub base_pose: Isometry3<f64>,
     /// Struts.
     pub struts: [StrutOutput; 6],
-    /// Force the struts exert on the base, base frame [N].
+    /// Force the struts exert on the base, base frame \[N\].
     pub base_reaction_force_n: Vector3<f64>,
     /// Moment the struts exert on the base about the base origin, base frame [N·m].
     pub base_reaction_torque_n_m: Vector3<f64>,
@@ -186,7 +186,7 @@ pub struct StepOutput {
 /// A rigid body's state in world coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyKinematics {
-    /// World COM [m].
+    /// World COM \[m\].
     pub com_m: Vector3<f64>,
     /// COM velocity [m/s].
     pub velocity_m_s: Vector3<f64>,
@@ -194,7 +194,7 @@ pub struct BodyKinematics {
     pub angular_velocity_rad_s: Vector3<f64>,
     /// Inertia about the COM, world axes [kg·m²].
     pub inertia_world_kg_m2: Matrix3<f64>,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass_kg: f64,
 }
 

@@ -2,6 +2,10 @@
 //!
 //! Exit codes: 0 success, 1 failed analysis, 2 bad input (scenario, model or arguments).
 
+// The doc comments of the CLI types are clap's `--help` text, where `[Hz]` units and
+// `<scenario name>` placeholders are meant literally, not as intra-doc links or HTML.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -32,7 +32,7 @@ fn interrupted() -> bool {
     INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
 }
 
-/// (frequency [Hz], amplitude) of the disturbance's lines at its top speed.
+/// (frequency \[Hz\], amplitude) of the disturbance's lines at its top speed.
 fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
     match d {
         Disturbance::Cmg(spec) => spec
