@@ -149,36 +149,53 @@ impl FluidDamperModel {
     }
 
     /// The exact transition of the frozen-R linear system over h.
+    ///
+    /// Every entry of Φ, Γ0·b and J·b is linear in (E − 1, O, h) with coefficients that
+    /// depend on R only. With s = A1/A3 = R/k1 and t = 1 − s·A1/2 (first columns, the only
+    /// ones b = [k1·A_P, 0] needs):
+    ///
+    /// ```text
+    /// Γ0·e1 = [ t·O − s·(E−1),                       −(E−1 + O·A1/2)/k1 ]
+    /// J·e1  = [ (s² − 1/A3)(E−1) − (A1/(2A3) + s·t)·O + s·h,   (s·(E−1) − t·O + h)/k1 ]
+    /// ```
+    ///
+    /// so the coefficients are formed while the series run, and each entry then costs one
+    /// multiply–add level (the step is a serial chain through R: its latency is its cost).
     #[inline(always)]
     fn discretise(&self, resistance: f64, h: f64) -> Discretisation {
         let k1 = self.compliance_gain_pa_per_m3;
         let k2 = self.inertance_gain_m4_per_kg;
-        let a1 = k2 * resistance;
         let a3 = k1 * k2;
-        let half_a1 = 0.5 * a1;
+        let half_a1 = 0.5 * k2 * resistance;
         let q2 = half_a1 * half_a1 - a3;
         let (em1, o) = exponential_parts(-half_a1 * h, q2 * h * h, h);
+
+        // Coefficients (off the critical path).
+        let inv_k1 = 1.0 / k1;
+        let inv_a3 = 1.0 / a3;
+        let s = resistance * inv_k1;
+        let t = 1.0 - s * half_a1;
+        let b = k1 * self.piston_area_m2;
+        let b_over_h = b / h;
+        // [coefficient of E − 1, coefficient of O, constant].
+        let gamma0 = [-s, t, 0.0];
+        let gamma1 = [-inv_k1, -inv_k1 * half_a1, 0.0];
+        let j0 = [s * s - inv_a3, -(inv_a3 * half_a1 + s * t), s * h];
+        let j1 = [inv_k1 * s, -inv_k1 * t, inv_k1 * h];
+        let g1c = |j: [f64; 3]| j.map(|c| b_over_h * c);
+        let g0c = |g: [f64; 3], j: [f64; 3]| [0, 1, 2].map(|i| b * g[i] - b_over_h * j[i]);
+        let (g0_0, g0_1, g1_0, g1_1) = (g0c(gamma0, j0), g0c(gamma1, j1), g1c(j0), g1c(j1));
+        let at = |c: [f64; 3]| c[0] * em1 + c[1] * o + c[2];
+
         let e = 1.0 + em1;
         // A − μI = [[A1/2, −k1], [k2, −A1/2]].
         let phi = [[e + o * half_a1, -o * k1], [o * k2, e - o * half_a1]];
-        // First column of N = Φ − I.
-        let n00 = em1 + o * half_a1;
-        let n10 = o * k2;
-        // A⁻¹ = (1/A3)·[[−A1, k1], [−k2, 0]]; Γ0 = A⁻¹N, J = A⁻¹(Γ0 − h·I).
-        let inv_a3 = 1.0 / a3;
-        let gamma00 = (k1 * n10 - a1 * n00) * inv_a3;
-        let gamma10 = -k2 * n00 * inv_a3;
-        let r0 = gamma00 - h;
-        let j00 = (k1 * gamma10 - a1 * r0) * inv_a3;
-        let j10 = -k2 * r0 * inv_a3;
-        let b = k1 * self.piston_area_m2;
-        let b_over_h = b / h;
         Discretisation {
             resistance_pa_s_m3: resistance,
             dt_s: h,
             phi,
-            g0: [b * gamma00 - b_over_h * j00, b * gamma10 - b_over_h * j10],
-            g1: [b_over_h * j00, b_over_h * j10],
+            g0: [at(g0_0), at(g0_1)],
+            g1: [at(g1_0), at(g1_1)],
             inv_dt_per_s: 1.0 / h,
         }
     }
