@@ -133,6 +133,9 @@ pub struct CmgRunResult {
     pub peak_reynolds: f64,
     /// Peak c − 1 (entrance-effect resistance increase) over all fluid struts.
     pub peak_resistance_factor_minus_one: f64,
+    /// Peak |elongation| / chamber length over all fluid struts: the model assumes a small
+    /// stroke (V1 = V2 = V0), so values above ~0.2 are doubtful.
+    pub peak_stroke_fraction: f64,
 }
 
 /// Runs the isolator under its disturbance for `steps` steps and analyses the transmitted
@@ -166,25 +169,33 @@ pub fn cmg_analysis(
     let mut series: [std::collections::VecDeque<f64>; 15] = Default::default();
     let mut state = SimState::new(model);
     let mut prev_v = state.output.payload_velocity_m_s;
-    let fluid: Vec<Option<(usize, mvis_damper::EntranceLaw)>> = model
+    // (strut, entrance law, 1 / chamber length) of the fluid struts.
+    let fluid: Vec<Option<(usize, mvis_damper::EntranceLaw, f64)>> = model
         .isolator
         .struts
         .iter()
         .enumerate()
         .map(|(i, s)| match s.law {
             mvis_hexapod::DamperLaw::FluidEntrance(p) | mvis_hexapod::DamperLaw::FluidLinear(p) => {
-                Some((i, mvis_damper::EntranceLaw::new(&p)))
+                Some((
+                    i,
+                    mvis_damper::EntranceLaw::new(&p),
+                    1.0 / p.chamber_length_m,
+                ))
             }
             _ => None,
         })
         .collect();
     let mut peak_speed = [0.0f64; 6];
+    let mut peak_stroke_fraction = 0.0f64;
     let mut k = 0u64;
     run_coupled(model, &mut state, disturbance, steps, |out, d| {
         k += 1;
-        for (i, law) in fluid.iter().flatten() {
+        for (i, law, inv_length) in fluid.iter().flatten() {
             peak_speed[*i] = peak_speed[*i]
                 .max(out.struts[*i].flow_m3_s.abs() * law.inverse_orifice_area_per_m2);
+            peak_stroke_fraction =
+                peak_stroke_fraction.max(out.struts[*i].elongation_m.abs() * inv_length);
         }
         let accel = (out.payload_velocity_m_s - prev_v) / dt;
         prev_v = out.payload_velocity_m_s;
@@ -302,7 +313,7 @@ pub fn cmg_analysis(
         })
         .collect();
     let (mut re, mut cm1) = (0.0f64, 0.0f64);
-    for (i, law) in fluid.iter().flatten() {
+    for (i, law, _) in fluid.iter().flatten() {
         re = re.max(law.reynolds(peak_speed[*i]));
         cm1 = cm1.max(law.factor(peak_speed[*i]) - 1.0);
     }
@@ -324,5 +335,6 @@ pub fn cmg_analysis(
         bands,
         peak_reynolds: re,
         peak_resistance_factor_minus_one: cm1,
+        peak_stroke_fraction,
     })
 }

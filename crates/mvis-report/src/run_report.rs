@@ -67,6 +67,8 @@ pub struct CmgRunJson {
     pub peak_orifice_reynolds: f64,
     /// Peak c − 1: how far the entrance effect moved the orifice resistance.
     pub peak_resistance_factor_minus_one: f64,
+    /// Peak fluid-strut stroke as a fraction of its chamber length.
+    pub peak_stroke_fraction: f64,
     /// `micro-vibration (linear regime)` when c − 1 < 1 %, else `nonlinear (entrance effect matters)`.
     pub regime: &'static str,
 }
@@ -110,6 +112,7 @@ pub fn cmg_json(r: &CmgRunResult) -> CmgRunJson {
             .collect(),
         peak_orifice_reynolds: r.peak_reynolds,
         peak_resistance_factor_minus_one: r.peak_resistance_factor_minus_one,
+        peak_stroke_fraction: r.peak_stroke_fraction,
         regime: if r.peak_resistance_factor_minus_one < 0.01 {
             "micro-vibration (linear regime)"
         } else {

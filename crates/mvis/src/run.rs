@@ -129,6 +129,27 @@ fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::BackgroundRec
     )
 }
 
+/// Warnings for a simulated response that left the model's range: an orifice Reynolds
+/// number above the laminar limit (R_h and the Langhaar law assume laminar flow) or a stroke
+/// above 20 % of the chamber length (the model takes V1 = V2 = V0).
+fn response_warnings(r: &mvis_analysis::cmg_run::CmgRunResult) -> Vec<String> {
+    let limit = mvis_damper::entrance::LAMINAR_REYNOLDS_LIMIT;
+    let mut w = Vec::new();
+    if r.peak_reynolds > limit {
+        w.push(format!(
+            "the orifice Reynolds number reached {:.0} in the run, above the laminar limit {limit}; R_h and the Langhaar law assume laminar flow",
+            r.peak_reynolds
+        ));
+    }
+    if r.peak_stroke_fraction > 0.2 {
+        w.push(format!(
+            "a fluid strut's stroke reached {:.0} % of its chamber length; the model assumes a small stroke (V1 = V2 = V0)",
+            100.0 * r.peak_stroke_fraction
+        ));
+    }
+    w
+}
+
 /// Finalises the recorders; on an incomplete run says so on stderr.
 fn close_recorders(
     cli: &Cli,
@@ -457,6 +478,12 @@ pub fn run(
                 ));
             }
         };
+        for w in response_warnings(&r) {
+            if !cli.quiet {
+                eprintln!("warning: {}: {w}", path.display());
+            }
+            sc.warnings.push(w);
+        }
         if let Some(e) = rec_err {
             return Err(abort(
                 cli,
