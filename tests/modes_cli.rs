@@ -179,7 +179,10 @@ fn error_corpus_gives_clear_messages() {
         ("fluid_without_damper.toml", &["strut.damper", "required"]),
         (
             "negative_viscosity.toml",
-            &["kinematic_viscosity_cst", "strictly positive"],
+            &[
+                "negative_viscosity.toml:33:27: strut.damper.kinematic_viscosity_cst: -100:",
+                "strictly positive",
+            ],
         ),
         (
             "dt_too_large.toml",

@@ -294,3 +294,52 @@ fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Pins a bug: Ctrl-C during the transmissibility sweep of `mvis run` was ignored (the flag
+/// was only read in the CMG loop), so the run finished with exit 0 and complete files.
+#[test]
+fn an_interrupt_during_the_transmissibility_sweep_stops_it_and_finalises_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    // A 0.2 s CMG run, then a long stepped-sine sweep (400 runs).
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("duration_s = 0.5", "duration_s = 0.2")
+        .replace("points = 6", "points = 200")
+        .replace(
+            "methods = [\"linear\"]",
+            "methods = [\"linear\", \"time_domain\"]",
+        );
+    std::fs::write(&sc, text).unwrap();
+    let child = std::process::Command::new(EXE)
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+        ])
+        .args(["--quiet", "--no-rerun"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("transmissibility sweep"), "{err}");
+    assert!(!dir.path().join("transmissibility.csv").exists());
+    assert!(!dir.path().join("summary.json").exists());
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let status = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    let md = mcap::read::metadata(&bytes, status).unwrap();
+    assert_eq!(md.metadata["complete"], "false");
+    assert!(md.metadata["reason"].contains("interrupted"));
+}

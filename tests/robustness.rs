@@ -78,3 +78,20 @@ fn every_corpus_file_fails_cleanly_in_every_command() {
         }
     }
 }
+
+/// Pins a bug: `--threads 100000` tried to start 100000 workers (panic, then a hang) and
+/// `--threads 0` was silently taken as 1. Both are bad input now (exit 2, one clear line).
+#[test]
+fn out_of_range_thread_counts_are_bad_input() {
+    for n in ["0", "257", "100000"] {
+        let o = run_mvis(EXE, &["--threads", n, "check", "scenarios/default.toml"]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "--threads {n}: {err}");
+        assert!(
+            err.contains("--threads") && err.contains("1..=256") && !err.contains("panicked"),
+            "--threads {n}: {err}"
+        );
+    }
+    let o = run_mvis(EXE, &["--threads", "2", "check", "scenarios/default.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

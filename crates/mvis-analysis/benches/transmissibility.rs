@@ -73,7 +73,7 @@ fn bench(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1));
     let s = spec(50);
     g.bench_function("stepped_sine_6x50_fluid_entrance", |b| {
-        b.iter(|| stepped_sine(&iso, &s, || {}).unwrap())
+        b.iter(|| stepped_sine(&iso, &s, || true).unwrap())
     });
     g.finish();
 }

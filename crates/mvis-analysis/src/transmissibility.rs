@@ -130,6 +130,9 @@ pub enum TransmissibilityError {
     /// Bad request.
     #[error("{0}")]
     Invalid(String),
+    /// The caller stopped the sweep (its progress callback returned `false`).
+    #[error("the sweep was interrupted")]
+    Interrupted,
 }
 
 fn model_for(isolator: &Isolator, kind: Kind) -> Isolator {
@@ -274,13 +277,16 @@ pub fn equivalent_linear(
 /// The nonlinear stepped sine: every (input, frequency) pair is an independent time-domain
 /// run, warm-started from the linear steady state, settled until two consecutive windows'
 /// fundamentals agree, then analysed by single-bin DFTs over whole cycles (fundamental and
-/// harmonics 2–5). Runs in parallel; results are identical to a serial run.
+/// harmonics 2–5). Runs in parallel; results are identical to a serial run. `on_done` is
+/// called after each run; when it returns `false` the remaining runs are skipped and the
+/// sweep ends with [`TransmissibilityError::Interrupted`].
 pub fn stepped_sine(
     isolator: &Isolator,
     spec: &Spec,
-    on_done: impl Fn() + Sync,
+    on_done: impl Fn() -> bool + Sync,
 ) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
     let iso = model_for(isolator, spec.kind);
     let lin = iso.linearise()?;
     let dt_modes = lin.dt_check(1.0).recommended_dt_s;
@@ -292,8 +298,13 @@ pub fn stepped_sine(
     let results: Result<Vec<Vec<Point>>, TransmissibilityError> = jobs
         .par_iter()
         .map(|&(j, f)| {
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(TransmissibilityError::Interrupted);
+            }
             let r = one_sine(&iso, &lin, spec, j, f, dt_modes);
-            on_done();
+            if !on_done() {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
             r
         })
         .collect();
@@ -501,11 +512,12 @@ pub fn frequency_grid(start_hz: f64, stop_hz: f64, points: usize, log: bool) -> 
         .collect()
 }
 
-/// Runs every method of a scenario's request. `on_point` is called once per stepped-sine run.
+/// Runs every method of a scenario's request. `on_point` is called once per stepped-sine run
+/// and stops the sweep by returning `false` (as in [`stepped_sine`]).
 pub fn run_request(
     isolator: &Isolator,
     req: &mvis_model::transmissibility::TransmissibilityRequest,
-    on_point: impl Fn() + Sync,
+    on_point: impl Fn() -> bool + Sync,
 ) -> Result<Vec<Point>, TransmissibilityError> {
     let spec = spec_from_request(isolator, req);
     let mut out = Vec::new();

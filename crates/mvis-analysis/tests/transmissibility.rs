@@ -75,7 +75,7 @@ fn db(z: Complex64) -> f64 {
 /// column's largest entry), returning the worst (dB, deg) errors.
 fn compare(iso: &Isolator, s: &Spec) -> (f64, f64) {
     let lin = linear(iso, s).unwrap();
-    let td = stepped_sine(iso, s, || {}).unwrap();
+    let td = stepped_sine(iso, s, || true).unwrap();
     assert_eq!(lin.len(), td.len());
     let mut worst = (0.0f64, 0.0f64);
     for (l, t) in lin.iter().zip(&td) {
@@ -283,7 +283,7 @@ fn entrance_effect_converges_at_small_amplitude_and_departs_at_large() {
     let small = spec(Kind::Force, f.clone(), vec![2], 1e-3, iso.payload.com_m);
     let lin = linear(&iso, &small).unwrap();
     let eq = equivalent_linear(&iso, &small).unwrap();
-    let td = stepped_sine(&iso, &small, || {}).unwrap();
+    let td = stepped_sine(&iso, &small, || true).unwrap();
     for ((l, e), t) in lin
         .iter()
         .zip(&eq)
@@ -308,7 +308,7 @@ fn entrance_effect_converges_at_small_amplitude_and_departs_at_large() {
     // (the time domain there is strongly non-sinusoidal, THD ≈ 20 %, and not compared).
     let large = spec(Kind::Force, f, vec![2], 400.0, iso.payload.com_m);
     let eq = equivalent_linear(&iso, &large).unwrap();
-    let td = stepped_sine(&iso, &large, || {}).unwrap();
+    let td = stepped_sine(&iso, &large, || true).unwrap();
     let lin = linear(&iso, &large).unwrap();
     let zz = |v: &[Point]| {
         v.iter()

@@ -381,6 +381,11 @@ fn law(ctx: &Ctx, field: &str, name: &str, f: &StrutFields) -> Result<StrutSpec,
         },
         "fluid_linear" | "fluid_entrance" => {
             let d = f.damper.ok_or_else(|| ctx.invalid(format!("{field}.damper"), format!("a [strut.damper] table is required for law = {name:?}")))?;
+            // Validated here, with the structured error, so that the field path names the key
+            // (and the error points at its value in the file).
+            d.validate().map_err(|mvis_damper::DamperError::InvalidParameter { field: f3, value, reason }| {
+                ctx.invalid(format!("{field}.damper.{f3}"), format!("{value}: {reason}"))
+            })?;
             if name == "fluid_linear" { DamperLaw::FluidLinear(d) } else { DamperLaw::FluidEntrance(d) }
         }
         other => {

@@ -32,9 +32,10 @@ pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
     #[arg(long, short, global = true)]
     pub(crate) quiet: bool,
-    /// Worker threads for parallel sweeps (default: all cores). Results do not depend on it.
-    #[arg(long, global = true)]
-    threads: Option<usize>,
+    /// Worker threads for parallel sweeps, 1 to 256 (default: all cores). Results do not
+    /// depend on it.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u16).range(1..=256))]
+    threads: Option<u16>,
     /// Override the disturbance seed (harmonic and noise phases) of the scenario.
     #[arg(long, global = true)]
     pub(crate) seed: Option<u64>,
@@ -183,7 +184,7 @@ fn main() -> ExitCode {
 fn run(cli: &Cli) -> Result<(), Failure> {
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(usize::from(n))
             .build_global()
             .map_err(|e| Failure {
                 code: 2,

@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use mvis_analysis::transmissibility::{Kind, Point, metrics, run_request, spec_from_request};
+use mvis_analysis::transmissibility::{
+    Kind, Point, TransmissibilityError, metrics, run_request, spec_from_request,
+};
 use mvis_model::{Disturbance, IsolatorScenario};
 use serde::Serialize;
 
@@ -221,9 +223,21 @@ pub fn transmissibility_part(
         0
     };
     let bar = progress(cli, n_td.max(1), "transmissibility (stepped sine)");
-    let points =
-        run_request(&sc.isolator, req, || bar.inc(1)).map_err(|e| bad_input(&sc.path, e))?;
+    let points = run_request(&sc.isolator, req, || {
+        bar.inc(1);
+        !interrupted()
+    })
+    .map_err(|e| match e {
+        TransmissibilityError::Interrupted => Failure {
+            code: 130,
+            error: anyhow::anyhow!(
+                "interrupted during the transmissibility sweep; the recordings hold what was simulated"
+            ),
+        },
+        e => bad_input(&sc.path, e),
+    });
     bar.finish_and_clear();
+    let points = points?;
     let m = metrics(&points, &req.attenuation_frequencies_hz);
     let summary = mvis_report::transmissibility_report::summary(spec.kind, &points, &m);
     let png = mvis_report::transmissibility_report::write_transmissibility(
