@@ -95,3 +95,58 @@ fn out_of_range_thread_counts_are_bad_input() {
     let o = run_mvis(EXE, &["--threads", "2", "check", "scenarios/default.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// `--out` naming an existing file is bad input (exit 2, it was 1), and OS errors are shown
+/// once (they were repeated: "File exists (os error 17): File exists (os error 17)").
+#[test]
+fn an_output_folder_that_is_a_file_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("afile");
+    std::fs::write(&file, "x").unwrap();
+    let f = file.to_str().unwrap();
+    for (cmd, sc) in [
+        ("damper", "scenarios/paper/table4.toml"),
+        ("disturbance", "scenarios/default.toml"),
+        ("modes", "scenarios/default.toml"),
+    ] {
+        let o = run_mvis(EXE, &[cmd, sc, "--out", f]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(
+            err.contains("cannot create the output folder") && err.matches("os error").count() == 1,
+            "{cmd}: {err}"
+        );
+    }
+    let o = run_mvis(EXE, &["modes", dir.path().to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
+}
+
+/// Pins a bug: `mvis check` rejected the shipped disturbance-only scenarios (it read them as
+/// isolator scenarios: "missing field `payload`"). Every shipped scenario must check clean.
+#[test]
+fn every_shipped_scenario_passes_check() {
+    let mut files = Vec::new();
+    let mut dirs = vec![repo_path("scenarios")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 20, "{files:?}");
+    for f in files {
+        let o = run_mvis(EXE, &["check", f.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}: {}", f.display(), stderr(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("valid"),
+            "{}",
+            f.display()
+        );
+    }
+}

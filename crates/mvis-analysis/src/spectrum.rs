@@ -79,15 +79,50 @@ pub fn peak_near(
         .max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
-/// RMS of the amplitude spectrum between `lo` and `hi` Hz (sum of line powers a²/2; the
+/// RMS of the amplitude spectrum in the band `lo ≤ f < hi` Hz (sum of line powers a²/2; the
 /// flat-top window's noise bandwidth of 3.77 bins is divided out for broadband content).
+///
+/// The band is half-open so that adjacent bands (10–100 and 100–1000 Hz) never count a bin
+/// twice: their powers add up to the power of the joined band. A line on a shared edge has
+/// its window leakage split between the two.
 pub fn band_rms(freqs: &[f64], amps: &[f64], lo_hz: f64, hi_hz: f64) -> f64 {
     const FLAT_TOP_ENBW_BINS: f64 = 3.7702;
     let p: f64 = freqs
         .iter()
         .zip(amps)
-        .filter(|(f, _)| **f >= lo_hz && **f <= hi_hz)
+        .filter(|(f, _)| **f >= lo_hz && **f < hi_hz)
         .map(|(_, a)| 0.5 * a * a)
         .sum();
     (p / FLAT_TOP_ENBW_BINS).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pins a bug: a line on the edge shared by two bands (100 Hz in 10–100 and 100–1000 Hz)
+    /// was counted in both, so the two bands reported the same RMS. Adjacent bands must add up
+    /// (in power) to the joined band.
+    #[test]
+    fn adjacent_bands_add_up_to_the_joined_band() {
+        let freqs: Vec<f64> = (0..4000).map(|k| 0.25 * k as f64).collect();
+        // A flat-top-windowed line at exactly 100 Hz: the peak bin and its leakage.
+        let amps: Vec<f64> = freqs
+            .iter()
+            .map(|&f| match ((f - 100.0) / 0.25).round() as i64 {
+                0 => 1.0,
+                -1 | 1 => 0.6,
+                -2 | 2 => 0.1,
+                _ => 1e-6,
+            })
+            .collect();
+        let low = band_rms(&freqs, &amps, 10.0, 100.0);
+        let high = band_rms(&freqs, &amps, 100.0, 1000.0);
+        let joined = band_rms(&freqs, &amps, 10.0, 1000.0);
+        assert!(
+            (low.powi(2) + high.powi(2) - joined.powi(2)).abs() <= 1e-12 * joined.powi(2),
+            "{low} + {high} vs {joined}"
+        );
+        assert!(high > low, "the 100 Hz bin belongs to the upper band");
+    }
 }

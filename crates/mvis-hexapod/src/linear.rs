@@ -383,6 +383,19 @@ impl LinearModel {
     /// The eigenvector for eigenvalue λ by inverse iteration (on the balanced matrix, mapped
     /// back to the original states).
     pub fn eigenvector(&self, lambda: Complex64) -> DVector<Complex64> {
+        self.eigenvector_avoiding(lambda, &[])
+    }
+
+    /// As [`eigenvector`](Self::eigenvector), kept orthogonal (in the balanced coordinates)
+    /// to `found`: eigenvectors already returned for the same repeated eigenvalue. Plain
+    /// inverse iteration from one start vector returns the same vector for every copy of a
+    /// repeated eigenvalue (the cubic hexapod's three equal translation modes); with the
+    /// projection it returns independent vectors spanning the eigenspace.
+    pub fn eigenvector_avoiding(
+        &self,
+        lambda: Complex64,
+        found: &[DVector<Complex64>],
+    ) -> DVector<Complex64> {
         let n = self.a.nrows();
         let (balanced, scale) = balance(&self.a);
         let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
@@ -395,11 +408,30 @@ impl LinearModel {
                 }
         });
         let lu = m.lu();
+        // The found vectors in balanced coordinates (D⁻¹·u), normalised.
+        let avoid: Vec<DVector<Complex64>> = found
+            .iter()
+            .map(|u| {
+                let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
+                let norm = w.norm();
+                w / Complex64::new(norm, 0.0)
+            })
+            .collect();
+        let project = |v: &mut DVector<Complex64>| {
+            for u in &avoid {
+                let c = u.dotc(v);
+                *v -= u * c;
+            }
+        };
         let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
+        project(&mut v);
         for _ in 0..3 {
-            if let Some(x) = lu.solve(&v) {
+            if let Some(mut x) = lu.solve(&v) {
+                project(&mut x);
                 let norm = x.norm();
-                v = x / Complex64::new(norm, 0.0);
+                if norm > 0.0 {
+                    v = x / Complex64::new(norm, 0.0);
+                }
             }
         }
         // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
@@ -447,6 +479,8 @@ impl LinearModel {
             }
         }
         let mut candidates = Vec::new();
+        // Eigenvectors found so far, to keep the copies of a repeated eigenvalue independent.
+        let mut found: Vec<(Complex64, DVector<Complex64>)> = Vec::new();
         for lambda in eigenvalues {
             if lambda.im < -1e-9 * lambda.norm() {
                 continue; // the conjugate of a pair already listed
@@ -454,7 +488,13 @@ impl LinearModel {
             if n_zero >= 2 && lambda.norm() <= zero_tol {
                 continue; // reported as a zero-frequency rigid motion
             }
-            let v = self.eigenvector(lambda);
+            let same: Vec<DVector<Complex64>> = found
+                .iter()
+                .filter(|(l, _)| (l - lambda).norm() <= 1e-6 * lambda.norm().max(1e-300))
+                .map(|(_, v)| v.clone())
+                .collect();
+            let v = self.eigenvector_avoiding(lambda, &same);
+            found.push((lambda, v.clone()));
             // Kinetic energies of the rigid part (q̇ = λ·q) and the oil columns.
             let mut ke_rigid = 0.0;
             for r in 0..n_q {

@@ -210,3 +210,53 @@ fn singular_and_degenerate_geometries_are_rejected() {
     .to_string();
     assert!(e.contains("top_plane_z_m"), "{e}");
 }
+
+/// Pins a bug: the three equal translation modes of a cubic hexapod (COM at the cube centre)
+/// were printed with one and the same shape, because inverse iteration from one start vector
+/// returns the same vector for every copy of a repeated eigenvalue. The shapes of a repeated
+/// mode must span its eigenspace, and each must still satisfy K·φ = ω²·M·φ.
+#[test]
+fn repeated_modes_of_a_cubic_hexapod_get_independent_shapes() {
+    let hexapod = cubic().build().unwrap();
+    let payload = MassProperties {
+        mass_kg: 24.0,
+        com_m: Vector3::new(0.0, 0.0, 0.10), // the cube centre
+        inertia_kg_m2: Matrix3::from_diagonal(&Vector3::new(0.5, 0.5, 0.3)),
+    };
+    let k_a = 2.0e4;
+    let iso = Isolator {
+        payload,
+        hexapod,
+        struts: std::array::from_fn(|_| StrutSpec {
+            parallel_stiffness_n_per_m: k_a,
+            law: DamperLaw::Dashpot {
+                damping_n_s_per_m: 0.0,
+            },
+        }),
+        base: BaseKind::Fixed,
+        internal_momentum_n_m_s: Vector3::zeros(),
+    };
+    let modes = iso.linearise().unwrap().modes();
+    // Cubic, COM at the centre, equal struts: translation stiffness 2·k_a on every axis.
+    let f_t = (2.0 * k_a / 24.0).sqrt() / std::f64::consts::TAU;
+    let repeated: Vec<&Mode> = modes
+        .rigid
+        .iter()
+        .filter(|m| (m.frequency_hz / f_t - 1.0).abs() < 1e-9)
+        .collect();
+    assert_eq!(repeated.len(), 3, "{:?}", modes.rigid);
+    let shapes = nalgebra::DMatrix::from_fn(6, 3, |r, c| repeated[c].shape[r]);
+    let sv = shapes.clone().svd(false, false).singular_values;
+    assert!(
+        sv.min() > 1e-3 * sv.max(),
+        "shapes not independent: singular values {sv}"
+    );
+    let k = iso.hexapod.stiffness_matrix(&[k_a; 6], &payload.com_m);
+    let m = payload.mass_matrix();
+    let w2 = (std::f64::consts::TAU * f_t).powi(2);
+    for c in 0..3 {
+        let phi = Vector6::from_iterator(shapes.column(c).iter().copied());
+        let r = (k * phi - m * phi * w2).norm() / (k * phi).norm();
+        assert!(r < 1e-6, "shape {c} residual {r:e}");
+    }
+}

@@ -9,7 +9,8 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ModelError {
     /// The file could not be read.
-    #[error("{path}: cannot read: {source}")]
+    /// (The OS error is the source, shown once by the error chain.)
+    #[error("{path}: cannot read")]
     Io {
         /// The file.
         path: PathBuf,

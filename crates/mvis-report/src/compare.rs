@@ -11,7 +11,7 @@ type Key = (String, String, String, String, u64);
 
 /// A parsed transmissibility CSV: key → (magnitude, phase_deg).
 pub fn parse_csv(path: &Path) -> Result<BTreeMap<Key, (f64, f64)>, ReportError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Read {
         path: path.to_path_buf(),
         source,
     })?;

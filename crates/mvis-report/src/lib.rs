@@ -26,9 +26,17 @@ use std::path::PathBuf;
 /// Errors writing reports.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// A file could not be written.
-    #[error("{path}: cannot write: {source}")]
+    /// A file could not be written. The OS error is the source (shown once, by the chain).
+    #[error("{path}: cannot write")]
     Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A file could not be read. The OS error is the source.
+    #[error("{path}: cannot read")]
+    Read {
         /// The file.
         path: PathBuf,
         /// The OS error.

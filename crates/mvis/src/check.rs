@@ -12,7 +12,7 @@ pub const STARTER: &str = include_str!("starter.toml");
 
 pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     let dir = dir.unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::create_out_dir(dir)?;
     let path = dir.join("scenario.toml");
     if path.exists() && !force {
         return Err(Failure {
@@ -37,7 +37,32 @@ fn is_damper_scenario(path: &Path) -> bool {
         .is_some_and(|t| t.contains_key("damper"))
 }
 
+/// A file with a `[disturbance]` but no `[payload]`: what `mvis disturbance` reads.
+fn is_disturbance_scenario(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("disturbance") && !t.contains_key("payload"))
+}
+
 pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
+    if is_disturbance_scenario(path) {
+        let sc = mvis_model::DisturbanceScenario::load(path)?;
+        if !cli.quiet {
+            let lines = crate::run::disturbance_lines(&sc.disturbance);
+            let f_max = lines.iter().map(|l| l.0).fold(0.0, f64::max);
+            println!(
+                "{}: valid disturbance scenario {:?} (for mvis disturbance): {} line(s) up to {:.1} Hz; {} s at dt = {:.3e} s",
+                path.display(),
+                sc.title,
+                lines.len(),
+                f_max,
+                sc.duration_s,
+                sc.dt_s
+            );
+        }
+        return Ok(());
+    }
     if is_damper_scenario(path) {
         let sc = DamperScenario::load(path)?;
         if !cli.quiet {

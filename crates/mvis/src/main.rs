@@ -48,6 +48,9 @@ enum Command {
     /// Evaluate harmonic cases of one fluid damper: linear and equivalent-linear closed forms
     /// and the entrance-effect law in the time domain; writes summary.json, CSV histories and
     /// SVG plots.
+    #[command(
+        after_help = "Examples:\n  mvis damper                                          # the paper's Table 4 → out/damper/table4\n  mvis damper scenarios/paper/table5_case1_diameter.toml --out fig27\n  mvis damper scenarios/paper/table2.toml --json > table2.json"
+    )]
     Damper {
         /// Scenario TOML with a [damper] table and [[case]] tables
         /// (default: scenarios/paper/table4.toml).
@@ -61,6 +64,9 @@ enum Command {
     },
     /// The main job: modes, the CMG (or sine) time-domain run and the transmissibility
     /// analyses of a scenario, into one folder, with a printed summary.
+    #[command(
+        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json"
+    )]
     Run {
         /// Isolator scenario TOML (default: scenarios/default.toml).
         scenario: Option<PathBuf>,
@@ -79,6 +85,9 @@ enum Command {
     },
     /// Transmissibility analyses of the scenario's [transmissibility] section:
     /// transmissibility.csv, summary.json and Bode plots.
+    #[command(
+        after_help = "Examples:\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis transmissibility scenarios/default.toml --no-mcap --no-rerun --threads 2"
+    )]
     Transmissibility {
         /// Isolator scenario TOML with a [transmissibility] section.
         scenario: PathBuf,
@@ -97,6 +106,9 @@ enum Command {
     },
     /// Regression check: compare a new transmissibility.csv against a golden one; exits 1
     /// with a table of the worst deviations if any row is beyond tolerance.
+    #[command(
+        after_help = "Examples:\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis compare reference.csv new/transmissibility.csv --tolerance-db 0.05 --tolerance-deg 0.5"
+    )]
     Compare {
         /// The golden (reference) transmissibility.csv.
         golden: PathBuf,
@@ -111,11 +123,17 @@ enum Command {
     },
     /// Validate a scenario (and its URDF files) without running it, and print the resolved
     /// model: geometry, stiffness matrix, modes, recommended dt, disturbance lines.
+    #[command(
+        after_help = "Examples:\n  mvis check scenarios/default.toml\n  mvis check scenarios/paper/table4.toml"
+    )]
     Check {
         /// Scenario TOML (isolator or damper).
         scenario: PathBuf,
     },
     /// Write a commented starter scenario (DIR/scenario.toml) to edit.
+    #[command(
+        after_help = "Examples:\n  mvis init my_design && mvis check my_design/scenario.toml && mvis run my_design/scenario.toml"
+    )]
     Init {
         /// Folder (default: the current one).
         dir: Option<PathBuf>,
@@ -125,6 +143,9 @@ enum Command {
     },
     /// Evaluate the scenario's [disturbance] alone over its duration: wrench time history,
     /// amplitude spectrum with the expected lines, summary.json and plots.
+    #[command(
+        after_help = "Examples:\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis disturbance scenarios/default.toml --seed 3 --out dist"
+    )]
     Disturbance {
         /// Scenario TOML with a [disturbance] section (and optionally [simulation]).
         scenario: PathBuf,
@@ -137,6 +158,9 @@ enum Command {
     },
     /// Linearise the isolator about equilibrium and list its modes (rigid-body and strut
     /// internal), the stiffness matrix about the payload COM, and the recommended dt.
+    #[command(
+        after_help = "Examples:\n  mvis modes scenarios/default.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json"
+    )]
     Modes {
         /// Isolator scenario TOML ([payload], [hexapod], [strut], [base], [simulation]).
         scenario: PathBuf,
@@ -292,6 +316,7 @@ fn damper(
             .unwrap_or_else(|| "damper".into());
         PathBuf::from("out").join("damper").join(stem)
     });
+    create_out_dir(&out_dir)?;
     for w in &sc.warnings {
         if !cli.quiet {
             eprintln!("warning: {}: {w}", path.display());
@@ -345,6 +370,18 @@ pub(crate) fn apply_seed(cli: &Cli, d: &mut mvis_model::Disturbance) {
     }
 }
 
+/// Creates the output folder; failing to is bad input (exit 2: `--out` names a file, or a
+/// folder that cannot be created).
+pub(crate) fn create_out_dir(dir: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| Failure {
+        code: 2,
+        error: anyhow::Error::new(e).context(format!(
+            "{}: cannot create the output folder (--out)",
+            dir.display()
+        )),
+    })
+}
+
 pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
     out.map(Path::to_path_buf).unwrap_or_else(|| {
         let stem = scenario
@@ -374,6 +411,7 @@ fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Re
         })?;
     bar.finish_and_clear();
     let dir = out_dir_for("disturbance", scenario, out);
+    create_out_dir(&dir)?;
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
@@ -425,7 +463,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
     })?;
     let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
     let dir = out_dir_for("modes", scenario, out);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    create_out_dir(&dir)?;
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
         println!(

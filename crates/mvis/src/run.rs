@@ -35,7 +35,7 @@ fn interrupted() -> bool {
 }
 
 /// (frequency \[Hz\], amplitude) of the disturbance's lines at its top speed.
-fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
+pub(crate) fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
     match d {
         Disturbance::Cmg(spec) => spec
             .build()
@@ -281,7 +281,7 @@ pub fn transmissibility(
         });
     }
     let dir = out_dir_for("transmissibility", scenario, out);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::create_out_dir(&dir)?;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&run_meta(&sc, 1.0))
         .context("starting the recordings")?;
@@ -406,7 +406,7 @@ pub fn run(
         }
     }
     let dir = out_dir_for("run", &path, out);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::create_out_dir(&dir)?;
     // 1. Modes and dt.
     let modes =
         mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| bad_input(&path, e))?;
