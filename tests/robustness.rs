@@ -150,3 +150,27 @@ fn every_shipped_scenario_passes_check() {
         );
     }
 }
+
+/// An empty file, and a scenario of the other kind, say so instead of only naming the first
+/// missing or unknown key.
+#[test]
+fn empty_files_and_the_wrong_kind_of_scenario_get_a_hint() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.toml");
+    std::fs::write(&empty, "\n  \n").unwrap();
+    for cmd in ["run", "damper", "modes"] {
+        let o = run_mvis(EXE, &[cmd, empty.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(
+            stderr(&o).contains("the file is empty"),
+            "{cmd}: {}",
+            stderr(&o)
+        );
+    }
+    let o = run_mvis(EXE, &["run", "scenarios/paper/table2.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("use `mvis damper`"), "{}", stderr(&o));
+    let o = run_mvis(EXE, &["damper", "scenarios/default.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("isolator scenario"), "{}", stderr(&o));
+}

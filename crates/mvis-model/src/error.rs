@@ -69,3 +69,46 @@ impl ModelError {
         }
     }
 }
+
+/// Which kind of scenario a command expected (for hints on parse errors).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ScenarioKind {
+    Damper,
+    Isolator,
+}
+
+/// A parse error with the parser's message (line and column), and a hint when the file is
+/// empty or is the other kind of scenario.
+pub(crate) fn parse_error(
+    path: &Path,
+    text: &str,
+    e: &toml::de::Error,
+    expected: ScenarioKind,
+) -> ModelError {
+    let mut message = e.to_string().trim_end().to_string();
+    if text.trim().is_empty() {
+        message = match expected {
+            ScenarioKind::Isolator => "the file is empty (an isolator scenario needs at least [payload], [hexapod] and [strut]; `mvis init` writes a starter)",
+            ScenarioKind::Damper => "the file is empty (a damper scenario needs a [damper] table and at least one [[case]])",
+        }
+        .into();
+    } else if let Ok(t) = text.parse::<toml::Table>() {
+        let damper = t.contains_key("damper") || t.contains_key("case");
+        let isolator = ["payload", "hexapod", "strut"]
+            .iter()
+            .any(|k| t.contains_key(*k));
+        match expected {
+            ScenarioKind::Isolator if damper && !isolator => message.push_str(
+                "\nhint: this is a damper scenario ([damper] and [[case]] tables): use `mvis damper`",
+            ),
+            ScenarioKind::Damper if isolator && !damper => message.push_str(
+                "\nhint: this is an isolator scenario: use `mvis run`, `modes`, `transmissibility` or `check`",
+            ),
+            _ => {}
+        }
+    }
+    ModelError::Parse {
+        path: path.to_path_buf(),
+        message,
+    }
+}

@@ -425,9 +425,8 @@ impl IsolatorScenario {
     }
 
     fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
-        let file: IsolatorScenarioFile = toml::from_str(text).map_err(|e| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+        let file: IsolatorScenarioFile = toml::from_str(text).map_err(|e| {
+            crate::error::parse_error(path, text, &e, crate::error::ScenarioKind::Isolator)
         })?;
         let mut ctx = Ctx {
             path,

@@ -23,8 +23,12 @@ pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     mvis_report::write_atomic(&path, STARTER.as_bytes()).context("writing the starter scenario")?;
     if !cli.quiet {
         println!(
-            "wrote {}\nnext: mvis check {0}   then   mvis run {0}",
-            path.display()
+            "wrote {}\nnext: mvis check {0}   then   mvis run {0} --out {1}",
+            path.display(),
+            path.parent()
+                .unwrap_or(Path::new("."))
+                .join("out")
+                .display()
         );
     }
     Ok(())
