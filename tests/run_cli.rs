@@ -31,6 +31,10 @@ fn default_run_meets_its_design_targets_and_is_thread_count_independent() {
     // run is in the micro-vibration regime.
     let c = &v["cmg_run"];
     assert!(c["regime"].as_str().unwrap().starts_with("micro-vibration"));
+    // `mvis check` states the dt this run uses.
+    let check = run_mvis(EXE, &["check", "scenarios/default.toml"]);
+    let said = format!("mvis run uses {:.3e} s", c["dt_s"].as_f64().unwrap());
+    assert!(stdout(&check).contains(&said), "{said}: {}", stdout(&check));
     assert!(c["peak_resistance_factor_minus_one"].as_f64().unwrap() < 0.01);
     let spin = c["lines"]
         .as_array()

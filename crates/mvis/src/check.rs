@@ -180,6 +180,16 @@ pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
             ))
             .unwrap_or_default()
     );
+    let run_dt = crate::run::run_dt(
+        &sc,
+        analysis.dt.recommended_dt_s,
+        crate::run::record_rate_hz(&sc),
+    );
+    if sc.dt_s.is_none() && (run_dt / analysis.dt.recommended_dt_s - 1.0).abs() > 1e-9 {
+        println!(
+            "    mvis run uses {run_dt:.3e} s: ≥ 40 steps per period of the top disturbance line, a whole number of steps per record interval"
+        );
+    }
     match &sc.disturbance {
         Disturbance::None => println!("disturbance: none"),
         Disturbance::Sine {

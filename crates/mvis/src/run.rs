@@ -56,11 +56,36 @@ pub(crate) fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
     }
 }
 
+/// The step `mvis run` uses: the scenario's `dt_s`, else the modal recommendation made fine
+/// enough to resolve the disturbance's top line with ≥ 40 steps per period; then snapped so
+/// that the record interval is a whole number of steps (the recording then has exactly
+/// duration × rate frames).
+pub(crate) fn run_dt(sc: &IsolatorScenario, recommended_dt_s: f64, record_rate_hz: f64) -> f64 {
+    let mut dt = sc.dt_s.unwrap_or(recommended_dt_s);
+    let top = disturbance_lines(&sc.disturbance)
+        .iter()
+        .map(|l| l.0)
+        .fold(0.0, f64::max);
+    if sc.dt_s.is_none() && top > 0.0 {
+        dt = dt.min(1.0 / (40.0 * top));
+    }
+    let interval = 1.0 / record_rate_hz;
+    if interval > dt {
+        dt = interval / (interval / dt).ceil();
+    }
+    dt
+}
+
+/// The record rate of a scenario [Hz].
+pub(crate) fn record_rate_hz(sc: &IsolatorScenario) -> f64 {
+    sc.recording.rate_hz.unwrap_or(1000.0)
+}
+
 /// What the recorders are told about a scenario.
 fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta {
     let r = &sc.recording;
     let options = mvis_record::RecordingOptions {
-        rate_hz: r.rate_hz.unwrap_or(1000.0),
+        rate_hz: record_rate_hz(sc),
         channels: r
             .channels
             .as_ref()
@@ -414,21 +439,10 @@ pub fn run(
     crate::warn_dt(cli, &path, &modes);
     // 2. CMG (or sine) time-domain run, recorded.
     let lines = disturbance_lines(&sc.disturbance);
-    let mut dt = sc.dt_s.unwrap_or(modes.dt.recommended_dt_s);
-    let top = lines.iter().map(|l| l.0).fold(0.0, f64::max);
-    if sc.dt_s.is_none() && top > 0.0 {
-        // Resolve the disturbance's top line with ≥ 40 steps per period.
-        dt = dt.min(1.0 / (40.0 * top));
-    }
     // Tension colour scale: a fifth of the largest disturbance line.
     let f_scale = lines.iter().map(|l| l.1).fold(0.0, f64::max);
     let meta = run_meta(&sc, (f_scale * 0.2).max(1e-9));
-    // Snap dt so that the record interval is a whole number of steps: then the recording has
-    // exactly duration × rate frames.
-    let interval = 1.0 / meta.options.rate_hz;
-    if interval > dt {
-        dt = interval / (interval / dt).ceil();
-    }
+    let dt = run_dt(&sc, modes.dt.recommended_dt_s, meta.options.rate_hz);
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&meta).context("starting the recordings")?;
     let mut status = mvis_record::RunStatus::Complete;
