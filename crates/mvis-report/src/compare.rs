@@ -59,7 +59,7 @@ pub fn parse_csv(path: &Path) -> Result<BTreeMap<Key, (f64, f64)>, ReportError> 
 }
 
 /// One compared row.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Deviation {
     /// kind, method, input, output.
     pub pair: String,
@@ -76,7 +76,7 @@ pub struct Deviation {
 }
 
 /// The comparison.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Comparison {
     /// Rows compared.
     pub compared: usize,

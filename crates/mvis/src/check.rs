@@ -49,9 +49,28 @@ fn is_disturbance_scenario(path: &Path) -> bool {
         .is_some_and(|t| t.contains_key("disturbance") && !t.contains_key("payload"))
 }
 
-pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
+fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).context("serialising the resolved model")?
+    );
+    Ok(())
+}
+
+/// `mvis check`: validates and prints the resolved model (as JSON with `json`: `kind`
+/// `isolator` with the `mvis modes` summary and `run_dt_s`, `damper` with the derived
+/// quantities of every case, or `disturbance` with its lines).
+pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     if is_disturbance_scenario(path) {
         let sc = mvis_model::DisturbanceScenario::load(path)?;
+        if json {
+            let lines = crate::run::disturbance_lines(&sc.disturbance);
+            return print_json(&serde_json::json!({
+                "command": "check", "kind": "disturbance", "scenario": path.display().to_string(),
+                "title": sc.title, "duration_s": sc.duration_s, "dt_s": sc.dt_s,
+                "lines": lines.iter().map(|(f, a)| serde_json::json!({"frequency_hz": f, "amplitude": a})).collect::<Vec<_>>(),
+            }));
+        }
         if !cli.quiet {
             let lines = crate::run::disturbance_lines(&sc.disturbance);
             let f_max = lines.iter().map(|l| l.0).fold(0.0, f64::max);
@@ -69,6 +88,26 @@ pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
     }
     if is_damper_scenario(path) {
         let sc = DamperScenario::load(path)?;
+        if json {
+            let cases: Vec<serde_json::Value> = sc
+                .cases
+                .iter()
+                .map(|c| {
+                    let d = c.params.derived();
+                    serde_json::json!({
+                        "name": c.name, "amplitude_m": c.amplitude_m, "frequency_hz": c.frequency_hz,
+                        "oil_stiffness_n_per_m": d.oil_stiffness_n_per_m,
+                        "low_frequency_damping_n_s_per_m": d.low_frequency_damping_n_s_per_m,
+                        "fluid_natural_frequency_hz": d.fluid_natural_frequency_rad_s / std::f64::consts::TAU,
+                        "root_case": d.root_case.to_string(),
+                    })
+                })
+                .collect();
+            return print_json(&serde_json::json!({
+                "command": "check", "kind": "damper", "scenario": path.display().to_string(),
+                "cases": cases, "warnings": sc.warnings,
+            }));
+        }
         if !cli.quiet {
             println!(
                 "{}: valid damper scenario, {} case(s)",
@@ -100,6 +139,21 @@ pub fn check(cli: &Cli, path: &Path) -> Result<(), Failure> {
         error: anyhow::Error::new(e).context(path.display().to_string()),
     })?;
     crate::warn_dt(cli, path, &analysis);
+    if json {
+        let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
+        let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;
+        let run_dt = crate::run::run_dt(
+            &sc,
+            analysis.dt.recommended_dt_s,
+            crate::run::record_rate_hz(&sc),
+        );
+        if let Some(o) = v.as_object_mut() {
+            o.insert("command".into(), "check".into());
+            o.insert("kind".into(), "isolator".into());
+            o.insert("run_dt_s".into(), run_dt.into());
+        }
+        return print_json(&v);
+    }
     if cli.quiet {
         return Ok(());
     }

@@ -120,6 +120,9 @@ enum Command {
         /// Phase tolerance [deg].
         #[arg(long, default_value_t = 1.0)]
         tolerance_deg: f64,
+        /// Print the result as JSON (`pass`, counts, the ten worst rows) instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// Validate a scenario (and its URDF files) without running it, and print the resolved
     /// model: geometry, stiffness matrix, modes, recommended dt, disturbance lines.
@@ -127,8 +130,11 @@ enum Command {
         after_help = "Examples:\n  mvis check scenarios/default.toml\n  mvis check scenarios/paper/table4.toml"
     )]
     Check {
-        /// Scenario TOML (isolator or damper).
+        /// Scenario TOML (isolator, damper or disturbance).
         scenario: PathBuf,
+        /// Print the resolved model as JSON instead of tables.
+        #[arg(long)]
+        json: bool,
     },
     /// Write a commented starter scenario (DIR/scenario.toml) to edit.
     #[command(
@@ -216,7 +222,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             })?;
     }
     match &cli.command {
-        Command::Check { scenario } => check::check(cli, scenario),
+        Command::Check { scenario, json } => check::check(cli, scenario, *json),
         Command::Init { dir, force } => check::init(cli, dir.as_deref(), *force),
         Command::Run {
             scenario,
@@ -255,7 +261,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             new,
             tolerance_db,
             tolerance_deg,
-        } => run::compare(cli, golden, new, *tolerance_db, *tolerance_deg),
+            json,
+        } => run::compare(cli, golden, new, (*tolerance_db, *tolerance_deg), *json),
         Command::Damper {
             scenario,
             out,

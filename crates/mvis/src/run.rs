@@ -659,8 +659,8 @@ pub fn compare(
     cli: &Cli,
     golden: &Path,
     new: &Path,
-    tol_db: f64,
-    tol_deg: f64,
+    (tol_db, tol_deg): (f64, f64),
+    json: bool,
 ) -> Result<(), Failure> {
     if !(tol_db > 0.0 && tol_deg > 0.0) {
         return Err(Failure {
@@ -673,7 +673,18 @@ pub fn compare(
         error: e.into(),
     })?;
     let fail = c.failures > 0 || !c.missing.is_empty() || c.compared == 0;
-    if !cli.quiet || fail {
+    if json {
+        let v = serde_json::json!({
+            "command": "compare", "golden": golden.display().to_string(), "new": new.display().to_string(),
+            "tolerance_db": tol_db, "tolerance_deg": tol_deg, "pass": !fail,
+            "compared": c.compared, "failures": c.failures, "missing": c.missing, "extra": c.extra,
+            "worst": c.deviations.iter().take(10).collect::<Vec<_>>(),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("serialising the comparison")?
+        );
+    } else if !cli.quiet || fail {
         println!(
             "compared {} rows of {} against {} (tolerance {} dB, {}°)",
             c.compared,
