@@ -229,32 +229,30 @@ fn exponential_parts(y: f64, x: f64, h: f64) -> (f64, f64) {
     }
 }
 
+/// `[1/first!, 1/(first + step)!, 1/(first + 2·step)!, …]`, evaluated at compile time. Every
+/// factorial up to 22! is exact in f64, so each entry is the correctly rounded reciprocal.
+const fn reciprocal_factorials<const N: usize>(first: usize, step: usize) -> [f64; N] {
+    let mut out = [0.0; N];
+    let mut factorial = 1.0;
+    let mut m = 1;
+    let mut k = 0;
+    while k < N {
+        let target = first + k * step;
+        while m <= target {
+            factorial *= m as f64;
+            m += 1;
+        }
+        out[k] = 1.0 / factorial;
+        k += 1;
+    }
+    out
+}
+
 /// `(C(x) − 1, S(x))` by their Taylor series, for |x| ≤ 1: truncation below 1/20! ≈ 4e-19.
 #[inline]
 fn cosh_sinhc_series(x: f64) -> (f64, f64) {
-    const C: [f64; 9] = [
-        1.0 / 2.0,
-        1.0 / 24.0,
-        1.0 / 720.0,
-        1.0 / 40_320.0,
-        1.0 / 3_628_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 87_178_291_200.0,
-        1.0 / 20_922_789_888_000.0,
-        1.0 / 6_402_373_705_728_000.0,
-    ];
-    const S: [f64; 10] = [
-        1.0,
-        1.0 / 6.0,
-        1.0 / 120.0,
-        1.0 / 5_040.0,
-        1.0 / 362_880.0,
-        1.0 / 39_916_800.0,
-        1.0 / 6_227_020_800.0,
-        1.0 / 1_307_674_368_000.0,
-        1.0 / 355_687_428_096_000.0,
-        1.0 / 121_645_100_408_832_000.0,
-    ];
+    const C: [f64; 9] = reciprocal_factorials(2, 2); // 1/(2n + 2)!
+    const S: [f64; 10] = reciprocal_factorials(1, 2); // 1/(2n + 1)!
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -272,22 +270,7 @@ fn cosh_sinhc_series(x: f64) -> (f64, f64) {
 /// e^y − 1 by its Taylor series, for |y| ≤ ½: truncation below 0.5¹⁴/15! ≈ 5e-17 relative.
 #[inline]
 fn expm1_series(y: f64) -> f64 {
-    const E: [f64; 14] = [
-        1.0,
-        1.0 / 2.0,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5_040.0,
-        1.0 / 40_320.0,
-        1.0 / 362_880.0,
-        1.0 / 3_628_800.0,
-        1.0 / 39_916_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 6_227_020_800.0,
-        1.0 / 87_178_291_200.0,
-    ];
+    const E: [f64; 14] = reciprocal_factorials(1, 1); // 1/(n + 1)!
     let y2 = y * y;
     let y4 = y2 * y2;
     let y8 = y4 * y4;
