@@ -34,19 +34,26 @@ pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     Ok(())
 }
 
-fn is_damper_scenario(path: &Path) -> bool {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .is_some_and(|t| t.contains_key("damper"))
+/// Which loader `check` uses for a file, from its top-level tables (read once; a file that
+/// cannot be read or parsed goes to the isolator loader, which reports why).
+#[derive(PartialEq)]
+enum Kind {
+    /// `[disturbance]` without `[payload]`: what `mvis disturbance` reads.
+    Disturbance,
+    /// A `[damper]` table.
+    Damper,
+    Isolator,
 }
 
-/// A file with a `[disturbance]` but no `[payload]`: what `mvis disturbance` reads.
-fn is_disturbance_scenario(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+fn kind_of(path: &Path) -> Kind {
+    let table = std::fs::read_to_string(path)
         .ok()
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .is_some_and(|t| t.contains_key("disturbance") && !t.contains_key("payload"))
+        .and_then(|t| t.parse::<toml::Table>().ok());
+    match table {
+        Some(t) if t.contains_key("disturbance") && !t.contains_key("payload") => Kind::Disturbance,
+        Some(t) if t.contains_key("damper") => Kind::Damper,
+        _ => Kind::Isolator,
+    }
 }
 
 fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
@@ -61,10 +68,11 @@ fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
 /// `isolator` with the `mvis modes` summary and `run_dt_s`, `damper` with the derived
 /// quantities of every case, or `disturbance` with its lines).
 pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
-    if is_disturbance_scenario(path) {
+    let kind = kind_of(path);
+    if kind == Kind::Disturbance {
         let sc = mvis_model::DisturbanceScenario::load(path)?;
+        let lines = crate::run::disturbance_lines(&sc.disturbance);
         if json {
-            let lines = crate::run::disturbance_lines(&sc.disturbance);
             return print_json(&serde_json::json!({
                 "command": "check", "kind": "disturbance", "scenario": path.display().to_string(),
                 "title": sc.title, "duration_s": sc.duration_s, "dt_s": sc.dt_s,
@@ -72,7 +80,6 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             }));
         }
         if !cli.quiet {
-            let lines = crate::run::disturbance_lines(&sc.disturbance);
             let f_max = lines.iter().map(|l| l.0).fold(0.0, f64::max);
             println!(
                 "{}: valid disturbance scenario {:?} (for mvis disturbance): {} line(s) up to {:.1} Hz; {} s at dt = {:.3e} s",
@@ -86,7 +93,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         }
         return Ok(());
     }
-    if is_damper_scenario(path) {
+    if kind == Kind::Damper {
         let sc = DamperScenario::load(path)?;
         if json {
             let cases: Vec<serde_json::Value> = sc
@@ -139,14 +146,16 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         error: anyhow::Error::new(e).context(path.display().to_string()),
     })?;
     crate::warn_dt(cli, path, &analysis);
+    // The step `mvis run` will use (stated below, and in the JSON).
+    let run_dt = crate::run::run_dt(
+        &sc,
+        &crate::run::disturbance_lines(&sc.disturbance),
+        analysis.dt.recommended_dt_s,
+        crate::run::record_rate_hz(&sc),
+    );
     if json {
         let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
         let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;
-        let run_dt = crate::run::run_dt(
-            &sc,
-            analysis.dt.recommended_dt_s,
-            crate::run::record_rate_hz(&sc),
-        );
         if let Some(o) = v.as_object_mut() {
             o.insert("command".into(), "check".into());
             o.insert("kind".into(), "isolator".into());
@@ -233,11 +242,6 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                 analysis.dt.steps_per_period
             ))
             .unwrap_or_default()
-    );
-    let run_dt = crate::run::run_dt(
-        &sc,
-        analysis.dt.recommended_dt_s,
-        crate::run::record_rate_hz(&sc),
     );
     if sc.dt_s.is_none() && (run_dt / analysis.dt.recommended_dt_s - 1.0).abs() > 1e-9 {
         println!(

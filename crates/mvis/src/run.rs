@@ -60,12 +60,15 @@ pub(crate) fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
 /// enough to resolve the disturbance's top line with ≥ 40 steps per period; then snapped so
 /// that the record interval is a whole number of steps (the recording then has exactly
 /// duration × rate frames).
-pub(crate) fn run_dt(sc: &IsolatorScenario, recommended_dt_s: f64, record_rate_hz: f64) -> f64 {
+/// `lines` are the scenario's [`disturbance_lines`].
+pub(crate) fn run_dt(
+    sc: &IsolatorScenario,
+    lines: &[(f64, f64)],
+    recommended_dt_s: f64,
+    record_rate_hz: f64,
+) -> f64 {
     let mut dt = sc.dt_s.unwrap_or(recommended_dt_s);
-    let top = disturbance_lines(&sc.disturbance)
-        .iter()
-        .map(|l| l.0)
-        .fold(0.0, f64::max);
+    let top = lines.iter().map(|l| l.0).fold(0.0, f64::max);
     if sc.dt_s.is_none() && top > 0.0 {
         dt = dt.min(1.0 / (40.0 * top));
     }
@@ -78,7 +81,9 @@ pub(crate) fn run_dt(sc: &IsolatorScenario, recommended_dt_s: f64, record_rate_h
 
 /// The record rate of a scenario [Hz].
 pub(crate) fn record_rate_hz(sc: &IsolatorScenario) -> f64 {
-    sc.recording.rate_hz.unwrap_or(1000.0)
+    sc.recording
+        .rate_hz
+        .unwrap_or(mvis_record::RecordingOptions::default().rate_hz)
 }
 
 /// What the recorders are told about a scenario.
@@ -442,7 +447,7 @@ pub fn run(
     // Tension colour scale: a fifth of the largest disturbance line.
     let f_scale = lines.iter().map(|l| l.1).fold(0.0, f64::max);
     let meta = run_meta(&sc, (f_scale * 0.2).max(1e-9));
-    let dt = run_dt(&sc, modes.dt.recommended_dt_s, meta.options.rate_hz);
+    let dt = run_dt(&sc, &lines, modes.dt.recommended_dt_s, meta.options.rate_hz);
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&meta).context("starting the recordings")?;
     let mut status = mvis_record::RunStatus::Complete;
