@@ -122,13 +122,7 @@ fn mcap_round_trip_with_the_rust_reader() {
     for want in ["mvis", "scenario", "model", "run_status"] {
         assert!(names.iter().any(|n| n == want), "{want} in {names:?}");
     }
-    let status = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "run_status")
-        .unwrap();
-    let md = mcap::read::metadata(&bytes, status).unwrap();
-    assert_eq!(md.metadata["complete"], "true");
+    assert_eq!(run_status(&bytes)["complete"], "true");
 }
 
 #[test]
@@ -236,6 +230,36 @@ fn two_identical_runs_give_identical_recordings() {
     );
 }
 
+/// Runs `mvis ARGS`, sends it SIGINT (Ctrl-C) after `ms` milliseconds, and returns its
+/// output and stderr.
+fn interrupted_after(ms: u64, args: &[&str]) -> (std::process::Output, String) {
+    let child = std::process::Command::new(EXE)
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(ms));
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    (o, err)
+}
+
+/// The `run_status` metadata record of a finalised MCAP file (it must have a summary).
+fn run_status(bytes: &[u8]) -> std::collections::BTreeMap<String, String> {
+    let summary = mcap::Summary::read(bytes)
+        .unwrap()
+        .expect("finalised with a summary");
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    mcap::read::metadata(bytes, index).unwrap().metadata
+}
+
 #[test]
 fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
     let dir = tempfile::tempdir().unwrap();
@@ -248,17 +272,10 @@ fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
         .replace("duration_s = 0.5", "duration_s = 60.0")
         .replace("settle_s = 0.1", "settle_s = 0.0");
     std::fs::write(&sc, text).unwrap();
-    let child = std::process::Command::new(EXE)
-        .args(["run", &sc, "--out", dir.path().to_str().unwrap(), "--quiet"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(2500));
-    let _ = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = interrupted_after(
+        2500,
+        &["run", &sc, "--out", dir.path().to_str().unwrap(), "--quiet"],
+    );
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(
         err.contains("marked incomplete") && err.contains("interrupted"),
@@ -269,17 +286,9 @@ fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
         "no summary for an interrupted run"
     );
     let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
-    let summary = mcap::Summary::read(&bytes)
-        .unwrap()
-        .expect("finalised with a summary");
-    let status = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "run_status")
-        .unwrap();
-    let md = mcap::read::metadata(&bytes, status).unwrap();
-    assert_eq!(md.metadata["complete"], "false");
-    assert!(md.metadata["reason"].contains("interrupted"));
+    let status = run_status(&bytes);
+    assert_eq!(status["complete"], "false");
+    assert!(status["reason"].contains("interrupted"));
     assert!(mcap::MessageStream::new(&bytes).unwrap().count() > 100);
     let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
     let rerun = python.parent().unwrap().join("rerun");
@@ -311,35 +320,22 @@ fn an_interrupt_during_the_transmissibility_sweep_stops_it_and_finalises_the_fil
             "methods = [\"linear\", \"time_domain\"]",
         );
     std::fs::write(&sc, text).unwrap();
-    let child = std::process::Command::new(EXE)
-        .args([
+    let (o, err) = interrupted_after(
+        3000,
+        &[
             "run",
             sc.to_str().unwrap(),
             "--out",
             dir.path().to_str().unwrap(),
-        ])
-        .args(["--quiet", "--no-rerun"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(3000));
-    let _ = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+            "--quiet",
+            "--no-rerun",
+        ],
+    );
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(err.contains("transmissibility sweep"), "{err}");
     assert!(!dir.path().join("transmissibility.csv").exists());
     assert!(!dir.path().join("summary.json").exists());
-    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let status = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "run_status")
-        .unwrap();
-    let md = mcap::read::metadata(&bytes, status).unwrap();
-    assert_eq!(md.metadata["complete"], "false");
-    assert!(md.metadata["reason"].contains("interrupted"));
+    let status = run_status(&std::fs::read(dir.path().join("run.mcap")).unwrap());
+    assert_eq!(status["complete"], "false");
+    assert!(status["reason"].contains("interrupted"));
 }
