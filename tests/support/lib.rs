@@ -4,8 +4,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The repository root.
+///
+/// Read at run time (cargo sets `CARGO_MANIFEST_DIR` for the tests it runs), not baked in at
+/// compile time: `.ci/run` shares one target folder between clones, and cargo reuses a test
+/// binary built in another clone, whose compile-time path may no longer exist.
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
 }
 
 /// A path under the repository root.

@@ -14,11 +14,14 @@ fn wheel() -> CmgSpec {
 }
 
 fn example_harmonics() -> Vec<Harmonic> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../models/wheel_harmonics_example.csv"
-    ))
-    .unwrap();
+    // The crate folder at run time, not compile time: the build cache is shared between
+    // clones, and a test binary built in another (since deleted) clone may be reused.
+    let crate_dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+        || env!("CARGO_MANIFEST_DIR").into(),
+        std::path::PathBuf::from,
+    );
+    let text = std::fs::read_to_string(crate_dir.join("../../models/wheel_harmonics_example.csv"))
+        .unwrap();
     parse_harmonics_csv(&text).unwrap()
 }
 
