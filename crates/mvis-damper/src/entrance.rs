@@ -52,6 +52,21 @@ pub struct EntranceLaw {
     pub switch_speed_m_s: f64,
     /// ρ·d/μ [s/m], so that Re = u·(ρd/μ).
     pub reynolds_per_speed_s_m: f64,
+    /// The law in terms of the flow, for the time-domain step: R = R_h + g·|Q|^(3/4) or
+    /// R_h + g·|Q| (see [`EntranceLaw::excess_resistance_terms`]).
+    flow_form: FlowForm,
+}
+
+/// The constants of c(u) rewritten for the flow Q = u·A_g, so that a step reaches R from Q
+/// without forming u or c first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FlowForm {
+    /// switch_speed·A_g [m³/s].
+    switch_flow_m3_s: f64,
+    /// R_h·α1·A_g^(−3/4) [Pa·s/m³ per (m³/s)^(3/4)].
+    developing_gain: f64,
+    /// R_h·α2/A_g [Pa·s²/m⁶].
+    developed_gain: f64,
 }
 
 impl EntranceLaw {
@@ -63,13 +78,23 @@ impl EntranceLaw {
         let rho = params.density_kg_m3;
         // ρd²/(μL_g) [s/m]: Re·d/L_g per unit orifice speed.
         let g = rho * d * d / (mu * lg);
+        let rh = params.laminar_resistance_pa_s_m3();
+        let ag = params.orifice_area_m2();
+        let alpha1 = LANGHAAR_DEVELOPING_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g.powf(0.75);
+        let alpha2 = LANGHAAR_DEVELOPED_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g;
+        let switch_speed_m_s = 1.0 / (LANGHAAR_DEVELOPMENT_LENGTH * g);
         Self {
-            laminar_resistance_pa_s_m3: params.laminar_resistance_pa_s_m3(),
-            inverse_orifice_area_per_m2: 1.0 / params.orifice_area_m2(),
-            alpha1: LANGHAAR_DEVELOPING_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g.powf(0.75),
-            alpha2: LANGHAAR_DEVELOPED_COEFFICIENT / LAMINAR_FRICTION_CONSTANT * g,
-            switch_speed_m_s: 1.0 / (LANGHAAR_DEVELOPMENT_LENGTH * g),
+            laminar_resistance_pa_s_m3: rh,
+            inverse_orifice_area_per_m2: 1.0 / ag,
+            alpha1,
+            alpha2,
+            switch_speed_m_s,
             reynolds_per_speed_s_m: rho * d / mu,
+            flow_form: FlowForm {
+                switch_flow_m3_s: switch_speed_m_s * ag,
+                developing_gain: rh * alpha1 / ag.powf(0.75),
+                developed_gain: rh * alpha2 / ag,
+            },
         }
     }
 
@@ -88,14 +113,120 @@ impl EntranceLaw {
     /// The resistance R = c(u)·R_h for an orifice flow Q [m³/s] of either sign [Pa·s/m³].
     #[inline]
     pub fn resistance_for_flow(&self, flow_m3_s: f64) -> f64 {
-        self.laminar_resistance_pa_s_m3
-            * self.factor(flow_m3_s.abs() * self.inverse_orifice_area_per_m2)
+        let (gain, w) = self.excess_resistance_terms(flow_m3_s);
+        self.laminar_resistance_pa_s_m3 + gain * w
+    }
+
+    /// R − R_h = g·w for an orifice flow Q of either sign, continuing w = |Q|^(3/4) from
+    /// `anchor` when Q is near it (see [`FlowAnchor`]); otherwise the same as
+    /// [`EntranceLaw::excess_resistance_terms`]. The two agree to rounding (a few ulps).
+    #[inline]
+    pub fn excess_resistance_terms_near(&self, flow_m3_s: f64, anchor: &FlowAnchor) -> (f64, f64) {
+        let q = flow_m3_s.abs();
+        let f = &self.flow_form;
+        if q >= f.switch_flow_m3_s {
+            let d = q - anchor.flow_m3_s;
+            if d.abs() <= anchor.flow_m3_s * FlowAnchor::REACH {
+                // w = w_a·(1 + t)^(3/4), t = (|Q| − Q_a)/Q_a; w_a goes into the gain.
+                let t = d * anchor.inverse_flow_per_m3_s;
+                return (
+                    f.developing_gain * anchor.w,
+                    three_quarter_power_of_one_plus(t),
+                );
+            }
+            (f.developing_gain, (q * q.sqrt()).sqrt())
+        } else {
+            (f.developed_gain, q)
+        }
+    }
+
+    /// The anchor at a flow Q (either sign) for [`EntranceLaw::excess_resistance_terms_near`]:
+    /// w = |Q|^(3/4) by two square roots, or no anchor where the flow is fully developed.
+    #[inline]
+    pub fn anchor_at(&self, flow_m3_s: f64) -> FlowAnchor {
+        let q = flow_m3_s.abs();
+        if q >= self.flow_form.switch_flow_m3_s {
+            FlowAnchor {
+                flow_m3_s: q,
+                inverse_flow_per_m3_s: 1.0 / q,
+                w: (q * q.sqrt()).sqrt(),
+            }
+        } else {
+            FlowAnchor::default()
+        }
+    }
+
+    /// R − R_h = g·w for an orifice flow Q of either sign: `(g, w)` with w = |Q|^(3/4)
+    /// (developing flow) or w = |Q| (fully developed), so that R = R_h + g·w. This is
+    /// [`EntranceLaw::factor`] with u = |Q|/A_g folded into the constants: the form the
+    /// time-domain step uses, where R is on the serial chain from one step's flow to the next.
+    #[inline]
+    pub fn excess_resistance_terms(&self, flow_m3_s: f64) -> (f64, f64) {
+        let q = flow_m3_s.abs();
+        let f = &self.flow_form;
+        if q >= f.switch_flow_m3_s {
+            // |Q|^(3/4) = sqrt(|Q|·sqrt|Q|): two square roots instead of a powf.
+            (f.developing_gain, (q * q.sqrt()).sqrt())
+        } else {
+            (f.developed_gain, q)
+        }
     }
 
     /// The orifice Reynolds number Re = ρud/μ at a mean orifice speed u [m/s].
     pub fn reynolds(&self, speed_m_s: f64) -> f64 {
         self.reynolds_per_speed_s_m * speed_m_s.abs()
     }
+}
+
+/// A point (Q_a, Q_a^(3/4)) of the developing-flow law, kept by a time-domain damper from one
+/// step to the next.
+///
+/// w = |Q|^(3/4) takes two dependent square roots, and the step is a serial chain through
+/// it (each step's flow sets the next step's resistance). From a nearby anchor it is instead
+/// the binomial series w = w_a·(1 + t)^(3/4), t = (|Q| − Q_a)/Q_a, summed to below one ulp
+/// for |t| ≤ 1/32 ([`FlowAnchor::REACH`]): the same value to rounding, in about half the
+/// latency. The anchor of the next step is computed exactly (square roots and a division)
+/// off that chain, so the series never compounds. The default anchor is none: every flow is
+/// out of its reach.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlowAnchor {
+    /// Q_a ≥ 0 [m³/s] (0: no anchor).
+    flow_m3_s: f64,
+    /// 1/Q_a [s/m³].
+    inverse_flow_per_m3_s: f64,
+    /// Q_a^(3/4) [(m³/s)^(3/4)].
+    w: f64,
+}
+
+impl FlowAnchor {
+    /// The largest relative distance |t| = ||Q| − Q_a|/Q_a the series is used for.
+    pub const REACH: f64 = 1.0 / 32.0;
+}
+
+/// (1 + t)^(3/4) for |t| ≤ 1/32 by the binomial series: ten terms, truncation below
+/// C(3/4, 10)·32⁻¹⁰ ≈ 3.5e-18 (Estrin's scheme, for a short dependency chain).
+#[inline]
+fn three_quarter_power_of_one_plus(t: f64) -> f64 {
+    const B: [f64; 10] = binomial_coefficients(0.75);
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let t8 = t4 * t4;
+    ((B[0] + B[1] * t) + t2 * (B[2] + B[3] * t))
+        + t4 * ((B[4] + B[5] * t) + t2 * (B[6] + B[7] * t))
+        + t8 * (B[8] + B[9] * t)
+}
+
+/// `[C(a, 0), C(a, 1), …]`, the coefficients of (1 + t)^a, at compile time.
+const fn binomial_coefficients<const N: usize>(a: f64) -> [f64; N] {
+    let mut out = [0.0; N];
+    let mut c = 1.0;
+    let mut k = 0;
+    while k < N {
+        out[k] = c;
+        c = c * (a - k as f64) / (k + 1) as f64;
+        k += 1;
+    }
+    out
 }
 
 /// The resistance factor c evaluated literally from the paper's eqs. 22–23 (Re, ξ' and the
@@ -225,4 +356,115 @@ pub fn equivalent_linear(
         resistance_factor: factor,
         iterations,
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::excessive_precision)]
+mod tests {
+    use super::*;
+
+    /// The binomial series against 40-digit references (mpmath) at the ends of its reach and
+    /// inside it: within 1 ulp.
+    #[test]
+    fn three_quarter_power_series_matches_high_precision_references() {
+        #[rustfmt::skip]
+        let refs: [(f64, f64); 5] = [
+            (-0.03125, 0.9764697337826798923691764),
+            (0.03125, 1.023347118820199867188566),
+            (0.01, 1.007490663844191618865398),
+            (-0.007, 0.9947453927985649144737862),
+            (1e-9, 1.00000000074999999990625),
+        ];
+        for (t, reference) in refs {
+            let got = three_quarter_power_of_one_plus(t);
+            let err = ((got - reference) / reference).abs();
+            assert!(
+                err <= f64::EPSILON,
+                "t = {t}: {got} vs {reference} ({err:e})"
+            );
+        }
+    }
+
+    /// The continued resistance against the direct one, for anchors across the developing
+    /// range and flows across the anchor's reach (either sign): R − R_h within 4 ulps; and
+    /// the direct form against 40-digit values of |Q|^(3/4).
+    #[test]
+    fn resistance_near_an_anchor_equals_direct_resistance() {
+        let p = DamperParams::PAPER_TABLE4;
+        let law = EntranceLaw::new(&p);
+        let switch = law.flow_form.switch_flow_m3_s;
+        let mut worst: f64 = 0.0;
+        let (mut continued, mut expected) = (0, 0);
+        for k in 0..60 {
+            let qa = switch * 1.2f64.powi(k);
+            let anchor = law.anchor_at(-qa);
+            for j in -40i32..=40 {
+                let q = qa * (1.0 + FlowAnchor::REACH * f64::from(j) / 40.0);
+                for flow in [q, -q] {
+                    let (g_near, w_near) = law.excess_resistance_terms_near(flow, &anchor);
+                    let (g, w) = law.excess_resistance_terms(flow);
+                    // Strictly inside the reach and developing: must be continued (the gain
+                    // then carries w_a).
+                    if j.abs() < 40 && q >= switch {
+                        expected += 1;
+                        continued += usize::from(g_near != g);
+                    }
+                    worst = worst.max(((g_near * w_near - g * w) / (g * w)).abs());
+                }
+            }
+        }
+        assert!(
+            worst <= 4.0 * f64::EPSILON,
+            "continued and direct differ by {worst:e}"
+        );
+        assert!(
+            expected > 9000 && continued == expected,
+            "{continued} of {expected} continued"
+        );
+
+        #[rustfmt::skip]
+        let refs: [(f64, f64); 3] = [
+            (3.3e-5, 0.0004353970226537555754661016),
+            (1.234567e-4, 0.001171213306970815705313954),
+            (2.5, 1.988176821917626662934669),
+        ];
+        for (q, reference) in refs {
+            assert!(q > switch);
+            let (g, w) = law.excess_resistance_terms(q);
+            assert_eq!(g, law.flow_form.developing_gain);
+            assert!(
+                ((w - reference) / reference).abs() <= 2.0 * f64::EPSILON,
+                "{q}: {w}"
+            );
+        }
+    }
+
+    /// Outside its reach, in the developed range, with no anchor or with NaN, the direct
+    /// form is used.
+    #[test]
+    fn anchor_out_of_reach_falls_back_to_direct_form() {
+        let law = EntranceLaw::new(&DamperParams::PAPER_TABLE4);
+        let switch = law.flow_form.switch_flow_m3_s;
+        let direct = |q: f64| law.excess_resistance_terms(q);
+        let anchor = law.anchor_at(10.0 * switch);
+        for q in [
+            10.0 * switch * (1.0 + 1.01 * FlowAnchor::REACH),
+            0.5 * switch,
+            0.0,
+        ] {
+            assert_eq!(
+                law.excess_resistance_terms_near(q, &anchor),
+                direct(q),
+                "{q}"
+            );
+        }
+        assert_eq!(law.anchor_at(0.5 * switch), FlowAnchor::default());
+        let q = 10.0 * switch;
+        assert_eq!(
+            law.excess_resistance_terms_near(q, &FlowAnchor::default()),
+            direct(q)
+        );
+        let nan = law.anchor_at(f64::NAN);
+        assert_eq!(law.excess_resistance_terms_near(q, &nan), direct(q));
+    }
 }

@@ -30,7 +30,7 @@ pub mod linear;
 pub mod params;
 pub mod time_domain;
 
-pub use entrance::{EntranceLaw, EquivalentLinear, equivalent_linear};
+pub use entrance::{EntranceLaw, EquivalentLinear, FlowAnchor, equivalent_linear};
 pub use error::DamperError;
 pub use linear::{ForceDecomposition, LinearDamper, SineResponse, SteadyHarmonic, TransientTerms};
 pub use params::{DamperParams, Derived, RootCase};

@@ -93,17 +93,23 @@ fn table4_equivalent_linear_within_1_percent() {
     }
 }
 
-#[test]
-fn closed_form_entrance_factor_equals_langhaar_definition() {
-    // c = 1 + α1·u^(3/4) (or α2·u) against the literal Re/ξ' form, across both branches.
-    for p in [
+/// Dampers whose switch between the branches of the entrance law lies within the orifice
+/// speeds the tests sweep (1e-4 to 500 m/s).
+fn entrance_law_dampers() -> [DamperParams; 3] {
+    [
         DamperParams::PAPER_TABLE4,
         table2(1000.0),
         DamperParams {
             orifice_diameter_m: 5e-3,
             ..DamperParams::PAPER_TABLE4
         },
-    ] {
+    ]
+}
+
+#[test]
+fn closed_form_entrance_factor_equals_langhaar_definition() {
+    // c = 1 + α1·u^(3/4) (or α2·u) against the literal Re/ξ' form, across both branches.
+    for p in entrance_law_dampers() {
         let law = EntranceLaw::new(&p);
         for k in 0..200 {
             let u = 1e-4 * 1.08f64.powi(k);
@@ -115,5 +121,33 @@ fn closed_form_entrance_factor_equals_langhaar_definition() {
         let u = law.switch_speed_m_s;
         let jump = law.factor(u * (1.0 + 1e-12)) - law.factor(u * (1.0 - 1e-12));
         assert!(jump.abs() < 0.0045 * (law.factor(u) - 1.0), "jump {jump}");
+    }
+}
+
+#[test]
+fn resistance_for_flow_equals_factor_of_orifice_speed() {
+    // The time-domain step reaches R from Q through constants folded for the flow; it must
+    // be c(|Q|/A_g)·R_h, on both branches and for either sign of Q (relative 1e-14: a few
+    // roundings apart). Flows within 1e-9 of the switch are skipped, where rounding may pick
+    // the other branch.
+    for p in entrance_law_dampers() {
+        let law = EntranceLaw::new(&p);
+        let ag = p.orifice_area_m2();
+        let rh = p.laminar_resistance_pa_s_m3();
+        let mut branches = [0, 0];
+        for k in 0..200 {
+            let u = 1e-4 * 1.08f64.powi(k);
+            if rel(u, law.switch_speed_m_s) < 1e-9 {
+                continue;
+            }
+            branches[usize::from(u >= law.switch_speed_m_s)] += 1;
+            for q in [u * ag, -u * ag] {
+                let a = law.resistance_for_flow(q);
+                let b = rh * law.factor(u);
+                assert!(rel(a, b) < 1e-14, "Q = {q}: {a} vs {b}");
+            }
+        }
+        assert!(branches[0] > 0 && branches[1] > 0, "{branches:?}");
+        assert_eq!(law.resistance_for_flow(0.0), rh);
     }
 }
