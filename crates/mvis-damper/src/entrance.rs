@@ -124,6 +124,8 @@ impl EntranceLaw {
     pub fn excess_resistance_terms_near(&self, flow_m3_s: f64, anchor: &FlowAnchor) -> (f64, f64) {
         let q = flow_m3_s.abs();
         let f = &self.flow_form;
+        // Written out rather than falling back on `excess_resistance_terms`: one test of the
+        // branch, which keeps the chain through this function short (measured: ~3 ns a step).
         if q >= f.switch_flow_m3_s {
             let d = q - anchor.flow_m3_s;
             if d.abs() <= anchor.flow_m3_s * FlowAnchor::REACH {
@@ -141,11 +143,12 @@ impl EntranceLaw {
     }
 
     /// The anchor at a flow Q (either sign) for [`EntranceLaw::excess_resistance_terms_near`]:
-    /// w = |Q|^(3/4) by two square roots, or no anchor where the flow is fully developed.
+    /// w = |Q|^(3/4) by two square roots, or no anchor where the flow is fully developed
+    /// (or not finite).
     #[inline]
     pub fn anchor_at(&self, flow_m3_s: f64) -> FlowAnchor {
         let q = flow_m3_s.abs();
-        if q >= self.flow_form.switch_flow_m3_s {
+        if q >= self.flow_form.switch_flow_m3_s && q.is_finite() {
             FlowAnchor {
                 flow_m3_s: q,
                 inverse_flow_per_m3_s: 1.0 / q,
@@ -158,8 +161,10 @@ impl EntranceLaw {
 
     /// R − R_h = g·w for an orifice flow Q of either sign: `(g, w)` with w = |Q|^(3/4)
     /// (developing flow) or w = |Q| (fully developed), so that R = R_h + g·w. This is
-    /// [`EntranceLaw::factor`] with u = |Q|/A_g folded into the constants: the form the
-    /// time-domain step uses, where R is on the serial chain from one step's flow to the next.
+    /// [`EntranceLaw::factor`] with u = |Q|/A_g folded into the constants, so that R follows
+    /// from Q in one multiply–add after w (the time-domain step, where R is on the serial
+    /// chain from one step's flow to the next, uses it through
+    /// [`EntranceLaw::excess_resistance_terms_near`]).
     #[inline]
     pub fn excess_resistance_terms(&self, flow_m3_s: f64) -> (f64, f64) {
         let q = flow_m3_s.abs();
@@ -203,8 +208,9 @@ impl FlowAnchor {
     pub const REACH: f64 = 1.0 / 32.0;
 }
 
-/// (1 + t)^(3/4) for |t| ≤ 1/32 by the binomial series: ten terms, truncation below
-/// C(3/4, 10)·32⁻¹⁰ ≈ 3.5e-18 (Estrin's scheme, for a short dependency chain).
+/// (1 + t)^(3/4) for |t| ≤ 1/32 by the binomial series: ten terms, truncation below 4e-18
+/// (the first omitted term is C(3/4, 10)·32⁻¹⁰ ≈ 3.5e-18; for t < 0 the tail has one
+/// sign). Estrin's scheme, for a short dependency chain.
 #[inline]
 fn three_quarter_power_of_one_plus(t: f64) -> f64 {
     const B: [f64; 10] = binomial_coefficients(0.75);
@@ -364,15 +370,15 @@ mod tests {
     use super::*;
 
     /// The binomial series against 40-digit references (mpmath) at the ends of its reach and
-    /// inside it: within 1 ulp.
+    /// inside it: within ε relative (the references are at the f64 arguments).
     #[test]
     fn three_quarter_power_series_matches_high_precision_references() {
         #[rustfmt::skip]
         let refs: [(f64, f64); 5] = [
             (-0.03125, 0.9764697337826798923691764),
             (0.03125, 1.023347118820199867188566),
-            (0.01, 1.007490663844191618865398),
-            (-0.007, 0.9947453927985649144737862),
+            (0.01, 1.007490663844191619021135),
+            (-0.007, 0.9947453927985649143643065),
             (1e-9, 1.00000000074999999990625),
         ];
         for (t, reference) in refs {
@@ -387,7 +393,7 @@ mod tests {
 
     /// The continued resistance against the direct one, for anchors across the developing
     /// range and flows across the anchor's reach (either sign): R − R_h within 4 ulps; and
-    /// the direct form against 40-digit values of |Q|^(3/4).
+    /// the direct form against 40-digit values of |Q|^(3/4) (at the f64 arguments).
     #[test]
     fn resistance_near_an_anchor_equals_direct_resistance() {
         let p = DamperParams::PAPER_TABLE4;
@@ -424,8 +430,8 @@ mod tests {
 
         #[rustfmt::skip]
         let refs: [(f64, f64); 3] = [
-            (3.3e-5, 0.0004353970226537555754661016),
-            (1.234567e-4, 0.001171213306970815705313954),
+            (3.3e-5, 0.0004353970226537556005023625),
+            (1.234567e-4, 0.001171213306970815704931704),
             (2.5, 1.988176821917626662934669),
         ];
         for (q, reference) in refs {
@@ -464,7 +470,10 @@ mod tests {
             law.excess_resistance_terms_near(q, &FlowAnchor::default()),
             direct(q)
         );
-        let nan = law.anchor_at(f64::NAN);
-        assert_eq!(law.excess_resistance_terms_near(q, &nan), direct(q));
+        for bad in [f64::NAN, f64::INFINITY] {
+            let anchor = law.anchor_at(bad);
+            assert_eq!(anchor, FlowAnchor::default());
+            assert_eq!(law.excess_resistance_terms_near(q, &anchor), direct(q));
+        }
     }
 }

@@ -77,6 +77,8 @@ pub struct FluidDamperState {
 /// One step's exact transition for the laminar law (R = R_h): z1 = Φ·z0 + g0·ẋ0 + g1·ẋ1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Discretisation {
+    /// What it was computed for: the model's [k1, k2, R_h, A_P] and the step.
+    model_key: [f64; 4],
     dt_s: f64,
     phi: [[f64; 2]; 2],
     g0: [f64; 2],
@@ -147,10 +149,11 @@ impl FluidDamperModel {
     ) {
         let z0 = [state.pressure_difference_pa, state.flow_m3_s];
         let (z1, flow_change) = match &self.law {
-            // R is constant: the transition is computed once and cached.
+            // R is constant: the transition is computed once and cached (recomputed if the
+            // step or the model's public fields change).
             ResistanceLaw::Laminar => {
                 let disc = match state.cache {
-                    Some(d) if d.dt_s == dt_s => d,
+                    Some(d) if d.dt_s == dt_s && d.model_key == self.key() => d,
                     _ => {
                         let d = self.discretise(self.step_resistance(state, dt_s), dt_s);
                         state.cache = Some(d);
@@ -221,8 +224,8 @@ impl FluidDamperModel {
         let x = (m0 * m0 - a3 * (h * h) + (2.0 * m0 * m1) * w) + (m1 * m1) * (w * w);
 
         // α, β·h and γ as polynomials in R, their coefficients combining z0 and the rates
-        // (these are ready long before R, which waits on the square roots of the law; R then
-        // reaches α and β in a few multiply–adds). With b0 = b·ẋ0, b1 = b·(ẋ1 − ẋ0)/h:
+        // (these are ready long before R, which waits on the law's w; R then reaches α and β
+        // in a few multiply–adds). With b0 = b·ẋ0, b1 = b·(ẋ1 − ẋ0)/h:
         //   α_p = (p0 − b1/A3) − (b0/k1)·R + (b1/k1²)·R²
         //   β_p = (b0 − k1·q0) + (k2·p0/2 − 3·b1/(2k1))·R − (b0·k2/(2k1))·R² + (b1·k2/(2k1²))·R³
         //   γ_p = (b1·h/k1)·R
@@ -265,12 +268,24 @@ impl FluidDamperModel {
         }
     }
 
+    /// The fields a cached transition depends on.
+    #[inline]
+    fn key(&self) -> [f64; 4] {
+        [
+            self.compliance_gain_pa_per_m3,
+            self.inertance_gain_m4_per_kg,
+            self.laminar_resistance_pa_s_m3,
+            self.piston_area_m2,
+        ]
+    }
+
     /// The transition over h as a matrix, z1 = Φ·z0 + g0·ẋ0 + g1·ẋ1: from
     /// [`Self::frozen_step`] for unit inputs.
     fn discretise(&self, resistance: StepResistance, h: f64) -> Discretisation {
         let step = |z0: [f64; 2], r0: f64, r1: f64| self.frozen_step(resistance, h, z0, r0, r1);
         let (c0, c1) = (step([1.0, 0.0], 0.0, 0.0), step([0.0, 1.0], 0.0, 0.0));
         Discretisation {
+            model_key: self.key(),
             dt_s: h,
             phi: [[1.0 + c0[0], c1[0]], [c0[1], 1.0 + c1[1]]],
             g0: step([0.0, 0.0], 1.0, 0.0),
@@ -416,7 +431,7 @@ fn cosh_sinhc_series_short(x: f64) -> (f64, f64) {
     (c, s)
 }
 
-/// e^y − 1 for |y| ≤ 1/32: eight terms, truncation below 32⁻⁸/9! ≈ 2e-18 relative.
+/// e^y − 1 for |y| ≤ 1/32: eight terms, truncation below 32⁻⁸/9! ≈ 2.5e-18 relative.
 #[inline]
 fn expm1_series_short(y: f64) -> f64 {
     const E: [f64; 8] = reciprocal_factorials(1, 1); // 1/(n + 1)!
@@ -662,7 +677,7 @@ mod tests {
     /// κ is the measured conditioning of writing Γ0·b and J·b through E − 1 and O: for a
     /// strongly overdamped damper (A1 ≫ ω) at a short step the slow pole A3/A1 is a small
     /// difference of large terms. At A1 ≤ ω the blocks agree to a few 1e-15 at steps from
-    /// 1e-4 s up, and to ~1e-13 at 1e-6 s; at A1 = 92ω, h = 1e-6 s, J·b keeps 7 digits.
+    /// 1e-4 s up, and to ~1e-13 at 1e-6 s; at A1 = 95ω, h = 1e-6 s, J·b keeps 7 digits.
     #[test]
     fn step_transition_matches_augmented_matrix_exponential_in_every_tier() {
         let p = DamperParams::PAPER_TABLE4;
@@ -796,5 +811,22 @@ mod tests {
             used > steps * 8 / 10,
             "anchor used on {used} of {steps} steps"
         );
+    }
+
+    /// A state stepped by a laminar model whose resistance is then changed (the fields are
+    /// public) must not keep the old cached transition: the bug the cache key pins.
+    #[test]
+    fn laminar_cache_follows_a_changed_model() {
+        let p = DamperParams::PAPER_TABLE4;
+        let mut model = FluidDamperModel::laminar(&p);
+        let mut state = FluidDamperState::default();
+        model.step(&mut state, 1e-5, 0.0, 1e-2);
+        model.laminar_resistance_pa_s_m3 *= 3.0;
+        let mut fresh = state;
+        fresh.cache = None;
+        model.step(&mut state, 1e-5, 1e-2, 2e-2);
+        model.step(&mut fresh, 1e-5, 1e-2, 2e-2);
+        assert_eq!(state.flow_m3_s, fresh.flow_m3_s);
+        assert_eq!(state.pressure_difference_pa, fresh.pressure_difference_pa);
     }
 }
