@@ -103,8 +103,7 @@ impl EntranceLaw {
     pub fn factor(&self, speed_m_s: f64) -> f64 {
         let u = speed_m_s.abs();
         if u >= self.switch_speed_m_s {
-            // u^(3/4) = sqrt(u·sqrt(u)): two square roots instead of a powf.
-            1.0 + self.alpha1 * (u * u.sqrt()).sqrt()
+            1.0 + self.alpha1 * three_quarter_power(u)
         } else {
             1.0 + self.alpha2 * u
         }
@@ -136,7 +135,7 @@ impl EntranceLaw {
                     three_quarter_power_of_one_plus(t),
                 );
             }
-            (f.developing_gain, (q * q.sqrt()).sqrt())
+            (f.developing_gain, three_quarter_power(q))
         } else {
             (f.developed_gain, q)
         }
@@ -152,7 +151,7 @@ impl EntranceLaw {
             FlowAnchor {
                 flow_m3_s: q,
                 inverse_flow_per_m3_s: 1.0 / q,
-                w: (q * q.sqrt()).sqrt(),
+                w: three_quarter_power(q),
             }
         } else {
             FlowAnchor::default()
@@ -170,8 +169,7 @@ impl EntranceLaw {
         let q = flow_m3_s.abs();
         let f = &self.flow_form;
         if q >= f.switch_flow_m3_s {
-            // |Q|^(3/4) = sqrt(|Q|·sqrt|Q|): two square roots instead of a powf.
-            (f.developing_gain, (q * q.sqrt()).sqrt())
+            (f.developing_gain, three_quarter_power(q))
         } else {
             (f.developed_gain, q)
         }
@@ -206,6 +204,12 @@ pub struct FlowAnchor {
 impl FlowAnchor {
     /// The largest relative distance |t| = ||Q| − Q_a|/Q_a the series is used for.
     pub const REACH: f64 = 1.0 / 32.0;
+}
+
+/// v^(3/4) for v ≥ 0 as sqrt(v·sqrt(v)): two square roots instead of a powf.
+#[inline]
+fn three_quarter_power(v: f64) -> f64 {
+    (v * v.sqrt()).sqrt()
 }
 
 /// (1 + t)^(3/4) for |t| ≤ 1/32 by the binomial series: ten terms, truncation below 4e-18

@@ -237,7 +237,8 @@ impl FluidDamperModel {
         let half_k2 = 0.5 * k2;
         let b = k1 * self.piston_area_m2;
         let b0_k1 = b * rate_start * inv_k1;
-        let b1_k1 = b * (rate_end - rate_start) / h * inv_k1;
+        // 1/h as in `step`'s flow rate, so that one division serves both.
+        let b1_k1 = b * (rate_end - rate_start) * (1.0 / h) * inv_k1;
         let b1_k1k1 = b1_k1 * inv_k1;
         let r = resistance.value();
         let r2 = r * r;
