@@ -152,9 +152,9 @@ fn every_paper_scenario_runs_and_writes_its_figures() {
                 "linear_damping_n",
                 "linear_transient_n",
                 "entrance_force_n",
-                "entrance_elastic_n",
-                "entrance_damping_n",
-                "entrance_transient_n",
+                "equivalent_linear_elastic_n",
+                "equivalent_linear_damping_n",
+                "equivalent_linear_transient_n",
             ] {
                 assert!(header.split(',').any(|h| h == col), "{col} in {header}");
             }

@@ -119,7 +119,7 @@ fn bad_disturbance_input_is_rejected_clearly() {
         ),
         (
             "[disturbanse]\nkind = \"none\"\n",
-            vec!["disturbanse", "unknown section"],
+            vec!["disturbanse", "unknown field"],
         ),
     ];
     for (i, (text, needles)) in cases.iter().enumerate() {

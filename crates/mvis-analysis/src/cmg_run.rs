@@ -1,11 +1,43 @@
 //! The coupled run: the disturbance drives the time-domain isolator every step, as the
-//! payload's applied wrench (at the rotor centre) and its internal angular momentum.
+//! payload's applied wrench (at the rotor centre) and its internal angular momentum; the
+//! transmitted wrench is analysed against a rigid mount.
+//!
+//! What is measured, over the whole record after `settle_s` (memory stays flat with run
+//! length):
+//! - **lines**: every expected line (h_i·f_s and the imbalance lines; lines at one frequency
+//!   are one spectral line) by least squares on the known frequencies, with the mean and
+//!   the linear trend removed ([`crate::lines`]). Amplitudes are vector amplitudes (the
+//!   semi-major axis of the ellipse the line's vector traces). A line's attenuation is given
+//!   only for the quantity its rigid-mount reference carries: force for force lines, moment
+//!   for torque lines and for force lines with a lever arm about the base origin.
+//! - **the rigid-mount reference**: the same disturbance with the payload welded to its
+//!   support. On a fixed base it is the whole wrench the CMG exerts on its housing, moved to
+//!   the base origin, including its momentum torque −ḣ (the gimbal output torque and
+//!   J_s·Ω̇ during a run-up). On a free bus it is the wrench the bus carries when payload and
+//!   bus are one rigid body (integrated alongside, with the rotor's momentum): the bus then
+//!   takes m_b/(m_b + m_p) of a force, not all of it.
+//! - **spectra** (for plots and band power): Welch averages of flat-top windowed, detrended
+//!   segments ([`crate::welch`]).
+//! - **band RMS**: the lines whose frequency lies in [low, high) (each counted once, from
+//!   the fit), plus the broadband power of the spectra in the band away from every line's
+//!   main lobe.
+//! - **quasi-static wrench**: the fit's mean (the gimbal output torque, for example).
+//! - **regime**: the peak orifice Reynolds number and c − 1 after `settle_s` (the steady
+//!   regime) and their peaks over the start-up transient, separately.
+//!
+//! A run-up (a speed ramp) has no fixed-frequency lines: its line table is empty and says
+//! why (a waterfall is the right view); bands come from the spectra alone.
 
-use mvis_cmg::{CmgModel, CmgStepper, DisturbanceSample};
+use mvis_cmg::{CmgModel, CmgStepper, DisturbanceSample, HarmonicKind, Line};
+use mvis_hexapod::{BaseKind, MassProperties};
 use mvis_model::Disturbance;
 use mvis_sim::{Inputs, SimError, SimModel, SimState, StepOutput, step};
+use nalgebra::{Matrix3, Vector3};
+use num_complex::Complex64;
 
 use crate::disturbance::sine_sample;
+use crate::lines::{LineFit, LineFitResult, vector_amplitude};
+use crate::welch::{Welch, WelchResult, band_power_excluding_lines};
 
 /// Runs `steps` steps from the current state, calling `each(step_output, disturbance)` after
 /// every step. Returns the number of steps run.
@@ -70,112 +102,332 @@ pub fn run_coupled(
     Ok(steps)
 }
 
-/// The longest record analysed for the spectra (the most recent samples): 2^15 samples, a
-/// resolution of 1/(2^15·Δt) (0.075 Hz at 2.4 kHz sampling); memory stays flat with run length.
-pub const SPECTRUM_SAMPLES: usize = 1 << 15;
+/// The longest Welch segment \[samples\]: a resolution of f_s/2^16 (0.31 Hz at 20 kHz).
+pub const MAX_SPECTRUM_SEGMENT: usize = 1 << 16;
 
-/// One CMG line in the transmitted spectra.
+/// The analysed channels, in order: base reaction force fx fy fz \[N\] and moment mx my mz
+/// about the base origin [N·m], the rigid-mount reference's six, the payload COM
+/// acceleration ax ay az [m/s²].
+pub const CHANNELS: usize = 15;
+
+/// One spectral line of the run.
 #[derive(Clone, Debug, PartialEq)]
-pub struct LineAttenuation {
-    /// The line.
-    pub line: mvis_cmg::Line,
-    /// Transmitted force amplitude at the base, √(Σ axis amplitudes²) \[N\].
+pub struct LineResult {
+    /// Frequency \[Hz\].
+    pub frequency_hz: f64,
+    /// The disturbance lines at this frequency.
+    pub lines: Vec<Line>,
+    /// Whether the rigid-mount reference carries a force (a force line).
+    pub carries_force: bool,
+    /// Whether it carries a moment about the base origin (a torque line, or a force line
+    /// with a lever arm).
+    pub carries_moment: bool,
+    /// Transmitted force at the base, vector amplitude \[N\].
     pub transmitted_force_n: f64,
-    /// The same on a rigid mount \[N\].
+    /// The rigid-mount force \[N\].
     pub rigid_force_n: f64,
-    /// 20·log10(transmitted/rigid) \[dB\].
-    pub force_attenuation_db: f64,
-    /// Transmitted moment about the base origin [N·m].
+    /// 20·log10(transmitted/rigid) \[dB\], for force lines.
+    pub force_attenuation_db: Option<f64>,
+    /// Transmitted moment about the base origin, vector amplitude [N·m].
     pub transmitted_moment_n_m: f64,
-    /// The same on a rigid mount [N·m].
+    /// The rigid-mount moment [N·m].
     pub rigid_moment_n_m: f64,
-    /// \[dB\].
-    pub moment_attenuation_db: f64,
+    /// \[dB\], where the rigid mount carries a moment.
+    pub moment_attenuation_db: Option<f64>,
+    /// Payload COM acceleration, vector amplitude [m/s²].
+    pub acceleration_m_s2: f64,
 }
 
-/// RMS of a channel group in a band.
+impl LineResult {
+    /// `radial_force`, or the kinds joined by `+` when lines share the frequency.
+    pub fn kind(&self) -> String {
+        let mut v: Vec<&str> = self.lines.iter().map(|l| l.kind.as_str()).collect();
+        v.dedup();
+        v.join("+")
+    }
+
+    /// The sources, joined by `+`.
+    pub fn source(&self) -> String {
+        let mut v: Vec<&str> = self.lines.iter().map(|l| l.source).collect();
+        v.dedup();
+        v.join("+")
+    }
+
+    /// The largest disturbance amplitude among the lines [N or N·m].
+    pub fn disturbance_amplitude(&self) -> f64 {
+        self.lines.iter().map(|l| l.amplitude).fold(0.0, f64::max)
+    }
+}
+
+/// RMS of the channel groups in a band.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BandRms {
-    /// [low, high] \[Hz\].
+    /// [low, high) \[Hz\].
     pub band_hz: [f64; 2],
-    /// Transmitted force RMS (all three axes) \[N\].
+    /// Transmitted force RMS (three axes) \[N\].
     pub force_n: f64,
     /// Transmitted moment RMS [N·m].
     pub moment_n_m: f64,
     /// Payload COM acceleration RMS [m/s²].
     pub acceleration_m_s2: f64,
+    /// Rigid-mount force RMS \[N\].
+    pub rigid_force_n: f64,
+    /// Rigid-mount moment RMS [N·m].
+    pub rigid_moment_n_m: f64,
+    /// Lines counted in the band.
+    pub lines: usize,
+}
+
+/// How the lines were measured.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LineMethod {
+    /// Least squares on the known frequencies over the whole post-settle record.
+    LeastSquares {
+        /// Record length \[s\].
+        record_s: f64,
+        /// 1/record \[Hz\].
+        resolution_hz: f64,
+        /// Condition number of the normal equations.
+        condition: f64,
+    },
+    /// No line table (the reason: a speed ramp, no disturbance lines, a record too short).
+    None {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The operating regime of the fluid struts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Regime {
+    /// Peak orifice Reynolds number after `settle_s` (the steady regime).
+    pub steady_peak_reynolds: f64,
+    /// Peak c − 1 after `settle_s`.
+    pub steady_peak_resistance_factor_minus_one: f64,
+    /// Peak |elongation| / chamber length after `settle_s`.
+    pub steady_peak_stroke_fraction: f64,
+    /// Peak Reynolds number during the start-up transient (before `settle_s`).
+    pub transient_peak_reynolds: f64,
+    /// Peak c − 1 during the transient.
+    pub transient_peak_resistance_factor_minus_one: f64,
+    /// When the transient peak occurred \[s\].
+    pub transient_peak_time_s: f64,
+}
+
+/// The quasi-static (mean) wrench at the base over the analysed record.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct QuasiStatic {
+    /// Transmitted force \[N\].
+    pub force_n: Vector3<f64>,
+    /// Transmitted moment about the base origin [N·m].
+    pub moment_n_m: Vector3<f64>,
+    /// Rigid-mount force \[N\].
+    pub rigid_force_n: Vector3<f64>,
+    /// Rigid-mount moment [N·m] (on a fixed base: −ḣ, the gimbal output torque).
+    pub rigid_moment_n_m: Vector3<f64>,
 }
 
 /// What a CMG run produced.
 #[derive(Clone, Debug)]
 pub struct CmgRunResult {
-    /// Sample step of the stored series \[s\].
+    /// Sample step of the analysed series \[s\].
     pub sample_dt_s: f64,
     /// Simulation step \[s\].
     pub dt_s: f64,
     /// Steps run.
     pub steps: u64,
-    /// Time of the first analysed sample \[s\] (after the settle time).
+    /// Time of the first analysed sample \[s\].
     pub settle_s: f64,
-    /// Spectrum frequencies \[Hz\].
-    pub frequencies_hz: Vec<f64>,
-    /// Transmitted wrench spectra fx fy fz mx my mz (base reaction about the base origin).
-    pub transmitted: [Vec<f64>; 6],
-    /// Rigid-mount wrench spectra.
-    pub rigid: [Vec<f64>; 6],
-    /// Payload COM acceleration spectra ax ay az [m/s²].
-    pub acceleration: [Vec<f64>; 3],
-    /// The lines.
-    pub lines: Vec<LineAttenuation>,
+    /// Welch spectra of the [`CHANNELS`].
+    pub spectrum: WelchResult,
+    /// How the lines were measured.
+    pub line_method: LineMethod,
+    /// The lines, by frequency.
+    pub lines: Vec<LineResult>,
     /// Band RMS values.
     pub bands: Vec<BandRms>,
-    /// Peak orifice Reynolds number over all fluid struts and the whole run.
-    pub peak_reynolds: f64,
-    /// Peak c − 1 (entrance-effect resistance increase) over all fluid struts.
-    pub peak_resistance_factor_minus_one: f64,
-    /// Peak |elongation| / chamber length over all fluid struts: the model assumes a small
-    /// stroke (V1 = V2 = V0), so values above ~0.2 are doubtful.
-    pub peak_stroke_fraction: f64,
+    /// The mean wrench.
+    pub quasi_static: QuasiStatic,
+    /// The fluid struts' regime.
+    pub regime: Regime,
+    /// Doubtful results, in words (also printed).
+    pub warnings: Vec<String>,
 }
 
-/// Runs the isolator under its disturbance for `steps` steps and analyses the transmitted
-/// wrench against a rigid mount. `sink` sees every step (for recorders).
+/// The rigid-mount reference wrench at the base origin, base axes, for one step.
+enum RigidMount {
+    Fixed {
+        point_m: Vector3<f64>,
+    },
+    /// Payload and bus as one rigid body, integrated with the same step and implicit
+    /// gyroscopic rule as the simulation.
+    FreeBus {
+        point_m: Vector3<f64>,
+        mass_kg: f64,
+        com_m: Vector3<f64>,
+        inertia_kg_m2: Matrix3<f64>,
+        inertia_inv: Matrix3<f64>,
+        bus: MassProperties,
+        omega_rad_s: Vector3<f64>,
+        dt_s: f64,
+    },
+}
+
+impl RigidMount {
+    fn new(model: &SimModel, point_m: Vector3<f64>) -> Self {
+        match &model.isolator.base {
+            BaseKind::Free(bus) => {
+                let p = &model.isolator.payload;
+                let m = p.mass_kg + bus.mass_kg;
+                let c = (p.com_m * p.mass_kg + bus.com_m * bus.mass_kg) / m;
+                let shift = |mp: &MassProperties| {
+                    let r = mp.com_m - c;
+                    mp.inertia_kg_m2
+                        + mp.mass_kg * (Matrix3::identity() * r.norm_squared() - r * r.transpose())
+                };
+                let i = shift(p) + shift(bus);
+                RigidMount::FreeBus {
+                    point_m,
+                    mass_kg: m,
+                    com_m: c,
+                    inertia_kg_m2: i,
+                    inertia_inv: i.try_inverse().unwrap_or_else(Matrix3::zeros),
+                    bus: *bus,
+                    omega_rad_s: Vector3::zeros(),
+                    dt_s: model.dt_s,
+                }
+            }
+            _ => RigidMount::Fixed { point_m },
+        }
+    }
+
+    /// (force, moment about the base origin) for the disturbance of one step.
+    fn wrench(&mut self, d: &DisturbanceSample) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            RigidMount::Fixed { point_m } => (
+                d.force_n,
+                d.torque_n_m + point_m.cross(&d.force_n) - d.momentum_rate_n_m,
+            ),
+            RigidMount::FreeBus {
+                point_m,
+                mass_kg,
+                com_m,
+                inertia_kg_m2,
+                inertia_inv,
+                bus,
+                omega_rad_s,
+                dt_s,
+            } => {
+                let tau =
+                    d.torque_n_m + (*point_m - *com_m).cross(&d.force_n) - d.momentum_rate_n_m;
+                let applied = mvis_sim::gyroscopic_torque(
+                    inertia_kg_m2,
+                    omega_rad_s,
+                    &d.momentum_n_m_s,
+                    &tau,
+                    *dt_s,
+                );
+                let alpha = *inertia_inv * applied;
+                *omega_rad_s += alpha * *dt_s;
+                let a = d.force_n / *mass_kg;
+                let r = bus.com_m - *com_m;
+                let f_bus = bus.mass_kg * (a + alpha.cross(&r));
+                let t_bus = bus.inertia_kg_m2 * alpha;
+                (f_bus, t_bus + bus.com_m.cross(&f_bus))
+            }
+        }
+    }
+}
+
+/// What the CMG analysis needs besides the model and the disturbance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CmgRunSettings {
+    /// Steps to run.
+    pub steps: u64,
+    /// Start of the analysed record \[s\].
+    pub settle_s: f64,
+    /// Bands for the RMS table [[low, high), …] \[Hz\].
+    pub bands_hz: Vec<[f64; 2]>,
+    /// Sample step of the analysed record (a multiple of dt) \[s\].
+    pub sample_dt_s: f64,
+    /// The rigid-body modes (σ = Re λ [1/s], ω_d = Im λ [rad/s]) whose start-up transient
+    /// may still ring in the record: fitted out with the lines.
+    pub transient_modes: Vec<(f64, f64)>,
+}
+
+/// Lines at one frequency (static and dynamic imbalance both at 1×) are one spectral line.
+pub fn merge_lines(lines: &[Line]) -> Vec<Vec<Line>> {
+    let mut merged: Vec<Vec<Line>> = Vec::new();
+    for l in lines {
+        if let Some(m) = merged
+            .iter_mut()
+            .find(|m| (m[0].frequency_hz - l.frequency_hz).abs() < 1e-9 * l.frequency_hz.max(1.0))
+        {
+            m.push(*l);
+        } else {
+            merged.push(vec![*l]);
+        }
+    }
+    merged.sort_by(|a, b| a[0].frequency_hz.total_cmp(&b[0].frequency_hz));
+    merged
+}
+
+/// Runs the isolator under its disturbance and analyses the transmitted wrench against a
+/// rigid mount. `lines` are the expected lines (empty for a run-up: no line table), and
+/// `sink` sees every step (for recorders) and may stop the run.
 pub fn cmg_analysis(
     model: &SimModel,
     disturbance: &Disturbance,
-    steps: u64,
-    settle_s: f64,
-    bands_hz: &[[f64; 2]],
+    lines: &[Line],
+    settings: &CmgRunSettings,
     mut sink: impl FnMut(&StepOutput, &DisturbanceSample) -> std::ops::ControlFlow<()>,
 ) -> Result<CmgRunResult, SimError> {
     let dt = model.dt_s;
-    let lines =
-        crate::disturbance::expected_lines(disturbance).map_err(|e| SimError::InvalidInput {
-            t_s: 0.0,
-            reason: e.to_string(),
-        })?;
     let point = match disturbance {
         Disturbance::Cmg(spec) => spec.rotor_center_m,
         Disturbance::Sine { point_m, .. } => *point_m,
-        Disturbance::None => nalgebra::Vector3::zeros(),
+        Disturbance::None => Vector3::zeros(),
     };
-    // Store at ≤ 20 kHz (and at least 4 samples per period of the top line).
-    let f_top = lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
-    let target = (1.0 / 20_000.0f64)
-        .max(dt)
-        .min(if f_top > 0.0 { 0.25 / f_top } else { 1.0 });
-    let stride = ((target / dt).floor() as u64).max(1);
-    let settle_steps = (settle_s / dt).round() as u64;
-    let mut series: [std::collections::VecDeque<f64>; 15] = Default::default();
+    let stride = ((settings.sample_dt_s / dt).round() as u64).max(1);
+    let sdt = stride as f64 * dt;
+    let settle_steps = (settings.settle_s / dt).round() as u64;
+    let t_start = settle_steps as f64 * dt;
+    let t_end = settings.steps as f64 * dt;
+    let record_samples = (settings.steps.saturating_sub(settle_steps) / stride) as usize;
+    let groups = merge_lines(lines);
+    let freqs: Vec<f64> = groups.iter().map(|g| g[0].frequency_hz).collect();
+    // A slewing gimbal turns the lines' directions during the record: fit their amplitudes
+    // with a linear envelope (see [`LineFit::with_modulation`]).
+    let slewing = matches!(disturbance, Disturbance::Cmg(s) if match &s.gimbal_rate {
+        mvis_cmg::GimbalRate::Constant(r) => *r != 0.0,
+        mvis_cmg::GimbalRate::Profile(p) => p.iter().any(|(_, r)| *r != 0.0),
+    });
+    let mut fit = LineFit::with_transients(
+        &freqs,
+        &settings.transient_modes,
+        CHANNELS,
+        t_start,
+        t_end,
+        slewing,
+    );
+    let mut welch = Welch::new(
+        CHANNELS,
+        sdt,
+        record_samples,
+        MAX_SPECTRUM_SEGMENT,
+        &freqs,
+        slewing,
+    )
+    .with_transients(&settings.transient_modes);
+    let mut rigid = RigidMount::new(model, point);
     let mut state = SimState::new(model);
-    let mut prev_v = state.output.payload_velocity_m_s;
     // (strut, entrance law, 1 / chamber length) of the fluid struts.
-    let fluid: Vec<Option<(usize, mvis_damper::EntranceLaw, f64)>> = model
+    let fluid: Vec<(usize, mvis_damper::EntranceLaw, f64)> = model
         .isolator
         .struts
         .iter()
         .enumerate()
-        .map(|(i, s)| match s.law {
+        .filter_map(|(i, s)| match s.law {
             mvis_hexapod::DamperLaw::FluidEntrance(p) | mvis_hexapod::DamperLaw::FluidLinear(p) => {
                 Some((
                     i,
@@ -186,155 +438,187 @@ pub fn cmg_analysis(
             _ => None,
         })
         .collect();
-    let mut peak_speed = [0.0f64; 6];
-    let mut peak_stroke_fraction = 0.0f64;
+    let mut steady_speed = [0.0f64; 6];
+    let mut transient_speed = (0.0f64, 0.0f64, 0usize); // (speed, time, strut)
+    let mut steady_stroke = 0.0f64;
     let mut k = 0u64;
-    run_coupled(model, &mut state, disturbance, steps, |out, d| {
+    run_coupled(model, &mut state, disturbance, settings.steps, |out, d| {
         k += 1;
-        for (i, law, inv_length) in fluid.iter().flatten() {
-            peak_speed[*i] = peak_speed[*i]
-                .max(out.struts[*i].flow_m3_s.abs() * law.inverse_orifice_area_per_m2);
-            peak_stroke_fraction =
-                peak_stroke_fraction.max(out.struts[*i].elongation_m.abs() * inv_length);
+        let (fr, mr) = rigid.wrench(d);
+        let after_settle = k > settle_steps;
+        for (i, law, inv_length) in &fluid {
+            let u = out.struts[*i].flow_m3_s.abs() * law.inverse_orifice_area_per_m2;
+            if after_settle {
+                steady_speed[*i] = steady_speed[*i].max(u);
+                steady_stroke = steady_stroke.max(out.struts[*i].elongation_m.abs() * inv_length);
+            } else if u > transient_speed.0 {
+                transient_speed = (u, out.t_s, *i);
+            }
         }
-        let accel = (out.payload_velocity_m_s - prev_v) / dt;
-        prev_v = out.payload_velocity_m_s;
-        if k > settle_steps && k.is_multiple_of(stride) {
+        if after_settle && (k - settle_steps).is_multiple_of(stride) {
             let f = out.base_reaction_force_n;
             let m = out.base_reaction_torque_n_m;
-            // Rigid mount: the payload does not move, so the base carries the disturbance
-            // wrench moved to its origin (payload frame = base frame).
-            let fr = d.force_n;
-            let mr = d.torque_n_m + point.cross(&d.force_n);
-            for (slot, v) in series.iter_mut().zip([
-                f.x, f.y, f.z, m.x, m.y, m.z, fr.x, fr.y, fr.z, mr.x, mr.y, mr.z, accel.x, accel.y,
-                accel.z,
-            ]) {
-                if slot.len() == SPECTRUM_SAMPLES {
-                    slot.pop_front();
-                }
-                slot.push_back(v);
-            }
+            let a = out.payload_acceleration_m_s2;
+            let values = [
+                f.x, f.y, f.z, m.x, m.y, m.z, fr.x, fr.y, fr.z, mr.x, mr.y, mr.z, a.x, a.y, a.z,
+            ];
+            fit.push(out.t_s, &values);
+            welch.push(&values);
         }
         sink(out, d)
     })?;
-    let sdt = stride as f64 * dt;
-    let mut freqs = Vec::new();
-    let spectra: Vec<Vec<f64>> = series
-        .iter()
-        .map(|s| {
-            let s: Vec<f64> = s.iter().copied().collect();
-            let (f, a) = crate::spectrum::amplitude_spectrum(&s, sdt);
-            freqs = f;
-            a
-        })
-        .collect();
-    let grab =
-        |r: std::ops::Range<usize>| -> Vec<Vec<f64>> { r.map(|i| spectra[i].clone()).collect() };
-    let (tr, rg, ac) = (grab(0..6), grab(6..12), grab(12..15));
-    let amp = |chans: &[Vec<f64>], f: f64| -> f64 {
-        chans
-            .iter()
-            .map(|c| {
-                crate::spectrum::peak_near(&freqs, c, f, 2)
-                    .map(|p| p.1)
-                    .unwrap_or(0.0)
-                    .powi(2)
-            })
-            .sum::<f64>()
-            .sqrt()
-    };
-    // Attenuation only where the rigid mount carries the line (≥ 1e-6 of the largest line);
-    // elsewhere the ratio compares noise with noise.
-    let db = |a: f64, b: f64, floor: f64| {
-        if a > 0.0 && b > floor {
-            20.0 * (a / b).log10()
+    let spectrum = welch.finish();
+    let mut warnings = Vec::new();
+    let (line_method, fitted): (LineMethod, Option<LineFitResult>) = if groups.is_empty() {
+        let reason = if lines.is_empty()
+            && matches!(disturbance, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }))
+        {
+            "the spin speed varies (a run-up): lines move in frequency, so there is no fixed-frequency line table; see the spectra (a waterfall is the right view)".to_string()
         } else {
-            f64::NAN
+            "the disturbance has no lines".to_string()
+        };
+        (LineMethod::None { reason }, None)
+    } else {
+        match fit.solve() {
+            Ok(r) => (
+                LineMethod::LeastSquares {
+                    record_s: r.record_s,
+                    resolution_hz: r.resolution_hz,
+                    condition: r.condition,
+                },
+                Some(r),
+            ),
+            Err(e) => {
+                warnings.push(format!(
+                    "no line table: {e}; lengthen simulation.duration_s (or shorten settle_s)"
+                ));
+                (
+                    LineMethod::None {
+                        reason: e.to_string(),
+                    },
+                    None,
+                )
+            }
         }
     };
-    // Lines at one frequency (static and dynamic imbalance both at 1×) are one spectral
-    // line: keep the first, joined by source.
-    let mut merged: Vec<mvis_cmg::Line> = Vec::new();
-    for l in lines {
-        if let Some(m) = merged
-            .iter_mut()
-            .find(|m| (m.frequency_hz - l.frequency_hz).abs() < 1e-9 * l.frequency_hz.max(1.0))
-        {
-            m.amplitude = m.amplitude.max(l.amplitude);
-        } else {
-            merged.push(l);
+    // Lines closer than the record resolves are flagged (their fit is ill-conditioned).
+    if let LineMethod::LeastSquares { resolution_hz, .. } = &line_method {
+        for w in freqs.windows(2) {
+            if w[1] - w[0] < 1.5 * resolution_hz {
+                warnings.push(format!(
+                    "the lines at {:.3} and {:.3} Hz are {:.3} Hz apart, closer than 1.5× the record's resolution ({resolution_hz:.3} Hz = 1/record): their amplitudes are uncertain; lengthen simulation.duration_s",
+                    w[0],
+                    w[1],
+                    w[1] - w[0]
+                ));
+            }
         }
     }
-    let rigid_max_f = merged
+    let lever = point.norm() > 1e-9;
+    let line_results: Vec<LineResult> = match &fitted {
+        None => Vec::new(),
+        Some(r) => groups
+            .iter()
+            .enumerate()
+            .map(|(li, g)| {
+                let amp = |chans: std::ops::Range<usize>| -> f64 {
+                    let c: Vec<Complex64> = chans.map(|ch| r.phasors[ch][li]).collect();
+                    vector_amplitude(&c)
+                };
+                let has_force = g.iter().any(|l| l.kind != HarmonicKind::RadialTorque);
+                let has_torque = g.iter().any(|l| l.kind == HarmonicKind::RadialTorque);
+                let carries_moment = has_torque || (has_force && lever);
+                let (tf, rf, tm, rm) = (amp(0..3), amp(6..9), amp(3..6), amp(9..12));
+                let db = |a: f64, b: f64| (a > 0.0 && b > 0.0).then(|| 20.0 * (a / b).log10());
+                LineResult {
+                    frequency_hz: g[0].frequency_hz,
+                    lines: g.clone(),
+                    carries_force: has_force,
+                    carries_moment,
+                    transmitted_force_n: tf,
+                    rigid_force_n: rf,
+                    force_attenuation_db: if has_force { db(tf, rf) } else { None },
+                    transmitted_moment_n_m: tm,
+                    rigid_moment_n_m: rm,
+                    moment_attenuation_db: if carries_moment { db(tm, rm) } else { None },
+                    acceleration_m_s2: amp(12..15),
+                }
+            })
+            .collect(),
+    };
+    // Band RMS: each line once, in the band holding its frequency, plus the broadband
+    // power away from the lines.
+    let line_power = |li: usize, chans: std::ops::Range<usize>| -> f64 {
+        fitted.as_ref().map_or(0.0, |r| {
+            chans.map(|ch| 0.5 * r.phasors[ch][li].norm_sqr()).sum()
+        })
+    };
+    let broadband = |chans: std::ops::Range<usize>, b: [f64; 2]| -> f64 {
+        chans
+            .map(|ch| {
+                spectrum.psd.get(ch).map_or(0.0, |p| {
+                    band_power_excluding_lines(&spectrum.frequencies_hz, p, b[0], b[1], &freqs)
+                })
+            })
+            .sum()
+    };
+    let bands = settings
+        .bands_hz
         .iter()
-        .map(|l| amp(&rg[0..3], l.frequency_hz))
-        .fold(0.0, f64::max);
-    let rigid_max_m = merged
-        .iter()
-        .map(|l| amp(&rg[3..6], l.frequency_hz))
-        .fold(0.0, f64::max);
-    let line_table = merged
-        .into_iter()
-        .map(|line| {
-            let (tf, rf) = (
-                amp(&tr[0..3], line.frequency_hz),
-                amp(&rg[0..3], line.frequency_hz),
-            );
-            let (tm, rm) = (
-                amp(&tr[3..6], line.frequency_hz),
-                amp(&rg[3..6], line.frequency_hz),
-            );
-            LineAttenuation {
-                line,
-                transmitted_force_n: tf,
-                rigid_force_n: rf,
-                force_attenuation_db: db(tf, rf, 1e-6 * rigid_max_f),
-                transmitted_moment_n_m: tm,
-                rigid_moment_n_m: rm,
-                moment_attenuation_db: db(tm, rm, 1e-6 * rigid_max_m),
+        .map(|&b| {
+            let in_band: Vec<usize> = (0..freqs.len())
+                .filter(|&i| freqs[i] >= b[0] && freqs[i] < b[1])
+                .collect();
+            let rms = |chans: std::ops::Range<usize>| -> f64 {
+                let lp: f64 = in_band.iter().map(|&i| line_power(i, chans.clone())).sum();
+                (lp + broadband(chans, b)).sqrt()
+            };
+            BandRms {
+                band_hz: b,
+                force_n: rms(0..3),
+                moment_n_m: rms(3..6),
+                acceleration_m_s2: rms(12..15),
+                rigid_force_n: rms(6..9),
+                rigid_moment_n_m: rms(9..12),
+                lines: in_band.len(),
             }
         })
         .collect();
-    let band = |chans: &[Vec<f64>], b: [f64; 2]| {
-        chans
-            .iter()
-            .map(|c| crate::spectrum::band_rms(&freqs, c, b[0], b[1]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
-    let bands = bands_hz
-        .iter()
-        .map(|&b| BandRms {
-            band_hz: b,
-            force_n: band(&tr[0..3], b),
-            moment_n_m: band(&tr[3..6], b),
-            acceleration_m_s2: band(&ac, b),
-        })
-        .collect();
-    let (mut re, mut cm1) = (0.0f64, 0.0f64);
-    for (i, law, _) in fluid.iter().flatten() {
-        re = re.max(law.reynolds(peak_speed[*i]));
-        cm1 = cm1.max(law.factor(peak_speed[*i]) - 1.0);
+    let quasi_static = fitted.as_ref().map_or_else(QuasiStatic::default, |r| {
+        let v = |c: usize| Vector3::new(r.mean[c], r.mean[c + 1], r.mean[c + 2]);
+        QuasiStatic {
+            force_n: v(0),
+            moment_n_m: v(3),
+            rigid_force_n: v(6),
+            rigid_moment_n_m: v(9),
+        }
+    });
+    let mut regime = Regime::default();
+    for (i, law, _) in &fluid {
+        regime.steady_peak_reynolds = regime
+            .steady_peak_reynolds
+            .max(law.reynolds(steady_speed[*i]));
+        regime.steady_peak_resistance_factor_minus_one = regime
+            .steady_peak_resistance_factor_minus_one
+            .max(law.factor(steady_speed[*i]) - 1.0);
+        if *i == transient_speed.2 {
+            regime.transient_peak_reynolds = law.reynolds(transient_speed.0);
+            regime.transient_peak_resistance_factor_minus_one = law.factor(transient_speed.0) - 1.0;
+            regime.transient_peak_time_s = transient_speed.1;
+        }
     }
-    let to6 = |v: Vec<Vec<f64>>| -> [Vec<f64>; 6] {
-        let mut it = v.into_iter();
-        std::array::from_fn(|_| it.next().unwrap_or_default())
-    };
-    let mut acc_it = ac.into_iter();
+    regime.steady_peak_stroke_fraction = steady_stroke;
     Ok(CmgRunResult {
         sample_dt_s: sdt,
         dt_s: dt,
         steps: k,
-        settle_s,
-        frequencies_hz: freqs,
-        transmitted: to6(tr),
-        rigid: to6(rg),
-        acceleration: std::array::from_fn(|_| acc_it.next().unwrap_or_default()),
-        lines: line_table,
+        settle_s: t_start,
+        spectrum,
+        line_method,
+        lines: line_results,
         bands,
-        peak_reynolds: re,
-        peak_resistance_factor_minus_one: cm1,
-        peak_stroke_fraction,
+        quasi_static,
+        regime,
+        warnings,
     })
 }

@@ -39,11 +39,11 @@ pub struct HistoryRow {
     /// Entrance law, integrated in time: total force \[N\].
     pub entrance_force_n: f64,
     /// Entrance law, equivalent-linear: elastic force \[N\].
-    pub entrance_elastic_n: f64,
+    pub equivalent_linear_elastic_n: f64,
     /// Entrance law, equivalent-linear: damping force \[N\].
-    pub entrance_damping_n: f64,
+    pub equivalent_linear_damping_n: f64,
     /// Entrance law, equivalent-linear: transient force \[N\].
-    pub entrance_transient_n: f64,
+    pub equivalent_linear_transient_n: f64,
     /// Entrance law, equivalent-linear: total force \[N\].
     pub entrance_equivalent_linear_force_n: f64,
     /// Entrance law, time domain: ΔP \[Pa\].
@@ -167,9 +167,9 @@ pub fn evaluate_case(
                     linear_damping_n: l.damping_n,
                     linear_transient_n: l.transient_n,
                     entrance_force_n: s.force_n,
-                    entrance_elastic_n: e.elastic_n,
-                    entrance_damping_n: e.damping_n,
-                    entrance_transient_n: e.transient_n,
+                    equivalent_linear_elastic_n: e.elastic_n,
+                    equivalent_linear_damping_n: e.damping_n,
+                    equivalent_linear_transient_n: e.transient_n,
                     entrance_equivalent_linear_force_n: e.total_n(),
                     entrance_pressure_difference_pa: s.pressure_difference_pa,
                     entrance_flow_m3_s: s.flow_m3_s,

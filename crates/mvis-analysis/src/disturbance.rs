@@ -4,7 +4,7 @@ use mvis_cmg::{CmgError, CmgModel, CmgStepper, DisturbanceSample, Line};
 use mvis_model::Disturbance;
 use nalgebra::Vector3;
 
-use crate::spectrum::{amplitude_spectrum, peak_near};
+use crate::spectrum::amplitude_spectrum;
 
 /// An evaluated disturbance.
 #[derive(Clone, Debug)]
@@ -17,9 +17,20 @@ pub struct DisturbanceRun {
     pub frequencies_hz: Vec<f64>,
     /// Amplitude spectra of fx, fy, fz \[N\] and mx, my, mz [N·m] (payload axes).
     pub spectra: [Vec<f64>; 6],
-    /// Expected lines at the initial spin rate, with the measured amplitude of the rotating
-    /// (or axial) vector.
+    /// Expected lines (constant speed), with the measured vector amplitude (least squares
+    /// over the whole record).
     pub lines: Vec<(Line, f64)>,
+    /// Why there is no line table (a run-up), if there is none.
+    pub line_table_note: Option<String>,
+    /// The top line's frequency at the top speed \[Hz\] (the spectrum plot's range).
+    pub top_line_hz: f64,
+}
+
+fn top_line_hz(d: &Disturbance) -> Result<f64, CmgError> {
+    Ok(crate::run_plan::lines_at_top_speed(d)?
+        .iter()
+        .map(|l| l.frequency_hz)
+        .fold(0.0, f64::max))
 }
 
 /// A sine disturbance as a sample (force and torque at t).
@@ -58,6 +69,8 @@ pub fn expected_lines(d: &Disturbance) -> Result<Vec<Line>, CmgError> {
                 amplitude,
                 harmonic: 1.0,
                 source,
+                // F·sin ωt: the phase of sin against cos.
+                phase_rad: -std::f64::consts::FRAC_PI_2,
             };
             let mut lines = Vec::new();
             if force_n.norm() > 0.0 {
@@ -115,60 +128,87 @@ pub fn evaluate_disturbance(
         channel(|s| s.torque_n_m.y),
         channel(|s| s.torque_n_m.z),
     ];
-    let mut freqs = Vec::new();
+    let mut spectrum_freqs = Vec::new();
     let spectra: [Vec<f64>; 6] = std::array::from_fn(|i| {
         let (f, a) = amplitude_spectrum(&chans[i], dt_s);
-        freqs = f;
+        spectrum_freqs = f;
         a
     });
-    // Measured amplitude of each line, from channels that separate the line kinds: the
-    // axial force F·a, and the in-plane force and torque (F − (F·a)·a). A rotating in-plane
-    // vector of amplitude A puts A on two orthogonal axes, so A = √(Σ A_k²/2); a fixed-
-    // direction line (axial, or a sine wrench) has A = √(Σ A_k²).
-    let axial: Vec<f64> = samples
-        .iter()
-        .map(|s| s.force_n.dot(&s.spin_axis))
-        .collect();
-    let planar = |f: fn(&DisturbanceSample) -> Vector3<f64>, k: usize| -> Vec<f64> {
-        samples
-            .iter()
-            .map(|s| {
-                let v = f(s);
-                (v - s.spin_axis * v.dot(&s.spin_axis))[k]
-            })
-            .collect()
+    // Measured amplitude of each line, by least squares on the known frequencies over the
+    // whole record ([`crate::lines`]), from channels that separate the line kinds: the axial
+    // force F·a, the in-plane force and torque (their parts ⟂ a), and the raw wrench (a sine
+    // wrench). Amplitudes are vector amplitudes (a rotating vector of magnitude A reads A).
+    // A run-up has no fixed-frequency lines: its table is left empty (`line_table_note`).
+    let ramp =
+        matches!(d, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }));
+    let line_table_note = if ramp {
+        Some("the spin speed varies (a run-up): lines move in frequency, so there is no fixed-frequency line table; the spectrum plot covers the top speed's lines".to_string())
+    } else {
+        None
     };
-    let spec = |x: &[f64]| amplitude_spectrum(x, dt_s).1;
-    let radial_force: [Vec<f64>; 3] = std::array::from_fn(|k| spec(&planar(|s| s.force_n, k)));
-    let radial_torque: [Vec<f64>; 3] = std::array::from_fn(|k| spec(&planar(|s| s.torque_n_m, k)));
-    let axial = spec(&axial);
-    let measured = |line: &Line| {
-        let at = |a: &[f64]| {
-            peak_near(&freqs, a, line.frequency_hz, 2)
-                .map(|p| p.1)
-                .unwrap_or(0.0)
-        };
-        let sum_sq = |chans: &[Vec<f64>]| chans.iter().map(|c| at(c).powi(2)).sum::<f64>();
-        match (line.kind, line.source) {
-            (_, "sine_force") => (0..3).map(|k| at(&spectra[k]).powi(2)).sum::<f64>().sqrt(),
-            (_, "sine_torque") => (3..6).map(|k| at(&spectra[k]).powi(2)).sum::<f64>().sqrt(),
-            (mvis_cmg::HarmonicKind::AxialForce, _) => at(&axial),
-            (mvis_cmg::HarmonicKind::RadialForce, _) => (sum_sq(&radial_force) / 2.0).sqrt(),
-            (mvis_cmg::HarmonicKind::RadialTorque, _) => (sum_sq(&radial_torque) / 2.0).sqrt(),
+    let groups = crate::cmg_run::merge_lines(&lines);
+    let freqs: Vec<f64> = groups.iter().map(|g| g[0].frequency_hz).collect();
+    let lines = if ramp || freqs.is_empty() {
+        Vec::new()
+    } else {
+        let t_end = (n.saturating_sub(1)) as f64 * dt_s;
+        let mut fit = crate::lines::LineFit::new(&freqs, 13, 0.0, t_end);
+        for (k, s) in samples.iter().enumerate() {
+            let a = s.spin_axis;
+            let pf = s.force_n - a * s.force_n.dot(&a);
+            let pt = s.torque_n_m - a * s.torque_n_m.dot(&a);
+            fit.push(
+                k as f64 * dt_s,
+                &[
+                    s.force_n.dot(&a),
+                    pf.x,
+                    pf.y,
+                    pf.z,
+                    pt.x,
+                    pt.y,
+                    pt.z,
+                    s.force_n.x,
+                    s.force_n.y,
+                    s.force_n.z,
+                    s.torque_n_m.x,
+                    s.torque_n_m.y,
+                    s.torque_n_m.z,
+                ],
+            );
+        }
+        match fit.solve() {
+            Ok(r) => lines
+                .into_iter()
+                .map(|l| {
+                    let li = freqs
+                        .iter()
+                        .position(|f| (f - l.frequency_hz).abs() < 1e-9 * f.max(1.0))
+                        .unwrap_or(0);
+                    let amp = |chans: std::ops::Range<usize>| {
+                        let c: Vec<num_complex::Complex64> =
+                            chans.map(|ch| r.phasors[ch][li]).collect();
+                        crate::lines::vector_amplitude(&c)
+                    };
+                    let m = match (l.kind, l.source) {
+                        (_, "sine_force") => amp(7..10),
+                        (_, "sine_torque") => amp(10..13),
+                        (mvis_cmg::HarmonicKind::AxialForce, _) => r.phasors[0][li].norm(),
+                        (mvis_cmg::HarmonicKind::RadialForce, _) => amp(1..4),
+                        (mvis_cmg::HarmonicKind::RadialTorque, _) => amp(4..7),
+                    };
+                    (l, m)
+                })
+                .collect(),
+            Err(_) => lines.into_iter().map(|l| (l, f64::NAN)).collect(),
         }
     };
-    let lines = lines
-        .into_iter()
-        .map(|l| {
-            let m = measured(&l);
-            (l, m)
-        })
-        .collect();
     Ok(DisturbanceRun {
         dt_s,
         samples,
-        frequencies_hz: freqs,
+        frequencies_hz: spectrum_freqs,
         spectra,
         lines,
+        line_table_note,
+        top_line_hz: top_line_hz(d)?,
     })
 }

@@ -17,8 +17,11 @@
 pub mod cmg_run;
 pub mod damper_cases;
 pub mod disturbance;
+pub mod lines;
 pub mod modes;
+pub mod run_plan;
 pub mod spectrum;
 pub mod transmissibility;
+pub mod welch;
 
 pub use modes::{AnalysisError, ModesAnalysis, analyse_modes};

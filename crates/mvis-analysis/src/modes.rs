@@ -1,5 +1,6 @@
 //! `mvis modes`: the linearised isolator's modes, its stiffness matrix and a dt check.
 
+use mvis_hexapod::eigen::EigenError;
 use mvis_hexapod::linear::{DtCheck, MIN_STEPS_PER_PERIOD};
 use mvis_hexapod::{HexapodError, Isolator, LinearModel, Modes};
 use nalgebra::Matrix6;
@@ -27,6 +28,12 @@ pub enum AnalysisError {
     /// The model is invalid.
     #[error(transparent)]
     Model(#[from] HexapodError),
+    /// The scenario asks for something the run cannot do (bad input, located in the file).
+    #[error(transparent)]
+    Scenario(#[from] mvis_model::ModelError),
+    /// No eigenvalue method converged (an analysis failure, not bad input).
+    #[error("modes: {0}")]
+    Modes(#[from] EigenError),
     /// The requested time step cannot resolve the model.
     #[error(
         "simulation.dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
@@ -51,7 +58,7 @@ pub fn analyse_modes(
     dt_s: Option<f64>,
 ) -> Result<ModesAnalysis, AnalysisError> {
     let linear = isolator.linearise()?;
-    let modes = linear.modes();
+    let modes = linear.modes()?;
     let probe = linear.dt_check_with(&modes, 1.0);
     let dt = dt_s.unwrap_or(probe.recommended_dt_s);
     let check = linear.dt_check_with(&modes, dt);

@@ -18,20 +18,25 @@ const FLAT_TOP: [f64; 5] = [
     0.006_947_368,
 ];
 
-/// One-sided amplitude spectrum: (frequencies \[Hz\], amplitudes [signal units]).
-pub fn amplitude_spectrum(x: &[f64], dt_s: f64) -> (Vec<f64>, Vec<f64>) {
-    let n = x.len();
-    if n < 8 {
-        return (Vec::new(), Vec::new());
-    }
-    let w: Vec<f64> = (0..n)
+/// The flat-top window of `n` samples (periodic form).
+pub fn flat_top_window(n: usize) -> Vec<f64> {
+    (0..n)
         .map(|k| {
             let t = TAU * k as f64 / n as f64;
             FLAT_TOP[0] - FLAT_TOP[1] * t.cos() + FLAT_TOP[2] * (2.0 * t).cos()
                 - FLAT_TOP[3] * (3.0 * t).cos()
                 + FLAT_TOP[4] * (4.0 * t).cos()
         })
-        .collect();
+        .collect()
+}
+
+/// One-sided amplitude spectrum: (frequencies \[Hz\], amplitudes [signal units]).
+pub fn amplitude_spectrum(x: &[f64], dt_s: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n < 8 {
+        return (Vec::new(), Vec::new());
+    }
+    let w = flat_top_window(n);
     let gain: f64 = w.iter().sum::<f64>() / n as f64;
     let mean = x.iter().sum::<f64>() / n as f64;
     let mut buf: Vec<Complex<f64>> = x

@@ -113,7 +113,22 @@ pub struct Point {
     pub thd: f64,
     /// Whether the stepped sine settled within `max_windows`.
     pub settled: bool,
+    /// Stepped sine: the integrator's predicted magnitude error at this point \[dB\] (largest
+    /// over the outputs that carry signal; [`mvis_sim::accuracy`]), `None` for the other
+    /// methods and for motion transmissibility.
+    pub integrator_error_db: Option<f64>,
+    /// The fluid struts' regime at this point: (peak orifice Reynolds number, peak c − 1)
+    /// over the struts (equivalent-linear: at the fixed point's orifice-speed amplitude;
+    /// stepped sine: over the measured window). `None` for the linear method and without
+    /// fluid struts.
+    pub regime: Option<(f64, f64)>,
 }
+
+/// The stepped sine refines its step until the integrator's predicted error at the
+/// excitation frequency is at most this \[dB\] (a fifth of the project's 0.1 dB rule).
+pub const STEPPED_SINE_ERROR_TARGET_DB: f64 = 0.02;
+/// At most this many doublings of the steps per cycle for accuracy.
+const MAX_ACCURACY_DOUBLINGS: usize = 3;
 
 /// Errors.
 #[derive(Debug, thiserror::Error)]
@@ -196,6 +211,8 @@ fn push_matrix(out: &mut Vec<Point>, spec: &Spec, method: Method, f: f64, t: &DM
                 value: t[(o, j)],
                 thd: 0.0,
                 settled: true,
+                integrator_error_db: None,
+                regime: None,
             });
         }
     }
@@ -225,6 +242,7 @@ pub fn equivalent_linear(
         let w = TAU * f;
         for &j in &spec.inputs {
             let mut factors = [1.0; 6];
+            let mut regime: Option<(f64, f64)> = None;
             let mut t = frf(&base, spec.kind, w, &spec.reference_point_m)
                 .ok_or(TransmissibilityError::Singular(f))?;
             if laws.iter().any(Option::is_some) {
@@ -239,11 +257,14 @@ pub fn equivalent_linear(
                         .ok_or(TransmissibilityError::Singular(f))?;
                     let mut change: f64 = 0.0;
                     let mut next = factors;
+                    let mut here = (0.0f64, 0.0f64);
                     for (i, law) in laws.iter().enumerate() {
                         if let Some((law, _)) = law {
                             let (o, _) = lin.layout.strut_offsets[i];
                             let q_amp = x[(o + 1, j)].norm() * spec.excitation_amplitude;
-                            let c = law.factor(q_amp * law.inverse_orifice_area_per_m2);
+                            let u = q_amp * law.inverse_orifice_area_per_m2;
+                            let c = law.factor(u);
+                            here = (here.0.max(law.reynolds(u)), here.1.max(c - 1.0));
                             // Relaxed update: the map is decreasing in c, so plain iteration
                             // can oscillate.
                             next[i] = 0.5 * (factors[i] + c);
@@ -251,6 +272,7 @@ pub fn equivalent_linear(
                         }
                     }
                     factors = next;
+                    regime = Some(here);
                     if change < 1e-10 {
                         break;
                     }
@@ -267,6 +289,8 @@ pub fn equivalent_linear(
                     value: t[(o, j)],
                     thd: 0.0,
                     settled: true,
+                    integrator_error_db: None,
+                    regime,
                 });
             }
         }
@@ -289,7 +313,10 @@ pub fn stepped_sine(
     let stop = std::sync::atomic::AtomicBool::new(false);
     let iso = model_for(isolator, spec.kind);
     let lin = iso.linearise()?;
-    let dt_modes = lin.dt_check(1.0).recommended_dt_s;
+    let dt_modes = lin
+        .dt_check(1.0)
+        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?
+        .recommended_dt_s;
     let jobs: Vec<(usize, f64)> = spec
         .inputs
         .iter()
@@ -329,7 +356,8 @@ fn one_sine(
 ) -> Result<Vec<Point>, TransmissibilityError> {
     let w = TAU * f;
     let period = 1.0 / f;
-    let steps_per_cycle = ((period / dt_modes).ceil() as usize).max(spec.min_steps_per_cycle);
+    let base_steps = ((period / dt_modes).ceil() as usize).max(spec.min_steps_per_cycle);
+    let (steps_per_cycle, accuracy_db) = steps_for_accuracy(lin, spec, j, f, base_steps);
     let dt = period / steps_per_cycle as f64;
     let model = SimModel::new(iso.clone(), dt)?;
     let mut state = SimState::new(&model);
@@ -392,8 +420,22 @@ fn one_sine(
     let mut settled = false;
     let mut harmonics = [[Complex64::new(0.0, 0.0); 5]; 6];
     let mut n = 0u64;
+    // The fluid struts' (strut, law) for the regime of the measured window.
+    let fluid: Vec<(usize, EntranceLaw)> = iso
+        .struts
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| match s.law {
+            DamperLaw::FluidEntrance(p) | DamperLaw::FluidLinear(p) => {
+                Some((i, EntranceLaw::new(&p)))
+            }
+            _ => None,
+        })
+        .collect();
+    let mut window_peak_speed = [0.0f64; 6];
     for _ in 0..spec.max_windows.max(2) {
         let mut acc = [[Complex64::new(0.0, 0.0); 5]; 6];
+        window_peak_speed = [0.0; 6];
         for _ in 0..window {
             let t0 = n as f64 * dt;
             // A spinning rotor (constant momentum) is part of the isolator in both domains.
@@ -403,8 +445,8 @@ fn one_sine(
             };
             match spec.kind {
                 Kind::Force => {
-                    // The force is held over the step: sample it at mid-step.
-                    let s = a * (w * (t0 + 0.5 * dt)).sin();
+                    // The kick of the step from t_n uses the force at t_n (leapfrog).
+                    let s = a * (w * t0).sin();
                     let mut e = [0.0; 6];
                     e[j] = s;
                     inputs.force_n = Vector3::new(e[0], e[1], e[2]);
@@ -420,6 +462,10 @@ fn one_sine(
             }
             let out = step(&model, &mut state, &inputs)?;
             n += 1;
+            for (i, law) in &fluid {
+                window_peak_speed[*i] = window_peak_speed[*i]
+                    .max(out.struts[*i].flow_m3_s.abs() * law.inverse_orifice_area_per_m2);
+            }
             let y: [f64; 6] = match spec.kind {
                 Kind::Force => {
                     let (fo, to) = (out.base_reaction_force_n, out.base_reaction_torque_n_m);
@@ -470,6 +516,12 @@ fn one_sine(
         }
         last = Some(fund);
     }
+    let regime = (!fluid.is_empty()).then(|| {
+        fluid.iter().fold((0.0f64, 0.0f64), |(re, c), (i, law)| {
+            let u = window_peak_speed[*i];
+            (re.max(law.reynolds(u)), c.max(law.factor(u) - 1.0))
+        })
+    });
     Ok((0..6)
         .map(|o| {
             let h = &harmonics[o];
@@ -490,9 +542,52 @@ fn one_sine(
                 value: h[0] * Complex64::new(0.0, 1.0) / a,
                 thd,
                 settled,
+                integrator_error_db: accuracy_db,
+                regime,
             }
         })
         .collect())
+}
+
+/// The steps per cycle of a force stepped-sine point: `base_steps`, doubled (at most
+/// [`MAX_ACCURACY_DOUBLINGS`] times) until the integrator's predicted magnitude error is at
+/// most [`STEPPED_SINE_ERROR_TARGET_DB`] on every output of input `j` within 60 dB of the
+/// column's largest. Returns the steps and the predicted error.
+fn steps_for_accuracy(
+    lin: &LinearModel,
+    spec: &Spec,
+    j: usize,
+    f: f64,
+    base_steps: usize,
+) -> (usize, Option<f64>) {
+    if spec.kind != Kind::Force {
+        return (base_steps, None);
+    }
+    let w = TAU * f;
+    let p = &spec.reference_point_m;
+    let Some(tc) = lin.force_transmissibility(w, p) else {
+        return (base_steps, None);
+    };
+    let big = (0..6).map(|o| tc[(o, j)].norm()).fold(0.0, f64::max);
+    let mut steps = base_steps;
+    let mut last = None;
+    for k in 0..=MAX_ACCURACY_DOUBLINGS {
+        let dt = 1.0 / (f * steps as f64);
+        let err = mvis_sim::accuracy::DiscreteScheme::for_wrench(lin, dt, p)
+            .and_then(|s| s.force_transmissibility(lin, w))
+            .map(|td| {
+                (0..6)
+                    .filter(|&o| tc[(o, j)].norm() >= 1e-3 * big)
+                    .map(|o| (20.0 * (td[(o, j)].norm() / tc[(o, j)].norm()).log10()).abs())
+                    .fold(0.0, f64::max)
+            });
+        last = err;
+        match err {
+            Some(e) if e > STEPPED_SINE_ERROR_TARGET_DB && k < MAX_ACCURACY_DOUBLINGS => steps *= 2,
+            _ => break,
+        }
+    }
+    (steps, last)
 }
 
 /// Log- or linearly spaced frequencies.
@@ -581,6 +676,9 @@ pub struct PairMetrics {
     pub attenuation_db: Vec<(f64, Option<f64>)>,
     /// Slope of |T| in dB per decade over the last decade of the grid.
     pub high_frequency_slope_db_per_decade: Option<f64>,
+    /// Whether the peak, corner and attenuation values were refined on the exact FRF
+    /// ([`refine_linear_metrics`]); otherwise they are read off the sweep grid.
+    pub refined: bool,
 }
 
 fn interp_db(f: &[f64], db: &[f64], at: f64) -> Option<f64> {
@@ -653,7 +751,132 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
                     .map(|&a| (a, interp_db(&f, &db, a)))
                     .collect(),
                 high_frequency_slope_db_per_decade: slope,
+                refined: false,
             }
         })
         .collect()
+}
+
+/// Golden-section maximisation of g over [a, b] (in whatever variable g takes).
+fn golden_max(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, iterations: usize) -> (f64, f64) {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut gc, mut gd) = (g(c), g(d));
+    for _ in 0..iterations {
+        if gc > gd {
+            b = d;
+            d = c;
+            gd = gc;
+            c = b - r * (b - a);
+            gc = g(c);
+        } else {
+            a = c;
+            c = d;
+            gc = gd;
+            d = a + r * (b - a);
+            gd = g(d);
+        }
+    }
+    if gc > gd { (c, gc) } else { (d, gd) }
+}
+
+/// Refines the linear method's metrics on the exact frequency response, which is cheap:
+/// the peak by golden-section search (on log f) around the grid's maximum and around every
+/// rigid-body mode inside the sweep, the corner (the first 0 dB crossing above the peak) by
+/// a 200-per-decade scan and bisection, and |T| at the attenuation frequencies exactly. The
+/// results stay inside the sweep's frequency range. Other methods keep their grid-read
+/// values (`refined = false`).
+pub fn refine_linear_metrics(
+    isolator: &Isolator,
+    spec: &Spec,
+    metrics: &mut [PairMetrics],
+) -> Result<(), TransmissibilityError> {
+    if !metrics.iter().any(|m| m.method == Method::Linear) {
+        return Ok(());
+    }
+    let lin = model_for(isolator, spec.kind).linearise()?;
+    let (lo, hi) = spec
+        .frequencies_hz
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
+    if !(lo < hi) {
+        return Ok(());
+    }
+    let modes = lin
+        .modes()
+        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?;
+    let mode_freqs: Vec<f64> = modes
+        .rigid
+        .iter()
+        .map(|m| m.frequency_hz)
+        .filter(|f| *f > lo && *f < hi)
+        .collect();
+    let p = spec.reference_point_m;
+    let mag = |f: f64, o: usize, j: usize| -> f64 {
+        frf(&lin, spec.kind, TAU * f, &p).map_or(0.0, |t| t[(o, j)].norm())
+    };
+    let mut grid = spec.frequencies_hz.clone();
+    grid.sort_by(f64::total_cmp);
+    for m in metrics.iter_mut().filter(|m| m.method == Method::Linear) {
+        let (o, j) = (m.output, m.input);
+        let g = |x: f64| mag(x.exp(), o, j);
+        let mut best = (m.peak_frequency_hz, m.peak_magnitude);
+        // Brackets: the grid neighbours of the grid peak, and ±20 % around each mode.
+        let ipk = grid
+            .iter()
+            .position(|f| *f == m.peak_frequency_hz)
+            .unwrap_or(0);
+        let mut brackets = vec![(
+            grid[ipk.saturating_sub(1)],
+            grid[(ipk + 1).min(grid.len() - 1)],
+        )];
+        brackets.extend(
+            mode_freqs
+                .iter()
+                .map(|f| ((f / 1.2).max(lo), (f * 1.2).min(hi))),
+        );
+        for (a, b) in brackets {
+            if b > a {
+                let (x, v) = golden_max(&g, a.ln(), b.ln(), 60);
+                if v > best.1 {
+                    best = (x.exp(), v);
+                }
+            }
+        }
+        m.peak_frequency_hz = best.0;
+        m.peak_magnitude = best.1;
+        if o == j {
+            m.corner_frequency_hz = None;
+            if best.1 >= 1.0 {
+                let n = ((hi / best.0).log10() * 200.0).ceil().max(1.0) as usize;
+                let mut prev = (best.0, best.1);
+                for k in 1..=n {
+                    let f = best.0 * (hi / best.0).powf(k as f64 / n as f64);
+                    let v = mag(f, o, j);
+                    if prev.1 >= 1.0 && v < 1.0 {
+                        let (mut a, mut b) = (prev.0.ln(), f.ln());
+                        for _ in 0..60 {
+                            let c = 0.5 * (a + b);
+                            if mag(c.exp(), o, j) >= 1.0 {
+                                a = c;
+                            } else {
+                                b = c;
+                            }
+                        }
+                        m.corner_frequency_hz = Some((0.5 * (a + b)).exp());
+                        break;
+                    }
+                    prev = (f, v);
+                }
+            }
+        }
+        for (f, db) in &mut m.attenuation_db {
+            if *f >= lo && *f <= hi {
+                *db = Some(20.0 * mag(*f, o, j).max(1e-300).log10());
+            }
+        }
+        m.refined = true;
+    }
+    Ok(())
 }

@@ -58,7 +58,7 @@ fn rocking_modes_split_as_the_gyrostat_closed_form_predicts() {
         .hexapod
         .stiffness_matrix(&[2e4; 6], &Vector3::new(0.0, 0.0, 0.10));
     let (lo, hi) = split(k[(3, 3)], h);
-    let modes = iso.linearise().unwrap().modes();
+    let modes = iso.linearise().unwrap().modes().unwrap();
     let f: Vec<f64> = modes
         .rigid
         .iter()
@@ -79,6 +79,7 @@ fn rocking_modes_split_as_the_gyrostat_closed_form_predicts() {
         .linearise()
         .unwrap()
         .modes()
+        .unwrap()
         .rigid
         .iter()
         .map(|m| m.frequency_hz * std::f64::consts::TAU)
@@ -94,7 +95,7 @@ fn time_response_shows_the_split_rocking_frequencies() {
     let h = 5.0;
     let dt = 1e-4;
     let iso = symmetric_isolator(2.0, h);
-    let modes = iso.linearise().unwrap().modes();
+    let modes = iso.linearise().unwrap().modes().unwrap();
     let model = SimModel::new(iso, dt).unwrap();
     let mut state = SimState::new(&model);
     state.set_payload_velocity(&model, &Vector3::zeros(), &Vector3::new(2e-3, 0.0, 0.0));

@@ -342,8 +342,9 @@ fn entrance_effect_converges_at_small_amplitude_and_departs_at_large() {
         );
         if l.frequency_hz > 1.5 * f_res {
             checked += 1;
+            // Lifted by more than the stepped sine's integrator error target (0.02 dB).
             assert!(
-                db(e.value) > db(l.value) + 0.03 && db(t.value) > db(l.value) + 0.03,
+                db(e.value) > db(l.value) + 0.02 && db(t.value) > db(l.value) + 0.02,
                 "{} Hz: roll-off lifted",
                 l.frequency_hz
             );

@@ -471,6 +471,9 @@ pub struct Line {
     pub harmonic: f64,
     /// `static_imbalance`, `dynamic_imbalance` or `harmonic`.
     pub source: &'static str,
+    /// The line's phase offset \[rad\]: φ_s or φ_d of an imbalance, the seeded α_i of a
+    /// harmonic (its angle is h·φ + offset). Lines at one frequency combine with it.
+    pub phase_rad: f64,
 }
 
 impl CmgModel {
@@ -611,6 +614,7 @@ impl CmgModel {
                 amplitude: s.static_imbalance_kg_m * w2,
                 harmonic: 1.0,
                 source: "static_imbalance",
+                phase_rad: s.static_phase_rad,
             });
         }
         if s.dynamic_imbalance_kg_m2 > 0.0 {
@@ -620,15 +624,17 @@ impl CmgModel {
                 amplitude: s.dynamic_imbalance_kg_m2 * w2,
                 harmonic: 1.0,
                 source: "dynamic_imbalance",
+                phase_rad: s.dynamic_phase_rad,
             });
         }
-        for h in &s.harmonics {
+        for (h, alpha) in s.harmonics.iter().zip(&self.phases) {
             out.push(Line {
                 frequency_hz: h.harmonic * fs,
                 kind: h.kind,
                 amplitude: h.coefficient * fs * fs,
                 harmonic: h.harmonic,
                 source: "harmonic",
+                phase_rad: *alpha,
             });
         }
         out.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));

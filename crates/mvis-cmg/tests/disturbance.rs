@@ -236,9 +236,20 @@ fn same_seed_same_bits_other_seed_other_phases_only() {
     }
     assert!(differs, "another seed changes the time history");
     assert_ne!(a.phases, c.phases);
+    let fa = |v: Vec<mvis_cmg::Line>| -> Vec<(u64, u64, &'static str)> {
+        v.iter()
+            .map(|l| {
+                (
+                    l.frequency_hz.to_bits(),
+                    l.amplitude.to_bits(),
+                    l.kind.as_str(),
+                )
+            })
+            .collect()
+    };
     assert_eq!(
-        a.lines_at(600.0),
-        c.lines_at(600.0),
+        fa(a.lines_at(600.0)),
+        fa(c.lines_at(600.0)),
         "but not the lines (frequencies, amplitudes)"
     );
     // Fixed phases, on every platform: SplitMix64 of seed 1.

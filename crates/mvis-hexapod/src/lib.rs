@@ -16,8 +16,10 @@
 //! assert!(off < 1e-9 * k.max());
 //! ```
 
+pub mod eigen;
 pub mod geometry;
 pub mod linear;
+pub mod modes;
 pub mod strut;
 
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};

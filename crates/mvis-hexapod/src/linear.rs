@@ -16,7 +16,9 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
 use num_complex::Complex64;
 
+pub use crate::eigen::balance;
 use crate::geometry::skew;
+pub use crate::modes::{DtCheck, MIN_STEPS_PER_PERIOD, Mode, Modes, RECOMMENDED_STEPS_PER_PERIOD};
 use crate::{Hexapod, HexapodError, StrutSpec};
 
 /// Mass properties of a rigid body.
@@ -150,6 +152,17 @@ pub struct LinearModel {
     pub elongation_jacobian: DMatrix<f64>,
     /// The payload COM the rigid coordinates refer to \[m\].
     pub payload_com_m: Vector3<f64>,
+    /// Each strut's parallel stiffness k_a [N/m].
+    pub parallel_stiffness_per_strut: [f64; 6],
+    /// Each strut's series stiffness [N/m] (k_b, or the oil column's K0; infinite for a
+    /// dashpot): the damper force f_d stores the energy f_d²/(2·K_s).
+    pub series_stiffness_n_per_m: [f64; 6],
+    /// The gyroscopic matrix G (n_q×n_q): the generalised force G·q̇ is the torque h × ω the
+    /// rotor's momentum exerts on the payload housing.
+    pub gyroscopic: DMatrix<f64>,
+    /// Each strut's linear state-space form (its internal states sit at
+    /// `layout.strut_offsets`).
+    pub strut_spaces: Vec<crate::StrutStateSpace>,
 }
 
 impl Isolator {
@@ -280,7 +293,7 @@ impl Isolator {
         let mut g = DMatrix::zeros(n_q, n_q);
         g.view_mut((3, 3), (3, 3))
             .copy_from(&skew(&self.internal_momentum_n_m_s));
-        let gyro = &mass_inv * g;
+        let gyro = &mass_inv * &g;
         add_block(&mut a, n_q, n_q, &gyro);
         let mut b_wrench = DMatrix::zeros(n, 6);
         b_wrench
@@ -310,6 +323,12 @@ impl Isolator {
             base_jacobian_origin: jb0,
             elongation_jacobian: j,
             payload_com_m: self.payload.com_m,
+            parallel_stiffness_per_strut: std::array::from_fn(|i| {
+                self.struts[i].parallel_stiffness_n_per_m
+            }),
+            series_stiffness_n_per_m: std::array::from_fn(|i| spaces[i].series_stiffness_n_per_m),
+            gyroscopic: g,
+            strut_spaces: spaces,
         })
     }
 }
@@ -321,330 +340,6 @@ fn add_block(m: &mut DMatrix<f64>, r0: usize, c0: usize, block: &DMatrix<f64>) {
             m[(r0 + r, c0 + c)] += block[(r, c)];
         }
     }
-}
-
-/// Minimum steps per period of the highest rigid-body-coupled mode that a run accepts.
-/// Symplectic Euler is stable up to ω·dt = 2 (π steps per period); below 10 steps its
-/// frequency error exceeds 1.6 %, which no user wants.
-pub const MIN_STEPS_PER_PERIOD: f64 = 10.0;
-/// Steps per period used for the recommended dt.
-pub const RECOMMENDED_STEPS_PER_PERIOD: f64 = 200.0;
-
-/// How a time step compares with the model's modes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DtCheck {
-    /// The highest frequency the explicit rigid-body step must resolve \[Hz\]: the fastest
-    /// mode in which the rigid bodies carry at least 1 % of the kinetic energy.
-    pub highest_frequency_hz: f64,
-    /// Steps per period of that mode at the requested dt.
-    pub steps_per_period: f64,
-    /// The recommended dt (200 steps per period) \[s\].
-    pub recommended_dt_s: f64,
-}
-
-/// One eigenmode of the linear model.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Mode {
-    /// The eigenvalue λ [1/s] (Im ≥ 0 of a pair).
-    pub eigenvalue: Complex64,
-    /// Undamped natural frequency |λ|/2π \[Hz\].
-    pub frequency_hz: f64,
-    /// Damped frequency Im λ/2π \[Hz\].
-    pub damped_frequency_hz: f64,
-    /// Damping ratio −Re λ/|λ|.
-    pub damping_ratio: f64,
-    /// Rigid-body part of the eigenvector (n_q numbers), phase-aligned to its largest
-    /// component and scaled to unit largest magnitude.
-    pub shape: Vec<f64>,
-    /// Fraction of kinetic energy in the rigid bodies (the rest in the oil columns).
-    pub rigid_kinetic_fraction: f64,
-}
-
-/// Modes split into rigid-body modes and strut internal modes.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Modes {
-    /// The n_q rigid-body modes, by frequency.
-    pub rigid: Vec<Mode>,
-    /// The strut internal modes (fluid columns, relaxation), by frequency.
-    pub strut: Vec<Mode>,
-}
-
-impl LinearModel {
-    /// All eigenvalues of A: balanced first (the states span Pa to m³/s, so A's entries span
-    /// many decades), then a real Schur decomposition with a bounded iteration count.
-    pub fn eigenvalues(&self) -> Vec<Complex64> {
-        let (balanced, _) = balance(&self.a);
-        match nalgebra::linalg::Schur::try_new(balanced, f64::EPSILON, 10_000) {
-            Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
-            None => Vec::new(),
-        }
-    }
-
-    /// The eigenvector for eigenvalue λ by inverse iteration (on the balanced matrix, mapped
-    /// back to the original states).
-    pub fn eigenvector(&self, lambda: Complex64) -> DVector<Complex64> {
-        self.eigenvector_avoiding(lambda, &[])
-    }
-
-    /// As [`eigenvector`](Self::eigenvector), kept orthogonal (in the balanced coordinates)
-    /// to `found`: eigenvectors already returned for the same repeated eigenvalue. Plain
-    /// inverse iteration from one start vector returns the same vector for every copy of a
-    /// repeated eigenvalue (the cubic hexapod's three equal translation modes); with the
-    /// projection it returns independent vectors spanning the eigenspace.
-    pub fn eigenvector_avoiding(
-        &self,
-        lambda: Complex64,
-        found: &[DVector<Complex64>],
-    ) -> DVector<Complex64> {
-        let n = self.a.nrows();
-        let (balanced, scale) = balance(&self.a);
-        let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
-        let m = DMatrix::from_fn(n, n, |r, c| {
-            Complex64::new(balanced[(r, c)], 0.0)
-                - if r == c {
-                    shift
-                } else {
-                    Complex64::new(0.0, 0.0)
-                }
-        });
-        let lu = m.lu();
-        // The found vectors in balanced coordinates (D⁻¹·u), normalised.
-        let avoid: Vec<DVector<Complex64>> = found
-            .iter()
-            .map(|u| {
-                let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
-                let norm = w.norm();
-                w / Complex64::new(norm, 0.0)
-            })
-            .collect();
-        let project = |v: &mut DVector<Complex64>| {
-            for u in &avoid {
-                let c = u.dotc(v);
-                *v -= u * c;
-            }
-        };
-        let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
-        project(&mut v);
-        for _ in 0..3 {
-            if let Some(mut x) = lu.solve(&v) {
-                project(&mut x);
-                let norm = x.norm();
-                if norm > 0.0 {
-                    v = x / Complex64::new(norm, 0.0);
-                }
-            }
-        }
-        // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
-        for (k, s) in scale.iter().enumerate() {
-            v[k] *= Complex64::new(*s, 0.0);
-        }
-        let norm = v.norm();
-        v / Complex64::new(norm, 0.0)
-    }
-
-    /// Modes: the rigid ones are the n_q eigen-pairs with the largest rigid-body share of
-    /// kinetic energy (complex pairs counted once, real eigenvalues one by one).
-    ///
-    /// A free base adds rigid-body motions of the whole system: eigenvalues at zero (double,
-    /// numerically split by ~√ε). They are reported as zero-frequency modes with shapes from
-    /// the null space of the strut Jacobian (motions that stretch no strut).
-    pub fn modes(&self) -> Modes {
-        let n_q = self.layout.n_q;
-        let eigenvalues = self.eigenvalues();
-        let scale = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
-        let zero_tol = 1e-6 * scale;
-        let n_zero = eigenvalues.iter().filter(|l| l.norm() <= zero_tol).count();
-        let mut zero_modes = Vec::new();
-        if n_zero >= 2 {
-            // Rigid motions: the null space of J = ∂δ/∂q (smallest eigenvalues of JᵀJ).
-            let j = self.c_tension_rigid_jacobian();
-            let jtj = j.transpose() * &j;
-            let eig = jtj.symmetric_eigen();
-            let mut idx: Vec<usize> = (0..n_q).collect();
-            idx.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
-            for &k in idx.iter().take(n_zero / 2) {
-                let v = eig.eigenvectors.column(k);
-                let (imax, _) = (0..n_q)
-                    .map(|r| (r, v[r].abs()))
-                    .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-                let pivot = v[imax];
-                zero_modes.push(Mode {
-                    eigenvalue: Complex64::new(0.0, 0.0),
-                    frequency_hz: 0.0,
-                    damped_frequency_hz: 0.0,
-                    damping_ratio: 0.0,
-                    shape: (0..n_q).map(|r| v[r] / pivot).collect(),
-                    rigid_kinetic_fraction: 1.0,
-                });
-            }
-        }
-        let mut candidates = Vec::new();
-        // Eigenvectors found so far, to keep the copies of a repeated eigenvalue independent.
-        let mut found: Vec<(Complex64, DVector<Complex64>)> = Vec::new();
-        for lambda in eigenvalues {
-            if lambda.im < -1e-9 * lambda.norm() {
-                continue; // the conjugate of a pair already listed
-            }
-            if n_zero >= 2 && lambda.norm() <= zero_tol {
-                continue; // reported as a zero-frequency rigid motion
-            }
-            let same: Vec<DVector<Complex64>> = found
-                .iter()
-                .filter(|(l, _)| (l - lambda).norm() <= 1e-6 * lambda.norm().max(1e-300))
-                .map(|(_, v)| v.clone())
-                .collect();
-            let v = self.eigenvector_avoiding(lambda, &same);
-            found.push((lambda, v.clone()));
-            // Kinetic energies of the rigid part (q̇ = λ·q) and the oil columns.
-            let mut ke_rigid = 0.0;
-            for r in 0..n_q {
-                for c in 0..n_q {
-                    ke_rigid += (v[n_q + r].conj() * v[n_q + c]).re * self.mass[(r, c)];
-                }
-            }
-            let ke_internal: f64 = (0..self.layout.n)
-                .map(|k| self.kinetic_weights[k] * v[k].norm_sqr())
-                .sum();
-            let frac = if ke_rigid + ke_internal > 0.0 {
-                ke_rigid / (ke_rigid + ke_internal)
-            } else {
-                0.0
-            };
-            // Shape: the q part, aligned to its largest component.
-            let (imax, _) = (0..n_q)
-                .map(|k| (k, v[k].norm()))
-                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-            let pivot = v[imax];
-            let shape = (0..n_q)
-                .map(|k| {
-                    if pivot.norm() > 0.0 {
-                        (v[k] / pivot).re
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let w = lambda.norm();
-            candidates.push(Mode {
-                eigenvalue: lambda,
-                frequency_hz: w / std::f64::consts::TAU,
-                damped_frequency_hz: lambda.im.abs() / std::f64::consts::TAU,
-                damping_ratio: if w > 0.0 { -lambda.re / w } else { 0.0 },
-                shape,
-                rigid_kinetic_fraction: frac,
-            });
-        }
-        // Rank by rigid share (ties: oscillatory first, then lower frequency).
-        candidates.sort_by(|a, b| {
-            b.rigid_kinetic_fraction
-                .total_cmp(&a.rigid_kinetic_fraction)
-                .then((b.eigenvalue.im > 0.0).cmp(&(a.eigenvalue.im > 0.0)))
-                .then(a.frequency_hz.total_cmp(&b.frequency_hz))
-        });
-        let n_elastic = n_q.saturating_sub(zero_modes.len());
-        let strut = candidates.split_off(n_elastic.min(candidates.len()));
-        let mut rigid = zero_modes;
-        rigid.extend(candidates);
-        rigid.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-        let mut strut = strut;
-        strut.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-        Modes { rigid, strut }
-    }
-
-    /// ∂δ/∂q (6×n_q): the elongations from the rigid coordinates.
-    fn c_tension_rigid_jacobian(&self) -> DMatrix<f64> {
-        self.elongation_jacobian.clone()
-    }
-
-    /// Compares a time step with the modes.
-    pub fn dt_check(&self, dt_s: f64) -> DtCheck {
-        let modes = self.modes();
-        self.dt_check_with(&modes, dt_s)
-    }
-
-    /// [`Self::dt_check`] with modes already computed.
-    pub fn dt_check_with(&self, modes: &Modes, dt_s: f64) -> DtCheck {
-        let f = self.highest_rigid_frequency_rad_s(modes, 0.01) / std::f64::consts::TAU;
-        DtCheck {
-            highest_frequency_hz: f,
-            steps_per_period: if f > 0.0 {
-                1.0 / (f * dt_s)
-            } else {
-                f64::INFINITY
-            },
-            recommended_dt_s: if f > 0.0 {
-                1.0 / (f * RECOMMENDED_STEPS_PER_PERIOD)
-            } else {
-                1e-3
-            },
-        }
-    }
-
-    /// The highest frequency [rad/s] among modes in which the rigid bodies carry at least
-    /// `min_fraction` of the kinetic energy: these are the modes an explicit rigid-body step
-    /// must resolve.
-    pub fn highest_rigid_frequency_rad_s(&self, modes: &Modes, min_fraction: f64) -> f64 {
-        modes
-            .rigid
-            .iter()
-            .chain(modes.strut.iter())
-            .filter(|m| m.rigid_kinetic_fraction >= min_fraction)
-            .map(|m| m.eigenvalue.norm())
-            .fold(0.0, f64::max)
-    }
-}
-
-/// Balances a square matrix by a diagonal similarity D⁻¹·A·D with powers of two
-/// (Parlett–Reinsch, as LAPACK's gebal), so that row and column norms match. Returns the
-/// balanced matrix and the diagonal of D.
-pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
-    let n = a.nrows();
-    let mut m = a.clone();
-    let mut d = vec![1.0; n];
-    let radix = 2.0f64;
-    for _ in 0..100 {
-        let mut converged = true;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += m[(j, i)].abs();
-                    r += m[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            let (mut cc, mut rr) = (c, r);
-            while cc < rr / radix {
-                cc *= radix;
-                rr /= radix;
-                f *= radix;
-            }
-            while cc >= rr * radix {
-                cc /= radix;
-                rr *= radix;
-                f /= radix;
-            }
-            if (cc + rr) < 0.95 * s {
-                converged = false;
-                d[i] *= f;
-                for j in 0..n {
-                    m[(i, j)] /= f;
-                }
-                for j in 0..n {
-                    m[(j, i)] *= f;
-                }
-            }
-        }
-        if converged {
-            break;
-        }
-    }
-    (m, d)
 }
 
 /// Input-to-output maps of the linear model at one frequency.

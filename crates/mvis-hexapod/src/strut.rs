@@ -88,6 +88,10 @@ pub struct StrutStateSpace {
     pub kinetic_weights: DVector<f64>,
     /// Names of the internal states, with units.
     pub state_names: Vec<&'static str>,
+    /// The series stiffness K_s [N/m] through which the damper force f_d acts (k_b of a
+    /// three-parameter strut, the oil column's K0 = 2β·A_P²/V0; infinite for a dashpot): it
+    /// stores the energy f_d²/(2·K_s).
+    pub series_stiffness_n_per_m: f64,
 }
 
 /// A strut's mutable state.
@@ -186,6 +190,7 @@ impl StrutSpec {
                 potential_weights: DVector::zeros(0),
                 kinetic_weights: DVector::zeros(0),
                 state_names: vec![],
+                series_stiffness_n_per_m: f64::INFINITY,
             },
             DamperLaw::ThreeParameter {
                 series_stiffness_n_per_m: kb,
@@ -200,6 +205,7 @@ impl StrutSpec {
                 potential_weights: DVector::from_element(1, kb),
                 kinetic_weights: DVector::zeros(1),
                 state_names: vec!["dashpot_elongation_m"],
+                series_stiffness_n_per_m: kb,
             },
             DamperLaw::FluidLinear(p) | DamperLaw::FluidEntrance(p) => {
                 let k1 = p.compliance_gain_pa_per_m3();
@@ -217,6 +223,7 @@ impl StrutSpec {
                     potential_weights: DVector::from_column_slice(&[1.0 / k1, 0.0]),
                     kinetic_weights: DVector::from_column_slice(&[0.0, 1.0 / k2]),
                     state_names: vec!["pressure_difference_pa", "flow_m3_s"],
+                    series_stiffness_n_per_m: k1 * ap * ap,
                 }
             }
         }

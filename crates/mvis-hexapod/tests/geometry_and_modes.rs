@@ -119,7 +119,7 @@ fn undamped_modes_equal_generalised_eigenvalues_of_k_and_m() {
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
     };
-    let modes = iso.linearise().unwrap().modes();
+    let modes = iso.linearise().unwrap().modes().unwrap();
     // Independent: symmetric eigenproblem L⁻¹·K·L⁻ᵀ with M = L·Lᵀ (Cholesky).
     let k = iso.hexapod.stiffness_matrix(&ks, &payload.com_m);
     let l = payload.mass_matrix().cholesky().unwrap().l();
@@ -171,8 +171,8 @@ fn free_base_adds_six_rigid_modes_and_conserves_momentum_structure() {
         base: BaseKind::Free(bus),
         ..fixed.clone()
     };
-    let mf = fixed.linearise().unwrap().modes();
-    let mb = free.linearise().unwrap().modes();
+    let mf = fixed.linearise().unwrap().modes().unwrap();
+    let mb = free.linearise().unwrap().modes().unwrap();
     assert_eq!(mb.rigid.len(), 12);
     // Six zero-frequency (free-floating) modes; the elastic ones rise slightly (reduced mass).
     let zero = mb.rigid.iter().filter(|m| m.frequency_hz < 1e-3).count();
@@ -236,7 +236,7 @@ fn repeated_modes_of_a_cubic_hexapod_get_independent_shapes() {
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
     };
-    let modes = iso.linearise().unwrap().modes();
+    let modes = iso.linearise().unwrap().modes().unwrap();
     // Cubic, COM at the centre, equal struts: translation stiffness 2·k_a on every axis.
     let f_t = (2.0 * k_a / 24.0).sqrt() / std::f64::consts::TAU;
     let repeated: Vec<&Mode> = modes

@@ -178,6 +178,7 @@ impl DamperScenario {
     /// Validates scenario text; `path` is used in messages only.
     /// Validation errors carry the line and column of the field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        crate::kind::kind_of(path, text)?;
         Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
     }
 
@@ -240,6 +241,7 @@ impl DamperScenario {
             params
                 .validate()
                 .map_err(|e| damper_error(path, &label, e))?;
+            warnings.extend(damper_plausibility(&label, &params));
             if c.amplitude_m > 0.2 * params.chamber_length_m {
                 warnings.push(format!(
                     "{label}: amplitude_m = {} m is {:.0} % of chamber_length_m; the model assumes a small stroke (V1 = V2 = V0)",
@@ -360,4 +362,60 @@ fn time_domain_settings(
         ));
     }
     Ok(s)
+}
+
+/// Warnings for damper parameters far outside the physical range, with the likely unit
+/// slip: a viscosity typed in m²/s instead of cSt, a bulk modulus in MPa instead of Pa, a
+/// density in g/cm³. `field` names the table (`damper`, `strut.damper`, `case[2] …`).
+pub fn damper_plausibility(field: &str, p: &DamperParams) -> Vec<String> {
+    let mut w = Vec::new();
+    let nu = p.kinematic_viscosity_cst;
+    if !(0.1..=1e6).contains(&nu) {
+        let hint = if (0.1..=1e6).contains(&(nu * 1e6)) {
+            format!(
+                " (if it was meant in m²/s: {nu:e} m²/s = {:e} cSt)",
+                nu * 1e6
+            )
+        } else {
+            String::new()
+        };
+        w.push(format!(
+            "{field}.kinematic_viscosity_cst = {nu:e} cSt is outside the range of damper oils (silicone oils span about 0.65 to 1e6 cSt){hint}"
+        ));
+    }
+    let beta = p.bulk_modulus_pa;
+    if !(1e6..=1e11).contains(&beta) {
+        let hint = if (1e6..=1e11).contains(&(beta * 1e6)) {
+            format!(
+                " (if it was meant in MPa: {beta:e} MPa = {:e} Pa)",
+                beta * 1e6
+            )
+        } else {
+            String::new()
+        };
+        w.push(format!(
+            "{field}.bulk_modulus_pa = {beta:e} Pa is outside the plausible effective range 1e6–1e11 Pa (oils: about 1e9 Pa; bellows compliance lowers it){hint}"
+        ));
+    }
+    let rho = p.density_kg_m3;
+    if !(300.0..=3000.0).contains(&rho) {
+        let hint = if (300.0..=3000.0).contains(&(rho * 1e3)) {
+            format!(
+                " (if it was meant in g/cm³: {rho} g/cm³ = {} kg/m³)",
+                rho * 1e3
+            )
+        } else {
+            String::new()
+        };
+        w.push(format!(
+            "{field}.density_kg_m3 = {rho} kg/m³ is outside the range of liquids (about 300–3000 kg/m³){hint}"
+        ));
+    }
+    if p.orifice_diameter_m >= p.piston_diameter_m {
+        w.push(format!(
+            "{field}.orifice_diameter_m = {} m is not smaller than piston_diameter_m = {} m: the orifice model assumes a small orifice",
+            p.orifice_diameter_m, p.piston_diameter_m
+        ));
+    }
+    w
 }

@@ -436,8 +436,9 @@ fn cmg(
     Ok(spec)
 }
 
-/// A file read only for its `[disturbance]` and `[simulation]` (for `mvis disturbance`):
-/// the other sections may be present and are left to the isolator parser.
+/// The disturbance of a scenario and its time grid, for `mvis disturbance`: either a
+/// disturbance scenario (`[disturbance]`, `[simulation]`, `title`, `description`) or an
+/// isolator scenario, which is then validated whole (every section, not only these two).
 #[derive(Clone, Debug)]
 pub struct DisturbanceScenario {
     /// The file.
@@ -454,19 +455,22 @@ pub struct DisturbanceScenario {
     pub dt_s: f64,
 }
 
-const SECTIONS: [&str; 11] = [
-    "title",
-    "description",
-    "payload",
-    "hexapod",
-    "strut",
-    "base",
-    "simulation",
-    "disturbance",
-    "transmissibility",
-    "recording",
-    "analysis",
-];
+/// A disturbance scenario file as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DisturbanceFile {
+    title: Option<String>,
+    #[allow(dead_code)]
+    description: Option<String>,
+    disturbance: Option<DisturbanceTable>,
+    #[serde(default)]
+    simulation: crate::isolator_scenario::SimulationTable,
+}
+
+/// The default sample step of `mvis disturbance` \[s\].
+pub const DEFAULT_DISTURBANCE_DT_S: f64 = 1e-4;
+/// The most samples `mvis disturbance` evaluates (it keeps the whole history).
+pub const MAX_DISTURBANCE_SAMPLES: f64 = 5e7;
 
 impl DisturbanceScenario {
     /// Reads a scenario's disturbance.
@@ -482,73 +486,59 @@ impl DisturbanceScenario {
     /// resolve a harmonic table file. Validation errors carry the line and column of the
     /// field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
-        Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+        match crate::kind::kind_of(path, text)? {
+            crate::ScenarioKind::Isolator => {
+                let sc = crate::IsolatorScenario::from_toml(path, text)?;
+                if matches!(sc.disturbance, Disturbance::None) {
+                    return Err(invalid(
+                        path,
+                        "disturbance",
+                        "the scenario has no disturbance (add a [disturbance] section)",
+                    )
+                    .located(path, text));
+                }
+                Self::with_grid(path, text, sc.title, sc.disturbance, sc.duration_s, sc.dt_s)
+                    .map_err(|e| e.located(path, text))
+            }
+            crate::ScenarioKind::Damper => Err(invalid(
+                path,
+                "disturbance",
+                "this is a damper scenario ([damper] and [[case]]): it has no [disturbance]; use `mvis damper`",
+            )),
+            crate::ScenarioKind::Disturbance => {
+                Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+            }
+        }
     }
 
-    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
-        let parse = |e: toml::de::Error| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        };
-        let table: toml::Table = toml::from_str(text).map_err(parse)?;
-        for k in table.keys() {
-            if !SECTIONS.contains(&k.as_str()) {
-                return Err(invalid(
-                    path,
-                    k.clone(),
-                    format!("unknown section; expected one of {}", SECTIONS.join(", ")),
-                ));
-            }
-        }
-        let d: DisturbanceTable = match table.get("disturbance") {
-            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
-                invalid(path, "disturbance", e.to_string().trim_end().to_string())
-            })?,
-            None => {
-                return Err(invalid(
-                    path,
-                    "disturbance",
-                    "the file has no [disturbance] section",
-                ));
-            }
-        };
-        let sim: crate::isolator_scenario::SimulationTable = match table.get("simulation") {
-            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
-                invalid(path, "simulation", e.to_string().trim_end().to_string())
-            })?,
-            None => Default::default(),
-        };
-        let disturbance = resolve(path, &d, Vector3::zeros())?;
-        let duration_s = sim.duration_s.unwrap_or(1.0);
-        let dt_s = sim.dt_s.unwrap_or(1e-4);
-        for (f, v) in [
-            ("simulation.duration_s", duration_s),
-            ("simulation.dt_s", dt_s),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(
-                    path,
-                    f,
-                    format!("{v} must be finite and strictly positive"),
-                ));
-            }
-        }
-        if duration_s / dt_s > 5e7 {
+    fn with_grid(
+        path: &Path,
+        text: &str,
+        title: String,
+        disturbance: Disturbance,
+        duration_s: f64,
+        dt_s: Option<f64>,
+    ) -> Result<Self, ModelError> {
+        let dt_s = dt_s.unwrap_or(DEFAULT_DISTURBANCE_DT_S);
+        let samples = duration_s / dt_s;
+        if samples > MAX_DISTURBANCE_SAMPLES {
             return Err(invalid(
                 path,
                 "simulation.duration_s",
-                format!("{duration_s} s at dt_s = {dt_s} s is more than 5e7 samples"),
+                format!(
+                    "{duration_s} s at dt_s = {dt_s} s is {samples:.3e} samples, more than the {MAX_DISTURBANCE_SAMPLES:e} `mvis disturbance` keeps"
+                ),
             ));
         }
-        let title = table
-            .get("title")
-            .and_then(|v| v.as_str())
-            .map(str::to_string)
-            .unwrap_or_else(|| {
-                path.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            });
+        if samples < 16.0 {
+            return Err(invalid(
+                path,
+                "simulation.duration_s",
+                format!(
+                    "{duration_s} s at dt_s = {dt_s} s is {samples:.0} samples: a spectrum needs at least 16"
+                ),
+            ));
+        }
         Ok(Self {
             path: path.to_path_buf(),
             source_text: text.to_string(),
@@ -557,5 +547,27 @@ impl DisturbanceScenario {
             duration_s,
             dt_s,
         })
+    }
+
+    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
+        let file: DisturbanceFile = toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let sim = crate::isolator_scenario::resolve_simulation(path, &file.simulation)?;
+        let Some(table) = &file.disturbance else {
+            return Err(invalid(
+                path,
+                "disturbance",
+                "the file has no [disturbance] section",
+            ));
+        };
+        let disturbance = resolve(path, table, Vector3::zeros())?;
+        let title = file.title.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Self::with_grid(path, text, title, disturbance, sim.duration_s, sim.dt_s)
     }
 }

@@ -240,8 +240,9 @@ pub struct IsolatorScenario {
     pub recording: RecordingTable,
     /// CMG run settle time \[s\].
     pub settle_s: f64,
-    /// CMG run RMS bands \[Hz\].
-    pub rms_bands_hz: Vec<[f64; 2]>,
+    /// CMG run RMS bands [[low, high), …] \[Hz\] as given (`None`: the run chooses decade
+    /// bands clear of the lines).
+    pub rms_bands_hz: Option<Vec<[f64; 2]>>,
 }
 
 struct Ctx<'a> {
@@ -421,6 +422,7 @@ impl IsolatorScenario {
     /// Validates scenario text; URDF paths resolve relative to `path`'s folder.
     /// Validation errors carry the line and column of the field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        crate::kind::kind_of(path, text)?;
         Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
     }
 
@@ -505,6 +507,61 @@ impl IsolatorScenario {
             }
             other => ctx_invalid(path, "hexapod", other.to_string()),
         };
+        if !["explicit", "general", "cubic", "urdf", ""].contains(&geometry.as_str()) {
+            return Err(ctx.invalid(
+                "hexapod.geometry",
+                format!("unknown geometry {geometry:?}; expected explicit, general, cubic or urdf"),
+            ));
+        }
+        // Keys of another geometry are errors, not silently ignored.
+        let keys_of: [(&str, &[(&str, bool)]); 4] = [
+            (
+                "explicit",
+                &[
+                    ("base_anchors_m", h.base_anchors_m.is_some()),
+                    ("payload_anchors_m", h.payload_anchors_m.is_some()),
+                ],
+            ),
+            (
+                "general",
+                &[
+                    ("base_radius_m", h.base_radius_m.is_some()),
+                    ("top_radius_m", h.top_radius_m.is_some()),
+                    ("base_half_spacing_deg", h.base_half_spacing_deg.is_some()),
+                    ("top_half_spacing_deg", h.top_half_spacing_deg.is_some()),
+                    ("height_m", h.height_m.is_some()),
+                    ("base_z_m", h.base_z_m.is_some()),
+                ],
+            ),
+            (
+                "cubic",
+                &[
+                    ("cube_edge_m", h.cube_edge_m.is_some()),
+                    ("cube_center_height_m", h.cube_center_height_m.is_some()),
+                    ("base_plane_z_m", h.base_plane_z_m.is_some()),
+                    ("top_plane_z_m", h.top_plane_z_m.is_some()),
+                ],
+            ),
+            (
+                "urdf",
+                &[
+                    ("urdf", h.urdf.is_some()),
+                    ("base_anchor_prefix", h.base_anchor_prefix.is_some()),
+                    ("payload_anchor_prefix", h.payload_anchor_prefix.is_some()),
+                ],
+            ),
+        ];
+        for (g, keys) in keys_of {
+            if g == geometry || geometry.is_empty() {
+                continue;
+            }
+            if let Some((k, _)) = keys.iter().find(|(_, set)| *set) {
+                return Err(ctx.invalid(
+                    format!("hexapod.{k}"),
+                    format!("belongs to geometry = \"{g}\", not \"{geometry}\"; remove it or change the geometry"),
+                ));
+            }
+        }
         let hexapod = match geometry.as_str() {
             "explicit" => Hexapod::new(
                 anchors6(&ctx, "hexapod.base_anchors_m", &h.base_anchors_m)?,
@@ -556,6 +613,14 @@ impl IsolatorScenario {
         };
         let base_law = s.law.clone().unwrap_or_else(|| "fluid_entrance".into());
         let default_spec = law(&ctx, "strut", &base_law, &base_fields)?;
+        if let Some(d) = &base_fields.damper
+            && matches!(base_law.as_str(), "fluid_linear" | "fluid_entrance")
+        {
+            warnings.extend(crate::damper_scenario::damper_plausibility(
+                "strut.damper",
+                d,
+            ));
+        }
         let mut struts = [default_spec; 6];
         let mut seen = [false; 6];
         for (n, o) in s.overrides.iter().enumerate() {
@@ -584,51 +649,49 @@ impl IsolatorScenario {
             };
             let name = merged.law.clone().unwrap_or_else(|| base_law.clone());
             struts[o.index] = law(&ctx, &field, &name, &merged)?;
-        }
-
-        // Simulation.
-        let sim = &file.simulation;
-        if let Some(dt) = sim.dt_s {
-            positive(&ctx, "simulation.dt_s", dt)?;
-        }
-        let duration_s = positive(&ctx, "simulation.duration_s", sim.duration_s.unwrap_or(1.0))?;
-        if duration_s > 1e5 {
-            return Err(ctx.invalid(
-                "simulation.duration_s",
-                format!("{duration_s} s exceeds the 1e5 s limit of one run"),
-            ));
-        }
-        if let Some(dt) = sim.dt_s
-            && duration_s / dt > 1e10
-        {
-            return Err(ctx.invalid(
-                "simulation.dt_s",
-                format!("{dt} s over duration_s = {duration_s} s is more than 1e10 steps"),
-            ));
-        }
-        let settle_s = sim.settle_s.unwrap_or(0.2 * duration_s);
-        if !(settle_s.is_finite() && settle_s >= 0.0 && settle_s < duration_s) {
-            return Err(ctx.invalid(
-                "simulation.settle_s",
-                format!("{settle_s} must be in [0, duration_s = {duration_s})"),
-            ));
-        }
-        let rms_bands_hz = sim
-            .rms_bands_hz
-            .clone()
-            .unwrap_or_else(|| vec![[1.0, 10.0], [10.0, 100.0], [100.0, 1000.0]]);
-        for b in &rms_bands_hz {
-            if !(b[0].is_finite() && b[1].is_finite() && b[0] >= 0.0 && b[1] > b[0]) {
-                return Err(ctx.invalid(
-                    "simulation.rms_bands_hz",
-                    format!("band {b:?} must satisfy 0 ≤ low < high"),
+            if let Some(d) = &o.damper {
+                warnings.extend(crate::damper_scenario::damper_plausibility(
+                    &format!("{field}.damper"),
+                    d,
                 ));
             }
         }
+
+        // Simulation.
+        let sim = resolve_simulation(path, &file.simulation)?;
+        let (duration_s, settle_s, rms_bands_hz) = (sim.duration_s, sim.settle_s, sim.rms_bands_hz);
         let transmissibility = match &file.transmissibility {
             Some(t) => Some(crate::transmissibility::resolve(path, t)?),
             None => None,
         };
+        // The pairing of base and transmissibility kinds is explicit.
+        if let Some(t) = &transmissibility {
+            let base_kind = match base {
+                BaseKind::Fixed => "fixed",
+                BaseKind::Prescribed => "prescribed",
+                BaseKind::Free(_) => "free",
+            };
+            let need = match t.kind.as_str() {
+                "force" => "fixed",
+                _ => "prescribed",
+            };
+            if base_kind == "free" {
+                return Err(ctx.invalid(
+                    "transmissibility",
+                    "is not defined on a free-floating bus (base.kind = \"free\": it has no support to measure a reaction at, nor a base to move); remove [transmissibility] or use base.kind = \"fixed\" (force) or \"prescribed\" (motion)",
+                ));
+            }
+            if base_kind != need {
+                return Err(ctx.invalid(
+                    "transmissibility.kind",
+                    format!(
+                        "{:?} transmissibility needs base.kind = {need:?} (force: the base is held and its reaction measured; motion: the base is moved), but base.kind = {base_kind:?}",
+                        t.kind
+                    ),
+                ));
+            }
+        }
+
         let recording = file.recording.clone().unwrap_or_default();
         if let Some(r) = recording.rate_hz {
             positive(&ctx, "recording.rate_hz", r)?;
@@ -651,6 +714,30 @@ impl IsolatorScenario {
         }
 
         let disturbance = crate::disturbance::resolve(path, &file.disturbance, payload.com_m)?;
+        if matches!(base, BaseKind::Prescribed) && !matches!(disturbance, crate::Disturbance::None)
+        {
+            warnings.push(
+                "base.kind = \"prescribed\": mvis run's disturbance run holds the base still (no base motion is specified there); only motion transmissibility moves it".to_string(),
+            );
+        }
+        // A COM far outside the hexapod (a unit slip, a wrong frame) is doubtful.
+        {
+            let pts: Vec<Vector3<f64>> = hexapod
+                .base_anchors_m
+                .iter()
+                .chain(hexapod.payload_anchors_m.iter())
+                .copied()
+                .collect();
+            let centre = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+            let size = pts.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max);
+            let d = (payload.com_m - centre).norm();
+            if d > 10.0 * size {
+                warnings.push(format!(
+                    "the payload COM [{:.3}, {:.3}, {:.3}] m is {d:.3} m from the hexapod's centre, more than ten times its size ({size:.3} m): check the COM's units and frame (the payload frame coincides with the base frame at rest)",
+                    payload.com_m.x, payload.com_m.y, payload.com_m.z
+                ));
+            }
+        }
         // A spinning rotor makes the payload a gyrostat in the linear model too: h at t = 0.
         let internal_momentum_n_m_s = match &disturbance {
             crate::Disturbance::Cmg(spec) => spec
@@ -696,6 +783,95 @@ impl IsolatorScenario {
             rms_bands_hz,
         })
     }
+}
+
+/// The validated `[simulation]` table: the one resolver of its keys (isolator and
+/// disturbance scenarios alike).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulationSettings {
+    /// Requested step \[s\] (`None`: the run chooses).
+    pub dt_s: Option<f64>,
+    /// Duration \[s\] (default 1).
+    pub duration_s: f64,
+    /// Start of the analysed record \[s\] (default 20 % of the duration).
+    pub settle_s: f64,
+    /// RMS bands as given.
+    pub rms_bands_hz: Option<Vec<[f64; 2]>>,
+}
+
+/// The longest run accepted \[s\].
+pub const MAX_DURATION_S: f64 = 1e5;
+/// The most steps a run with a given dt may take.
+pub const MAX_STEPS: f64 = 1e10;
+
+/// Validates `[simulation]`.
+pub fn resolve_simulation(
+    path: &Path,
+    sim: &SimulationTable,
+) -> Result<SimulationSettings, ModelError> {
+    let bad =
+        |field: &str, reason: String| ctx_invalid(path, format!("simulation.{field}"), reason);
+    if let Some(dt) = sim.dt_s
+        && !(dt.is_finite() && dt > 0.0)
+    {
+        return Err(bad(
+            "dt_s",
+            format!("{dt} must be finite and strictly positive"),
+        ));
+    }
+    let duration_s = sim.duration_s.unwrap_or(1.0);
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(bad(
+            "duration_s",
+            format!("{duration_s} must be finite and strictly positive"),
+        ));
+    }
+    if duration_s > MAX_DURATION_S {
+        return Err(bad(
+            "duration_s",
+            format!("{duration_s} s exceeds the {MAX_DURATION_S:e} s limit of one run"),
+        ));
+    }
+    if let Some(dt) = sim.dt_s
+        && duration_s / dt > MAX_STEPS
+    {
+        return Err(bad(
+            "dt_s",
+            format!(
+                "{dt:e} s over duration_s = {duration_s} s is {:.3e} steps, more than the {MAX_STEPS:e} a run may take",
+                duration_s / dt
+            ),
+        ));
+    }
+    let settle_s = sim.settle_s.unwrap_or(0.2 * duration_s);
+    if !(settle_s.is_finite() && settle_s >= 0.0 && settle_s < duration_s) {
+        return Err(bad(
+            "settle_s",
+            format!("{settle_s} must be in [0, duration_s = {duration_s})"),
+        ));
+    }
+    if let Some(bands) = &sim.rms_bands_hz {
+        if bands.is_empty() {
+            return Err(bad(
+                "rms_bands_hz",
+                "is empty; leave it out for the default bands".into(),
+            ));
+        }
+        for b in bands {
+            if !(b[0].is_finite() && b[1].is_finite() && b[0] >= 0.0 && b[1] > b[0]) {
+                return Err(bad(
+                    "rms_bands_hz",
+                    format!("band {b:?} must satisfy 0 ≤ low < high (finite)"),
+                ));
+            }
+        }
+    }
+    Ok(SimulationSettings {
+        dt_s: sim.dt_s,
+        duration_s,
+        settle_s,
+        rms_bands_hz: sim.rms_bands_hz.clone(),
+    })
 }
 
 fn ctx_invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {

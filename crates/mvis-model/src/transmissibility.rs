@@ -194,6 +194,23 @@ pub fn resolve(
             "frequencies must be finite and strictly positive",
         ));
     }
+    {
+        let mut sorted = frequencies_hz.clone();
+        sorted.sort_by(f64::total_cmp);
+        if let Some(w) = sorted.windows(2).find(|w| w[1] - w[0] <= 1e-9 * w[1]) {
+            return Err(invalid(
+                path,
+                "frequencies_hz",
+                format!(
+                    "{} Hz is listed twice (each frequency once: a repeated one writes duplicate rows)",
+                    w[0]
+                ),
+            ));
+        }
+    }
+    let (f_lo, f_hi) = frequencies_hz
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
     let inputs = match &t.inputs {
         None => (0..6).collect(),
         Some(names) => {
@@ -213,6 +230,16 @@ pub fn resolve(
                     v.push(i);
                 }
             }
+            if v.is_empty() {
+                return Err(invalid(
+                    path,
+                    "inputs",
+                    format!(
+                        "is empty; name at least one input axis ({})",
+                        axes.join(", ")
+                    ),
+                ));
+            }
             v
         }
     };
@@ -226,15 +253,28 @@ pub fn resolve(
             format!("{amp} must be finite and strictly positive"),
         ));
     }
-    let att = t
-        .attenuation_frequencies_hz
-        .clone()
-        .unwrap_or_else(|| vec![100.0]);
+    let att = t.attenuation_frequencies_hz.clone().unwrap_or_else(|| {
+        // The default, 100 Hz (a CMG's spin line), where the sweep covers it.
+        if (f_lo..=f_hi).contains(&100.0) {
+            vec![100.0]
+        } else {
+            Vec::new()
+        }
+    });
     if att.iter().any(|f| !(f.is_finite() && *f > 0.0)) {
         return Err(invalid(
             path,
             "attenuation_frequencies_hz",
             "frequencies must be finite and strictly positive",
+        ));
+    }
+    if let Some(f) = att.iter().find(|f| **f < f_lo || **f > f_hi) {
+        return Err(invalid(
+            path,
+            "attenuation_frequencies_hz",
+            format!(
+                "{f} Hz is outside the sweep ({f_lo} to {f_hi} Hz): |T| there would be an extrapolation; widen the sweep or drop the frequency"
+            ),
         ));
     }
     let settle_tolerance = t.settle_tolerance.unwrap_or(1e-5);

@@ -243,6 +243,7 @@ mod tests {
             payload_pose: nalgebra::Isometry3::identity(),
             payload_velocity_m_s: Vector3::zeros(),
             payload_angular_velocity_rad_s: Vector3::zeros(),
+            payload_acceleration_m_s2: Vector3::zeros(),
             base_pose: nalgebra::Isometry3::identity(),
             struts: Default::default(),
             base_reaction_force_n: Vector3::zeros(),

@@ -22,23 +22,26 @@ pub fn parse_csv(path: &Path) -> Result<BTreeMap<Key, (f64, f64)>, ReportError> 
     };
     let mut lines = text.lines().enumerate();
     let header = lines.next().map(|(_, h)| h.trim()).unwrap_or("");
-    if header != crate::transmissibility_report::CSV_HEADER {
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let contract = crate::transmissibility_report::CONTRACT_COLUMNS;
+    if cols.len() < contract.len() || cols[..contract.len()] != contract {
         return Err(bad(
             1,
-            format!(
-                "expected header `{}`",
-                crate::transmissibility_report::CSV_HEADER
-            ),
+            format!("expected a header starting `{}`", contract.join(",")),
         ));
     }
+    let width = cols.len();
     let mut out = BTreeMap::new();
     for (n, line) in lines {
         if line.trim().is_empty() {
             continue;
         }
         let c: Vec<&str> = line.split(',').collect();
-        if c.len() != 9 {
-            return Err(bad(n + 1, format!("expected 9 columns, found {}", c.len())));
+        if c.len() != width {
+            return Err(bad(
+                n + 1,
+                format!("expected {width} columns, found {}", c.len()),
+            ));
         }
         let num = |s: &str, what: &str| {
             s.trim()

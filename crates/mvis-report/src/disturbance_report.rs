@@ -19,9 +19,12 @@ pub struct LineJson {
     pub frequency_hz: f64,
     /// radial_force | axial_force | radial_torque.
     pub kind: &'static str,
-    /// Expected amplitude of the rotating (or axial) vector [N or N·m].
+    /// Expected vector amplitude [N or N·m]: a rotating vector's magnitude, an axial
+    /// line's amplitude (the semi-major axis of the ellipse the line traces; the same
+    /// convention as `mvis run`).
     pub amplitude: f64,
-    /// Amplitude measured in the spectrum [N or N·m].
+    /// The vector amplitude measured by least squares on the known frequencies over the
+    /// whole record [N or N·m].
     pub measured_amplitude: f64,
     /// h_i (1 for imbalance terms).
     pub harmonic: f64,
@@ -52,12 +55,24 @@ pub struct DisturbanceSummary {
     pub momentum_n_m_s: Option<[f64; 3]>,
     /// Spectrum bin width \[Hz\].
     pub frequency_resolution_hz: f64,
-    /// Expected lines.
+    /// Expected lines (empty for a run-up: see `line_table_note`).
     pub lines: Vec<LineJson>,
+    /// Why there is no line table, if there is none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line_table_note: Option<String>,
+    /// How line amplitudes are given.
+    pub amplitude_convention: &'static str,
+    /// The spectrum plot's upper frequency: 1.3× the top line at the top speed \[Hz\].
+    pub plot_max_frequency_hz: f64,
     /// RMS of |F| over the run \[N\].
     pub force_rms_n: f64,
     /// RMS of |T| over the run [N·m].
     pub torque_rms_n_m: f64,
+}
+
+/// 1.3× the top line at the top speed (a run-up's end speed, not its start) \[Hz\].
+fn plot_max_hz(run: &DisturbanceRun) -> f64 {
+    run.top_line_hz.max(10.0) * 1.3
 }
 
 /// Builds the summary.
@@ -112,6 +127,9 @@ pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSum
                 source: l.source,
             })
             .collect(),
+        line_table_note: run.line_table_note.clone(),
+        plot_max_frequency_hz: plot_max_hz(run),
+        amplitude_convention: "vector amplitude: the semi-major axis of the ellipse the line's vector traces (a rotating vector's magnitude)",
         force_rms_n: f_rms,
         torque_rms_n_m: t_rms,
     }
@@ -182,13 +200,7 @@ pub fn write_disturbance_outputs(
     put("spectrum.csv", spec.as_bytes())?;
     // Plots.
     let names = ["fx", "fy", "fz", "mx", "my", "mz"];
-    let f_max = run
-        .lines
-        .iter()
-        .map(|(l, _)| l.frequency_hz)
-        .fold(0.0, f64::max)
-        .max(10.0)
-        * 1.3;
+    let f_max = plot_max_hz(run);
     let band: Vec<usize> = (1..run.frequencies_hz.len())
         .filter(|&k| run.frequencies_hz[k] <= f_max)
         .collect();

@@ -12,11 +12,26 @@ pub struct ModeJson {
     pub frequency_hz: f64,
     /// Damping ratio −Re λ/|λ|.
     pub damping_ratio: f64,
-    /// Payload mode shape [x, y, z, rx, ry, rz] about the COM (m, rad; unit largest entry).
+    /// Payload mode shape [x, y, z, rx, ry, rz] about the COM (m, rad): the real part of the
+    /// complex shape, scaled so that its largest entry is 1 (the shape at the instant the
+    /// largest entry peaks). A whirl mode needs the magnitude and phase below.
     pub shape: Vec<f64>,
+    /// |shape| per DOF [x y z in m, rx ry rz in rad, relative to the largest entry = 1].
+    pub shape_magnitude: Vec<f64>,
+    /// Phase of each DOF relative to the largest entry \[deg\].
+    pub shape_phase_deg: Vec<f64>,
     /// Bus mode shape (free base only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub base_shape: Option<Vec<f64>>,
+    /// Bus |shape| (free base only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_shape_magnitude: Option<Vec<f64>>,
+    /// Bus shape phase \[deg\] (free base only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_shape_phase_deg: Option<Vec<f64>>,
+    /// Time constant 1/|λ| of a real (non-oscillating) pole \[s\].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_constant_s: Option<f64>,
     /// Damped frequency Im λ/2π \[Hz\].
     pub damped_frequency_hz: f64,
     /// Re λ [1/s].
@@ -25,23 +40,51 @@ pub struct ModeJson {
     pub eigenvalue_im_rad_s: f64,
     /// Share of the kinetic energy in the rigid bodies.
     pub rigid_kinetic_fraction: f64,
+    /// Share of the mode's energy (kinetic and potential) in the rigid bodies and parallel
+    /// springs: how rigid modes are told from strut modes.
+    pub rigid_energy_fraction: f64,
 }
 
-fn mode_json(m: &Mode) -> ModeJson {
-    let (shape, base) = if m.shape.len() > 6 {
-        (m.shape[..6].to_vec(), Some(m.shape[6..].to_vec()))
-    } else {
-        (m.shape.clone(), None)
+/// Mode JSON from a mode.
+pub fn mode_json(m: &Mode) -> ModeJson {
+    let split = |v: Vec<f64>| -> (Vec<f64>, Option<Vec<f64>>) {
+        if v.len() > 6 {
+            (v[..6].to_vec(), Some(v[6..].to_vec()))
+        } else {
+            (v, None)
+        }
     };
+    let clean = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
+    let (shape, base) = split(m.shape.iter().map(|v| clean(*v)).collect());
+    let (mag, base_mag) = split(m.shape_complex.iter().map(|z| clean(z.norm())).collect());
+    let (ph, base_ph) = split(
+        m.shape_complex
+            .iter()
+            .map(|z| {
+                if z.norm() < 1e-9 {
+                    0.0
+                } else {
+                    let d = z.arg().to_degrees();
+                    if d.abs() < 1e-9 { 0.0 } else { d }
+                }
+            })
+            .collect(),
+    );
     ModeJson {
         frequency_hz: m.frequency_hz,
         damping_ratio: m.damping_ratio,
         shape,
+        shape_magnitude: mag,
+        shape_phase_deg: ph,
         base_shape: base,
+        base_shape_magnitude: base_mag,
+        base_shape_phase_deg: base_ph,
+        time_constant_s: m.time_constant_s(),
         damped_frequency_hz: m.damped_frequency_hz,
         eigenvalue_re_per_s: m.eigenvalue.re,
         eigenvalue_im_rad_s: m.eigenvalue.im,
         rigid_kinetic_fraction: m.rigid_kinetic_fraction,
+        rigid_energy_fraction: m.rigid_energy_fraction,
     }
 }
 
@@ -58,6 +101,10 @@ pub struct DtJson {
     pub steps_per_period: f64,
     /// Recommended dt \[s\].
     pub recommended_dt_s: f64,
+    /// Time constant of the limiting pole when it is real (no period) \[s\].
+    pub limiting_real_pole_time_constant_s: Option<f64>,
+    /// The eigenvalue method that converged.
+    pub eigen_method: &'static str,
 }
 
 /// The whole summary.
@@ -115,6 +162,8 @@ pub fn modes_summary(sc: &IsolatorScenario, a: &ModesAnalysis) -> ModesSummary {
             highest_frequency_hz: a.dt.highest_frequency_hz,
             steps_per_period: a.dt.steps_per_period,
             recommended_dt_s: a.dt.recommended_dt_s,
+            limiting_real_pole_time_constant_s: a.dt.real_pole_time_constant_s,
+            eigen_method: a.modes.method,
         },
         warnings: sc.warnings.clone(),
     }

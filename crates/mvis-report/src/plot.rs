@@ -148,7 +148,13 @@ fn bounds(series: &[Series], log_x: bool, log_y: bool) -> ((f64, f64), (f64, f64
 
 /// A compact tick label: `0`, `250`, `0.015`, `1e-6`.
 pub fn tick_label(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
+    tick_label_on(v, 0.0)
+}
+
+/// A tick label on an axis spanning `span` (0: unknown): a tick within 1e-9 of the span of
+/// zero is round-off of a zero tick and reads `0` (not `-1.1e-16`).
+pub fn tick_label_on(v: f64, span: f64) -> String {
+    if v == 0.0 || !v.is_finite() || v.abs() <= 1e-9 * span.abs() {
         return "0".into();
     }
     let a = v.abs();
@@ -162,8 +168,9 @@ pub fn tick_label(v: f64) -> String {
 }
 
 macro_rules! draw_into {
-    ($area:expr, $chart:expr, $xspec:expr, $yspec:expr) => {{
+    ($area:expr, $chart:expr, $xspec:expr, $yspec:expr, $xspan:expr, $yspan:expr) => {{
         let chart = $chart;
+        let (xspan, yspan): (f64, f64) = ($xspan, $yspan);
         let mut ctx = ChartBuilder::on($area)
             .caption(&chart.title, ("sans-serif", 20))
             .margin(12)
@@ -174,8 +181,8 @@ macro_rules! draw_into {
         ctx.configure_mesh()
             .x_desc(&chart.x_label)
             .y_desc(&chart.y_label)
-            .x_label_formatter(&|v: &f64| tick_label(*v))
-            .y_label_formatter(&|v: &f64| tick_label(*v))
+            .x_label_formatter(&|v: &f64| tick_label_on(*v, xspan))
+            .y_label_formatter(&|v: &f64| tick_label_on(*v, yspan))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|e| e.to_string())?;
@@ -227,11 +234,23 @@ fn draw_chart<DB: DrawingBackend>(
     chart: &Chart,
 ) -> Result<(), String> {
     let ((x0, x1), (y0, y1)) = bounds(&chart.series, chart.log_x, chart.log_y);
+    // Log axes have no zero tick: no span rule there.
+    let (xs, ys) = (
+        if chart.log_x { 0.0 } else { x1 - x0 },
+        if chart.log_y { 0.0 } else { y1 - y0 },
+    );
     match (chart.log_x, chart.log_y) {
-        (false, false) => draw_into!(area, chart, x0..x1, y0..y1),
-        (true, false) => draw_into!(area, chart, (x0..x1).log_scale(), y0..y1),
-        (false, true) => draw_into!(area, chart, x0..x1, (y0..y1).log_scale()),
-        (true, true) => draw_into!(area, chart, (x0..x1).log_scale(), (y0..y1).log_scale()),
+        (false, false) => draw_into!(area, chart, x0..x1, y0..y1, xs, ys),
+        (true, false) => draw_into!(area, chart, (x0..x1).log_scale(), y0..y1, xs, ys),
+        (false, true) => draw_into!(area, chart, x0..x1, (y0..y1).log_scale(), xs, ys),
+        (true, true) => draw_into!(
+            area,
+            chart,
+            (x0..x1).log_scale(),
+            (y0..y1).log_scale(),
+            xs,
+            ys
+        ),
     }
 }
 
@@ -305,4 +324,17 @@ pub fn render_png(
         source,
     })?;
     Ok(bytes)
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::*;
+
+    /// Pins a bug: a tick at round-off distance from zero read `-1.1e-16`.
+    #[test]
+    fn a_round_off_tick_at_zero_reads_zero() {
+        assert_eq!(tick_label_on(-1.1e-16, 0.02), "0");
+        assert_eq!(tick_label_on(0.005, 0.02), "0.005");
+        assert_eq!(tick_label_on(1e-6, 0.0), "1e-6");
+    }
 }

@@ -1,10 +1,15 @@
 //! Outputs of the CMG run inside `mvis run`: `cmg_spectra.csv`, the transmitted-spectrum
 //! plot, and the `cmg_run` block of `summary.json`.
+//!
+//! Line amplitudes are vector amplitudes (the semi-major axis of the ellipse the line's
+//! vector traces: a rotating force of magnitude A reads A), the same convention as
+//! `mvis disturbance`.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mvis_analysis::cmg_run::CmgRunResult;
+use mvis_analysis::cmg_run::{CmgRunResult, LineMethod};
+use mvis_analysis::run_plan::RunPlan;
 use serde::Serialize;
 
 use crate::plot::{Chart, Series, render_svg};
@@ -15,30 +20,38 @@ use crate::{ReportError, write_atomic};
 pub struct LineJson {
     /// \[Hz\].
     pub frequency_hz: f64,
-    /// radial_force | axial_force | radial_torque.
-    pub kind: &'static str,
-    /// static_imbalance | dynamic_imbalance | harmonic | sine_*.
-    pub source: &'static str,
-    /// Disturbance amplitude [N or N·m].
+    /// radial_force | axial_force | radial_torque, joined by `+` when lines share the
+    /// frequency.
+    pub kind: String,
+    /// static_imbalance | dynamic_imbalance | harmonic | sine_force | sine_torque (joined
+    /// by `+`).
+    pub source: String,
+    /// Disturbance amplitude (vector amplitude) [N or N·m].
     pub disturbance_amplitude: f64,
-    /// Transmitted force at the base \[N\].
+    /// Transmitted force at the base, vector amplitude \[N\].
     pub transmitted_force_n: f64,
-    /// Rigid-mount force \[N\].
-    pub rigid_force_n: f64,
-    /// \[dB\] (negative: attenuation).
+    /// Rigid-mount force \[N\] (`null` for a torque-only line: the rigid mount carries no
+    /// force there).
+    pub rigid_force_n: Option<f64>,
+    /// \[dB\] (negative: attenuation), for lines that carry a force.
     pub force_attenuation_db: Option<f64>,
-    /// Transmitted moment about the base origin [N·m].
+    /// Transmitted moment about the base origin, vector amplitude [N·m].
     pub transmitted_moment_n_m: f64,
-    /// Rigid-mount moment [N·m].
-    pub rigid_moment_n_m: f64,
-    /// \[dB\].
+    /// Rigid-mount moment [N·m] (`null` where the rigid mount carries none).
+    pub rigid_moment_n_m: Option<f64>,
+    /// \[dB\], for lines that carry a moment about the base origin.
     pub moment_attenuation_db: Option<f64>,
+    /// Payload COM acceleration, vector amplitude [m/s²].
+    pub acceleration_m_s2: f64,
+    /// The integrator's predicted error on this line at the run's dt \[dB\] (the larger of
+    /// force and moment).
+    pub predicted_integrator_error_db: Option<f64>,
 }
 
 /// One band.
 #[derive(Clone, Debug, Serialize)]
 pub struct BandJson {
-    /// [low, high] \[Hz\].
+    /// [low, high) \[Hz\].
     pub band_hz: [f64; 2],
     /// Transmitted force RMS \[N\].
     pub force_rms_n: f64,
@@ -46,6 +59,30 @@ pub struct BandJson {
     pub moment_rms_n_m: f64,
     /// Payload acceleration RMS [m/s²].
     pub acceleration_rms_m_s2: f64,
+    /// Rigid-mount force RMS \[N\].
+    pub rigid_force_rms_n: f64,
+    /// Rigid-mount moment RMS [N·m].
+    pub rigid_moment_rms_n_m: f64,
+    /// 20·log10(force RMS / rigid force RMS) \[dB\] (`null` where the rigid mount carries
+    /// less than 1e-4 of its largest band).
+    pub force_attenuation_db: Option<f64>,
+    /// 20·log10(moment RMS / rigid moment RMS) \[dB\] (`null` likewise).
+    pub moment_attenuation_db: Option<f64>,
+    /// Lines counted in the band (each line once, in the band holding its frequency).
+    pub lines: usize,
+}
+
+/// The mean wrench at the base over the analysed record.
+#[derive(Clone, Debug, Serialize)]
+pub struct QuasiStaticJson {
+    /// Transmitted force \[N\].
+    pub force_n: [f64; 3],
+    /// Transmitted moment about the base origin [N·m].
+    pub moment_n_m: [f64; 3],
+    /// Rigid-mount force \[N\].
+    pub rigid_force_n: [f64; 3],
+    /// Rigid-mount moment [N·m] (the gimbal output torque −ḣ on a fixed base).
+    pub rigid_moment_n_m: [f64; 3],
 }
 
 /// The `cmg_run` block.
@@ -53,106 +90,239 @@ pub struct BandJson {
 pub struct CmgRunJson {
     /// Simulation step \[s\].
     pub dt_s: f64,
+    /// Why this step.
+    pub dt_rule: String,
     /// Steps.
     pub steps: u64,
     /// Analysed from \[s\].
     pub settle_s: f64,
-    /// Spectrum resolution \[Hz\].
+    /// Sample step of the analysed record \[s\].
+    pub sample_dt_s: f64,
+    /// The disturbance seed in effect (with a `--seed` override).
+    pub seed: Option<u64>,
+    /// `least_squares` (every expected line fitted over the whole post-settle record, mean
+    /// and trend removed) or `none` (with `line_table_note`).
+    pub line_method: &'static str,
+    /// Why there is no line table, if there is none.
+    pub line_table_note: Option<String>,
+    /// Record length of the line fit \[s\].
+    pub line_record_s: Option<f64>,
+    /// Line resolution 1/record \[Hz\]: lines closer than this are not separable.
+    pub line_resolution_hz: Option<f64>,
+    /// Spectrum resolution (Welch bin spacing) \[Hz\]; kept under this key for scripts.
     pub frequency_resolution_hz: f64,
+    /// `welch` (flat-top window, half-overlapping linearly detrended segments).
+    pub spectrum_method: &'static str,
+    /// Welch segment length \[samples\].
+    pub spectrum_segment_samples: usize,
+    /// Welch segments averaged.
+    pub spectrum_segments: usize,
+    /// The largest predicted integrator error over the lines \[dB\].
+    pub predicted_max_line_error_db: Option<f64>,
     /// Lines.
     pub lines: Vec<LineJson>,
     /// Bands.
     pub bands: Vec<BandJson>,
-    /// Peak orifice Reynolds number (fluid struts).
+    /// The mean wrench.
+    pub quasi_static: QuasiStaticJson,
+    /// Peak orifice Reynolds number after settle_s (the steady regime; fluid struts).
     pub peak_orifice_reynolds: f64,
-    /// Peak c − 1: how far the entrance effect moved the orifice resistance.
+    /// Peak c − 1 after settle_s: how far the entrance effect moved the orifice resistance.
     pub peak_resistance_factor_minus_one: f64,
-    /// Peak fluid-strut stroke as a fraction of its chamber length.
+    /// Peak fluid-strut stroke after settle_s, as a fraction of its chamber length.
     pub peak_stroke_fraction: f64,
-    /// `micro-vibration (linear regime)` when c − 1 < 1 %, else `nonlinear (entrance effect matters)`.
+    /// Peak Reynolds number of the start-up transient (before settle_s).
+    pub transient_peak_orifice_reynolds: f64,
+    /// Peak c − 1 of the start-up transient.
+    pub transient_peak_resistance_factor_minus_one: f64,
+    /// When the transient peak occurred \[s\].
+    pub transient_peak_time_s: f64,
+    /// `micro-vibration (linear regime)` when the steady c − 1 < 1 %, else
+    /// `nonlinear (entrance effect matters)`.
     pub regime: &'static str,
 }
 
-fn finite(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
+fn finite(v: Option<f64>) -> Option<f64> {
+    v.filter(|x| x.is_finite())
+}
+
+fn db(a: f64, b: f64) -> Option<f64> {
+    (a > 0.0 && b > 0.0).then(|| 20.0 * (a / b).log10())
+}
+
+/// Band attenuation is given only where the rigid mount carries something in the band:
+/// above 1e-4 of its largest band (force, moment); elsewhere the ratio compares residue
+/// with residue.
+fn band_floor(r: &CmgRunResult) -> (f64, f64) {
+    let f = r.bands.iter().map(|b| b.rigid_force_n).fold(0.0, f64::max);
+    let m = r
+        .bands
+        .iter()
+        .map(|b| b.rigid_moment_n_m)
+        .fold(0.0, f64::max);
+    (1e-4 * f, 1e-4 * m)
+}
+
+/// The regime's name for a steady c − 1.
+pub fn regime_name(c_minus_one: f64) -> &'static str {
+    if c_minus_one < 0.01 {
+        "micro-vibration (linear regime)"
+    } else {
+        "nonlinear (entrance effect matters)"
+    }
 }
 
 /// Builds the block.
-pub fn cmg_json(r: &CmgRunResult) -> CmgRunJson {
+pub fn cmg_json(r: &CmgRunResult, plan: &RunPlan) -> CmgRunJson {
+    let (method, note, rec, res) = match &r.line_method {
+        LineMethod::LeastSquares {
+            record_s,
+            resolution_hz,
+            ..
+        } => ("least_squares", None, Some(*record_s), Some(*resolution_hz)),
+        LineMethod::None { reason } => ("none", Some(reason.clone()), None, None),
+    };
+    let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
     CmgRunJson {
         dt_s: r.dt_s,
+        dt_rule: plan.dt_rule.clone(),
         steps: r.steps,
         settle_s: r.settle_s,
-        frequency_resolution_hz: r.frequencies_hz.get(1).copied().unwrap_or(0.0),
+        sample_dt_s: r.sample_dt_s,
+        seed: plan.seed,
+        line_method: method,
+        line_table_note: note,
+        line_record_s: rec,
+        line_resolution_hz: res,
+        frequency_resolution_hz: r.spectrum.resolution_hz,
+        spectrum_method: "welch",
+        spectrum_segment_samples: r.spectrum.segment_samples,
+        spectrum_segments: r.spectrum.segments,
+        predicted_max_line_error_db: plan.max_line_error_db(),
         lines: r
             .lines
             .iter()
-            .map(|l| LineJson {
-                frequency_hz: l.line.frequency_hz,
-                kind: l.line.kind.as_str(),
-                source: l.line.source,
-                disturbance_amplitude: l.line.amplitude,
-                transmitted_force_n: l.transmitted_force_n,
-                rigid_force_n: l.rigid_force_n,
-                force_attenuation_db: finite(l.force_attenuation_db),
-                transmitted_moment_n_m: l.transmitted_moment_n_m,
-                rigid_moment_n_m: l.rigid_moment_n_m,
-                moment_attenuation_db: finite(l.moment_attenuation_db),
+            .map(|l| {
+                let acc = plan
+                    .line_accuracy
+                    .iter()
+                    .find(|a| (a.frequency_hz - l.frequency_hz).abs() <= 1e-9 * l.frequency_hz);
+                LineJson {
+                    frequency_hz: l.frequency_hz,
+                    kind: l.kind(),
+                    source: l.source(),
+                    disturbance_amplitude: l.disturbance_amplitude(),
+                    transmitted_force_n: l.transmitted_force_n,
+                    rigid_force_n: l.carries_force.then_some(l.rigid_force_n),
+                    force_attenuation_db: finite(l.force_attenuation_db),
+                    transmitted_moment_n_m: l.transmitted_moment_n_m,
+                    rigid_moment_n_m: l.carries_moment.then_some(l.rigid_moment_n_m),
+                    moment_attenuation_db: finite(l.moment_attenuation_db),
+                    acceleration_m_s2: l.acceleration_m_s2,
+                    predicted_integrator_error_db: acc.map(|a| a.worst_db()),
+                }
             })
             .collect(),
         bands: r
             .bands
             .iter()
-            .map(|b| BandJson {
+            .map(|b| (b, band_floor(r)))
+            .map(|(b, (ff, mf))| BandJson {
                 band_hz: b.band_hz,
                 force_rms_n: b.force_n,
                 moment_rms_n_m: b.moment_n_m,
                 acceleration_rms_m_s2: b.acceleration_m_s2,
+                rigid_force_rms_n: b.rigid_force_n,
+                rigid_moment_rms_n_m: b.rigid_moment_n_m,
+                force_attenuation_db: (b.rigid_force_n > ff)
+                    .then(|| db(b.force_n, b.rigid_force_n))
+                    .flatten(),
+                moment_attenuation_db: (b.rigid_moment_n_m > mf)
+                    .then(|| db(b.moment_n_m, b.rigid_moment_n_m))
+                    .flatten(),
+                lines: b.lines,
             })
             .collect(),
-        peak_orifice_reynolds: r.peak_reynolds,
-        peak_resistance_factor_minus_one: r.peak_resistance_factor_minus_one,
-        peak_stroke_fraction: r.peak_stroke_fraction,
-        regime: if r.peak_resistance_factor_minus_one < 0.01 {
-            "micro-vibration (linear regime)"
-        } else {
-            "nonlinear (entrance effect matters)"
+        quasi_static: QuasiStaticJson {
+            force_n: v3(&r.quasi_static.force_n),
+            moment_n_m: v3(&r.quasi_static.moment_n_m),
+            rigid_force_n: v3(&r.quasi_static.rigid_force_n),
+            rigid_moment_n_m: v3(&r.quasi_static.rigid_moment_n_m),
         },
+        peak_orifice_reynolds: r.regime.steady_peak_reynolds,
+        peak_resistance_factor_minus_one: r.regime.steady_peak_resistance_factor_minus_one,
+        peak_stroke_fraction: r.regime.steady_peak_stroke_fraction,
+        transient_peak_orifice_reynolds: r.regime.transient_peak_reynolds,
+        transient_peak_resistance_factor_minus_one: r
+            .regime
+            .transient_peak_resistance_factor_minus_one,
+        transient_peak_time_s: r.regime.transient_peak_time_s,
+        regime: regime_name(r.regime.steady_peak_resistance_factor_minus_one),
     }
 }
 
+/// The `cmg_spectra.csv` header: Welch amplitude spectra (flat-top window; a line's
+/// per-axis amplitude) of the transmitted and rigid-mount wrenches and the payload
+/// acceleration.
+pub const SPECTRA_HEADER: &str = "frequency_hz,fx_n,fy_n,fz_n,mx_n_m,my_n_m,mz_n_m,rigid_fx_n,rigid_fy_n,rigid_fz_n,rigid_mx_n_m,rigid_my_n_m,rigid_mz_n_m,ax_m_s2,ay_m_s2,az_m_s2";
+
 /// Writes `cmg_spectra.csv` and `cmg_spectrum.svg`.
-pub fn write_cmg(dir: &Path, r: &CmgRunResult, title: &str) -> Result<(), ReportError> {
+pub fn write_cmg(
+    dir: &Path,
+    r: &CmgRunResult,
+    plan: &RunPlan,
+    title: &str,
+) -> Result<(), ReportError> {
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
-    let mut csv = String::from(
-        "frequency_hz,fx_n,fy_n,fz_n,mx_n_m,my_n_m,mz_n_m,rigid_fx_n,rigid_fy_n,rigid_fz_n,rigid_mx_n_m,rigid_my_n_m,rigid_mz_n_m,ax_m_s2,ay_m_s2,az_m_s2\n",
-    );
-    for (k, f) in r.frequencies_hz.iter().enumerate() {
+    let s = &r.spectrum;
+    let mut csv = String::from(SPECTRA_HEADER);
+    csv.push('\n');
+    for (k, f) in s.frequencies_hz.iter().enumerate() {
         let _ = write!(csv, "{f}");
-        for s in r.transmitted.iter().chain(&r.rigid).chain(&r.acceleration) {
-            let _ = write!(csv, ",{}", s.get(k).copied().unwrap_or(0.0));
+        for ch in &s.amplitude {
+            let _ = write!(csv, ",{}", ch.get(k).copied().unwrap_or(0.0));
         }
         csv.push('\n');
     }
     write_atomic(&dir.join("cmg_spectra.csv"), csv.as_bytes())?;
-    let f_max = r
-        .lines
+    // The plot covers 1.3× the top line at the run's top speed.
+    let f_max = plan
+        .lines_at_top_speed
         .iter()
-        .map(|l| l.line.frequency_hz)
+        .map(|l| l.frequency_hz)
         .fold(0.0, f64::max)
         .max(50.0)
         * 1.3;
-    let mag = |chans: &[Vec<f64>]| -> Vec<(f64, f64)> {
-        (1..r.frequencies_hz.len())
-            .filter(|&k| r.frequencies_hz[k] <= f_max)
+    let mag = |chans: std::ops::Range<usize>| -> Vec<(f64, f64)> {
+        (1..s.frequencies_hz.len())
+            .filter(|&k| s.frequencies_hz[k] <= f_max)
             .map(|k| {
                 (
-                    r.frequencies_hz[k],
-                    chans.iter().map(|c| c[k].powi(2)).sum::<f64>().sqrt(),
+                    s.frequencies_hz[k],
+                    chans
+                        .clone()
+                        .map(|c| s.amplitude[c][k].powi(2))
+                        .sum::<f64>()
+                        .sqrt(),
                 )
+            })
+            .filter(|p| p.1 > 0.0)
+            .collect()
+    };
+    let lines_marked = |rigid: bool, force: bool| -> Vec<(f64, f64)> {
+        r.lines
+            .iter()
+            .filter_map(|l| {
+                let v = match (rigid, force) {
+                    (true, true) => l.carries_force.then_some(l.rigid_force_n),
+                    (true, false) => l.carries_moment.then_some(l.rigid_moment_n_m),
+                    (false, true) => Some(l.transmitted_force_n),
+                    (false, false) => Some(l.transmitted_moment_n_m),
+                };
+                v.filter(|x| *x > 0.0).map(|x| (l.frequency_hz, x))
             })
             .collect()
     };
@@ -161,8 +331,10 @@ pub fn write_cmg(dir: &Path, r: &CmgRunResult, title: &str) -> Result<(), Report
         "frequency [Hz]",
         "|F| [N]",
         vec![
-            Series::solid("rigid mount", mag(&r.rigid[0..3])),
-            Series::solid("isolated", mag(&r.transmitted[0..3])),
+            Series::solid("rigid mount", mag(6..9)),
+            Series::solid("isolated", mag(0..3)),
+            Series::markers("lines, rigid (vector amplitude)", lines_marked(true, true)),
+            Series::markers("lines, isolated", lines_marked(false, true)),
         ],
     );
     force.log_y = true;
@@ -171,8 +343,10 @@ pub fn write_cmg(dir: &Path, r: &CmgRunResult, title: &str) -> Result<(), Report
         "frequency [Hz]",
         "|M| [N·m]",
         vec![
-            Series::solid("rigid mount", mag(&r.rigid[3..6])),
-            Series::solid("isolated", mag(&r.transmitted[3..6])),
+            Series::solid("rigid mount", mag(9..12)),
+            Series::solid("isolated", mag(3..6)),
+            Series::markers("lines, rigid (vector amplitude)", lines_marked(true, false)),
+            Series::markers("lines, isolated", lines_marked(false, false)),
         ],
     );
     moment.log_y = true;
@@ -180,7 +354,7 @@ pub fn write_cmg(dir: &Path, r: &CmgRunResult, title: &str) -> Result<(), Report
         format!("{title}: payload acceleration"),
         "frequency [Hz]",
         "|a| [m/s²]",
-        vec![Series::solid("payload COM", mag(&r.acceleration))],
+        vec![Series::solid("payload COM", mag(12..15))],
     );
     acc.log_y = true;
     write_atomic(

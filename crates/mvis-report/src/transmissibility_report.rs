@@ -12,29 +12,76 @@ use serde::Serialize;
 use crate::plot::{Chart, Series, render_svg};
 use crate::{ReportError, write_atomic};
 
-/// The contract header.
+/// The contract header (DESIGN.md §7), then the columns mvis adds: `settled` (`true`, or
+/// `false` for a stepped-sine point that did not settle within `max_windows`).
 pub const CSV_HEADER: &str =
-    "kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd";
+    "kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd,settled";
+
+/// The nine contract columns every transmissibility CSV starts with.
+pub const CONTRACT_COLUMNS: [&str; 9] = [
+    "kind",
+    "method",
+    "input",
+    "output",
+    "frequency_hz",
+    "excitation_amplitude",
+    "magnitude",
+    "phase_deg",
+    "thd",
+];
+
+/// Entries below this fraction of their column's largest magnitude (same kind, method,
+/// input, amplitude and frequency) are structural zeros of the linear FRF (cross-coupling a
+/// symmetry cancels): they are written as exactly 0 (magnitude, phase and THD), so that a
+/// golden file carries no round-off.
+pub const STRUCTURAL_ZERO: f64 = 1e-12;
 
 /// The CSV text.
 pub fn csv(points: &[Point]) -> String {
-    let mut out = String::with_capacity(points.len() * 96);
+    use std::collections::HashMap;
+    // The column peaks: (method, input, amplitude, frequency) → max |T|.
+    let mut peak: HashMap<(u8, usize, u64, u64), f64> = HashMap::new();
+    for p in points {
+        let e = peak
+            .entry((
+                p.method as u8,
+                p.input,
+                p.excitation_amplitude.to_bits(),
+                p.frequency_hz.to_bits(),
+            ))
+            .or_insert(0.0);
+        *e = e.max(p.value.norm());
+    }
+    let mut out = String::with_capacity(points.len() * 100);
     out.push_str(CSV_HEADER);
     out.push('\n');
     for p in points {
         let axes = p.kind.axes();
+        let col = peak[&(
+            p.method as u8,
+            p.input,
+            p.excitation_amplitude.to_bits(),
+            p.frequency_hz.to_bits(),
+        )];
+        let zero = p.value.norm() < STRUCTURAL_ZERO * col;
+        let (m, ph, thd) = if zero {
+            (0.0, 0.0, 0.0)
+        } else {
+            (p.value.norm(), p.value.arg().to_degrees(), p.thd)
+        };
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{}",
             p.kind.as_str(),
             p.method.as_str(),
             axes[p.input],
             axes[p.output],
             p.frequency_hz,
             p.excitation_amplitude,
-            p.value.norm(),
-            p.value.arg().to_degrees(),
-            p.thd
+            m,
+            ph,
+            thd,
+            p.settled
         );
     }
     out
@@ -61,6 +108,9 @@ pub struct PairJson {
     pub attenuation_db: Vec<AttenuationJson>,
     /// Slope over the last decade [dB/decade].
     pub high_frequency_slope_db_per_decade: Option<f64>,
+    /// `refined` (peak, corner and attenuation found on the exact linear FRF) or `grid`
+    /// (read off the sweep's frequencies: only as fine as the grid).
+    pub resolution: &'static str,
 }
 
 /// |T| at one frequency.
@@ -70,6 +120,23 @@ pub struct AttenuationJson {
     pub frequency_hz: f64,
     /// |T| \[dB\] (negative: attenuation).
     pub magnitude_db: Option<f64>,
+}
+
+/// The fluid struts' regime of one method at one amplitude.
+#[derive(Clone, Debug, Serialize)]
+pub struct RegimeJson {
+    /// equivalent_linear | time_domain.
+    pub method: &'static str,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+    /// Peak orifice Reynolds number over the sweep.
+    pub peak_orifice_reynolds: f64,
+    /// Peak c − 1 over the sweep.
+    pub peak_resistance_factor_minus_one: f64,
+    /// Where the peak c − 1 occurred \[Hz\].
+    pub at_frequency_hz: f64,
+    /// `micro-vibration (linear regime)` or `nonlinear (entrance effect matters)`.
+    pub regime: &'static str,
 }
 
 /// The transmissibility block of `summary.json`.
@@ -83,16 +150,29 @@ pub struct TransmissibilitySummary {
     pub frequencies: usize,
     /// Excitation amplitude.
     pub excitation_amplitude: f64,
-    /// Stepped-sine points that did not settle.
+    /// Stepped-sine points that did not settle (marked `settled = false` in the CSV).
     pub unsettled_points: usize,
-    /// Largest THD seen in the stepped sine.
+    /// Largest THD of the stepped sine over the pairs whose fundamental is within
+    /// `thd_floor_db` of its column's largest (elsewhere THD divides round-off by round-off).
     pub max_thd: f64,
+    /// The floor below the column peak under which THD is left out of `max_thd` \[dB\].
+    pub thd_floor_db: f64,
+    /// The largest predicted integrator error of a stepped-sine point \[dB\].
+    pub max_integrator_error_db: Option<f64>,
+    /// The fluid struts' regime per nonlinear method and amplitude.
+    pub regime: Vec<RegimeJson>,
+    /// Warnings (also printed).
+    pub warnings: Vec<String>,
     /// Per pair.
     pub pairs: Vec<PairJson>,
 }
 
+/// THD is left out of `max_thd` below this floor of the column peak \[dB\].
+pub const THD_FLOOR_DB: f64 = 40.0;
+
 /// Builds the block.
 pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> TransmissibilitySummary {
+    use std::collections::HashMap;
     let axes = kind.axes();
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
     methods.sort();
@@ -100,6 +180,76 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
     let mut freqs: Vec<u64> = points.iter().map(|p| p.frequency_hz.to_bits()).collect();
     freqs.sort();
     freqs.dedup();
+    let mut peak: HashMap<(u8, usize, u64, u64), f64> = HashMap::new();
+    for p in points {
+        let e = peak
+            .entry((
+                p.method as u8,
+                p.input,
+                p.excitation_amplitude.to_bits(),
+                p.frequency_hz.to_bits(),
+            ))
+            .or_insert(0.0);
+        *e = e.max(p.value.norm());
+    }
+    let floor = 10f64.powf(-THD_FLOOR_DB / 20.0);
+    let max_thd = points
+        .iter()
+        .filter(|p| {
+            p.value.norm()
+                >= floor
+                    * peak[&(
+                        p.method as u8,
+                        p.input,
+                        p.excitation_amplitude.to_bits(),
+                        p.frequency_hz.to_bits(),
+                    )]
+        })
+        .map(|p| p.thd)
+        .fold(0.0, f64::max);
+    let unsettled = points.iter().filter(|p| !p.settled).count();
+    let mut warnings = Vec::new();
+    if unsettled > 0 {
+        warnings.push(format!(
+            "{unsettled} stepped-sine points did not settle within max_windows (raise transmissibility.max_windows); they are marked settled = false in transmissibility.csv"
+        ));
+    }
+    // Regime per (method, amplitude).
+    let mut regime: Vec<RegimeJson> = Vec::new();
+    for p in points.iter().filter(|p| p.regime.is_some()) {
+        let (re, c) = p.regime.unwrap_or_default();
+        match regime.iter_mut().find(|r| {
+            r.method == p.method.as_str() && r.excitation_amplitude == p.excitation_amplitude
+        }) {
+            Some(r) => {
+                r.peak_orifice_reynolds = r.peak_orifice_reynolds.max(re);
+                if c > r.peak_resistance_factor_minus_one {
+                    r.peak_resistance_factor_minus_one = c;
+                    r.at_frequency_hz = p.frequency_hz;
+                }
+            }
+            None => regime.push(RegimeJson {
+                method: p.method.as_str(),
+                excitation_amplitude: p.excitation_amplitude,
+                peak_orifice_reynolds: re,
+                peak_resistance_factor_minus_one: c,
+                at_frequency_hz: p.frequency_hz,
+                regime: "",
+            }),
+        }
+    }
+    for r in &mut regime {
+        r.regime = crate::run_report::regime_name(r.peak_resistance_factor_minus_one);
+        if r.peak_orifice_reynolds > mvis_damper::entrance::LAMINAR_REYNOLDS_LIMIT {
+            warnings.push(format!(
+                "{} at amplitude {}: the orifice Reynolds number reaches {:.0}, above the laminar limit {}; R_h and the Langhaar law assume laminar flow",
+                r.method,
+                r.excitation_amplitude,
+                r.peak_orifice_reynolds,
+                mvis_damper::entrance::LAMINAR_REYNOLDS_LIMIT
+            ));
+        }
+    }
     TransmissibilitySummary {
         kind: kind.as_str(),
         methods: methods.iter().map(|m| m.as_str()).collect(),
@@ -108,8 +258,15 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
             .first()
             .map(|p| p.excitation_amplitude)
             .unwrap_or(0.0),
-        unsettled_points: points.iter().filter(|p| !p.settled).count(),
-        max_thd: points.iter().map(|p| p.thd).fold(0.0, f64::max),
+        unsettled_points: unsettled,
+        max_thd,
+        thd_floor_db: THD_FLOOR_DB,
+        max_integrator_error_db: points
+            .iter()
+            .filter_map(|p| p.integrator_error_db)
+            .reduce(f64::max),
+        regime,
+        warnings,
         pairs: metrics
             .iter()
             .map(|m| PairJson {
@@ -129,6 +286,7 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
                     })
                     .collect(),
                 high_frequency_slope_db_per_decade: m.high_frequency_slope_db_per_decade,
+                resolution: if m.refined { "refined" } else { "grid" },
             })
             .collect(),
     }

@@ -148,7 +148,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("linear");
     let iso = isolator(DamperLaw::FluidEntrance(damper));
     g.bench_function("linearise_and_modes_fluid", |b| {
-        b.iter(|| black_box(iso.linearise().unwrap().modes()))
+        b.iter(|| black_box(iso.linearise().unwrap().modes().unwrap()))
     });
     g.finish();
 }

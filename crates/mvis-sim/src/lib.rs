@@ -13,13 +13,18 @@
 //! - rapier's API is glam; conversion to nalgebra happens in [`convert`] only.
 //!
 //! Step order (t_n → t_n+1): apply the strut tensions f_n (from the geometry and damper
-//! states at t_n), the disturbance wrench and the gyrostat torque; rapier steps; the new
-//! geometry gives δ_n+1 and δ̇_n+1; each damper advances with its elongation and rate taken
-//! linear over the step; the tensions f_n+1 are computed for the next step.
+//! states at t_n), the disturbance wrench and the gyroscopic torques (implicit midpoint, so
+//! that the rotor's ω × h does no work: [`gyroscopic_torque`]); rapier steps (a kick and a
+//! drift: symplectic Euler, which with forces at t_n is the leapfrog scheme); the new
+//! geometry gives δ_n+1; each damper advances with its elongation linear over the step (its
+//! rate the secant (δ_n+1 − δ_n)/dt, exactly what the drift did), and the tensions f_n+1 are
+//! computed for the next step. For the fluid and three-parameter laws the scheme is second
+//! order in dt; a dashpot's force uses the rate of the step that ends at t_n (first order).
+//! [`accuracy`] predicts the scheme's error at any step and frequency.
 //!
 //! Assumptions and limitations: rigid payload and bus; massless struts; no gravity (orbit);
-//! symplectic Euler is first order, so dt must give ≥ 100–200 steps per period of every mode
-//! and excitation of interest ([`check_dt`]).
+//! dt must give ≥ 100–200 steps per period of every mode and excitation of interest
+//! ([`check_dt`], [`accuracy`]).
 //!
 //! ```
 //! use mvis_hexapod::*;
@@ -40,10 +45,12 @@
 //! assert!(state.payload_pose().translation.vector.z > 0.0);
 //! ```
 
+pub mod accuracy;
 pub mod convert;
 pub use mvis_hexapod::linear::DtCheck;
 mod world;
 
 pub use world::{
-    BodyKinematics, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt, step,
+    BodyKinematics, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt,
+    gyroscopic_torque, step,
 };

@@ -31,6 +31,9 @@ pub enum SimError {
         /// A step giving 200 steps per period \[s\].
         suggested_dt_s: f64,
     },
+    /// No eigenvalue method converged on the linearised model (needed for the dt check).
+    #[error("modes: {0}")]
+    Modes(#[from] mvis_hexapod::eigen::EigenError),
     /// An input is not a finite number.
     #[error("invalid input at t = {t_s:.6} s: {reason}")]
     InvalidInput {
@@ -55,7 +58,7 @@ pub enum SimError {
 /// [`MIN_STEPS_PER_PERIOD`](mvis_hexapod::linear::MIN_STEPS_PER_PERIOD) steps per period of the
 /// highest rigid-body-coupled mode, with a suggested dt.
 pub fn check_dt(linear: &LinearModel, dt_s: f64) -> Result<DtCheck, SimError> {
-    let c = linear.dt_check(dt_s);
+    let c = linear.dt_check(dt_s)?;
     if !(dt_s.is_finite() && dt_s > 0.0)
         || c.steps_per_period < mvis_hexapod::linear::MIN_STEPS_PER_PERIOD
     {
@@ -173,6 +176,10 @@ pub struct StepOutput {
     pub payload_velocity_m_s: Vector3<f64>,
     /// Payload angular velocity, world [rad/s].
     pub payload_angular_velocity_rad_s: Vector3<f64>,
+    /// Payload COM acceleration of the step that ended here, (v_n+1 − v_n)/dt: the
+    /// acceleration the forces at the step's start gave, world [m/s²] (zero before the
+    /// first step).
+    pub payload_acceleration_m_s2: Vector3<f64>,
     /// Base pose.
     pub base_pose: Isometry3<f64>,
     /// Struts.
@@ -234,7 +241,10 @@ impl SimState {
             RigidBodyBuilder::dynamic()
                 .additional_mass_properties(rapier_mass(m))
                 .can_sleep(false)
-                .gyroscopic_forces_enabled(true)
+                // The gyroscopic terms (the body's ω × I·ω and the rotor's ω × h) are
+                // integrated here, implicitly ([`gyroscopic_torque`]); rapier's explicit
+                // correction would add energy with a rotor on board.
+                .gyroscopic_forces_enabled(false)
                 .allow_fast_rotation(true)
                 .linear_damping(0.0)
                 .angular_damping(0.0)
@@ -271,6 +281,7 @@ impl SimState {
                 payload_pose: Isometry3::identity(),
                 payload_velocity_m_s: Vector3::zeros(),
                 payload_angular_velocity_rad_s: Vector3::zeros(),
+                payload_acceleration_m_s2: Vector3::zeros(),
                 base_pose: Isometry3::identity(),
                 struts: [StrutOutput::default(); 6],
                 base_reaction_force_n: Vector3::zeros(),
@@ -459,12 +470,50 @@ impl SimState {
             payload_pose: pose,
             payload_velocity_m_s: v,
             payload_angular_velocity_rad_s: w,
+            payload_acceleration_m_s2: self.output.payload_acceleration_m_s2,
             base_pose,
             struts,
             base_reaction_force_n: rb_inv * force,
             base_reaction_torque_n_m: rb_inv * torque,
         }
     }
+}
+
+/// The torque that makes rapier's explicit velocity update ω⁺ = ω⁻ + dt·I⁻¹·T land on the
+/// implicit-midpoint solution of the gyrostat's Euler equation (world axes)
+///
+/// ```text
+/// I·(ω⁺ − ω⁻)/dt = τ + L̃ × ω̄,   ω̄ = (ω⁻ + ω⁺)/2,   L̃ = I·ω̄ + h,
+/// ```
+///
+/// that is I·ω̇ = τ − ω × (I·ω + h). Whatever L̃ is, L̃ × ω̄ is perpendicular to ω̄, so the
+/// gyroscopic terms do no work over a step (ω̄ᵀ·I·(ω⁺ − ω⁻) = 0): an undamped gyroscopic
+/// isolator keeps its energy, where the explicit −ω⁻ × h of the first version fed energy in
+/// every step (a stable design diverged). L̃ is refined by one fixed-point pass so that the
+/// quadratic ω × I·ω term is second order too. `tau` holds every other torque about the COM.
+pub fn gyroscopic_torque(
+    inertia_world_kg_m2: &Matrix3<f64>,
+    omega_rad_s: &Vector3<f64>,
+    momentum_world_n_m_s: &Vector3<f64>,
+    tau_n_m: &Vector3<f64>,
+    dt_s: f64,
+) -> Vector3<f64> {
+    let i = inertia_world_kg_m2;
+    let w0 = omega_rad_s;
+    let mut l = i * w0 + momentum_world_n_m_s;
+    let mut w1 = *w0;
+    for _ in 0..2 {
+        // (I − dt/2·[L̃]×)·ω⁺ = (I + dt/2·[L̃]×)·ω⁻ + dt·τ
+        let s = l.cross_matrix() * (0.5 * dt_s);
+        let a = i - s;
+        let b = (i + s) * w0 + tau_n_m * dt_s;
+        w1 = match a.lu().solve(&b) {
+            Some(x) => x,
+            None => return *tau_n_m - w0.cross(&l),
+        };
+        l = i * (0.5 * (w0 + w1)) + momentum_world_n_m_s;
+    }
+    i * (w1 - w0) / dt_s
 }
 
 /// Advances the simulation by one step of `model.dt_s` and returns the outputs at the new
@@ -524,10 +573,13 @@ pub fn step(
         };
         f_payload += inputs.force_n;
         t_payload += (point - com).cross(&inputs.force_n) + inputs.torque_n_m;
-        // Gyrostat: torque on the housing −(ω × h + ḣ_rel), h in world axes.
+        // Gyrostat: torque on the housing −(ω × h + ḣ_rel), h in world axes; with the
+        // body's own ω × I·ω, integrated by the implicit midpoint rule (below), so that the
+        // gyroscopic coupling does no work.
         let h_w = pose.rotation * inputs.internal_momentum_n_m_s;
         let hdot_w = pose.rotation * inputs.internal_momentum_rate_n_m;
-        t_payload -= w.cross(&h_w) + hdot_w;
+        let i_w = SimState::kinematics(pb).inertia_world_kg_m2;
+        let t_payload = gyroscopic_torque(&i_w, &w, &h_w, &(t_payload - hdot_w), dt);
         let pb = &mut state.bodies[state.payload];
         pb.reset_forces(false);
         pb.reset_torques(false);
@@ -535,6 +587,14 @@ pub fn step(
         pb.add_torque(to_glam(&t_payload), false);
         if let Some(h) = state.base {
             let bb = &mut state.bodies[h];
+            let k = SimState::kinematics(bb);
+            let t_base = gyroscopic_torque(
+                &k.inertia_world_kg_m2,
+                &k.angular_velocity_rad_s,
+                &Vector3::zeros(),
+                &t_base,
+                dt,
+            );
             bb.reset_forces(false);
             bb.reset_torques(false);
             bb.add_force(to_glam(&f_base), false);
@@ -553,6 +613,8 @@ pub fn step(
     let t = state.steps as f64 * dt;
     // New geometry; the tensions in `after` still use the old damper states.
     let mut after = state.measure(model, t);
+    after.payload_acceleration_m_s2 =
+        (after.payload_velocity_m_s - before.payload_velocity_m_s) / dt;
     for i in 0..6 {
         let (b, a) = (before.struts[i], after.struts[i]);
         model.struts[i].advance(
@@ -560,8 +622,8 @@ pub fn step(
             dt,
             b.elongation_m,
             a.elongation_m,
-            b.rate_m_s,
-            a.rate_m_s,
+            (a.elongation_m - b.elongation_m) / dt,
+            (a.elongation_m - b.elongation_m) / dt,
         );
         let st = &state.strut_states[i];
         let tension = model.struts[i].tension_n(st, a.elongation_m, a.rate_m_s);

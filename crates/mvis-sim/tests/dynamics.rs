@@ -24,7 +24,7 @@ fn modal_frequencies_match_fft_of_free_response_within_0p1_percent() {
         iso.struts[i].parallel_stiffness_n_per_m = k;
     }
     let lin = iso.linearise().unwrap();
-    let modes = lin.modes();
+    let modes = lin.modes().unwrap();
     let dt = 1e-4;
     let model = SimModel::new(iso, dt).unwrap();
     let mut state = SimState::new(&model);

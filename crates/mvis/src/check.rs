@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::Context;
-use mvis_model::{DamperScenario, Disturbance, IsolatorScenario};
+use mvis_model::{DamperScenario, Disturbance, IsolatorScenario, ScenarioKind};
 
 use crate::{Cli, Failure};
 
@@ -34,25 +34,12 @@ pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Which loader `check` uses for a file, from its top-level tables (read once; a file that
-/// cannot be read or parsed goes to the isolator loader, which reports why).
-#[derive(PartialEq)]
-enum Kind {
-    /// `[disturbance]` without `[payload]`: what `mvis disturbance` reads.
-    Disturbance,
-    /// A `[damper]` table.
-    Damper,
-    Isolator,
-}
-
-fn kind_of(path: &Path) -> Kind {
-    let table = std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| t.parse::<toml::Table>().ok());
-    match table {
-        Some(t) if t.contains_key("disturbance") && !t.contains_key("payload") => Kind::Disturbance,
-        Some(t) if t.contains_key("damper") => Kind::Damper,
-        _ => Kind::Isolator,
+/// Which loader `check` uses for a file: the explicit rule of `mvis_model::kind` (a file
+/// that cannot be read goes to the isolator loader, which reports why).
+fn kind_of_file(path: &Path) -> Result<ScenarioKind, Failure> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(mvis_model::kind_of(path, &text)?),
+        Err(_) => Ok(ScenarioKind::Isolator),
     }
 }
 
@@ -68,19 +55,21 @@ fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
 /// `isolator` with the `mvis modes` summary and `run_dt_s`, `damper` with the derived
 /// quantities of every case, or `disturbance` with its lines).
 pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
-    let kind = kind_of(path);
-    if kind == Kind::Disturbance {
+    let kind = kind_of_file(path)?;
+    if kind == ScenarioKind::Disturbance {
         let sc = mvis_model::DisturbanceScenario::load(path)?;
-        let lines = crate::run::disturbance_lines(&sc.disturbance);
+        let lines = mvis_analysis::run_plan::lines_at_top_speed(&sc.disturbance).map_err(|e| {
+            Failure::bad_input(anyhow::Error::new(e).context(path.display().to_string()))
+        })?;
         if json {
             return print_json(&serde_json::json!({
                 "command": "check", "kind": "disturbance", "scenario": path.display().to_string(),
                 "title": sc.title, "duration_s": sc.duration_s, "dt_s": sc.dt_s,
-                "lines": lines.iter().map(|(f, a)| serde_json::json!({"frequency_hz": f, "amplitude": a})).collect::<Vec<_>>(),
+                "lines": lines.iter().map(|l| serde_json::json!({"frequency_hz": l.frequency_hz, "amplitude": l.amplitude, "kind": l.kind.as_str(), "source": l.source})).collect::<Vec<_>>(),
             }));
         }
         if !cli.quiet {
-            let f_max = lines.iter().map(|l| l.0).fold(0.0, f64::max);
+            let f_max = lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
             println!(
                 "{}: valid disturbance scenario {:?} (for mvis disturbance): {} line(s) up to {:.1} Hz; {} s at dt = {:.3e} s",
                 path.display(),
@@ -93,7 +82,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         }
         return Ok(());
     }
-    if kind == Kind::Damper {
+    if kind == ScenarioKind::Damper {
         let sc = DamperScenario::load(path)?;
         if json {
             let cases: Vec<serde_json::Value> = sc
@@ -141,25 +130,28 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         return Ok(());
     }
     let sc = IsolatorScenario::load(path)?;
-    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| Failure {
-        code: 2,
-        error: anyhow::Error::new(e).context(path.display().to_string()),
-    })?;
-    crate::warn_dt(cli, path, &analysis);
-    // The step `mvis run` will use (stated below, and in the JSON).
-    let run_dt = crate::run::run_dt(
-        &sc,
-        &crate::run::disturbance_lines(&sc.disturbance),
-        analysis.dt.recommended_dt_s,
-        crate::run::record_rate_hz(&sc),
-    );
+    let plan = mvis_analysis::run_plan::plan_run(&sc, crate::run::record_rate_hz(&sc))
+        .map_err(|e| Failure::from_analysis(path, e))?;
+    let analysis = &plan.modes;
+    let run_dt = plan.dt_s;
+    let mut warnings = sc.warnings.clone();
+    warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
     if json {
-        let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
+        let summary = mvis_report::modes_report::modes_summary(&sc, analysis);
         let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;
         if let Some(o) = v.as_object_mut() {
             o.insert("command".into(), "check".into());
             o.insert("kind".into(), "isolator".into());
             o.insert("run_dt_s".into(), run_dt.into());
+            o.insert("run_dt_rule".into(), plan.dt_rule.clone().into());
+            o.insert(
+                "warnings".into(),
+                serde_json::to_value(&warnings).context("serialising")?,
+            );
+            o.insert(
+                "predicted_max_line_error_db".into(),
+                serde_json::to_value(plan.max_line_error_db()).context("serialising")?,
+            );
         }
         return print_json(&v);
     }
@@ -233,21 +225,15 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         );
     }
     println!(
-        "\ndt: recommended {:.3e} s (200 steps per period of {:.1} Hz){}",
+        "\ndt: recommended {:.3e} s (200 steps per period of {})",
         analysis.dt.recommended_dt_s,
-        analysis.dt.highest_frequency_hz,
-        sc.dt_s
-            .map(|d| format!(
-                "; scenario {d:.3e} s = {:.0} steps per period",
-                analysis.dt.steps_per_period
-            ))
-            .unwrap_or_default()
+        analysis.dt.limiting_pole()
     );
-    if sc.dt_s.is_none() && (run_dt / analysis.dt.recommended_dt_s - 1.0).abs() > 1e-9 {
-        println!(
-            "    mvis run uses {run_dt:.3e} s: ≥ 40 steps per period of the top disturbance line, a whole number of steps per record interval"
-        );
-    }
+    println!(
+        "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
+        plan.dt_rule,
+        crate::run::sig(plan.max_line_error_db())
+    );
     match &sc.disturbance {
         Disturbance::None => println!("disturbance: none"),
         Disturbance::Sine {
@@ -267,16 +253,14 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                 w * 60.0 / std::f64::consts::TAU,
                 spec.spin_inertia_kg_m2 * w
             );
-            if let Ok(m) = spec.build() {
-                for l in m.lines_at(w) {
-                    println!(
-                        "  line {:>9.3} Hz {:>14} {:>18} {:.4e}",
-                        l.frequency_hz,
-                        l.kind.as_str(),
-                        l.source,
-                        l.amplitude
-                    );
-                }
+            for l in &plan.lines_at_top_speed {
+                println!(
+                    "  line {:>9.3} Hz {:>14} {:>18} {:.4e}",
+                    l.frequency_hz,
+                    l.kind.as_str(),
+                    l.source,
+                    l.amplitude
+                );
             }
         }
     }
@@ -289,8 +273,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             t.inputs.len()
         );
     }
-    for w in &sc.warnings {
-        println!("warning: {w}");
+    for w in &warnings {
+        eprintln!("warning: {}: {w}", path.display());
     }
     Ok(())
 }

@@ -185,6 +185,46 @@ pub(crate) struct Failure {
     pub(crate) error: anyhow::Error,
 }
 
+impl Failure {
+    /// Bad input (exit 2).
+    pub(crate) fn bad_input(error: impl Into<anyhow::Error>) -> Self {
+        Self {
+            code: 2,
+            error: error.into(),
+        }
+    }
+
+    /// A failed analysis (exit 1).
+    pub(crate) fn analysis(error: impl Into<anyhow::Error>) -> Self {
+        Self {
+            code: 1,
+            error: error.into(),
+        }
+    }
+
+    /// Interrupted by the user or the scheduler (exit 130 for SIGINT).
+    pub(crate) fn interrupted(message: impl Into<String>) -> Self {
+        Self {
+            code: 130,
+            error: anyhow::anyhow!(message.into()),
+        }
+    }
+
+    /// An analysis error about `path`: a located scenario error or a dt that cannot resolve
+    /// the model is bad input (2); a solver that fails on valid input is an analysis failure
+    /// (1).
+    pub(crate) fn from_analysis(path: &Path, e: mvis_analysis::AnalysisError) -> Self {
+        use mvis_analysis::AnalysisError as E;
+        match e {
+            E::Scenario(m) => Self::bad_input(m),
+            E::Modes(_) => {
+                Self::analysis(anyhow::Error::new(e).context(path.display().to_string()))
+            }
+            other => Self::bad_input(anyhow::Error::new(other).context(path.display().to_string())),
+        }
+    }
+}
+
 impl From<ModelError> for Failure {
     fn from(e: ModelError) -> Self {
         Self {
@@ -356,18 +396,22 @@ fn damper(
 }
 
 /// Warns when a requested dt is near the explicit step's limit (fewer than 100 steps per
-/// period of the highest rigid-body-coupled mode; below 10 it is rejected).
-pub(crate) fn warn_dt(cli: &Cli, path: &Path, a: &mvis_analysis::ModesAnalysis) {
-    if a.dt_requested && a.dt.steps_per_period < 100.0 && !cli.quiet {
-        eprintln!(
-            "warning: {}: simulation.dt_s = {:.3e} s gives only {:.0} steps per period of the {:.1} Hz mode (near the stability limit of π); {:.3e} s is recommended",
-            path.display(),
-            a.dt_s,
-            a.dt.steps_per_period,
-            a.dt.highest_frequency_hz,
-            a.dt.recommended_dt_s
-        );
+/// period of the highest rigid-body-coupled pole; below 10 it is rejected).
+pub(crate) fn warn_dt(cli: &Cli, path: &Path, a: &mvis_analysis::ModesAnalysis) -> Option<String> {
+    if !(a.dt_requested && a.dt.steps_per_period < 100.0) {
+        return None;
     }
+    let w = format!(
+        "simulation.dt_s = {:.3e} s gives only {:.0} steps per period of {} (near the stability limit of π); {:.3e} s is recommended",
+        a.dt_s,
+        a.dt.steps_per_period,
+        a.dt.limiting_pole(),
+        a.dt.recommended_dt_s
+    );
+    if !cli.quiet {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Some(w)
 }
 
 /// Applies `--seed` to a disturbance.
@@ -438,10 +482,14 @@ fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Re
                 summary.momentum_n_m_s.unwrap_or_default()
             );
         }
-        println!(
-            "{:>12} {:>14} {:>18} {:>14} {:>14}",
-            "f [Hz]", "kind", "source", "expected", "measured"
-        );
+        if let Some(note) = &summary.line_table_note {
+            println!("no line table: {note}");
+        } else {
+            println!(
+                "{:>12} {:>14} {:>18} {:>14} {:>14}   (vector amplitudes [N or N·m])",
+                "f [Hz]", "kind", "source", "expected", "measured"
+            );
+        }
         for l in &summary.lines {
             println!(
                 "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
@@ -464,11 +512,10 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             eprintln!("warning: {}: {w}", scenario.display());
         }
     }
-    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| Failure {
-        code: 2,
-        error: anyhow::Error::new(e).context(scenario.display().to_string()),
-    })?;
-    let summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
+    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s)
+        .map_err(|e| Failure::from_analysis(scenario, e))?;
+    let mut summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
+    summary.warnings.extend(warn_dt(cli, scenario, &analysis));
     let dir = out_dir_for("modes", scenario, out);
     create_out_dir(&dir)?;
     write_json(&dir.join("summary.json"), &summary)?;
@@ -489,33 +536,59 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
         );
         println!("\nrigid-body modes");
         println!(
-            "{:>3} {:>12} {:>10} {:>10}   shape [x y z rx ry rz] (unit max)",
+            "{:>3} {:>12} {:>10} {:>10}   shape |x y z| [m], |rx ry rz| [rad] ∠ phase [deg], largest = 1",
             "#", "f_n [Hz]", "zeta", "f_d [Hz]"
         );
+        let shape = |m: &mvis_report::modes_report::ModeJson| -> String {
+            m.shape_magnitude
+                .iter()
+                .zip(&m.shape_phase_deg)
+                .map(|(a, p)| {
+                    if *a < 5e-4 {
+                        "      0     ".to_string()
+                    } else {
+                        format!("{a:5.3}∠{p:+5.0}°")
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         for (i, m) in summary.modes.iter().enumerate() {
-            let shape: Vec<String> = m.shape.iter().map(|v| format!("{v:+.3}")).collect();
-            println!(
-                "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
-                i + 1,
-                m.frequency_hz,
-                m.damping_ratio,
-                m.damped_frequency_hz,
-                shape.join(" ")
-            );
+            match m.time_constant_s {
+                Some(tau) => println!(
+                    "{:>3} {:>12} {:>10.4} {:>10}   {}   (real pole, τ = {tau:.3e} s)",
+                    i + 1,
+                    "-",
+                    m.damping_ratio,
+                    "-",
+                    shape(m)
+                ),
+                None => println!(
+                    "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
+                    i + 1,
+                    m.frequency_hz,
+                    m.damping_ratio,
+                    m.damped_frequency_hz,
+                    shape(m)
+                ),
+            }
         }
         if !summary.strut_modes.is_empty() {
             println!("\nstrut internal modes");
             println!(
-                "{:>3} {:>12} {:>10} {:>10}",
-                "#", "f_n [Hz]", "zeta", "f_d [Hz]"
+                "{:>3} {:>12} {:>10} {:>10} {:>12}",
+                "#", "f_n [Hz]", "zeta", "f_d [Hz]", "τ [s]"
             );
             for (i, m) in summary.strut_modes.iter().enumerate() {
                 println!(
-                    "{:>3} {:>12.4} {:>10.4} {:>10.4}",
+                    "{:>3} {:>12.4} {:>10.4} {:>10.4} {:>12}",
                     i + 1,
                     m.frequency_hz,
                     m.damping_ratio,
-                    m.damped_frequency_hz
+                    m.damped_frequency_hz,
+                    m.time_constant_s
+                        .map(|t| format!("{t:.3e}"))
+                        .unwrap_or_else(|| "-".into())
                 );
             }
         }
@@ -525,7 +598,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             println!("  {}", r.join(" "));
         }
         println!(
-            "\ndt: {:.3e} s{} gives {:.0} steps per period of the highest rigid-body-coupled mode ({:.1} Hz); recommended {:.3e} s",
+            "\ndt: {:.3e} s{} gives {:.0} steps per period of {} (the fastest rigid-body-coupled pole); recommended {:.3e} s",
             summary.dt.dt_s,
             if summary.dt.requested {
                 ""
@@ -533,7 +606,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
                 " (recommended)"
             },
             summary.dt.steps_per_period,
-            summary.dt.highest_frequency_hz,
+            analysis.dt.limiting_pole(),
             summary.dt.recommended_dt_s
         );
         println!("wrote {}", dir.join("summary.json").display());
@@ -561,20 +634,20 @@ fn print_damper_table(s: &mvis_report::damper_report::DamperSummary) {
     );
     for c in &s.cases {
         println!(
-            "{:<28} {:>8.2} {:>9.3} {:>13} | {:>10.1} {:>11.4e} {:>11.4e} | {:>10.1} {:>11.4e} {:>7.3} | {:>10.1} {:>11.4e} {:>9.1}",
+            "{:<28} {:>8.2} {:>9} {:>13} | {:>10} {:>11.4e} {:>11.4e} | {:>10} {:>11.4e} {:>7.4} | {:>10} {:>11.4e} {:>9}",
             c.name,
             c.frequency_hz,
-            c.amplitude_m * 1e3,
+            run::sig(Some(c.amplitude_m * 1e3)),
             c.root_case,
-            c.linear.force_amplitude_n,
+            run::sig(Some(c.linear.force_amplitude_n)),
             c.linear.stiffness_n_per_m,
             c.linear.damping_n_s_per_m,
-            c.equivalent_linear.steady.force_amplitude_n,
+            run::sig(Some(c.equivalent_linear.steady.force_amplitude_n)),
             c.equivalent_linear.steady.damping_n_s_per_m,
             c.equivalent_linear.resistance_factor,
-            c.time_domain.force_amplitude_n,
+            run::sig(Some(c.time_domain.force_amplitude_n)),
             c.time_domain.energy_per_cycle_j,
-            c.time_domain.peak_reynolds,
+            run::sig(Some(c.time_domain.peak_reynolds)),
         );
     }
 }

@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use mvis_analysis::transmissibility::{
-    Kind, Point, TransmissibilityError, metrics, run_request, spec_from_request,
+    Kind, Point, TransmissibilityError, metrics, refine_linear_metrics, run_request,
+    spec_from_request,
 };
 use mvis_model::{Disturbance, IsolatorScenario};
 use serde::Serialize;
@@ -32,51 +33,6 @@ fn install_ctrlc() {
 
 fn interrupted() -> bool {
     INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
-}
-
-/// (frequency \[Hz\], amplitude) of the disturbance's lines at its top speed.
-pub(crate) fn disturbance_lines(d: &Disturbance) -> Vec<(f64, f64)> {
-    match d {
-        Disturbance::Cmg(spec) => spec
-            .build()
-            .map(|m| {
-                m.lines_at(spec.spin.max_rad_s())
-                    .iter()
-                    .map(|l| (l.frequency_hz, l.amplitude))
-                    .collect()
-            })
-            .unwrap_or_default(),
-        Disturbance::Sine {
-            force_n,
-            torque_n_m,
-            frequency_hz,
-            ..
-        } => vec![(*frequency_hz, force_n.norm().max(torque_n_m.norm()))],
-        Disturbance::None => Vec::new(),
-    }
-}
-
-/// The step `mvis run` uses: the scenario's `dt_s`, else the modal recommendation made fine
-/// enough to resolve the disturbance's top line with ≥ 40 steps per period; then snapped so
-/// that the record interval is a whole number of steps (the recording then has exactly
-/// duration × rate frames).
-/// `lines` are the scenario's [`disturbance_lines`].
-pub(crate) fn run_dt(
-    sc: &IsolatorScenario,
-    lines: &[(f64, f64)],
-    recommended_dt_s: f64,
-    record_rate_hz: f64,
-) -> f64 {
-    let mut dt = sc.dt_s.unwrap_or(recommended_dt_s);
-    let top = lines.iter().map(|l| l.0).fold(0.0, f64::max);
-    if sc.dt_s.is_none() && top > 0.0 {
-        dt = dt.min(1.0 / (40.0 * top));
-    }
-    let interval = 1.0 / record_rate_hz;
-    if interval > dt {
-        dt = interval / (interval / dt).ceil();
-    }
-    dt
 }
 
 /// The record rate of a scenario [Hz].
@@ -163,20 +119,21 @@ fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::BackgroundRec
 
 /// Warnings for a simulated response that left the model's range: an orifice Reynolds
 /// number above the laminar limit (R_h and the Langhaar law assume laminar flow) or a stroke
-/// above 20 % of the chamber length (the model takes V1 = V2 = V0).
+/// above 20 % of the chamber length (the model takes V1 = V2 = V0), in the steady regime
+/// after settle_s (the start-up transient is reported separately).
 fn response_warnings(r: &mvis_analysis::cmg_run::CmgRunResult) -> Vec<String> {
     let limit = mvis_damper::entrance::LAMINAR_REYNOLDS_LIMIT;
-    let mut w = Vec::new();
-    if r.peak_reynolds > limit {
+    let mut w = r.warnings.clone();
+    if r.regime.steady_peak_reynolds > limit {
         w.push(format!(
             "the orifice Reynolds number reached {:.0} in the run, above the laminar limit {limit}; R_h and the Langhaar law assume laminar flow",
-            r.peak_reynolds
+            r.regime.steady_peak_reynolds
         ));
     }
-    if r.peak_stroke_fraction > 0.2 {
+    if r.regime.steady_peak_stroke_fraction > 0.2 {
         w.push(format!(
             "a fluid strut's stroke reached {:.0} % of its chamber length; the model assumes a small stroke (V1 = V2 = V0)",
-            100.0 * r.peak_stroke_fraction
+            100.0 * r.regime.steady_peak_stroke_fraction
         ));
     }
     w
@@ -268,7 +225,8 @@ pub fn transmissibility_part(
     });
     bar.finish_and_clear();
     let points = points?;
-    let m = metrics(&points, &req.attenuation_frequencies_hz);
+    let mut m = metrics(&points, &req.attenuation_frequencies_hz);
+    refine_linear_metrics(&sc.isolator, &spec, &mut m).map_err(|e| bad_input(&sc.path, e))?;
     let summary = mvis_report::transmissibility_report::summary(spec.kind, &points, &m);
     let png = mvis_report::transmissibility_report::write_transmissibility(
         dir, spec.kind, &points, &sc.title,
@@ -330,13 +288,20 @@ pub fn transmissibility(
         ));
     }
     close_recorders(cli, &mut rec, &mvis_record::RunStatus::Complete)?;
+    let mut warnings = sc.warnings.clone();
+    warnings.extend(t.summary.warnings.iter().cloned());
+    if !cli.quiet {
+        for w in &warnings {
+            eprintln!("warning: {}: {w}", scenario.display());
+        }
+    }
     let doc = TransmissibilityOnly {
         command: "transmissibility",
         scenario: scenario.display().to_string(),
         title: &sc.title,
         mvis_version: env!("CARGO_PKG_VERSION"),
         transmissibility: &t.summary,
-        warnings: &sc.warnings,
+        warnings: &warnings,
     };
     write_json(&dir.join("summary.json"), &doc)?;
     if json {
@@ -392,10 +357,15 @@ fn print_transmissibility(s: &mvis_report::transmissibility_report::Transmissibi
                 .unwrap_or_else(|| "-".into()),
         );
     }
-    if s.unsettled_points > 0 {
+    for r in &s.regime {
         println!(
-            "warning: {} stepped-sine points did not settle (raise max_windows)",
-            s.unsettled_points
+            "regime ({} at amplitude {}): peak orifice Re {:.3}, peak c − 1 = {:.2e} at {:.2} Hz: {}",
+            r.method,
+            r.excitation_amplitude,
+            r.peak_orifice_reynolds,
+            r.peak_resistance_factor_minus_one,
+            r.at_frequency_hz,
+            r.regime
         );
     }
 }
@@ -406,6 +376,8 @@ struct RunSummary<'a> {
     scenario: String,
     title: &'a str,
     mvis_version: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seed: Option<u64>,
     modes: Vec<mvis_report::modes_report::ModeJson>,
     strut_modes: Vec<mvis_report::modes_report::ModeJson>,
     stiffness_matrix_about_com: Vec<Vec<f64>>,
@@ -430,24 +402,22 @@ pub fn run(
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
     let mut sc = IsolatorScenario::load(&path)?;
     crate::apply_seed(cli, &mut sc.disturbance);
-    for w in &sc.warnings {
-        if !cli.quiet {
+    // 1. The plan: modes, dt, lines, bands, accuracy, warnings.
+    let plan = mvis_analysis::run_plan::plan_run(&sc, record_rate_hz(&sc))
+        .map_err(|e| Failure::from_analysis(&path, e))?;
+    let mut warnings = sc.warnings.clone();
+    warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
+    if !cli.quiet {
+        for w in &warnings {
             eprintln!("warning: {}: {w}", path.display());
         }
     }
     let dir = out_dir_for("run", &path, out);
     crate::create_out_dir(&dir)?;
-    // 1. Modes and dt.
-    let modes =
-        mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| bad_input(&path, e))?;
-    let modes_summary = mvis_report::modes_report::modes_summary(&sc, &modes);
-    crate::warn_dt(cli, &path, &modes);
+    let modes_summary = mvis_report::modes_report::modes_summary(&sc, &plan.modes);
     // 2. CMG (or sine) time-domain run, recorded.
-    let lines = disturbance_lines(&sc.disturbance);
-    // Tension colour scale: a fifth of the largest disturbance line.
-    let f_scale = lines.iter().map(|l| l.1).fold(0.0, f64::max);
-    let meta = run_meta(&sc, (f_scale * 0.2).max(1e-9));
-    let dt = run_dt(&sc, &lines, modes.dt.recommended_dt_s, meta.options.rate_hz);
+    let meta = run_meta(&sc, plan.tension_scale_n);
+    let dt = plan.dt_s;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&meta).context("starting the recordings")?;
     let mut status = mvis_record::RunStatus::Complete;
@@ -460,31 +430,34 @@ pub fn run(
                 return Err(abort(cli, &mut rec, bad_input(&path, e)));
             }
         };
-        let steps = (sc.duration_s / dt).round() as u64;
+        let steps = plan.steps;
         let bar = progress(cli, steps, "CMG time-domain run");
         let every = (steps / 200).max(1);
-        let stride = ((1.0 / (meta.options.rate_hz * dt)).round() as u64).max(1);
+        let stride = plan.record_stride;
         let mut k = 0u64;
-        let mut prev_v = nalgebra::Vector3::zeros();
         let mut rec_err: Option<mvis_record::RecordError> = None;
+        let settings = mvis_analysis::cmg_run::CmgRunSettings {
+            steps,
+            settle_s: sc.settle_s,
+            bands_hz: plan.bands_hz.clone(),
+            sample_dt_s: plan.sample_dt_s,
+            transient_modes: plan.transient_modes.clone(),
+        };
         let result = mvis_analysis::cmg_run::cmg_analysis(
             &model,
             &sc.disturbance,
-            steps,
-            sc.settle_s,
-            &sc.rms_bands_hz,
+            &plan.line_table_lines,
+            &settings,
             |out, d| {
                 k += 1;
                 if k.is_multiple_of(every) {
                     bar.inc(every);
                 }
-                let accel = (out.payload_velocity_m_s - prev_v) / dt;
-                prev_v = out.payload_velocity_m_s;
                 if k.is_multiple_of(stride)
                     && let Err(e) = rec.record(&mvis_record::Frame {
                         out,
                         disturbance: d,
-                        acceleration_m_s2: accel,
+                        acceleration_m_s2: out.payload_acceleration_m_s2,
                     })
                 {
                     rec_err = Some(e);
@@ -504,27 +477,15 @@ pub fn run(
                 return Err(abort(
                     cli,
                     &mut rec,
-                    Failure {
-                        code: 1,
-                        error: anyhow::Error::new(e).context("CMG run"),
-                    },
+                    Failure::analysis(anyhow::Error::new(e).context("CMG run")),
                 ));
             }
         };
-        for w in response_warnings(&r) {
-            if !cli.quiet {
-                eprintln!("warning: {}: {w}", path.display());
-            }
-            sc.warnings.push(w);
-        }
         if let Some(e) = rec_err {
             return Err(abort(
                 cli,
                 &mut rec,
-                Failure {
-                    code: 1,
-                    error: anyhow::Error::new(e).context("recording"),
-                },
+                Failure::analysis(anyhow::Error::new(e).context("recording")),
             ));
         }
         if interrupted() {
@@ -535,42 +496,43 @@ pub fn run(
                     sc.duration_s
                 ),
             };
-        }
-        if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &sc.title) {
-            return Err(abort(
-                cli,
-                &mut rec,
-                Failure {
-                    code: 1,
-                    error: anyhow::Error::new(e).context("writing CMG run outputs"),
-                },
-            ));
+        } else {
+            for w in response_warnings(&r) {
+                if !cli.quiet {
+                    eprintln!("warning: {}: {w}", path.display());
+                }
+                warnings.push(w);
+            }
+            if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &plan, &sc.title) {
+                return Err(abort(
+                    cli,
+                    &mut rec,
+                    Failure::analysis(anyhow::Error::new(e).context("writing CMG run outputs")),
+                ));
+            }
         }
         Some(r)
     };
     if interrupted() {
         close_recorders(cli, &mut rec, &status)?;
-        return Err(Failure {
-            code: 130,
-            error: anyhow::anyhow!("interrupted; the recordings hold what was simulated"),
-        });
+        return Err(Failure::interrupted(
+            "interrupted; the recordings hold what was simulated",
+        ));
     }
     // 3. Transmissibility.
     let t = match transmissibility_part(cli, &sc, &dir) {
         Ok(t) => t,
         Err(e) => return Err(abort(cli, &mut rec, e)),
     };
-    if let Some(t) = &t
-        && let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png))
-    {
-        return Err(abort(
-            cli,
-            &mut rec,
-            Failure {
-                code: 1,
-                error: anyhow::Error::new(e).context("recording transmissibility"),
-            },
-        ));
+    if let Some(t) = &t {
+        warnings.extend(t.summary.warnings.iter().cloned());
+        if let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png)) {
+            return Err(abort(
+                cli,
+                &mut rec,
+                Failure::analysis(anyhow::Error::new(e).context("recording transmissibility")),
+            ));
+        }
     }
     close_recorders(cli, &mut rec, &status)?;
     let summary = RunSummary {
@@ -578,13 +540,20 @@ pub fn run(
         scenario: path.display().to_string(),
         title: &sc.title,
         mvis_version: env!("CARGO_PKG_VERSION"),
+        seed: plan.seed,
         modes: modes_summary.modes.clone(),
         strut_modes: modes_summary.strut_modes.clone(),
         stiffness_matrix_about_com: modes_summary.stiffness_matrix_about_com.clone(),
-        dt: modes_summary.dt.clone(),
-        cmg_run: cmg.as_ref().map(mvis_report::run_report::cmg_json),
+        dt: mvis_report::modes_report::DtJson {
+            dt_s: dt,
+            requested: sc.dt_s.is_some(),
+            ..modes_summary.dt.clone()
+        },
+        cmg_run: cmg
+            .as_ref()
+            .map(|r| mvis_report::run_report::cmg_json(r, &plan)),
         transmissibility: t.as_ref().map(|t| &t.summary),
-        warnings: &sc.warnings,
+        warnings: &warnings,
     };
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
@@ -593,71 +562,114 @@ pub fn run(
             serde_json::to_string_pretty(&summary).context("serialising summary")?
         );
     } else if !cli.quiet {
-        println!("{}", sc.title);
-        println!("\nrigid-body modes");
-        println!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
-        for (i, m) in summary.modes.iter().enumerate() {
-            println!(
-                "{:>3} {:>10.3} {:>8.4}",
-                i + 1,
-                m.frequency_hz,
-                m.damping_ratio
-            );
-        }
-        if let Some(c) = &summary.cmg_run {
-            println!(
-                "\nCMG run: {} steps at dt = {:.2e} s; regime: {} (peak orifice Re {:.3}, c − 1 = {:.2e})",
-                c.steps,
-                c.dt_s,
-                c.regime,
-                c.peak_orifice_reynolds,
-                c.peak_resistance_factor_minus_one
-            );
-            println!(
-                "{:>10} {:>14} {:>18} {:>12} {:>12} {:>10} {:>12} {:>12} {:>10}",
-                "f [Hz]",
-                "kind",
-                "source",
-                "F rigid [N]",
-                "F isol [N]",
-                "F [dB]",
-                "M rigid",
-                "M isol",
-                "M [dB]"
-            );
-            for l in &c.lines {
-                let fmt =
-                    |v: Option<f64>| v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "-".into());
-                println!(
-                    "{:>10.2} {:>14} {:>18} {:>12.3e} {:>12.3e} {:>10} {:>12.3e} {:>12.3e} {:>10}",
-                    l.frequency_hz,
-                    l.kind,
-                    l.source,
-                    l.rigid_force_n,
-                    l.transmitted_force_n,
-                    fmt(l.force_attenuation_db),
-                    l.rigid_moment_n_m,
-                    l.transmitted_moment_n_m,
-                    fmt(l.moment_attenuation_db)
-                );
-            }
-            for b in &c.bands {
-                println!(
-                    "band {:>6.1}–{:<7.1} Hz: force RMS {:.3e} N, moment RMS {:.3e} N·m, acceleration RMS {:.3e} m/s²",
-                    b.band_hz[0],
-                    b.band_hz[1],
-                    b.force_rms_n,
-                    b.moment_rms_n_m,
-                    b.acceleration_rms_m_s2
-                );
-            }
-        }
-        if let Some(t) = &t {
-            print_transmissibility(&t.summary);
-        }
+        print_run(&summary, t.as_ref());
         println!("\nwrote {}", dir.display());
     }
     Ok(())
+}
+
+/// A number with four significant digits (scientific outside 1e-3…1e5), or `-`.
+pub(crate) fn sig(v: Option<f64>) -> String {
+    match v {
+        Some(x) if x == 0.0 => "0".into(),
+        Some(x) if x.is_finite() && (1e-3..1e5).contains(&x.abs()) => {
+            // Four significant digits in fixed notation.
+            let decimals = (3 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+            format!("{x:.decimals$}")
+        }
+        Some(x) if x.is_finite() => format!("{x:.3e}"),
+        _ => "-".into(),
+    }
+}
+
+fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
+    println!("{}", summary.title);
+    println!("\nrigid-body modes");
+    println!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
+    for (i, m) in summary.modes.iter().enumerate() {
+        println!(
+            "{:>3} {:>10.3} {:>8.4}",
+            i + 1,
+            m.frequency_hz,
+            m.damping_ratio
+        );
+    }
+    if let Some(c) = &summary.cmg_run {
+        println!(
+            "\nCMG run: {} steps at dt = {:.3e} s ({}); seed {}; regime: {} (steady peak orifice Re {:.3}, c − 1 = {:.2e}; start-up transient Re {:.3} at {:.3} s)",
+            c.steps,
+            c.dt_s,
+            c.dt_rule,
+            c.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+            c.regime,
+            c.peak_orifice_reynolds,
+            c.peak_resistance_factor_minus_one,
+            c.transient_peak_orifice_reynolds,
+            c.transient_peak_time_s
+        );
+        match (&c.line_table_note, c.line_resolution_hz) {
+            (Some(note), _) => println!("no line table: {note}"),
+            (None, res) => {
+                println!(
+                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes; predicted integrator error ≤ {} dB",
+                    c.line_record_s.unwrap_or(0.0),
+                    sig(res),
+                    sig(c.predicted_max_line_error_db)
+                );
+                println!(
+                    "{:>10} {:>28} {:>12} {:>12} {:>8} {:>12} {:>12} {:>8}",
+                    "f [Hz]",
+                    "kind",
+                    "F rigid [N]",
+                    "F isol [N]",
+                    "F [dB]",
+                    "M rigid",
+                    "M isol",
+                    "M [dB]"
+                );
+                for l in &c.lines {
+                    let db =
+                        |v: Option<f64>| v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "-".into());
+                    println!(
+                        "{:>10.2} {:>28} {:>12} {:>12} {:>8} {:>12} {:>12} {:>8}",
+                        l.frequency_hz,
+                        l.kind,
+                        sig(l.rigid_force_n),
+                        sig(Some(l.transmitted_force_n)),
+                        db(l.force_attenuation_db),
+                        sig(l.rigid_moment_n_m),
+                        sig(Some(l.transmitted_moment_n_m)),
+                        db(l.moment_attenuation_db)
+                    );
+                }
+            }
+        }
+        let q = &c.quasi_static;
+        println!(
+            "quasi-static moment at the base: isolated [{}, {}, {}] N·m, rigid [{}, {}, {}] N·m",
+            sig(Some(q.moment_n_m[0])),
+            sig(Some(q.moment_n_m[1])),
+            sig(Some(q.moment_n_m[2])),
+            sig(Some(q.rigid_moment_n_m[0])),
+            sig(Some(q.rigid_moment_n_m[1])),
+            sig(Some(q.rigid_moment_n_m[2]))
+        );
+        for b in &c.bands {
+            println!(
+                "band {:>6.1}–{:<7.1} Hz: force RMS {} N (rigid {}), moment RMS {} N·m (rigid {}), acceleration RMS {} m/s²",
+                b.band_hz[0],
+                b.band_hz[1],
+                sig(Some(b.force_rms_n)),
+                sig(Some(b.rigid_force_rms_n)),
+                sig(Some(b.moment_rms_n_m)),
+                sig(Some(b.rigid_moment_rms_n_m)),
+                sig(Some(b.acceleration_rms_m_s2))
+            );
+        }
+    }
+    if let Some(t) = t {
+        print_transmissibility(&t.summary);
+    }
 }
 
 pub fn compare(

@@ -1,0 +1,438 @@
+//! The run policy of `mvis run` (and what `mvis check` states about it), in one place: the
+//! step, the record and analysis rates, the expected lines, the RMS bands, the predicted
+//! accuracy of every line, and the warnings, as data.
+//!
+//! **The step.** A scenario's `simulation.dt_s` is used as given. Otherwise the step starts
+//! from the modal recommendation (200 steps per period of the fastest rigid-body-coupled
+//! pole) made fine enough for ≥ 40 steps per period of the top disturbance line, and is then
+//! halved until the integrator's predicted error ([`mvis_sim::accuracy`]) on every reported
+//! line is at most [`LINE_ERROR_TARGET_DB`] (half the project's 0.1 dB rule). It is finally
+//! snapped so that the record interval is a whole number of steps. The predicted error of
+//! every line at the chosen step is reported, and a warning is given if any exceeds 0.1 dB.
+
+use mvis_cmg::{HarmonicKind, Line};
+use mvis_hexapod::LinearModel;
+use mvis_model::{Disturbance, IsolatorScenario, ModelError};
+use nalgebra::Vector3;
+use num_complex::Complex64;
+
+use crate::{AnalysisError, ModesAnalysis, analyse_modes};
+
+/// The predicted-error target of the automatic step \[dB\].
+pub const LINE_ERROR_TARGET_DB: f64 = 0.05;
+/// The project's accuracy rule \[dB\]: a reported line beyond it is warned about.
+pub const LINE_ERROR_RULE_DB: f64 = 0.1;
+/// The most steps one run may take (the same cap for a given and a chosen dt).
+pub const MAX_STEPS: f64 = 1e10;
+/// The analysed record is sampled at most this often \[Hz\].
+pub const MAX_ANALYSIS_RATE_HZ: f64 = 20_000.0;
+
+/// A doubtful but accepted condition, as data (printed by the front end, kept in
+/// `summary.json`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Warning {
+    /// What it is about: `dt`, `accuracy`, `settle`, `bands`, `lines`, `regime`, `stroke`,
+    /// `scenario`.
+    pub topic: &'static str,
+    /// The message.
+    pub message: String,
+}
+
+/// The predicted integrator error of one line at the run's step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineAccuracy {
+    /// \[Hz\].
+    pub frequency_hz: f64,
+    /// Transmitted force error \[dB\] (force lines).
+    pub force_error_db: Option<f64>,
+    /// Transmitted moment error \[dB\].
+    pub moment_error_db: Option<f64>,
+}
+
+impl LineAccuracy {
+    /// The larger magnitude of the two \[dB\].
+    pub fn worst_db(&self) -> f64 {
+        self.force_error_db
+            .map(f64::abs)
+            .unwrap_or(0.0)
+            .max(self.moment_error_db.map(f64::abs).unwrap_or(0.0))
+    }
+}
+
+/// Everything `mvis run` decides before stepping.
+#[derive(Clone, Debug)]
+pub struct RunPlan {
+    /// Modes, stiffness and the dt check.
+    pub modes: ModesAnalysis,
+    /// The step \[s\].
+    pub dt_s: f64,
+    /// Why this step (in words).
+    pub dt_rule: String,
+    /// Steps to run.
+    pub steps: u64,
+    /// Record rate of the recordings \[Hz\].
+    pub record_rate_hz: f64,
+    /// Steps between recorded frames.
+    pub record_stride: u64,
+    /// Sample step of the analysed record \[s\] (a multiple of dt).
+    pub sample_dt_s: f64,
+    /// The disturbance's expected lines at its top speed, by frequency.
+    pub lines_at_top_speed: Vec<Line>,
+    /// The lines the run's line table measures (empty for a run-up).
+    pub line_table_lines: Vec<Line>,
+    /// RMS bands [[low, high), …] \[Hz\].
+    pub bands_hz: Vec<[f64; 2]>,
+    /// The predicted integrator error of each line at `dt_s`.
+    pub line_accuracy: Vec<LineAccuracy>,
+    /// The colour scale of strut tensions in the 3D scenes \[N\].
+    pub tension_scale_n: f64,
+    /// The disturbance seed in effect.
+    pub seed: Option<u64>,
+    /// The oscillating rigid-body modes (Re λ, Im λ), whose start-up transient the line fit
+    /// removes.
+    pub transient_modes: Vec<(f64, f64)>,
+    /// Warnings.
+    pub warnings: Vec<Warning>,
+}
+
+impl RunPlan {
+    /// The largest predicted line error \[dB\].
+    pub fn max_line_error_db(&self) -> Option<f64> {
+        self.line_accuracy
+            .iter()
+            .map(LineAccuracy::worst_db)
+            .reduce(f64::max)
+    }
+}
+
+/// The lines of a disturbance at its top speed (a CMG's at the highest speed of its
+/// profile, a sine wrench's force and torque lines), by frequency.
+pub fn lines_at_top_speed(d: &Disturbance) -> Result<Vec<Line>, mvis_cmg::CmgError> {
+    Ok(match d {
+        Disturbance::Cmg(spec) => spec.build()?.lines_at(spec.spin.max_rad_s()),
+        _ => crate::disturbance::expected_lines(d)?,
+    })
+}
+
+/// The complex wrench amplitude [F; T] (payload axes, at the line's point) of a line, for
+/// the accuracy prediction: a radial vector rotates in the rotor plane, an axial one acts
+/// along the spin axis; a sine wrench is F·sin ωt.
+fn line_phasor(d: &Disturbance, line: &Line) -> [Complex64; 6] {
+    let mut u = [Complex64::new(0.0, 0.0); 6];
+    let mut put = |off: usize, v: [Complex64; 3]| {
+        for k in 0..3 {
+            u[off + k] += v[k];
+        }
+    };
+    match d {
+        Disturbance::Cmg(spec) => {
+            let Ok(model) = spec.build() else {
+                return u;
+            };
+            let (a, e1, e2) = model.frame(spec.gimbal_initial_angle_rad);
+            let p = Complex64::from_polar(line.amplitude, line.phase_rad);
+            let rot = |p: Complex64| -> [Complex64; 3] {
+                std::array::from_fn(|k| p * Complex64::new(e1[k], -e2[k]))
+            };
+            match line.kind {
+                HarmonicKind::RadialForce => put(0, rot(p)),
+                HarmonicKind::AxialForce => put(0, std::array::from_fn(|k| p * a[k])),
+                HarmonicKind::RadialTorque => put(3, rot(p)),
+            }
+        }
+        Disturbance::Sine {
+            force_n,
+            torque_n_m,
+            ..
+        } => {
+            let sine = |v: &Vector3<f64>| -> [Complex64; 3] {
+                std::array::from_fn(|k| Complex64::new(0.0, -v[k]))
+            };
+            if line.source == "sine_force" {
+                put(0, sine(force_n));
+            } else {
+                put(3, sine(torque_n_m));
+            }
+        }
+        Disturbance::None => {}
+    }
+    u
+}
+
+fn point_of(d: &Disturbance) -> Vector3<f64> {
+    match d {
+        Disturbance::Cmg(spec) => spec.rotor_center_m,
+        Disturbance::Sine { point_m, .. } => *point_m,
+        Disturbance::None => Vector3::zeros(),
+    }
+}
+
+/// The predicted error of every line group (lines at one frequency together) at `dt`.
+pub fn predict_line_accuracy(
+    lin: &LinearModel,
+    d: &Disturbance,
+    lines: &[Line],
+    dt_s: f64,
+) -> Vec<LineAccuracy> {
+    let point = point_of(d);
+    let Some(scheme) = mvis_sim::accuracy::DiscreteScheme::for_wrench(lin, dt_s, &point) else {
+        return Vec::new();
+    };
+    crate::cmg_run::merge_lines(lines)
+        .iter()
+        .map(|group| {
+            let mut u = [Complex64::new(0.0, 0.0); 6];
+            for l in group {
+                for (a, b) in u.iter_mut().zip(line_phasor(d, l)) {
+                    *a += b;
+                }
+            }
+            let w = std::f64::consts::TAU * group[0].frequency_hz;
+            let (f, m) = mvis_sim::accuracy::line_error_db(lin, &scheme, &point, w, &u);
+            let has_force = group.iter().any(|l| l.kind != HarmonicKind::RadialTorque);
+            LineAccuracy {
+                frequency_hz: group[0].frequency_hz,
+                force_error_db: if has_force { f } else { None },
+                moment_error_db: m,
+            }
+        })
+        .collect()
+}
+
+/// Default RMS bands: the decades 1–10, 10–100 and 100–1000 Hz, an edge moved down by 10 %
+/// where an expected line lies within 2 % of it (so that no line sits on an edge).
+pub fn default_bands(lines: &[Line]) -> Vec<[f64; 2]> {
+    let nudge = |e: f64| {
+        if lines.iter().any(|l| (l.frequency_hz - e).abs() <= 0.02 * e) {
+            0.9 * e
+        } else {
+            e
+        }
+    };
+    let edges: Vec<f64> = [1.0, 10.0, 100.0, 1000.0]
+        .iter()
+        .map(|e| nudge(*e))
+        .collect();
+    edges.windows(2).map(|w| [w[0], w[1]]).collect()
+}
+
+fn invalid(sc: &IsolatorScenario, field: &str, reason: String) -> AnalysisError {
+    AnalysisError::Scenario(
+        ModelError::Invalid {
+            path: sc.path.clone(),
+            field: field.into(),
+            reason,
+            location: None,
+        }
+        .located(&sc.path, &sc.source_text),
+    )
+}
+
+/// Plans the run of a scenario. `record_rate_hz` is the recordings' frame rate.
+pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, AnalysisError> {
+    let modes = analyse_modes(&sc.isolator, sc.dt_s)?;
+    let mut warnings = Vec::new();
+    let d = &sc.disturbance;
+    let top = lines_at_top_speed(d).map_err(|e| invalid(sc, "disturbance", e.to_string()))?;
+    let ramp =
+        matches!(d, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }));
+    let line_table_lines = if ramp { Vec::new() } else { top.clone() };
+    let f_top = top.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
+    let lin = &modes.linear;
+    // The step.
+    let (mut dt, rule) = match sc.dt_s {
+        Some(dt) => (dt, "simulation.dt_s".to_string()),
+        None => {
+            let mut dt = modes.dt.recommended_dt_s;
+            let mut rule = format!("200 steps per period of {}", modes.dt.limiting_pole());
+            if f_top > 0.0 && 1.0 / (40.0 * f_top) < dt {
+                dt = 1.0 / (40.0 * f_top);
+                rule = format!("40 steps per period of the top line ({f_top:.1} Hz)");
+            }
+            if !line_table_lines.is_empty() {
+                for _ in 0..6 {
+                    let acc = predict_line_accuracy(lin, d, &line_table_lines, dt);
+                    let worst = acc.iter().map(LineAccuracy::worst_db).fold(0.0, f64::max);
+                    if worst <= LINE_ERROR_TARGET_DB {
+                        break;
+                    }
+                    dt *= 0.5;
+                    rule = format!(
+                        "halved until every line's predicted integrator error ≤ {LINE_ERROR_TARGET_DB} dB"
+                    );
+                }
+            }
+            (dt, rule)
+        }
+    };
+    // Snap so that the record interval is a whole number of steps.
+    let interval = 1.0 / record_rate_hz;
+    if sc.dt_s.is_none() && interval > dt {
+        dt = interval / (interval / dt).ceil();
+    }
+    let steps_f = (sc.duration_s / dt).round();
+    if !(steps_f <= MAX_STEPS) {
+        let field = if sc.dt_s.is_some() {
+            "simulation.dt_s"
+        } else {
+            "simulation.duration_s"
+        };
+        return Err(invalid(
+            sc,
+            field,
+            format!(
+                "{:.3e} s over duration_s = {} s is {steps_f:.3e} steps, more than the {MAX_STEPS:.0e} a run may take ({rule})",
+                dt, sc.duration_s
+            ),
+        ));
+    }
+    let steps = steps_f as u64;
+    let record_stride = ((1.0 / (record_rate_hz * dt)).round() as u64).max(1);
+    // The analysed record: ≤ 20 kHz, ≥ 4 samples per period of the top line.
+    let target =
+        (1.0 / MAX_ANALYSIS_RATE_HZ)
+            .max(dt)
+            .min(if f_top > 0.0 { 0.25 / f_top } else { 1.0 });
+    let stride = ((target / dt).floor() as u64).max(1);
+    let sample_dt_s = stride as f64 * dt;
+    let nyquist = 0.5 / sample_dt_s;
+    // Bands.
+    let bands_hz = match &sc.rms_bands_hz {
+        Some(b) => b.clone(),
+        None => default_bands(&top)
+            .into_iter()
+            .filter(|b| b[0] < nyquist)
+            .map(|b| [b[0], b[1].min(nyquist)])
+            .collect(),
+    };
+    for b in &bands_hz {
+        if b[1] > nyquist * (1.0 + 1e-12) {
+            return Err(invalid(
+                sc,
+                "simulation.rms_bands_hz",
+                format!(
+                    "band [{}, {}] Hz reaches above the analysed Nyquist frequency {nyquist:.1} Hz (dt = {dt:.3e} s): lower its upper edge or give a smaller simulation.dt_s",
+                    b[0], b[1]
+                ),
+            ));
+        }
+        for l in &line_table_lines {
+            for e in b {
+                if (l.frequency_hz - e).abs() <= 0.005 * e && *e > 0.0 {
+                    warnings.push(Warning {
+                        topic: "bands",
+                        message: format!(
+                            "the {:.2} Hz line lies on the edge {e} Hz of an RMS band; bands are half-open [low, high), so it is counted once, in the band above it",
+                            l.frequency_hz
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    // Lines above the Nyquist frequency of the step itself would alias into the run.
+    for l in &top {
+        if l.frequency_hz >= 0.5 / dt {
+            return Err(invalid(
+                sc,
+                if sc.dt_s.is_some() {
+                    "simulation.dt_s"
+                } else {
+                    "disturbance"
+                },
+                format!(
+                    "the {} line at {:.1} Hz is above the Nyquist frequency {:.1} Hz of dt = {dt:.3e} s and would alias into the run",
+                    l.kind.as_str(),
+                    l.frequency_hz,
+                    0.5 / dt
+                ),
+            ));
+        }
+    }
+    // Accuracy at the chosen step.
+    let line_accuracy = predict_line_accuracy(lin, d, &line_table_lines, dt);
+    for a in &line_accuracy {
+        if a.worst_db() > LINE_ERROR_RULE_DB {
+            warnings.push(Warning {
+                topic: "accuracy",
+                message: format!(
+                    "at dt = {dt:.3e} s the integrator's predicted error on the {:.2} Hz line is {:.2} dB (the rule is {LINE_ERROR_RULE_DB} dB); use a smaller simulation.dt_s (or leave it out: mvis chooses one)",
+                    a.frequency_hz,
+                    a.worst_db()
+                ),
+            });
+        }
+    }
+    // dt near the explicit step's limit.
+    let check = lin.dt_check_with(&modes.modes, dt);
+    if check.steps_per_period < 100.0 {
+        warnings.push(Warning {
+            topic: "dt",
+            message: format!(
+                "{} = {dt:.3e} s gives only {:.0} steps per period of {} (near the stability limit of π); {:.3e} s is recommended",
+                if sc.dt_s.is_some() { "simulation.dt_s" } else { "dt" },
+                check.steps_per_period,
+                check.limiting_pole(),
+                check.recommended_dt_s
+            ),
+        });
+    }
+    // The start-up transient.
+    if !matches!(d, Disturbance::None) {
+        let slowest = modes
+            .modes
+            .rigid
+            .iter()
+            .filter(|m| m.frequency_hz > 0.0)
+            .max_by(|a, b| a.decay_time_s().total_cmp(&b.decay_time_s()));
+        if let Some(m) = slowest {
+            let tau = m.decay_time_s();
+            if sc.settle_s < 4.0 * tau {
+                warnings.push(Warning {
+                    topic: "settle",
+                    message: format!(
+                        "simulation.settle_s = {} s is shorter than four decay times (4 × {tau:.3} s) of the least-damped mode ({:.2} Hz, ζ = {:.4}): the start-up transient may dominate the low-frequency results; use settle_s ≥ {:.2} s",
+                        sc.settle_s,
+                        m.frequency_hz,
+                        m.damping_ratio,
+                        4.0 * tau
+                    ),
+                });
+            }
+        }
+    }
+    if ramp {
+        warnings.push(Warning {
+            topic: "lines",
+            message: "the rotor speed ramps: there is no fixed-frequency line table (the lines move); the spectra and bands cover the whole analysed record".into(),
+        });
+    }
+    let f_scale = top.iter().map(|l| l.amplitude).fold(0.0, f64::max);
+    let transient_modes = modes
+        .modes
+        .rigid
+        .iter()
+        .filter(|m| m.eigenvalue.im > 0.0)
+        .map(|m| (m.eigenvalue.re, m.eigenvalue.im))
+        .collect();
+    Ok(RunPlan {
+        modes,
+        dt_s: dt,
+        dt_rule: rule,
+        steps,
+        record_rate_hz,
+        record_stride,
+        sample_dt_s,
+        lines_at_top_speed: top,
+        line_table_lines,
+        bands_hz,
+        line_accuracy,
+        tension_scale_n: (f_scale * 0.2).max(1e-9),
+        seed: match d {
+            Disturbance::Cmg(s) => Some(s.seed),
+            _ => None,
+        },
+        transient_modes,
+        warnings,
+    })
+}

@@ -1,0 +1,170 @@
+//! The CMG run's line table against independent values: every transmitted line against the
+//! linear frequency response applied to the line's own phasor (the dt `mvis run` chooses
+//! must keep every line within 0.1 dB: the automatic dt of 40 steps per period of the top
+//! line was +4.5 % on the 100 Hz line of cmg_urdf_fluid), and the free-bus rigid-mount
+//! reference against its closed form (the bus carries m_b/(m_b + m_p) of a force at the
+//! combined COM, not all of it).
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use mvis_analysis::cmg_run::{CmgRunSettings, cmg_analysis};
+use mvis_analysis::lines::vector_amplitude;
+use mvis_analysis::run_plan::plan_run;
+use mvis_model::{Disturbance, IsolatorScenario};
+use nalgebra::Vector3;
+use num_complex::Complex64;
+
+fn repo(rel: &str) -> std::path::PathBuf {
+    std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap())
+        .join("../..")
+        .join(rel)
+}
+
+fn load(rel: &str, extra: &str, edits: &[(&str, &str)]) -> IsolatorScenario {
+    let path = repo(rel);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{a}");
+        text = text.replacen(a, b, 1);
+    }
+    text.push_str(extra);
+    IsolatorScenario::from_toml(&path, &text).unwrap()
+}
+
+/// The 20 N·m·s CMG on `scenarios/hexapod/cmg_urdf_fluid.toml` (gimbal held, so every line
+/// keeps its direction) at the dt `mvis run` chooses: each line's transmitted force and moment
+/// equal the linear FRF's response to the line's phasor within 0.1 dB.
+#[test]
+fn every_line_matches_the_frf_at_the_chosen_dt() {
+    let sc = load(
+        "scenarios/hexapod/cmg_urdf_fluid.toml",
+        "\n[disturbance]\nkind = \"cmg\"\npreset = \"cmg_example\"\nharmonics_csv = \"../../models/wheel_harmonics_example.csv\"\n[disturbance.gimbal]\nrate_deg_s = 0.0\n",
+        &[(
+            "dt_s = 1e-5\nduration_s = 1.0",
+            "duration_s = 7.0\nsettle_s = 5.0",
+        )],
+    );
+    let plan = plan_run(&sc, 1000.0).unwrap();
+    // A fair test: the start-up transient has decayed by the settle time.
+    assert!(
+        plan.warnings.iter().all(|w| w.topic != "settle"),
+        "{:?}",
+        plan.warnings
+    );
+    assert!(
+        plan.max_line_error_db().unwrap() <= mvis_analysis::run_plan::LINE_ERROR_TARGET_DB,
+        "{:?}",
+        plan.line_accuracy
+    );
+    let model = mvis_sim::SimModel::new(sc.isolator.clone(), plan.dt_s).unwrap();
+    let settings = CmgRunSettings {
+        steps: plan.steps,
+        settle_s: sc.settle_s,
+        bands_hz: plan.bands_hz.clone(),
+        sample_dt_s: plan.sample_dt_s,
+        transient_modes: plan.transient_modes.clone(),
+    };
+    let r = cmg_analysis(
+        &model,
+        &sc.disturbance,
+        &plan.line_table_lines,
+        &settings,
+        |_, _| std::ops::ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let Disturbance::Cmg(spec) = &sc.disturbance else {
+        panic!()
+    };
+    let cmg = spec.build().unwrap();
+    let (a, e1, e2) = cmg.frame(0.0);
+    let lin = sc.isolator.linearise().unwrap();
+    let point = spec.rotor_center_m;
+    let mut checked = 0;
+    for l in &r.lines {
+        // The line's wrench phasor at the rotor centre: radial vectors rotate in (e1, e2),
+        // axial ones act along a.
+        let mut u = [Complex64::new(0.0, 0.0); 6];
+        for d in &l.lines {
+            let p = Complex64::from_polar(d.amplitude, d.phase_rad);
+            let rot = |v: &mut [Complex64]| {
+                for k in 0..3 {
+                    v[k] += p * Complex64::new(e1[k], -e2[k]);
+                }
+            };
+            match d.kind {
+                mvis_cmg::HarmonicKind::RadialForce => rot(&mut u[0..3]),
+                mvis_cmg::HarmonicKind::AxialForce => {
+                    for k in 0..3 {
+                        u[k] += p * a[k];
+                    }
+                }
+                mvis_cmg::HarmonicKind::RadialTorque => rot(&mut u[3..6]),
+            }
+        }
+        let t = lin
+            .force_transmissibility(std::f64::consts::TAU * l.frequency_hz, &point)
+            .unwrap();
+        let y: Vec<Complex64> = (0..6)
+            .map(|r| (0..6).map(|c| t[(r, c)] * u[c]).sum())
+            .collect();
+        let (f, m) = (vector_amplitude(&y[0..3]), vector_amplitude(&y[3..6]));
+        let db = |a: f64, b: f64| 20.0 * (a / b).log10();
+        if l.carries_force {
+            let e = db(l.transmitted_force_n, f);
+            assert!(e.abs() < 0.1, "{} Hz force: {e:+.3} dB", l.frequency_hz);
+            checked += 1;
+        }
+        // The moment where the isolator does not cancel it (an axial force through the
+        // rotor centre, 2 mm off the axis, leaves 1e-5 of its rigid-mount moment).
+        if m > 1e-3 * l.rigid_moment_n_m {
+            let e = db(l.transmitted_moment_n_m, m);
+            assert!(e.abs() < 0.1, "{} Hz moment: {e:+.3} dB", l.frequency_hz);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 15, "{checked}");
+}
+
+/// The free-bus rigid-mount reference: the payload welded to a free bus, a sine force at the
+/// combined COM. The bus carries m_b/(m_b + m_p) of it (the bare wrench flattered the
+/// attenuation by 0.34 dB on cmg_free_bus).
+#[test]
+fn free_bus_rigid_reference_carries_the_bus_share() {
+    let base = load("scenarios/hexapod/cmg_free_bus.toml", "", &[]);
+    let iso = &base.isolator;
+    let mvis_hexapod::BaseKind::Free(bus) = iso.base else {
+        panic!()
+    };
+    let (mp, mb) = (iso.payload.mass_kg, bus.mass_kg);
+    let c = (iso.payload.com_m * mp + bus.com_m * mb) / (mp + mb);
+    let sine = format!(
+        "\n[disturbance]\nkind = \"sine\"\nforce_n = [0.3, -0.2, 0.5]\nfrequency_hz = 40.0\npoint_m = [{}, {}, {}]\n",
+        c.x, c.y, c.z
+    );
+    let sc = load(
+        "scenarios/hexapod/cmg_free_bus.toml",
+        &sine,
+        &[("duration_s = 1.0", "duration_s = 0.6\nsettle_s = 0.1")],
+    );
+    let plan = plan_run(&sc, 1000.0).unwrap();
+    let model = mvis_sim::SimModel::new(sc.isolator.clone(), plan.dt_s).unwrap();
+    let settings = CmgRunSettings {
+        steps: plan.steps,
+        settle_s: sc.settle_s,
+        bands_hz: Vec::new(),
+        sample_dt_s: plan.sample_dt_s,
+        transient_modes: plan.transient_modes.clone(),
+    };
+    let r = cmg_analysis(
+        &model,
+        &sc.disturbance,
+        &plan.line_table_lines,
+        &settings,
+        |_, _| std::ops::ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let f = Vector3::new(0.3, -0.2, 0.5).norm();
+    let want: f64 = f * mb / (mp + mb);
+    let got: f64 = r.lines[0].rigid_force_n;
+    assert!((got / want - 1.0).abs() < 1e-6, "rigid {got} vs {want}");
+}

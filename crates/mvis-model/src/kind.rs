@@ -1,0 +1,90 @@
+//! Which kind of scenario a file is, by one explicit rule on its top-level tables:
+//!
+//! | kind | its tables | also allowed |
+//! |---|---|---|
+//! | damper (`mvis damper`) | `[damper]`, `[[case]]`, `[time_domain]` | `title`, `description` |
+//! | isolator (`mvis run`, `modes`, `transmissibility`, `disturbance`, `check`) | `[payload]`, `[hexapod]`, `[strut]`, `[base]`, `[transmissibility]`, `[recording]` | `[disturbance]`, `[simulation]`, `title`, `description` |
+//! | disturbance (`mvis disturbance`, `check`) | `[disturbance]` (or `[simulation]`) with none of the isolator tables | `title`, `description` |
+//!
+//! A file with tables of two kinds is rejected, naming both; a table that belongs to no kind
+//! is rejected by the kind's own schema (unknown key, with its line and column).
+
+use std::path::Path;
+
+use crate::ModelError;
+
+/// The kinds of scenario.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScenarioKind {
+    /// A single damper and harmonic cases.
+    Damper,
+    /// An isolator: payload, hexapod, struts (and optionally a disturbance).
+    Isolator,
+    /// A disturbance alone.
+    Disturbance,
+}
+
+impl ScenarioKind {
+    /// `damper`, `isolator`, `disturbance`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Damper => "damper",
+            Self::Isolator => "isolator",
+            Self::Disturbance => "disturbance",
+        }
+    }
+}
+
+/// Top-level tables that make a file a damper scenario.
+pub const DAMPER_TABLES: [&str; 3] = ["damper", "case", "time_domain"];
+/// Top-level tables that make a file an isolator scenario.
+pub const ISOLATOR_TABLES: [&str; 6] = [
+    "payload",
+    "hexapod",
+    "strut",
+    "base",
+    "transmissibility",
+    "recording",
+];
+
+/// The kind of the scenario text by the rule above. A file that is not valid TOML, or has
+/// none of the tables, is taken as an isolator scenario (whose parser then reports the
+/// problem); a file with tables of two kinds is an error.
+pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return Ok(ScenarioKind::Isolator);
+    };
+    let present = |names: &[&str]| -> Vec<String> {
+        names
+            .iter()
+            .filter(|k| table.contains_key(**k))
+            .map(|k| format!("[{k}]"))
+            .collect()
+    };
+    let damper = present(&DAMPER_TABLES);
+    let isolator = present(&ISOLATOR_TABLES);
+    let disturbance = present(&["disturbance", "simulation"]);
+    if !damper.is_empty() && !(isolator.is_empty() && disturbance.is_empty()) {
+        let other: Vec<String> = isolator.into_iter().chain(disturbance).collect();
+        return Err(ModelError::Invalid {
+            path: path.to_path_buf(),
+            field: damper[0].trim_matches(['[', ']']).to_string(),
+            reason: format!(
+                "the file mixes a damper scenario's tables ({}) with an isolator or disturbance scenario's ({}); a scenario file is one kind: a damper scenario (`mvis damper`) has only [damper], [[case]] and [time_domain]",
+                damper.join(", "),
+                other.join(", ")
+            ),
+            location: None,
+        }
+        .located(path, text));
+    }
+    Ok(if !damper.is_empty() {
+        ScenarioKind::Damper
+    } else if !isolator.is_empty() {
+        ScenarioKind::Isolator
+    } else if table.contains_key("disturbance") || table.contains_key("simulation") {
+        ScenarioKind::Disturbance
+    } else {
+        ScenarioKind::Isolator
+    })
+}
