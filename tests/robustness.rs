@@ -84,7 +84,7 @@ fn every_corpus_file_fails_cleanly_in_every_command() {
 #[test]
 fn out_of_range_thread_counts_are_bad_input() {
     for n in ["0", "257", "100000"] {
-        let o = run_mvis(EXE, &["--threads", n, "check", "scenarios/default.toml"]);
+        let o = run_mvis(EXE, &["damper", "--threads", n]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "--threads {n}: {err}");
         assert!(
@@ -92,7 +92,18 @@ fn out_of_range_thread_counts_are_bad_input() {
             "--threads {n}: {err}"
         );
     }
-    let o = run_mvis(EXE, &["--threads", "2", "check", "scenarios/default.toml"]);
+    let dir = tempfile::tempdir().unwrap();
+    let o = run_mvis(
+        EXE,
+        &[
+            "damper",
+            "--threads",
+            "2",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+        ],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
 

@@ -614,17 +614,22 @@ pub fn run_request(
     req: &mvis_model::transmissibility::TransmissibilityRequest,
     on_point: impl Fn() -> bool + Sync,
 ) -> Result<Vec<Point>, TransmissibilityError> {
-    let spec = spec_from_request(isolator, req);
     let mut out = Vec::new();
-    for m in &req.methods {
-        match m.as_str() {
-            "linear" => out.extend(linear(isolator, &spec)?),
-            "equivalent_linear" => out.extend(equivalent_linear(isolator, &spec)?),
-            "time_domain" => out.extend(stepped_sine(isolator, &spec, &on_point)?),
-            other => {
-                return Err(TransmissibilityError::Invalid(format!(
-                    "unknown method {other}"
-                )));
+    for &a in &req.excitation_amplitudes {
+        let spec = Spec {
+            excitation_amplitude: a,
+            ..spec_from_request(isolator, req)
+        };
+        for m in &req.methods {
+            match m.as_str() {
+                "linear" => out.extend(linear(isolator, &spec)?),
+                "equivalent_linear" => out.extend(equivalent_linear(isolator, &spec)?),
+                "time_domain" => out.extend(stepped_sine(isolator, &spec, &on_point)?),
+                other => {
+                    return Err(TransmissibilityError::Invalid(format!(
+                        "unknown method {other}"
+                    )));
+                }
             }
         }
     }
@@ -661,6 +666,8 @@ pub fn spec_from_request(
 pub struct PairMetrics {
     /// Method.
     pub method: Method,
+    /// Excitation amplitude of the curve.
+    pub excitation_amplitude: f64,
     /// Input axis.
     pub input: usize,
     /// Output axis.
@@ -696,17 +703,29 @@ fn interp_db(f: &[f64], db: &[f64], at: f64) -> Option<f64> {
 
 /// Metrics of every (method, input, output) curve in `points`.
 pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<PairMetrics> {
-    let mut keys: Vec<(Method, usize, usize)> = points
+    let mut keys: Vec<(Method, u64, usize, usize)> = points
         .iter()
-        .map(|p| (p.method, p.input, p.output))
+        .map(|p| {
+            (
+                p.method,
+                p.excitation_amplitude.to_bits(),
+                p.input,
+                p.output,
+            )
+        })
         .collect();
     keys.sort();
     keys.dedup();
     keys.into_iter()
-        .map(|(method, input, output)| {
+        .map(|(method, amp_bits, input, output)| {
             let mut curve: Vec<&Point> = points
                 .iter()
-                .filter(|p| p.method == method && p.input == input && p.output == output)
+                .filter(|p| {
+                    p.method == method
+                        && p.excitation_amplitude.to_bits() == amp_bits
+                        && p.input == input
+                        && p.output == output
+                })
                 .collect();
             curve.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
             let f: Vec<f64> = curve.iter().map(|p| p.frequency_hz).collect();
@@ -741,6 +760,7 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
             });
             PairMetrics {
                 method,
+                excitation_amplitude: f64::from_bits(amp_bits),
                 input,
                 output,
                 peak_magnitude: pk,

@@ -10,6 +10,7 @@
 //! spacing = "log"                        # log (default) | linear
 //! inputs = ["fx", "fy", "fz", "mx", "my", "mz"]   # default all six; x … rz for motion
 //! excitation_amplitude = 1.0             # N or N·m (force); m or rad (motion)
+//! # or excitation_amplitudes = [1.0, 10.0]   # an amplitude family: every method at each
 //! reference_point_m = [0.0, 0.0, 0.1]    # payload frame; default the payload COM
 //! attenuation_frequencies_hz = [100.0]   # reported in summary.json
 //! ```
@@ -42,6 +43,8 @@ pub struct TransmissibilityTable {
     pub inputs: Option<Vec<String>>,
     /// Excitation amplitude per input [N, N·m, m or rad].
     pub excitation_amplitude: Option<f64>,
+    /// Several amplitudes (an amplitude family), instead of `excitation_amplitude`.
+    pub excitation_amplitudes: Option<Vec<f64>>,
     /// Reference point, payload frame \[m\].
     pub reference_point_m: Option<[f64; 3]>,
     /// Frequencies for the attenuation table \[Hz\].
@@ -67,8 +70,10 @@ pub struct TransmissibilityRequest {
     pub frequencies_hz: Vec<f64>,
     /// Input axes 0–5.
     pub inputs: Vec<usize>,
-    /// Amplitude.
+    /// The first amplitude (`excitation_amplitudes[0]`).
     pub excitation_amplitude: f64,
+    /// Every amplitude, ascending: each method runs at each.
+    pub excitation_amplitudes: Vec<f64>,
     /// Reference point (None: the payload COM).
     pub reference_point_m: Option<[f64; 3]>,
     /// Attenuation frequencies \[Hz\].
@@ -243,16 +248,43 @@ pub fn resolve(
             v
         }
     };
-    let amp = t
-        .excitation_amplitude
-        .unwrap_or(if kind == "force" { 1.0 } else { 1e-6 });
-    if !(amp.is_finite() && amp > 0.0) {
+    let default_amp = if kind == "force" { 1.0 } else { 1e-6 };
+    let mut amps: Vec<f64> = match (&t.excitation_amplitude, &t.excitation_amplitudes) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                path,
+                "excitation_amplitudes",
+                "give excitation_amplitude or excitation_amplitudes, not both",
+            ));
+        }
+        (Some(a), None) => vec![*a],
+        (None, Some(v)) => v.clone(),
+        (None, None) => vec![default_amp],
+    };
+    let field = if t.excitation_amplitudes.is_some() {
+        "excitation_amplitudes"
+    } else {
+        "excitation_amplitude"
+    };
+    if amps.is_empty() {
         return Err(invalid(
             path,
-            "excitation_amplitude",
-            format!("{amp} must be finite and strictly positive"),
+            field,
+            "is empty; give at least one amplitude",
         ));
     }
+    if let Some(a) = amps.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+        return Err(invalid(
+            path,
+            field,
+            format!("{a} must be finite and strictly positive"),
+        ));
+    }
+    amps.sort_by(f64::total_cmp);
+    if let Some(w) = amps.windows(2).find(|w| w[1] - w[0] <= 1e-9 * w[1]) {
+        return Err(invalid(path, field, format!("{} is listed twice", w[0])));
+    }
+    let amp = amps[0];
     let att = t.attenuation_frequencies_hz.clone().unwrap_or_else(|| {
         // The default, 100 Hz (a CMG's spin line), where the sweep covers it.
         if (f_lo..=f_hi).contains(&100.0) {
@@ -299,6 +331,7 @@ pub fn resolve(
         frequencies_hz,
         inputs,
         excitation_amplitude: amp,
+        excitation_amplitudes: amps,
         reference_point_m: t.reference_point_m,
         attenuation_frequencies_hz: att,
         settle_tolerance,

@@ -92,6 +92,8 @@ pub fn csv(points: &[Point]) -> String {
 pub struct PairJson {
     /// linear | equivalent_linear | time_domain.
     pub method: &'static str,
+    /// Excitation amplitude of the curve.
+    pub excitation_amplitude: f64,
     /// Input axis name.
     pub input: &'static str,
     /// Output axis name.
@@ -148,8 +150,10 @@ pub struct TransmissibilitySummary {
     pub methods: Vec<&'static str>,
     /// Number of frequencies.
     pub frequencies: usize,
-    /// Excitation amplitude.
+    /// Excitation amplitude (the first of `excitation_amplitudes`).
     pub excitation_amplitude: f64,
+    /// Every excitation amplitude, ascending.
+    pub excitation_amplitudes: Vec<f64>,
     /// Stepped-sine points that did not settle (marked `settled = false` in the CSV).
     pub unsettled_points: usize,
     /// Largest THD of the stepped sine over the pairs whose fundamental is within
@@ -255,9 +259,16 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
         methods: methods.iter().map(|m| m.as_str()).collect(),
         frequencies: freqs.len(),
         excitation_amplitude: points
-            .first()
+            .iter()
             .map(|p| p.excitation_amplitude)
+            .reduce(f64::min)
             .unwrap_or(0.0),
+        excitation_amplitudes: {
+            let mut a: Vec<f64> = points.iter().map(|p| p.excitation_amplitude).collect();
+            a.sort_by(f64::total_cmp);
+            a.dedup();
+            a
+        },
         unsettled_points: unsettled,
         max_thd,
         thd_floor_db: THD_FLOOR_DB,
@@ -271,6 +282,7 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
             .iter()
             .map(|m| PairJson {
                 method: m.method.as_str(),
+                excitation_amplitude: m.excitation_amplitude,
                 input: axes[m.input],
                 output: axes[m.output],
                 peak_magnitude: m.peak_magnitude,
@@ -292,13 +304,27 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
     }
 }
 
-fn curve(points: &[Point], method: Method, input: usize, output: usize) -> Vec<&Point> {
+/// One curve: the points of a method, an amplitude and a pair, by frequency.
+fn curve(points: &[Point], method: Method, amp: f64, input: usize, output: usize) -> Vec<&Point> {
     let mut c: Vec<&Point> = points
         .iter()
-        .filter(|p| p.method == method && p.input == input && p.output == output)
+        .filter(|p| {
+            p.method == method
+                && p.excitation_amplitude == amp
+                && p.input == input
+                && p.output == output
+        })
         .collect();
     c.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     c
+}
+
+/// The distinct amplitudes of the points, ascending.
+fn amplitudes(points: &[Point]) -> Vec<f64> {
+    let mut a: Vec<f64> = points.iter().map(|p| p.excitation_amplitude).collect();
+    a.sort_by(f64::total_cmp);
+    a.dedup();
+    a
 }
 
 /// Bode charts (magnitude in dB and phase in degrees over log frequency) of the diagonal
@@ -346,11 +372,27 @@ pub fn bode_svgs(
         let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
         mag.log_x = true;
         ph.log_x = true;
+        let amps = amplitudes(points);
         for &m in &methods {
-            let c = curve(points, m, j, j);
-            mag.series.push(style(m, m.as_str().into(), mag_series(&c)));
-            ph.series
-                .push(style(m, m.as_str().into(), phase_series(&c)));
+            // The linear FRF does not depend on the amplitude: one curve.
+            let m_amps: &[f64] = if m == Method::Linear {
+                &amps[..1]
+            } else {
+                &amps
+            };
+            for &a in m_amps {
+                let c = curve(points, m, a, j, j);
+                if c.is_empty() {
+                    continue;
+                }
+                let label = if amps.len() > 1 && m != Method::Linear {
+                    format!("{} @ {a}", m.as_str())
+                } else {
+                    m.as_str().to_string()
+                };
+                mag.series.push(style(m, label.clone(), mag_series(&c)));
+                ph.series.push(style(m, label, phase_series(&c)));
+            }
         }
         out.push((
             format!("bode_{}_{}.svg", kind.as_str(), axes[j]),
@@ -373,7 +415,7 @@ pub fn bode_svgs(
         for &j in &inputs {
             mag.series.push(Series::solid(
                 format!("{} → {}", axes[j], axes[j]),
-                mag_series(&curve(points, m, j, j)),
+                mag_series(&curve(points, m, amplitudes(points)[0], j, j)),
             ));
         }
         out.push((
@@ -422,8 +464,9 @@ pub fn write_transmissibility(
     let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
     mag.log_x = true;
     ph.log_x = true;
+    let a0 = amplitudes(points).first().copied().unwrap_or(0.0);
     for &j in &inputs {
-        let c = curve(points, m, j, j);
+        let c = curve(points, m, a0, j, j);
         mag.series.push(Series::solid(
             format!("{} → {}", axes[j], axes[j]),
             c.iter()

@@ -22,7 +22,7 @@ pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     }
     mvis_report::write_atomic(&path, STARTER.as_bytes()).context("writing the starter scenario")?;
     if !cli.quiet {
-        println!(
+        outln!(
             "wrote {}\nnext: mvis check {0}   then   mvis run {0} --out {1}",
             path.display(),
             path.parent()
@@ -44,7 +44,7 @@ fn kind_of_file(path: &Path) -> Result<ScenarioKind, Failure> {
 }
 
 fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(v).context("serialising the resolved model")?
     );
@@ -70,7 +70,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         }
         if !cli.quiet {
             let f_max = lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
-            println!(
+            outln!(
                 "{}: valid disturbance scenario {:?} (for mvis disturbance): {} line(s) up to {:.1} Hz; {} s at dt = {:.3e} s",
                 path.display(),
                 sc.title,
@@ -105,14 +105,14 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             }));
         }
         if !cli.quiet {
-            println!(
+            outln!(
                 "{}: valid damper scenario, {} case(s)",
                 path.display(),
                 sc.cases.len()
             );
             for c in &sc.cases {
                 let d = c.params.derived();
-                println!(
+                outln!(
                     "  {:<28} x0 = {:.3e} m, f = {} Hz; K0 = {:.4e} N/m, c0 = {:.4e} N·s/m, Ω_F/2π = {:.1} Hz, roots {}",
                     c.name,
                     c.amplitude_m,
@@ -124,7 +124,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                 );
             }
             for w in &sc.warnings {
-                println!("warning: {w}");
+                outln!("warning: {w}");
             }
         }
         return Ok(());
@@ -159,19 +159,27 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         return Ok(());
     }
     let iso = &sc.isolator;
-    println!(
+    outln!(
         "{}: valid isolator scenario \"{}\"",
         path.display(),
         sc.title
     );
     let p = &iso.payload;
-    println!(
+    outln!(
         "payload: {:.3} kg, COM [{:.4}, {:.4}, {:.4}] m",
-        p.mass_kg, p.com_m.x, p.com_m.y, p.com_m.z
+        p.mass_kg,
+        p.com_m.x,
+        p.com_m.y,
+        p.com_m.z
     );
-    println!(
+    outln!(
         "\n{:>3} {:>28} {:>28} {:>10} {:>24} {:>16}",
-        "#", "base anchor [m]", "payload anchor [m]", "L0 [m]", "unit vector", "law"
+        "#",
+        "base anchor [m]",
+        "payload anchor [m]",
+        "L0 [m]",
+        "unit vector",
+        "law"
     );
     let l0 = iso.hexapod.rest_lengths_m();
     for i in 0..6 {
@@ -180,7 +188,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             iso.hexapod.payload_anchors_m[i],
         );
         let s = (q - b) / l0[i];
-        println!(
+        outln!(
             "{:>3} {:>28} {:>28} {:>10.5} {:>24} {:>16}",
             i,
             format!("[{:.4}, {:.4}, {:.4}]", b.x, b.y, b.z),
@@ -190,13 +198,13 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             iso.struts[i].law.name()
         );
     }
-    println!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
+    outln!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
     let k = &analysis.stiffness_about_com;
     for r in 0..6 {
         let row: Vec<String> = (0..6).map(|c| format!("{:>11.4e}", k[(r, c)])).collect();
-        println!("  {}", row.join(" "));
+        outln!("  {}", row.join(" "));
     }
-    println!(
+    outln!(
         "\nmodes (linearised{})",
         if iso.internal_momentum_n_m_s.norm() > 0.0 {
             ", with the rotor momentum"
@@ -205,7 +213,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         }
     );
     for (i, m) in analysis.modes.rigid.iter().enumerate() {
-        println!(
+        outln!(
             "  {:>2}: {:>9.3} Hz, ζ = {:.4}",
             i + 1,
             m.frequency_hz,
@@ -219,42 +227,42 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         .map(|m| m.frequency_hz)
         .reduce(f64::min)
     {
-        println!(
+        outln!(
             "  strut internal modes from {f:.1} Hz ({} in all)",
             analysis.modes.strut.len()
         );
     }
-    println!(
+    outln!(
         "\ndt: recommended {:.3e} s (200 steps per period of {})",
         analysis.dt.recommended_dt_s,
         analysis.dt.limiting_pole()
     );
-    println!(
+    outln!(
         "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
         plan.dt_rule,
         crate::run::sig(plan.max_line_error_db())
     );
     match &sc.disturbance {
-        Disturbance::None => println!("disturbance: none"),
+        Disturbance::None => outln!("disturbance: none"),
         Disturbance::Sine {
             force_n,
             torque_n_m,
             frequency_hz,
             ..
-        } => println!(
+        } => outln!(
             "disturbance: sine at {frequency_hz} Hz, |F| = {:.3e} N, |T| = {:.3e} N·m",
             force_n.norm(),
             torque_n_m.norm()
         ),
         Disturbance::Cmg(spec) => {
             let (_, w, _) = spec.spin.at(0.0);
-            println!(
+            outln!(
                 "disturbance: CMG, {:.0} rpm, h = {:.3} N·m·s",
                 w * 60.0 / std::f64::consts::TAU,
                 spec.spin_inertia_kg_m2 * w
             );
             for l in &plan.lines_at_top_speed {
-                println!(
+                outln!(
                     "  line {:>9.3} Hz {:>14} {:>18} {:.4e}",
                     l.frequency_hz,
                     l.kind.as_str(),
@@ -265,7 +273,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         }
     }
     if let Some(t) = &sc.transmissibility {
-        println!(
+        outln!(
             "transmissibility: {} via {}, {} frequencies, {} input(s)",
             t.kind,
             t.methods.join(" + "),

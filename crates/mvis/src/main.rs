@@ -15,8 +15,35 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvis_model::{DamperScenario, ModelError};
 
+/// `println!` that stops printing, quietly, once stdout is closed (`mvis … | head -1`):
+/// a closed pipe is not an error of the run, whose exit code stays what it would be.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if !$crate::STDOUT_CLOSED.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Err(e) = writeln!(std::io::stdout().lock(), $($t)*) {
+                $crate::stdout_failed(e);
+            }
+        }
+    }};
+}
+
 mod check;
 mod run;
+
+/// Set when stdout turned out to be closed.
+pub(crate) static STDOUT_CLOSED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// A failed write to stdout: a broken pipe ends printing quietly; anything else is
+/// reported once on stderr.
+pub(crate) fn stdout_failed(e: std::io::Error) {
+    if !STDOUT_CLOSED.swap(true, std::sync::atomic::Ordering::Relaxed)
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
+        eprintln!("error: cannot write to stdout: {e}");
+    }
+}
 
 /// The scenario `mvis damper` runs when none is given.
 const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
@@ -32,15 +59,28 @@ pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
     #[arg(long, short, global = true)]
     pub(crate) quiet: bool,
-    /// Worker threads for parallel sweeps, 1 to 256 (default: all cores). Results do not
-    /// depend on it.
-    #[arg(long, global = true, value_parser = clap::value_parser!(u16).range(1..=256))]
-    threads: Option<u16>,
-    /// Override the disturbance seed (harmonic and noise phases) of the scenario.
-    #[arg(long, global = true)]
+    /// The `--seed` of the command, if it has one (filled in after parsing).
+    #[arg(skip)]
     pub(crate) seed: Option<u64>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// `--threads`, on the commands that run parallel sweeps.
+#[derive(clap::Args, Debug, Clone, Copy, Default)]
+struct Threads {
+    /// Worker threads for parallel sweeps, 1 to 256 (default: all cores). Results do not
+    /// depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=256))]
+    threads: Option<u16>,
+}
+
+/// `--seed`, on the commands that evaluate a disturbance.
+#[derive(clap::Args, Debug, Clone, Copy, Default)]
+struct Seed {
+    /// Override the disturbance seed (harmonic and noise phases) of the scenario.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -55,6 +95,8 @@ enum Command {
         /// Scenario TOML with a [damper] table and [[case]] tables
         /// (default: scenarios/paper/table4.toml).
         scenario: Option<PathBuf>,
+        #[command(flatten)]
+        threads: Threads,
         /// Output folder (default: out/damper/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -70,6 +112,10 @@ enum Command {
     Run {
         /// Isolator scenario TOML (default: scenarios/default.toml).
         scenario: Option<PathBuf>,
+        #[command(flatten)]
+        threads: Threads,
+        #[command(flatten)]
+        seed: Seed,
         /// Output folder (default: out/run/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -91,6 +137,8 @@ enum Command {
     Transmissibility {
         /// Isolator scenario TOML with a [transmissibility] section.
         scenario: PathBuf,
+        #[command(flatten)]
+        threads: Threads,
         /// Output folder (default: out/transmissibility/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -105,22 +153,41 @@ enum Command {
         no_rerun: bool,
     },
     /// Regression check: compare a new transmissibility.csv against a golden one; exits 1
-    /// with a table of the worst deviations if any row is beyond tolerance.
+    /// with a table of the most significant deviations if any row is beyond tolerance.
+    ///
+    /// Rows match on kind, method, input, output, excitation amplitude and frequency (the
+    /// last two within a relative tolerance). A row within --floor-db of its input column's
+    /// peak is compared in dB, with its phase and THD; a row below it in absolute terms
+    /// (|ΔT| ≤ 10^(−floor/20)·peak), without phase or THD.
     #[command(
-        after_help = "Examples:\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis compare reference.csv new/transmissibility.csv --tolerance-db 0.05 --tolerance-deg 0.5"
+        allow_negative_numbers = true,
+        after_help = "Examples:\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis compare reference.csv new/transmissibility.csv --tolerance-db 0.05 --tolerance-deg 0.5 --strict\n\nExit codes: 0 pass, 1 regression (beyond tolerance, missing rows, kinds differ, extra rows with --strict), 2 bad input (unreadable or malformed files, non-finite values, duplicate rows, bad tolerances)."
     )]
     Compare {
         /// The golden (reference) transmissibility.csv.
         golden: PathBuf,
         /// The new transmissibility.csv.
         new: PathBuf,
-        /// Magnitude tolerance [dB].
+        /// Magnitude tolerance above the floor [dB], in (0, 60].
         #[arg(long, default_value_t = 0.1)]
         tolerance_db: f64,
-        /// Phase tolerance [deg].
+        /// Phase tolerance above the floor [deg], in (0, 180].
         #[arg(long, default_value_t = 1.0)]
         tolerance_deg: f64,
-        /// Print the result as JSON (`pass`, counts, the ten worst rows) instead of a table.
+        /// THD tolerance above the floor, absolute (0.01 = one percentage point), in (0, 10].
+        #[arg(long, default_value_t = 0.01)]
+        tolerance_thd: f64,
+        /// Rows more than this below their input column's peak are compared in absolute
+        /// terms [dB], in (0, 400].
+        #[arg(long, default_value_t = 80.0)]
+        floor_db: f64,
+        /// Relative tolerance for matching frequencies and amplitudes, in [0, 1e-3].
+        #[arg(long, default_value_t = 1e-9)]
+        frequency_tolerance: f64,
+        /// Also fail when the new file has rows the golden lacks.
+        #[arg(long)]
+        strict: bool,
+        /// Print the result as JSON (`pass`, counts, the worst rows) instead of a table.
         #[arg(long)]
         json: bool,
     },
@@ -155,6 +222,8 @@ enum Command {
     Disturbance {
         /// Scenario TOML with a [disturbance] section (and optionally [simulation]).
         scenario: PathBuf,
+        #[command(flatten)]
+        seed: Seed,
         /// Output folder (default: out/disturbance/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -251,63 +320,102 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: &Cli) -> Result<(), Failure> {
-    if let Some(n) = cli.threads {
+fn set_threads(t: Threads) -> Result<(), Failure> {
+    if let Some(n) = t.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(usize::from(n))
             .build_global()
-            .map_err(|e| Failure {
-                code: 2,
-                error: anyhow::anyhow!("--threads {n}: {e}"),
-            })?;
+            .map_err(|e| Failure::bad_input(anyhow::anyhow!("--threads {n}: {e}")))?;
     }
+    Ok(())
+}
+
+fn run(cli: &Cli) -> Result<(), Failure> {
     match &cli.command {
         Command::Check { scenario, json } => check::check(cli, scenario, *json),
         Command::Init { dir, force } => check::init(cli, dir.as_deref(), *force),
         Command::Run {
             scenario,
+            threads,
+            seed,
             out,
             json,
             no_mcap,
             no_rerun,
-        } => run::run(
-            cli,
-            scenario.as_deref(),
-            out.as_deref(),
-            *json,
-            run::Sinks {
-                mcap: !no_mcap,
-                rerun: !no_rerun,
-            },
-        ),
+        } => {
+            set_threads(*threads)?;
+            let cli = &Cli {
+                quiet: cli.quiet,
+                seed: seed.seed,
+                command: Command::Init {
+                    dir: None,
+                    force: false,
+                },
+            };
+            run::run(
+                cli,
+                scenario.as_deref(),
+                out.as_deref(),
+                *json,
+                run::Sinks {
+                    mcap: !no_mcap,
+                    rerun: !no_rerun,
+                },
+            )
+        }
         Command::Transmissibility {
             scenario,
+            threads,
             out,
             json,
             no_mcap,
             no_rerun,
-        } => run::transmissibility(
-            cli,
-            scenario,
-            out.as_deref(),
-            *json,
-            run::Sinks {
-                mcap: !no_mcap,
-                rerun: !no_rerun,
-            },
-        ),
+        } => {
+            set_threads(*threads)?;
+            run::transmissibility(
+                cli,
+                scenario,
+                out.as_deref(),
+                *json,
+                run::Sinks {
+                    mcap: !no_mcap,
+                    rerun: !no_rerun,
+                },
+            )
+        }
         Command::Compare {
             golden,
             new,
             tolerance_db,
             tolerance_deg,
+            tolerance_thd,
+            floor_db,
+            frequency_tolerance,
+            strict,
             json,
-        } => run::compare(cli, golden, new, (*tolerance_db, *tolerance_deg), *json),
+        } => run::compare(
+            cli,
+            golden,
+            new,
+            &run::CompareFlags {
+                tolerance_db: *tolerance_db,
+                tolerance_deg: *tolerance_deg,
+                tolerance_thd: *tolerance_thd,
+                floor_db: *floor_db,
+                frequency_tolerance: *frequency_tolerance,
+                strict: *strict,
+            },
+            *json,
+        ),
         Command::Damper {
             scenario,
+            threads,
             out,
             json,
-        } => damper(cli, scenario.as_deref(), out.as_deref(), *json),
+        } => {
+            set_threads(*threads)?;
+            damper(cli, scenario.as_deref(), out.as_deref(), *json)
+        }
         Command::Modes {
             scenario,
             out,
@@ -315,9 +423,20 @@ fn run(cli: &Cli) -> Result<(), Failure> {
         } => modes(cli, scenario, out.as_deref(), *json),
         Command::Disturbance {
             scenario,
+            seed,
             out,
             json,
-        } => disturbance(cli, scenario, out.as_deref(), *json),
+        } => {
+            let cli = &Cli {
+                quiet: cli.quiet,
+                seed: seed.seed,
+                command: Command::Init {
+                    dir: None,
+                    force: false,
+                },
+            };
+            disturbance(cli, scenario, out.as_deref(), *json)
+        }
     }
 }
 
@@ -384,10 +503,10 @@ fn damper(
     let summary = mvis_report::damper_report::summary(&sc, &results);
     if json {
         let text = serde_json::to_string_pretty(&summary).context("serialising summary")?;
-        println!("{text}");
+        outln!("{text}");
     } else if !cli.quiet {
         print_damper_table(&summary);
-        println!(
+        outln!(
             "\nwrote {} (summary.json, per-case CSV and SVG plots)",
             out_dir.display()
         );
@@ -467,40 +586,52 @@ fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Re
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&summary).context("serialising summary")?
         );
     } else if !cli.quiet {
-        println!(
+        outln!(
             "{} ({} disturbance, {} s at {} s)",
-            summary.title, summary.kind, summary.duration_s, summary.sample_dt_s
+            summary.title,
+            summary.kind,
+            summary.duration_s,
+            summary.sample_dt_s
         );
         if let Some(rpm) = summary.spin_rate_rpm {
-            println!(
+            outln!(
                 "spin {rpm:.1} rpm, rotor momentum {:?} N·m·s",
                 summary.momentum_n_m_s.unwrap_or_default()
             );
         }
         if let Some(note) = &summary.line_table_note {
-            println!("no line table: {note}");
+            outln!("no line table: {note}");
         } else {
-            println!(
+            outln!(
                 "{:>12} {:>14} {:>18} {:>14} {:>14}   (vector amplitudes [N or N·m])",
-                "f [Hz]", "kind", "source", "expected", "measured"
+                "f [Hz]",
+                "kind",
+                "source",
+                "expected",
+                "measured"
             );
         }
         for l in &summary.lines {
-            println!(
+            outln!(
                 "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
-                l.frequency_hz, l.kind, l.source, l.amplitude, l.measured_amplitude
+                l.frequency_hz,
+                l.kind,
+                l.source,
+                l.amplitude,
+                l.measured_amplitude
             );
         }
-        println!(
+        outln!(
             "RMS |F| = {:.4e} N, RMS |T| = {:.4e} N·m",
-            summary.force_rms_n, summary.torque_rms_n_m
+            summary.force_rms_n,
+            summary.torque_rms_n_m
         );
-        println!("wrote {}", dir.display());
+        outln!("wrote {}", dir.display());
     }
     Ok(())
 }
@@ -520,13 +651,13 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
     create_out_dir(&dir)?;
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&summary).context("serialising summary")?
         );
     } else if !cli.quiet {
-        println!("{}", summary.title);
-        println!(
+        outln!("{}", summary.title);
+        outln!(
             "payload {:.3} kg, COM [{:.4}, {:.4}, {:.4}] m, struts: {}",
             summary.payload_mass_kg,
             summary.payload_com_m[0],
@@ -534,10 +665,13 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             summary.payload_com_m[2],
             summary.strut_laws.join(", ")
         );
-        println!("\nrigid-body modes");
-        println!(
+        outln!("\nrigid-body modes");
+        outln!(
             "{:>3} {:>12} {:>10} {:>10}   shape |x y z| [m], |rx ry rz| [rad] ∠ phase [deg], largest = 1",
-            "#", "f_n [Hz]", "zeta", "f_d [Hz]"
+            "#",
+            "f_n [Hz]",
+            "zeta",
+            "f_d [Hz]"
         );
         let shape = |m: &mvis_report::modes_report::ModeJson| -> String {
             m.shape_magnitude
@@ -555,7 +689,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
         };
         for (i, m) in summary.modes.iter().enumerate() {
             match m.time_constant_s {
-                Some(tau) => println!(
+                Some(tau) => outln!(
                     "{:>3} {:>12} {:>10.4} {:>10}   {}   (real pole, τ = {tau:.3e} s)",
                     i + 1,
                     "-",
@@ -563,7 +697,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
                     "-",
                     shape(m)
                 ),
-                None => println!(
+                None => outln!(
                     "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
                     i + 1,
                     m.frequency_hz,
@@ -574,13 +708,17 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             }
         }
         if !summary.strut_modes.is_empty() {
-            println!("\nstrut internal modes");
-            println!(
+            outln!("\nstrut internal modes");
+            outln!(
                 "{:>3} {:>12} {:>10} {:>10} {:>12}",
-                "#", "f_n [Hz]", "zeta", "f_d [Hz]", "τ [s]"
+                "#",
+                "f_n [Hz]",
+                "zeta",
+                "f_d [Hz]",
+                "τ [s]"
             );
             for (i, m) in summary.strut_modes.iter().enumerate() {
-                println!(
+                outln!(
                     "{:>3} {:>12.4} {:>10.4} {:>10.4} {:>12}",
                     i + 1,
                     m.frequency_hz,
@@ -592,12 +730,12 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
                 );
             }
         }
-        println!("\nstatic stiffness about the payload COM [N/m | N/rad | N·m/m | N·m/rad]");
+        outln!("\nstatic stiffness about the payload COM [N/m | N/rad | N·m/m | N·m/rad]");
         for row in &summary.stiffness_matrix_about_com {
             let r: Vec<String> = row.iter().map(|v| format!("{v:>11.4e}")).collect();
-            println!("  {}", r.join(" "));
+            outln!("  {}", r.join(" "));
         }
-        println!(
+        outln!(
             "\ndt: {:.3e} s{} gives {:.0} steps per period of {} (the fastest rigid-body-coupled pole); recommended {:.3e} s",
             summary.dt.dt_s,
             if summary.dt.requested {
@@ -609,14 +747,14 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             analysis.dt.limiting_pole(),
             summary.dt.recommended_dt_s
         );
-        println!("wrote {}", dir.join("summary.json").display());
+        outln!("wrote {}", dir.join("summary.json").display());
     }
     Ok(())
 }
 
 fn print_damper_table(s: &mvis_report::damper_report::DamperSummary) {
-    println!("{}", s.title);
-    println!(
+    outln!("{}", s.title);
+    outln!(
         "{:<28} {:>8} {:>9} {:>13} | {:>10} {:>11} {:>11} | {:>10} {:>11} {:>7} | {:>10} {:>11} {:>9}",
         "case",
         "f [Hz]",
@@ -633,7 +771,7 @@ fn print_damper_table(s: &mvis_report::damper_report::DamperSummary) {
         "Re peak"
     );
     for c in &s.cases {
-        println!(
+        outln!(
             "{:<28} {:>8.2} {:>9} {:>13} | {:>10} {:>11.4e} {:>11.4e} | {:>10} {:>11.4e} {:>7.4} | {:>10} {:>11.4e} {:>9}",
             c.name,
             c.frequency_hz,

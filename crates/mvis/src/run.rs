@@ -205,7 +205,7 @@ pub fn transmissibility_part(
     };
     let spec = spec_from_request(&sc.isolator, req);
     let n_td = if req.methods.iter().any(|m| m == "time_domain") {
-        (req.inputs.len() * req.frequencies_hz.len()) as u64
+        (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64
     } else {
         0
     };
@@ -305,13 +305,13 @@ pub fn transmissibility(
     };
     write_json(&dir.join("summary.json"), &doc)?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&doc).context("serialising summary")?
         );
     } else if !cli.quiet {
         print_transmissibility(&t.summary);
-        println!(
+        outln!(
             "wrote {} (transmissibility.csv, summary.json, Bode plots)",
             dir.display()
         );
@@ -320,14 +320,20 @@ pub fn transmissibility(
 }
 
 fn print_transmissibility(s: &mvis_report::transmissibility_report::TransmissibilitySummary) {
-    println!(
+    outln!(
         "\n{} transmissibility ({}), diagonal pairs",
         s.kind,
         s.methods.join(", ")
     );
-    println!(
+    outln!(
         "{:>18} {:>7} {:>10} {:>11} {:>11} {:>18} {:>12}",
-        "method", "pair", "peak [dB]", "at [Hz]", "corner [Hz]", "|T| at f [dB]", "slope dB/dec"
+        "method",
+        "pair",
+        "peak [dB]",
+        "at [Hz]",
+        "corner [Hz]",
+        "|T| at f [dB]",
+        "slope dB/dec"
     );
     for p in s.pairs.iter().filter(|p| p.input == p.output) {
         let att = p
@@ -342,7 +348,7 @@ fn print_transmissibility(s: &mvis_report::transmissibility_report::Transmissibi
             })
             .collect::<Vec<_>>()
             .join(" ");
-        println!(
+        outln!(
             "{:>18} {:>7} {:>10.2} {:>11.2} {:>11} {:>18} {:>12}",
             p.method,
             format!("{}>{}", p.input, p.output),
@@ -358,7 +364,7 @@ fn print_transmissibility(s: &mvis_report::transmissibility_report::Transmissibi
         );
     }
     for r in &s.regime {
-        println!(
+        outln!(
             "regime ({} at amplitude {}): peak orifice Re {:.3}, peak c − 1 = {:.2e} at {:.2} Hz: {}",
             r.method,
             r.excitation_amplitude,
@@ -557,13 +563,13 @@ pub fn run(
     };
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&summary).context("serialising summary")?
         );
     } else if !cli.quiet {
         print_run(&summary, t.as_ref());
-        println!("\nwrote {}", dir.display());
+        outln!("\nwrote {}", dir.display());
     }
     Ok(())
 }
@@ -583,11 +589,11 @@ pub(crate) fn sig(v: Option<f64>) -> String {
 }
 
 fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
-    println!("{}", summary.title);
-    println!("\nrigid-body modes");
-    println!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
+    outln!("{}", summary.title);
+    outln!("\nrigid-body modes");
+    outln!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
     for (i, m) in summary.modes.iter().enumerate() {
-        println!(
+        outln!(
             "{:>3} {:>10.3} {:>8.4}",
             i + 1,
             m.frequency_hz,
@@ -595,7 +601,7 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
         );
     }
     if let Some(c) = &summary.cmg_run {
-        println!(
+        outln!(
             "\nCMG run: {} steps at dt = {:.3e} s ({}); seed {}; regime: {} (steady peak orifice Re {:.3}, c − 1 = {:.2e}; start-up transient Re {:.3} at {:.3} s)",
             c.steps,
             c.dt_s,
@@ -608,15 +614,15 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
             c.transient_peak_time_s
         );
         match (&c.line_table_note, c.line_resolution_hz) {
-            (Some(note), _) => println!("no line table: {note}"),
+            (Some(note), _) => outln!("no line table: {note}"),
             (None, res) => {
-                println!(
+                outln!(
                     "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes; predicted integrator error ≤ {} dB",
                     c.line_record_s.unwrap_or(0.0),
                     sig(res),
                     sig(c.predicted_max_line_error_db)
                 );
-                println!(
+                outln!(
                     "{:>10} {:>28} {:>12} {:>12} {:>8} {:>12} {:>12} {:>8}",
                     "f [Hz]",
                     "kind",
@@ -630,7 +636,7 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
                 for l in &c.lines {
                     let db =
                         |v: Option<f64>| v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "-".into());
-                    println!(
+                    outln!(
                         "{:>10.2} {:>28} {:>12} {:>12} {:>8} {:>12} {:>12} {:>8}",
                         l.frequency_hz,
                         l.kind,
@@ -645,7 +651,7 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
             }
         }
         let q = &c.quasi_static;
-        println!(
+        outln!(
             "quasi-static moment at the base: isolated [{}, {}, {}] N·m, rigid [{}, {}, {}] N·m",
             sig(Some(q.moment_n_m[0])),
             sig(Some(q.moment_n_m[1])),
@@ -655,7 +661,7 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
             sig(Some(q.rigid_moment_n_m[2]))
         );
         for b in &c.bands {
-            println!(
+            outln!(
                 "band {:>6.1}–{:<7.1} Hz: force RMS {} N (rigid {}), moment RMS {} N·m (rigid {}), acceleration RMS {} m/s²",
                 b.band_hz[0],
                 b.band_hz[1],
@@ -672,81 +678,171 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
     }
 }
 
+/// The flags of `mvis compare`.
+pub struct CompareFlags {
+    /// \[dB\].
+    pub tolerance_db: f64,
+    /// \[deg\].
+    pub tolerance_deg: f64,
+    /// Absolute.
+    pub tolerance_thd: f64,
+    /// \[dB\].
+    pub floor_db: f64,
+    /// Relative.
+    pub frequency_tolerance: f64,
+    /// Fail on extra rows.
+    pub strict: bool,
+}
+
+fn check_range(flag: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<(), Failure> {
+    let ok = v.is_finite() && if lo_open { v > lo } else { v >= lo } && v <= hi;
+    if !ok {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "--{flag} {v}: must be finite and in {}{lo}, {hi}]",
+            if lo_open { "(" } else { "[" }
+        )));
+    }
+    Ok(())
+}
+
 pub fn compare(
     cli: &Cli,
     golden: &Path,
     new: &Path,
-    (tol_db, tol_deg): (f64, f64),
+    f: &CompareFlags,
     json: bool,
 ) -> Result<(), Failure> {
-    if !(tol_db > 0.0 && tol_deg > 0.0) {
-        return Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!("--tolerance-db and --tolerance-deg must be positive"),
-        });
-    }
-    let c = mvis_report::compare::compare(golden, new, tol_db, tol_deg).map_err(|e| Failure {
-        code: 2,
-        error: e.into(),
-    })?;
-    let fail = c.failures > 0 || !c.missing.is_empty() || c.compared == 0;
+    check_range("tolerance-db", f.tolerance_db, 0.0, 60.0, true)?;
+    check_range("tolerance-deg", f.tolerance_deg, 0.0, 180.0, true)?;
+    check_range("tolerance-thd", f.tolerance_thd, 0.0, 10.0, true)?;
+    check_range("floor-db", f.floor_db, 0.0, 400.0, true)?;
+    check_range(
+        "frequency-tolerance",
+        f.frequency_tolerance,
+        0.0,
+        1e-3,
+        false,
+    )?;
+    let opts = mvis_report::compare::CompareOptions {
+        tolerance_db: f.tolerance_db,
+        tolerance_deg: f.tolerance_deg,
+        tolerance_thd: f.tolerance_thd,
+        floor_db: f.floor_db,
+        match_tolerance: f.frequency_tolerance,
+        strict: f.strict,
+        keep_worst: 100,
+    };
+    let c = mvis_report::compare::compare(golden, new, &opts).map_err(Failure::bad_input)?;
     if json {
         let v = serde_json::json!({
             "command": "compare", "golden": golden.display().to_string(), "new": new.display().to_string(),
-            "tolerance_db": tol_db, "tolerance_deg": tol_deg, "pass": !fail,
-            "compared": c.compared, "failures": c.failures, "missing": c.missing, "extra": c.extra,
-            "worst": c.deviations.iter().take(10).collect::<Vec<_>>(),
+            "tolerance_db": f.tolerance_db, "tolerance_deg": f.tolerance_deg, "tolerance_thd": f.tolerance_thd,
+            "floor_db": f.floor_db, "frequency_tolerance": f.frequency_tolerance, "strict": f.strict,
+            "pass": c.pass, "compared": c.compared, "compared_db": c.compared_db,
+            "compared_absolute": c.compared_absolute, "phase_skipped": c.phase_skipped,
+            "failures": c.failures, "missing_count": c.missing_count, "missing": c.missing,
+            "extra_count": c.extra_count, "extra": c.extra, "kinds_differ": c.kinds_differ,
+            "worst": c.worst,
         });
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&v).context("serialising the comparison")?
         );
-    } else if !cli.quiet || fail {
-        println!(
-            "compared {} rows of {} against {} (tolerance {} dB, {}°)",
+    } else if !cli.quiet || !c.pass {
+        outln!(
+            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}), {} in absolute terms below the {} dB floor (phase and THD skipped)",
             c.compared,
             new.display(),
             golden.display(),
-            tol_db,
-            tol_deg
+            c.compared_db,
+            f.tolerance_db,
+            f.tolerance_deg,
+            f.tolerance_thd,
+            c.compared_absolute,
+            f.floor_db
         );
-        println!(
-            "{:<34} {:>12} {:>11} {:>11} {:>10} {:>10}",
-            "pair", "f [Hz]", "golden dB", "new dB", "Δ dB", "Δ deg"
-        );
-        for d in c.deviations.iter().take(10) {
-            let flag = if d.delta_db.abs() > tol_db || d.delta_deg.abs() > tol_deg {
-                "  FAIL"
-            } else {
-                ""
-            };
-            println!(
-                "{:<34} {:>12.4} {:>11.3} {:>11.3} {:>10.4} {:>10.3}{flag}",
-                d.pair, d.frequency_hz, d.golden_db, d.new_db, d.delta_db, d.delta_deg
+        if let Some(k) = &c.kinds_differ {
+            outln!("{k}");
+        }
+        let shown: Vec<_> = c
+            .worst
+            .iter()
+            .filter(|d| d.significance > 0.0)
+            .take(10)
+            .collect();
+        if !shown.is_empty() {
+            outln!(
+                "{:<38} {:>11} {:>9} {:>10} {:>10} {:>9} {:>8} {:>8} {:>9}",
+                "pair (most significant first)",
+                "f [Hz]",
+                "amp",
+                "golden dB",
+                "new dB",
+                "Δ dB",
+                "Δ deg",
+                "Δ THD",
+                "Δ/tol"
+            );
+        }
+        for d in shown {
+            let flag = if d.significance > 1.0 { "  FAIL" } else { "" };
+            outln!(
+                "{:<38} {:>11.4} {:>9} {:>10.3} {:>10.3} {:>9.4} {:>8.3} {:>8.4} {:>9.3}{flag}{}",
+                d.pair,
+                d.frequency_hz,
+                sig(Some(d.excitation_amplitude)),
+                d.golden_db,
+                d.new_db,
+                d.delta_db,
+                d.delta_deg,
+                d.delta_thd,
+                d.significance,
+                if d.compared == "absolute" {
+                    " (absolute, below floor)"
+                } else {
+                    ""
+                }
             );
         }
         for m in c.missing.iter().take(10) {
-            println!("missing in new: {m}");
+            outln!("missing in new: {m}");
         }
-        if c.extra > 0 {
-            println!("{} rows in new are not in golden (ignored)", c.extra);
+        if c.missing_count > 10 {
+            outln!("… and {} more missing rows", c.missing_count - 10);
         }
-        println!(
-            "{}: {} of {} rows beyond tolerance",
-            if fail { "FAILED" } else { "ok" },
+        for e in c.extra.iter().take(10) {
+            outln!("extra in new: {e}");
+        }
+        if c.extra_count > 10 {
+            outln!("… and {} more extra rows", c.extra_count - 10);
+        }
+        if c.extra_count > 0 && !f.strict {
+            outln!(
+                "({} extra rows are not compared; --strict fails on them)",
+                c.extra_count
+            );
+        }
+        outln!(
+            "{}: {} of {} rows beyond tolerance, {} missing, {} extra",
+            if c.pass { "ok" } else { "FAILED" },
             c.failures,
-            c.compared
+            c.compared,
+            c.missing_count,
+            c.extra_count
         );
     }
-    if fail {
-        return Err(Failure {
-            code: 1,
-            error: anyhow::anyhow!(
-                "transmissibility regression: {} rows beyond tolerance, {} missing",
-                c.failures,
-                c.missing.len()
-            ),
-        });
+    if !c.pass {
+        return Err(Failure::analysis(anyhow::anyhow!(
+            "transmissibility regression: {} rows beyond tolerance, {} missing, {} extra{}{}",
+            c.failures,
+            c.missing_count,
+            c.extra_count,
+            if f.strict { " (--strict)" } else { "" },
+            c.kinds_differ
+                .as_ref()
+                .map(|k| format!("; {k}"))
+                .unwrap_or_default()
+        )));
     }
     Ok(())
 }
