@@ -207,7 +207,8 @@ fn one_changed_row_heads_the_report_and_ulp_shifts_match() {
 fn bad_rows_are_bad_input_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let golden = repo_path("tests/golden/dashpot_cubic.csv");
-    let cases: Vec<(&str, Box<dyn Fn(usize, &mut Vec<String>)>, &str)> = vec![
+    type Edit = Box<dyn Fn(usize, &mut Vec<String>)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "nan_phase.csv",
             Box::new(|_, c: &mut Vec<String>| c[7] = "NaN".into()),

@@ -59,7 +59,7 @@ fn default_run(extra: &[&str]) -> Value {
     default_run_in(extra).0
 }
 
-fn line<'a>(v: &'a Value, f: f64) -> &'a Value {
+fn line(v: &Value, f: f64) -> &Value {
     v["cmg_run"]["lines"]
         .as_array()
         .unwrap()
@@ -485,7 +485,8 @@ fn whirl_modes_print_magnitude_and_phase() {
 #[test]
 fn contradictions_are_rejected_before_any_run() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: &[(&str, &[(&str, &str)], &str)] = &[
+    type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], &'a str);
+    let cases: &[Case] = &[
         (
             "free_base_transmissibility.toml",
             &[(

@@ -261,16 +261,19 @@ enum RigidMount {
     },
     /// Payload and bus as one rigid body, integrated with the same step and implicit
     /// gyroscopic rule as the simulation.
-    FreeBus {
-        point_m: Vector3<f64>,
-        mass_kg: f64,
-        com_m: Vector3<f64>,
-        inertia_kg_m2: Matrix3<f64>,
-        inertia_inv: Matrix3<f64>,
-        bus: MassProperties,
-        omega_rad_s: Vector3<f64>,
-        dt_s: f64,
-    },
+    FreeBus(Box<FreeBusMount>),
+}
+
+/// The combined rigid body of a payload welded to a free bus.
+struct FreeBusMount {
+    point_m: Vector3<f64>,
+    mass_kg: f64,
+    com_m: Vector3<f64>,
+    inertia_kg_m2: Matrix3<f64>,
+    inertia_inv: Matrix3<f64>,
+    bus: MassProperties,
+    omega_rad_s: Vector3<f64>,
+    dt_s: f64,
 }
 
 impl RigidMount {
@@ -286,7 +289,7 @@ impl RigidMount {
                         + mp.mass_kg * (Matrix3::identity() * r.norm_squared() - r * r.transpose())
                 };
                 let i = shift(p) + shift(bus);
-                RigidMount::FreeBus {
+                RigidMount::FreeBus(Box::new(FreeBusMount {
                     point_m,
                     mass_kg: m,
                     com_m: c,
@@ -295,7 +298,7 @@ impl RigidMount {
                     bus: *bus,
                     omega_rad_s: Vector3::zeros(),
                     dt_s: model.dt_s,
-                }
+                }))
             }
             _ => RigidMount::Fixed { point_m },
         }
@@ -308,16 +311,17 @@ impl RigidMount {
                 d.force_n,
                 d.torque_n_m + point_m.cross(&d.force_n) - d.momentum_rate_n_m,
             ),
-            RigidMount::FreeBus {
-                point_m,
-                mass_kg,
-                com_m,
-                inertia_kg_m2,
-                inertia_inv,
-                bus,
-                omega_rad_s,
-                dt_s,
-            } => {
+            RigidMount::FreeBus(b) => {
+                let FreeBusMount {
+                    point_m,
+                    mass_kg,
+                    com_m,
+                    inertia_kg_m2,
+                    inertia_inv,
+                    bus,
+                    omega_rad_s,
+                    dt_s,
+                } = b.as_mut();
                 let tau =
                     d.torque_n_m + (*point_m - *com_m).cross(&d.force_n) - d.momentum_rate_n_m;
                 let applied = mvis_sim::gyroscopic_torque(

@@ -308,6 +308,7 @@ pub fn vector_amplitude(c: &[Complex64]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -314,7 +314,7 @@ pub fn hqr(a: &DMatrix<f64>) -> Option<Vec<Complex64>> {
             if its >= max_its {
                 return None;
             }
-            if its > 0 && its % 10 == 0 {
+            if its > 0 && its.is_multiple_of(10) {
                 // Exceptional shift.
                 t += x;
                 for i in 1..=nn {
@@ -421,6 +421,7 @@ pub fn hqr(a: &DMatrix<f64>) -> Option<Vec<Complex64>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

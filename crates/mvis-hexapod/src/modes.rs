@@ -319,7 +319,7 @@ impl LinearModel {
         // creep on the parallel spring) yet is not a rigid-body mode while six oscillatory
         // ones exist; an overdamped rigid-body mode, whose two real poles have no
         // oscillatory competitor, takes its two states.
-        let class = |m: &Mode| u8::from(!(!m.is_real() && m.rigid_energy_fraction >= 0.5));
+        let class = |m: &Mode| u8::from(m.is_real() || m.rigid_energy_fraction < 0.5);
         candidates.sort_by(|a, b| {
             class(a)
                 .cmp(&class(b))

@@ -64,7 +64,8 @@ pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
     let damper = present(&DAMPER_TABLES);
     let isolator = present(&ISOLATOR_TABLES);
     let disturbance = present(&["disturbance", "simulation"]);
-    if !damper.is_empty() && !(isolator.is_empty() && disturbance.is_empty()) {
+    let other_kind = !(isolator.is_empty() && disturbance.is_empty());
+    if !damper.is_empty() && other_kind {
         let other: Vec<String> = isolator.into_iter().chain(disturbance).collect();
         return Err(ModelError::Invalid {
             path: path.to_path_buf(),

@@ -577,7 +577,7 @@ pub fn run(
 /// A number with four significant digits (scientific outside 1e-3…1e5), or `-`.
 pub(crate) fn sig(v: Option<f64>) -> String {
     match v {
-        Some(x) if x == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(x) if x.is_finite() && (1e-3..1e5).contains(&x.abs()) => {
             // Four significant digits in fixed notation.
             let decimals = (3 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
