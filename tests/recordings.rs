@@ -11,8 +11,8 @@ use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, st
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
-/// A short recorded run: the default design, 0.5 s, 500 Hz recording, a small
-/// transmissibility sweep.
+/// A short recorded run: the default design, 0.5 s (recorded at 1600 Hz, 2.5× the 610 Hz
+/// top line rounded up), a small transmissibility sweep.
 fn short_scenario(dir: &Path, extra: &str) -> std::path::PathBuf {
     let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
         .unwrap()
@@ -27,7 +27,6 @@ fn short_scenario(dir: &Path, extra: &str) -> std::path::PathBuf {
             "methods = [\"linear\", \"time_domain\"]",
             "methods = [\"linear\"]",
         )
-        .replace("rate_hz = 1000.0", "rate_hz = 500.0")
         + extra;
     let p = dir.join("short.toml");
     std::fs::write(&p, text).unwrap();
@@ -64,8 +63,10 @@ fn mcap_round_trip_with_the_rust_reader() {
         .collect();
     for t in [
         "/tf",
+        "/scene/static",
         "/scene",
         "/struts",
+        "/payload/motion",
         "/payload/twist",
         "/disturbance",
         "/base/wrench",
@@ -79,7 +80,8 @@ fn mcap_round_trip_with_the_rust_reader() {
         assert_eq!(s.encoding, "jsonschema");
         match c.topic.as_str() {
             "/tf" => assert_eq!(s.name, "foxglove.FrameTransform"),
-            "/scene" => assert_eq!(s.name, "foxglove.SceneUpdate"),
+            "/scene" | "/scene/static" => assert_eq!(s.name, "foxglove.SceneUpdate"),
+            "/transmissibility/bode" => assert_eq!(s.name, "foxglove.CompressedImage"),
             _ => assert!(s.name.starts_with("mvis.")),
         }
     }
@@ -90,13 +92,17 @@ fn mcap_round_trip_with_the_rust_reader() {
             .all(|c| c.compression == "zstd")
     );
     let stats = summary.stats.as_ref().unwrap();
-    // 0.5 s at 500 Hz = 250 recorded frames; three transforms per frame.
+    // 0.5 s at 1600 Hz = 800 recorded frames; the fixed base's transform once, the true
+    // payload pose every frame, the magnified one with each scene frame.
     let count = |t: &str| {
         let id = topics.iter().find(|(_, x)| *x == t).unwrap().0;
         stats.channel_message_counts[id]
     };
-    assert_eq!(count("/struts"), 250);
-    assert_eq!(count("/tf"), 750);
+    assert_eq!(count("/struts"), 800);
+    assert_eq!(count("/scene/static"), 1);
+    assert_eq!(count("/tf"), 1 + 800 + count("/scene"));
+    // 120 Hz scene frames (every 14th recorded frame).
+    assert_eq!(count("/scene"), 800_u64.div_ceil(14));
     assert_eq!(count("/transmissibility"), 6);
     // log_time is simulation time, monotonic per channel.
     let mut last: BTreeMap<u16, u64> = BTreeMap::new();
@@ -162,18 +168,18 @@ print(json.dumps(counts, sort_keys=True))
     );
     assert!(ok, "python mcap reader: {err}");
     let counts: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
-    assert_eq!(counts["/struts"], 250);
+    assert_eq!(counts["/struts"], 800);
     let rrd_check = r#"
 import sys, rerun as rr
 reader = rr.experimental.RrdReader(sys.argv[1])
 store = reader.store()
 schema = store.schema()
 paths = set(str(p) for p in schema.entity_paths())
-for want in ["/world/struts", "/world/payload", "/plots/struts/tension_n/s0", "/plots/base_wrench/force_n/x"]:
+for want in ["/world/struts", "/world/payload", "/plots/struts/tension_n", "/plots/base_wrench/force_n"]:
     assert want in paths, (want, sorted(paths))
 rows = 0
 timelines = set()
-for chunk in reader.stream().filter(content="/plots/struts/tension_n/s0").to_chunks():
+for chunk in reader.stream().filter(content="/plots/struts/tension_n").to_chunks():
     names = set(chunk.timeline_names)
     timelines |= names
     if "sim_time" in names:  # the static SeriesLines style row has no timeline
@@ -187,7 +193,7 @@ print(rows)
         &[dir.path().join("run.rrd").to_str().unwrap()],
     );
     assert!(ok, "rerun RrdReader: {err}");
-    assert_eq!(out.trim(), "250", "one row per recorded frame");
+    assert_eq!(out.trim(), "800", "one row per recorded frame");
     let rerun = python.parent().unwrap().join("rerun");
     let o = std::process::Command::new(&rerun)
         .args(["rrd", "verify"])

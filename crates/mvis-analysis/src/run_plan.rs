@@ -26,16 +26,157 @@ pub const LINE_ERROR_RULE_DB: f64 = 0.1;
 pub const MAX_STEPS: f64 = 1e10;
 /// The analysed record is sampled at most this often \[Hz\].
 pub const MAX_ANALYSIS_RATE_HZ: f64 = 20_000.0;
+/// The record rate when `[recording] rate_hz` is not given \[Hz\] (raised for fast lines).
+pub const DEFAULT_RECORD_RATE_HZ: f64 = 1000.0;
+/// Recorded channels are sampled at least this many times the top line they carry, so that
+/// no line aliases (decimation keeps every n-th step, with no filter).
+pub const RECORD_LINE_FACTOR: f64 = 2.5;
 
 /// A doubtful but accepted condition, as data (printed by the front end, kept in
 /// `summary.json`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Warning {
     /// What it is about: `dt`, `accuracy`, `settle`, `bands`, `lines`, `regime`, `stroke`,
-    /// `scenario`.
+    /// `recording`, `scenario`.
     pub topic: &'static str,
     /// The message.
     pub message: String,
+}
+
+/// The payload's predicted largest motion relative to its base: the quasi-static
+/// deflection under the CMG's momentum torque (twice, for the start-up overshoot) plus the
+/// sum of the lines' amplitudes, from the linear model.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotionEstimate {
+    /// Largest rotation \[rad\].
+    pub rotation_rad: f64,
+    /// Largest displacement of a payload anchor \[m\].
+    pub displacement_m: f64,
+    /// Largest strut tension \[N\].
+    pub tension_n: f64,
+    /// The struts' mean rest length \[m\].
+    pub strut_length_m: f64,
+}
+
+impl MotionEstimate {
+    /// The 3D scene's magnification: the largest "nice" factor (1, 2 or 5 × 10^k) that shows
+    /// the largest rotation at most 0.1 rad and the largest displacement at most a tenth of
+    /// the strut length (1 without motion).
+    pub fn magnification(&self) -> f64 {
+        let mut e = f64::INFINITY;
+        if self.rotation_rad > 0.0 {
+            e = e.min(0.1 / self.rotation_rad);
+        }
+        if self.displacement_m > 0.0 {
+            e = e.min(0.1 * self.strut_length_m / self.displacement_m);
+        }
+        if !(e.is_finite() && e > 0.0) {
+            return 1.0;
+        }
+        let e = e.clamp(1e-3, 1e7);
+        let p = 10f64.powf(e.log10().floor());
+        let m = e / p;
+        let nice = if m >= 5.0 {
+            5.0
+        } else if m >= 2.0 {
+            2.0
+        } else {
+            1.0
+        };
+        nice * p
+    }
+}
+
+/// Estimates the payload's largest motion and strut tension relative to the base.
+pub fn motion_estimate(
+    lin: &LinearModel,
+    iso: &mvis_hexapod::Isolator,
+    d: &Disturbance,
+    lines: &[Line],
+) -> MotionEstimate {
+    let l0 = iso.hexapod.rest_lengths_m();
+    let strut_length_m = l0.iter().sum::<f64>() / 6.0;
+    let c = iso.payload.com_m;
+    let r_max = iso
+        .hexapod
+        .payload_anchors_m
+        .iter()
+        .map(|p| (p - c).norm())
+        .fold(0.0, f64::max);
+    let mut rot = 0.0;
+    let mut disp = 0.0;
+    let mut tension = 0.0;
+    // Quasi-static: the momentum torque −ḣ (gimbal output torque, J_s·Ω̇ of a ramp).
+    if let Disturbance::Cmg(spec) = d {
+        let h = spec.spin_inertia_kg_m2 * spec.spin.max_rad_s();
+        let gimbal = match &spec.gimbal_rate {
+            mvis_cmg::GimbalRate::Constant(r) => r.abs(),
+            mvis_cmg::GimbalRate::Profile(p) => p.iter().map(|(_, r)| r.abs()).fold(0.0, f64::max),
+        };
+        let spin_acc = match spec.spin {
+            mvis_cmg::SpinProfile::Ramp {
+                from_rpm,
+                to_rpm,
+                duration_s,
+                ..
+            } => ((to_rpm - from_rpm) * std::f64::consts::TAU / 60.0 / duration_s).abs(),
+            _ => 0.0,
+        };
+        let torque = h * gimbal + spec.spin_inertia_kg_m2 * spin_acc;
+        let k = iso.static_stiffness_about_com();
+        if torque > 0.0
+            && let Some(ki) = k.try_inverse()
+        {
+            // The worst direction of a torque of this size.
+            let block = |r0: usize| nalgebra::Matrix3::from_fn(|r, cc| ki[(r0 + r, 3 + cc)]);
+            let th = block(3).norm() * torque;
+            let x = block(0).norm() * torque + th * r_max;
+            rot += 2.0 * th;
+            disp += 2.0 * x;
+            let ka = iso
+                .struts
+                .iter()
+                .map(|s| s.parallel_stiffness_n_per_m)
+                .fold(0.0, f64::max);
+            tension += 2.0 * ka * x;
+        }
+    }
+    // The lines, from the linear state response to each line's wrench.
+    let point = point_of(d);
+    for group in crate::cmg_run::merge_lines(lines) {
+        let mut u = [Complex64::new(0.0, 0.0); 6];
+        for l in &group {
+            for (a, b) in u.iter_mut().zip(line_phasor(d, l)) {
+                *a += b;
+            }
+        }
+        let w = std::f64::consts::TAU * group[0].frequency_hz;
+        let Some(x) = lin.wrench_state_response(w, &point) else {
+            continue;
+        };
+        let q: Vec<Complex64> = (0..x.nrows())
+            .map(|r| (0..6).map(|cc| x[(r, cc)] * u[cc]).sum())
+            .collect();
+        let th = (q[3].norm_sqr() + q[4].norm_sqr() + q[5].norm_sqr()).sqrt();
+        let xx = (q[0].norm_sqr() + q[1].norm_sqr() + q[2].norm_sqr()).sqrt();
+        rot += th;
+        disp += xx + th * r_max;
+        let f: f64 = (0..6)
+            .map(|i| {
+                (0..x.nrows())
+                    .map(|k| q[k] * lin.c_tension[(i, k)])
+                    .sum::<Complex64>()
+                    .norm()
+            })
+            .fold(0.0, f64::max);
+        tension += f;
+    }
+    MotionEstimate {
+        rotation_rad: rot,
+        displacement_m: disp,
+        tension_n: tension,
+        strut_length_m,
+    }
 }
 
 /// The predicted integrator error of one line at the run's step.
@@ -70,8 +211,11 @@ pub struct RunPlan {
     pub dt_rule: String,
     /// Steps to run.
     pub steps: u64,
-    /// Record rate of the recordings \[Hz\].
+    /// Record rate of the recordings \[Hz\]: `1 / (record_stride · dt_s)`, at least
+    /// [`RECORD_LINE_FACTOR`] × the top line.
     pub record_rate_hz: f64,
+    /// Why this record rate (in words).
+    pub record_rule: String,
     /// Steps between recorded frames.
     pub record_stride: u64,
     /// Sample step of the analysed record \[s\] (a multiple of dt).
@@ -84,8 +228,12 @@ pub struct RunPlan {
     pub bands_hz: Vec<[f64; 2]>,
     /// The predicted integrator error of each line at `dt_s`.
     pub line_accuracy: Vec<LineAccuracy>,
-    /// The colour scale of strut tensions in the 3D scenes \[N\].
+    /// The colour scale of strut tensions in the 3D scenes: the predicted largest |tension|
+    /// (quasi-static and lines, with the start-up overshoot) \[N\].
     pub tension_scale_n: f64,
+    /// The predicted largest motion of the payload relative to its base (for the 3D scene's
+    /// magnification).
+    pub motion: MotionEstimate,
     /// The disturbance seed in effect.
     pub seed: Option<u64>,
     /// The oscillating rigid-body modes (Re λ, Im λ), whose start-up transient the line fit
@@ -228,8 +376,10 @@ fn invalid(sc: &IsolatorScenario, field: &str, reason: String) -> AnalysisError 
     )
 }
 
-/// Plans the run of a scenario. `record_rate_hz` is the recordings' frame rate.
-pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, AnalysisError> {
+/// Plans the run of a scenario: dt, steps, the record rate (`[recording] rate_hz`, default
+/// [`DEFAULT_RECORD_RATE_HZ`], raised to [`RECORD_LINE_FACTOR`] × the top line), lines,
+/// bands and warnings.
+pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let modes = analyse_modes(&sc.isolator, sc.dt_s)?;
     let mut warnings = Vec::new();
     let d = &sc.disturbance;
@@ -239,6 +389,29 @@ pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, A
     let line_table_lines = if ramp { Vec::new() } else { top.clone() };
     let f_top = top.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
     let lin = &modes.linear;
+    // The record rate: never below 2.5× the top line (the recorders keep every n-th step).
+    let requested_rate = sc.recording.rate_hz;
+    let mut record_rate_hz = requested_rate.unwrap_or(DEFAULT_RECORD_RATE_HZ);
+    let needed_rate = RECORD_LINE_FACTOR * f_top;
+    let mut record_rule = match requested_rate {
+        Some(r) => format!("recording.rate_hz = {r} Hz"),
+        None => format!("default {DEFAULT_RECORD_RATE_HZ} Hz"),
+    };
+    if needed_rate > record_rate_hz {
+        let raised = (needed_rate / 100.0).ceil() * 100.0;
+        record_rule = format!(
+            "{RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz), rounded up to 100 Hz (recording every n-th step without a filter, a slower rate would alias it)"
+        );
+        if let Some(r) = requested_rate {
+            warnings.push(Warning {
+                topic: "recording",
+                message: format!(
+                    "recording.rate_hz = {r} Hz is below {RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz): it would alias; recording at {raised} Hz"
+                ),
+            });
+        }
+        record_rate_hz = raised;
+    }
     // The step.
     let (mut dt, rule) = match sc.dt_s {
         Some(dt) => (dt, "simulation.dt_s".to_string()),
@@ -287,7 +460,18 @@ pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, A
         ));
     }
     let steps = steps_f as u64;
-    let record_stride = ((1.0 / (record_rate_hz * dt)).round() as u64).max(1);
+    // The largest whole stride that keeps the rate (a rate faster than 1/dt records every step).
+    let record_stride = ((1.0 / (record_rate_hz * dt) + 1e-9).floor() as u64).max(1);
+    let record_rate_hz = 1.0 / (record_stride as f64 * dt);
+    if needed_rate > 0.0 && record_rate_hz < needed_rate * (1.0 - 1e-9) {
+        warnings.push(Warning {
+            topic: "recording",
+            message: format!(
+                "recording every step (dt = {dt:.3e} s, {record_rate_hz:.1} Hz) is below {RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz): recorded lines above {:.1} Hz alias; use a smaller simulation.dt_s",
+                0.5 * record_rate_hz
+            ),
+        });
+    }
     // The analysed record: ≤ 20 kHz, ≥ 4 samples per period of the top line.
     let target =
         (1.0 / MAX_ANALYSIS_RATE_HZ)
@@ -407,7 +591,7 @@ pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, A
             message: "the rotor speed ramps: there is no fixed-frequency line table (the lines move); the spectra and bands cover the whole analysed record".into(),
         });
     }
-    let f_scale = top.iter().map(|l| l.amplitude).fold(0.0, f64::max);
+    let motion = motion_estimate(lin, &sc.isolator, d, &top);
     let transient_modes = modes
         .modes
         .rigid
@@ -421,13 +605,15 @@ pub fn plan_run(sc: &IsolatorScenario, record_rate_hz: f64) -> Result<RunPlan, A
         dt_rule: rule,
         steps,
         record_rate_hz,
+        record_rule,
         record_stride,
         sample_dt_s,
         lines_at_top_speed: top,
         line_table_lines,
         bands_hz,
         line_accuracy,
-        tension_scale_n: (f_scale * 0.2).max(1e-9),
+        tension_scale_n: motion.tension_n.max(1e-9),
+        motion,
         seed: match d {
             Disturbance::Cmg(s) => Some(s.seed),
             _ => None,

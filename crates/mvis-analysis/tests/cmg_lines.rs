@@ -44,7 +44,7 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
             "duration_s = 7.0\nsettle_s = 5.0",
         )],
     );
-    let plan = plan_run(&sc, 1000.0).unwrap();
+    let plan = plan_run(&sc).unwrap();
     // A fair test: the start-up transient has decayed by the settle time.
     assert!(
         plan.warnings.iter().all(|w| w.topic != "settle"),
@@ -146,7 +146,7 @@ fn free_bus_rigid_reference_carries_the_bus_share() {
         &sine,
         &[("duration_s = 1.0", "duration_s = 0.6\nsettle_s = 0.1")],
     );
-    let plan = plan_run(&sc, 1000.0).unwrap();
+    let plan = plan_run(&sc).unwrap();
     let model = mvis_sim::SimModel::new(sc.isolator.clone(), plan.dt_s).unwrap();
     let settings = CmgRunSettings {
         steps: plan.steps,

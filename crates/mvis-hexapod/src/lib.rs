@@ -20,6 +20,7 @@ pub mod eigen;
 pub mod geometry;
 pub mod linear;
 pub mod modes;
+pub mod output;
 pub mod strut;
 
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};

@@ -190,16 +190,20 @@ pub struct IsolatorScenarioFile {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecordingTable {
-    /// Record rate \[Hz\] (decimation of the simulation steps; default 1000).
+    /// Record rate \[Hz\] (every n-th simulation step; default 1000, and never below 2.5×
+    /// the disturbance's top line: a slower rate is raised, with a warning).
     pub rate_hz: Option<f64>,
-    /// Channels to record (default all): poses, scene, struts, twist, disturbance, base_wrench.
+    /// Channels to record (default all): poses, scene, struts, twist, disturbance,
+    /// base_wrench, transmissibility, spectra.
     pub channels: Option<Vec<String>>,
-    /// Visual exaggeration of the payload motion in the 3D scenes (default: auto).
+    /// Magnification of the payload's motion relative to its base in the 3D scenes
+    /// (default: auto, so that the largest predicted rotation shows as at most 0.1 rad and the
+    /// largest displacement as at most a tenth of the strut length).
     pub exaggeration: Option<f64>,
 }
 
 /// The channel groups `[recording] channels` may name.
-pub const RECORDING_CHANNELS: [&str; 7] = [
+pub const RECORDING_CHANNELS: [&str; 8] = [
     "poses",
     "scene",
     "struts",
@@ -207,6 +211,7 @@ pub const RECORDING_CHANNELS: [&str; 7] = [
     "disturbance",
     "base_wrench",
     "transmissibility",
+    "spectra",
 ];
 
 /// A validated isolator scenario.

@@ -17,12 +17,10 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use mvis_analysis::transmissibility::{Kind, Point};
-use mvis_cmg::DisturbanceSample;
-use mvis_sim::StepOutput;
-use nalgebra::Vector3;
-
-use crate::{Frame, RecordError, Recorders, RunMeta, RunStatus};
+use crate::{
+    Frame, RecordError, Recorder, Recorders, RunMeta, RunStatus, SpectraRecord,
+    TransmissibilityRecord,
+};
 
 /// Frames that may wait in the queue (about 1 s of a 1 kHz recording, < 1 MB).
 pub const QUEUE_FRAMES: usize = 1024;
@@ -31,8 +29,9 @@ type Reply<T> = SyncSender<Result<T, RecordError>>;
 
 enum Message {
     Begin(Box<RunMeta>, Reply<()>),
-    Frame(Box<(StepOutput, DisturbanceSample, Vector3<f64>)>),
-    Transmissibility(Kind, Vec<Point>, Option<Vec<u8>>, Reply<()>),
+    Frame(Box<Frame>),
+    Transmissibility(Box<TransmissibilityRecord>, Reply<()>),
+    Spectra(Box<SpectraRecord>, Reply<()>),
     Finish(RunStatus, Reply<Vec<PathBuf>>),
 }
 
@@ -90,41 +89,46 @@ impl BackgroundRecorders {
         self.tx.send(make(reply)).map_err(|_| gone())?;
         answer.recv().map_err(|_| gone())?
     }
+}
 
+impl Recorder for BackgroundRecorders {
     /// `begin` on all recorders (waits for them).
-    pub fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
         self.call(|r| Message::Begin(Box::new(meta.clone()), r))
     }
 
     /// Queues a frame; returns an earlier failure of the worker, if any.
-    pub fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
+    fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
         if let Some(e) = self.take_error() {
             return Err(e);
         }
-        let owned = Box::new((*frame.out, *frame.disturbance, frame.acceleration_m_s2));
-        self.tx.send(Message::Frame(owned)).map_err(|_| gone())
+        self.tx
+            .send(Message::Frame(Box::new(*frame)))
+            .map_err(|_| gone())
     }
 
     /// `transmissibility` on all recorders (waits for them).
-    pub fn transmissibility(
-        &mut self,
-        kind: Kind,
-        points: &[Point],
-        png: Option<&[u8]>,
-    ) -> Result<(), RecordError> {
-        self.call(|r| Message::Transmissibility(kind, points.to_vec(), png.map(<[u8]>::to_vec), r))
+    fn transmissibility(&mut self, t: &TransmissibilityRecord) -> Result<(), RecordError> {
+        self.call(|r| Message::Transmissibility(Box::new(t.clone()), r))
+    }
+
+    /// `spectra` on all recorders (waits for them).
+    fn spectra(&mut self, s: &SpectraRecord) -> Result<(), RecordError> {
+        self.call(|r| Message::Spectra(Box::new(s.clone()), r))
     }
 
     /// `finish` on all recorders (each is attempted even if another failed, or failed
     /// earlier); waits for them and returns the files.
-    pub fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
+    fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
         let (reply, answer) = sync_channel(1);
         self.tx
             .send(Message::Finish(status.clone(), reply))
             .map_err(|_| gone())?;
         let files = answer.recv().map_err(|_| gone())?;
         if let Some(w) = self.worker.take() {
-            let _ = w.join();
+            // The worker has answered and returns at once; a panic there would already
+            // have been reported as a failed call.
+            w.join().map_err(|_| gone())?;
         }
         files
     }
@@ -151,20 +155,19 @@ fn work(
                 let _ = reply.send(r);
             }
             Message::Frame(f) if ok => {
-                let (out, disturbance, acceleration_m_s2) = &*f;
-                let frame = Frame {
-                    out,
-                    disturbance,
-                    acceleration_m_s2: *acceleration_m_s2,
-                };
-                if let Err(e) = rec.record(&frame) {
+                if let Err(e) = rec.record(&f) {
                     ok = false;
                     fail(e);
                 }
             }
             Message::Frame(_) => {}
-            Message::Transmissibility(kind, points, png, reply) => {
-                let r = rec.transmissibility(kind, &points, png.as_deref());
+            Message::Transmissibility(t, reply) => {
+                let r = rec.transmissibility(&t);
+                ok &= r.is_ok();
+                let _ = reply.send(r);
+            }
+            Message::Spectra(sp, reply) => {
+                let r = rec.spectra(&sp);
                 ok &= r.is_ok();
                 let _ = reply.send(r);
             }
@@ -180,7 +183,8 @@ fn work(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::Recorder;
+    use crate::StepOutput;
+    use nalgebra::Vector3;
 
     /// Logs the calls it gets; fails on the frame numbered `fail_at`.
     struct Log {
@@ -208,25 +212,27 @@ mod tests {
                 .push(format!("frame {}", frame.out.t_s));
             Ok(())
         }
-        fn transmissibility(
-            &mut self,
-            _kind: Kind,
-            points: &[Point],
-            png: Option<&[u8]>,
-        ) -> Result<(), RecordError> {
+        fn transmissibility(&mut self, t: &TransmissibilityRecord) -> Result<(), RecordError> {
             self.calls.lock().unwrap().push(format!(
                 "tr {} {:?}",
-                points.len(),
-                png.map(|p| p.len())
+                t.curves.len(),
+                t.bode_png.as_ref().map(|p| p.len())
             ));
             Ok(())
         }
-        fn finish(&mut self, status: &RunStatus) -> Result<PathBuf, RecordError> {
+        fn spectra(&mut self, s: &SpectraRecord) -> Result<(), RecordError> {
+            self.calls
+                .lock()
+                .unwrap()
+                .push(format!("spectra {}", s.groups.len()));
+            Ok(())
+        }
+        fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
             self.calls
                 .lock()
                 .unwrap()
                 .push(format!("finish {status:?}"));
-            Ok(PathBuf::from("log"))
+            Ok(vec![PathBuf::from("log")])
         }
     }
 
@@ -261,20 +267,21 @@ mod tests {
         };
         let mut bg = BackgroundRecorders::spawn(Recorders(vec![Box::new(log)])).unwrap();
         bg.begin(&meta()).unwrap();
-        let d = DisturbanceSample::default();
         // More frames than the queue holds: the sender must wait, not drop any.
         let n = 3 * QUEUE_FRAMES;
         for k in 0..n {
-            let out = output(k as f64);
             let f = Frame {
-                out: &out,
-                disturbance: &d,
-                acceleration_m_s2: Vector3::zeros(),
+                out: output(k as f64),
+                disturbance: Default::default(),
             };
             bg.record(&f).unwrap();
         }
-        bg.transmissibility(Kind::Force, &[], Some(&[1, 2, 3]))
-            .unwrap();
+        bg.transmissibility(&TransmissibilityRecord {
+            kind: "force".into(),
+            curves: Vec::new(),
+            bode_png: Some(vec![1, 2, 3]),
+        })
+        .unwrap();
         let files = bg.finish(&RunStatus::Complete).unwrap();
         assert_eq!(files, vec![PathBuf::from("log")]);
         let calls = calls.lock().unwrap();
@@ -295,14 +302,11 @@ mod tests {
         };
         let mut bg = BackgroundRecorders::spawn(Recorders(vec![Box::new(log)])).unwrap();
         bg.begin(&meta()).unwrap();
-        let d = DisturbanceSample::default();
         let mut failed_at = None;
         for k in 0..100_000 {
-            let out = output(k as f64);
             let f = Frame {
-                out: &out,
-                disturbance: &d,
-                acceleration_m_s2: Vector3::zeros(),
+                out: output(k as f64),
+                disturbance: Default::default(),
             };
             if let Err(e) = bg.record(&f) {
                 assert!(e.to_string().contains("disk full"), "{e}");

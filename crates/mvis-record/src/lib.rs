@@ -1,9 +1,13 @@
 //! # mvis-record
 //!
 //! Recordings of mvis runs behind one interface, [`Recorder`], so the simulation knows
-//! nothing about file formats. This crate has the interface and the MCAP sink
-//! ([`mcap_sink::McapRecorder`], Foxglove conventions); the Rerun sink lives in `mvis-rerun`
-//! (its dependency tree is large, so the physics crates build without it).
+//! nothing about file formats. This crate has the interface, the plain data it records
+//! (frames, transmissibility curves, spectra), the description of every recorded message
+//! ([`messages`], shared by the MCAP and Rerun sinks, so that a schema and its writer cannot
+//! drift), the 3D scene's pose ([`scene`]) and the MCAP sink ([`mcap_sink::McapRecorder`],
+//! Foxglove conventions); the Rerun sink lives in `mvis-rerun` (its dependency tree is large,
+//! so the physics crates build without it). It depends on no solver: what it records is
+//! the plain data of `mvis_hexapod::output` and `mvis_cmg`.
 //!
 //! Both sinks write to a temporary sibling and rename on [`Recorder::finish`]; a failed or
 //! interrupted run still finishes its recorders, with the status recorded in the file.
@@ -19,14 +23,15 @@
 
 pub mod background;
 pub mod mcap_sink;
+pub mod messages;
+pub mod scene;
 
 pub use background::BackgroundRecorders;
+pub use mvis_hexapod::output::{StepOutput, StrutOutput};
 
 use std::path::PathBuf;
 
-use mvis_analysis::transmissibility::{Kind, Point};
 use mvis_cmg::DisturbanceSample;
-use mvis_sim::StepOutput;
 use nalgebra::{Isometry3, Vector3};
 
 /// Errors of the recorders.
@@ -43,14 +48,25 @@ pub enum RecordError {
     /// The encoder failed.
     #[error("{0}")]
     Encode(String),
+    /// A recorded value is not a finite number (the run diverged).
+    #[error("non-finite value in {topic} {field} at t = {t_s} s: the run diverged")]
+    NonFinite {
+        /// The message.
+        topic: &'static str,
+        /// The field.
+        field: &'static str,
+        /// Simulation time \[s\].
+        t_s: f64,
+    },
 }
 
-/// Which channel groups to record (bit set).
+/// Which channel groups to record (bit set); the names are `[recording] channels`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Channels(pub u32);
 
 impl Channels {
-    /// Base and payload poses (`/tf`).
+    /// Base and payload poses (`/tf`) and the payload's motion relative to the base
+    /// (`/payload/motion`).
     pub const POSES: Self = Self(1);
     /// The 3D scene (`/scene`).
     pub const SCENE: Self = Self(2);
@@ -62,30 +78,37 @@ impl Channels {
     pub const DISTURBANCE: Self = Self(16);
     /// The base reaction wrench (`/base/wrench`).
     pub const BASE_WRENCH: Self = Self(32);
-    /// Transmissibility results (`/transmissibility`).
+    /// Transmissibility results (`/transmissibility`, `/transmissibility/bode`).
     pub const TRANSMISSIBILITY: Self = Self(64);
+    /// The CMG run's spectra (Rerun).
+    pub const SPECTRA: Self = Self(128);
     /// Everything.
-    pub const ALL: Self = Self(127);
+    pub const ALL: Self = Self(255);
+
+    /// The names `[recording] channels` may give, with their bits.
+    pub const NAMES: [(&'static str, Self); 8] = [
+        ("poses", Self::POSES),
+        ("scene", Self::SCENE),
+        ("struts", Self::STRUTS),
+        ("twist", Self::TWIST),
+        ("disturbance", Self::DISTURBANCE),
+        ("base_wrench", Self::BASE_WRENCH),
+        ("transmissibility", Self::TRANSMISSIBILITY),
+        ("spectra", Self::SPECTRA),
+    ];
 
     /// Whether `other` is included.
     pub fn contains(self, other: Self) -> bool {
         self.0 & other.0 == other.0
     }
 
-    /// From the `[recording] channels` names.
+    /// From the `[recording] channels` names (unknown names were rejected by the model).
     pub fn from_names(names: &[String]) -> Self {
         let mut c = 0;
         for n in names {
-            c |= match n.as_str() {
-                "poses" => 1,
-                "scene" => 2,
-                "struts" => 4,
-                "twist" => 8,
-                "disturbance" => 16,
-                "base_wrench" => 32,
-                "transmissibility" => 64,
-                _ => 0,
-            };
+            if let Some((_, b)) = Self::NAMES.iter().find(|(k, _)| k == n) {
+                c |= b.0;
+            }
         }
         Self(c)
     }
@@ -94,13 +117,15 @@ impl Channels {
 /// How to record.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RecordingOptions {
-    /// Record rate \[Hz\].
+    /// Record rate of the time series \[Hz\] (≥ 2.5× the top line they carry).
     pub rate_hz: f64,
     /// Channel groups.
     pub channels: Channels,
-    /// Magnification of the payload's motion in the 3D scenes (the true poses are recorded
-    /// unscaled in `/tf` and in the plots).
-    pub exaggeration: f64,
+    /// Magnification of the payload's motion relative to its base in the 3D scenes (the
+    /// true poses are recorded unscaled in `/tf` and in the plots).
+    pub magnification: f64,
+    /// The 3D scene's rate \[Hz\].
+    pub scene_rate_hz: f64,
 }
 
 impl Default for RecordingOptions {
@@ -108,7 +133,8 @@ impl Default for RecordingOptions {
         Self {
             rate_hz: 1000.0,
             channels: Channels::ALL,
-            exaggeration: 1000.0,
+            magnification: 1.0,
+            scene_rate_hz: scene::SCENE_RATE_HZ,
         }
     }
 }
@@ -125,8 +151,10 @@ pub struct SceneBox {
 /// What a recording is about (written once at the start).
 #[derive(Clone, Debug)]
 pub struct RunMeta {
-    /// Title.
+    /// Title (the Rerun recording's name).
     pub title: String,
+    /// A recording id unique to this run (two runs opened together stay two recordings).
+    pub recording_id: String,
     /// Scenario file.
     pub scenario_path: String,
     /// Scenario text.
@@ -141,14 +169,23 @@ pub struct RunMeta {
     pub base_anchors_m: [Vector3<f64>; 6],
     /// Payload anchors (payload frame) \[m\].
     pub payload_anchors_m: [Vector3<f64>; 6],
+    /// Payload COM (payload frame) \[m\]: the 3D scene magnifies about it.
+    pub payload_com_m: Vector3<f64>,
     /// Payload display boxes.
     pub payload_boxes: Vec<SceneBox>,
     /// Base display boxes.
     pub base_boxes: Vec<SceneBox>,
+    /// Whether the base moves (a free bus or a prescribed base): its transform is then
+    /// recorded every frame, else once.
+    pub base_moves: bool,
     /// Rotor centre (payload frame) \[m\], if there is a rotor.
     pub rotor_center_m: Option<Vector3<f64>>,
     /// Tension that maps to full colour in the scene \[N\].
     pub tension_scale_n: f64,
+    /// Start of the analysed record \[s\] (marked in the recordings).
+    pub settle_s: f64,
+    /// Run length \[s\].
+    pub duration_s: f64,
     /// Options.
     pub options: RecordingOptions,
 }
@@ -159,6 +196,7 @@ impl Default for RunMeta {
     fn default() -> Self {
         Self {
             title: String::new(),
+            recording_id: "mvis-example".into(),
             scenario_path: String::new(),
             scenario_text: String::new(),
             urdf_files: Vec::new(),
@@ -166,24 +204,93 @@ impl Default for RunMeta {
             mvis_version: env!("CARGO_PKG_VERSION").into(),
             base_anchors_m: [Vector3::zeros(); 6],
             payload_anchors_m: [Vector3::zeros(); 6],
+            payload_com_m: Vector3::zeros(),
             payload_boxes: Vec::new(),
             base_boxes: Vec::new(),
+            base_moves: false,
             rotor_center_m: None,
             tension_scale_n: 1.0,
+            settle_s: 0.0,
+            duration_s: 0.0,
             options: RecordingOptions::default(),
         }
     }
 }
 
-/// One recorded instant.
+/// One recorded instant (owned: frames cross to the recording thread).
 #[derive(Clone, Copy, Debug)]
-pub struct Frame<'a> {
+pub struct Frame {
     /// The simulation outputs.
-    pub out: &'a StepOutput,
+    pub out: StepOutput,
     /// The disturbance applied over the step.
-    pub disturbance: &'a DisturbanceSample,
-    /// Payload COM acceleration, world [m/s²].
-    pub acceleration_m_s2: Vector3<f64>,
+    pub disturbance: DisturbanceSample,
+}
+
+/// One transmissibility curve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// linear | equivalent_linear | time_domain | harmonic_balance.
+    pub method: String,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+    /// Input axis name.
+    pub input: String,
+    /// Output axis name.
+    pub output: String,
+    /// Frequencies \[Hz\], ascending.
+    pub frequency_hz: Vec<f64>,
+    /// |T|.
+    pub magnitude: Vec<f64>,
+    /// Phase \[deg\].
+    pub phase_deg: Vec<f64>,
+    /// THD (0 for the linear methods).
+    pub thd: Vec<f64>,
+}
+
+/// The transmissibility results of a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TransmissibilityRecord {
+    /// force | motion.
+    pub kind: String,
+    /// The curves.
+    pub curves: Vec<Curve>,
+    /// The Bode overview as PNG.
+    pub bode_png: Option<Vec<u8>>,
+}
+
+/// One spectrum group (force, moment, acceleration): rigid mount against isolated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpectrumGroup {
+    /// `force`, `moment`, `acceleration`.
+    pub name: String,
+    /// The unit, e.g. `N`.
+    pub unit: String,
+    /// Vector amplitude spectrum on the rigid mount (empty if there is none).
+    pub rigid: Vec<f64>,
+    /// … and isolated.
+    pub isolated: Vec<f64>,
+}
+
+/// An expected line marked on the spectra.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineMark {
+    /// \[Hz\].
+    pub frequency_hz: f64,
+    /// What it is (kind and source).
+    pub label: String,
+    /// `[group]`: (rigid, isolated) amplitude from the line fit, if the group carries it.
+    pub amplitudes: Vec<Option<(f64, f64)>>,
+}
+
+/// The CMG run's spectra.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpectraRecord {
+    /// Bin frequencies \[Hz\].
+    pub frequencies_hz: Vec<f64>,
+    /// The groups.
+    pub groups: Vec<SpectrumGroup>,
+    /// The expected lines.
+    pub lines: Vec<LineMark>,
 }
 
 /// How a run ended.
@@ -205,22 +312,29 @@ pub trait Recorder: Send {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError>;
     /// Called for every recorded frame, in time order.
     fn record(&mut self, frame: &Frame) -> Result<(), RecordError>;
-    /// Transmissibility results, with an optional Bode plot image (PNG).
-    fn transmissibility(
-        &mut self,
-        kind: Kind,
-        points: &[Point],
-        bode_png: Option<&[u8]>,
-    ) -> Result<(), RecordError>;
-    /// Finalises the file (always call it, also after an error).
-    fn finish(&mut self, status: &RunStatus) -> Result<PathBuf, RecordError>;
+    /// Transmissibility results.
+    fn transmissibility(&mut self, t: &TransmissibilityRecord) -> Result<(), RecordError>;
+    /// The CMG run's spectra.
+    fn spectra(&mut self, s: &SpectraRecord) -> Result<(), RecordError>;
+    /// Finalises the file(s) (always call it, also after an error); returns them.
+    fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError>;
 }
 
-/// The payload pose shown in the 3D scenes: translation and rotation magnified by `e` about
-/// the rest pose, so that µm motion becomes visible.
-pub fn exaggerated(pose: &Isometry3<f64>, e: f64) -> Isometry3<f64> {
-    let r = nalgebra::UnitQuaternion::from_scaled_axis(pose.rotation.scaled_axis() * e);
-    Isometry3::from_parts(nalgebra::Translation3::from(pose.translation.vector * e), r)
+/// A stable 128-bit hash of a text (FNV-1a): recording ids and blueprint ids derive from it,
+/// so the same run gets the same ids.
+pub fn stable_hash128(s: &str) -> u128 {
+    let mut h: u128 = 0x6c62_272e_07bb_0142_62b8_2175_6295_c58d;
+    for b in s.bytes() {
+        h ^= u128::from(b);
+        h = h.wrapping_mul(0x0000_0000_0100_0000_0000_0000_0000_013b);
+    }
+    h
+}
+
+/// A recording id for a run identified by `source` (its output folder, scenario, seed and
+/// version): `mvis-` and 32 hex digits.
+pub fn recording_id(source: &str) -> String {
+    format!("mvis-{:032x}", stable_hash128(source))
 }
 
 /// Colour of a strut by tension: blue (compression) through grey to red (tension), RGBA 0–1.
@@ -233,36 +347,44 @@ pub fn tension_color(tension_n: f64, scale_n: f64) -> [f64; 4] {
     }
 }
 
+/// Six distinct colours for the struts in plots and labels (sRGB): the same index has the
+/// same colour in every view.
+pub const STRUT_COLORS: [[u8; 3]; 6] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [23, 190, 207],
+];
+
 /// Fans one stream of calls out to several recorders.
 pub struct Recorders(pub Vec<Box<dyn Recorder>>);
 
-impl Recorders {
-    /// `begin` on all.
-    pub fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
+impl Recorder for Recorders {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
         self.0.iter_mut().try_for_each(|r| r.begin(meta))
     }
-    /// `record` on all.
-    pub fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
+
+    fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
         self.0.iter_mut().try_for_each(|r| r.record(frame))
     }
-    /// `transmissibility` on all.
-    pub fn transmissibility(
-        &mut self,
-        kind: Kind,
-        points: &[Point],
-        png: Option<&[u8]>,
-    ) -> Result<(), RecordError> {
-        self.0
-            .iter_mut()
-            .try_for_each(|r| r.transmissibility(kind, points, png))
+
+    fn transmissibility(&mut self, t: &TransmissibilityRecord) -> Result<(), RecordError> {
+        self.0.iter_mut().try_for_each(|r| r.transmissibility(t))
     }
+
+    fn spectra(&mut self, s: &SpectraRecord) -> Result<(), RecordError> {
+        self.0.iter_mut().try_for_each(|r| r.spectra(s))
+    }
+
     /// `finish` on all (each is attempted even if another fails); returns the files.
-    pub fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
+    fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
         let mut files = Vec::new();
         let mut first_err = None;
         for r in &mut self.0 {
             match r.finish(status) {
-                Ok(p) => files.push(p),
+                Ok(p) => files.extend(p),
                 Err(e) => {
                     first_err.get_or_insert(e);
                 }

@@ -1,9 +1,16 @@
 //! The MCAP sink, with Foxglove's conventions (DESIGN.md §7): schema encoding `jsonschema`,
-//! message encoding `json`, `foxglove.FrameTransform` on `/tf` and `foxglove.SceneUpdate` on
-//! `/scene`, plain JSON channels (with JSON schemas) for the strut states, payload twist,
-//! disturbance, base wrench and transmissibility; `log_time` = simulation time in ns; metadata
-//! records for the scenario, the resolved model, the URDF files, the mvis version and the run
-//! status. zstd chunks of 1 MiB stream to disk as they fill, so memory stays flat.
+//! message encoding `json`; `foxglove.FrameTransform` on `/tf`, `foxglove.SceneUpdate` on
+//! `/scene/static` (once: the fixed base, legend and strut labels) and `/scene` (at the
+//! scene rate), `foxglove.CompressedImage` on `/transmissibility/bode`; the time-series
+//! channels of [`crate::messages`] (their schemas and writers from one description);
+//! `/transmissibility` per method, amplitude and frequency. `log_time` = simulation time in
+//! ns. Metadata records: `mvis` (version, title, magnification, rates, settle
+//! time), `scenario`, `model`, `urdf`, `run_status`. zstd chunks of 1 MiB stream to disk as
+//! they fill, so memory stays flat.
+//!
+//! `/tf` holds `base` (written once when the base does not move), `payload` (the true pose,
+//! every frame) and `payload_magnified` (the pose the scene draws, [`crate::scene`], at the
+//! scene rate); the scene's entities are in `world`.
 //!
 //! Determinism: the library string is fixed and zstd runs single-threaded, so the same run
 //! gives the same bytes.
@@ -15,47 +22,67 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
-use mvis_analysis::transmissibility::{Kind, Point};
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde_json::{Value, json};
 
+use crate::messages::{Context, MESSAGES};
+use crate::scene::ScenePose;
 use crate::{
-    Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, exaggerated, tension_color,
+    Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, STRUT_COLORS, SpectraRecord,
+    TransmissibilityRecord, tension_color,
 };
 
 const FRAME_TRANSFORM_SCHEMA: &str = include_str!("../schemas/foxglove.FrameTransform.json");
 const SCENE_UPDATE_SCHEMA: &str = include_str!("../schemas/foxglove.SceneUpdate.json");
+const COMPRESSED_IMAGE_SCHEMA: &str = include_str!("../schemas/foxglove.CompressedImage.json");
 
-/// Topics.
-pub const TOPICS: [&str; 7] = [
+/// Every topic the sink may write.
+pub const TOPICS: [&str; 10] = [
     "/tf",
+    "/scene/static",
     "/scene",
     "/struts",
+    "/payload/motion",
     "/payload/twist",
     "/disturbance",
     "/base/wrench",
     "/transmissibility",
+    "/transmissibility/bode",
 ];
 
-fn vec_schema(desc: &str) -> Value {
-    json!({"type": "array", "items": {"type": "number"}, "description": desc})
+/// The JSON schema of `/transmissibility`: every nested object names its properties (the
+/// Foxglove app's schema parser rejects an object without them).
+pub fn transmissibility_schema() -> String {
+    json!({
+        "title": "mvis.TransmissibilityPoint",
+        "description": "Every input/output pair of one method at one excitation amplitude and frequency. log_time orders the points after the run (1 ns apart); frequency_hz is the abscissa.",
+        "type": "object",
+        "properties": {
+            "kind": {"type": "string", "description": "force | motion"},
+            "method": {"type": "string", "description": "linear | equivalent_linear | time_domain | harmonic_balance"},
+            "frequency_hz": {"type": "number", "description": "frequency [Hz]"},
+            "excitation_amplitude": {"type": "number", "description": "excitation amplitude [N, N·m, m or rad]"},
+            "pairs": {
+                "type": "array",
+                "description": "the pairs at this point",
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "input": {"type": "string", "description": "input axis"},
+                        "output": {"type": "string", "description": "output axis"},
+                        "magnitude": {"type": "number", "description": "|T|"},
+                        "magnitude_db": {"type": "number", "description": "20·log10|T| [dB]"},
+                        "phase_deg": {"type": "number", "description": "phase [deg]"},
+                        "thd": {"type": "number", "description": "total harmonic distortion"}
+                    },
+                    "required": ["input", "output", "magnitude", "magnitude_db", "phase_deg", "thd"]
+                }
+            }
+        },
+        "required": ["kind", "method", "frequency_hz", "excitation_amplitude", "pairs"]
+    })
+    .to_string()
 }
-
-fn object_schema(title: &str, desc: &str, props: Vec<(&str, Value)>) -> String {
-    let required: Vec<&str> = props.iter().map(|(k, _)| *k).collect();
-    let mut p = serde_json::Map::new();
-    for (k, v) in props {
-        p.insert(k.into(), v);
-    }
-    json!({"title": title, "description": desc, "type": "object", "properties": p, "required": required}).to_string()
-}
-
-fn num(desc: &str) -> Value {
-    json!({"type": "number", "description": desc})
-}
-
-/// A named per-strut quantity.
-type StrutField = fn(&mvis_sim::StrutOutput) -> f64;
 
 /// The MCAP recorder.
 pub struct McapRecorder {
@@ -65,15 +92,12 @@ pub struct McapRecorder {
     channels: BTreeMap<&'static str, u16>,
     seq: u32,
     meta: Option<std::sync::Arc<RunMeta>>,
+    scene: Option<ScenePose>,
     last_ns: u64,
     last_scene_t: f64,
+    base_written: bool,
     finished: Option<PathBuf>,
 }
-
-/// The 3D scene is written at most this often \[Hz\]: it is for viewing, and a full
-/// SceneUpdate per 1 kHz frame would dominate the file and the run time. Poses (`/tf`) and
-/// every data channel keep the full record rate.
-pub const SCENE_RATE_HZ: f64 = 100.0;
 
 fn io(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError::Io {
@@ -91,17 +115,37 @@ fn stamp(t_s: f64) -> Value {
     json!({"sec": n / 1_000_000_000, "nsec": n % 1_000_000_000})
 }
 
+// The scene is for display: its numbers are written with f32 precision (7 digits), which
+// halves its size; the true values are in /tf and the time-series topics at full precision.
 fn v3(v: &Vector3<f64>) -> Value {
-    json!({"x": v.x, "y": v.y, "z": v.z})
+    json!({"x": v.x as f32, "y": v.y as f32, "z": v.z as f32})
 }
 
 fn pose(p: &Isometry3<f64>) -> Value {
     let q = p.rotation;
-    json!({"position": v3(&p.translation.vector), "orientation": {"x": q.i, "y": q.j, "z": q.k, "w": q.w}})
+    json!({"position": v3(&p.translation.vector), "orientation": {"x": q.i as f32, "y": q.j as f32, "z": q.k as f32, "w": q.w as f32}})
 }
 
 fn color(c: [f64; 4]) -> Value {
-    json!({"r": c[0], "g": c[1], "b": c[2], "a": c[3]})
+    json!({"r": c[0] as f32, "g": c[1] as f32, "b": c[2] as f32, "a": c[3] as f32})
+}
+
+/// Standard base64 (RFC 4648) of `data`.
+pub fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(T[((n >> (18 - 6 * k)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
 }
 
 impl McapRecorder {
@@ -123,8 +167,10 @@ impl McapRecorder {
             channels: BTreeMap::new(),
             seq: 0,
             meta: None,
+            scene: None,
             last_ns: 0,
             last_scene_t: f64::NEG_INFINITY,
+            base_written: false,
             finished: None,
         })
     }
@@ -136,7 +182,12 @@ impl McapRecorder {
             .ok_or_else(|| io(&tmp, "already finished"))
     }
 
-    fn write(&mut self, topic: &'static str, t_ns: u64, v: &Value) -> Result<(), RecordError> {
+    fn write_raw(
+        &mut self,
+        topic: &'static str,
+        t_ns: u64,
+        bytes: &[u8],
+    ) -> Result<(), RecordError> {
         let Some(&channel_id) = self.channels.get(topic) else {
             return Ok(());
         };
@@ -147,30 +198,15 @@ impl McapRecorder {
             log_time: t_ns,
             publish_time: t_ns,
         };
-        let bytes = serde_json::to_vec(v).map_err(|e| RecordError::Encode(e.to_string()))?;
         let tmp = self.tmp.clone();
         self.w()?
-            .write_to_known_channel(&header, &bytes)
+            .write_to_known_channel(&header, bytes)
             .map_err(|e| io(&tmp, e))
     }
 
-    /// Writes pre-serialised JSON text (the high-rate channels are formatted directly, without
-    /// building a JSON tree: a 1 kHz recording then costs a small fraction of the run).
-    fn write_raw(&mut self, topic: &'static str, t_ns: u64, text: &str) -> Result<(), RecordError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
-            return Ok(());
-        };
-        self.seq += 1;
-        let header = MessageHeader {
-            channel_id,
-            sequence: self.seq,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        let tmp = self.tmp.clone();
-        self.w()?
-            .write_to_known_channel(&header, text.as_bytes())
-            .map_err(|e| io(&tmp, e))
+    fn write(&mut self, topic: &'static str, t_ns: u64, v: &Value) -> Result<(), RecordError> {
+        let bytes = serde_json::to_vec(v).map_err(|e| RecordError::Encode(e.to_string()))?;
+        self.write_raw(topic, t_ns, &bytes)
     }
 
     fn metadata(&mut self, name: &str, pairs: Vec<(&str, String)>) -> Result<(), RecordError> {
@@ -182,32 +218,120 @@ impl McapRecorder {
         self.w()?.write_metadata(&m).map_err(|e| io(&tmp, e))
     }
 
-    fn scene(&self, meta: &RunMeta, f: &Frame) -> Value {
-        let t = stamp(f.out.t_s);
-        let e = meta.options.exaggeration;
-        let shown = exaggerated(&f.out.payload_pose, e);
-        let entity = |id: &str,
-                      frame_id: &str,
-                      cubes: Vec<Value>,
-                      lines: Vec<Value>,
-                      arrows: Vec<Value>,
-                      texts: Vec<Value>| {
-            json!({
-                "timestamp": t, "frame_id": frame_id, "id": id,
-                "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": false,
-                "metadata": [{"key": "exaggeration", "value": format!("{e}")}],
-                "arrows": arrows, "cubes": cubes, "spheres": [], "cylinders": [], "lines": lines,
-                "triangles": [], "texts": texts, "models": []
-            })
+    fn add_channel(
+        &mut self,
+        topic: &'static str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<(), RecordError> {
+        let tmp = self.tmp.clone();
+        let e = |x| io(&tmp, x);
+        let w = self.w()?;
+        let sid = w
+            .add_schema(schema_name, "jsonschema", schema.as_bytes())
+            .map_err(e)?;
+        let cid = w
+            .add_channel(sid, topic, "json", &BTreeMap::new())
+            .map_err(e)?;
+        self.channels.insert(topic, cid);
+        Ok(())
+    }
+
+    /// A scene entity in `world`.
+    #[allow(clippy::too_many_arguments)]
+    fn entity(
+        meta: &RunMeta,
+        t_s: f64,
+        id: &str,
+        cubes: Vec<Value>,
+        lines: Vec<Value>,
+        arrows: Vec<Value>,
+        texts: Vec<Value>,
+    ) -> Value {
+        json!({
+            "timestamp": stamp(t_s), "frame_id": "world", "id": id,
+            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": false,
+            "metadata": [{"key": "magnification", "value": format!("{}", meta.options.magnification)}],
+            "arrows": arrows, "cubes": cubes, "spheres": [], "cylinders": [], "lines": lines,
+            "triangles": [], "texts": texts, "models": []
+        })
+    }
+
+    fn text(at: Vector3<f64>, s: String, c: [f64; 4], size: f64) -> Value {
+        json!({"pose": pose(&Isometry3::translation(at.x, at.y, at.z)), "billboard": true, "font_size": size, "scale_invariant": true, "color": color(c), "text": s})
+    }
+
+    /// `/scene/static`, written once: the base (unless it moves), the legend and the strut
+    /// labels (0–5, in the plots' strut colours, a third of the way up each strut at rest).
+    fn scene_static(meta: &RunMeta) -> Value {
+        let mut entities = Vec::new();
+        let (centre, radius) = crate::scene::extent(meta);
+        let e = meta.options.magnification;
+        let s = meta.tension_scale_n;
+        let below = centre - Vector3::new(0.0, 0.0, 1.1 * radius);
+        let white = [1.0, 1.0, 1.0, 1.0];
+        let mut texts = vec![
+            Self::text(
+                below,
+                format!(
+                    "payload motion relative to the base, below {:.0} Hz, magnified ×{e}",
+                    meta.options.scene_rate_hz / 5.0
+                ),
+                white,
+                14.0,
+            ),
+            Self::text(
+                below - Vector3::new(0.0, 0.0, 0.12 * radius),
+                format!(
+                    "strut colour: blue −{s:.3} N (compression) · grey 0 · red +{s:.3} N (tension)"
+                ),
+                white,
+                12.0,
+            ),
+        ];
+        for i in 0..6 {
+            let b = meta.base_anchors_m[i];
+            let p = meta.payload_anchors_m[i];
+            let sc = STRUT_COLORS[i];
+            texts.push(Self::text(
+                b + (p - b) / 3.0,
+                format!("{i}"),
+                [
+                    f64::from(sc[0]) / 255.0,
+                    f64::from(sc[1]) / 255.0,
+                    f64::from(sc[2]) / 255.0,
+                    1.0,
+                ],
+                16.0,
+            ));
+        }
+        let cubes = if meta.base_moves {
+            Vec::new()
+        } else {
+            meta.base_boxes.iter().map(|b| json!({"pose": pose(&b.pose), "size": v3(&b.size_m), "color": color([0.45, 0.47, 0.5, 1.0])})).collect()
         };
-        let base_cubes = meta.base_boxes.iter().map(|b| json!({"pose": pose(&b.pose), "size": v3(&b.size_m), "color": color([0.45, 0.47, 0.5, 1.0])})).collect();
+        entities.push(Self::entity(
+            meta,
+            0.0,
+            "static",
+            cubes,
+            Vec::new(),
+            Vec::new(),
+            texts,
+        ));
+        json!({"deletions": [], "entities": entities})
+    }
+
+    /// `/scene` at the scene rate: the payload (magnified), the struts, the spin axis (and
+    /// the base if it moves).
+    fn scene_update(meta: &RunMeta, f: &Frame, shown: &Isometry3<f64>) -> Value {
+        let t = f.out.t_s;
+        let base_pose = f.out.base_pose;
         let payload_cubes = meta.payload_boxes.iter().map(|b| json!({"pose": pose(&(shown * b.pose)), "size": v3(&b.size_m), "color": color([0.85, 0.65, 0.2, 0.85])})).collect();
         let mut points = Vec::with_capacity(12);
         let mut colors = Vec::with_capacity(12);
         for i in 0..6 {
-            let b = f
-                .out
-                .base_pose
+            let b = base_pose
                 .transform_point(&Point3::from(meta.base_anchors_m[i]))
                 .coords;
             let p = shown
@@ -230,39 +354,75 @@ impl McapRecorder {
         if let Some(c) = meta.rotor_center_m {
             let a = f.disturbance.spin_axis;
             if a.norm() > 0.0 {
-                // Arrow along the spin axis (+x of the arrow pose).
-                let q = nalgebra::UnitQuaternion::rotation_between(&Vector3::x(), &a)
+                // The spin axis is in payload axes: it turns with the (shown) payload.
+                let dir = shown.rotation * a;
+                let q = nalgebra::UnitQuaternion::rotation_between(&Vector3::x(), &dir)
                     .unwrap_or_else(nalgebra::UnitQuaternion::identity);
-                let at = shown
-                    * Isometry3::from_parts(
-                        nalgebra::Translation3::from(c),
-                        shown.rotation.inverse() * q,
-                    );
+                let at = Isometry3::from_parts(
+                    nalgebra::Translation3::from(shown.transform_point(&Point3::from(c)).coords),
+                    q,
+                );
                 arrows.push(json!({"pose": pose(&at), "shaft_length": 0.15, "shaft_diameter": 0.008, "head_length": 0.04, "head_diameter": 0.02, "color": color([0.2, 0.7, 0.3, 1.0])}));
             }
         }
-        let text = json!({"pose": pose(&Isometry3::translation(0.0, 0.0, -0.08)), "billboard": true, "font_size": 14.0, "scale_invariant": true, "color": color([1.0, 1.0, 1.0, 1.0]), "text": format!("payload motion ×{e} (visual exaggeration)")});
-        json!({
-            "deletions": [],
-            "entities": [
-                entity("base", "world", base_cubes, Vec::new(), Vec::new(), vec![text]),
-                entity("payload", "world", payload_cubes, Vec::new(), arrows, Vec::new()),
-                entity("struts", "world", Vec::new(), lines, Vec::new(), Vec::new()),
-            ]
-        })
+        let mut entities = vec![
+            Self::entity(
+                meta,
+                t,
+                "payload",
+                payload_cubes,
+                Vec::new(),
+                arrows,
+                Vec::new(),
+            ),
+            Self::entity(meta, t, "struts", Vec::new(), lines, Vec::new(), Vec::new()),
+        ];
+        if meta.base_moves {
+            let cubes = meta.base_boxes.iter().map(|b| json!({"pose": pose(&(base_pose * b.pose)), "size": v3(&b.size_m), "color": color([0.45, 0.47, 0.5, 1.0])})).collect();
+            entities.push(Self::entity(
+                meta,
+                t,
+                "base",
+                cubes,
+                Vec::new(),
+                Vec::new(),
+                Vec::new(),
+            ));
+        }
+        json!({"deletions": [], "entities": entities})
+    }
+
+    fn transform(&mut self, tn: u64, child: &str, p: &Isometry3<f64>) -> Result<(), RecordError> {
+        let (v, q) = (p.translation.vector, p.rotation);
+        let text = format!(
+            r#"{{"timestamp":{{"sec":{},"nsec":{}}},"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":{},"y":{},"z":{}}},"rotation":{{"x":{},"y":{},"z":{},"w":{}}}}}"#,
+            tn / 1_000_000_000,
+            tn % 1_000_000_000,
+            v.x,
+            v.y,
+            v.z,
+            q.i,
+            q.j,
+            q.k,
+            q.w
+        );
+        self.write_raw("/tf", tn, text.as_bytes())
     }
 }
 
 impl Recorder for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
-        let tmp = self.tmp.clone();
+        let o = meta.options;
         self.metadata(
             "mvis",
             vec![
                 ("version", meta.mvis_version.clone()),
                 ("title", meta.title.clone()),
-                ("exaggeration", meta.options.exaggeration.to_string()),
-                ("record_rate_hz", meta.options.rate_hz.to_string()),
+                ("magnification", o.magnification.to_string()),
+                ("record_rate_hz", o.rate_hz.to_string()),
+                ("scene_rate_hz", o.scene_rate_hz.to_string()),
+                ("scene_lowpass_hz", (o.scene_rate_hz / 5.0).to_string()),
+                ("settle_s", meta.settle_s.to_string()),
             ],
         )?;
         self.metadata(
@@ -276,169 +436,39 @@ impl Recorder for McapRecorder {
         for (p, t) in &meta.urdf_files {
             self.metadata("urdf", vec![("path", p.clone()), ("text", t.clone())])?;
         }
-        let ch = meta.options.channels;
-        let w = self.w()?;
-        let e = |x| io(&tmp, x);
-        let mut add = |topic: &'static str,
-                       name: &str,
-                       schema: &str,
-                       want: bool,
-                       channels: &mut BTreeMap<&'static str, u16>|
-         -> Result<(), RecordError> {
-            if want {
-                let sid = w
-                    .add_schema(name, "jsonschema", schema.as_bytes())
-                    .map_err(e)?;
-                let cid = w
-                    .add_channel(sid, topic, "json", &BTreeMap::new())
-                    .map_err(e)?;
-                channels.insert(topic, cid);
+        let ch = o.channels;
+        if ch.contains(Channels::POSES) {
+            self.add_channel("/tf", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)?;
+        }
+        if ch.contains(Channels::SCENE) {
+            self.add_channel("/scene/static", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)?;
+            self.add_channel("/scene", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)?;
+            let v = Self::scene_static(meta);
+            self.write("/scene/static", 0, &v)?;
+        }
+        for m in &MESSAGES {
+            if ch.contains(m.group) {
+                self.add_channel(m.topic, m.schema, &crate::messages::json_schema(m))?;
             }
-            Ok(())
-        };
-        let mut channels = BTreeMap::new();
-        add(
-            "/tf",
-            "foxglove.FrameTransform",
-            FRAME_TRANSFORM_SCHEMA,
-            ch.contains(Channels::POSES),
-            &mut channels,
-        )?;
-        add(
-            "/scene",
-            "foxglove.SceneUpdate",
-            SCENE_UPDATE_SCHEMA,
-            ch.contains(Channels::SCENE),
-            &mut channels,
-        )?;
-        let six = |d: &str| vec_schema(&format!("{d}, struts 0–5"));
-        let struts = object_schema(
-            "mvis.StrutStates",
-            "The six struts at one instant.",
-            vec![
-                ("t_s", num("simulation time [s]")),
-                ("length_m", six("strut length L [m]")),
-                ("elongation_m", six("elongation δ = L − L0 [m]")),
-                ("rate_m_s", six("elongation rate [m/s]")),
-                (
-                    "tension_n",
-                    six("tension f, positive pulling the anchors together [N]"),
-                ),
-                (
-                    "pressure_difference_pa",
-                    six("fluid damper ΔP = P1 − P2 [Pa] (0 for non-fluid laws)"),
-                ),
-                (
-                    "flow_m3_s",
-                    six("orifice flow Q [m³/s] (0 for non-fluid laws)"),
-                ),
-            ],
-        );
-        add(
-            "/struts",
-            "mvis.StrutStates",
-            &struts,
-            ch.contains(Channels::STRUTS),
-            &mut channels,
-        )?;
-        let twist = object_schema(
-            "mvis.PayloadTwist",
-            "Payload COM velocity, angular velocity and COM acceleration, world axes.",
-            vec![
-                ("t_s", num("simulation time [s]")),
-                ("velocity_m_s", vec_schema("COM velocity [m/s], x y z")),
-                (
-                    "angular_velocity_rad_s",
-                    vec_schema("angular velocity [rad/s], x y z"),
-                ),
-                (
-                    "acceleration_m_s2",
-                    vec_schema("COM acceleration [m/s²], x y z"),
-                ),
-            ],
-        );
-        add(
-            "/payload/twist",
-            "mvis.PayloadTwist",
-            &twist,
-            ch.contains(Channels::TWIST),
-            &mut channels,
-        )?;
-        let dist = object_schema(
-            "mvis.Disturbance",
-            "The disturbance on the payload, payload axes, at the rotor centre.",
-            vec![
-                ("t_s", num("simulation time [s]")),
-                ("force_n", vec_schema("force [N], x y z")),
-                (
-                    "torque_n_m",
-                    vec_schema("torque about the rotor centre [N·m], x y z"),
-                ),
-                (
-                    "momentum_n_m_s",
-                    vec_schema("rotor angular momentum [N·m·s], x y z"),
-                ),
-                ("spin_rate_rpm", num("rotor speed [rpm]")),
-                ("gimbal_angle_deg", num("gimbal angle [deg]")),
-            ],
-        );
-        add(
-            "/disturbance",
-            "mvis.Disturbance",
-            &dist,
-            ch.contains(Channels::DISTURBANCE),
-            &mut channels,
-        )?;
-        let wrench = object_schema(
-            "mvis.BaseWrench",
-            "The wrench the struts exert on the base, about the base origin, base axes.",
-            vec![
-                ("t_s", num("simulation time [s]")),
-                ("force_n", vec_schema("force [N], x y z")),
-                (
-                    "torque_n_m",
-                    vec_schema("moment about the base origin [N·m], x y z"),
-                ),
-            ],
-        );
-        add(
-            "/base/wrench",
-            "mvis.BaseWrench",
-            &wrench,
-            ch.contains(Channels::BASE_WRENCH),
-            &mut channels,
-        )?;
-        let tr = object_schema(
-            "mvis.TransmissibilityPoint",
-            "All input/output pairs of one method at one frequency.",
-            vec![
-                (
-                    "kind",
-                    json!({"type": "string", "description": "force | motion"}),
-                ),
-                (
-                    "method",
-                    json!({"type": "string", "description": "linear | equivalent_linear | time_domain"}),
-                ),
-                ("frequency_hz", num("frequency [Hz]")),
-                (
-                    "excitation_amplitude",
-                    num("excitation amplitude [N, N·m, m or rad]"),
-                ),
-                (
-                    "pairs",
-                    json!({"type": "array", "description": "input, output, magnitude, magnitude_db, phase_deg, thd", "items": {"type": "object"}}),
-                ),
-            ],
-        );
-        add(
-            "/transmissibility",
-            "mvis.TransmissibilityPoint",
-            &tr,
-            ch.contains(Channels::TRANSMISSIBILITY),
-            &mut channels,
-        )?;
-        self.channels = channels;
+        }
+        if ch.contains(Channels::TRANSMISSIBILITY) {
+            self.add_channel(
+                "/transmissibility",
+                "mvis.TransmissibilityPoint",
+                &transmissibility_schema(),
+            )?;
+            self.add_channel(
+                "/transmissibility/bode",
+                "foxglove.CompressedImage",
+                COMPRESSED_IMAGE_SCHEMA,
+            )?;
+        }
+        self.scene = Some(ScenePose::new(
+            o.magnification,
+            meta.payload_com_m,
+            o.rate_hz,
+            o.scene_rate_hz,
+        ));
         self.meta = Some(std::sync::Arc::new(meta.clone()));
         Ok(())
     }
@@ -450,158 +480,117 @@ impl Recorder for McapRecorder {
         let t = f.out.t_s;
         let tn = ns(t);
         self.last_ns = tn;
-        use std::fmt::Write as _;
-        let mut buf = String::with_capacity(512);
-        if self.channels.contains_key("/tf") {
-            let (sec, nsec) = (tn / 1_000_000_000, tn % 1_000_000_000);
-            let shown = exaggerated(&f.out.payload_pose, meta.options.exaggeration);
-            for (child, p) in [
-                ("base", &f.out.base_pose),
-                ("payload", &f.out.payload_pose),
-                ("payload_exaggerated", &shown),
-            ] {
-                let (v, q) = (p.translation.vector, p.rotation);
-                buf.clear();
-                let _ = write!(
-                    buf,
-                    r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":{},"y":{},"z":{}}},"rotation":{{"x":{},"y":{},"z":{},"w":{}}}}}"#,
-                    v.x, v.y, v.z, q.i, q.j, q.k, q.w
-                );
-                self.write_raw("/tf", tn, &buf)?;
-            }
-        }
-        if self.channels.contains_key("/scene")
-            && t - self.last_scene_t >= 1.0 / SCENE_RATE_HZ - 1e-12
-        {
-            self.last_scene_t = t;
-            let s = self.scene(&meta, f);
-            self.write("/scene", tn, &s)?;
-        }
-        let arr = |buf: &mut String, xs: &mut dyn Iterator<Item = f64>| {
-            buf.push('[');
-            for (i, x) in xs.enumerate() {
-                if i > 0 {
-                    buf.push(',');
-                }
-                let _ = write!(buf, "{}", if x.is_finite() { x } else { 0.0 });
-            }
-            buf.push(']');
+        // The scene pose is updated on every frame (its filter runs at the record rate).
+        let shown = match self.scene.as_mut() {
+            Some(s) => s.shown(&f.out),
+            None => f.out.payload_pose,
         };
-        if self.channels.contains_key("/struts") {
-            let s = &f.out.struts;
-            buf.clear();
-            let _ = write!(buf, r#"{{"t_s":{t}"#);
-            let fields: [(&str, StrutField); 6] = [
-                ("length_m", |s| s.length_m),
-                ("elongation_m", |s| s.elongation_m),
-                ("rate_m_s", |s| s.rate_m_s),
-                ("tension_n", |s| s.tension_n),
-                ("pressure_difference_pa", |s| s.pressure_difference_pa),
-                ("flow_m3_s", |s| s.flow_m3_s),
-            ];
-            for (name, g) in fields {
-                let _ = write!(buf, r#","{name}":"#);
-                arr(&mut buf, &mut s.iter().map(g));
+        if self.channels.contains_key("/tf") {
+            if meta.base_moves || !self.base_written {
+                self.transform(tn, "base", &f.out.base_pose)?;
+                self.base_written = true;
             }
-            buf.push('}');
-            self.write_raw("/struts", tn, &buf)?;
+            self.transform(tn, "payload", &f.out.payload_pose)?;
         }
-        let v3s = |v: &Vector3<f64>| [v.x, v.y, v.z];
-        if self.channels.contains_key("/payload/twist") {
-            buf.clear();
-            let _ = write!(buf, r#"{{"t_s":{t},"velocity_m_s":"#);
-            arr(&mut buf, &mut v3s(&f.out.payload_velocity_m_s).into_iter());
-            buf.push_str(r#","angular_velocity_rad_s":"#);
-            arr(
-                &mut buf,
-                &mut v3s(&f.out.payload_angular_velocity_rad_s).into_iter(),
-            );
-            buf.push_str(r#","acceleration_m_s2":"#);
-            arr(&mut buf, &mut v3s(&f.acceleration_m_s2).into_iter());
-            buf.push('}');
-            self.write_raw("/payload/twist", tn, &buf)?;
+        // The shown (magnified) pose, at the scene rate.
+        if t - self.last_scene_t >= 1.0 / meta.options.scene_rate_hz - 1e-12 {
+            self.last_scene_t = t;
+            if self.channels.contains_key("/tf") {
+                self.transform(tn, "payload_magnified", &shown)?;
+            }
+            if self.channels.contains_key("/scene") {
+                let s = Self::scene_update(&meta, f, &shown);
+                self.write("/scene", tn, &s)?;
+            }
         }
-        if self.channels.contains_key("/disturbance") {
-            let d = f.disturbance;
-            buf.clear();
-            let _ = write!(buf, r#"{{"t_s":{t},"force_n":"#);
-            arr(&mut buf, &mut v3s(&d.force_n).into_iter());
-            buf.push_str(r#","torque_n_m":"#);
-            arr(&mut buf, &mut v3s(&d.torque_n_m).into_iter());
-            buf.push_str(r#","momentum_n_m_s":"#);
-            arr(&mut buf, &mut v3s(&d.momentum_n_m_s).into_iter());
-            let _ = write!(
-                buf,
-                r#","spin_rate_rpm":{},"gimbal_angle_deg":{}}}"#,
-                d.spin_rate_rad_s * 60.0 / std::f64::consts::TAU,
-                d.gimbal_angle_rad.to_degrees()
-            );
-            self.write_raw("/disturbance", tn, &buf)?;
-        }
-        if self.channels.contains_key("/base/wrench") {
-            buf.clear();
-            let _ = write!(buf, r#"{{"t_s":{t},"force_n":"#);
-            arr(&mut buf, &mut v3s(&f.out.base_reaction_force_n).into_iter());
-            buf.push_str(r#","torque_n_m":"#);
-            arr(
-                &mut buf,
-                &mut v3s(&f.out.base_reaction_torque_n_m).into_iter(),
-            );
-            buf.push('}');
-            self.write_raw("/base/wrench", tn, &buf)?;
+        let ctx = Context {
+            payload_com_m: meta.payload_com_m,
+        };
+        let mut buf = String::with_capacity(512);
+        for m in &MESSAGES {
+            if self.channels.contains_key(m.topic) {
+                crate::messages::write_json(m, f, &ctx, &mut buf)?;
+                self.write_raw(m.topic, tn, buf.as_bytes())?;
+            }
         }
         Ok(())
     }
 
-    fn transmissibility(
-        &mut self,
-        kind: Kind,
-        points: &[Point],
-        _png: Option<&[u8]>,
-    ) -> Result<(), RecordError> {
+    fn transmissibility(&mut self, tr: &TransmissibilityRecord) -> Result<(), RecordError> {
         if !self.channels.contains_key("/transmissibility") {
             return Ok(());
         }
-        let axes = kind.axes();
-        let mut groups: BTreeMap<(u8, u64), Vec<&Point>> = BTreeMap::new();
-        for p in points {
-            groups
-                .entry((p.method as u8, p.frequency_hz.to_bits()))
-                .or_default()
-                .push(p);
+        // One message per (method, amplitude, frequency) with every pair; after the run,
+        // 1 ns apart.
+        let mut groups: BTreeMap<(String, u64, u64), Vec<Value>> = BTreeMap::new();
+        for c in &tr.curves {
+            for k in 0..c.frequency_hz.len() {
+                let m = c.magnitude[k];
+                groups
+                    .entry((c.method.clone(), c.excitation_amplitude.to_bits(), c.frequency_hz[k].to_bits()))
+                    .or_default()
+                    .push(json!({"input": c.input, "output": c.output, "magnitude": m, "magnitude_db": 20.0 * m.max(1e-300).log10(), "phase_deg": c.phase_deg[k], "thd": c.thd[k]}));
+            }
         }
-        // Frequency points carry no simulation time: they follow the run, 1 ns apart.
-        let mut t = self.last_ns;
+        let order = |m: &str| {
+            [
+                "linear",
+                "equivalent_linear",
+                "time_domain",
+                "harmonic_balance",
+            ]
+            .iter()
+            .position(|x| *x == m)
+            .unwrap_or(9)
+        };
         let mut sorted: Vec<_> = groups.into_iter().collect();
         sorted.sort_by(|a, b| {
-            a.0.0
-                .cmp(&b.0.0)
+            order(&a.0.0)
+                .cmp(&order(&b.0.0))
                 .then(f64::from_bits(a.0.1).total_cmp(&f64::from_bits(b.0.1)))
+                .then(f64::from_bits(a.0.2).total_cmp(&f64::from_bits(b.0.2)))
         });
-        for ((_, _), pts) in sorted {
+        let mut t = self.last_ns;
+        for ((method, amp, f), pairs) in sorted {
             t += 1;
-            let pairs: Vec<Value> = pts.iter().map(|p| json!({"input": axes[p.input], "output": axes[p.output], "magnitude": p.value.norm(), "magnitude_db": 20.0 * p.value.norm().max(1e-300).log10(), "phase_deg": p.value.arg().to_degrees(), "thd": p.thd})).collect();
-            let v = json!({"kind": kind.as_str(), "method": pts[0].method.as_str(), "frequency_hz": pts[0].frequency_hz, "excitation_amplitude": pts[0].excitation_amplitude, "pairs": pairs});
+            let v = json!({"kind": tr.kind, "method": method, "frequency_hz": f64::from_bits(f), "excitation_amplitude": f64::from_bits(amp), "pairs": pairs});
             self.write("/transmissibility", t, &v)?;
         }
+        if let Some(png) = &tr.bode_png {
+            t += 1;
+            let v = json!({"timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000}, "frame_id": "bode", "data": base64(png), "format": "png"});
+            self.write("/transmissibility/bode", t, &v)?;
+        }
+        self.last_ns = t;
         Ok(())
     }
 
-    fn finish(&mut self, status: &RunStatus) -> Result<PathBuf, RecordError> {
+    fn spectra(&mut self, _s: &SpectraRecord) -> Result<(), RecordError> {
+        // The spectra are in cmg_spectra.csv and run.rrd.
+        Ok(())
+    }
+
+    fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
         if let Some(p) = &self.finished {
-            return Ok(p.clone());
+            return Ok(vec![p.clone()]);
         }
         let (complete, reason) = match status {
             RunStatus::Complete => ("true", String::new()),
             RunStatus::Incomplete { reason } => ("false", reason.clone()),
         };
         let simulated = format!("{}", self.last_ns as f64 * 1e-9);
+        let (capped, max_rot) = self
+            .scene
+            .as_ref()
+            .map_or((0, 0.0), |s| (s.capped, s.max_shown_rotation_rad));
         self.metadata(
             "run_status",
             vec![
                 ("complete", complete.into()),
                 ("reason", reason),
                 ("simulated_s", simulated),
+                ("max_shown_rotation_rad", max_rot.to_string()),
+                ("capped_scene_frames", capped.to_string()),
             ],
         )?;
         let tmp = self.tmp.clone();
@@ -615,6 +604,18 @@ impl Recorder for McapRecorder {
         drop(buf);
         std::fs::rename(&self.tmp, &self.path).map_err(|e| io(&self.path, e))?;
         self.finished = Some(self.path.clone());
-        Ok(self.path.clone())
+        Ok(vec![self.path.clone()])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn base64_matches_rfc_4648() {
+        assert_eq!(super::base64(b""), "");
+        assert_eq!(super::base64(b"f"), "Zg==");
+        assert_eq!(super::base64(b"fo"), "Zm8=");
+        assert_eq!(super::base64(b"foo"), "Zm9v");
+        assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
     }
 }

@@ -2,18 +2,25 @@
 //!
 //! The Rerun sink of [`mvis_record::Recorder`]: a `.rrd` written with
 //! `RecordingStream::save`, holding
-//! - `world/…`: the base, the payload (its motion magnified by the stated exaggeration), the
-//!   six struts as line strips coloured by tension and the CMG spin axis as an arrow;
-//! - `plots/…`: strut tensions and ΔP, payload acceleration, base reaction wrench and the
-//!   disturbance, as named series with units, sent in blocks with `send_columns` on a
-//!   `sim_time` duration timeline;
-//! - `transmissibility/…`: |T| in dB and phase per pair against a `frequency_mhz` sequence
-//!   timeline, and the Bode plot as an image when one is given;
-//! - a blueprint laying out the 3D view and the plots.
+//! - `world/…` (Z up): the base at its true pose, the payload with its motion *relative to
+//!   the base* magnified about its COM and low-pass filtered ([`mvis_record::scene`]), the six
+//!   struts coloured by tension with a colour bar and labels 0–5 in the plots' strut colours,
+//!   and the CMG spin axis as an arrow in the payload's frame (it turns with the payload);
+//! - `plots/…`: every plotted field of [`mvis_record::messages::MESSAGES`] (true values, in
+//!   the display units of the view titles: µm, µrad, kPa, …) as named series on a `sim_time`
+//!   duration timeline, sent in blocks with `send_columns`, with a marker at the settle time;
+//! - `transmissibility/…` and `spectra/…`: |T| in dB, phase and the CMG-run spectra as static
+//!   2D curves on a log-frequency axis ([`plot2d`]), so that they show on any timeline; the
+//!   Bode image;
+//! - `events`: start, settle and end on the timeline; `info`: what is shown and how;
+//! - a blueprint ([`blueprint`]) with named tabs, the eye framing the whole isolator, small
+//!   legends and plot ranges set from the steady part of the run (after the settle time).
 //!
-//! No wall-clock timeline is logged (`log_time` is disabled and the recording id is fixed).
-//! Rerun still stamps its internal row and chunk ids with the wall clock, so two identical
-//! runs give files with identical content but not identical bytes (`rerun rrd compare`).
+//! Each run has its own recording id (two runs opened together stay two recordings), the
+//! scenario title as its name and properties (scenario, magnification, rates, version).
+//! No wall-clock timeline is logged. Rerun still stamps its internal row and chunk ids with
+//! the wall clock, so two identical runs give files with identical content but not identical
+//! bytes (`rerun rrd compare`).
 //!
 //! The crate is separate because `rerun` brings about 400 dependencies.
 //!
@@ -28,7 +35,7 @@
 //! let mut rec = RerunRecorder::create(&path)?;
 //! rec.begin(&RunMeta { title: "doc example".into(), ..Default::default() })?;
 //! // One frame at rest, as a simulation would hand it over at each record instant.
-//! let out = mvis_sim::StepOutput {
+//! let out = mvis_record::StepOutput {
 //!     t_s: 1e-3,
 //!     payload_pose: Isometry3::identity(),
 //!     payload_velocity_m_s: Vector3::zeros(),
@@ -39,58 +46,46 @@
 //!     base_reaction_force_n: Vector3::zeros(),
 //!     base_reaction_torque_n_m: Vector3::zeros(),
 //! };
-//! let disturbance = mvis_cmg::DisturbanceSample::default();
-//! rec.record(&Frame { out: &out, disturbance: &disturbance, acceleration_m_s2: Vector3::zeros() })?;
+//! rec.record(&Frame { out, disturbance: Default::default() })?;
 //! // Until `finish` the file is `run.rrd.partial`; then it is complete and renamed.
-//! assert_eq!(rec.finish(&RunStatus::Complete)?, path);
+//! assert_eq!(rec.finish(&RunStatus::Complete)?, vec![path.clone()]);
 //! assert!(std::fs::metadata(&path)?.len() > 0);
 //! std::fs::remove_dir_all(&dir).ok();
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use std::path::{Path, PathBuf};
+pub mod blueprint;
+pub mod plot2d;
 
-use mvis_analysis::transmissibility::{Kind, Point};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use mvis_record::messages::{Context, FieldKind, MESSAGES, series_names};
+use mvis_record::scene::ScenePose;
 use mvis_record::{
-    Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, exaggerated, tension_color,
-};
-use rerun::blueprint::{
-    Blueprint, Horizontal, Spatial3DView, Tabs, TimePanel, TimeSeriesView, Vertical,
+    Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, STRUT_COLORS, SpectraRecord,
+    TransmissibilityRecord, tension_color,
 };
 use rerun::{
-    Arrows3D, Boxes3D, EncodedImage, FillMode, LineStrips3D, Quaternion, RecordingStream,
-    RecordingStreamBuilder, Scalars, SeriesLines, TextDocument, TimeColumn, Transform3D,
+    AnyValues, Arrows3D, Boxes3D, EncodedImage, FillMode, LineStrips3D, Points3D, Quaternion,
+    RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextDocument, TextLog,
+    TimeColumn, Transform3D, ViewCoordinates,
 };
 
-/// Frames buffered before a `send_columns` block.
+use plot2d::Axes;
+
+/// Frames buffered per `send_columns` block.
 const BLOCK: usize = 2048;
-/// The 3D scene is logged at most this often [Hz] (plots get every recorded frame).
-const SCENE_RATE_HZ: f64 = 100.0;
+/// Colours of x, y, z series.
+const XYZ_COLORS: [[u8; 3]; 3] = [[230, 85, 80], [90, 190, 90], [80, 140, 240]];
+/// The six axes of a transmissibility matrix, for the curve colours.
+const AXIS_COLORS: [[u8; 3]; 6] = STRUT_COLORS;
 
 fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),
     }
-}
-
-/// Buffered plot columns.
-#[derive(Default)]
-struct Columns {
-    t: Vec<f64>,
-    series: Vec<(String, Vec<f64>)>,
-}
-
-/// The Rerun recorder.
-pub struct RerunRecorder {
-    path: PathBuf,
-    tmp: PathBuf,
-    rec: Option<RecordingStream>,
-    meta: Option<std::sync::Arc<RunMeta>>,
-    cols: Columns,
-    last_scene_t: f64,
-    frames: u64,
-    finished: Option<PathBuf>,
 }
 
 fn q(r: &nalgebra::UnitQuaternion<f64>) -> Quaternion {
@@ -105,148 +100,69 @@ fn rgba(c: [f64; 4]) -> [u8; 4] {
     c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
 
-const PLOTS: [(&str, &str); 14] = [
-    ("plots/struts/tension_n/s0", "strut 0 tension [N]"),
-    ("plots/struts/tension_n/s1", "strut 1 tension [N]"),
-    ("plots/struts/tension_n/s2", "strut 2 tension [N]"),
-    ("plots/struts/tension_n/s3", "strut 3 tension [N]"),
-    ("plots/struts/tension_n/s4", "strut 4 tension [N]"),
-    ("plots/struts/tension_n/s5", "strut 5 tension [N]"),
-    ("plots/struts/pressure_difference_pa/s0", "strut 0 ΔP [Pa]"),
-    ("plots/payload/acceleration_m_s2/x", "payload a_x [m/s²]"),
-    ("plots/payload/acceleration_m_s2/y", "payload a_y [m/s²]"),
-    ("plots/payload/acceleration_m_s2/z", "payload a_z [m/s²]"),
-    ("plots/base_wrench/force_n/x", "base F_x [N]"),
-    ("plots/base_wrench/force_n/y", "base F_y [N]"),
-    ("plots/base_wrench/force_n/z", "base F_z [N]"),
-    ("plots/disturbance/force_n/x", "disturbance F_x [N]"),
-];
-
-const MORE_PLOTS: [(&str, &str); 10] = [
-    ("plots/struts/pressure_difference_pa/s1", "strut 1 ΔP [Pa]"),
-    ("plots/struts/pressure_difference_pa/s2", "strut 2 ΔP [Pa]"),
-    ("plots/struts/pressure_difference_pa/s3", "strut 3 ΔP [Pa]"),
-    ("plots/struts/pressure_difference_pa/s4", "strut 4 ΔP [Pa]"),
-    ("plots/struts/pressure_difference_pa/s5", "strut 5 ΔP [Pa]"),
-    ("plots/base_wrench/torque_n_m/x", "base M_x [N·m]"),
-    ("plots/base_wrench/torque_n_m/y", "base M_y [N·m]"),
-    ("plots/base_wrench/torque_n_m/z", "base M_z [N·m]"),
-    ("plots/disturbance/force_n/y", "disturbance F_y [N]"),
-    ("plots/disturbance/force_n/z", "disturbance F_z [N]"),
-];
-
-/// Every plot entity and its series name (with unit).
-pub fn plot_entities() -> Vec<(&'static str, &'static str)> {
-    PLOTS.iter().chain(MORE_PLOTS.iter()).copied().collect()
+/// One plotted field: its series entities and buffered values (display units).
+struct PlotField {
+    /// `plots/<message>/<field>`.
+    entity: String,
+    /// The view title.
+    title: &'static str,
+    /// Message index and field index in [`MESSAGES`].
+    message: usize,
+    field: usize,
+    scale: f64,
+    /// Components per frame (series in the plot: x y z, struts 0–5, or one).
+    n: usize,
+    /// The buffered values, frame-major.
+    values: Vec<f64>,
+    /// Range of the values after the settle time (display units).
+    steady: [f64; 2],
+    /// … and over the whole run.
+    all: [f64; 2],
 }
 
-fn plot_values(f: &Frame) -> Vec<f64> {
-    let o = f.out;
-    let s = &o.struts;
-    let d = f.disturbance;
-    let a = f.acceleration_m_s2;
-    vec![
-        s[0].tension_n,
-        s[1].tension_n,
-        s[2].tension_n,
-        s[3].tension_n,
-        s[4].tension_n,
-        s[5].tension_n,
-        s[0].pressure_difference_pa,
-        a.x,
-        a.y,
-        a.z,
-        o.base_reaction_force_n.x,
-        o.base_reaction_force_n.y,
-        o.base_reaction_force_n.z,
-        d.force_n.x,
-        s[1].pressure_difference_pa,
-        s[2].pressure_difference_pa,
-        s[3].pressure_difference_pa,
-        s[4].pressure_difference_pa,
-        s[5].pressure_difference_pa,
-        o.base_reaction_torque_n_m.x,
-        o.base_reaction_torque_n_m.y,
-        o.base_reaction_torque_n_m.z,
-        d.force_n.y,
-        d.force_n.z,
-    ]
+/// The Rerun recorder.
+pub struct RerunRecorder {
+    path: PathBuf,
+    tmp: PathBuf,
+    rec: Option<RecordingStream>,
+    meta: Option<Arc<RunMeta>>,
+    plots: Vec<PlotField>,
+    t: Vec<f64>,
+    scene: Option<ScenePose>,
+    last_scene_t: f64,
+    last_t: f64,
+    frames: u64,
+    /// What the tabs can show (filled as data arrives).
+    has_transmissibility: Vec<String>,
+    /// The diagonal pairs (`x_to_x`, …) the transmissibility views show.
+    diag_pairs: Vec<String>,
+    has_bode: bool,
+    spectra_groups: Vec<String>,
+    finished: Option<PathBuf>,
 }
 
 impl RerunRecorder {
-    /// Creates `path` (written as a temporary sibling until [`Recorder::finish`]).
+    /// Prepares `path` (written as a temporary sibling once [`Recorder::begin`] has named the
+    /// recording, and renamed on [`Recorder::finish`]).
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("rrd.partial");
-        let blueprint = Blueprint::new(Horizontal::new([
-            Spatial3DView::new("isolator (payload motion exaggerated)")
-                .with_origin("/world")
-                .into(),
-            Tabs::new([
-                Vertical::new([
-                    TimeSeriesView::new("strut tensions [N]")
-                        .with_origin("/plots/struts/tension_n")
-                        .into(),
-                    TimeSeriesView::new("base reaction force [N]")
-                        .with_origin("/plots/base_wrench/force_n")
-                        .into(),
-                    TimeSeriesView::new("payload acceleration [m/s²]")
-                        .with_origin("/plots/payload")
-                        .into(),
-                ])
-                .into(),
-                Vertical::new([
-                    TimeSeriesView::new("strut ΔP [Pa]")
-                        .with_origin("/plots/struts/pressure_difference_pa")
-                        .into(),
-                    TimeSeriesView::new("base reaction moment [N·m]")
-                        .with_origin("/plots/base_wrench/torque_n_m")
-                        .into(),
-                    TimeSeriesView::new("disturbance force [N]")
-                        .with_origin("/plots/disturbance")
-                        .into(),
-                ])
-                .into(),
-                Vertical::new([
-                    TimeSeriesView::new("transmissibility |T| [dB] vs frequency [mHz]")
-                        .with_origin("/transmissibility")
-                        .into(),
-                    rerun::blueprint::Spatial2DView::new("Bode plot")
-                        .with_origin("/transmissibility_image")
-                        .into(),
-                ])
-                .into(),
-            ])
-            .into(),
-        ]))
-        .with_time_panel(TimePanel::new().with_timeline("sim_time"));
-        let rec = RecordingStreamBuilder::new("mvis")
-            .recording_id(format!(
-                "mvis-{}",
-                path.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            ))
-            .enabled(true)
-            // Chunk by row count only, never by wall-clock ticks, so that the same run gives
-            // the same chunks (and `rerun rrd compare` sees identical content).
-            .batcher_config(rerun::log::ChunkBatcherConfig {
-                flush_tick: std::time::Duration::MAX,
-                flush_num_bytes: u64::MAX,
-                flush_num_rows: 512,
-                ..rerun::log::ChunkBatcherConfig::DEFAULT
-            })
-            .with_blueprint(blueprint)
-            .save(&tmp)
-            .map_err(|e| err(&tmp, e))?;
-        rec.set_log_time_enabled(false);
+        // Fail now, not after the run, if the folder cannot take the file.
+        std::fs::write(&tmp, b"").map_err(|e| err(&tmp, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             tmp,
-            rec: Some(rec),
+            rec: None,
             meta: None,
-            cols: Columns::default(),
+            plots: Vec::new(),
+            t: Vec::new(),
+            scene: None,
             last_scene_t: f64::NEG_INFINITY,
+            last_t: 0.0,
             frames: 0,
+            has_transmissibility: Vec::new(),
+            diag_pairs: Vec::new(),
+            has_bode: false,
+            spectra_groups: Vec::new(),
             finished: None,
         })
     }
@@ -254,49 +170,40 @@ impl RerunRecorder {
     fn rec(&self) -> Result<&RecordingStream, RecordError> {
         self.rec
             .as_ref()
-            .ok_or_else(|| err(&self.tmp, "already finished"))
+            .ok_or_else(|| err(&self.tmp, "the recording has not begun or has finished"))
     }
 
     fn flush_columns(&mut self) -> Result<(), RecordError> {
-        if self.cols.t.is_empty() {
+        if self.t.is_empty() {
             return Ok(());
         }
-        let rec = self
-            .rec
-            .as_ref()
-            .ok_or_else(|| err(&self.tmp, "already finished"))?;
-        for (entity, values) in &self.cols.series {
-            let cols = Scalars::new(values.iter().copied())
-                .columns_of_unit_batches()
+        let rec = self.rec()?;
+        // One entity per field, its components as the instances of each row: one time
+        // column and one row id per frame for all of a plot's series.
+        for p in &self.plots {
+            let cols = Scalars::new(p.values.iter().copied())
+                .columns(std::iter::repeat_n(p.n, self.t.len()))
                 .map_err(|e| err(&self.tmp, e))?;
             rec.send_columns(
-                entity.as_str(),
+                p.entity.as_str(),
                 [TimeColumn::new_duration_secs(
                     "sim_time",
-                    self.cols.t.iter().copied(),
+                    self.t.iter().copied(),
                 )],
                 cols,
             )
             .map_err(|e| err(&self.tmp, e))?;
         }
-        self.cols.t.clear();
-        for (_, v) in &mut self.cols.series {
-            v.clear();
+        self.t.clear();
+        for p in &mut self.plots {
+            p.values.clear();
         }
         Ok(())
     }
-}
 
-impl Recorder for RerunRecorder {
-    fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
-        let rec = self.rec()?;
-        let ex = meta.options.exaggeration;
-        rec.log_static("world/info", &TextDocument::from_markdown(format!(
-            "# {}\n\nPayload motion in the 3D view is **magnified ×{ex}** (visual exaggeration); the plots and `run.mcap` `/tf` hold the true motion.\n\nScenario: `{}`  \nmvis {}",
-            meta.title, meta.scenario_path, meta.mvis_version
-        ))).map_err(|x| err(&self.tmp, x))?;
-        rec.log_static("scenario", &TextDocument::new(meta.scenario_text.clone()))
-            .map_err(|x| err(&self.tmp, x))?;
+    fn log_static_scene(&self, meta: &RunMeta) -> Result<(), rerun::RecordingStreamError> {
+        let rec = self.rec.as_ref().ok_or_else(not_begun)?;
+        rec.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP())?;
         if !meta.base_boxes.is_empty() {
             let b = Boxes3D::from_centers_and_half_sizes(
                 meta.base_boxes
@@ -307,8 +214,7 @@ impl Recorder for RerunRecorder {
             .with_quaternions(meta.base_boxes.iter().map(|b| q(&b.pose.rotation)))
             .with_colors([[115u8, 120, 128, 255]])
             .with_fill_mode(FillMode::Solid);
-            rec.log_static("world/base", &b)
-                .map_err(|x| err(&self.tmp, x))?;
+            rec.log_static("world/base/body", &b)?;
         }
         if !meta.payload_boxes.is_empty() {
             let b = Boxes3D::from_centers_and_half_sizes(
@@ -318,26 +224,216 @@ impl Recorder for RerunRecorder {
                 meta.payload_boxes.iter().map(|b| p3(&(b.size_m * 0.5))),
             )
             .with_quaternions(meta.payload_boxes.iter().map(|b| q(&b.pose.rotation)))
-            .with_colors([[217u8, 166, 51, 200]])
+            .with_colors([[217u8, 166, 51, 230]])
             .with_fill_mode(FillMode::Solid);
-            rec.log_static("world/payload/body", &b)
-                .map_err(|x| err(&self.tmp, x))?;
+            rec.log_static("world/payload/body", &b)?;
         }
-        if meta.options.channels.contains(Channels::STRUTS)
-            || meta.options.channels.contains(Channels::TWIST)
-            || meta.options.channels.contains(Channels::BASE_WRENCH)
-            || meta.options.channels.contains(Channels::DISTURBANCE)
-        {
-            for (entity, name) in plot_entities() {
-                rec.log_static(entity, &SeriesLines::new().with_names([name]))
+        // The strut labels, a third of the way up each strut at rest, in the plots' colours.
+        let (_, radius) = mvis_record::scene::extent(meta);
+        rec.log_static(
+            "world/strut_labels",
+            &Points3D::new((0..6).map(|i| {
+                let b = meta.base_anchors_m[i];
+                p3(&(b + (meta.payload_anchors_m[i] - b) / 3.0))
+            }))
+            .with_labels((0..6).map(|i| format!("{i}")))
+            .with_colors(STRUT_COLORS.map(|c| [c[0], c[1], c[2], 255]))
+            .with_radii([(0.015 * radius) as f32])
+            .with_show_labels(true),
+        )?;
+        // The tension colour bar, beside the isolator.
+        let centre = mvis_record::scene::extent(meta).0;
+        let s = meta.tension_scale_n;
+        let x = (centre.x + 1.4 * radius) as f32;
+        let z = centre.z as f32;
+        let n = 20;
+        let strips: Vec<Vec<[f32; 3]>> = (0..n)
+            .map(|k| {
+                let y0 = (-1.0 + 2.0 * k as f64 / n as f64) * radius * 0.8;
+                let y1 = (-1.0 + 2.0 * (k + 1) as f64 / n as f64) * radius * 0.8;
+                vec![
+                    [x, (centre.y + y0) as f32, z],
+                    [x, (centre.y + y1) as f32, z],
+                ]
+            })
+            .collect();
+        let colors: Vec<[u8; 4]> = (0..n)
+            .map(|k| {
+                let u = -1.0 + 2.0 * (k as f64 + 0.5) / n as f64;
+                rgba(tension_color(u * s, s))
+            })
+            .collect();
+        rec.log_static(
+            "world/legend/tension_colour",
+            &LineStrips3D::new(strips)
+                .with_colors(colors)
+                .with_radii([(0.02 * radius) as f32]),
+        )?;
+        let r = (radius * 0.8) as f32;
+        let (cy, lz) = (centre.y as f32, z + (0.08 * radius) as f32);
+        rec.log_static(
+            "world/legend/tension_labels",
+            &Points3D::new([[x, cy - r, lz], [x, cy, lz], [x, cy + r, lz]])
+                .with_labels([
+                    format!("−{} N compression", rerun_number(s)),
+                    "0 N".to_string(),
+                    format!("+{} N tension", rerun_number(s)),
+                ])
+                .with_radii([0.001f32])
+                .with_show_labels(true),
+        )?;
+        Ok(())
+    }
+}
+
+fn not_begun() -> rerun::RecordingStreamError {
+    rerun::RecordingStreamError::Chunk(rerun::log::ChunkError::Malformed {
+        reason: "the recording has not begun".into(),
+    })
+}
+
+/// A number with three significant digits.
+fn rerun_number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let d = (2 - v.abs().log10().floor() as i32).clamp(0, 9) as usize;
+    format!("{v:.d$}")
+}
+
+impl Recorder for RerunRecorder {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
+        let o = meta.options;
+        let name = if meta.title.is_empty() {
+            meta.scenario_path.clone()
+        } else {
+            meta.title.clone()
+        };
+        let rec = RecordingStreamBuilder::new("mvis")
+            .recording_id(meta.recording_id.clone())
+            .send_properties(true)
+            .recording_name(name)
+            // Chunk by row count only, never by wall-clock ticks, so that the same run gives
+            // the same chunks (and `rerun rrd compare` sees identical content).
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: std::time::Duration::MAX,
+                flush_num_bytes: u64::MAX,
+                flush_num_rows: 512,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            })
+            .save(&self.tmp)
+            .map_err(|e| err(&self.tmp, e))?;
+        rec.set_log_time_enabled(false);
+        let props = AnyValues::default()
+            .with_component::<rerun::components::Text>("scenario", [meta.scenario_path.clone()])
+            .with_component::<rerun::components::Text>("mvis_version", [meta.mvis_version.clone()])
+            .with_component::<rerun::components::Scalar>("magnification", [o.magnification])
+            .with_component::<rerun::components::Scalar>("record_rate_hz", [o.rate_hz])
+            .with_component::<rerun::components::Scalar>("scene_rate_hz", [o.scene_rate_hz])
+            .with_component::<rerun::components::Scalar>(
+                "scene_lowpass_hz",
+                [o.scene_rate_hz / 5.0],
+            )
+            .with_component::<rerun::components::Scalar>("settle_s", [meta.settle_s])
+            .with_component::<rerun::components::Scalar>("tension_scale_n", [meta.tension_scale_n]);
+        rec.send_property("mvis", &props)
+            .map_err(|e| err(&self.tmp, e))?;
+        self.rec = Some(rec);
+        let e = o.magnification;
+        let info = format!(
+            "# {}\n\n\
+             **3D view**: the payload's motion *relative to its base*, below {:.0} Hz (the quasi-static tilt and the rigid-body modes), **magnified ×{e}** about its COM; the base at its true pose. \
+             Struts are coloured by tension (blue −{s} N compression, grey 0, red +{s} N tension); labels 0–5 have the strut colours of the plots. The green arrow is the CMG spin axis, in the payload's frame.\n\n\
+             **Plots**: the true values at {} Hz (µm, µrad, kPa, … as the titles say); their ranges are those after the settle time ({} s, the vertical marker), when the start-up transient has decayed.\n\n\
+             Scenario `{}`  \nmvis {}",
+            meta.title,
+            o.scene_rate_hz / 5.0,
+            o.rate_hz,
+            meta.settle_s,
+            meta.scenario_path,
+            meta.mvis_version,
+            s = rerun_number(meta.tension_scale_n),
+        );
+        let rec = self.rec()?;
+        rec.log_static("info", &TextDocument::from_markdown(info))
+            .map_err(|x| err(&self.tmp, x))?;
+        rec.log_static(
+            "info/key",
+            &TextDocument::from_markdown(
+                "Struts **0** blue · **1** orange · **2** green · **3** red · **4** purple · **5** cyan (as labelled in 3D); vectors **x** red · **y** green · **z** blue; white vertical line: the settle time. Plot ranges: the steady part after it.",
+            ),
+        )
+        .map_err(|x| err(&self.tmp, x))?;
+        rec.log_static(
+            "info/scenario",
+            &TextDocument::new(meta.scenario_text.clone()),
+        )
+        .map_err(|x| err(&self.tmp, x))?;
+        rec.set_duration_secs("sim_time", 0.0);
+        rec.log("events", &TextLog::new("start of the run"))
+            .map_err(|x| err(&self.tmp, x))?;
+        if meta.settle_s > 0.0 && meta.settle_s < meta.duration_s {
+            rec.set_duration_secs("sim_time", meta.settle_s);
+            rec.log(
+                "events",
+                &TextLog::new(format!(
+                    "settle time {} s: the analysed record (lines, spectra, RMS) starts",
+                    meta.settle_s
+                )),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+        }
+        if o.channels.contains(Channels::SCENE) {
+            self.log_static_scene(meta).map_err(|x| err(&self.tmp, x))?;
+        }
+        // The plotted fields of the recorded channel groups.
+        self.plots.clear();
+        for (mi, m) in MESSAGES.iter().enumerate() {
+            if !o.channels.contains(m.group) {
+                continue;
+            }
+            for (fi, f) in m.fields.iter().enumerate() {
+                let Some(plot) = f.plot else { continue };
+                let entity = format!("{}/{}", m.plot_prefix, f.name);
+                let names = series_names(f);
+                let (labels, colors): (Vec<String>, Vec<[u8; 3]>) = names
+                    .iter()
+                    .enumerate()
+                    .map(|(k, n)| match f.kind {
+                        FieldKind::PerStrut => (format!("strut {k}"), STRUT_COLORS[k]),
+                        FieldKind::Vec3 => (n.clone(), XYZ_COLORS[k]),
+                        FieldKind::Number => (n.clone(), [220, 220, 220]),
+                    })
+                    .unzip();
+                self.rec()?
+                    .log_static(
+                        entity.as_str(),
+                        &SeriesLines::new()
+                            .with_names(labels)
+                            .with_colors(colors)
+                            .with_widths(vec![1.0f32; names.len()]),
+                    )
                     .map_err(|x| err(&self.tmp, x))?;
+                self.plots.push(PlotField {
+                    entity,
+                    title: plot.title,
+                    message: mi,
+                    field: fi,
+                    scale: plot.scale,
+                    n: names.len(),
+                    values: Vec::new(),
+                    steady: [f64::INFINITY, f64::NEG_INFINITY],
+                    all: [f64::INFINITY, f64::NEG_INFINITY],
+                });
             }
         }
-        self.cols.series = plot_entities()
-            .into_iter()
-            .map(|(en, _)| (en.to_string(), Vec::new()))
-            .collect();
-        self.meta = Some(std::sync::Arc::new(meta.clone()));
+        self.scene = Some(ScenePose::new(
+            o.magnification,
+            meta.payload_com_m,
+            o.rate_hz,
+            o.scene_rate_hz,
+        ));
+        self.meta = Some(Arc::new(meta.clone()));
         Ok(())
     }
 
@@ -347,77 +443,53 @@ impl Recorder for RerunRecorder {
         };
         let t = f.out.t_s;
         self.frames += 1;
-        self.cols.t.push(t);
-        for ((_, col), v) in self.cols.series.iter_mut().zip(plot_values(f)) {
-            col.push(v);
+        self.last_t = t;
+        let ctx = Context {
+            payload_com_m: meta.payload_com_m,
+        };
+        let steady = t >= meta.settle_s;
+        for p in &mut self.plots {
+            let m = &MESSAGES[p.message];
+            let field = &m.fields[p.field];
+            let v = (field.get)(f, &ctx).components();
+            for x in v {
+                if !x.is_finite() {
+                    return Err(RecordError::NonFinite {
+                        topic: m.topic,
+                        field: field.name,
+                        t_s: t,
+                    });
+                }
+                let y = x * p.scale;
+                p.values.push(y);
+                p.all = [p.all[0].min(y), p.all[1].max(y)];
+                if steady {
+                    p.steady = [p.steady[0].min(y), p.steady[1].max(y)];
+                }
+            }
         }
-        if self.cols.t.len() >= BLOCK {
+        if !self.plots.is_empty() {
+            self.t.push(t);
+        }
+        if self.t.len() >= BLOCK {
             self.flush_columns()?;
         }
+        // The scene's filter sees every frame; the scene is drawn at its rate.
+        let shown = match self.scene.as_mut() {
+            Some(s) => s.shown(&f.out),
+            None => f.out.payload_pose,
+        };
         if meta.options.channels.contains(Channels::SCENE)
-            && t - self.last_scene_t >= 1.0 / SCENE_RATE_HZ - 1e-12
+            && t - self.last_scene_t >= 1.0 / meta.options.scene_rate_hz - 1e-12
         {
             self.last_scene_t = t;
-            let rec = self.rec()?;
-            rec.set_duration_secs("sim_time", t);
-            let shown = exaggerated(&f.out.payload_pose, meta.options.exaggeration);
-            rec.log(
-                "world/payload",
-                &Transform3D::from_translation_rotation(
-                    p3(&shown.translation.vector),
-                    q(&shown.rotation),
-                ),
-            )
-            .map_err(|x| err(&self.tmp, x))?;
-            let strips: Vec<Vec<[f32; 3]>> = (0..6)
-                .map(|i| {
-                    let b = f
-                        .out
-                        .base_pose
-                        .transform_point(&nalgebra::Point3::from(meta.base_anchors_m[i]))
-                        .coords;
-                    let p = shown
-                        .transform_point(&nalgebra::Point3::from(meta.payload_anchors_m[i]))
-                        .coords;
-                    vec![p3(&b), p3(&p)]
-                })
-                .collect();
-            let colors: Vec<[u8; 4]> = f
-                .out
-                .struts
-                .iter()
-                .map(|s| rgba(tension_color(s.tension_n, meta.tension_scale_n)))
-                .collect();
-            rec.log(
-                "world/struts",
-                &LineStrips3D::new(strips)
-                    .with_colors(colors)
-                    .with_radii([0.004f32]),
-            )
-            .map_err(|x| err(&self.tmp, x))?;
-            if let Some(c) = meta.rotor_center_m
-                && f.disturbance.spin_axis.norm() > 0.0
-            {
-                // In the payload's frame (world/payload carries the transform).
-                let a = shown.rotation.inverse() * f.disturbance.spin_axis * 0.15;
-                rec.log(
-                    "world/payload/spin_axis",
-                    &Arrows3D::from_vectors([p3(&a)])
-                        .with_origins([p3(&c)])
-                        .with_colors([[51u8, 179, 77, 255]]),
-                )
+            self.log_scene(&meta, f, &shown)
                 .map_err(|x| err(&self.tmp, x))?;
-            }
         }
         Ok(())
     }
 
-    fn transmissibility(
-        &mut self,
-        kind: Kind,
-        points: &[Point],
-        png: Option<&[u8]>,
-    ) -> Result<(), RecordError> {
+    fn transmissibility(&mut self, tr: &TransmissibilityRecord) -> Result<(), RecordError> {
         let Some(meta) = self.meta.clone() else {
             return Ok(());
         };
@@ -425,73 +497,286 @@ impl Recorder for RerunRecorder {
             return Ok(());
         }
         self.flush_columns()?;
+        let mut methods: Vec<String> = Vec::new();
+        for c in &tr.curves {
+            if !methods.contains(&c.method) {
+                methods.push(c.method.clone());
+            }
+        }
         let rec = self.rec()?;
-        let axes = kind.axes();
-        let mut keys: Vec<(u8, usize, usize)> = points
-            .iter()
-            .map(|p| (p.method as u8, p.input, p.output))
-            .collect();
-        keys.sort();
-        keys.dedup();
-        for (m, i, o) in keys {
-            let mut c: Vec<&Point> = points
+        for method in &methods {
+            let curves: Vec<_> = tr.curves.iter().filter(|c| &c.method == method).collect();
+            let mut amps: Vec<f64> = curves.iter().map(|c| c.excitation_amplitude).collect();
+            amps.sort_by(f64::total_cmp);
+            amps.dedup();
+            let db = |c: &mvis_record::Curve| -> Vec<f64> {
+                c.magnitude
+                    .iter()
+                    .map(|m| {
+                        if *m > 0.0 {
+                            20.0 * m.log10()
+                        } else {
+                            f64::NEG_INFINITY
+                        }
+                    })
+                    .collect()
+            };
+            let diag: Vec<_> = curves.iter().filter(|c| c.input == c.output).collect();
+            let shown: &[&&mvis_record::Curve] = if diag.is_empty() { &[] } else { &diag };
+            let fs: Vec<f64> = curves.iter().flat_map(|c| c.frequency_hz.clone()).collect();
+            let dbs: Vec<f64> = shown.iter().flat_map(|c| db(c)).collect();
+            let mag_axes = Axes::fit(&fs, &dbs, 20.0, 160.0, "dB");
+            let phase_axes = Axes {
+                value: [-180.0, 180.0],
+                value_step: 90.0,
+                unit: "°",
+                ..mag_axes
+            };
+            let base = format!("transmissibility/{method}");
+            plot2d::log_grid(rec, &format!("{base}/magnitude_db/grid"), &mag_axes)
+                .map_err(|x| err(&self.tmp, x))?;
+            plot2d::log_grid(rec, &format!("{base}/phase_deg/grid"), &phase_axes)
+                .map_err(|x| err(&self.tmp, x))?;
+            for c in &curves {
+                let k = amps
+                    .iter()
+                    .position(|a| *a == c.excitation_amplitude)
+                    .unwrap_or(0);
+                let pair = format!("{}_to_{}", c.input, c.output);
+                let suffix = if amps.len() > 1 {
+                    format!("/amplitude_{k}")
+                } else {
+                    String::new()
+                };
+                let axis = tr_axis_index(&c.output);
+                let mut color = AXIS_COLORS[axis % 6];
+                if k > 0 {
+                    color = color.map(|x| (u16::from(x) * 2 / 3) as u8);
+                }
+                let label = if amps.len() > 1 {
+                    format!("{}→{} at {}", c.input, c.output, c.excitation_amplitude)
+                } else {
+                    format!("{}→{}", c.input, c.output)
+                };
+                plot2d::log_curve(
+                    rec,
+                    &format!("{base}/magnitude_db/{pair}{suffix}"),
+                    &mag_axes,
+                    &c.frequency_hz,
+                    &db(c),
+                    color,
+                    &label,
+                )
+                .map_err(|x| err(&self.tmp, x))?;
+                plot2d::log_curve(
+                    rec,
+                    &format!("{base}/phase_deg/{pair}{suffix}"),
+                    &phase_axes,
+                    &c.frequency_hz,
+                    &c.phase_deg,
+                    color,
+                    &label,
+                )
+                .map_err(|x| err(&self.tmp, x))?;
+            }
+            // The legend of the diagonal pairs, at the top right.
+            let mut at = Vec::new();
+            let mut labels = Vec::new();
+            let mut colors = Vec::new();
+            let [x1, _] = mag_axes.xy(mag_axes.f_hz[1], mag_axes.value[1]);
+            for (i, c) in diag
                 .iter()
-                .filter(|p| p.method as u8 == m && p.input == i && p.output == o)
-                .collect();
-            c.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-            let method = c[0].method.as_str();
-            let base = format!(
-                "transmissibility/{}/{method}/{}_to_{}",
-                kind.as_str(),
-                axes[i],
-                axes[o]
-            );
-            let t = TimeColumn::new_sequence(
-                "frequency_mhz",
-                c.iter().map(|p| (p.frequency_hz * 1e3).round() as i64),
-            );
+                .filter(|c| c.excitation_amplitude == amps[0])
+                .enumerate()
+            {
+                let [_, y] = mag_axes.xy(mag_axes.f_hz[1], mag_axes.value[1]);
+                at.push([x1 + 30.0, y + 14.0 * i as f32]);
+                labels.push(format!("{}→{}", c.input, c.output));
+                let col = AXIS_COLORS[tr_axis_index(&c.output) % 6];
+                colors.push([col[0], col[1], col[2], 255]);
+            }
             rec.log_static(
-                format!("{base}/magnitude_db"),
-                &SeriesLines::new()
-                    .with_names([format!("{method} {}→{} |T| [dB]", axes[i], axes[o])]),
-            )
-            .map_err(|x| err(&self.tmp, x))?;
-            let db = Scalars::new(c.iter().map(|p| 20.0 * p.value.norm().max(1e-300).log10()))
-                .columns_of_unit_batches()
-                .map_err(|x| err(&self.tmp, x))?;
-            rec.send_columns(format!("{base}/magnitude_db"), [t.clone()], db)
-                .map_err(|x| err(&self.tmp, x))?;
-            let ph = Scalars::new(c.iter().map(|p| p.value.arg().to_degrees()))
-                .columns_of_unit_batches()
-                .map_err(|x| err(&self.tmp, x))?;
-            rec.send_columns(format!("{base}/phase_deg"), [t], ph)
-                .map_err(|x| err(&self.tmp, x))?;
-        }
-        if let Some(png) = png {
-            rec.log_static(
-                "transmissibility_image/bode",
-                &EncodedImage::new(png.to_vec()).with_media_type(rerun::MediaType::PNG),
+                format!("{base}/magnitude_db/legend"),
+                &rerun::Points2D::new(at)
+                    .with_labels(labels)
+                    .with_colors(colors)
+                    .with_radii([4.0f32])
+                    .with_show_labels(true),
             )
             .map_err(|x| err(&self.tmp, x))?;
         }
+        self.has_transmissibility.extend(methods);
+        let rec = self.rec()?;
+        if let Some(png) = &tr.bode_png {
+            rec.log_static(
+                "transmissibility/bode",
+                &EncodedImage::new(png.clone()).with_media_type(rerun::MediaType::PNG),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+            self.has_bode = true;
+        }
+        // Which pairs a view shows (the diagonal ones) is in the blueprint.
+        let kinds = tr
+            .curves
+            .iter()
+            .filter(|c| c.input == c.output)
+            .map(|c| format!("{}_to_{}", c.input, c.output))
+            .collect::<std::collections::BTreeSet<_>>();
+        self.diag_pairs = kinds.into_iter().collect();
         Ok(())
     }
 
-    fn finish(&mut self, status: &RunStatus) -> Result<PathBuf, RecordError> {
-        if let Some(p) = &self.finished {
-            return Ok(p.clone());
+    fn spectra(&mut self, s: &SpectraRecord) -> Result<(), RecordError> {
+        let Some(meta) = self.meta.clone() else {
+            return Ok(());
+        };
+        if !meta.options.channels.contains(Channels::SPECTRA) {
+            return Ok(());
         }
         self.flush_columns()?;
+        let rec = self.rec()?;
+        for g in &s.groups {
+            let to_db = |v: &[f64]| -> Vec<f64> {
+                v.iter()
+                    .map(|a| {
+                        if *a > 0.0 {
+                            20.0 * a.log10()
+                        } else {
+                            f64::NEG_INFINITY
+                        }
+                    })
+                    .collect()
+            };
+            let rigid = to_db(&g.rigid);
+            let iso = to_db(&g.isolated);
+            let all: Vec<f64> = rigid.iter().chain(&iso).copied().collect();
+            let axes = Axes::fit(&s.frequencies_hz, &all, 20.0, 160.0, "dB");
+            let base = format!("spectra/{}", g.name);
+            plot2d::log_grid(rec, &format!("{base}/grid"), &axes).map_err(|x| err(&self.tmp, x))?;
+            if !g.rigid.is_empty() {
+                plot2d::log_curve(
+                    rec,
+                    &format!("{base}/rigid"),
+                    &axes,
+                    &s.frequencies_hz,
+                    &rigid,
+                    [150, 150, 150],
+                    &format!("rigid mount [dB re 1 {}]", g.unit),
+                )
+                .map_err(|x| err(&self.tmp, x))?;
+            }
+            plot2d::log_curve(
+                rec,
+                &format!("{base}/isolated"),
+                &axes,
+                &s.frequencies_hz,
+                &iso,
+                [255, 150, 40],
+                &format!("isolated [dB re 1 {}]", g.unit),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+            let marks: Vec<(f64, String)> = s
+                .lines
+                .iter()
+                .map(|l| {
+                    (
+                        l.frequency_hz,
+                        format!("{:.1} Hz {}", l.frequency_hz, l.label),
+                    )
+                })
+                .collect();
+            plot2d::log_marks(rec, &format!("{base}/lines"), &axes, &marks)
+                .map_err(|x| err(&self.tmp, x))?;
+            let [x1, y0] = axes.xy(axes.f_hz[1], axes.value[1]);
+            rec.log_static(
+                format!("{base}/legend"),
+                &rerun::Points2D::new([[x1 + 30.0, y0], [x1 + 30.0, y0 + 14.0]])
+                    .with_labels(["rigid mount".to_string(), "isolated".to_string()])
+                    .with_colors([[150u8, 150, 150, 255], [255, 150, 40, 255]])
+                    .with_radii([4.0f32])
+                    .with_show_labels(true),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+        }
+        self.spectra_groups.extend(
+            s.groups
+                .iter()
+                .map(|g| format!("{} [dB re 1 {}]", g.name, g.unit)),
+        );
+        Ok(())
+    }
+
+    fn finish(&mut self, status: &RunStatus) -> Result<Vec<PathBuf>, RecordError> {
+        if let Some(p) = &self.finished {
+            return Ok(vec![p.clone()]);
+        }
+        if self.rec.is_none() {
+            // Never begun: nothing to keep.
+            std::fs::remove_file(&self.tmp).ok();
+            return Ok(Vec::new());
+        }
+        self.flush_columns()?;
+        let meta = self.meta.clone().unwrap_or_default();
         {
             let rec = self.rec()?;
+            // The settle markers: a vertical line over each plot's steady range.
+            if meta.settle_s > 0.0 && meta.settle_s <= self.last_t {
+                for p in &self.plots {
+                    let r = p.range();
+                    let cols = Scalars::new([r[0], r[1]])
+                        .columns_of_unit_batches()
+                        .map_err(|x| err(&self.tmp, x))?;
+                    let path = format!("{}/settle", p.entity);
+                    rec.log_static(
+                        path.as_str(),
+                        &SeriesLines::new()
+                            .with_names(["settle"])
+                            .with_colors([[255u8, 255, 255]])
+                            .with_widths([1.0f32]),
+                    )
+                    .map_err(|x| err(&self.tmp, x))?;
+                    rec.send_columns(
+                        path.as_str(),
+                        [TimeColumn::new_duration_secs(
+                            "sim_time",
+                            [meta.settle_s, meta.settle_s],
+                        )],
+                        cols,
+                    )
+                    .map_err(|x| err(&self.tmp, x))?;
+                }
+            }
             let text = match status {
                 RunStatus::Complete => format!("complete: {} frames", self.frames),
                 RunStatus::Incomplete { reason } => {
                     format!("INCOMPLETE ({reason}): {} frames recorded", self.frames)
                 }
             };
+            rec.set_duration_secs("sim_time", self.last_t);
+            rec.log("events", &TextLog::new(format!("end of the run: {text}")))
+                .map_err(|x| err(&self.tmp, x))?;
             rec.log_static("run_status", &TextDocument::new(text))
                 .map_err(|x| err(&self.tmp, x))?;
+            let (capped, max_rot) = self
+                .scene
+                .as_ref()
+                .map_or((0, 0.0), |s| (s.capped, s.max_shown_rotation_rad));
+            rec.send_property(
+                "scene",
+                &AnyValues::default()
+                    .with_component::<rerun::components::Scalar>(
+                        "max_shown_rotation_rad",
+                        [max_rot],
+                    )
+                    .with_component::<rerun::components::Scalar>(
+                        "capped_scene_frames",
+                        [capped as f64],
+                    ),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+            let (msgs, activation) =
+                blueprint::layout(&meta, self).map_err(|x| err(&self.tmp, x))?;
+            rec.send_blueprint(msgs, activation);
             rec.flush_blocking().map_err(|x| err(&self.tmp, x))?;
         }
         if let Some(rec) = self.rec.take() {
@@ -500,6 +785,102 @@ impl Recorder for RerunRecorder {
         }
         std::fs::rename(&self.tmp, &self.path).map_err(|x| err(&self.path, x))?;
         self.finished = Some(self.path.clone());
-        Ok(self.path.clone())
+        Ok(vec![self.path.clone()])
+    }
+}
+
+/// The index of an axis name (`x`, `y`, `z`, `rx`, `ry`, `rz`, or any other) for colours.
+fn tr_axis_index(name: &str) -> usize {
+    let motion = ["x", "y", "z", "rx", "ry", "rz"]
+        .iter()
+        .position(|a| *a == name);
+    let force = ["fx", "fy", "fz", "mx", "my", "mz"]
+        .iter()
+        .position(|a| *a == name);
+    motion.or(force).unwrap_or(0)
+}
+
+impl PlotField {
+    /// The plot's range: the steady one (after the settle time) if there is one, padded.
+    fn range(&self) -> [f64; 2] {
+        let r = if self.steady[0] <= self.steady[1] {
+            self.steady
+        } else {
+            self.all
+        };
+        if !(r[0] <= r[1]) {
+            return [-1.0, 1.0];
+        }
+        let pad = 0.08
+            * (r[1] - r[0])
+                .max(1e-9 * r[0].abs().max(r[1].abs()))
+                .max(1e-30);
+        [r[0] - pad, r[1] + pad]
+    }
+}
+
+impl RerunRecorder {
+    fn log_scene(
+        &self,
+        meta: &RunMeta,
+        f: &Frame,
+        shown: &nalgebra::Isometry3<f64>,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        let rec = self.rec.as_ref().ok_or_else(not_begun)?;
+        rec.set_duration_secs("sim_time", f.out.t_s);
+        if meta.base_moves {
+            let b = f.out.base_pose;
+            rec.log(
+                "world/base",
+                &Transform3D::from_translation_rotation(p3(&b.translation.vector), q(&b.rotation)),
+            )?;
+        }
+        rec.log(
+            "world/payload",
+            &Transform3D::from_translation_rotation(
+                p3(&shown.translation.vector),
+                q(&shown.rotation),
+            ),
+        )?;
+        let mut strips = Vec::with_capacity(6);
+        for i in 0..6 {
+            let b = f
+                .out
+                .base_pose
+                .transform_point(&nalgebra::Point3::from(meta.base_anchors_m[i]))
+                .coords;
+            let p = shown
+                .transform_point(&nalgebra::Point3::from(meta.payload_anchors_m[i]))
+                .coords;
+            strips.push(vec![p3(&b), p3(&p)]);
+        }
+        let colors: Vec<[u8; 4]> = f
+            .out
+            .struts
+            .iter()
+            .map(|s| rgba(tension_color(s.tension_n, meta.tension_scale_n)))
+            .collect();
+        let (_, radius) = mvis_record::scene::extent(meta);
+        rec.log(
+            "world/struts",
+            &LineStrips3D::new(strips)
+                .with_colors(colors)
+                .with_radii([(0.012 * radius) as f32]),
+        )?;
+        if let Some(c) = meta.rotor_center_m
+            && f.disturbance.spin_axis.norm() > 0.0
+        {
+            // In the payload's frame: world/payload carries the (shown) payload transform, so
+            // the arrow turns with the payload.
+            let a = f.disturbance.spin_axis.normalize() * (0.6 * radius);
+            rec.log(
+                "world/payload/spin_axis",
+                &Arrows3D::from_vectors([p3(&a)])
+                    .with_origins([p3(&c)])
+                    .with_colors([[51u8, 179, 77, 255]])
+                    .with_labels(["spin axis"]),
+            )?;
+        }
+        Ok(())
     }
 }

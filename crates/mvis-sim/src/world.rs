@@ -1,4 +1,5 @@
 use mvis_hexapod::linear::DtCheck;
+pub use mvis_hexapod::output::{StepOutput, StrutOutput};
 use mvis_hexapod::{BaseKind, Isolator, LinearModel, Strut, StrutState};
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use rapier3d_f64::prelude::{
@@ -146,48 +147,6 @@ impl Default for Inputs {
             base_angular_velocity_rad_s: Vector3::zeros(),
         }
     }
-}
-
-/// Per-strut outputs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StrutOutput {
-    /// Length L \[m\].
-    pub length_m: f64,
-    /// Elongation δ = L − L0 \[m\].
-    pub elongation_m: f64,
-    /// Elongation rate δ̇ [m/s].
-    pub rate_m_s: f64,
-    /// Tension f \[N\].
-    pub tension_n: f64,
-    /// ΔP \[Pa\] (fluid laws; 0 otherwise).
-    pub pressure_difference_pa: f64,
-    /// Q [m³/s] (fluid laws; 0 otherwise).
-    pub flow_m3_s: f64,
-}
-
-/// Outputs after a step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepOutput {
-    /// Time \[s\].
-    pub t_s: f64,
-    /// Payload pose (base frame).
-    pub payload_pose: Isometry3<f64>,
-    /// Payload COM velocity, world [m/s].
-    pub payload_velocity_m_s: Vector3<f64>,
-    /// Payload angular velocity, world [rad/s].
-    pub payload_angular_velocity_rad_s: Vector3<f64>,
-    /// Payload COM acceleration of the step that ended here, (v_n+1 − v_n)/dt: the
-    /// acceleration the forces at the step's start gave, world [m/s²] (zero before the
-    /// first step).
-    pub payload_acceleration_m_s2: Vector3<f64>,
-    /// Base pose.
-    pub base_pose: Isometry3<f64>,
-    /// Struts.
-    pub struts: [StrutOutput; 6],
-    /// Force the struts exert on the base, base frame \[N\].
-    pub base_reaction_force_n: Vector3<f64>,
-    /// Moment the struts exert on the base about the base origin, base frame [N·m].
-    pub base_reaction_torque_n_m: Vector3<f64>,
 }
 
 /// A rigid body's state in world coordinates.

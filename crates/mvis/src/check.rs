@@ -130,8 +130,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         return Ok(());
     }
     let sc = IsolatorScenario::load(path)?;
-    let plan = mvis_analysis::run_plan::plan_run(&sc, crate::run::record_rate_hz(&sc))
-        .map_err(|e| Failure::from_analysis(path, e))?;
+    let plan =
+        mvis_analysis::run_plan::plan_run(&sc).map_err(|e| Failure::from_analysis(path, e))?;
     let analysis = &plan.modes;
     let run_dt = plan.dt_s;
     let mut warnings = sc.warnings.clone();

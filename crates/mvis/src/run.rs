@@ -8,6 +8,7 @@ use mvis_analysis::transmissibility::{
     spec_from_request,
 };
 use mvis_model::{Disturbance, IsolatorScenario};
+use mvis_record::Recorder as _;
 use serde::Serialize;
 
 use crate::{Cli, Failure, out_dir_for, progress, write_json};
@@ -35,24 +36,29 @@ fn interrupted() -> bool {
     INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
 }
 
-/// The record rate of a scenario [Hz].
-pub(crate) fn record_rate_hz(sc: &IsolatorScenario) -> f64 {
-    sc.recording
-        .rate_hz
-        .unwrap_or(mvis_record::RecordingOptions::default().rate_hz)
-}
-
-/// What the recorders are told about a scenario.
-fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta {
+/// What the recorders are told about a scenario: the rates and the 3D scene's
+/// magnification come from the plan (`[recording] exaggeration` overrides the automatic
+/// magnification), the recording id from the run's identity.
+/// Without a plan (`mvis transmissibility` records no time series) the defaults apply.
+fn run_meta(
+    sc: &IsolatorScenario,
+    plan: Option<&mvis_analysis::run_plan::RunPlan>,
+    dir: &Path,
+) -> mvis_record::RunMeta {
     let r = &sc.recording;
     let options = mvis_record::RecordingOptions {
-        rate_hz: record_rate_hz(sc),
+        rate_hz: plan.map_or(mvis_analysis::run_plan::DEFAULT_RECORD_RATE_HZ, |p| {
+            p.record_rate_hz
+        }),
         channels: r
             .channels
             .as_ref()
             .map(|c| mvis_record::Channels::from_names(c))
             .unwrap_or(mvis_record::Channels::ALL),
-        exaggeration: r.exaggeration.unwrap_or(1000.0),
+        magnification: r
+            .exaggeration
+            .unwrap_or_else(|| plan.map_or(1.0, |p| p.motion.magnification())),
+        scene_rate_hz: mvis_record::scene::SCENE_RATE_HZ,
     };
     let boxes = |v: &[mvis_model::VisualBox]| {
         v.iter()
@@ -73,8 +79,21 @@ fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta
         "base": match iso.base { mvis_hexapod::BaseKind::Fixed => "fixed", mvis_hexapod::BaseKind::Prescribed => "prescribed", mvis_hexapod::BaseKind::Free(_) => "free" },
         "internal_momentum_n_m_s": [iso.internal_momentum_n_m_s.x, iso.internal_momentum_n_m_s.y, iso.internal_momentum_n_m_s.z],
     });
+    let version = env!("CARGO_PKG_VERSION");
+    // The same scenario, seed and output folder give the same id (the outputs are
+    // deterministic); any difference gives another.
+    let dir_abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let id_source = format!(
+        "{}\n{}\n{:?}\n{}\n{}",
+        dir_abs.display(),
+        sc.path.display(),
+        plan.and_then(|p| p.seed),
+        version,
+        sc.source_text
+    );
     mvis_record::RunMeta {
         title: sc.title.clone(),
+        recording_id: mvis_record::recording_id(&id_source),
         scenario_path: sc.path.display().to_string(),
         scenario_text: sc.source_text.clone(),
         urdf_files: sc
@@ -83,17 +102,131 @@ fn run_meta(sc: &IsolatorScenario, tension_scale_n: f64) -> mvis_record::RunMeta
             .map(|(p, t)| (p.display().to_string(), t.clone()))
             .collect(),
         model_json: model.to_string(),
-        mvis_version: env!("CARGO_PKG_VERSION").to_string(),
+        mvis_version: version.to_string(),
         base_anchors_m: iso.hexapod.base_anchors_m,
         payload_anchors_m: iso.hexapod.payload_anchors_m,
+        payload_com_m: iso.payload.com_m,
         payload_boxes: boxes(&sc.payload_visuals),
         base_boxes: boxes(&sc.base_visuals),
+        base_moves: !matches!(iso.base, mvis_hexapod::BaseKind::Fixed),
         rotor_center_m: match &sc.disturbance {
             Disturbance::Cmg(spec) => Some(spec.rotor_center_m),
             _ => None,
         },
-        tension_scale_n,
+        tension_scale_n: plan.map_or(1.0, |p| p.tension_scale_n),
+        settle_s: sc.settle_s,
+        duration_s: sc.duration_s,
         options,
+    }
+}
+
+/// The CMG run's spectra for the recordings: vector amplitude spectra of the transmitted
+/// force and moment against the rigid mount's, and of the payload acceleration, with the
+/// expected lines marked.
+fn spectra_record(
+    r: &mvis_analysis::cmg_run::CmgRunResult,
+    plan: &mvis_analysis::run_plan::RunPlan,
+) -> mvis_record::SpectraRecord {
+    let s = &r.spectrum;
+    let vector = |c: std::ops::Range<usize>| -> Vec<f64> {
+        (0..s.frequencies_hz.len())
+            .map(|k| {
+                c.clone()
+                    .map(|ch| s.amplitude[ch].get(k).copied().unwrap_or(0.0).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect()
+    };
+    let group =
+        |name: &str, unit: &str, rigid: Vec<f64>, isolated: Vec<f64>| mvis_record::SpectrumGroup {
+            name: name.into(),
+            unit: unit.into(),
+            rigid,
+            isolated,
+        };
+    let lines = if r.lines.is_empty() {
+        plan.lines_at_top_speed
+            .iter()
+            .map(|l| mvis_record::LineMark {
+                frequency_hz: l.frequency_hz,
+                label: format!("{} (at top speed)", l.kind.as_str()),
+                amplitudes: Vec::new(),
+            })
+            .collect()
+    } else {
+        r.lines
+            .iter()
+            .map(|l| mvis_record::LineMark {
+                frequency_hz: l.frequency_hz,
+                label: l.kind(),
+                amplitudes: vec![
+                    Some((l.rigid_force_n, l.transmitted_force_n)),
+                    Some((l.rigid_moment_n_m, l.transmitted_moment_n_m)),
+                    None,
+                ],
+            })
+            .collect()
+    };
+    mvis_record::SpectraRecord {
+        frequencies_hz: s.frequencies_hz.clone(),
+        groups: vec![
+            group("force", "N", vector(6..9), vector(0..3)),
+            group("moment", "N·m", vector(9..12), vector(3..6)),
+            group("acceleration", "m/s²", Vec::new(), vector(12..15)),
+        ],
+        lines,
+    }
+}
+
+/// The transmissibility curves for the recordings, one per method, amplitude and pair.
+fn transmissibility_record(t: &TransmissibilityOutcome) -> mvis_record::TransmissibilityRecord {
+    let axes = t.kind.axes();
+    let mut keys: Vec<(u8, u64, usize, usize)> = t
+        .points
+        .iter()
+        .map(|p| {
+            (
+                p.method as u8,
+                p.excitation_amplitude.to_bits(),
+                p.input,
+                p.output,
+            )
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let curves = keys
+        .into_iter()
+        .filter_map(|(m, a, i, o)| {
+            let mut c: Vec<&Point> = t
+                .points
+                .iter()
+                .filter(|p| {
+                    p.method as u8 == m
+                        && p.excitation_amplitude.to_bits() == a
+                        && p.input == i
+                        && p.output == o
+                })
+                .collect();
+            c.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
+            let first = c.first()?;
+            Some(mvis_record::Curve {
+                method: first.method.as_str().to_string(),
+                excitation_amplitude: first.excitation_amplitude,
+                input: axes[i].to_string(),
+                output: axes[o].to_string(),
+                frequency_hz: c.iter().map(|p| p.frequency_hz).collect(),
+                magnitude: c.iter().map(|p| p.value.norm()).collect(),
+                phase_deg: c.iter().map(|p| p.value.arg().to_degrees()).collect(),
+                thd: c.iter().map(|p| p.thd).collect(),
+            })
+        })
+        .collect();
+    mvis_record::TransmissibilityRecord {
+        kind: t.kind.as_str().to_string(),
+        curves,
+        bode_png: Some(t.png.clone()),
     }
 }
 
@@ -271,13 +404,13 @@ pub fn transmissibility(
     let dir = out_dir_for("transmissibility", scenario, out);
     crate::create_out_dir(&dir)?;
     let mut rec = open_recorders(&dir, sinks)?;
-    rec.begin(&run_meta(&sc, 1.0))
+    rec.begin(&run_meta(&sc, None, &dir))
         .context("starting the recordings")?;
     let t = match transmissibility_part(cli, &sc, &dir) {
         Ok(t) => t.context("no transmissibility requested")?,
         Err(e) => return Err(abort(cli, &mut rec, e)),
     };
-    if let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png)) {
+    if let Err(e) = rec.transmissibility(&transmissibility_record(&t)) {
         return Err(abort(
             cli,
             &mut rec,
@@ -409,8 +542,8 @@ pub fn run(
     let mut sc = IsolatorScenario::load(&path)?;
     crate::apply_seed(cli, &mut sc.disturbance);
     // 1. The plan: modes, dt, lines, bands, accuracy, warnings.
-    let plan = mvis_analysis::run_plan::plan_run(&sc, record_rate_hz(&sc))
-        .map_err(|e| Failure::from_analysis(&path, e))?;
+    let plan =
+        mvis_analysis::run_plan::plan_run(&sc).map_err(|e| Failure::from_analysis(&path, e))?;
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
     if !cli.quiet {
@@ -422,7 +555,7 @@ pub fn run(
     crate::create_out_dir(&dir)?;
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &plan.modes);
     // 2. CMG (or sine) time-domain run, recorded.
-    let meta = run_meta(&sc, plan.tension_scale_n);
+    let meta = run_meta(&sc, Some(&plan), &dir);
     let dt = plan.dt_s;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&meta).context("starting the recordings")?;
@@ -461,9 +594,8 @@ pub fn run(
                 }
                 if k.is_multiple_of(stride)
                     && let Err(e) = rec.record(&mvis_record::Frame {
-                        out,
-                        disturbance: d,
-                        acceleration_m_s2: out.payload_acceleration_m_s2,
+                        out: *out,
+                        disturbance: *d,
                     })
                 {
                     rec_err = Some(e);
@@ -509,6 +641,13 @@ pub fn run(
                 }
                 warnings.push(w);
             }
+            if let Err(e) = rec.spectra(&spectra_record(&r, &plan)) {
+                return Err(abort(
+                    cli,
+                    &mut rec,
+                    Failure::analysis(anyhow::Error::new(e).context("recording the spectra")),
+                ));
+            }
             if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &plan, &sc.title) {
                 return Err(abort(
                     cli,
@@ -532,7 +671,7 @@ pub fn run(
     };
     if let Some(t) = &t {
         warnings.extend(t.summary.warnings.iter().cloned());
-        if let Err(e) = rec.transmissibility(t.kind, &t.points, Some(&t.png)) {
+        if let Err(e) = rec.transmissibility(&transmissibility_record(t)) {
             return Err(abort(
                 cli,
                 &mut rec,

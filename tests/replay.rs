@@ -1,0 +1,473 @@
+//! Offline replay shows the truth (issue 19): no aliased lines, every MCAP topic decodes
+//! with Foxglove's own reader and schema rules, each run is its own Rerun recording, the
+//! transmissibility views open populated, `[recording] channels` is honoured, and the shown
+//! payload pose stays within its rotation bound and above the base.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::path::{Path, PathBuf};
+
+use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+
+const EXE: &str = env!("CARGO_BIN_EXE_mvis");
+
+/// The default design, shortened; `extra` replaces the `[recording]` channels line.
+fn scenario(dir: &Path, duration_s: f64, recording: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml")).unwrap();
+    let channels = text
+        .lines()
+        .find(|l| l.starts_with("channels = "))
+        .unwrap()
+        .to_string();
+    let text = text
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("duration_s = 4.0", &format!("duration_s = {duration_s}"))
+        .replace("settle_s = 1.0", "settle_s = 0.2")
+        .replace("points = 50", "points = 8")
+        .replace(
+            "methods = [\"linear\", \"time_domain\"]",
+            "methods = [\"linear\"]",
+        )
+        .replace(
+            &channels,
+            if recording.is_empty() {
+                &channels
+            } else {
+                recording
+            },
+        );
+    let p = dir.join("replay.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(dir: &Path, scenario: &Path) -> String {
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    stderr(&o)
+}
+
+/// Messages of one topic: (log time [s], JSON).
+fn messages(mcap_path: &Path, topic: &str) -> Vec<(f64, serde_json::Value)> {
+    let bytes = std::fs::read(mcap_path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| {
+            (
+                m.log_time as f64 * 1e-9,
+                serde_json::from_slice(&m.data).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// |Σ x_k w_k e^{−iωt_k}| / Σ w_k with a Hann window: a line's amplitude at `f_hz`.
+fn line_amplitude(t: &[f64], x: &[f64], f_hz: f64) -> f64 {
+    let n = t.len();
+    let (mut re, mut im, mut ws) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let w = 0.5 - 0.5 * (std::f64::consts::TAU * k as f64 / (n - 1) as f64).cos();
+        let a = std::f64::consts::TAU * f_hz * t[k];
+        re += w * x[k] * a.cos();
+        im -= w * x[k] * a.sin();
+        ws += w;
+    }
+    2.0 * (re * re + im * im).sqrt() / ws
+}
+
+/// Pins the aliasing bug: recorded every 25th step at 1 kHz with no filter, the default's
+/// 610 Hz torque line showed at 390 Hz. The record rate is now ≥ 2.5× the top line; an FFT
+/// of the recorded `/disturbance` shows the line at 610 Hz and nothing at 390 Hz.
+#[test]
+fn recorded_lines_appear_at_their_true_frequency_not_aliased() {
+    let dir = tempfile::tempdir().unwrap();
+    // Ask for the old 1 kHz: it is raised, with a warning naming the field.
+    let sc = scenario(
+        dir.path(),
+        1.2,
+        "rate_hz = 1000.0\nchannels = [\"disturbance\"]",
+    );
+    let err = run(dir.path(), &sc);
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            sc.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+    );
+    let err_loud = stderr(&o);
+    assert!(
+        err_loud.contains("recording.rate_hz = 1000 Hz is below 2.5 × the top line (610.0 Hz)"),
+        "{err_loud}"
+    );
+    assert!(!err.contains("panic"), "{err}");
+    let m = messages(&dir.path().join("run.mcap"), "/disturbance");
+    let t: Vec<f64> = m.iter().map(|(t, _)| *t).filter(|t| *t >= 0.2).collect();
+    let rate = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+    assert!(rate >= 2.5 * 610.0, "record rate {rate} Hz");
+    let comp = |axis: &str| -> Vec<f64> {
+        m.iter()
+            .filter(|(t, _)| *t >= 0.2)
+            .map(|(_, v)| v["torque_n_m"][axis].as_f64().unwrap())
+            .collect()
+    };
+    let amp = |f: f64| -> f64 {
+        ["x", "y", "z"]
+            .iter()
+            .map(|a| line_amplitude(&t, &comp(a), f).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let (true_line, alias) = (amp(610.0), amp(390.0));
+    // The 610 Hz radial torque line is a rotating vector of 1e-3 N·m (scenarios/default.toml):
+    // 1e-3 N·m on each of the two in-plane axes, √2·1e-3 over x, y, z.
+    assert!(
+        (true_line - 2f64.sqrt() * 1e-3).abs() < 0.1e-3,
+        "610 Hz line amplitude {true_line:.3e} N·m"
+    );
+    assert!(
+        alias < 1e-3 * true_line,
+        "a line at 390 Hz ({alias:.3e}) where none exists"
+    );
+}
+
+/// Runs `tools/foxglove-check` (Foxglove's own `@mcap/core` reader and `@foxglove/schemas`,
+/// installed from the pinned lockfile) on a file; returns its JSON report.
+fn foxglove_check(mcap: &Path) -> serde_json::Value {
+    let tool = repo_path("tools/foxglove-check");
+    let lock = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove-check.lock");
+    // One install at a time (npm ci replaces node_modules).
+    let mut waited = 0;
+    while std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&lock)
+        .is_err()
+    {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        waited += 1;
+        assert!(waited < 3000, "timed out waiting for {}", lock.display());
+    }
+    if !tool.join("node_modules/@mcap/core").exists() {
+        let o = std::process::Command::new("npm")
+            .args(["ci", "--no-audit", "--no-fund", "--prefix"])
+            .arg(&tool)
+            .output()
+            .expect("npm runs (Node.js is required: see README)");
+        std::fs::remove_file(&lock).ok();
+        assert!(
+            o.status.success(),
+            "npm ci tools/foxglove-check: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    } else {
+        std::fs::remove_file(&lock).ok();
+    }
+    let o = std::process::Command::new("node")
+        .arg(tool.join("check.mjs"))
+        .arg("--strict")
+        .arg(mcap)
+        .output()
+        .expect("node runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| {
+        panic!(
+            "foxglove-check output ({e}): {out}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    assert_eq!(o.status.success(), v["ok"] == true, "{v}");
+    v
+}
+
+/// Pins the `/transmissibility` schema bug (`items: {"type": "object"}` without properties
+/// made Foxglove's schema parser throw): every topic decodes with Foxglove's reader and
+/// every message validates against the official foxglove.* schemas.
+#[test]
+fn every_mcap_topic_decodes_in_foxglove() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.4, "");
+    run(dir.path(), &sc);
+    let v = foxglove_check(&dir.path().join("run.mcap"));
+    assert_eq!(v["ok"], true, "{v}");
+    let channels = v["channels"].as_array().unwrap();
+    for want in mvis_record::mcap_sink::TOPICS {
+        let c = channels
+            .iter()
+            .find(|c| c["topic"] == want)
+            .unwrap_or_else(|| panic!("{want} not recorded: {v}"));
+        assert!(c["messages"].as_u64().unwrap() > 0, "{c}");
+        assert_eq!(c["decoded"], c["messages"], "{c}");
+        assert!(c["error"].is_null(), "{c}");
+    }
+    // The checker itself fails on a schema Foxglove rejects (its self-test covers the rule
+    // set); here the old /transmissibility schema, written by hand, is rejected.
+    let bad = dir.path().join("bad.mcap");
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&bad).unwrap());
+        let mut w = mcap::Writer::new(f).unwrap();
+        let schema = br#"{"type":"object","properties":{"pairs":{"type":"array","items":{"type":"object"}}}}"#;
+        let sid = w
+            .add_schema("mvis.TransmissibilityPoint", "jsonschema", schema)
+            .unwrap();
+        let cid = w
+            .add_channel(sid, "/transmissibility", "json", &Default::default())
+            .unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: cid,
+                sequence: 1,
+                log_time: 1,
+                publish_time: 1,
+            },
+            br#"{"pairs":[{"input":"fx"}]}"#,
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+    let v = foxglove_check(&bad);
+    assert_eq!(v["ok"], false, "{v}");
+}
+
+const RRD_INSPECT: &str = r#"
+import json, sys, rerun as rr
+r = rr.experimental.RrdReader(sys.argv[1])
+out = {"recordings": [s.recording_id for s in r.recordings()]}
+store = r.store()
+paths = sorted(str(p) for p in store.schema().entity_paths())
+out["paths"] = paths
+static_rows = {}
+for chunk in store.stream().to_chunks():
+    if chunk.is_static:
+        p = str(chunk.entity_path)
+        static_rows[p] = static_rows.get(p, 0) + chunk.num_rows
+bp = r.store(store=r.blueprints()[0])
+views = {}
+for chunk in bp.stream().filter(content="/view/**").to_chunks():
+    p = str(chunk.entity_path)
+    d = chunk.to_record_batch().to_pydict()
+    parts = p.strip("/").split("/")
+    v = views.setdefault(parts[1], {})
+    if len(parts) == 2:
+        v["class"] = d["ViewBlueprint:class_identifier"][-1][0]
+        v["name"] = d["ViewBlueprint:display_name"][-1][0]
+    elif parts[2] == "ViewContents":
+        v["contents"] = d["ViewContents:query"][-1]
+timeline = None
+for chunk in bp.stream().filter(content="/time_panel").to_chunks():
+    d = chunk.to_record_batch().to_pydict()
+    for k, val in d.items():
+        if k.endswith(":timeline") and val[-1]:
+            timeline = val[-1][0]
+out["views"] = list(views.values())
+out["time_panel_timeline"] = timeline
+out["static_rows"] = static_rows
+print(json.dumps(out))
+"#;
+
+fn inspect_rrd(python: &Path, rrd: &Path) -> serde_json::Value {
+    let (ok, out, err) = run_python(python, RRD_INSPECT, &[rrd.to_str().unwrap()]);
+    assert!(ok, "rerun RrdReader: {err}");
+    serde_json::from_str(out.trim()).unwrap()
+}
+
+/// Pins three bugs: every run had the recording id `mvis-run` (two runs opened together
+/// merged), the transmissibility tab sat on `sim_time` with data on another timeline (it
+/// opened empty), and the blueprint's tabs were all "Vertical container".
+#[test]
+fn runs_are_separate_recordings_and_transmissibility_views_open_populated() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let sa = scenario(a.path(), 0.3, "");
+    run(a.path(), &sa);
+    let text = std::fs::read_to_string(&sa)
+        .unwrap()
+        .replace("seed = 1", "seed = 2");
+    let sb = b.path().join("replay.toml");
+    std::fs::write(&sb, text).unwrap();
+    run(b.path(), &sb);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let ia = inspect_rrd(&python, &a.path().join("run.rrd"));
+    let ib = inspect_rrd(&python, &b.path().join("run.rrd"));
+    let id = |v: &serde_json::Value| v["recordings"][0].as_str().unwrap().to_string();
+    assert_ne!(id(&ia), id(&ib), "two runs, two recordings");
+    assert_ne!(id(&ia), "mvis-run");
+    // The views open on sim_time; the |T| and phase views of each method hold the diagonal
+    // pairs as static data, which every timeline shows.
+    assert_eq!(
+        ia["time_panel_timeline"], "sim_time",
+        "{}",
+        ia["time_panel_timeline"]
+    );
+    let views = ia["views"].as_array().unwrap();
+    let statics = ia["static_rows"].as_object().unwrap();
+    let mut tviews = 0;
+    for v in views {
+        let name = v["name"].as_str().unwrap();
+        if !name.contains("|T|") && !name.contains("phase") {
+            continue;
+        }
+        tviews += 1;
+        assert_eq!(v["class"], "2D", "{v}");
+        let contents: Vec<&str> = v["contents"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| {
+                q.as_str()
+                    .unwrap()
+                    .trim_start_matches("+ ")
+                    .trim_end_matches("/**")
+            })
+            .collect();
+        let curves: Vec<&String> = statics
+            .keys()
+            .filter(|p| contents.contains(&p.as_str()) && p.contains("_to_"))
+            .collect();
+        assert_eq!(
+            curves.len(),
+            6,
+            "{name}: the six diagonal pairs, {curves:?}"
+        );
+        assert!(curves.iter().all(|p| {
+            let parts: Vec<&str> = p.rsplit('/').next().unwrap().split("_to_").collect();
+            parts[0] == parts[1]
+        }));
+    }
+    assert_eq!(tviews, 2, "|T| and phase of the linear method: {views:?}");
+    // Named tabs and titled views, no "Vertical container".
+    let names: Vec<&str> = views.iter().map(|v| v["name"].as_str().unwrap()).collect();
+    assert!(names.iter().any(|n| n.contains("magnified ×")), "{names:?}");
+    assert!(names.contains(&"strut tension [N]"), "{names:?}");
+    assert!(names.contains(&"payload rotation [µrad]"), "{names:?}");
+}
+
+/// `[recording] channels` is honoured by both sinks: only the strut states are recorded.
+#[test]
+fn recording_channels_are_honoured_in_both_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.3, "channels = [\"struts\"]");
+    run(dir.path(), &sc);
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    assert_eq!(topics, ["/struts"]);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let i = inspect_rrd(&python, &dir.path().join("run.rrd"));
+    let paths: Vec<&str> = i["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert!(
+        paths.iter().any(|p| p.starts_with("/plots/struts/")),
+        "{paths:?}"
+    );
+    assert!(
+        !paths.iter().any(|p| p.starts_with("/world")
+            || p.starts_with("/plots/payload")
+            || p.starts_with("/transmissibility")),
+        "{paths:?}"
+    );
+}
+
+/// Pins the flip: the ×1000 magnification about the base origin drew the payload upside
+/// down inside the base plate. From the recorded scene: the shown rotation stays within the
+/// bound (0.1 rad by design, capped at 0.25), and the payload box stays above the base.
+#[test]
+fn the_shown_payload_stays_upright_above_the_base() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 1.0, "");
+    run(dir.path(), &sc);
+    let mcap_path = dir.path().join("run.mcap");
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let idx = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    let status = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    let max_rot: f64 = status["max_shown_rotation_rad"].parse().unwrap();
+    assert!(max_rot > 1e-3, "the motion is visible: {max_rot}");
+    assert!(max_rot <= 0.25, "{max_rot}");
+    assert_eq!(status["capped_scene_frames"], "0", "the prediction held");
+    // The payload box (its centre and its up axis) against the base box's top, every scene
+    // frame: the COM stays within a tenth of its rest height of where it is at rest, and the
+    // box stays upright within the rotation bound.
+    let pose_of = |c: &serde_json::Value| {
+        let p = &c["pose"]["position"];
+        let o = &c["pose"]["orientation"];
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            o["w"].as_f64().unwrap(),
+            o["x"].as_f64().unwrap(),
+            o["y"].as_f64().unwrap(),
+            o["z"].as_f64().unwrap(),
+        ));
+        (
+            p["z"].as_f64().unwrap(),
+            c["size"]["z"].as_f64().unwrap(),
+            q,
+        )
+    };
+    let statics = messages(&mcap_path, "/scene/static");
+    let base_top = statics[0].1["entities"][0]["cubes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let (z, h, _) = pose_of(c);
+            z + 0.5 * h
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let scenes = messages(&mcap_path, "/scene");
+    assert!(scenes.len() > 100);
+    let payload_box = |s: &serde_json::Value| {
+        let e = s["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["id"] == "payload")
+            .unwrap()
+            .clone();
+        pose_of(&e["cubes"][0])
+    };
+    let rest_height = payload_box(&scenes[0].1).0 - base_top;
+    assert!(rest_height > 0.0);
+    for (t, s) in &scenes {
+        let (z, _, q) = payload_box(s);
+        assert!(
+            z - base_top >= 0.9 * rest_height,
+            "t = {t} s: payload centre {z} m, {rest_height} m above the base top at rest"
+        );
+        let up = q * nalgebra::Vector3::z();
+        assert!(up.z >= 0.25f64.cos() - 1e-6, "t = {t} s: tilted {up}");
+    }
+    // The shown pose on /tf agrees: its rotation from the base is within the bound.
+    for (_, tf) in messages(&mcap_path, "/tf") {
+        if tf["child_frame_id"] == "payload_magnified" {
+            let w = tf["rotation"]["w"].as_f64().unwrap().abs().min(1.0);
+            assert!(2.0 * w.acos() <= 0.25 + 1e-6, "{tf}");
+        }
+    }
+}
