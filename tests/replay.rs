@@ -7,7 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+use mvis_test_support::{
+    python_with_readers, repo_path, require, require_program, run_mvis, run_python, stderr,
+};
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
@@ -151,7 +153,10 @@ fn recorded_lines_appear_at_their_true_frequency_not_aliased() {
 /// installed from the pinned lockfile) on a file; returns its JSON report.
 fn foxglove_check(mcap: &Path) -> serde_json::Value {
     let tool = repo_path("tools/foxglove-check");
-    let lock = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove-check.lock");
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    require_program("node", &["nodejs"], tmp);
+    require_program("npm", &["npm"], tmp);
+    let lock = tmp.join("foxglove-check.lock");
     // One install at a time (npm ci replaces node_modules).
     let mut waited = 0;
     while std::fs::OpenOptions::new()
@@ -469,5 +474,88 @@ fn the_shown_payload_stays_upright_above_the_base() {
             let w = tf["rotation"]["w"].as_f64().unwrap().abs().min(1.0);
             assert!(2.0 * w.acos() <= 0.25 + 1e-6, "{tf}");
         }
+    }
+}
+
+/// Renders run.rrd in the real Rerun viewer, headless (Xvfb and Mesa's Vulkan llvmpipe,
+/// DESIGN.md §7), for runs that end at the start, just after the settle time and later, and
+/// checks that each gives a real screenshot (the viewer exits non-zero even on success, so
+/// the PNG is the evidence). The shown pose itself is checked from the recorded data in
+/// `the_shown_payload_stays_upright_above_the_base`.
+#[test]
+fn the_real_viewer_renders_the_recording_headless() {
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    require_program("Xvfb", &["xvfb"], tmp);
+    require(
+        "Mesa's Vulkan software driver (llvmpipe)",
+        || {
+            std::fs::read_dir("/usr/share/vulkan/icd.d").is_ok_and(|d| {
+                d.flatten()
+                    .any(|e| e.file_name().to_string_lossy().starts_with("lvp_icd"))
+            })
+        },
+        &["mesa-vulkan-drivers"],
+        tmp,
+    );
+    let python = python_with_readers(tmp);
+    let rerun = python.parent().unwrap().join("rerun");
+    // Xvfb picks a free display and tells it on the fd we give it.
+    let mut xvfb = std::process::Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "1600x1000x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
+    let display = {
+        use std::io::BufRead;
+        let mut line = String::new();
+        std::io::BufReader::new(xvfb.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        format!(":{}", line.trim())
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut results = Vec::new();
+    for (name, duration) in [("start", 0.25), ("after_settle", 0.5), ("end", 1.0)] {
+        let d = dir.path().join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let sc = scenario(&d, duration, "");
+        run(&d, &sc);
+        let shot = d.join("shot.png");
+        let runtime = tempfile::tempdir().unwrap();
+        let _ = std::process::Command::new(&rerun)
+            .args([
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--window-size",
+                "1400x900",
+                "--screenshot-to",
+            ])
+            .arg(&shot)
+            .arg(d.join("run.rrd"))
+            .env("DISPLAY", &display)
+            .env("XDG_RUNTIME_DIR", runtime.path())
+            .output();
+        let len = std::fs::metadata(&shot).map(|m| m.len()).unwrap_or(0);
+        results.push((name, len));
+    }
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    for (name, len) in &results {
+        // A blank or failed window compresses to a few kB; the views give > 100 kB.
+        assert!(
+            *len > 100_000,
+            "{name}: screenshot of {len} bytes ({results:?})"
+        );
     }
 }

@@ -139,3 +139,69 @@ pub fn run_python(python: &Path, script: &str, args: &[&str]) -> (bool, String, 
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
 }
+
+/// Makes sure the program `bin` is on PATH, installing the Debian packages `packages` with
+/// apt-get if it is not (the tests run as root on a machine that reaches Debian's
+/// registry). A program that still cannot be found fails the test: nothing is skipped.
+pub fn require_program(bin: &str, packages: &[&str], lock_dir: &Path) {
+    let bin = bin.to_string();
+    require(
+        &bin.clone(),
+        move || {
+            Command::new("sh")
+                .arg("-c")
+                .arg(format!("command -v {bin}"))
+                .output()
+                .is_ok_and(|o| o.status.success())
+        },
+        packages,
+        lock_dir,
+    );
+}
+
+/// Makes sure `present()` holds, installing the Debian packages `packages` if it does not;
+/// fails the test (naming `what`) if it still does not.
+pub fn require(what: &str, present: impl Fn() -> bool, packages: &[&str], lock_dir: &Path) {
+    if present() {
+        return;
+    }
+    std::fs::create_dir_all(lock_dir).expect("lock dir");
+    let lock = lock_dir.join("apt-get.lock");
+    let mut waited = 0;
+    while std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&lock)
+        .is_err()
+    {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        waited += 1;
+        assert!(waited < 2400, "timed out waiting for {}", lock.display());
+    }
+    if present() {
+        std::fs::remove_file(&lock).ok();
+        return;
+    }
+    let run = |args: &[&str]| {
+        Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .output()
+            .map(|o| {
+                (
+                    o.status.success(),
+                    String::from_utf8_lossy(&o.stderr).into_owned(),
+                )
+            })
+            .unwrap_or_else(|e| (false, e.to_string()))
+    };
+    let _ = run(&["update", "-qq"]);
+    let mut args = vec!["install", "-y", "-qq"];
+    args.extend_from_slice(packages);
+    let (ok, err) = run(&args);
+    std::fs::remove_file(&lock).ok();
+    assert!(
+        ok && present(),
+        "{what}: apt-get install {packages:?} failed: {err}"
+    );
+}
