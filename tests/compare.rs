@@ -241,6 +241,33 @@ fn bad_rows_are_bad_input_naming_the_line() {
             }),
             "line 3",
         ),
+        (
+            "bad_axis.csv",
+            Box::new(|i, c: &mut Vec<String>| {
+                if i == 4 {
+                    c[2] = "qq".into()
+                }
+            }),
+            "line 5",
+        ),
+        (
+            "negative_thd.csv",
+            Box::new(|i, c: &mut Vec<String>| {
+                if i == 6 {
+                    c[8] = "-0.5".into()
+                }
+            }),
+            "line 7",
+        ),
+        (
+            "bad_settled.csv",
+            Box::new(|i, c: &mut Vec<String>| {
+                if i == 7 {
+                    c[9] = "maybe".into()
+                }
+            }),
+            "line 8",
+        ),
     ];
     for (name, f, want) in cases {
         let p = dir.path().join(name);
@@ -271,6 +298,21 @@ fn bad_rows_are_bad_input_naming_the_line() {
             "{e}"
         );
     }
+    // Pins a silent pass: a new row that did not settle (`settled` false) is no steady
+    // response; the comparison fails on it and names it.
+    let unsettled = dir.path().join("unsettled.csv");
+    rewrite(&golden, &unsettled, |i, c| {
+        if i == 3 {
+            c[9] = "false".into()
+        }
+    });
+    let (code, v, e) = json(&golden, &unsettled, &[]);
+    assert_eq!(code, Some(1), "{e}");
+    assert_eq!(v["unsettled_count"], 1, "{v}");
+    assert!(
+        v["unsettled"][0].as_str().unwrap().contains("line 4"),
+        "{v}"
+    );
     // A golden with a header only.
     let empty = dir.path().join("empty.csv");
     std::fs::write(&empty, format!("{HEADER}\n")).unwrap();

@@ -357,7 +357,10 @@ fn runs_are_separate_recordings_and_transmissibility_views_open_populated() {
     assert_eq!(tviews, 2, "|T| and phase of the linear method: {views:?}");
     // Named tabs and titled views, no "Vertical container".
     let names: Vec<&str> = views.iter().map(|v| v["name"].as_str().unwrap()).collect();
-    assert!(names.iter().any(|n| n.contains("magnified ×")), "{names:?}");
+    assert!(
+        names.iter().any(|n| n.starts_with("payload motion ×")),
+        "{names:?}"
+    );
     assert!(names.contains(&"strut tension [N]"), "{names:?}");
     assert!(names.contains(&"payload rotation [µrad]"), "{names:?}");
 }
@@ -558,4 +561,47 @@ fn the_real_viewer_renders_the_recording_headless() {
             "{name}: screenshot of {len} bytes ({results:?})"
         );
     }
+}
+
+/// Pins the colour-scale bug: the scale was 0.2× the largest line while the quasi-static
+/// tensions are ±2–6 N, so the struts showed saturated 99.75 % of the time. The scale now
+/// comes from the strut Jacobian of the quasi-static deflection: after the settle time the
+/// colours saturate (almost) never, and the scale is not so large that they stay grey.
+#[test]
+fn strut_colours_span_the_steady_tensions() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 1.5, "");
+    run(dir.path(), &sc);
+    let mcap_path = dir.path().join("run.mcap");
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let idx = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "mvis")
+        .unwrap();
+    let md = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    let scale: f64 = md["tension_scale_n"].parse().unwrap();
+    let (mut saturated, mut total, mut steady_max) = (0, 0, 0.0f64);
+    for (t, v) in messages(&mcap_path, "/struts") {
+        if t < 1.0 {
+            continue;
+        }
+        for x in v["tension_n"].as_array().unwrap() {
+            let x = x.as_f64().unwrap().abs();
+            total += 1;
+            steady_max = steady_max.max(x);
+            if x >= scale {
+                saturated += 1;
+            }
+        }
+    }
+    assert!(
+        f64::from(saturated) < 0.01 * f64::from(total),
+        "{saturated} of {total} saturated at {scale} N"
+    );
+    assert!(
+        steady_max > scale / 3.0,
+        "steady tensions up to {steady_max} N on a {scale} N scale stay grey"
+    );
 }

@@ -52,7 +52,8 @@ pub struct MotionEstimate {
     pub rotation_rad: f64,
     /// Largest displacement of a payload anchor \[m\].
     pub displacement_m: f64,
-    /// Largest strut tension \[N\].
+    /// Largest strut tension \[N\]: the quasi-static one (from the strut Jacobian, without the
+    /// start-up overshoot) plus the lines'.
     pub tension_n: f64,
     /// The struts' mean rest length \[m\].
     pub strut_length_m: f64,
@@ -133,12 +134,16 @@ pub fn motion_estimate(
             let x = block(0).norm() * torque + th * r_max;
             rot += 2.0 * th;
             disp += 2.0 * x;
-            let ka = iso
-                .struts
-                .iter()
-                .map(|s| s.parallel_stiffness_n_per_m)
+            // Strut tensions k_i·(J·K⁻¹·w)_i of a torque in the worst direction for each
+            // strut (the steady value: the colour scale saturates only in the start-up
+            // overshoot).
+            let jk = iso.hexapod.jacobian_at_rest(&c) * ki;
+            tension += (0..6)
+                .map(|i| {
+                    let row = nalgebra::RowVector3::new(jk[(i, 3)], jk[(i, 4)], jk[(i, 5)]);
+                    iso.struts[i].parallel_stiffness_n_per_m * row.norm() * torque
+                })
                 .fold(0.0, f64::max);
-            tension += 2.0 * ka * x;
         }
     }
     // The lines, from the linear state response to each line's wrench.

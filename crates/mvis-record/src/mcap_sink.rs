@@ -423,6 +423,7 @@ impl Recorder for McapRecorder {
                 ("scene_rate_hz", o.scene_rate_hz.to_string()),
                 ("scene_lowpass_hz", (o.scene_rate_hz / 5.0).to_string()),
                 ("settle_s", meta.settle_s.to_string()),
+                ("tension_scale_n", meta.tension_scale_n.to_string()),
             ],
         )?;
         self.metadata(

@@ -119,6 +119,8 @@ struct CsvReader<R: BufRead> {
     key: String,
     line_no: usize,
     width: usize,
+    /// The index of the `settled` column, if the file has one.
+    settled_col: Option<usize>,
 }
 
 fn bad(path: &Path, line: usize, reason: impl Into<String>) -> ReportError {
@@ -137,6 +139,8 @@ struct Fields {
     magnitude: f64,
     phase_deg: f64,
     thd: f64,
+    /// The `settled` column (true where the file has none).
+    settled: bool,
 }
 
 impl CsvReader<std::io::BufReader<std::fs::File>> {
@@ -152,6 +156,7 @@ impl CsvReader<std::io::BufReader<std::fs::File>> {
             key: String::new(),
             line_no: 0,
             width: 0,
+            settled_col: None,
         };
         r.header()?;
         Ok(r)
@@ -207,6 +212,7 @@ impl<R: BufRead> CsvReader<R> {
             ));
         }
         self.width = cols.len();
+        self.settled_col = cols.iter().position(|c| *c == "settled");
         Ok(())
     }
 
@@ -222,10 +228,14 @@ impl<R: BufRead> CsvReader<R> {
                 continue;
             }
             let mut c: [&str; 9] = [""; 9];
+            let mut settled_cell = "";
             let mut count = 0;
             for (k, part) in line.split(',').enumerate() {
                 if k < 9 {
                     c[k] = part.trim();
+                }
+                if Some(k) == self.settled_col {
+                    settled_cell = part.trim();
                 }
                 count = k + 1;
             }
@@ -260,6 +270,31 @@ impl<R: BufRead> CsvReader<R> {
                     format!("method `{}` is not one of {}", c[1], METHODS.join(", ")),
                 ));
             }
+            let axes: [&str; 6] = if c[0] == "force" {
+                ["fx", "fy", "fz", "mx", "my", "mz"]
+            } else {
+                ["x", "y", "z", "rx", "ry", "rz"]
+            };
+            for (v, what) in [(c[2], "input"), (c[3], "output")] {
+                if !axes.contains(&v) {
+                    return Err(bad(
+                        &self.path,
+                        n,
+                        format!("{what} `{v}` is not a {} axis ({})", c[0], axes.join(" ")),
+                    ));
+                }
+            }
+            let settled = match (self.settled_col, settled_cell) {
+                (None, _) | (Some(_), "true") => true,
+                (Some(_), "false") => false,
+                (Some(_), other) => {
+                    return Err(bad(
+                        &self.path,
+                        n,
+                        format!("settled `{other}` is not true or false"),
+                    ));
+                }
+            };
             let path = &self.path;
             let num = |s: &str, what: &str| -> Result<f64, ReportError> {
                 let v: f64 = s
@@ -280,7 +315,11 @@ impl<R: BufRead> CsvReader<R> {
                 magnitude: num(c[6], "magnitude")?,
                 phase_deg: num(c[7], "phase_deg")?,
                 thd: num(c[8], "thd")?,
+                settled,
             };
+            if f.thd < 0.0 {
+                return Err(bad(path, n, "thd must not be negative"));
+            }
             if !(f.frequency_hz > 0.0) {
                 return Err(bad(path, n, "frequency_hz must be positive"));
             }
@@ -360,6 +399,11 @@ pub struct Comparison {
     pub worst: Vec<Deviation>,
     /// Set when the two files hold different kinds (force against motion).
     pub kinds_differ: Option<String>,
+    /// How many rows of the new file did not settle (`settled` false): their numbers are
+    /// not a steady response, so the comparison fails on them.
+    pub unsettled_count: usize,
+    /// The first unsettled rows.
+    pub unsettled: Vec<String>,
     /// Whether the comparison passes.
     pub pass: bool,
 }
@@ -527,6 +571,8 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         extra: Vec::new(),
         worst: Vec::new(),
         kinds_differ: None,
+        unsettled_count: 0,
+        unsettled: Vec::new(),
         pass: false,
     };
     let mut new_kinds: BTreeMap<String, usize> = BTreeMap::new();
@@ -539,6 +585,17 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
             new_kinds.insert(kind.to_string(), 0);
         }
         let pair = g.pairs.id(&r.key);
+        if !f.settled {
+            c.unsettled_count += 1;
+            if c.unsettled.len() < o.keep_worst {
+                c.unsettled.push(format!(
+                    "{} at {} Hz, amplitude {} (line {line})",
+                    g.pairs.label(pair),
+                    f.frequency_hz,
+                    f.amplitude
+                ));
+            }
+        }
         let Some(gi) = g.find(pair, f.amplitude, f.frequency_hz, rel) else {
             let k = (pair, f.amplitude.to_bits(), f.frequency_hz.to_bits());
             if !extra_seen.insert(k) {
@@ -706,6 +763,7 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         && c.missing_count == 0
         && c.compared > 0
         && c.kinds_differ.is_none()
+        && c.unsettled_count == 0
         && !(o.strict && c.extra_count > 0);
     Ok(c)
 }

@@ -214,7 +214,7 @@ pub(crate) fn layout(
             let mut children = vec![key];
             let n = views.len();
             children.extend(views);
-            let mut shares = vec![0.35f32];
+            let mut shares = vec![0.6f32];
             shares.extend(std::iter::repeat_n(1.0f32, n));
             tabs.push(w.container(
                 ContainerKind::Vertical,
@@ -317,7 +317,7 @@ pub(crate) fn layout(
     // The 3D view: the eye frames the isolator.
     let (c, radius) = mvis_record::scene::extent(meta);
     let dir = nalgebra::Vector3::new(1.0, -1.3, 0.8).normalize();
-    let eye = c + dir * (3.2 * radius);
+    let eye = c + dir * (3.6 * radius);
     let eye = EyeControls3D::new()
         .with_kind(Eye3DKind::Orbital)
         .with_position(rerun::components::Position3D::new(
@@ -331,9 +331,9 @@ pub(crate) fn layout(
         .with_eye_up(rerun::components::Vector3D::from([0.0f32, 0.0, 1.0]));
     let o = meta.options;
     let scene_title = format!(
-        "isolator: payload motion relative to the base below {:.0} Hz, magnified ×{}",
-        o.scene_rate_hz / 5.0,
-        o.magnification
+        "payload motion ×{} (relative to the base, below {:.0} Hz)",
+        o.magnification,
+        o.scene_rate_hz / 5.0
     );
     let mut root_children = Vec::new();
     if o.channels.contains(mvis_record::Channels::SCENE) {

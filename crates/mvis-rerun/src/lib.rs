@@ -244,7 +244,7 @@ impl RerunRecorder {
         // The tension colour bar, beside the isolator.
         let centre = mvis_record::scene::extent(meta).0;
         let s = meta.tension_scale_n;
-        let x = (centre.x + 1.4 * radius) as f32;
+        let x = (centre.x + 1.1 * radius) as f32;
         let z = centre.z as f32;
         let n = 20;
         let strips: Vec<Vec<[f32; 3]>> = (0..n)
@@ -360,7 +360,7 @@ impl Recorder for RerunRecorder {
         rec.log_static(
             "info/key",
             &TextDocument::from_markdown(
-                "Struts **0** blue · **1** orange · **2** green · **3** red · **4** purple · **5** cyan (as labelled in 3D); vectors **x** red · **y** green · **z** blue; white vertical line: the settle time. Plot ranges: the steady part after it.",
+                "Struts 0 blue · 1 orange · 2 green · 3 red · 4 purple · 5 cyan; x red · y green · z blue; white line: settle time (ranges: after it).",
             ),
         )
         .map_err(|x| err(&self.tmp, x))?;

@@ -277,7 +277,7 @@ fn close_recorders(
     cli: &Cli,
     rec: &mut mvis_record::BackgroundRecorders,
     status: &mvis_record::RunStatus,
-) -> Result<(), Failure> {
+) -> Result<Vec<PathBuf>, Failure> {
     let files = rec.finish(status).context("finalising the recordings")?;
     if let mvis_record::RunStatus::Incomplete { reason } = status {
         for f in &files {
@@ -290,7 +290,7 @@ fn close_recorders(
         let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         eprintln!("recorded {}", names.join(", "));
     }
-    Ok(())
+    Ok(files)
 }
 
 /// Ends a failed run: finalises the recorders marked incomplete with the failure as the
@@ -525,7 +525,31 @@ struct RunSummary<'a> {
     cmg_run: Option<mvis_report::run_report::CmgRunJson>,
     #[serde(skip_serializing_if = "Option::is_none")]
     transmissibility: Option<&'a mvis_report::transmissibility_report::TransmissibilitySummary>,
+    recording: RecordingJson,
     warnings: &'a [String],
+}
+
+/// `summary.json` `recording`: how the recordings were made.
+#[derive(Serialize)]
+struct RecordingJson {
+    /// Record rate of the time series \[Hz\].
+    rate_hz: f64,
+    /// Why this rate.
+    rate_rule: String,
+    /// Magnification of the payload's motion relative to its base in the 3D scenes.
+    magnification: f64,
+    /// Whether it was automatic (else `[recording] exaggeration`).
+    magnification_auto: bool,
+    /// 3D scene rate \[Hz\].
+    scene_rate_hz: f64,
+    /// The 3D scene shows the motion below this \[Hz\].
+    scene_lowpass_hz: f64,
+    /// Tension of full strut colour \[N\].
+    tension_scale_n: f64,
+    /// Channel groups recorded.
+    channels: Vec<&'static str>,
+    /// The files written.
+    files: Vec<String>,
 }
 
 pub fn run(
@@ -679,7 +703,26 @@ pub fn run(
             ));
         }
     }
-    close_recorders(cli, &mut rec, &status)?;
+    let files = close_recorders(cli, &mut rec, &status)?;
+    let o = meta.options;
+    let recording = RecordingJson {
+        rate_hz: o.rate_hz,
+        rate_rule: plan.record_rule.clone(),
+        magnification: o.magnification,
+        magnification_auto: sc.recording.exaggeration.is_none(),
+        scene_rate_hz: o.scene_rate_hz,
+        scene_lowpass_hz: o.scene_rate_hz / 5.0,
+        tension_scale_n: meta.tension_scale_n,
+        channels: mvis_record::Channels::NAMES
+            .iter()
+            .filter(|(_, c)| o.channels.contains(*c))
+            .map(|(n, _)| *n)
+            .collect(),
+        files: files
+            .iter()
+            .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect(),
+    };
     let summary = RunSummary {
         command: "run",
         scenario: path.display().to_string(),
@@ -698,6 +741,7 @@ pub fn run(
             .as_ref()
             .map(|r| mvis_report::run_report::cmg_json(r, &plan)),
         transmissibility: t.as_ref().map(|t| &t.summary),
+        recording,
         warnings: &warnings,
     };
     write_json(&dir.join("summary.json"), &summary)?;
@@ -881,6 +925,7 @@ pub fn compare(
             "compared_absolute": c.compared_absolute, "phase_skipped": c.phase_skipped,
             "failures": c.failures, "missing_count": c.missing_count, "missing": c.missing,
             "extra_count": c.extra_count, "extra": c.extra, "kinds_differ": c.kinds_differ,
+            "unsettled_count": c.unsettled_count, "unsettled": c.unsettled,
             "worst": c.worst,
         });
         outln!(
@@ -961,6 +1006,12 @@ pub fn compare(
                 c.extra_count
             );
         }
+        for u in c.unsettled.iter().take(10) {
+            outln!("unsettled in new (not a steady response): {u}");
+        }
+        if c.unsettled_count > 10 {
+            outln!("… and {} more unsettled rows", c.unsettled_count - 10);
+        }
         outln!(
             "{}: {} of {} rows beyond tolerance, {} missing, {} extra",
             if c.pass { "ok" } else { "FAILED" },
@@ -972,10 +1023,11 @@ pub fn compare(
     }
     if !c.pass {
         return Err(Failure::analysis(anyhow::anyhow!(
-            "transmissibility regression: {} rows beyond tolerance, {} missing, {} extra{}{}",
+            "transmissibility regression: {} rows beyond tolerance, {} missing, {} extra, {} unsettled{}{}",
             c.failures,
             c.missing_count,
             c.extra_count,
+            c.unsettled_count,
             if f.strict { " (--strict)" } else { "" },
             c.kinds_differ
                 .as_ref()
