@@ -105,6 +105,44 @@ fn modes_never_vanish_on_the_gyroscopic_default() {
     }
 }
 
+/// Pins phantom modes: with a 500 Pa bulk modulus each strut's relaxation pole −k_h/c is
+/// tiny but not zero; counted as "zero" eigenvalues, they made three 0 Hz rigid-body modes
+/// (shapes from the smallest directions of a full-rank JᵀJ) and pushed three real rigid
+/// modes (3.4 and 6.5 Hz) into the strut list. Zero-frequency modes now need a null space of
+/// the static stiffness.
+#[test]
+fn a_soft_oil_column_gives_no_phantom_zero_frequency_modes() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = default_with(
+        dir.path(),
+        "soft.toml",
+        &[("bulk_modulus_pa = 1.0e8", "bulk_modulus_pa = 500.0")],
+    );
+    let out = dir.path().join("out");
+    let (o, v) = json_of(&[
+        "modes",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 6, "{}", v["modes"]);
+    for m in modes {
+        // The payload on its parallel springs: 3.4–13.3 Hz, nothing at 0 Hz.
+        assert!(num(&m["frequency_hz"]) > 1.0, "{m}");
+    }
+    // The relaxation poles are strut modes, slow (τ = c/k_h of minutes).
+    let slow = v["strut_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| num(&m["frequency_hz"]) < 0.01)
+        .count();
+    assert!(slow >= 5, "{}", v["strut_modes"]);
+}
+
 /// The rigid-mount reference carries the CMG's own momentum torque −ḣ (the gimbal output
 /// torque, 2 N·m for a 20 N·m·s rotor at 0.1 rad/s): its quasi-static moment equals the
 /// isolated one (it was 1.3e-4 N·m against 1.99 N·m), and the 199/200 Hz lines, 1 Hz apart,

@@ -237,15 +237,37 @@ impl LinearModel {
         let zero_tol = 1e-6 * scale;
         let n_zero = eigenvalues.iter().filter(|l| l.norm() <= zero_tol).count();
         let mut zero_modes = Vec::new();
-        if n_zero >= 2 {
-            // Rigid motions: the null space of J = ∂δ/∂q (smallest eigenvalues of JᵀJ).
+        // Rigid motions that no strut resists statically: the null space of the static
+        // stiffness Jᵀ·diag(k_parallel)·J. Only those are zero-frequency modes; eigenvalues
+        // that are merely small (a very soft strut's relaxation pole −k_h/c, e.g. with a
+        // bulk modulus of 500 Pa) are ordinary poles, classified below. (Taking the
+        // smallest directions of JᵀJ for them invented three 0 Hz rigid modes and pushed
+        // three real ones into the strut list.)
+        let null_directions = {
             let j = &self.elongation_jacobian;
-            let jtj = j.transpose() * j;
-            let eig = jtj.symmetric_eigen();
-            let mut idx: Vec<usize> = (0..n_q).collect();
+            let kd = DMatrix::from_diagonal(&DVector::from_iterator(
+                j.nrows(),
+                (0..j.nrows()).map(|i| {
+                    self.parallel_stiffness_per_strut
+                        .get(i)
+                        .copied()
+                        .unwrap_or(0.0)
+                }),
+            ));
+            let k = j.transpose() * kd * j;
+            let eig = k.symmetric_eigen();
+            let kmax = eig.eigenvalues.iter().map(|e| e.abs()).fold(0.0, f64::max);
+            let mut idx: Vec<usize> = (0..n_q)
+                .filter(|&r| eig.eigenvalues[r].abs() <= 1e-9 * kmax || kmax == 0.0)
+                .collect();
             idx.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
+            (idx, eig.eigenvectors)
+        };
+        let n_zero = n_zero.min(2 * null_directions.0.len());
+        if n_zero >= 2 {
+            let (idx, vectors) = &null_directions;
             for &k in idx.iter().take(n_zero / 2) {
-                let v = eig.eigenvectors.column(k);
+                let v = vectors.column(k);
                 let (imax, _) = (0..n_q)
                     .map(|r| (r, v[r].abs()))
                     .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
