@@ -939,11 +939,11 @@ pub fn compare(
             new.display(),
             golden.display(),
             c.compared_db,
-            f.tolerance_db,
-            f.tolerance_deg,
-            f.tolerance_thd,
+            sig(Some(f.tolerance_db)),
+            sig(Some(f.tolerance_deg)),
+            sig(Some(f.tolerance_thd)),
             c.compared_absolute,
-            f.floor_db
+            sig(Some(f.floor_db))
         );
         if let Some(k) = &c.kinds_differ {
             outln!("{k}");
@@ -971,7 +971,7 @@ pub fn compare(
         for d in shown {
             let flag = if d.significance > 1.0 { "  FAIL" } else { "" };
             outln!(
-                "{:<38} {:>11.4} {:>9} {:>10.3} {:>10.3} {:>9.4} {:>8.3} {:>8.4} {:>9.3}{flag}{}",
+                "{:<38} {:>11.4} {:>9} {:>10.3} {:>10.3} {:>9.4} {:>8.3} {:>8.4} {:>9}{flag}{}",
                 d.pair,
                 d.frequency_hz,
                 sig(Some(d.excitation_amplitude)),
@@ -980,7 +980,7 @@ pub fn compare(
                 d.delta_db,
                 d.delta_deg,
                 d.delta_thd,
-                d.significance,
+                sig(Some(d.significance)),
                 if d.compared == "absolute" {
                     " (absolute, below floor)"
                 } else {
