@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+use mvis_test_support::{python_with_readers, repo_path, run_python, run_quiet};
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
@@ -34,17 +34,7 @@ fn short_scenario(dir: &Path, extra: &str) -> std::path::PathBuf {
 }
 
 fn run(dir: &Path, scenario: &Path) {
-    let o = run_mvis(
-        EXE,
-        &[
-            "run",
-            scenario.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_quiet(EXE, scenario, dir);
 }
 
 #[test]

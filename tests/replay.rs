@@ -8,7 +8,8 @@
 use std::path::{Path, PathBuf};
 
 use mvis_test_support::{
-    python_with_readers, repo_path, require, require_program, run_mvis, run_python, stderr,
+    python_with_readers, repo_path, require, require_program, run_mvis, run_python, run_quiet,
+    stderr, with_file_lock,
 };
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
@@ -47,18 +48,7 @@ fn scenario(dir: &Path, duration_s: f64, recording: &str) -> PathBuf {
 }
 
 fn run(dir: &Path, scenario: &Path) -> String {
-    let o = run_mvis(
-        EXE,
-        &[
-            "run",
-            scenario.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--quiet",
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    stderr(&o)
+    run_quiet(EXE, scenario, dir)
 }
 
 /// Messages of one topic: (log time [s], JSON).
@@ -75,6 +65,18 @@ fn messages(mcap_path: &Path, topic: &str) -> Vec<(f64, serde_json::Value)> {
             )
         })
         .collect()
+}
+
+/// The metadata record `name` of a finalised MCAP file.
+fn mcap_metadata(mcap_path: &Path, name: &str) -> std::collections::BTreeMap<String, String> {
+    let bytes = std::fs::read(mcap_path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let idx = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == name)
+        .unwrap_or_else(|| panic!("no {name} metadata"));
+    mcap::read::metadata(&bytes, idx).unwrap().metadata
 }
 
 /// |Σ x_k w_k e^{−iωt_k}| / Σ w_k with a Hann window: a line's amplitude at `f_hz`.
@@ -156,34 +158,21 @@ fn foxglove_check(mcap: &Path) -> serde_json::Value {
     let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
     require_program("node", &["nodejs"], tmp);
     require_program("npm", &["npm"], tmp);
-    let lock = tmp.join("foxglove-check.lock");
     // One install at a time (npm ci replaces node_modules).
-    let mut waited = 0;
-    while std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&lock)
-        .is_err()
-    {
-        std::thread::sleep(std::time::Duration::from_millis(200));
-        waited += 1;
-        assert!(waited < 3000, "timed out waiting for {}", lock.display());
-    }
-    if !tool.join("node_modules/@mcap/core").exists() {
-        let o = std::process::Command::new("npm")
-            .args(["ci", "--no-audit", "--no-fund", "--prefix"])
-            .arg(&tool)
-            .output()
-            .expect("npm runs (Node.js is required: see README)");
-        std::fs::remove_file(&lock).ok();
-        assert!(
-            o.status.success(),
-            "npm ci tools/foxglove-check: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-    } else {
-        std::fs::remove_file(&lock).ok();
-    }
+    with_file_lock(&tmp.join("foxglove-check.lock"), 600.0, || {
+        if !tool.join("node_modules/@mcap/core").exists() {
+            let o = std::process::Command::new("npm")
+                .args(["ci", "--no-audit", "--no-fund", "--prefix"])
+                .arg(&tool)
+                .output()
+                .expect("npm runs (Node.js is required: see README)");
+            assert!(
+                o.status.success(),
+                "npm ci tools/foxglove-check: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+    });
     let o = std::process::Command::new("node")
         .arg(tool.join("check.mjs"))
         .arg("--strict")
@@ -408,14 +397,7 @@ fn the_shown_payload_stays_upright_above_the_base() {
     let sc = scenario(dir.path(), 1.0, "");
     run(dir.path(), &sc);
     let mcap_path = dir.path().join("run.mcap");
-    let bytes = std::fs::read(&mcap_path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let idx = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "run_status")
-        .unwrap();
-    let status = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    let status = mcap_metadata(&mcap_path, "run_status");
     let max_rot: f64 = status["max_shown_rotation_rad"].parse().unwrap();
     assert!(max_rot > 1e-3, "the motion is visible: {max_rot}");
     assert!(max_rot <= 0.25, "{max_rot}");
@@ -573,14 +555,7 @@ fn strut_colours_span_the_steady_tensions() {
     let sc = scenario(dir.path(), 1.5, "");
     run(dir.path(), &sc);
     let mcap_path = dir.path().join("run.mcap");
-    let bytes = std::fs::read(&mcap_path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let idx = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "mvis")
-        .unwrap();
-    let md = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    let md = mcap_metadata(&mcap_path, "mvis");
     let scale: f64 = md["tension_scale_n"].parse().unwrap();
     let (mut saturated, mut total, mut steady_max) = (0, 0, 0.0f64);
     for (t, v) in messages(&mcap_path, "/struts") {

@@ -27,6 +27,53 @@ pub fn run_mvis(exe: &str, args: &[&str]) -> Output {
         .expect("the mvis binary runs")
 }
 
+/// `mvis run SCENARIO --out DIR --quiet`, which must succeed; returns its stderr (warnings).
+pub fn run_quiet(exe: &str, scenario: &Path, dir: &Path) -> String {
+    let o = run_mvis(
+        exe,
+        &[
+            "run",
+            scenario.to_str().expect("utf-8 path"),
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    stderr(&o)
+}
+
+/// Runs `f` while holding the file lock `lock` (created exclusively, removed afterwards,
+/// also when `f` panics), waiting at most `wait_s` seconds for another holder: one install
+/// at a time across test processes.
+pub fn with_file_lock<T>(lock: &Path, wait_s: f64, f: impl FnOnce() -> T) -> T {
+    struct Guard<'a>(&'a Path);
+    impl Drop for Guard<'_> {
+        fn drop(&mut self) {
+            std::fs::remove_file(self.0).ok();
+        }
+    }
+    if let Some(dir) = lock.parent() {
+        std::fs::create_dir_all(dir).expect("lock dir");
+    }
+    let start = std::time::Instant::now();
+    while std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(lock)
+        .is_err()
+    {
+        assert!(
+            start.elapsed().as_secs_f64() < wait_s,
+            "timed out waiting for {}",
+            lock.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    let _guard = Guard(lock);
+    f()
+}
+
 /// Runs `mvis` with extra environment variables.
 pub fn run_mvis_env(exe: &str, args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(exe);
@@ -165,43 +212,30 @@ pub fn require(what: &str, present: impl Fn() -> bool, packages: &[&str], lock_d
     if present() {
         return;
     }
-    std::fs::create_dir_all(lock_dir).expect("lock dir");
-    let lock = lock_dir.join("apt-get.lock");
-    let mut waited = 0;
-    while std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&lock)
-        .is_err()
-    {
-        std::thread::sleep(std::time::Duration::from_millis(500));
-        waited += 1;
-        assert!(waited < 2400, "timed out waiting for {}", lock.display());
-    }
-    if present() {
-        std::fs::remove_file(&lock).ok();
-        return;
-    }
-    let run = |args: &[&str]| {
-        Command::new("apt-get")
-            .args(args)
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .output()
-            .map(|o| {
-                (
-                    o.status.success(),
-                    String::from_utf8_lossy(&o.stderr).into_owned(),
-                )
-            })
-            .unwrap_or_else(|e| (false, e.to_string()))
-    };
-    let _ = run(&["update", "-qq"]);
-    let mut args = vec!["install", "-y", "-qq"];
-    args.extend_from_slice(packages);
-    let (ok, err) = run(&args);
-    std::fs::remove_file(&lock).ok();
-    assert!(
-        ok && present(),
-        "{what}: apt-get install {packages:?} failed: {err}"
-    );
+    with_file_lock(&lock_dir.join("apt-get.lock"), 1200.0, || {
+        if present() {
+            return; // another test installed it meanwhile
+        }
+        let run = |args: &[&str]| {
+            Command::new("apt-get")
+                .args(args)
+                .env("DEBIAN_FRONTEND", "noninteractive")
+                .output()
+                .map(|o| {
+                    (
+                        o.status.success(),
+                        String::from_utf8_lossy(&o.stderr).into_owned(),
+                    )
+                })
+                .unwrap_or_else(|e| (false, e.to_string()))
+        };
+        let _ = run(&["update", "-qq"]);
+        let mut args = vec!["install", "-y", "-qq"];
+        args.extend_from_slice(packages);
+        let (ok, err) = run(&args);
+        assert!(
+            ok && present(),
+            "{what}: apt-get install {packages:?} failed: {err}"
+        );
+    });
 }

@@ -289,12 +289,9 @@ impl McapRecorder {
                 12.0,
             ),
         ];
-        for i in 0..6 {
-            let b = meta.base_anchors_m[i];
-            let p = meta.payload_anchors_m[i];
-            let sc = STRUT_COLORS[i];
+        for (i, sc) in STRUT_COLORS.iter().enumerate() {
             texts.push(Self::text(
-                b + (p - b) / 3.0,
+                crate::scene::strut_label_position(meta, i),
                 format!("{i}"),
                 [
                     f64::from(sc[0]) / 255.0,
@@ -330,19 +327,16 @@ impl McapRecorder {
         let payload_cubes = meta.payload_boxes.iter().map(|b| json!({"pose": pose(&(shown * b.pose)), "size": v3(&b.size_m), "color": color([0.85, 0.65, 0.2, 0.85])})).collect();
         let mut points = Vec::with_capacity(12);
         let mut colors = Vec::with_capacity(12);
-        for i in 0..6 {
-            let b = base_pose
-                .transform_point(&Point3::from(meta.base_anchors_m[i]))
-                .coords;
-            let p = shown
-                .transform_point(&Point3::from(meta.payload_anchors_m[i]))
-                .coords;
+        for (i, (b, p)) in crate::scene::strut_ends(meta, &base_pose, shown)
+            .iter()
+            .enumerate()
+        {
             let c = color(tension_color(
                 f.out.struts[i].tension_n,
                 meta.tension_scale_n,
             ));
-            points.push(v3(&b));
-            points.push(v3(&p));
+            points.push(v3(b));
+            points.push(v3(p));
             colors.push(c.clone());
             colors.push(c);
         }

@@ -153,6 +153,31 @@ impl ScenePose {
     }
 }
 
+/// The six struts' ends (base anchor, payload anchor) in the world frame, for the base at
+/// `base_pose` and the payload drawn at `shown`.
+pub fn strut_ends(
+    meta: &crate::RunMeta,
+    base_pose: &Isometry3<f64>,
+    shown: &Isometry3<f64>,
+) -> [(Vector3<f64>, Vector3<f64>); 6] {
+    std::array::from_fn(|i| {
+        (
+            base_pose
+                .transform_point(&nalgebra::Point3::from(meta.base_anchors_m[i]))
+                .coords,
+            shown
+                .transform_point(&nalgebra::Point3::from(meta.payload_anchors_m[i]))
+                .coords,
+        )
+    })
+}
+
+/// Where strut `i`'s label sits: a third of the way up the strut at rest (base frame).
+pub fn strut_label_position(meta: &crate::RunMeta, i: usize) -> Vector3<f64> {
+    let b = meta.base_anchors_m[i];
+    b + (meta.payload_anchors_m[i] - b) / 3.0
+}
+
 /// Centre and radius of the isolator at rest (anchors and boxes), base frame \[m\].
 pub fn extent(meta: &crate::RunMeta) -> (Vector3<f64>, f64) {
     let mut pts: Vec<Vector3<f64>> = meta

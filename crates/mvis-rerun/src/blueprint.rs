@@ -164,7 +164,7 @@ pub(crate) fn layout(
 ) -> rerun::RecordingStreamResult<(Vec<LogMsg>, BlueprintActivationCommand)> {
     use rerun::blueprint::components::{Corner2D, Eye3DKind, LockRangeDuringZoom};
     use rerun::external::re_sdk_types::blueprint::archetypes::{
-        EyeControls3D, PlotLegend, ScalarAxis, VisualBounds2D,
+        EyeControls3D, PlotLegend, ScalarAxis,
     };
 
     let mut w = BlueprintWriter::new("mvis", mvis_record::stable_hash128(&meta.recording_id))?;
@@ -174,7 +174,6 @@ pub(crate) fn layout(
         .with_corner(Corner2D::RightTop)
         .with_visible(false);
     let mut tabs = Vec::new();
-    let mut tab_names: Vec<&str> = Vec::new();
     // Time-series tabs, by message group.
     let groups: [(&str, &[&str]); 4] = [
         ("struts", &["plots/struts"]),
@@ -223,7 +222,6 @@ pub(crate) fn layout(
                 Some(&shares),
                 None,
             )?);
-            tab_names.push(name);
         }
     }
     // Spectra.
@@ -242,7 +240,6 @@ pub(crate) fn layout(
             )?);
         }
         tabs.push(w.container(ContainerKind::Vertical, "spectra", &views, None, None)?);
-        tab_names.push("spectra");
     }
     // Transmissibility: |T| and phase views per method, the diagonal pairs.
     if !r.has_transmissibility.is_empty() {
@@ -269,7 +266,6 @@ pub(crate) fn layout(
                 "transmissibility phase"
             };
             tabs.push(w.container(ContainerKind::Vertical, name, &views, None, None)?);
-            tab_names.push(name);
         }
     }
     if r.has_bode {
@@ -281,7 +277,6 @@ pub(crate) fn layout(
             Vec::new(),
         )?;
         tabs.push(w.container(ContainerKind::Vertical, "Bode", &[v], None, None)?);
-        tab_names.push("Bode");
     }
     // Run info.
     let info = w.view(
@@ -312,7 +307,6 @@ pub(crate) fn layout(
         Some(&[2.0, 1.0, 2.0]),
         None,
     )?);
-    tab_names.push("run info");
     let tabs = w.container(ContainerKind::Tabs, "plots", &tabs, None, Some(0))?;
     // The 3D view: the eye frames the isolator.
     let (c, radius) = mvis_record::scene::extent(meta);
@@ -358,6 +352,5 @@ pub(crate) fn layout(
         Some(shares),
         None,
     )?;
-    let _ = VisualBounds2D::update_fields;
     w.finish(&root, "sim_time")
 }

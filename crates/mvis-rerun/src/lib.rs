@@ -232,14 +232,11 @@ impl RerunRecorder {
         let (_, radius) = mvis_record::scene::extent(meta);
         rec.log_static(
             "world/strut_labels",
-            &Points3D::new((0..6).map(|i| {
-                let b = meta.base_anchors_m[i];
-                p3(&(b + (meta.payload_anchors_m[i] - b) / 3.0))
-            }))
-            .with_labels((0..6).map(|i| format!("{i}")))
-            .with_colors(STRUT_COLORS.map(|c| [c[0], c[1], c[2], 255]))
-            .with_radii([(0.015 * radius) as f32])
-            .with_show_labels(true),
+            &Points3D::new((0..6).map(|i| p3(&mvis_record::scene::strut_label_position(meta, i))))
+                .with_labels((0..6).map(|i| format!("{i}")))
+                .with_colors(STRUT_COLORS.map(|c| [c[0], c[1], c[2], 255]))
+                .with_radii([(0.015 * radius) as f32])
+                .with_show_labels(true),
         )?;
         // The tension colour bar, beside the isolator.
         let centre = mvis_record::scene::extent(meta).0;
@@ -522,9 +519,8 @@ impl Recorder for RerunRecorder {
                     .collect()
             };
             let diag: Vec<_> = curves.iter().filter(|c| c.input == c.output).collect();
-            let shown: &[&&mvis_record::Curve] = if diag.is_empty() { &[] } else { &diag };
             let fs: Vec<f64> = curves.iter().flat_map(|c| c.frequency_hz.clone()).collect();
-            let dbs: Vec<f64> = shown.iter().flat_map(|c| db(c)).collect();
+            let dbs: Vec<f64> = diag.iter().flat_map(|c| db(c)).collect();
             let mag_axes = Axes::fit(&fs, &dbs, 20.0, 160.0, "dB");
             let phase_axes = Axes {
                 value: [-180.0, 180.0],
@@ -842,18 +838,11 @@ impl RerunRecorder {
                 q(&shown.rotation),
             ),
         )?;
-        let mut strips = Vec::with_capacity(6);
-        for i in 0..6 {
-            let b = f
-                .out
-                .base_pose
-                .transform_point(&nalgebra::Point3::from(meta.base_anchors_m[i]))
-                .coords;
-            let p = shown
-                .transform_point(&nalgebra::Point3::from(meta.payload_anchors_m[i]))
-                .coords;
-            strips.push(vec![p3(&b), p3(&p)]);
-        }
+        let strips: Vec<Vec<[f32; 3]>> =
+            mvis_record::scene::strut_ends(meta, &f.out.base_pose, shown)
+                .iter()
+                .map(|(b, p)| vec![p3(b), p3(p)])
+                .collect();
         let colors: Vec<[u8; 4]> = f
             .out
             .struts
