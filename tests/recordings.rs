@@ -229,6 +229,12 @@ fn two_identical_runs_give_identical_recordings() {
 /// Runs `mvis ARGS`, sends it SIGINT (Ctrl-C) after `ms` milliseconds, and returns its
 /// output and stderr.
 fn interrupted_after(ms: u64, args: &[&str]) -> (std::process::Output, String) {
+    signalled_after("-INT", ms, args)
+}
+
+/// Runs `mvis ARGS`, sends it `signal` (a `kill` flag) after `ms` milliseconds, and returns
+/// its output and stderr.
+fn signalled_after(signal: &str, ms: u64, args: &[&str]) -> (std::process::Output, String) {
     let child = std::process::Command::new(EXE)
         .args(args)
         .stderr(std::process::Stdio::piped())
@@ -236,7 +242,7 @@ fn interrupted_after(ms: u64, args: &[&str]) -> (std::process::Output, String) {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(ms));
     let _ = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status();
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
@@ -258,6 +264,17 @@ fn run_status(bytes: &[u8]) -> std::collections::BTreeMap<String, String> {
 
 #[test]
 fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
+    interrupted_run_is_finalised("-INT", 130);
+}
+
+/// Pins a bug: SIGTERM (what Slurm sends at a time limit, before SIGKILL) left an
+/// unreadable `run.mcap.partial` and no summary. It is treated like SIGINT, with exit 143.
+#[test]
+fn sigterm_finalises_the_recordings_like_sigint_and_exits_143() {
+    interrupted_run_is_finalised("-TERM", 143);
+}
+
+fn interrupted_run_is_finalised(signal: &str, code: i32) {
     let dir = tempfile::tempdir().unwrap();
     let sc = short_scenario(dir.path(), "")
         .to_string_lossy()
@@ -268,11 +285,17 @@ fn an_interrupted_run_leaves_finalised_files_marked_incomplete() {
         .replace("duration_s = 0.5", "duration_s = 60.0")
         .replace("settle_s = 0.1", "settle_s = 0.0");
     std::fs::write(&sc, text).unwrap();
-    let (o, err) = interrupted_after(
+    let (o, err) = signalled_after(
+        signal,
         2500,
         &["run", &sc, "--out", dir.path().to_str().unwrap(), "--quiet"],
     );
-    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert_eq!(o.status.code(), Some(code), "{err}");
+    let leftovers: Vec<String> = mvis_test_support::list_dir(dir.path())
+        .into_iter()
+        .filter(|n| n.contains("partial") || n.contains("lock"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
     assert!(
         err.contains("marked incomplete") && err.contains("interrupted"),
         "{err}"

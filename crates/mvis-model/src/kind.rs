@@ -54,6 +54,14 @@ pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
     let Ok(table) = text.parse::<toml::Table>() else {
         return Ok(ScenarioKind::Isolator);
     };
+    if let Some((field, location, literal)) = crate::locate::first_non_finite(text) {
+        return Err(ModelError::Invalid {
+            path: path.to_path_buf(),
+            field,
+            reason: format!("{literal} is not a finite number (NaN and infinities are rejected)"),
+            location: Some(location),
+        });
+    }
     let present = |names: &[&str]| -> Vec<String> {
         names
             .iter()

@@ -105,6 +105,47 @@ pub fn locate(text: &str, field: &str) -> Option<Location> {
     span.map(|s| offset_to_location(text, s.start))
 }
 
+/// The first float in `text` that is not finite (`nan`, `inf`, or a literal such as `1e400`
+/// that overflows): its field path, location and literal. One check at the TOML boundary for
+/// every numeric key of every scenario kind. The walk is iterative, so no nesting depth can
+/// overflow the stack.
+pub fn first_non_finite(text: &str) -> Option<(String, Location, String)> {
+    let root = DeTable::parse(text).ok()?;
+    let mut found: Option<(usize, String, String)> = None;
+    let mut stack: Vec<(String, &DeValue<'_>, usize)> = Vec::new();
+    for (k, v) in root.get_ref().iter() {
+        stack.push((k.get_ref().to_string(), v.get_ref(), v.span().start));
+    }
+    while let Some((path, value, start)) = stack.pop() {
+        match value {
+            DeValue::Float(f) => {
+                let literal = f.as_str();
+                if !literal.parse::<f64>().is_ok_and(f64::is_finite)
+                    && found.as_ref().is_none_or(|(s, _, _)| start < *s)
+                {
+                    found = Some((start, path, literal.to_string()));
+                }
+            }
+            DeValue::Table(t) => {
+                for (k, v) in t.iter() {
+                    stack.push((
+                        format!("{path}.{}", k.get_ref()),
+                        v.get_ref(),
+                        v.span().start,
+                    ));
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    stack.push((format!("{path}[{i}]"), v.get_ref(), v.span().start));
+                }
+            }
+            _ => {}
+        }
+    }
+    found.map(|(start, path, literal)| (path, offset_to_location(text, start), literal))
+}
+
 fn find<'a, 'i>(t: &'a DeTable<'i>, key: &str) -> Option<&'a Spanned<DeValue<'i>>> {
     t.iter().find(|(k, _)| k.get_ref() == key).map(|(_, v)| v)
 }
@@ -169,6 +210,17 @@ mod tests {
         assert!((6..=7).contains(&missing.line), "{missing:?}");
         assert_eq!(locate(text, "nothing.here"), None);
         assert_eq!(locate("not = [toml", "not"), None);
+    }
+
+    #[test]
+    fn the_first_non_finite_float_is_found_with_its_path() {
+        let text = "a = 1.0\n[t]\nx = [1.0, [2.0, nan]]\ny = -inf\n[[c]]\nz = 1e400\n";
+        let (path, loc, literal) = first_non_finite(text).unwrap();
+        assert_eq!((path.as_str(), loc.line, loc.column), ("t.x[1][1]", 3, 16));
+        assert_eq!(literal, "nan");
+        let (path, _, _) = first_non_finite("[[c]]\nz = 1e400\n").unwrap();
+        assert_eq!(path, "c[0].z");
+        assert_eq!(first_non_finite("a = 1.0\nb = [1e300]\n"), None);
     }
 
     #[test]

@@ -303,27 +303,35 @@ pub fn render_png(
 ) -> Result<Vec<u8>, ReportError> {
     register_font_once()?;
     let tmp = path.with_extension("png.partial.png");
-    {
-        let root = BitMapBackend::new(&tmp, (width, height_each * charts.len().max(1) as u32))
-            .into_drawing_area();
-        root.fill(&WHITE)
-            .map_err(|e| ReportError::Plot(e.to_string()))?;
-        let areas = root.split_evenly((charts.len().max(1), 1));
-        for (area, chart) in areas.iter().zip(charts) {
-            draw_chart(area, chart).map_err(ReportError::Plot)?;
+    let result = (|| {
+        {
+            let root = BitMapBackend::new(&tmp, (width, height_each * charts.len().max(1) as u32))
+                .into_drawing_area();
+            root.fill(&WHITE)
+                .map_err(|e| ReportError::Plot(e.to_string()))?;
+            let areas = root.split_evenly((charts.len().max(1), 1));
+            for (area, chart) in areas.iter().zip(charts) {
+                draw_chart(area, chart).map_err(ReportError::Plot)?;
+            }
+            root.present()
+                .map_err(|e| ReportError::Plot(e.to_string()))?;
         }
-        root.present()
-            .map_err(|e| ReportError::Plot(e.to_string()))?;
+        let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
+            path: tmp.clone(),
+            source,
+        })?;
+        std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(bytes)
+    })();
+    if result.is_err() {
+        // Never leave the half-written image behind (a blocked target name used to leave
+        // `bode_force.png.partial.png`).
+        let _removed = std::fs::remove_file(&tmp);
     }
-    let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
-    std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    Ok(bytes)
+    result
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ pub const STARTER: &str = include_str!("starter.toml");
 
 pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     let dir = dir.unwrap_or(Path::new("."));
-    crate::create_out_dir(dir)?;
+    let _out_lock = crate::create_out_dir(dir)?;
     let path = dir.join("scenario.toml");
     if path.exists() && !force {
         return Err(Failure {

@@ -53,7 +53,7 @@ const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
     name = "mvis",
     version,
     about = "Satellite micro-vibration isolation: fluid-damper struts, hexapods, CMG disturbances",
-    after_help = "Examples:\n  mvis run                                     # the default CMG isolator → out/run/default\n  mvis check scenarios/default.toml            # validate, print the resolved model\n  mvis init my_design && mvis run my_design/scenario.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis damper scenarios/paper/table5_case1_diameter.toml   # the damper paper's Fig. 27\n\nExit codes: 0 ok, 1 failed analysis or regression, 2 bad input, 130 interrupted (recordings finalised, marked incomplete)."
+    after_help = "Examples:\n  mvis run                                     # the default CMG isolator → out/run/default\n  mvis check scenarios/default.toml            # validate, print the resolved model\n  mvis init my_design && mvis run my_design/scenario.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis damper scenarios/paper/table5_case1_diameter.toml   # the damper paper's Fig. 27\n\nExit codes: 0 ok, 1 failed analysis or regression, 2 bad input, 130 interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM (a scheduler's time limit): recordings finalised, marked incomplete."
 )]
 pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
@@ -271,11 +271,17 @@ impl Failure {
         }
     }
 
-    /// Interrupted by the user or the scheduler (exit 130 for SIGINT).
+    /// Interrupted by the user (SIGINT: exit 130) or the scheduler (SIGTERM: exit 143).
     pub(crate) fn interrupted(message: impl Into<String>) -> Self {
+        let signal = run::stop_signal();
+        let (code, name) = if signal == signal_hook::consts::SIGTERM as usize {
+            (143, "SIGTERM")
+        } else {
+            (130, "SIGINT")
+        };
         Self {
-            code: 130,
-            error: anyhow::anyhow!(message.into()),
+            code,
+            error: anyhow::anyhow!("{} ({name})", message.into()),
         }
     }
 
@@ -482,7 +488,7 @@ fn damper(
             .unwrap_or_else(|| "damper".into());
         PathBuf::from("out").join("damper").join(stem)
     });
-    create_out_dir(&out_dir)?;
+    let _out_lock = create_out_dir(&out_dir)?;
     for w in &sc.warnings {
         if !cli.quiet {
             eprintln!("warning: {}: {w}", path.display());
@@ -540,16 +546,105 @@ pub(crate) fn apply_seed(cli: &Cli, d: &mut mvis_model::Disturbance) {
     }
 }
 
-/// Creates the output folder; failing to is bad input (exit 2: `--out` names a file, or a
-/// folder that cannot be created).
-pub(crate) fn create_out_dir(dir: &Path) -> Result<(), Failure> {
+/// Creates the output folder and takes its lock; failing to is bad input (exit 2: `--out`
+/// names a file, a folder that cannot be created, or one that another mvis process is
+/// writing). The lock is released when the guard drops.
+pub(crate) fn create_out_dir(dir: &Path) -> Result<OutLock, Failure> {
     std::fs::create_dir_all(dir).map_err(|e| Failure {
         code: 2,
         error: anyhow::Error::new(e).context(format!(
             "{}: cannot create the output folder (--out)",
             dir.display()
         )),
-    })
+    })?;
+    OutLock::take(dir)
+}
+
+/// The lock on an output folder: a file `.mvis.lock` holding the writer's pid, created
+/// exclusively, so that two runs into one `--out` never interleave their files. A lock left by
+/// a process that no longer exists (killed with SIGKILL) is taken over.
+pub(crate) struct OutLock {
+    path: PathBuf,
+}
+
+impl OutLock {
+    const NAME: &'static str = ".mvis.lock";
+
+    fn take(dir: &Path) -> Result<Self, Failure> {
+        let path = dir.join(Self::NAME);
+        let me = std::process::id();
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    writeln!(f, "{me}").map_err(|e| {
+                        Failure::bad_input(anyhow::Error::new(e).context(format!(
+                            "{}: cannot write the output folder's lock",
+                            path.display()
+                        )))
+                    })?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    let alive = match holder {
+                        Some(pid) => {
+                            !Path::new("/proc").is_dir()
+                                || Path::new(&format!("/proc/{pid}")).exists()
+                        }
+                        // Being written this very moment by a starting process.
+                        None => true,
+                    };
+                    if alive {
+                        return Err(Failure::bad_input(anyhow::anyhow!(
+                            "{}: another mvis process{} is writing into this output folder (lock {}); wait for it to finish or choose another --out",
+                            dir.display(),
+                            holder.map(|p| format!(" (pid {p})")).unwrap_or_default(),
+                            path.display()
+                        )));
+                    }
+                    // Stale: its writer is gone.
+                    if let Err(e) = std::fs::remove_file(&path)
+                        && e.kind() != std::io::ErrorKind::NotFound
+                    {
+                        return Err(Failure::bad_input(anyhow::Error::new(e).context(format!(
+                            "{}: cannot remove a stale lock",
+                            path.display()
+                        ))));
+                    }
+                }
+                Err(e) => {
+                    return Err(Failure::bad_input(anyhow::Error::new(e).context(format!(
+                        "{}: cannot create the output folder's lock",
+                        path.display()
+                    ))));
+                }
+            }
+        }
+        Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: another mvis process keeps taking this output folder's lock; choose another --out",
+            dir.display()
+        )))
+    }
+}
+
+impl Drop for OutLock {
+    fn drop(&mut self) {
+        // Best effort: a lock that cannot be removed is stale once this process exits, and
+        // the next writer takes it over.
+        if std::fs::remove_file(&self.path).is_err() {
+            eprintln!(
+                "note: could not remove the output lock {}",
+                self.path.display()
+            );
+        }
+    }
 }
 
 pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> PathBuf {
@@ -581,7 +676,7 @@ fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Re
         })?;
     bar.finish_and_clear();
     let dir = out_dir_for("disturbance", scenario, out);
-    create_out_dir(&dir)?;
+    let _out_lock = create_out_dir(&dir)?;
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
@@ -648,7 +743,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
     let mut summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
     summary.warnings.extend(warn_dt(cli, scenario, &analysis));
     let dir = out_dir_for("modes", scenario, out);
-    create_out_dir(&dir)?;
+    let _out_lock = create_out_dir(&dir)?;
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
         outln!(

@@ -22,18 +22,38 @@ pub struct Sinks {
     pub rerun: bool,
 }
 
-/// Set by Ctrl-C: long loops stop, recordings are finalised and marked incomplete.
-pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// The signal that asked the run to stop (SIGINT from Ctrl-C, SIGTERM from a batch
+/// scheduler at its time limit), 0 while none has: long loops stop, the recordings are
+/// finalised and marked incomplete, and the exit code is 128 + the signal (130, 143).
+static STOP_SIGNAL: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> =
+    std::sync::LazyLock::new(|| std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0)));
 
+/// Installs the SIGINT and SIGTERM handlers once; a handler that cannot be installed is
+/// reported (the run goes on, but that signal then kills it without finalising).
 fn install_ctrlc() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+        for (name, signal) in [
+            ("SIGINT", signal_hook::consts::SIGINT),
+            ("SIGTERM", signal_hook::consts::SIGTERM),
+        ] {
+            let flag = std::sync::Arc::clone(&STOP_SIGNAL);
+            if let Err(e) = signal_hook::flag::register_usize(signal, flag, signal as usize) {
+                eprintln!(
+                    "warning: cannot install the {name} handler ({e}): that signal will stop mvis without finalising the recordings"
+                );
+            }
+        }
     });
 }
 
 fn interrupted() -> bool {
-    INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
+    stop_signal() != 0
+}
+
+/// The signal that stopped the run (0: none).
+pub(crate) fn stop_signal() -> usize {
+    STOP_SIGNAL.load(std::sync::atomic::Ordering::SeqCst)
 }
 
 /// What the recorders are told about a scenario: the rates and the 3D scene's
@@ -402,7 +422,7 @@ pub fn transmissibility(
         });
     }
     let dir = out_dir_for("transmissibility", scenario, out);
-    crate::create_out_dir(&dir)?;
+    let _out_lock = crate::create_out_dir(&dir)?;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&run_meta(&sc, None, &dir))
         .context("starting the recordings")?;
@@ -576,7 +596,7 @@ pub fn run(
         }
     }
     let dir = out_dir_for("run", &path, out);
-    crate::create_out_dir(&dir)?;
+    let _out_lock = crate::create_out_dir(&dir)?;
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &plan.modes);
     // 2. CMG (or sine) time-domain run, recorded.
     let meta = run_meta(&sc, Some(&plan), &dir);
