@@ -186,7 +186,11 @@ fn error_corpus_gives_clear_messages() {
         ),
         (
             "dt_too_large.toml",
-            &["simulation.dt_s = 0.02", "cannot resolve", "use dt_s ≤"],
+            &[
+                "dt_too_large.toml:24:8: simulation.dt_s: 0.02 s",
+                "cannot resolve",
+                "use dt_s ≤",
+            ],
         ),
         (
             "inline_not_positive_definite.toml",

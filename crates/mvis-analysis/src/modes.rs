@@ -34,6 +34,10 @@ pub enum AnalysisError {
     /// No eigenvalue method converged (an analysis failure, not bad input).
     #[error("modes: {0}")]
     Modes(#[from] EigenError),
+    /// The eigenvalues are numerically meaningless: a passive isolator has no growing mode,
+    /// yet one came out (the model's time scales span more than double precision resolves).
+    #[error("modes: {0}")]
+    IllConditioned(String),
     /// The requested time step cannot resolve the model.
     #[error(
         "simulation.dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
@@ -52,6 +56,30 @@ pub enum AnalysisError {
     },
 }
 
+/// The invariant of a passive isolator (springs, dampers, a gyroscopic term that does no work):
+/// no eigenvalue grows. One that does (ζ < −1e-6) is round-off in a model whose time scales
+/// span more than double precision resolves (an orifice 1000× too small, a 1e-9 Pa bulk
+/// modulus), and every number derived from it would be wrong: an error, not a table.
+fn passive_modes_do_not_grow(modes: &mvis_hexapod::Modes) -> Result<(), AnalysisError> {
+    let all = modes.rigid.iter().chain(&modes.strut);
+    let time_scale = |m: &mvis_hexapod::Mode| 1.0 / m.eigenvalue.norm();
+    let (fast, slow) = all
+        .clone()
+        .filter(|m| m.eigenvalue.norm() > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), m| {
+            (lo.min(time_scale(m)), hi.max(time_scale(m)))
+        });
+    if let Some(m) = all.clone().find(|m| {
+        !(m.damping_ratio.is_finite() && m.eigenvalue.re.is_finite()) || m.damping_ratio < -1e-6
+    }) {
+        return Err(AnalysisError::IllConditioned(format!(
+            "an eigenvalue {:.4e}{:+.4e}i (ζ = {:.3}) grows, which no passive isolator can: the model's time scales span {fast:.3e} s to {slow:.3e} s, more than double precision resolves; check the damper parameters (orifice, bulk modulus, damping) for extreme values",
+            m.eigenvalue.re, m.eigenvalue.im, m.damping_ratio
+        )));
+    }
+    Ok(())
+}
+
 /// Linearises, finds the modes and checks dt.
 pub fn analyse_modes(
     isolator: &Isolator,
@@ -59,6 +87,7 @@ pub fn analyse_modes(
 ) -> Result<ModesAnalysis, AnalysisError> {
     let linear = isolator.linearise()?;
     let modes = linear.modes()?;
+    passive_modes_do_not_grow(&modes)?;
     let probe = linear.dt_check_with(&modes, 1.0);
     let dt = dt_s.unwrap_or(probe.recommended_dt_s);
     let check = linear.dt_check_with(&modes, dt);

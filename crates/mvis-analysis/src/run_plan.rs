@@ -381,6 +381,69 @@ fn invalid(sc: &IsolatorScenario, field: &str, reason: String) -> AnalysisError 
     )
 }
 
+/// The fewest samples after the settle time that a disturbance run analyses.
+pub const MIN_ANALYSED_SAMPLES: f64 = 16.0;
+
+/// Seconds of one core per simulated step, for the expected-work notes (measured: a dashpot
+/// hexapod with recording 5 µs, a fluid hexapod's stepped sine 2–3 µs, on this project's
+/// two-core CI machine). An estimate for messages, never a limit.
+pub const SECONDS_PER_STEP: f64 = 3e-6;
+
+/// Work above this many seconds is announced before it starts.
+pub const ANNOUNCE_WORK_S: f64 = 60.0;
+
+/// "1.2e9 steps (≈ 1.0 h on 2 threads)".
+pub fn describe_work(steps: f64, threads: usize) -> String {
+    let secs = steps * SECONDS_PER_STEP / threads.max(1) as f64;
+    let time = if secs < 120.0 {
+        format!("{secs:.0} s")
+    } else if secs < 7200.0 {
+        format!("{:.0} min", secs / 60.0)
+    } else {
+        format!("{:.1} h", secs / 3600.0)
+    };
+    format!(
+        "{steps:.2e} steps (≈ {time} on {} thread{})",
+        threads.max(1),
+        if threads > 1 { "s" } else { "" }
+    )
+}
+
+/// The work of the scenario's time-domain transmissibility sweep, `None` without one.
+/// A sweep whose bound exceeds [`MAX_STEPS`] is bad input, located at the frequencies.
+pub fn transmissibility_work(
+    sc: &IsolatorScenario,
+) -> Result<Option<crate::transmissibility::SteppedSineWork>, AnalysisError> {
+    let Some(req) = &sc.transmissibility else {
+        return Ok(None);
+    };
+    if !req.methods.iter().any(|m| m == "time_domain") {
+        return Ok(None);
+    }
+    let spec = crate::transmissibility::spec_from_request(&sc.isolator, req);
+    let mut work = crate::transmissibility::stepped_sine_work(&sc.isolator, &spec)
+        .map_err(|e| invalid(sc, "transmissibility", e.to_string()))?;
+    let families = req.excitation_amplitudes.len().max(1) as f64;
+    work.expected_steps *= families;
+    work.worst_steps *= families;
+    if !(work.worst_steps <= MAX_STEPS) {
+        let field = if sc.source_text.contains("frequencies_hz") {
+            "transmissibility.frequencies_hz"
+        } else {
+            "transmissibility.start_hz"
+        };
+        return Err(invalid(
+            sc,
+            field,
+            format!(
+                "the time_domain sweep may take {:.3e} steps (a stepped sine costs ∝ 1/f: {:.3e} steps at {} Hz), more than the {MAX_STEPS:.0e} a run may take; start the time_domain sweep higher (the linear methods cost nothing at low frequency) or lower transmissibility.max_windows",
+                work.worst_steps, work.costliest_steps, work.costliest_hz
+            ),
+        ));
+    }
+    Ok(Some(work))
+}
+
 /// Plans the run of a scenario: dt, steps, the record rate (`[recording] rate_hz`, default
 /// [`DEFAULT_RECORD_RATE_HZ`], raised to [`RECORD_LINE_FACTOR`] × the top line), lines,
 /// bands and warnings.
@@ -443,6 +506,45 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
             (dt, rule)
         }
     };
+    // An explicit dt must sample every line: one above Nyquist would alias into the history
+    // and be "measured" at a frequency where the disturbance has none.
+    if sc.dt_s.is_some() {
+        let nyquist_hz = 0.5 / dt;
+        if let Some(l) = top
+            .iter()
+            .filter(|l| l.frequency_hz >= nyquist_hz)
+            .max_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz))
+        {
+            return Err(invalid(
+                sc,
+                "simulation.dt_s",
+                format!(
+                    "{dt:.3e} s samples at {:.1} Hz (Nyquist {nyquist_hz:.1} Hz), below the disturbance's {:.1} Hz line (harmonic {} {} at top speed): it would alias into the history; use dt_s ≤ {:.3e} s (40 steps per period) or leave dt_s out",
+                    1.0 / dt,
+                    l.frequency_hz,
+                    l.harmonic,
+                    l.kind.as_str(),
+                    1.0 / (40.0 * l.frequency_hz)
+                ),
+            ));
+        }
+    }
+    // Broadband noise above Nyquist folds into the band below it (a [1, 1e9] Hz band made the
+    // 90–1000 Hz RMS 349 N instead of 0.8 N).
+    if let Disturbance::Cmg(spec) = d
+        && let Some(b) = &spec.broadband
+        && b.band_hz.1 >= 0.5 / dt
+    {
+        return Err(invalid(
+            sc,
+            "disturbance.broadband.band_hz",
+            format!(
+                "reaches {} Hz, above the Nyquist frequency {:.1} Hz of dt = {dt:.3e} s: the noise above it would alias into the analysed bands; lower the band's upper edge or give a smaller simulation.dt_s",
+                b.band_hz.1,
+                0.5 / dt
+            ),
+        ));
+    }
     // Snap so that the record interval is a whole number of steps.
     let interval = 1.0 / record_rate_hz;
     if sc.dt_s.is_none() && interval > dt {
@@ -485,6 +587,20 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let stride = ((target / dt).floor() as u64).max(1);
     let sample_dt_s = stride as f64 * dt;
     let nyquist = 0.5 / sample_dt_s;
+    // A disturbance run needs a record to analyse: a spectrum of a few samples is empty.
+    if !matches!(sc.disturbance, Disturbance::None) {
+        let analysed = ((sc.duration_s - sc.settle_s) / sample_dt_s).floor();
+        if !(analysed >= MIN_ANALYSED_SAMPLES) {
+            return Err(invalid(
+                sc,
+                "simulation.duration_s",
+                format!(
+                    "{} s with settle_s = {} s leaves {analysed:.0} analysed samples (every {sample_dt_s:.3e} s): the spectra and the line table need at least {MIN_ANALYSED_SAMPLES}; lengthen the run",
+                    sc.duration_s, sc.settle_s
+                ),
+            ));
+        }
+    }
     // Bands.
     let bands_hz = match &sc.rms_bands_hz {
         Some(b) => b.clone(),
@@ -576,7 +692,16 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
             .max_by(|a, b| a.decay_time_s().total_cmp(&b.decay_time_s()));
         if let Some(m) = slowest {
             let tau = m.decay_time_s();
-            if sc.settle_s < 4.0 * tau {
+            if !tau.is_finite() {
+                // An undamped mode never settles: say so, not "use settle_s ≥ inf s".
+                warnings.push(Warning {
+                    topic: "settle",
+                    message: format!(
+                        "the {:.2} Hz mode is undamped (ζ = {:.1e}): its start-up transient never decays, so the analysed record holds it at full amplitude whatever simulation.settle_s is; add damping to the struts",
+                        m.frequency_hz, m.damping_ratio
+                    ),
+                });
+            } else if sc.settle_s < 4.0 * tau {
                 warnings.push(Warning {
                     topic: "settle",
                     message: format!(

@@ -311,12 +311,7 @@ pub fn stepped_sine(
 ) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     let stop = std::sync::atomic::AtomicBool::new(false);
-    let iso = model_for(isolator, spec.kind);
-    let lin = iso.linearise()?;
-    let dt_modes = lin
-        .dt_check(1.0)
-        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?
-        .recommended_dt_s;
+    let (iso, lin, dt_modes) = stepped_sine_model(isolator, spec)?;
     let jobs: Vec<(usize, f64)> = spec
         .inputs
         .iter()
@@ -547,6 +542,74 @@ fn one_sine(
             }
         })
         .collect())
+}
+
+/// The work of a stepped-sine sweep, known before it starts: a point at f takes whole cycles
+/// of max(1/(f·dt_modes), `min_steps_per_cycle`) steps (doubled for accuracy where needed), so
+/// its cost grows as 1/f.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteppedSineWork {
+    /// Steps if every point settles in three windows (the usual case with the linear warm
+    /// start).
+    pub expected_steps: f64,
+    /// Steps if no point settles before `max_windows`: the bound.
+    pub worst_steps: f64,
+    /// The costliest frequency \[Hz\] and its worst-case steps.
+    pub costliest_hz: f64,
+    /// Worst-case steps of one run at `costliest_hz`.
+    pub costliest_steps: f64,
+}
+
+/// The model a stepped sine steps, its linearisation, and the dt its modes need.
+fn stepped_sine_model(
+    isolator: &Isolator,
+    spec: &Spec,
+) -> Result<(Isolator, LinearModel, f64), TransmissibilityError> {
+    let iso = model_for(isolator, spec.kind);
+    let lin = iso.linearise()?;
+    let dt_modes = lin
+        .dt_check(1.0)
+        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?
+        .recommended_dt_s;
+    Ok((iso, lin, dt_modes))
+}
+
+/// The work bound of [`stepped_sine`] for `spec`, without running it.
+pub fn stepped_sine_work(
+    isolator: &Isolator,
+    spec: &Spec,
+) -> Result<SteppedSineWork, TransmissibilityError> {
+    let (_, lin, dt_modes) = stepped_sine_model(isolator, spec)?;
+    let windows = spec.max_windows.max(2) as f64;
+    let mut work = SteppedSineWork {
+        expected_steps: 0.0,
+        worst_steps: 0.0,
+        costliest_hz: 0.0,
+        costliest_steps: 0.0,
+    };
+    for &j in &spec.inputs {
+        for &f in &spec.frequencies_hz {
+            let base = (1.0 / (f * dt_modes))
+                .ceil()
+                .max(spec.min_steps_per_cycle as f64);
+            // The accuracy doublings are predicted, not run, so they are exact here (a base
+            // too large for usize is far beyond any bound anyway).
+            let per_cycle = if base < 1e12 {
+                steps_for_accuracy(&lin, spec, j, f, base as usize).0 as f64
+            } else {
+                base
+            };
+            let window = spec.window_cycles.max(1) as f64 * per_cycle;
+            work.expected_steps += 3.0f64.min(windows) * window;
+            let worst = windows * window;
+            work.worst_steps += worst;
+            if worst > work.costliest_steps {
+                work.costliest_steps = worst;
+                work.costliest_hz = f;
+            }
+        }
+    }
+    Ok(work)
 }
 
 /// The steps per cycle of a force stepped-sine point: `base_steps`, doubled (at most

@@ -26,6 +26,12 @@ use nalgebra::{Unit, Vector3};
 use crate::CmgError;
 use crate::rng::SplitMix64;
 
+/// The fastest rotor speed mvis accepts \[rpm\] (ten times the fastest flywheels).
+pub const MAX_SPEED_RPM: f64 = 1e6;
+
+/// The fastest gimbal rate mvis accepts \[rad/s\] (a hundred times a fast CMG's gimbal).
+pub const MAX_GIMBAL_RATE_RAD_S: f64 = 100.0;
+
 /// The rotor's speed against time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SpinProfile {
@@ -257,17 +263,29 @@ impl CmgSpec {
     }
 
     /// Validates and prepares the model.
+    ///
+    /// Speeds are bounded by [`MAX_SPEED_RPM`], a physical bound with a wide margin: at
+    /// 1e300 rpm the imbalance force U·Ω² overflows.
     pub fn build(&self) -> Result<CmgModel, CmgError> {
         let bad = |field: &'static str, reason: String| Err(CmgError::Invalid { field, reason });
         let finite3 = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
         if !finite3(&self.rotor_center_m) {
             return bad("rotor.center_m", "must be finite".into());
         }
-        if !(finite3(&self.spin_axis) && self.spin_axis.norm() > 0.0) {
-            return bad("rotor.spin_axis", "must be a finite non-zero vector".into());
+        // The norm must be representable too: [0, 0, 1e300] squares to infinity and
+        // normalises to NaN.
+        let usable = |v: &Vector3<f64>| finite3(v) && v.norm().is_finite() && v.norm() > 1e-150;
+        if !usable(&self.spin_axis) {
+            return bad(
+                "rotor.spin_axis",
+                "must be a finite non-zero vector of moderate size (|a| between 1e-150 and 1e150; it is normalised)".into(),
+            );
         }
-        if !(finite3(&self.gimbal_axis) && self.gimbal_axis.norm() > 0.0) {
-            return bad("gimbal.axis", "must be a finite non-zero vector".into());
+        if !usable(&self.gimbal_axis) {
+            return bad(
+                "gimbal.axis",
+                "must be a finite non-zero vector of moderate size (|a| between 1e-150 and 1e150; it is normalised)".into(),
+            );
         }
         let a0 = self.spin_axis.normalize();
         let g = self.gimbal_axis.normalize();
@@ -290,8 +308,13 @@ impl CmgSpec {
             }
         }
         match &self.spin {
-            SpinProfile::Constant { speed_rpm } if !speed_rpm.is_finite() => {
-                return bad("rotor.speed_rpm", "must be finite".into());
+            SpinProfile::Constant { speed_rpm } if !(speed_rpm.abs() <= MAX_SPEED_RPM) => {
+                return bad(
+                    "rotor.speed_rpm",
+                    format!(
+                        "{speed_rpm:e} rpm must be finite and within ±{MAX_SPEED_RPM:e} rpm (flywheels spin below about 1e5 rpm)"
+                    ),
+                );
             }
             SpinProfile::Ramp {
                 from_rpm,
@@ -299,6 +322,12 @@ impl CmgSpec {
                 start_s,
                 duration_s,
             } => {
+                if !(from_rpm.abs() <= MAX_SPEED_RPM && to_rpm.abs() <= MAX_SPEED_RPM) {
+                    return bad(
+                        "rotor.ramp_from_rpm",
+                        format!("ramp speeds must be finite and within ±{MAX_SPEED_RPM:e} rpm"),
+                    );
+                }
                 if !(from_rpm.is_finite()
                     && to_rpm.is_finite()
                     && start_s.is_finite()
@@ -315,6 +344,29 @@ impl CmgSpec {
                         format!("{duration_s} must be finite and strictly positive"),
                     );
                 }
+            }
+            _ => {}
+        }
+        let rate_ok = |r: f64| r.abs() <= MAX_GIMBAL_RATE_RAD_S;
+        match &self.gimbal_rate {
+            GimbalRate::Constant(r) if !rate_ok(*r) => {
+                return bad(
+                    "gimbal.rate_deg_s",
+                    format!(
+                        "{:e} deg/s is beyond ±{:e} deg/s (CMG gimbals turn below a few rad/s)",
+                        r.to_degrees(),
+                        MAX_GIMBAL_RATE_RAD_S.to_degrees()
+                    ),
+                );
+            }
+            GimbalRate::Profile(p) if p.iter().any(|(_, r)| !rate_ok(*r)) => {
+                return bad(
+                    "gimbal.rate_profile",
+                    format!(
+                        "rates must be within ±{:e} deg/s (CMG gimbals turn below a few rad/s)",
+                        MAX_GIMBAL_RATE_RAD_S.to_degrees()
+                    ),
+                );
             }
             _ => {}
         }

@@ -151,7 +151,9 @@ impl CubicGeometry {
         let diag = Unit::new_normalize(Vector3::new(1.0, 1.0, 1.0));
         let rot =
             Rotation3::rotation_between(&diag, &Vector3::z()).unwrap_or_else(Rotation3::identity);
-        let corner = |sx: f64, sy: f64, sz: f64| c + rot * Vector3::new(sx, sy, sz) * (0.5 * a);
+        // Corners relative to the cube centre (the edge test below must not lose a tiny
+        // cube's edges in the round-off of a large centre height), then placed.
+        let corner = |sx: f64, sy: f64, sz: f64| rot * Vector3::new(sx, sy, sz) * (0.5 * a);
         // Lower ring: the corners adjacent to (−,−,−); upper ring: adjacent to (+,+,+).
         let lower = [
             corner(1.0, -1.0, -1.0),
@@ -168,7 +170,7 @@ impl CubicGeometry {
         for lo in &lower {
             for up in &upper {
                 if ((up - lo).norm() - a).abs() < 1e-9 * a {
-                    edges.push((*lo, *up));
+                    edges.push((c + lo, c + up));
                 }
             }
         }

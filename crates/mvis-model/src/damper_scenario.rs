@@ -208,6 +208,16 @@ impl DamperScenario {
                     "must be non-empty and use only letters, digits, '_', '-' and '.'",
                 ));
             }
+            if c.name.chars().count() > MAX_CASE_NAME_CHARS {
+                return Err(invalid(
+                    path,
+                    format!("{label}.name"),
+                    format!(
+                        "is {} characters long; it names output files, so at most {MAX_CASE_NAME_CHARS}",
+                        c.name.chars().count()
+                    ),
+                ));
+            }
             if cases.iter().any(|k: &DamperCase| k.name == c.name) {
                 return Err(invalid(
                     path,
@@ -301,6 +311,16 @@ fn damper_error(path: &Path, table: &str, e: DamperError) -> ModelError {
     }
 }
 
+/// Memory of one history step of `mvis damper` \[bytes\] (measured: 1.12e12 bytes for 1e10
+/// steps).
+pub const HISTORY_BYTES_PER_STEP: f64 = 112.0;
+/// The memory a case's history may take \[bytes\].
+pub const MAX_HISTORY_BYTES: f64 = 2e9;
+/// The most steps one case may take (a case that never settles runs `max_cycles`).
+pub const MAX_CASE_STEPS: f64 = 1e10;
+/// The longest case name: it names output files, and file systems allow 255 bytes.
+pub const MAX_CASE_NAME_CHARS: usize = 100;
+
 fn time_domain_settings(
     path: &Path,
     t: &TimeDomainTable,
@@ -351,6 +371,35 @@ fn time_domain_settings(
             format!(
                 "need 2 <= min_cycles ({}) <= max_cycles ({})",
                 s.min_cycles, s.max_cycles
+            ),
+        ));
+    }
+    // Memory: the history keeps every step from rest (about 112 bytes each: a 1e10-step
+    // history asked for 1.1 TB and aborted); the CSV keeps its rows.
+    let history_steps = s.history_cycles as f64 * s.steps_per_cycle as f64;
+    let history_bytes = history_steps * HISTORY_BYTES_PER_STEP;
+    if history_bytes > MAX_HISTORY_BYTES {
+        return Err(invalid(
+            path,
+            "time_domain.history_cycles",
+            format!(
+                "history_cycles × steps_per_cycle = {} × {} = {history_steps:.3e} steps of history need about {:.1} GB per case, more than the {:.0} GB budget; lower time_domain.history_cycles or time_domain.steps_per_cycle",
+                s.history_cycles,
+                s.steps_per_cycle,
+                history_bytes / 1e9,
+                MAX_HISTORY_BYTES / 1e9
+            ),
+        ));
+    }
+    // Work: a case that never settles runs max_cycles.
+    let worst_steps = s.max_cycles as f64 * s.steps_per_cycle as f64;
+    if worst_steps > MAX_CASE_STEPS {
+        return Err(invalid(
+            path,
+            "time_domain.max_cycles",
+            format!(
+                "max_cycles × steps_per_cycle = {} × {} = {worst_steps:.3e} steps per case, more than the {MAX_CASE_STEPS:.0e} a case may take; lower time_domain.max_cycles (or min_cycles) or steps_per_cycle",
+                s.max_cycles, s.steps_per_cycle
             ),
         ));
     }

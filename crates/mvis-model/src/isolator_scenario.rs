@@ -334,10 +334,15 @@ fn body(
             inertia_kg_m2: Matrix3::from_fn(|r, k| i[r][k]),
         };
         mp.validate("inertia").map_err(|e| {
-            ctx.invalid(
-                format!("{table}.inertia_kg_m2"),
-                crate::urdf::mass_reason(e),
-            )
+            // Name the key that is wrong: the mass, the COM or the inertia.
+            let key = if !(m.is_finite() && m > 0.0) {
+                "mass_kg"
+            } else if !c.iter().all(|v| v.is_finite()) {
+                "com_m"
+            } else {
+                "inertia_kg_m2"
+            };
+            ctx.invalid(format!("{table}.{key}"), crate::urdf::mass_reason(e))
         })?;
         (mp, Vec::new())
     };
@@ -703,6 +708,12 @@ impl IsolatorScenario {
         }
         if let Some(e) = recording.exaggeration {
             positive(&ctx, "recording.exaggeration", e)?;
+            if e > MAX_EXAGGERATION {
+                return Err(ctx.invalid(
+                    "recording.exaggeration",
+                    format!("{e:e} is above {MAX_EXAGGERATION:e}: the magnified scene would overflow (µm motions shown at kilometres); leave it out for the automatic factor"),
+                ));
+            }
         }
         if let Some(ch) = &recording.channels {
             for c in ch {
@@ -808,6 +819,10 @@ pub struct SimulationSettings {
 pub const MAX_DURATION_S: f64 = 1e5;
 /// The most steps a run with a given dt may take.
 pub const MAX_STEPS: f64 = 1e10;
+
+/// The largest `[recording] exaggeration` (the automatic factor keeps shown rotations below
+/// 0.1 rad; beyond 1e6 a µm motion is drawn at metres).
+pub const MAX_EXAGGERATION: f64 = 1e6;
 
 /// Validates `[simulation]`.
 pub fn resolve_simulation(

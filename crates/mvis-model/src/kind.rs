@@ -54,6 +54,20 @@ pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
     let Ok(table) = text.parse::<toml::Table>() else {
         return Ok(ScenarioKind::Isolator);
     };
+    if let Some(title) = table.get("title").and_then(|v| v.as_str())
+        && title.chars().any(char::is_control)
+    {
+        // A title reaches terminals and SVG files, where control characters inject escapes
+        // or make the XML invalid.
+        return Err(ModelError::Invalid {
+            path: path.to_path_buf(),
+            field: "title".into(),
+            reason:
+                "contains control characters (escapes, NUL, tabs or newlines); use printable text"
+                    .into(),
+            location: crate::locate::locate(text, "title"),
+        });
+    }
     if let Some((field, location, literal)) = crate::locate::first_non_finite(text) {
         return Err(ModelError::Invalid {
             path: path.to_path_buf(),

@@ -216,7 +216,7 @@ mod tests {
     fn the_first_non_finite_float_is_found_with_its_path() {
         let text = "a = 1.0\n[t]\nx = [1.0, [2.0, nan]]\ny = -inf\n[[c]]\nz = 1e400\n";
         let (path, loc, literal) = first_non_finite(text).unwrap();
-        assert_eq!((path.as_str(), loc.line, loc.column), ("t.x[1][1]", 3, 16));
+        assert_eq!((path.as_str(), loc.line, loc.column), ("t.x[1][1]", 3, 17));
         assert_eq!(literal, "nan");
         let (path, _, _) = first_non_finite("[[c]]\nz = 1e400\n").unwrap();
         assert_eq!(path, "c[0].z");

@@ -12,6 +12,7 @@ use mvis_hexapod::MassProperties;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use crate::ModelError;
+use crate::locate::Location;
 
 /// A box visual, posed in the root frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,6 +54,192 @@ fn err(path: &Path, element: impl Into<String>, reason: impl Into<String>) -> Mo
     }
 }
 
+/// An error about the element `<tag name="name">`, located at its line in `text`.
+fn err_at(
+    path: &Path,
+    text: &str,
+    (tag, name): (&str, &str),
+    element: impl Into<String>,
+    reason: impl Into<String>,
+) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: element.into(),
+        reason: reason.into(),
+        location: element_location(text, tag, name),
+    }
+}
+
+/// Where `<tag … name="name" …>` starts in `text` (the first such element).
+pub fn element_location(text: &str, tag: &str, name: &str) -> Option<Location> {
+    let open = format!("<{tag}");
+    let mut from = 0;
+    while let Some(i) = text[from..].find(&open).map(|i| i + from) {
+        let rest = &text[i + open.len()..];
+        let end = rest.find('>').unwrap_or(rest.len());
+        let attrs = &rest[..end];
+        let boundary = rest
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_whitespace() || c == '>' || c == '/');
+        if boundary
+            && (attrs.contains(&format!("name=\"{name}\""))
+                || attrs.contains(&format!("name='{name}'")))
+        {
+            return Some(offset_location(text, i));
+        }
+        from = i + open.len();
+    }
+    None
+}
+
+fn offset_location(text: &str, offset: usize) -> Location {
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    Location {
+        line,
+        column: before[start..].chars().count() + 1,
+    }
+}
+
+/// Where a field error of the URDF parser ("duplicate field `parent`", "missing field
+/// `child`", which carry no position) happens: the first `<link>` or `<joint>` element that
+/// holds the field twice, or lacks it.
+fn locate_field_error(text: &str, message: &str) -> Option<Location> {
+    let field = message.split('`').nth(1)?;
+    let duplicate = message.contains("duplicate field");
+    let missing = message.contains("missing field");
+    if !(duplicate || missing) {
+        return None;
+    }
+    for tag in ["joint", "link"] {
+        let open = format!("<{tag}");
+        let close = format!("</{tag}>");
+        let mut from = 0;
+        while let Some(i) = text[from..].find(&open).map(|i| i + from) {
+            let after = &text[i + open.len()..];
+            if !after.starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
+                from = i + open.len();
+                continue;
+            }
+            let head_end = after.find('>').map_or(text.len(), |k| i + open.len() + k);
+            let self_closing = text[..head_end].ends_with('/');
+            let end = if self_closing {
+                head_end
+            } else {
+                text[i..].find(&close).map_or(text.len(), |k| i + k)
+            };
+            let body = &text[i..end];
+            let child = format!("<{field}");
+            let in_attrs = text[i..head_end].contains(&format!(" {field}="));
+            let hits: Vec<usize> = body.match_indices(&child).map(|(k, _)| i + k).collect();
+            if duplicate && hits.len() >= 2 {
+                return Some(offset_location(text, hits[1]));
+            }
+            if missing && hits.is_empty() && !in_attrs && (tag == "joint" || field == "name") {
+                return Some(offset_location(text, i));
+            }
+            from = end.max(i + open.len());
+        }
+    }
+    None
+}
+
+/// The deepest element nesting a URDF may have (real ones nest 5 deep: robot, link, visual,
+/// geometry, box). The XML parser recurses, so a deeper file would overflow the stack.
+pub const MAX_URDF_DEPTH: usize = 64;
+
+/// Checks the XML's element structure without recursion before the parser sees it: nesting
+/// deeper than [`MAX_URDF_DEPTH`], a file that ends inside an element (truncated), or one
+/// with no element at all, each with the line it concerns.
+fn check_structure(path: &Path, text: &str) -> Result<(), ModelError> {
+    let bad = |offset: usize, reason: String| ModelError::Invalid {
+        path: path.to_path_buf(),
+        field: "malformed URDF".into(),
+        reason,
+        location: Some(offset_location(text, offset.min(text.len()))),
+    };
+    let mut open: Vec<(&str, usize)> = Vec::new();
+    let mut any = false;
+    let mut i = 0;
+    while let Some(j) = text[i..].find('<').map(|j| j + i) {
+        let rest = &text[j..];
+        let skip = |end: &str| rest.find(end).map(|k| j + k + end.len());
+        let next = if rest.starts_with("<!--") {
+            skip("-->")
+        } else if rest.starts_with("<![CDATA[") {
+            skip("]]>")
+        } else if rest.starts_with("<?") {
+            skip("?>")
+        } else if rest.starts_with("<!") {
+            skip(">")
+        } else {
+            let Some(k) = rest.find('>') else {
+                return Err(bad(j, "the file ends inside a tag (truncated?)".into()));
+            };
+            let tag = &rest[..k];
+            let name_of = |t: &str| {
+                t.split(|c: char| c.is_whitespace() || c == '/')
+                    .next()
+                    .unwrap_or("")
+                    .to_string()
+            };
+            if let Some(close) = tag.strip_prefix("</") {
+                let name = name_of(close);
+                match open.pop() {
+                    Some((n, _)) if n == name => {}
+                    Some((n, at)) => {
+                        return Err(bad(
+                            j,
+                            format!(
+                                "</{name}> closes <{n}> (opened on line {})",
+                                offset_location(text, at).line
+                            ),
+                        ));
+                    }
+                    None => return Err(bad(j, format!("</{name}> closes nothing"))),
+                }
+            } else if !tag.ends_with('/') {
+                any = true;
+                let name = &rest[1..1 + name_of(&tag[1..]).len()];
+                open.push((name, j));
+                if open.len() > MAX_URDF_DEPTH {
+                    return Err(bad(
+                        j,
+                        format!(
+                            "elements nest deeper than {MAX_URDF_DEPTH} levels (a URDF nests about 5)"
+                        ),
+                    ));
+                }
+            } else {
+                any = true;
+            }
+            Some(j + k + 1)
+        };
+        let Some(n) = next else {
+            return Err(bad(
+                j,
+                "the file ends inside a comment or declaration (truncated?)".into(),
+            ));
+        };
+        i = n;
+    }
+    if let Some((n, at)) = open.last() {
+        return Err(bad(
+            text.len(),
+            format!(
+                "the file ends before <{n}> (opened on line {}) is closed (truncated?)",
+                offset_location(text, *at).line
+            ),
+        ));
+    }
+    if !any {
+        return Err(bad(0, "no XML elements: expected <robot>".into()));
+    }
+    Ok(())
+}
+
 impl UrdfModel {
     /// Reads and resolves a URDF file.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
@@ -60,12 +247,38 @@ impl UrdfModel {
             path: path.to_path_buf(),
             source,
         })?;
-        let robot = urdf_rs::read_from_string(&text).map_err(|e| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: format!("malformed URDF: {e}"),
+        check_structure(path, &text)?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|e| {
+            let message = e.to_string();
+            match locate_field_error(&text, &message) {
+                Some(location) => ModelError::Invalid {
+                    path: path.to_path_buf(),
+                    field: "malformed URDF".into(),
+                    reason: message,
+                    location: Some(location),
+                },
+                None => ModelError::Parse {
+                    path: path.to_path_buf(),
+                    message: format!("malformed URDF: {message}"),
+                },
+            }
         })?;
         if robot.links.is_empty() {
             return Err(err(path, "robot", "the URDF has no <link>"));
+        }
+        // Every step below is linear in the number of links and joints (40,000 links took
+        // 8.75 s with the quadratic searches of the first version).
+        let mut link_names: std::collections::HashSet<&str> = std::collections::HashSet::new();
+        for l in &robot.links {
+            if !link_names.insert(l.name.as_str()) {
+                return Err(err_at(
+                    path,
+                    &text,
+                    ("link", &l.name),
+                    format!("<link name={:?}>", l.name),
+                    "is defined twice",
+                ));
+            }
         }
         let children: std::collections::HashSet<&str> =
             robot.joints.iter().map(|j| j.child.link.as_str()).collect();
@@ -76,40 +289,87 @@ impl UrdfModel {
             .filter(|n| !children.contains(n))
             .collect();
         if roots.len() != 1 {
+            let shown: Vec<&str> = roots.iter().take(10).copied().collect();
             return Err(err(
                 path,
                 "robot",
-                format!("expected one root link, found {}: {roots:?}", roots.len()),
+                format!(
+                    "expected one root link, found {}: {shown:?}{}",
+                    roots.len(),
+                    if roots.len() > 10 { " …" } else { "" }
+                ),
             ));
         }
         let root = roots[0].to_string();
+        let mut joints_of: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
         for j in &robot.joints {
             for (what, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
-                if !robot.links.iter().any(|k| &k.name == l) {
-                    return Err(err(
+                if !link_names.contains(l.as_str()) {
+                    return Err(err_at(
                         path,
+                        &text,
+                        ("joint", &j.name),
                         format!("joint {:?} <{what} link={l:?}>", j.name),
                         "names a link that does not exist",
                     ));
                 }
             }
+            joints_of.entry(j.parent.link.as_str()).or_default().push(j);
         }
         let mut poses = HashMap::new();
         poses.insert(root.clone(), Isometry3::identity());
-        // Resolve breadth-first from the root.
+        // Resolve depth-first from the root, without recursion.
         let mut frontier = vec![root.clone()];
         while let Some(parent) = frontier.pop() {
             let parent_pose = poses[&parent];
-            for j in robot.joints.iter().filter(|j| j.parent.link == parent) {
+            for j in joints_of.get(parent.as_str()).into_iter().flatten() {
                 if poses.contains_key(&j.child.link) {
-                    return Err(err(
+                    return Err(err_at(
                         path,
+                        &text,
+                        ("joint", &j.name),
                         format!("joint {:?}", j.name),
                         "the joint graph has a cycle",
                     ));
                 }
-                poses.insert(j.child.link.clone(), parent_pose * pose(&j.origin));
+                let o = &j.origin;
+                if !o.xyz.0.iter().chain(o.rpy.0.iter()).all(|v| v.is_finite()) {
+                    return Err(err_at(
+                        path,
+                        &text,
+                        ("joint", &j.name),
+                        format!("joint {:?} <origin>", j.name),
+                        "xyz and rpy must be finite numbers",
+                    ));
+                }
+                poses.insert(j.child.link.clone(), parent_pose * pose(o));
                 frontier.push(j.child.link.clone());
+            }
+        }
+        for l in &robot.links {
+            for v in &l.visual {
+                let finite_pose = v
+                    .origin
+                    .xyz
+                    .0
+                    .iter()
+                    .chain(v.origin.rpy.0.iter())
+                    .all(|x| x.is_finite());
+                let box_ok = match &v.geometry {
+                    urdf_rs::Geometry::Box { size } => {
+                        size.0.iter().all(|x| x.is_finite() && *x > 0.0)
+                    }
+                    _ => true,
+                };
+                if !(finite_pose && box_ok) {
+                    return Err(err_at(
+                        path,
+                        &text,
+                        ("link", &l.name),
+                        format!("<link name={:?}>/<visual>", l.name),
+                        "origin must be finite and a box size finite and positive",
+                    ));
+                }
             }
         }
         Ok(Self {
@@ -127,11 +387,25 @@ impl UrdfModel {
             .iter()
             .find(|l| l.name == name)
             .ok_or_else(|| {
-                let names: Vec<&str> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
+                let names: Vec<&str> = self
+                    .robot
+                    .links
+                    .iter()
+                    .take(20)
+                    .map(|l| l.name.as_str())
+                    .collect();
                 err(
                     &self.path,
                     format!("<link name={name:?}>"),
-                    format!("no such link (links: {})", names.join(", ")),
+                    format!(
+                        "no such link (links: {}{})",
+                        names.join(", "),
+                        if self.robot.links.len() > 20 {
+                            ", …"
+                        } else {
+                            ""
+                        }
+                    ),
                 )
             })
     }
@@ -143,8 +417,10 @@ impl UrdfModel {
         let link = self.link(name)?;
         let i = &link.inertial;
         if !(i.mass.value > 0.0) {
-            return Err(err(
+            return Err(err_at(
                 &self.path,
+                &self.text,
+                ("link", name),
                 format!("<link name={name:?}>/<inertial>"),
                 format!(
                     "missing <inertial> or non-positive mass ({} kg)",
@@ -166,8 +442,10 @@ impl UrdfModel {
             inertia_kg_m2: r * local * r.transpose(),
         };
         mp.validate("inertial").map_err(|e| {
-            err(
+            err_at(
                 &self.path,
+                &self.text,
+                ("link", name),
                 format!("<link name={name:?}>/<inertial>/<inertia>"),
                 mass_reason(e),
             )
@@ -182,8 +460,10 @@ impl UrdfModel {
             .get(name)
             .map(|p| p.translation.vector)
             .ok_or_else(|| {
-                err(
+                err_at(
                     &self.path,
+                    &self.text,
+                    ("link", name),
                     format!("<link name={name:?}>"),
                     "is not connected to the root link",
                 )

@@ -8,6 +8,14 @@ use crate::ReportError;
 
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    if path.extension().is_some_and(|e| e == "csv")
+        && let Some(field) = non_finite_csv_cell(bytes)
+    {
+        return Err(ReportError::NonFinite {
+            path: path.to_path_buf(),
+            field,
+        });
+    }
     let err = |source| ReportError::Io {
         path: path.to_path_buf(),
         source,
@@ -31,4 +39,58 @@ fn temporary_sibling(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+}
+
+/// The first CSV cell that holds NaN or an infinity ("column x, line n"), if any.
+fn non_finite_csv_cell(bytes: &[u8]) -> Option<String> {
+    let text = std::str::from_utf8(bytes).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    for (n, line) in lines.enumerate() {
+        for (c, cell) in line.split(',').enumerate() {
+            let v = cell.trim().trim_start_matches(['+', '-']);
+            if v.eq_ignore_ascii_case("nan")
+                || v.eq_ignore_ascii_case("inf")
+                || v.eq_ignore_ascii_case("infinity")
+            {
+                return Some(format!(
+                    "column {} on line {}",
+                    header.get(c).copied().unwrap_or("?"),
+                    n + 2
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// Serialises `value` as pretty JSON, refusing a non-finite number anywhere in it (named by
+/// its path) instead of writing it as `null`.
+pub fn json_checked<T: serde::Serialize + ?Sized>(
+    path: &Path,
+    value: &T,
+) -> Result<String, ReportError> {
+    if let Some(field) = crate::finite::first_non_finite(value) {
+        return Err(ReportError::NonFinite {
+            path: path.to_path_buf(),
+            field,
+        });
+    }
+    serde_json::to_string_pretty(value).map_err(|e| ReportError::Plot(e.to_string()))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_csv_with_a_nan_cell_is_refused_and_nothing_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        let e = write_atomic(&p, b"f_hz,db\n1,2\n3,NaN\n").unwrap_err();
+        assert!(e.to_string().contains("column db on line 3"), "{e}");
+        assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
+        write_atomic(&p, b"f_hz,db\n1,-2e-3\n").unwrap();
+    }
 }

@@ -424,8 +424,7 @@ pub fn write_damper_outputs(
             render_svg(&[force], 1000, 500)?.as_bytes(),
         )?;
     }
-    let json = serde_json::to_string_pretty(&summary(scenario, results))
-        .map_err(|e| ReportError::Plot(e.to_string()))?;
+    let json = crate::json_checked(&out_dir.join("summary.json"), &summary(scenario, results))?;
     // summary.json last: its presence means the folder is complete.
     put("summary.json".into(), format!("{json}\n").as_bytes())?;
     Ok(written)

@@ -283,8 +283,7 @@ pub fn write_disturbance_outputs(
         "disturbance_time.svg",
         render_svg(&[force_t, torque_t], 1000, 380)?.as_bytes(),
     )?;
-    let json = serde_json::to_string_pretty(&summary(sc, run))
-        .map_err(|e| ReportError::Plot(e.to_string()))?;
+    let json = crate::json_checked(&out_dir.join("summary.json"), &summary(sc, run))?;
     put("summary.json", format!("{json}\n").as_bytes())?;
     Ok(written)
 }

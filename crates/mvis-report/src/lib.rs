@@ -14,12 +14,13 @@ mod atomic;
 pub mod compare;
 pub mod damper_report;
 pub mod disturbance_report;
+pub mod finite;
 pub mod modes_report;
 pub mod plot;
 pub mod run_report;
 pub mod transmissibility_report;
 
-pub use atomic::write_atomic;
+pub use atomic::{json_checked, write_atomic};
 
 use std::path::PathBuf;
 
@@ -41,6 +42,16 @@ pub enum ReportError {
         path: PathBuf,
         /// The OS error.
         source: std::io::Error,
+    },
+    /// A result is NaN or infinite: nothing meaningless is written.
+    #[error(
+        "{path}: {field} is not finite (NaN or infinite): the analysis produced a meaningless number, so the file is not written"
+    )]
+    NonFinite {
+        /// The file that would have held it.
+        path: PathBuf,
+        /// Where in it (a JSON path, or a CSV column and line).
+        field: String,
     },
     /// A CSV file is malformed.
     #[error("{path}: line {line}: {reason}")]

@@ -132,6 +132,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let sc = IsolatorScenario::load(path)?;
     let plan =
         mvis_analysis::run_plan::plan_run(&sc).map_err(|e| Failure::from_analysis(path, e))?;
+    let sweep_work = mvis_analysis::run_plan::transmissibility_work(&sc)
+        .map_err(|e| Failure::from_analysis(path, e))?;
     let analysis = &plan.modes;
     let run_dt = plan.dt_s;
     let mut warnings = sc.warnings.clone();
@@ -143,6 +145,15 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             o.insert("command".into(), "check".into());
             o.insert("kind".into(), "isolator".into());
             o.insert("run_dt_s".into(), run_dt.into());
+            o.insert(
+                "expected_work".into(),
+                serde_json::json!({
+                    "cmg_run_steps": plan.steps,
+                    "time_domain_sweep_steps": sweep_work.map(|w| w.expected_steps),
+                    "time_domain_sweep_worst_steps": sweep_work.map(|w| w.worst_steps),
+                    "seconds_per_step_estimate": mvis_analysis::run_plan::SECONDS_PER_STEP,
+                }),
+            );
             o.insert("run_dt_rule".into(), plan.dt_rule.clone().into());
             o.insert(
                 "warnings".into(),
@@ -242,6 +253,17 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         plan.dt_rule,
         crate::run::sig(plan.max_line_error_db())
     );
+    outln!(
+        "work: the CMG run is {}",
+        mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
+    );
+    if let Some(w) = sweep_work {
+        outln!(
+            "      the time_domain sweep is {} (at most {:.2e} steps)",
+            mvis_analysis::run_plan::describe_work(w.expected_steps, rayon::current_num_threads()),
+            w.worst_steps
+        );
+    }
     match &sc.disturbance {
         Disturbance::None => outln!("disturbance: none"),
         Disturbance::Sine {

@@ -292,8 +292,24 @@ impl Failure {
         use mvis_analysis::AnalysisError as E;
         match e {
             E::Scenario(m) => Self::bad_input(m),
-            E::Modes(_) => {
+            E::Modes(_) | E::IllConditioned(_) => {
                 Self::analysis(anyhow::Error::new(e).context(path.display().to_string()))
+            }
+            E::DtTooLarge { .. } => {
+                // Located at the key the user wrote.
+                let text = std::fs::read_to_string(path).unwrap_or_default();
+                Self::bad_input(
+                    ModelError::Invalid {
+                        path: path.to_path_buf(),
+                        field: "simulation.dt_s".into(),
+                        reason: e
+                            .to_string()
+                            .trim_start_matches("simulation.dt_s = ")
+                            .to_string(),
+                        location: None,
+                    }
+                    .located(path, &text),
+                )
             }
             other => Self::bad_input(anyhow::Error::new(other).context(path.display().to_string())),
         }
@@ -320,10 +336,35 @@ fn main() -> ExitCode {
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {:#}", f.error);
+            eprintln!("error: {}", readable_numbers(&format!("{:#}", f.error)));
             ExitCode::from(f.code)
         }
     }
+}
+
+/// Rewrites the numbers of a message that Rust's `{}` printed as long fixed-point digit runs
+/// (`-1e300` as 301 digits, `1e-300` as 300 zeros) in scientific notation.
+fn readable_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut run = String::new();
+    let flush = |run: &mut String, out: &mut String| {
+        let digits = run.chars().filter(char::is_ascii_digit).count();
+        match run.parse::<f64>() {
+            Ok(v) if digits > 20 => out.push_str(&format!("{v:e}")),
+            _ => out.push_str(run),
+        }
+        run.clear();
+    };
+    for ch in message.chars() {
+        if ch.is_ascii_digit() || (ch == '.' && !run.is_empty()) {
+            run.push(ch);
+        } else {
+            flush(&mut run, &mut out);
+            out.push(ch);
+        }
+    }
+    flush(&mut run, &mut out);
+    out
 }
 
 fn set_threads(t: Threads) -> Result<(), Failure> {
@@ -658,7 +699,7 @@ pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> Pa
 }
 
 pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
-    let text = serde_json::to_string_pretty(value).context("serialising summary")?;
+    let text = mvis_report::json_checked(path, value).map_err(Failure::analysis)?;
     mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
         .context("writing summary.json")?;
     Ok(())
@@ -882,5 +923,21 @@ fn print_damper_table(s: &mvis_report::damper_report::DamperSummary) {
             c.time_domain.energy_per_cycle_j,
             run::sig(Some(c.time_domain.peak_reynolds)),
         );
+    }
+}
+
+#[cfg(test)]
+mod message_tests {
+    use super::readable_numbers;
+
+    /// Pins a bug: `mass_kg = -1e300` printed a 301-digit number.
+    #[test]
+    fn long_digit_runs_print_in_scientific_notation() {
+        let huge = format!("mass {} kg must be positive", -1e300);
+        assert_eq!(readable_numbers(&huge), "mass -1e300 kg must be positive");
+        let tiny = format!("dt {} s", 1e-300);
+        assert_eq!(readable_numbers(&tiny), "dt 1e-300 s");
+        let plain = "file.toml:12:3: 0.25 m at 6000 rpm, 1.5e-3";
+        assert_eq!(readable_numbers(plain), plain);
     }
 }

@@ -47,6 +47,24 @@ fn install_ctrlc() {
     });
 }
 
+/// The most samples `run.mcap` and `run.rrd` may hold (about 1 kB per sample: 5 GB).
+const MAX_RECORDED_SAMPLES: f64 = 5e6;
+
+/// Prints the expected work of a long computation before it starts (over
+/// [`ANNOUNCE_WORK_S`](mvis_analysis::run_plan::ANNOUNCE_WORK_S) of estimated wall time).
+pub(crate) fn announce_work(cli: &Cli, what: &str, steps: Option<f64>, threads: usize) {
+    use mvis_analysis::run_plan::{ANNOUNCE_WORK_S, SECONDS_PER_STEP, describe_work};
+    if let Some(steps) = steps
+        && steps * SECONDS_PER_STEP / threads.max(1) as f64 > ANNOUNCE_WORK_S
+        && !cli.quiet
+    {
+        eprintln!(
+            "note: {what} is about {} (Ctrl-C stops it and keeps what was simulated)",
+            describe_work(steps, threads)
+        );
+    }
+}
+
 fn interrupted() -> bool {
     stop_signal() != 0
 }
@@ -357,6 +375,18 @@ pub fn transmissibility_part(
         return Ok(None);
     };
     let spec = spec_from_request(&sc.isolator, req);
+    // The same modal checks as `mvis modes`: a model whose eigenvalues are round-off has no
+    // meaningful frequency response either.
+    mvis_analysis::analyse_modes(&sc.isolator, None)
+        .map_err(|e| Failure::from_analysis(&sc.path, e))?;
+    let work = mvis_analysis::run_plan::transmissibility_work(sc)
+        .map_err(|e| Failure::from_analysis(&sc.path, e))?;
+    announce_work(
+        cli,
+        "the time_domain sweep",
+        work.map(|w| w.expected_steps),
+        rayon::current_num_threads(),
+    );
     let n_td = if req.methods.iter().any(|m| m == "time_domain") {
         (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64
     } else {
@@ -368,12 +398,9 @@ pub fn transmissibility_part(
         !interrupted()
     })
     .map_err(|e| match e {
-        TransmissibilityError::Interrupted => Failure {
-            code: 130,
-            error: anyhow::anyhow!(
-                "interrupted during the transmissibility sweep; the recordings hold what was simulated"
-            ),
-        },
+        TransmissibilityError::Interrupted => Failure::interrupted(
+            "interrupted during the transmissibility sweep; the recordings hold what was simulated",
+        ),
         e => bad_input(&sc.path, e),
     });
     bar.finish_and_clear();
@@ -594,6 +621,17 @@ pub fn run(
         for w in &warnings {
             eprintln!("warning: {}: {w}", path.display());
         }
+    }
+    announce_work(cli, "the CMG run", Some(plan.steps as f64), 1);
+    let recorded_samples = plan.steps as f64 / plan.record_stride.max(1) as f64;
+    if (sinks.mcap || sinks.rerun) && recorded_samples > MAX_RECORDED_SAMPLES {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: recording: {recorded_samples:.3e} samples at {:.4e} Hz ({}) over simulation.duration_s = {} s is more than the {MAX_RECORDED_SAMPLES:.0e} samples a recording may hold (about 1 kB each); shorten the run, remove the line, or run with --no-mcap --no-rerun",
+            path.display(),
+            plan.record_rate_hz,
+            plan.record_rule,
+            sc.duration_s
+        )));
     }
     let dir = out_dir_for("run", &path, out);
     let _out_lock = crate::create_out_dir(&dir)?;
