@@ -395,7 +395,9 @@ pub const ANNOUNCE_WORK_S: f64 = 60.0;
 /// "1.2e9 steps (≈ 1.0 h on 2 threads)".
 pub fn describe_work(steps: f64, threads: usize) -> String {
     let secs = steps * SECONDS_PER_STEP / threads.max(1) as f64;
-    let time = if secs < 120.0 {
+    let time = if secs < 1.0 {
+        "< 1 s".to_string()
+    } else if secs < 120.0 {
         format!("{secs:.0} s")
     } else if secs < 7200.0 {
         format!("{:.0} min", secs / 60.0)

@@ -259,7 +259,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     );
     if let Some(w) = sweep_work {
         outln!(
-            "      the time_domain sweep is {} (at most {:.2e} steps)",
+            "      the time_domain sweep is {} (at most {:.2e} steps if no point settles before max_windows)",
             mvis_analysis::run_plan::describe_work(w.expected_steps, rayon::current_num_threads()),
             w.worst_steps
         );

@@ -281,7 +281,7 @@ impl Failure {
         };
         Self {
             code,
-            error: anyhow::anyhow!("{} ({name})", message.into()),
+            error: anyhow::anyhow!("{}; stopped by {name}", message.into()),
         }
     }
 
