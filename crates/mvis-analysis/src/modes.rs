@@ -39,9 +39,7 @@ pub enum AnalysisError {
     #[error("modes: {0}")]
     IllConditioned(String),
     /// The requested time step cannot resolve the model.
-    #[error(
-        "simulation.dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
-    )]
+    #[error("simulation.dt_s = {}", dt_too_large_reason(*dt_s, *frequency_hz, *steps, *min, *suggested))]
     DtTooLarge {
         /// The requested step \[s\].
         dt_s: f64,
@@ -56,22 +54,34 @@ pub enum AnalysisError {
     },
 }
 
+/// Why a dt cannot resolve the model, after the key: "0.02 s cannot resolve …".
+pub fn dt_too_large_reason(
+    dt_s: f64,
+    frequency_hz: f64,
+    steps: f64,
+    min: f64,
+    suggested: f64,
+) -> String {
+    format!(
+        "{dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps:.1} steps per period; at least {min} needed): use dt_s ≤ {suggested:.3e} s"
+    )
+}
+
 /// The invariant of a passive isolator (springs, dampers, a gyroscopic term that does no work):
 /// no eigenvalue grows. One that does (ζ < −1e-6) is round-off in a model whose time scales
 /// span more than double precision resolves (an orifice 1000× too small, a 1e-9 Pa bulk
 /// modulus), and every number derived from it would be wrong: an error, not a table.
 fn passive_modes_do_not_grow(modes: &mvis_hexapod::Modes) -> Result<(), AnalysisError> {
-    let all = modes.rigid.iter().chain(&modes.strut);
-    let time_scale = |m: &mvis_hexapod::Mode| 1.0 / m.eigenvalue.norm();
-    let (fast, slow) = all
-        .clone()
-        .filter(|m| m.eigenvalue.norm() > 0.0)
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), m| {
-            (lo.min(time_scale(m)), hi.max(time_scale(m)))
-        });
-    if let Some(m) = all.clone().find(|m| {
+    let all = || modes.rigid.iter().chain(&modes.strut);
+    if let Some(m) = all().find(|m| {
         !(m.damping_ratio.is_finite() && m.eigenvalue.re.is_finite()) || m.damping_ratio < -1e-6
     }) {
+        let time_scale = |m: &mvis_hexapod::Mode| 1.0 / m.eigenvalue.norm();
+        let (fast, slow) = all()
+            .filter(|m| m.eigenvalue.norm() > 0.0)
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), m| {
+                (lo.min(time_scale(m)), hi.max(time_scale(m)))
+            });
         return Err(AnalysisError::IllConditioned(format!(
             "an eigenvalue {:.4e}{:+.4e}i (ζ = {:.3}) grows, which no passive isolator can: the model's time scales span {fast:.3e} s to {slow:.3e} s, more than double precision resolves; check the damper parameters (orifice, bulk modulus, damping) for extreme values",
             m.eigenvalue.re, m.eigenvalue.im, m.damping_ratio

@@ -381,6 +381,25 @@ fn invalid(sc: &IsolatorScenario, field: &str, reason: String) -> AnalysisError 
     )
 }
 
+/// The modes of a scenario at its `simulation.dt_s`; a dt that cannot resolve them is bad
+/// input located at that key.
+pub fn analyse_scenario_modes(sc: &IsolatorScenario) -> Result<ModesAnalysis, AnalysisError> {
+    analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| match e {
+        AnalysisError::DtTooLarge {
+            dt_s,
+            frequency_hz,
+            steps,
+            min,
+            suggested,
+        } => invalid(
+            sc,
+            "simulation.dt_s",
+            crate::modes::dt_too_large_reason(dt_s, frequency_hz, steps, min, suggested),
+        ),
+        other => other,
+    })
+}
+
 /// The fewest samples after the settle time that a disturbance run analyses.
 pub const MIN_ANALYSED_SAMPLES: f64 = 16.0;
 
@@ -392,20 +411,20 @@ pub const SECONDS_PER_STEP: f64 = 3e-6;
 /// Work above this many seconds is announced before it starts.
 pub const ANNOUNCE_WORK_S: f64 = 60.0;
 
-/// "1.2e9 steps (≈ 1.0 h on 2 threads)".
+/// "1.2e9 steps (≈ 1.0 h on 2 threads)", "1.0e5 steps (< 1 s on 1 thread)".
 pub fn describe_work(steps: f64, threads: usize) -> String {
     let secs = steps * SECONDS_PER_STEP / threads.max(1) as f64;
     let time = if secs < 1.0 {
         "< 1 s".to_string()
     } else if secs < 120.0 {
-        format!("{secs:.0} s")
+        format!("≈ {secs:.0} s")
     } else if secs < 7200.0 {
-        format!("{:.0} min", secs / 60.0)
+        format!("≈ {:.0} min", secs / 60.0)
     } else {
-        format!("{:.1} h", secs / 3600.0)
+        format!("≈ {:.1} h", secs / 3600.0)
     };
     format!(
-        "{steps:.2e} steps (≈ {time} on {} thread{})",
+        "{steps:.2e} steps ({time} on {} thread{})",
         threads.max(1),
         if threads > 1 { "s" } else { "" }
     )
@@ -450,7 +469,7 @@ pub fn transmissibility_work(
 /// [`DEFAULT_RECORD_RATE_HZ`], raised to [`RECORD_LINE_FACTOR`] × the top line), lines,
 /// bands and warnings.
 pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
-    let modes = analyse_modes(&sc.isolator, sc.dt_s)?;
+    let modes = analyse_scenario_modes(sc)?;
     let mut warnings = Vec::new();
     let d = &sc.disturbance;
     let top = lines_at_top_speed(d).map_err(|e| invalid(sc, "disturbance", e.to_string()))?;

@@ -328,14 +328,10 @@ impl CmgSpec {
                         format!("ramp speeds must be finite and within ±{MAX_SPEED_RPM:e} rpm"),
                     );
                 }
-                if !(from_rpm.is_finite()
-                    && to_rpm.is_finite()
-                    && start_s.is_finite()
-                    && *start_s >= 0.0)
-                {
+                if !(start_s.is_finite() && *start_s >= 0.0) {
                     return bad(
-                        "rotor.ramp_from_rpm",
-                        "ramp speeds and start must be finite (start ≥ 0)".into(),
+                        "rotor.ramp_start_s",
+                        format!("{start_s} must be finite and ≥ 0"),
                     );
                 }
                 if !(duration_s.is_finite() && *duration_s > 0.0) {
@@ -373,7 +369,7 @@ impl CmgSpec {
         if let GimbalRate::Profile(p) = &self.gimbal_rate
             && (p.is_empty()
                 || p.windows(2).any(|w| !(w[1].0 > w[0].0))
-                || p.iter().any(|(t, r)| !(t.is_finite() && r.is_finite())))
+                || p.iter().any(|(t, _)| !t.is_finite()))
         {
             return bad(
                 "gimbal.rate_profile",

@@ -61,6 +61,9 @@ pub enum HexapodError {
     InvalidMass {
         /// `payload` or `base`.
         what: &'static str,
+        /// The quantity that is wrong, named as the scenario keys are: `mass_kg`, `com_m` or
+        /// `inertia_kg_m2`.
+        field: &'static str,
         /// Why.
         reason: String,
     },

@@ -36,17 +36,27 @@ impl MassProperties {
     /// Checks mass > 0 and inertia symmetric positive definite (triangle inequalities hold
     /// automatically for a physical body and are checked too).
     pub fn validate(&self, what: &'static str) -> Result<(), HexapodError> {
-        let bad = |reason: String| HexapodError::InvalidMass { what, reason };
+        let bad_field = |field: &'static str, reason: String| HexapodError::InvalidMass {
+            what,
+            field,
+            reason,
+        };
+        let bad = |reason: String| bad_field("inertia_kg_m2", reason);
         if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
-            return Err(bad(format!(
-                "mass {} kg must be finite and strictly positive",
-                self.mass_kg
-            )));
+            return Err(bad_field(
+                "mass_kg",
+                format!(
+                    "mass {} kg must be finite and strictly positive",
+                    self.mass_kg
+                ),
+            ));
         }
-        if !self.com_m.iter().all(|v| v.is_finite())
-            || !self.inertia_kg_m2.iter().all(|v| v.is_finite())
-        {
-            return Err(bad("COM and inertia must be finite".into()));
+        let com_finite = self.com_m.iter().all(|v| v.is_finite());
+        if !com_finite || !self.inertia_kg_m2.iter().all(|v| v.is_finite()) {
+            return Err(bad_field(
+                if com_finite { "inertia_kg_m2" } else { "com_m" },
+                "COM and inertia must be finite".into(),
+            ));
         }
         let i = &self.inertia_kg_m2;
         let asym = (i - i.transpose()).abs().max();
@@ -236,6 +246,7 @@ impl Isolator {
             .try_inverse()
             .ok_or(HexapodError::InvalidMass {
                 what: "payload",
+                field: "inertia_kg_m2",
                 reason: "mass matrix is singular".into(),
             })?;
         // Tension rows: f = C_x·x + D_δ·J·q + D_v·J·q̇ (+ prescribed base terms).

@@ -335,12 +335,9 @@ fn body(
         };
         mp.validate("inertia").map_err(|e| {
             // Name the key that is wrong: the mass, the COM or the inertia.
-            let key = if !(m.is_finite() && m > 0.0) {
-                "mass_kg"
-            } else if !c.iter().all(|v| v.is_finite()) {
-                "com_m"
-            } else {
-                "inertia_kg_m2"
+            let key = match &e {
+                mvis_hexapod::HexapodError::InvalidMass { field, .. } => *field,
+                _ => "inertia_kg_m2",
             };
             ctx.invalid(format!("{table}.{key}"), crate::urdf::mass_reason(e))
         })?;

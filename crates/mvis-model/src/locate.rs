@@ -151,7 +151,7 @@ fn find<'a, 'i>(t: &'a DeTable<'i>, key: &str) -> Option<&'a Spanned<DeValue<'i>
 }
 
 /// 1-based line and character column of a byte offset.
-fn offset_to_location(text: &str, offset: usize) -> Location {
+pub(crate) fn offset_to_location(text: &str, offset: usize) -> Location {
     let before = text.get(..offset).unwrap_or(text);
     let line = before.matches('\n').count() + 1;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);

@@ -12,7 +12,7 @@ use mvis_hexapod::MassProperties;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use crate::ModelError;
-use crate::locate::Location;
+use crate::locate::{Location, offset_to_location};
 
 /// A box visual, posed in the root frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,37 +70,32 @@ fn err_at(
     }
 }
 
-/// Where `<tag … name="name" …>` starts in `text` (the first such element).
-pub fn element_location(text: &str, tag: &str, name: &str) -> Option<Location> {
+/// The `<tag …>` openings in `text`: the offset of each `<` and of its head's `>` (the end
+/// of the text when the head is not closed).
+fn openings<'a>(text: &'a str, tag: &str) -> impl Iterator<Item = (usize, usize)> + 'a {
     let open = format!("<{tag}");
     let mut from = 0;
-    while let Some(i) = text[from..].find(&open).map(|i| i + from) {
-        let rest = &text[i + open.len()..];
-        let end = rest.find('>').unwrap_or(rest.len());
-        let attrs = &rest[..end];
-        let boundary = rest
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_whitespace() || c == '>' || c == '/');
-        if boundary
-            && (attrs.contains(&format!("name=\"{name}\""))
-                || attrs.contains(&format!("name='{name}'")))
-        {
-            return Some(offset_location(text, i));
+    std::iter::from_fn(move || {
+        while let Some(i) = text[from..].find(&open).map(|i| i + from) {
+            from = i + open.len();
+            let after = &text[from..];
+            if after.starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
+                return Some((i, after.find('>').map_or(text.len(), |k| from + k)));
+            }
         }
-        from = i + open.len();
-    }
-    None
+        None
+    })
 }
 
-fn offset_location(text: &str, offset: usize) -> Location {
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let start = before.rfind('\n').map_or(0, |i| i + 1);
-    Location {
-        line,
-        column: before[start..].chars().count() + 1,
-    }
+/// Where `<tag … name="name" …>` starts in `text` (the first such element).
+pub fn element_location(text: &str, tag: &str, name: &str) -> Option<Location> {
+    let (double, single) = (format!("name=\"{name}\""), format!("name='{name}'"));
+    openings(text, tag)
+        .find(|&(i, head_end)| {
+            let attrs = &text[i + 1 + tag.len()..head_end];
+            attrs.contains(&double) || attrs.contains(&single)
+        })
+        .map(|(i, _)| offset_to_location(text, i))
 }
 
 /// Where a field error of the URDF parser ("duplicate field `parent`", "missing field
@@ -113,34 +108,27 @@ fn locate_field_error(text: &str, message: &str) -> Option<Location> {
     if !(duplicate || missing) {
         return None;
     }
+    let child = format!("<{field}");
+    let attribute = format!(" {field}=");
     for tag in ["joint", "link"] {
-        let open = format!("<{tag}");
         let close = format!("</{tag}>");
-        let mut from = 0;
-        while let Some(i) = text[from..].find(&open).map(|i| i + from) {
-            let after = &text[i + open.len()..];
-            if !after.starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
-                from = i + open.len();
-                continue;
-            }
-            let head_end = after.find('>').map_or(text.len(), |k| i + open.len() + k);
-            let self_closing = text[..head_end].ends_with('/');
-            let end = if self_closing {
+        for (i, head_end) in openings(text, tag) {
+            let end = if text[..head_end].ends_with('/') {
                 head_end
             } else {
                 text[i..].find(&close).map_or(text.len(), |k| i + k)
             };
-            let body = &text[i..end];
-            let child = format!("<{field}");
-            let in_attrs = text[i..head_end].contains(&format!(" {field}="));
-            let hits: Vec<usize> = body.match_indices(&child).map(|(k, _)| i + k).collect();
+            let hits: Vec<usize> = text[i..end]
+                .match_indices(&child)
+                .map(|(k, _)| i + k)
+                .collect();
             if duplicate && hits.len() >= 2 {
-                return Some(offset_location(text, hits[1]));
+                return Some(offset_to_location(text, hits[1]));
             }
+            let in_attrs = text[i..head_end].contains(&attribute);
             if missing && hits.is_empty() && !in_attrs && (tag == "joint" || field == "name") {
-                return Some(offset_location(text, i));
+                return Some(offset_to_location(text, i));
             }
-            from = end.max(i + open.len());
         }
     }
     None
@@ -158,7 +146,7 @@ fn check_structure(path: &Path, text: &str) -> Result<(), ModelError> {
         path: path.to_path_buf(),
         field: "malformed URDF".into(),
         reason,
-        location: Some(offset_location(text, offset.min(text.len()))),
+        location: Some(offset_to_location(text, offset.min(text.len()))),
     };
     let mut open: Vec<(&str, usize)> = Vec::new();
     let mut any = false;
@@ -194,7 +182,7 @@ fn check_structure(path: &Path, text: &str) -> Result<(), ModelError> {
                             j,
                             format!(
                                 "</{name}> closes <{n}> (opened on line {})",
-                                offset_location(text, at).line
+                                offset_to_location(text, at).line
                             ),
                         ));
                     }
@@ -230,7 +218,7 @@ fn check_structure(path: &Path, text: &str) -> Result<(), ModelError> {
             text.len(),
             format!(
                 "the file ends before <{n}> (opened on line {}) is closed (truncated?)",
-                offset_location(text, *at).line
+                offset_to_location(text, *at).line
             ),
         ));
     }

@@ -259,20 +259,28 @@ pub fn render_svg(charts: &[Chart], width: u32, height_each: u32) -> Result<Stri
     // Text layout needs font metrics even for SVG.
     register_font_once()?;
     let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (width, height_each * charts.len().max(1) as u32))
-                .into_drawing_area();
-        root.fill(&WHITE)
-            .map_err(|e| ReportError::Plot(e.to_string()))?;
-        let areas = root.split_evenly((charts.len().max(1), 1));
-        for (area, chart) in areas.iter().zip(charts) {
-            draw_chart(area, chart).map_err(ReportError::Plot)?;
-        }
-        root.present()
-            .map_err(|e| ReportError::Plot(e.to_string()))?;
-    }
+    draw_stacked(
+        SVGBackend::with_string(&mut svg, stacked_size(charts, width, height_each)),
+        charts,
+    )?;
     Ok(svg)
+}
+
+/// The size of `charts` stacked vertically \[px\].
+fn stacked_size(charts: &[Chart], width: u32, height_each: u32) -> (u32, u32) {
+    (width, height_each * charts.len().max(1) as u32)
+}
+
+/// Draws `charts` stacked vertically on a white `backend` (SVG or bitmap) and presents it.
+fn draw_stacked<DB: DrawingBackend>(backend: DB, charts: &[Chart]) -> Result<(), ReportError> {
+    let root = backend.into_drawing_area();
+    root.fill(&WHITE)
+        .map_err(|e| ReportError::Plot(e.to_string()))?;
+    let areas = root.split_evenly((charts.len().max(1), 1));
+    for (area, chart) in areas.iter().zip(charts) {
+        draw_chart(area, chart).map_err(ReportError::Plot)?;
+    }
+    root.present().map_err(|e| ReportError::Plot(e.to_string()))
 }
 
 /// The font shipped with mvis for bitmap plots (DejaVu Sans; see `fonts/DejaVu-LICENSE.txt`).
@@ -304,18 +312,10 @@ pub fn render_png(
     register_font_once()?;
     let tmp = path.with_extension("png.partial.png");
     let result = (|| {
-        {
-            let root = BitMapBackend::new(&tmp, (width, height_each * charts.len().max(1) as u32))
-                .into_drawing_area();
-            root.fill(&WHITE)
-                .map_err(|e| ReportError::Plot(e.to_string()))?;
-            let areas = root.split_evenly((charts.len().max(1), 1));
-            for (area, chart) in areas.iter().zip(charts) {
-                draw_chart(area, chart).map_err(ReportError::Plot)?;
-            }
-            root.present()
-                .map_err(|e| ReportError::Plot(e.to_string()))?;
-        }
+        draw_stacked(
+            BitMapBackend::new(&tmp, stacked_size(charts, width, height_each)),
+            charts,
+        )?;
         let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
             path: tmp.clone(),
             source,

@@ -36,33 +36,38 @@ pub const CONTRACT_COLUMNS: [&str; 9] = [
 /// golden file carries no round-off.
 pub const STRUCTURAL_ZERO: f64 = 1e-12;
 
-/// The CSV text.
-pub fn csv(points: &[Point]) -> String {
-    use std::collections::HashMap;
-    // The column peaks: (method, input, amplitude, frequency) → max |T|.
-    let mut peak: HashMap<(u8, usize, u64, u64), f64> = HashMap::new();
+/// A column's key: method, input, amplitude and frequency (the floats by their bits).
+type ColumnKey = (u8, usize, u64, u64);
+
+fn column_key(p: &Point) -> ColumnKey {
+    (
+        p.method as u8,
+        p.input,
+        p.excitation_amplitude.to_bits(),
+        p.frequency_hz.to_bits(),
+    )
+}
+
+/// The column peaks: for each (method, input, amplitude, frequency), the largest |T| over
+/// the outputs.
+fn column_peaks(points: &[Point]) -> std::collections::HashMap<ColumnKey, f64> {
+    let mut peak = std::collections::HashMap::new();
     for p in points {
-        let e = peak
-            .entry((
-                p.method as u8,
-                p.input,
-                p.excitation_amplitude.to_bits(),
-                p.frequency_hz.to_bits(),
-            ))
-            .or_insert(0.0);
+        let e = peak.entry(column_key(p)).or_insert(0.0f64);
         *e = e.max(p.value.norm());
     }
+    peak
+}
+
+/// The CSV text.
+pub fn csv(points: &[Point]) -> String {
+    let peak = column_peaks(points);
     let mut out = String::with_capacity(points.len() * 100);
     out.push_str(CSV_HEADER);
     out.push('\n');
     for p in points {
         let axes = p.kind.axes();
-        let col = peak[&(
-            p.method as u8,
-            p.input,
-            p.excitation_amplitude.to_bits(),
-            p.frequency_hz.to_bits(),
-        )];
+        let col = peak[&column_key(p)];
         let zero = p.value.norm() < STRUCTURAL_ZERO * col;
         let (m, ph, thd) = if zero {
             (0.0, 0.0, 0.0)
@@ -176,7 +181,6 @@ pub const THD_FLOOR_DB: f64 = 40.0;
 
 /// Builds the block.
 pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> TransmissibilitySummary {
-    use std::collections::HashMap;
     let axes = kind.axes();
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
     methods.sort();
@@ -184,31 +188,11 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
     let mut freqs: Vec<u64> = points.iter().map(|p| p.frequency_hz.to_bits()).collect();
     freqs.sort();
     freqs.dedup();
-    let mut peak: HashMap<(u8, usize, u64, u64), f64> = HashMap::new();
-    for p in points {
-        let e = peak
-            .entry((
-                p.method as u8,
-                p.input,
-                p.excitation_amplitude.to_bits(),
-                p.frequency_hz.to_bits(),
-            ))
-            .or_insert(0.0);
-        *e = e.max(p.value.norm());
-    }
+    let peak = column_peaks(points);
     let floor = 10f64.powf(-THD_FLOOR_DB / 20.0);
     let max_thd = points
         .iter()
-        .filter(|p| {
-            p.value.norm()
-                >= floor
-                    * peak[&(
-                        p.method as u8,
-                        p.input,
-                        p.excitation_amplitude.to_bits(),
-                        p.frequency_hz.to_bits(),
-                    )]
-        })
+        .filter(|p| p.value.norm() >= floor * peak[&column_key(p)])
         .map(|p| p.thd)
         .fold(0.0, f64::max);
     let unsettled = points.iter().filter(|p| !p.settled).count();

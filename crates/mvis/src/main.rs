@@ -66,6 +66,21 @@ pub(crate) struct Cli {
     command: Command,
 }
 
+impl Cli {
+    /// The global options with a command's `--seed` filled in (the command itself is not
+    /// needed past dispatch).
+    fn with_seed(&self, seed: Option<u64>) -> Self {
+        Self {
+            quiet: self.quiet,
+            seed,
+            command: Command::Init {
+                dir: None,
+                force: false,
+            },
+        }
+    }
+}
+
 /// `--threads`, on the commands that run parallel sweeps.
 #[derive(clap::Args, Debug, Clone, Copy, Default)]
 struct Threads {
@@ -295,22 +310,6 @@ impl Failure {
             E::Modes(_) | E::IllConditioned(_) => {
                 Self::analysis(anyhow::Error::new(e).context(path.display().to_string()))
             }
-            E::DtTooLarge { .. } => {
-                // Located at the key the user wrote.
-                let text = std::fs::read_to_string(path).unwrap_or_default();
-                Self::bad_input(
-                    ModelError::Invalid {
-                        path: path.to_path_buf(),
-                        field: "simulation.dt_s".into(),
-                        reason: e
-                            .to_string()
-                            .trim_start_matches("simulation.dt_s = ")
-                            .to_string(),
-                        location: None,
-                    }
-                    .located(path, &text),
-                )
-            }
             other => Self::bad_input(anyhow::Error::new(other).context(path.display().to_string())),
         }
     }
@@ -391,14 +390,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             no_rerun,
         } => {
             set_threads(*threads)?;
-            let cli = &Cli {
-                quiet: cli.quiet,
-                seed: seed.seed,
-                command: Command::Init {
-                    dir: None,
-                    force: false,
-                },
-            };
+            let cli = &cli.with_seed(seed.seed);
             run::run(
                 cli,
                 scenario.as_deref(),
@@ -474,14 +466,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             out,
             json,
         } => {
-            let cli = &Cli {
-                quiet: cli.quiet,
-                seed: seed.seed,
-                command: Command::Init {
-                    dir: None,
-                    force: false,
-                },
-            };
+            let cli = &cli.with_seed(seed.seed);
             disturbance(cli, scenario, out.as_deref(), *json)
         }
     }
@@ -779,7 +764,7 @@ fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(
             eprintln!("warning: {}: {w}", scenario.display());
         }
     }
-    let analysis = mvis_analysis::analyse_modes(&sc.isolator, sc.dt_s)
+    let analysis = mvis_analysis::run_plan::analyse_scenario_modes(&sc)
         .map_err(|e| Failure::from_analysis(scenario, e))?;
     let mut summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
     summary.warnings.extend(warn_dt(cli, scenario, &analysis));

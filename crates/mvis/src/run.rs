@@ -30,7 +30,7 @@ static STOP_SIGNAL: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::Atomic
 
 /// Installs the SIGINT and SIGTERM handlers once; a handler that cannot be installed is
 /// reported (the run goes on, but that signal then kills it without finalising).
-fn install_ctrlc() {
+fn install_signal_handlers() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         for (name, signal) in [
@@ -375,10 +375,6 @@ pub fn transmissibility_part(
         return Ok(None);
     };
     let spec = spec_from_request(&sc.isolator, req);
-    // The same modal checks as `mvis modes`: a model whose eigenvalues are round-off has no
-    // meaningful frequency response either.
-    mvis_analysis::analyse_modes(&sc.isolator, None)
-        .map_err(|e| Failure::from_analysis(&sc.path, e))?;
     let work = mvis_analysis::run_plan::transmissibility_work(sc)
         .map_err(|e| Failure::from_analysis(&sc.path, e))?;
     announce_work(
@@ -437,7 +433,7 @@ pub fn transmissibility(
     json: bool,
     sinks: Sinks,
 ) -> Result<(), Failure> {
-    install_ctrlc();
+    install_signal_handlers();
     let sc = IsolatorScenario::load(scenario)?;
     if sc.transmissibility.is_none() {
         return Err(Failure {
@@ -448,6 +444,11 @@ pub fn transmissibility(
             ),
         });
     }
+    // The same modal checks as `mvis modes` (`mvis run` has made them in its plan): a model
+    // whose eigenvalues are round-off has no meaningful frequency response either. The
+    // stepped sine chooses its own dt, so the scenario's is not checked here.
+    mvis_analysis::analyse_modes(&sc.isolator, None)
+        .map_err(|e| Failure::from_analysis(scenario, e))?;
     let dir = out_dir_for("transmissibility", scenario, out);
     let _out_lock = crate::create_out_dir(&dir)?;
     let mut rec = open_recorders(&dir, sinks)?;
@@ -606,7 +607,7 @@ pub fn run(
     json: bool,
     sinks: Sinks,
 ) -> Result<(), Failure> {
-    install_ctrlc();
+    install_signal_handlers();
     let path: PathBuf = scenario
         .map(Path::to_path_buf)
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
