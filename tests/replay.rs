@@ -347,7 +347,9 @@ fn runs_are_separate_recordings_and_transmissibility_views_open_populated() {
     // Named tabs and titled views, no "Vertical container".
     let names: Vec<&str> = views.iter().map(|v| v["name"].as_str().unwrap()).collect();
     assert!(
-        names.iter().any(|n| n.starts_with("payload motion ×")),
+        names
+            .iter()
+            .any(|n| n.starts_with("payload ×") && n.contains("vs base")),
         "{names:?}"
     );
     assert!(names.contains(&"strut tension [N]"), "{names:?}");
@@ -462,13 +464,38 @@ fn the_shown_payload_stays_upright_above_the_base() {
     }
 }
 
-/// Renders run.rrd in the real Rerun viewer, headless (Xvfb and Mesa's Vulkan llvmpipe,
-/// DESIGN.md §7), for runs that end at the start, just after the settle time and later, and
-/// checks that each gives a real screenshot (the viewer exits non-zero even on success, so
-/// the PNG is the evidence). The shown pose itself is checked from the recorded data in
+/// Measures a viewer screenshot: the fraction of near-black pixels where the 3D view sits
+/// (a viewer without the recording's blueprint, or still loading, shows the empty dark
+/// viewport there), and the fraction of payload-orange pixels in that region.
+const SHOT_INSPECT: &str = r#"
+import json, sys
+import numpy as np
+from PIL import Image
+out = {}
+for path in sys.argv[1:]:
+    a = np.asarray(Image.open(path).convert("RGB")).astype(float)
+    h, w, _ = a.shape
+    view = a[int(0.10 * h):int(0.70 * h), int(0.16 * w):int(0.42 * w)]
+    dark = float((view.max(axis=2) < 40).mean())
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    orange = float(((r > 170) & (g > 100) & (g < 200) & (b < 90)).mean())
+    out[path] = {"dark_fraction": dark, "payload_fraction": orange, "bytes": len(open(path, "rb").read())}
+print(json.dumps(out))
+"#;
+
+/// Renders one run.rrd in the real Rerun viewer, headless (Xvfb and Mesa's Vulkan llvmpipe,
+/// DESIGN.md §7), at three times: at the start (40 ms), after the settle time (0.35 s) and at
+/// the end (0.6 s). A blueprint cannot set the time cursor (Rerun's docs), and the viewer
+/// plays a file from its start and stops at its end, so the recording is cut at each time with
+/// Rerun's own `rerun rrd split` (the part before the time) and `rerun rrd optimize` (which
+/// puts the blueprint first again); each cut is shown at its end once playback has reached it
+/// (here the screenshot comes about 0.8 s of playback after opening, measured on the 1 s run,
+/// so the 0.6 s end is reached; a slower machine only plays further). Each screenshot must show the recording's blueprint (the 3D view
+/// drawn, not the empty dark viewport) with the payload in it. The shown pose itself is
+/// checked from the recorded data, every scene frame, in
 /// `the_shown_payload_stays_upright_above_the_base`.
 #[test]
-fn the_real_viewer_renders_the_recording_headless() {
+fn the_real_viewer_renders_the_recording_headless_at_three_times() {
     let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
     require_program("Xvfb", &["xvfb"], tmp);
     require(
@@ -484,6 +511,38 @@ fn the_real_viewer_renders_the_recording_headless() {
     );
     let python = python_with_readers(tmp);
     let rerun = python.parent().unwrap().join("rerun");
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.6, "");
+    run(dir.path(), &sc);
+    let rrd = dir.path().join("run.rrd");
+    // The cuts: [0, t) of the one recording, blueprint first.
+    let mut files = Vec::new();
+    for (name, t_ns) in [("start", 40_000_000u64), ("after_settle", 350_000_000)] {
+        let split_dir = dir.path().join(format!("split_{name}"));
+        std::fs::create_dir_all(&split_dir).unwrap();
+        let o = std::process::Command::new(&rerun)
+            .args(["rrd", "split", "--timeline", "sim_time", "--time"])
+            .arg(t_ns.to_string())
+            .arg("--output-dir")
+            .arg(&split_dir)
+            .arg(&rrd)
+            .output()
+            .expect("rerun rrd split runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut parts = mvis_test_support::list_dir(&split_dir);
+        parts.retain(|p| p.starts_with("run_0ns__"));
+        assert_eq!(parts.len(), 1, "{parts:?}");
+        let cut = dir.path().join(format!("{name}.rrd"));
+        let o = std::process::Command::new(&rerun)
+            .args(["rrd", "optimize", "-o"])
+            .arg(&cut)
+            .arg(split_dir.join(&parts[0]))
+            .output()
+            .expect("rerun rrd optimize runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        files.push((name, cut));
+    }
+    files.push(("end", rrd.clone()));
     // Xvfb picks a free display and tells it on the fd we give it.
     let mut xvfb = std::process::Command::new("Xvfb")
         .args([
@@ -507,15 +566,12 @@ fn the_real_viewer_renders_the_recording_headless() {
             .unwrap();
         format!(":{}", line.trim())
     };
-    let dir = tempfile::tempdir().unwrap();
-    let mut results = Vec::new();
-    for (name, duration) in [("start", 0.25), ("after_settle", 0.5), ("end", 1.0)] {
-        let d = dir.path().join(name);
-        std::fs::create_dir_all(&d).unwrap();
-        let sc = scenario(&d, duration, "");
-        run(&d, &sc);
-        let shot = d.join("shot.png");
+    let mut shots = Vec::new();
+    for (name, file) in &files {
+        let shot = dir.path().join(format!("{name}.png"));
         let runtime = tempfile::tempdir().unwrap();
+        // The viewer exits non-zero even after saving the screenshot, so the PNG is the
+        // evidence, measured below.
         let _ = std::process::Command::new(&rerun)
             .args([
                 "--bind",
@@ -527,21 +583,29 @@ fn the_real_viewer_renders_the_recording_headless() {
                 "--screenshot-to",
             ])
             .arg(&shot)
-            .arg(d.join("run.rrd"))
+            .arg(file)
             .env("DISPLAY", &display)
             .env("XDG_RUNTIME_DIR", runtime.path())
             .output();
-        let len = std::fs::metadata(&shot).map(|m| m.len()).unwrap_or(0);
-        results.push((name, len));
+        shots.push((name, shot));
     }
     let _ = xvfb.kill();
     let _ = xvfb.wait();
-    for (name, len) in &results {
-        // A blank or failed window compresses to a few kB; the views give > 100 kB.
-        assert!(
-            *len > 100_000,
-            "{name}: screenshot of {len} bytes ({results:?})"
-        );
+    for (name, shot) in &shots {
+        assert!(shot.exists(), "{name}: no screenshot");
+    }
+    let args: Vec<&str> = shots.iter().map(|(_, s)| s.to_str().unwrap()).collect();
+    let (ok, out, err) = run_python(&python, SHOT_INSPECT, &args);
+    assert!(ok, "{err}");
+    let measured: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for (name, shot) in &shots {
+        let m = &measured[shot.to_str().unwrap()];
+        let dark = m["dark_fraction"].as_f64().unwrap();
+        let payload = m["payload_fraction"].as_f64().unwrap();
+        // Measured: 0.00–0.06 dark and 0.8–1.9 % payload with the blueprint; 0.96–1.0 dark
+        // and no payload for a viewer without it (or still loading it).
+        assert!(dark < 0.3, "{name}: the 3D view is not drawn ({m})");
+        assert!(payload > 0.005, "{name}: no payload in the 3D view ({m})");
     }
 }
 

@@ -8,7 +8,8 @@
 use rerun::blueprint::components::{ContainerKind, QueryExpression, RootContainer, ViewClass};
 use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, TimePanelBlueprint, ViewBlueprint, ViewContents, ViewportBlueprint,
+    ContainerBlueprint, PanelBlueprint, TimePanelBlueprint, ViewBlueprint, ViewContents,
+    ViewportBlueprint,
 };
 use rerun::{AsComponents, RecordingStream, RecordingStreamBuilder};
 
@@ -130,6 +131,13 @@ impl BlueprintWriter {
         self.rec.log(
             "time_panel",
             &TimePanelBlueprint::new().with_timeline(timeline.to_string()),
+        )?;
+        // The blueprint tree (left) starts collapsed, so that at a laptop's 1400 px the
+        // 3D view's title and the plots' tick labels fit; the selection panel (right) keeps
+        // the recording's properties in view.
+        self.rec.log(
+            "blueprint_panel",
+            &PanelBlueprint::new().with_state(rerun::blueprint::components::PanelState::Collapsed),
         )?;
         let msgs = self.storage.take();
         let blueprint_id = msgs
@@ -325,7 +333,7 @@ pub(crate) fn layout(
         .with_eye_up(rerun::components::Vector3D::from([0.0f32, 0.0, 1.0]));
     let o = meta.options;
     let scene_title = format!(
-        "payload motion ×{} (relative to the base, below {:.0} Hz)",
+        "payload ×{} vs base, < {:.0} Hz",
         o.magnification,
         o.scene_rate_hz / 5.0
     );
