@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
         internal_momentum_n_m_s: h,
     };
     let model = SimModel::new(iso, 1e-5).unwrap();
-    let d = Disturbance::Cmg(Box::new(spec));
+    let d = Disturbance::Cmg(Box::new(spec.build().unwrap()));
     let mut g = c.benchmark_group("coupled");
     g.sample_size(10)
         .measurement_time(Duration::from_secs(40))

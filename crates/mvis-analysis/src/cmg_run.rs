@@ -28,7 +28,7 @@
 //! A run-up (a speed ramp) has no fixed-frequency lines: its line table is empty and says
 //! why (a waterfall is the right view); bands come from the spectra alone.
 
-use mvis_cmg::{CmgModel, CmgStepper, DisturbanceSample, HarmonicKind, Line};
+use mvis_cmg::{CmgStepper, DisturbanceSample, HarmonicKind, Line};
 use mvis_hexapod::{BaseKind, MassProperties};
 use mvis_model::Disturbance;
 use mvis_sim::{Inputs, SimError, SimModel, SimState, StepOutput, step};
@@ -50,17 +50,13 @@ pub fn run_coupled(
 ) -> Result<u64, SimError> {
     let dt = model.dt_s;
     let t0 = state.output.t_s;
-    let cmg: Option<CmgModel> = match disturbance {
-        Disturbance::Cmg(spec) => Some(spec.build().map_err(|e| SimError::InvalidInput {
-            t_s: t0,
-            reason: e.to_string(),
-        })?),
+    let mut stepper = match disturbance {
+        Disturbance::Cmg(m) => Some(CmgStepper::new(m, t0, dt)),
         _ => None,
     };
-    let mut stepper = cmg.as_ref().map(|m| CmgStepper::new(m, t0, dt));
     let (point, rotor) = match disturbance {
         Disturbance::Sine { point_m, .. } => (Some(*point_m), false),
-        Disturbance::Cmg(spec) => (Some(spec.rotor_center_m), true),
+        Disturbance::Cmg(m) => (Some(m.spec.rotor_center_m), true),
         Disturbance::None => (None, false),
     };
     for k in 0..steps {
@@ -388,7 +384,7 @@ pub fn cmg_analysis(
 ) -> Result<CmgRunResult, SimError> {
     let dt = model.dt_s;
     let point = match disturbance {
-        Disturbance::Cmg(spec) => spec.rotor_center_m,
+        Disturbance::Cmg(m) => m.spec.rotor_center_m,
         Disturbance::Sine { point_m, .. } => *point_m,
         Disturbance::None => Vector3::zeros(),
     };
@@ -402,7 +398,7 @@ pub fn cmg_analysis(
     let freqs: Vec<f64> = groups.iter().map(|g| g[0].frequency_hz).collect();
     // A slewing gimbal turns the lines' directions during the record: fit their amplitudes
     // with a linear envelope (see [`LineFit::with_modulation`]).
-    let slewing = matches!(disturbance, Disturbance::Cmg(s) if match &s.gimbal_rate {
+    let slewing = matches!(disturbance, Disturbance::Cmg(m) if match &m.spec.gimbal_rate {
         mvis_cmg::GimbalRate::Constant(r) => *r != 0.0,
         mvis_cmg::GimbalRate::Profile(p) => p.iter().any(|(_, r)| *r != 0.0),
     });
@@ -475,7 +471,7 @@ pub fn cmg_analysis(
     let mut warnings = Vec::new();
     let (line_method, fitted): (LineMethod, Option<LineFitResult>) = if groups.is_empty() {
         let reason = if lines.is_empty()
-            && matches!(disturbance, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }))
+            && matches!(disturbance, Disturbance::Cmg(m) if matches!(m.spec.spin, mvis_cmg::SpinProfile::Ramp { .. }))
         {
             "the spin speed varies (a run-up): lines move in frequency, so there is no fixed-frequency line table; see the spectra (a waterfall is the right view)".to_string()
         } else {

@@ -1,6 +1,6 @@
 //! `mvis disturbance`: the disturbance alone over the scenario's duration.
 
-use mvis_cmg::{CmgError, CmgModel, CmgStepper, DisturbanceSample, Line};
+use mvis_cmg::{CmgStepper, DisturbanceSample, Line};
 use mvis_model::Disturbance;
 use nalgebra::Vector3;
 
@@ -26,11 +26,11 @@ pub struct DisturbanceRun {
     pub top_line_hz: f64,
 }
 
-fn top_line_hz(d: &Disturbance) -> Result<f64, CmgError> {
-    Ok(crate::run_plan::lines_at_top_speed(d)?
+fn top_line_hz(d: &Disturbance) -> f64 {
+    crate::run_plan::lines_at_top_speed(d)
         .iter()
         .map(|l| l.frequency_hz)
-        .fold(0.0, f64::max))
+        .fold(0.0, f64::max)
 }
 
 /// A sine disturbance as a sample (force and torque at t).
@@ -50,12 +50,12 @@ pub fn sine_sample(
 
 /// The lines a disturbance should show: a CMG's at its initial spin rate, a sine wrench's
 /// force and torque lines.
-pub fn expected_lines(d: &Disturbance) -> Result<Vec<Line>, CmgError> {
-    Ok(match d {
+pub fn expected_lines(d: &Disturbance) -> Vec<Line> {
+    match d {
         Disturbance::None => Vec::new(),
-        Disturbance::Cmg(spec) => {
-            let (_, w, _) = spec.spin.at(0.0);
-            spec.build()?.lines_at(w)
+        Disturbance::Cmg(model) => {
+            let (_, w, _) = model.spec.spin.at(0.0);
+            model.lines_at(w)
         }
         Disturbance::Sine {
             force_n,
@@ -89,15 +89,11 @@ pub fn expected_lines(d: &Disturbance) -> Result<Vec<Line>, CmgError> {
             }
             lines
         }
-    })
+    }
 }
 
 /// Evaluates a disturbance over `duration_s` at `dt_s` and analyses its spectrum.
-pub fn evaluate_disturbance(
-    d: &Disturbance,
-    duration_s: f64,
-    dt_s: f64,
-) -> Result<DisturbanceRun, CmgError> {
+pub fn evaluate_disturbance(d: &Disturbance, duration_s: f64, dt_s: f64) -> DisturbanceRun {
     let n = (duration_s / dt_s).round().max(1.0) as usize;
     let (samples, lines): (Vec<DisturbanceSample>, Vec<Line>) = match d {
         Disturbance::None => (vec![DisturbanceSample::default(); n], Vec::new()),
@@ -110,13 +106,12 @@ pub fn evaluate_disturbance(
             let s = (0..n)
                 .map(|k| sine_sample(force_n, torque_n_m, *frequency_hz, k as f64 * dt_s))
                 .collect();
-            (s, expected_lines(d)?)
+            (s, expected_lines(d))
         }
-        Disturbance::Cmg(spec) => {
-            let model: CmgModel = spec.build()?;
-            let mut stepper = CmgStepper::new(&model, 0.0, dt_s);
+        Disturbance::Cmg(model) => {
+            let mut stepper = CmgStepper::new(model, 0.0, dt_s);
             let s = (0..n).map(|_| stepper.next_sample()).collect();
-            (s, expected_lines(d)?)
+            (s, expected_lines(d))
         }
     };
     let channel = |f: fn(&DisturbanceSample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
@@ -139,8 +134,7 @@ pub fn evaluate_disturbance(
     // force F·a, the in-plane force and torque (their parts ⟂ a), and the raw wrench (a sine
     // wrench). Amplitudes are vector amplitudes (a rotating vector of magnitude A reads A).
     // A run-up has no fixed-frequency lines: its table is left empty (`line_table_note`).
-    let ramp =
-        matches!(d, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }));
+    let ramp = matches!(d, Disturbance::Cmg(m) if matches!(m.spec.spin, mvis_cmg::SpinProfile::Ramp { .. }));
     let line_table_note = if ramp {
         Some("the spin speed varies (a run-up): lines move in frequency, so there is no fixed-frequency line table; the spectrum plot covers the top speed's lines".to_string())
     } else {
@@ -202,13 +196,13 @@ pub fn evaluate_disturbance(
             Err(_) => lines.into_iter().map(|l| (l, f64::NAN)).collect(),
         }
     };
-    Ok(DisturbanceRun {
+    DisturbanceRun {
         dt_s,
         samples,
         frequencies_hz: spectrum_freqs,
         spectra,
         lines,
         line_table_note,
-        top_line_hz: top_line_hz(d)?,
-    })
+        top_line_hz: top_line_hz(d),
+    }
 }

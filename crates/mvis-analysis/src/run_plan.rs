@@ -108,7 +108,8 @@ pub fn motion_estimate(
     let mut disp = 0.0;
     let mut tension = 0.0;
     // Quasi-static: the momentum torque −ḣ (gimbal output torque, J_s·Ω̇ of a ramp).
-    if let Disturbance::Cmg(spec) = d {
+    if let Disturbance::Cmg(model) = d {
+        let spec = &model.spec;
         let h = spec.spin_inertia_kg_m2 * spec.spin.max_rad_s();
         let gimbal = match &spec.gimbal_rate {
             mvis_cmg::GimbalRate::Constant(r) => r.abs(),
@@ -260,11 +261,11 @@ impl RunPlan {
 
 /// The lines of a disturbance at its top speed (a CMG's at the highest speed of its
 /// profile, a sine wrench's force and torque lines), by frequency.
-pub fn lines_at_top_speed(d: &Disturbance) -> Result<Vec<Line>, mvis_cmg::CmgError> {
-    Ok(match d {
-        Disturbance::Cmg(spec) => spec.build()?.lines_at(spec.spin.max_rad_s()),
-        _ => crate::disturbance::expected_lines(d)?,
-    })
+pub fn lines_at_top_speed(d: &Disturbance) -> Vec<Line> {
+    match d {
+        Disturbance::Cmg(model) => model.lines_at(model.spec.spin.max_rad_s()),
+        _ => crate::disturbance::expected_lines(d),
+    }
 }
 
 /// The complex wrench amplitude [F; T] (payload axes, at the line's point) of a line, for
@@ -278,11 +279,8 @@ fn line_phasor(d: &Disturbance, line: &Line) -> [Complex64; 6] {
         }
     };
     match d {
-        Disturbance::Cmg(spec) => {
-            let Ok(model) = spec.build() else {
-                return u;
-            };
-            let (a, e1, e2) = model.frame(spec.gimbal_initial_angle_rad);
+        Disturbance::Cmg(model) => {
+            let (a, e1, e2) = model.frame(model.spec.gimbal_initial_angle_rad);
             let p = Complex64::from_polar(line.amplitude, line.phase_rad);
             let rot = |p: Complex64| -> [Complex64; 3] {
                 std::array::from_fn(|k| p * Complex64::new(e1[k], -e2[k]))
@@ -314,7 +312,7 @@ fn line_phasor(d: &Disturbance, line: &Line) -> [Complex64; 6] {
 
 fn point_of(d: &Disturbance) -> Vector3<f64> {
     match d {
-        Disturbance::Cmg(spec) => spec.rotor_center_m,
+        Disturbance::Cmg(model) => model.spec.rotor_center_m,
         Disturbance::Sine { point_m, .. } => *point_m,
         Disturbance::None => Vector3::zeros(),
     }
@@ -472,9 +470,8 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let modes = analyse_scenario_modes(sc)?;
     let mut warnings = Vec::new();
     let d = &sc.disturbance;
-    let top = lines_at_top_speed(d).map_err(|e| invalid(sc, "disturbance", e.to_string()))?;
-    let ramp =
-        matches!(d, Disturbance::Cmg(s) if matches!(s.spin, mvis_cmg::SpinProfile::Ramp { .. }));
+    let top = lines_at_top_speed(d);
+    let ramp = matches!(d, Disturbance::Cmg(m) if matches!(m.spec.spin, mvis_cmg::SpinProfile::Ramp { .. }));
     let line_table_lines = if ramp { Vec::new() } else { top.clone() };
     let f_top = top.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
     let lin = &modes.linear;
@@ -552,8 +549,8 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     }
     // Broadband noise above Nyquist folds into the band below it (a [1, 1e9] Hz band made the
     // 90–1000 Hz RMS 349 N instead of 0.8 N).
-    if let Disturbance::Cmg(spec) = d
-        && let Some(b) = &spec.broadband
+    if let Disturbance::Cmg(model) = d
+        && let Some(b) = &model.spec.broadband
         && b.band_hz.1 >= 0.5 / dt
     {
         return Err(invalid(
@@ -766,7 +763,7 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         tension_scale_n: motion.tension_n.max(1e-9),
         motion,
         seed: match d {
-            Disturbance::Cmg(s) => Some(s.seed),
+            Disturbance::Cmg(m) => Some(m.spec.seed),
             _ => None,
         },
         transient_modes,

@@ -165,7 +165,7 @@ fn gimbal_output_torque_reaches_the_base_through_the_struts() {
     spec.dynamic_imbalance_kg_m2 = 0.0;
     spec.gimbal_rate = GimbalRate::Constant(0.1);
     let h = spec.spin_inertia_kg_m2 * 6000.0 * std::f64::consts::TAU / 60.0;
-    let d = Disturbance::Cmg(Box::new(spec));
+    let d = Disturbance::Cmg(Box::new(spec.build().unwrap()));
     let mut worst: f64 = 0.0;
     let mut k = 0u64;
     run_coupled(&model, &mut state, &d, 50_000, |out, dist| {

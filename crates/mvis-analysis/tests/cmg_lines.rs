@@ -72,13 +72,12 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
         |_, _| std::ops::ControlFlow::Continue(()),
     )
     .unwrap();
-    let Disturbance::Cmg(spec) = &sc.disturbance else {
+    let Disturbance::Cmg(cmg) = &sc.disturbance else {
         panic!()
     };
-    let cmg = spec.build().unwrap();
     let (a, e1, e2) = cmg.frame(0.0);
     let lin = sc.isolator.linearise().unwrap();
-    let point = spec.rotor_center_m;
+    let point = cmg.spec.rotor_center_m;
     let mut checked = 0;
     for l in &r.lines {
         // The line's wrench phasor at the rotor centre: radial vectors rotate in (e1, e2),

@@ -502,6 +502,7 @@ mod tests {
         let mut c = DMatrix::from_element(4, 4, 1e-300);
         c[(0, 1)] = 1e308;
         c[(0, 2)] = 1e308;
-        let _ = balance(&c);
+        let (cb, dc) = balance(&c);
+        assert_eq!((cb.nrows(), dc.len()), (4, 4));
     }
 }

@@ -42,7 +42,8 @@
 use std::path::Path;
 
 use mvis_cmg::{
-    Broadband, CmgSpec, GimbalRate, Harmonic, HarmonicKind, SpinProfile, parse_harmonics_csv,
+    Broadband, CmgModel, CmgSpec, GimbalRate, Harmonic, HarmonicKind, SpinProfile,
+    parse_harmonics_csv,
 };
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -174,8 +175,9 @@ pub enum Disturbance {
         /// Application point, payload frame \[m\].
         point_m: Vector3<f64>,
     },
-    /// A CMG or wheel.
-    Cmg(Box<CmgSpec>),
+    /// A CMG or wheel, built (its phases drawn from the seed, its harmonics grouped): every
+    /// analysis evaluates this one model; its description is `model.spec`.
+    Cmg(Box<CmgModel>),
 }
 
 fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
@@ -188,11 +190,12 @@ fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> 
 }
 
 /// Resolves `[disturbance]`; `default_point_m` (the payload COM) is used where no rotor centre
-/// or sine point is given.
+/// or sine point is given; `seed` (the load option, `--seed`) replaces the file's seed.
 pub fn resolve(
     path: &Path,
     t: &DisturbanceTable,
     default_point_m: Vector3<f64>,
+    seed: Option<u64>,
 ) -> Result<Disturbance, ModelError> {
     let kind = t
         .kind
@@ -266,7 +269,7 @@ pub fn resolve(
                     "is \"cmg\" but sine fields (force_n, torque_n_m, frequency_hz, point_m) are set",
                 ));
             }
-            cmg(path, t, default_point_m).map(|c| Disturbance::Cmg(Box::new(c)))
+            cmg(path, t, default_point_m, seed).map(|c| Disturbance::Cmg(Box::new(c)))
         }
         other => Err(invalid(
             path,
@@ -280,7 +283,8 @@ fn cmg(
     path: &Path,
     t: &DisturbanceTable,
     default_center: Vector3<f64>,
-) -> Result<CmgSpec, ModelError> {
+    seed: Option<u64>,
+) -> Result<CmgModel, ModelError> {
     let center = t
         .rotor
         .as_ref()
@@ -314,7 +318,7 @@ fn cmg(
             ));
         }
     }
-    spec.seed = t.seed.unwrap_or(spec.seed);
+    spec.seed = seed.or(t.seed).unwrap_or(spec.seed);
     if let Some(r) = &t.rotor {
         if let Some(a) = r.spin_axis {
             spec.spin_axis = Vector3::from(a);
@@ -432,8 +436,7 @@ fn cmg(
             invalid(path, format!("disturbance.{field}"), reason)
         }
         other => invalid(path, "disturbance", other.to_string()),
-    })?;
-    Ok(spec)
+    })
 }
 
 /// The disturbance of a scenario and its time grid, for `mvis disturbance`: either a
@@ -475,20 +478,34 @@ pub const MAX_DISTURBANCE_SAMPLES: f64 = 5e7;
 impl DisturbanceScenario {
     /// Reads a scenario's disturbance.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
+        Self::load_with(path, &crate::LoadOptions::default())
+    }
+
+    /// Reads a scenario's disturbance with load options (`--seed`).
+    pub fn load_with(path: &Path, options: &crate::LoadOptions) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml(path, &text)
+        Self::from_toml_with(path, &text, options)
     }
 
     /// Reads a scenario's disturbance from its text; `path` is used in messages and to
     /// resolve a harmonic table file. Validation errors carry the line and column of the
     /// field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        Self::from_toml_with(path, text, &crate::LoadOptions::default())
+    }
+
+    /// [`Self::from_toml`] with load options.
+    pub fn from_toml_with(
+        path: &Path,
+        text: &str,
+        options: &crate::LoadOptions,
+    ) -> Result<Self, ModelError> {
         match crate::kind::kind_of(path, text)? {
             crate::ScenarioKind::Isolator => {
-                let sc = crate::IsolatorScenario::from_toml(path, text)?;
+                let sc = crate::IsolatorScenario::from_toml_with(path, text, options)?;
                 if matches!(sc.disturbance, Disturbance::None) {
                     return Err(invalid(
                         path,
@@ -506,7 +523,7 @@ impl DisturbanceScenario {
                 "this is a damper scenario ([damper] and [[case]]): it has no [disturbance]; use `mvis damper`",
             )),
             crate::ScenarioKind::Disturbance => {
-                Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+                Self::from_toml_unlocated(path, text, options).map_err(|e| e.located(path, text))
             }
         }
     }
@@ -549,7 +566,11 @@ impl DisturbanceScenario {
         })
     }
 
-    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
+    fn from_toml_unlocated(
+        path: &Path,
+        text: &str,
+        options: &crate::LoadOptions,
+    ) -> Result<Self, ModelError> {
         let file: DisturbanceFile = toml::from_str(text).map_err(|e| ModelError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
@@ -562,7 +583,7 @@ impl DisturbanceScenario {
                 "the file has no [disturbance] section",
             ));
         };
-        let disturbance = resolve(path, table, Vector3::zeros())?;
+        let disturbance = resolve(path, table, Vector3::zeros(), options.seed)?;
         let title = file.title.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

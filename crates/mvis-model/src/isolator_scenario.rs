@@ -195,24 +195,63 @@ pub struct RecordingTable {
     pub rate_hz: Option<f64>,
     /// Channels to record (default all): poses, scene, struts, twist, disturbance,
     /// base_wrench, transmissibility, spectra.
-    pub channels: Option<Vec<String>>,
+    pub channels: Option<Vec<RecordingChannel>>,
     /// Magnification of the payload's motion relative to its base in the 3D scenes
     /// (default: auto, so that the largest predicted rotation shows as at most 0.1 rad and the
     /// largest displacement as at most a tenth of the strut length).
     pub exaggeration: Option<f64>,
 }
 
-/// The channel groups `[recording] channels` may name.
-pub const RECORDING_CHANNELS: [&str; 8] = [
-    "poses",
-    "scene",
-    "struts",
-    "twist",
-    "disturbance",
-    "base_wrench",
-    "transmissibility",
-    "spectra",
-];
+/// A channel group that `[recording] channels` may name (parsed at the TOML boundary: an
+/// unknown name is an error with its line and column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingChannel {
+    /// Base and payload poses (`/tf`) and the payload's motion relative to the base.
+    Poses,
+    /// The 3D scene.
+    Scene,
+    /// Strut states (elongation, rate, tension, ΔP, flow).
+    Struts,
+    /// The payload's twist and acceleration.
+    Twist,
+    /// The disturbance wrench.
+    Disturbance,
+    /// The base reaction wrench.
+    BaseWrench,
+    /// Transmissibility curves.
+    Transmissibility,
+    /// The CMG-run spectra.
+    Spectra,
+}
+
+impl RecordingChannel {
+    /// Every channel, in the documented order.
+    pub const ALL: [Self; 8] = [
+        Self::Poses,
+        Self::Scene,
+        Self::Struts,
+        Self::Twist,
+        Self::Disturbance,
+        Self::BaseWrench,
+        Self::Transmissibility,
+        Self::Spectra,
+    ];
+
+    /// The name in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Poses => "poses",
+            Self::Scene => "scene",
+            Self::Struts => "struts",
+            Self::Twist => "twist",
+            Self::Disturbance => "disturbance",
+            Self::BaseWrench => "base_wrench",
+            Self::Transmissibility => "transmissibility",
+            Self::Spectra => "spectra",
+        }
+    }
+}
 
 /// A validated isolator scenario.
 #[derive(Clone, Debug)]
@@ -419,21 +458,39 @@ fn law(ctx: &Ctx, field: &str, name: &str, f: &StrutFields) -> Result<StrutSpec,
 impl IsolatorScenario {
     /// Reads and validates a scenario file (and the URDF files it names).
     pub fn load(path: &Path) -> Result<Self, ModelError> {
+        Self::load_with(path, &crate::LoadOptions::default())
+    }
+
+    /// Reads and validates a scenario file with load options (`--seed`).
+    pub fn load_with(path: &Path, options: &crate::LoadOptions) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml(path, &text)
+        Self::from_toml_with(path, &text, options)
     }
 
     /// Validates scenario text; URDF paths resolve relative to `path`'s folder.
     /// Validation errors carry the line and column of the field.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
-        crate::kind::kind_of(path, text)?;
-        Self::from_toml_unlocated(path, text).map_err(|e| e.located(path, text))
+        Self::from_toml_with(path, text, &crate::LoadOptions::default())
     }
 
-    fn from_toml_unlocated(path: &Path, text: &str) -> Result<Self, ModelError> {
+    /// [`Self::from_toml`] with load options.
+    pub fn from_toml_with(
+        path: &Path,
+        text: &str,
+        options: &crate::LoadOptions,
+    ) -> Result<Self, ModelError> {
+        crate::kind::kind_of(path, text)?;
+        Self::from_toml_unlocated(path, text, options).map_err(|e| e.located(path, text))
+    }
+
+    fn from_toml_unlocated(
+        path: &Path,
+        text: &str,
+        options: &crate::LoadOptions,
+    ) -> Result<Self, ModelError> {
         let file: IsolatorScenarioFile = toml::from_str(text).map_err(|e| {
             crate::error::parse_error(path, text, &e, crate::error::ScenarioKind::Isolator)
         })?;
@@ -712,21 +769,9 @@ impl IsolatorScenario {
                 ));
             }
         }
-        if let Some(ch) = &recording.channels {
-            for c in ch {
-                if !RECORDING_CHANNELS.contains(&c.as_str()) {
-                    return Err(ctx.invalid(
-                        "recording.channels",
-                        format!(
-                            "unknown channel {c:?}; expected {}",
-                            RECORDING_CHANNELS.join(", ")
-                        ),
-                    ));
-                }
-            }
-        }
 
-        let disturbance = crate::disturbance::resolve(path, &file.disturbance, payload.com_m)?;
+        let disturbance =
+            crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
         if matches!(base, BaseKind::Prescribed) && !matches!(disturbance, crate::Disturbance::None)
         {
             warnings.push(
@@ -753,10 +798,7 @@ impl IsolatorScenario {
         }
         // A spinning rotor makes the payload a gyrostat in the linear model too: h at t = 0.
         let internal_momentum_n_m_s = match &disturbance {
-            crate::Disturbance::Cmg(spec) => spec
-                .build()
-                .map(|m| m.evaluate(0.0).momentum_n_m_s)
-                .unwrap_or_else(|_| Vector3::zeros()),
+            crate::Disturbance::Cmg(model) => model.evaluate(0.0).momentum_n_m_s,
             _ => Vector3::zeros(),
         };
         let isolator = Isolator {

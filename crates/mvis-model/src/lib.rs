@@ -42,3 +42,11 @@ pub use error::ModelError;
 pub use isolator_scenario::IsolatorScenario;
 pub use kind::{ScenarioKind, kind_of};
 pub use urdf::{UrdfModel, VisualBox};
+
+/// Options applied while a scenario is loaded, before anything is built from it (the command
+/// line's `--seed`): the validated model is never mutated afterwards.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Replaces `[disturbance] seed` (the harmonic and noise phases).
+    pub seed: Option<u64>,
+}

@@ -146,13 +146,19 @@ fn work(
         }
         failed.store(true, Ordering::Release);
     };
+    // A reply nobody waits for any more (the caller has gone) still keeps its error.
+    let reply_with = |reply: Reply<()>, r: Result<(), RecordError>| {
+        if let Err(std::sync::mpsc::SendError(Err(e))) = reply.send(r) {
+            fail(e);
+        }
+    };
     let mut ok = true;
     while let Ok(m) = rx.recv() {
         match m {
             Message::Begin(meta, reply) => {
                 let r = rec.begin(&meta);
                 ok &= r.is_ok();
-                let _ = reply.send(r);
+                reply_with(reply, r);
             }
             Message::Frame(f) if ok => {
                 if let Err(e) = rec.record(&f) {
@@ -164,12 +170,12 @@ fn work(
             Message::Transmissibility(t, reply) => {
                 let r = rec.transmissibility(&t);
                 ok &= r.is_ok();
-                let _ = reply.send(r);
+                reply_with(reply, r);
             }
             Message::Spectra(sp, reply) => {
                 let r = rec.spectra(&sp);
                 ok &= r.is_ok();
-                let _ = reply.send(r);
+                reply_with(reply, r);
             }
             Message::Finish(status, reply) => {
                 let _ = reply.send(rec.finish(&status));

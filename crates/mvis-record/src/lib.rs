@@ -102,15 +102,9 @@ impl Channels {
         self.0 & other.0 == other.0
     }
 
-    /// From the `[recording] channels` names (unknown names were rejected by the model).
-    pub fn from_names(names: &[String]) -> Self {
-        let mut c = 0;
-        for n in names {
-            if let Some((_, b)) = Self::NAMES.iter().find(|(k, _)| k == n) {
-                c |= b.0;
-            }
-        }
-        Self(c)
+    /// The union of channel groups.
+    pub fn union(parts: impl IntoIterator<Item = Self>) -> Self {
+        Self(parts.into_iter().fold(0, |c, p| c | p.0))
     }
 }
 

@@ -28,6 +28,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
+        // Best effort: the write's own error is returned below; a temporary that was never
+        // created has nothing to remove.
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(err)

@@ -280,10 +280,25 @@ pub fn write_cmg(
     let s = &r.spectrum;
     let mut csv = String::from(SPECTRA_HEADER);
     csv.push('\n');
+    if let Some(ch) = s
+        .amplitude
+        .iter()
+        .find(|c| c.len() != s.frequencies_hz.len())
+    {
+        return Err(ReportError::Csv {
+            path: dir.join("cmg_spectra.csv"),
+            line: 1,
+            reason: format!(
+                "a spectrum has {} values for {} frequencies: not written",
+                ch.len(),
+                s.frequencies_hz.len()
+            ),
+        });
+    }
     for (k, f) in s.frequencies_hz.iter().enumerate() {
         let _ = write!(csv, "{f}");
         for ch in &s.amplitude {
-            let _ = write!(csv, ",{}", ch.get(k).copied().unwrap_or(0.0));
+            let _ = write!(csv, ",{}", ch[k]);
         }
         csv.push('\n');
     }

@@ -204,8 +204,10 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
     }
     // Regime per (method, amplitude).
     let mut regime: Vec<RegimeJson> = Vec::new();
-    for p in points.iter().filter(|p| p.regime.is_some()) {
-        let (re, c) = p.regime.unwrap_or_default();
+    for p in points {
+        let Some((re, c)) = p.regime else {
+            continue;
+        };
         match regime.iter_mut().find(|r| {
             r.method == p.method.as_str() && r.excitation_amplitude == p.excitation_amplitude
         }) {

@@ -712,7 +712,9 @@ impl Recorder for RerunRecorder {
             return Ok(Vec::new());
         }
         self.flush_columns()?;
-        let meta = self.meta.clone().unwrap_or_default();
+        let meta = self.meta.clone().ok_or_else(|| {
+            RecordError::Encode("the recording began without its metadata".into())
+        })?;
         {
             let rec = self.rec()?;
             // The settle markers: a vertical line over each plot's steady range.

@@ -58,9 +58,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let kind = kind_of_file(path)?;
     if kind == ScenarioKind::Disturbance {
         let sc = mvis_model::DisturbanceScenario::load(path)?;
-        let lines = mvis_analysis::run_plan::lines_at_top_speed(&sc.disturbance).map_err(|e| {
-            Failure::bad_input(anyhow::Error::new(e).context(path.display().to_string()))
-        })?;
+        let lines = mvis_analysis::run_plan::lines_at_top_speed(&sc.disturbance);
         if json {
             return print_json(&serde_json::json!({
                 "command": "check", "kind": "disturbance", "scenario": path.display().to_string(),
@@ -276,7 +274,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             force_n.norm(),
             torque_n_m.norm()
         ),
-        Disturbance::Cmg(spec) => {
+        Disturbance::Cmg(model) => {
+            let spec = &model.spec;
             let (_, w, _) = spec.spin.at(0.0);
             outln!(
                 "disturbance: CMG, {:.0} rpm, h = {:.3} N·m·s",

@@ -565,11 +565,9 @@ pub(crate) fn warn_dt(cli: &Cli, path: &Path, a: &mvis_analysis::ModesAnalysis) 
     Some(w)
 }
 
-/// Applies `--seed` to a disturbance.
-pub(crate) fn apply_seed(cli: &Cli, d: &mut mvis_model::Disturbance) {
-    if let (Some(seed), mvis_model::Disturbance::Cmg(spec)) = (cli.seed, d) {
-        spec.seed = seed;
-    }
+/// The load options of the command line (`--seed`), applied while the scenario is built.
+pub(crate) fn load_options(cli: &Cli) -> mvis_model::LoadOptions {
+    mvis_model::LoadOptions { seed: cli.seed }
 }
 
 /// Creates the output folder and takes its lock; failing to is bad input (exit 2: `--out`
@@ -691,15 +689,10 @@ pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(
 }
 
 fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
-    let mut sc = mvis_model::DisturbanceScenario::load(scenario)?;
-    apply_seed(cli, &mut sc.disturbance);
+    let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
     let bar = progress(cli, 1, "evaluating disturbance");
     let run =
-        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s)
-            .map_err(|e| Failure {
-            code: 2,
-            error: anyhow::Error::new(e).context(scenario.display().to_string()),
-        })?;
+        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s);
     bar.finish_and_clear();
     let dir = out_dir_for("disturbance", scenario, out);
     let _out_lock = create_out_dir(&dir)?;

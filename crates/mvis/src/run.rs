@@ -77,6 +77,22 @@ pub(crate) fn stop_signal() -> usize {
 /// What the recorders are told about a scenario: the rates and the 3D scene's
 /// magnification come from the plan (`[recording] exaggeration` overrides the automatic
 /// magnification), the recording id from the run's identity.
+/// The recorder's channel group of a scenario's `[recording] channels` entry.
+fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_record::Channels {
+    use mvis_model::isolator_scenario::RecordingChannel as C;
+    use mvis_record::Channels;
+    match c {
+        C::Poses => Channels::POSES,
+        C::Scene => Channels::SCENE,
+        C::Struts => Channels::STRUTS,
+        C::Twist => Channels::TWIST,
+        C::Disturbance => Channels::DISTURBANCE,
+        C::BaseWrench => Channels::BASE_WRENCH,
+        C::Transmissibility => Channels::TRANSMISSIBILITY,
+        C::Spectra => Channels::SPECTRA,
+    }
+}
+
 /// Without a plan (`mvis transmissibility` records no time series) the defaults apply.
 fn run_meta(
     sc: &IsolatorScenario,
@@ -91,7 +107,7 @@ fn run_meta(
         channels: r
             .channels
             .as_ref()
-            .map(|c| mvis_record::Channels::from_names(c))
+            .map(|c| mvis_record::Channels::union(c.iter().map(|&c| recorded_channel(c))))
             .unwrap_or(mvis_record::Channels::ALL),
         magnification: r
             .exaggeration
@@ -148,7 +164,7 @@ fn run_meta(
         base_boxes: boxes(&sc.base_visuals),
         base_moves: !matches!(iso.base, mvis_hexapod::BaseKind::Fixed),
         rotor_center_m: match &sc.disturbance {
-            Disturbance::Cmg(spec) => Some(spec.rotor_center_m),
+            Disturbance::Cmg(m) => Some(m.spec.rotor_center_m),
             _ => None,
         },
         tension_scale_n: plan.map_or(1.0, |p| p.tension_scale_n),
@@ -611,8 +627,7 @@ pub fn run(
     let path: PathBuf = scenario
         .map(Path::to_path_buf)
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
-    let mut sc = IsolatorScenario::load(&path)?;
-    crate::apply_seed(cli, &mut sc.disturbance);
+    let sc = IsolatorScenario::load_with(&path, &crate::load_options(cli))?;
     // 1. The plan: modes, dt, lines, bands, accuracy, warnings.
     let plan =
         mvis_analysis::run_plan::plan_run(&sc).map_err(|e| Failure::from_analysis(&path, e))?;
@@ -1095,4 +1110,28 @@ pub fn compare(
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// The scenario's channel names and the recorder's (used in outputs) are one table.
+    #[test]
+    fn scenario_channels_map_to_the_recorder_channels_of_the_same_name() {
+        use mvis_model::isolator_scenario::RecordingChannel;
+        assert_eq!(
+            RecordingChannel::ALL.len(),
+            mvis_record::Channels::NAMES.len()
+        );
+        for c in RecordingChannel::ALL {
+            let (_, bits) = mvis_record::Channels::NAMES
+                .iter()
+                .find(|(n, _)| *n == c.as_str())
+                .unwrap();
+            assert_eq!(super::recorded_channel(c), *bits, "{c:?}");
+        }
+        assert_eq!(
+            mvis_record::Channels::union(RecordingChannel::ALL.map(super::recorded_channel)),
+            mvis_record::Channels::ALL
+        );
+    }
 }
