@@ -26,9 +26,15 @@
       <mass value="24.0"/>
       <inertia ixx="0.42" ixy="0.008" ixz="-0.004" iyy="0.45" iyz="0.006" izz="0.36"/>
     </inertial>
+    <!-- Visuals: the top plate that carries the payload anchors (z = 0.17 m) and the CMG
+         housing hanging from it inside the hexapod, clear of the base anchors (z = 0.02 m). -->
     <visual>
-      <origin xyz="0 0 0.10" rpy="0 0 0"/>
-      <geometry><box size="0.26 0.26 0.20"/></geometry>
+      <origin xyz="0 0 0.1775" rpy="0 0 0"/>
+      <geometry><box size="0.44 0.44 0.015"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.105" rpy="0 0 0"/>
+      <geometry><box size="0.24 0.24 0.13"/></geometry>
     </visual>
   </link>
   <joint name="isolator" type="floating">

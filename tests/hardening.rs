@@ -475,3 +475,70 @@ fn a_urdf_with_200000_links_resolves_in_linear_time() {
         stderr(&o)
     );
 }
+
+/// Pins the replay review's bad-input findings: an empty or repeated channel list was
+/// accepted (an empty `run.mcap`), a vanishing magnification was accepted, and one that
+/// caps most scene frames said nothing.
+#[test]
+fn recording_options_that_record_nothing_or_show_nothing_are_rejected_or_warned() {
+    rejected_at(
+        "run",
+        &format!("{BASE}[recording]\nchannels = []\n"),
+        "recording.channels: is empty",
+    );
+    rejected_at(
+        "check",
+        &format!("{BASE}[recording]\nchannels = [\"poses\", \"struts\", \"poses\"]\n"),
+        "recording.channels[2]: \"poses\" is listed twice",
+    );
+    rejected_at(
+        "check",
+        &format!("{BASE}[recording]\nexaggeration = 1e-300\n"),
+        "recording.exaggeration",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(
+        dir.path(),
+        "s.toml",
+        &format!("{BASE}{CMG}[recording]\nexaggeration = 1e6\n"),
+    );
+    let o = mvis(&["check", sc.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("above the 3D scene's 0.25 rad cap"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Pins a review finding: `check` passed a scenario whose recording `run` refuses (more
+/// samples than a recording may hold); it now says so, and a run that records no time series
+/// is not refused.
+#[test]
+fn check_warns_about_a_recording_that_run_would_refuse() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = with(
+        &format!("{BASE}{CMG}"),
+        "duration_s = 0.5",
+        "duration_s = 6000.0",
+    );
+    let sc = write(dir.path(), "s.toml", &long);
+    let o = mvis(&["check", sc.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mvis run would refuse to record this"),
+        "{}",
+        stderr(&o)
+    );
+    let only = write(
+        dir.path(),
+        "t.toml",
+        &format!("{long}[recording]\nchannels = [\"transmissibility\", \"spectra\"]\n"),
+    );
+    let o = mvis(&["check", only.to_str().unwrap()]);
+    assert!(
+        !stderr(&o).contains("would refuse to record"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -644,3 +644,73 @@ fn strut_colours_span_the_steady_tensions() {
         "steady tensions up to {steady_max} N on a {scale} N scale stay grey"
     );
 }
+
+/// Pins a review finding: broadband noise was ignored when choosing the record rate, so a
+/// 10–5000 Hz band recorded at 1.6 kHz aliased silently. The rate now follows the band's
+/// upper edge like a line, and the recorded disturbance carries the band's content at its
+/// true frequencies (no power folded below the old Nyquist).
+#[test]
+fn broadband_noise_sets_the_record_rate_like_a_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.6, "");
+    let text = std::fs::read_to_string(&sc).unwrap().replace(
+        "[disturbance.rotor]",
+        "[disturbance.broadband]\nforce_psd_n2_per_hz = 1e-8\nband_hz = [10.0, 5000.0]\nlines = 16\n\n[disturbance.rotor]",
+    );
+    std::fs::write(&sc, text).unwrap();
+    run(dir.path(), &sc);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let rate = summary["recording"]["rate_hz"].as_f64().unwrap();
+    assert!(rate >= 2.5 * 5000.0 * (1.0 - 1e-9), "{rate} Hz");
+    let rule = summary["recording"]["rate_rule"].as_str().unwrap();
+    assert!(rule.contains("broadband"), "{rule}");
+    let md = mcap_metadata(&dir.path().join("run.mcap"), "mvis");
+    assert_eq!(md["record_rate_hz"].parse::<f64>().unwrap(), rate);
+}
+
+/// Pins two review findings: a `--seed` run carried `seed = 1` (the file's) as its only
+/// provenance and the same recording name as the file's seed; and a second run into the
+/// same folder left the first run's outputs beside its own.
+#[test]
+fn a_seeded_run_says_its_seed_and_replaces_the_previous_runs_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.3, "");
+    run(dir.path(), &sc);
+    assert!(dir.path().join("transmissibility.csv").exists());
+    // The same folder, a seed on the command line, no transmissibility, no Rerun file.
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let cut = text.find("[transmissibility]").unwrap();
+    let end = text[cut..].find("[recording]").unwrap() + cut;
+    let sc2 = dir.path().join("seeded.toml");
+    std::fs::write(&sc2, format!("{}{}", &text[..cut], &text[end..])).unwrap();
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            sc2.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--quiet",
+            "--seed",
+            "7",
+            "--no-rerun",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let files = mvis_test_support::list_dir(dir.path());
+    for stale in ["transmissibility.csv", "run.rrd", "bode_force.svg"] {
+        assert!(
+            !files.contains(&stale.to_string()),
+            "{stale} left: {files:?}"
+        );
+    }
+    let md = mcap_metadata(&dir.path().join("run.mcap"), "mvis");
+    assert_eq!(md["seed"], "7");
+    assert!(md["title"].ends_with("(--seed 7)"), "{}", md["title"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["scenario"], sc2.display().to_string());
+}

@@ -463,6 +463,27 @@ pub fn transmissibility_work(
     Ok(Some(work))
 }
 
+/// The most time-series samples `run.mcap` and `run.rrd` may hold (about 1 kB per sample:
+/// 5 GB).
+pub const MAX_RECORDED_SAMPLES: f64 = 5e6;
+
+/// Why `mvis run` would refuse to record this plan (more than [`MAX_RECORDED_SAMPLES`] time
+/// series samples), if it would; `None` when the recordings fit or hold no time series
+/// (`[recording] channels` without poses, scene, struts, twist, disturbance, base_wrench).
+pub fn recording_size_problem(sc: &IsolatorScenario, plan: &RunPlan) -> Option<String> {
+    let time_series = sc.recording.channels.as_ref().is_none_or(|c| {
+        c.iter()
+            .any(|c: &mvis_model::isolator_scenario::RecordingChannel| c.is_time_series())
+    });
+    let samples = plan.steps as f64 / plan.record_stride.max(1) as f64;
+    (time_series && samples > MAX_RECORDED_SAMPLES).then(|| {
+        format!(
+            "recording: {samples:.3e} samples at {:.4e} Hz ({}) over simulation.duration_s = {} s is more than the {MAX_RECORDED_SAMPLES:.0e} samples a recording may hold (about 1 kB each); shorten the run, remove the line, record only transmissibility and spectra, or run with --no-mcap --no-rerun",
+            plan.record_rate_hz, plan.record_rule, sc.duration_s
+        )
+    })
+}
+
 /// Plans the run of a scenario: dt, steps, the record rate (`[recording] rate_hz`, default
 /// [`DEFAULT_RECORD_RATE_HZ`], raised to [`RECORD_LINE_FACTOR`] × the top line), lines,
 /// bands and warnings.
@@ -473,7 +494,24 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let top = lines_at_top_speed(d);
     let ramp = matches!(d, Disturbance::Cmg(m) if matches!(m.spec.spin, mvis_cmg::SpinProfile::Ramp { .. }));
     let line_table_lines = if ramp { Vec::new() } else { top.clone() };
-    let f_top = top.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
+    let f_lines = top.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
+    // Broadband noise has content up to its band's upper edge: the record rate and the step
+    // must follow it like a line (a 10–5000 Hz band recorded at 1.6 kHz aliased silently).
+    let f_broadband = match d {
+        Disturbance::Cmg(m) => m.spec.broadband.as_ref().map_or(0.0, |b| {
+            if b.force_psd_n2_per_hz > 0.0 || b.torque_psd_n2m2_per_hz > 0.0 {
+                b.band_hz.1
+            } else {
+                0.0
+            }
+        }),
+        _ => 0.0,
+    };
+    let (f_top, top_what) = if f_broadband > f_lines {
+        (f_broadband, "the broadband band's upper edge")
+    } else {
+        (f_lines, "the top line")
+    };
     let lin = &modes.linear;
     // The record rate: never below 2.5× the top line (the recorders keep every n-th step).
     let requested_rate = sc.recording.rate_hz;
@@ -486,13 +524,13 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     if needed_rate > record_rate_hz {
         let raised = (needed_rate / 100.0).ceil() * 100.0;
         record_rule = format!(
-            "{RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz), rounded up to 100 Hz (recording every n-th step without a filter, a slower rate would alias it)"
+            "{RECORD_LINE_FACTOR} × {top_what} ({f_top:.1} Hz), rounded up to 100 Hz (recording every n-th step without a filter, a slower rate would alias it)"
         );
         if let Some(r) = requested_rate {
             warnings.push(Warning {
                 topic: "recording",
                 message: format!(
-                    "recording.rate_hz = {r} Hz is below {RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz): it would alias; recording at {raised} Hz"
+                    "recording.rate_hz = {r} Hz is below {RECORD_LINE_FACTOR} × {top_what} ({f_top:.1} Hz): it would alias; recording at {raised} Hz"
                 ),
             });
         }
@@ -506,7 +544,7 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
             let mut rule = format!("200 steps per period of {}", modes.dt.limiting_pole());
             if f_top > 0.0 && 1.0 / (40.0 * f_top) < dt {
                 dt = 1.0 / (40.0 * f_top);
-                rule = format!("40 steps per period of the top line ({f_top:.1} Hz)");
+                rule = format!("40 steps per period of {top_what} ({f_top:.1} Hz)");
             }
             if !line_table_lines.is_empty() {
                 for _ in 0..6 {
@@ -572,6 +610,9 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     if !(steps_f <= MAX_STEPS) {
         let field = if sc.dt_s.is_some() {
             "simulation.dt_s"
+        } else if f_broadband > f_lines && f_top > 0.0 && dt <= 1.0 / (40.0 * f_top) {
+            // The automatic step followed the broadband band's upper edge.
+            "disturbance.broadband.band_hz"
         } else {
             "simulation.duration_s"
         };
@@ -592,7 +633,7 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         warnings.push(Warning {
             topic: "recording",
             message: format!(
-                "recording every step (dt = {dt:.3e} s, {record_rate_hz:.1} Hz) is below {RECORD_LINE_FACTOR} × the top line ({f_top:.1} Hz): recorded lines above {:.1} Hz alias; use a smaller simulation.dt_s",
+                "recording every step (dt = {dt:.3e} s, {record_rate_hz:.1} Hz) is below {RECORD_LINE_FACTOR} × {top_what} ({f_top:.1} Hz): recorded content above {:.1} Hz alias; use a smaller simulation.dt_s",
                 0.5 * record_rate_hz
             ),
         });
@@ -740,6 +781,21 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         });
     }
     let motion = motion_estimate(lin, &sc.isolator, d, &top);
+    // A magnification given in the file that shows the predicted rotation beyond the scene's
+    // cap (0.25 rad) draws capped frames: say so before the run.
+    if let Some(e) = sc.recording.exaggeration {
+        let shown = e * motion.rotation_rad;
+        if shown > 0.25 {
+            warnings.push(Warning {
+                topic: "recording",
+                message: format!(
+                    "recording.exaggeration = {e} shows the predicted {:.3e} rad rotation as {shown:.2} rad, above the 3D scene's 0.25 rad cap: those scene frames are drawn capped (leave exaggeration out for the automatic ×{})",
+                    motion.rotation_rad,
+                    motion.magnification()
+                ),
+            });
+        }
+    }
     let transient_modes = modes
         .modes
         .rigid

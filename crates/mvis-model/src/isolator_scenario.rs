@@ -238,6 +238,12 @@ impl RecordingChannel {
         Self::Spectra,
     ];
 
+    /// Whether the channel holds time series (sampled at the record rate), as opposed to the
+    /// one-off transmissibility and spectra.
+    pub fn is_time_series(self) -> bool {
+        !matches!(self, Self::Transmissibility | Self::Spectra)
+    }
+
     /// The name in scenario files.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -514,7 +520,7 @@ impl IsolatorScenario {
         // Base.
         let b = &file.base;
         let kind = b.kind.as_deref().unwrap_or("fixed");
-        let (base, base_visuals) = match kind {
+        let (base, mut base_visuals) = match kind {
             "fixed" | "prescribed" => {
                 if b.mass_kg.is_some() || b.urdf.is_some() {
                     warnings.push(format!(
@@ -665,6 +671,19 @@ impl IsolatorScenario {
             }
             other => return Err(ctx.invalid("hexapod.geometry", format!("unknown geometry {other:?}; expected explicit, general, cubic or urdf"))),
         };
+        // A held or moved base is drawn as a plate whose top carries the base anchors (a
+        // plate under z = 0 left the struts' lower ends floating above it).
+        if matches!(base, BaseKind::Fixed | BaseKind::Prescribed) {
+            let z_top = hexapod
+                .base_anchors_m
+                .iter()
+                .map(|a| a.z)
+                .fold(f64::INFINITY, f64::min);
+            for v in &mut base_visuals {
+                v.root_from_box =
+                    nalgebra::Isometry3::translation(0.0, 0.0, z_top - 0.5 * v.size_m.z);
+            }
+        }
 
         // Struts.
         let s = &file.strut;
@@ -762,6 +781,12 @@ impl IsolatorScenario {
         }
         if let Some(e) = recording.exaggeration {
             positive(&ctx, "recording.exaggeration", e)?;
+            if e < 1.0 / MAX_EXAGGERATION {
+                return Err(ctx.invalid(
+                    "recording.exaggeration",
+                    format!("{e:e} is below {:e}: the scene would show no motion at all; leave it out for the automatic factor", 1.0 / MAX_EXAGGERATION),
+                ));
+            }
             if e > MAX_EXAGGERATION {
                 return Err(ctx.invalid(
                     "recording.exaggeration",
@@ -770,6 +795,20 @@ impl IsolatorScenario {
             }
         }
 
+        if let Some(ch) = &recording.channels {
+            if ch.is_empty() {
+                return Err(ctx.invalid(
+                    "recording.channels",
+                    "is empty: the recordings would hold nothing; leave channels out to record everything, or run with --no-mcap --no-rerun",
+                ));
+            }
+            if let Some((k, c)) = ch.iter().enumerate().find(|(k, c)| ch[..*k].contains(c)) {
+                return Err(ctx.invalid(
+                    format!("recording.channels[{k}]"),
+                    format!("{:?} is listed twice", c.as_str()),
+                ));
+            }
+        }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
         if matches!(base, BaseKind::Prescribed) && !matches!(disturbance, crate::Disturbance::None)

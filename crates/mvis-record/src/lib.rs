@@ -182,6 +182,9 @@ pub struct RunMeta {
     pub duration_s: f64,
     /// Options.
     pub options: RecordingOptions,
+    /// The disturbance seed in use (harmonic and noise phases), if the disturbance has one:
+    /// a `--seed` replaces the one in `scenario_text`.
+    pub seed: Option<u64>,
 }
 
 impl Default for RunMeta {
@@ -207,6 +210,7 @@ impl Default for RunMeta {
             settle_s: 0.0,
             duration_s: 0.0,
             options: RecordingOptions::default(),
+            seed: None,
         }
     }
 }

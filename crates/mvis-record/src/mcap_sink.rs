@@ -418,6 +418,11 @@ impl Recorder for McapRecorder {
                 ("scene_lowpass_hz", (o.scene_rate_hz / 5.0).to_string()),
                 ("settle_s", meta.settle_s.to_string()),
                 ("tension_scale_n", meta.tension_scale_n.to_string()),
+                (
+                    "seed",
+                    meta.seed
+                        .map_or_else(|| "none".to_string(), |s| s.to_string()),
+                ),
             ],
         )?;
         self.metadata(

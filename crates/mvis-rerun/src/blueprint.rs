@@ -279,7 +279,7 @@ pub(crate) fn layout(
     if r.has_bode {
         let v = w.view(
             "2D",
-            "Bode plot (every pair and method)",
+            "Bode image (the diagonal pairs, as bode_*.png)",
             "/transmissibility/bode",
             &["+ /transmissibility/bode"],
             Vec::new(),

@@ -332,7 +332,13 @@ impl Recorder for RerunRecorder {
                 [o.scene_rate_hz / 5.0],
             )
             .with_component::<rerun::components::Scalar>("settle_s", [meta.settle_s])
-            .with_component::<rerun::components::Scalar>("tension_scale_n", [meta.tension_scale_n]);
+            .with_component::<rerun::components::Scalar>("tension_scale_n", [meta.tension_scale_n])
+            .with_component::<rerun::components::Text>(
+                "seed",
+                [meta
+                    .seed
+                    .map_or_else(|| "none".to_string(), |s| s.to_string())],
+            );
         rec.send_property("mvis", &props)
             .map_err(|e| err(&self.tmp, e))?;
         self.rec = Some(rec);
@@ -526,6 +532,9 @@ impl Recorder for RerunRecorder {
                 value: [-180.0, 180.0],
                 value_step: 90.0,
                 unit: "°",
+                // 360° at the dB plots' scale was four times as tall as wide and drew as a
+                // narrow strip: about as tall as the |T| plot instead.
+                y_per_unit: 0.8,
                 ..mag_axes
             };
             let base = format!("transmissibility/{method}");
@@ -631,6 +640,25 @@ impl Recorder for RerunRecorder {
         }
         self.flush_columns()?;
         let rec = self.rec()?;
+        // The band that matters: from 1 Hz to the decade above 1.3× the top expected line
+        // (the whole 0.1 Hz – Nyquist span squeezed the lines into a sliver).
+        let f_top = s.lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
+        let f_hi = if f_top > 0.0 {
+            10f64.powf((1.3 * f_top).log10().ceil())
+        } else {
+            f64::INFINITY
+        };
+        let shown: Vec<usize> = (0..s.frequencies_hz.len())
+            .filter(|&k| (1.0..=f_hi).contains(&s.frequencies_hz[k]))
+            .collect();
+        let freqs: Vec<f64> = shown.iter().map(|&k| s.frequencies_hz[k]).collect();
+        let pick = |v: &[f64]| -> Vec<f64> {
+            if v.is_empty() {
+                Vec::new()
+            } else {
+                shown.iter().map(|&k| v[k]).collect()
+            }
+        };
         for g in &s.groups {
             let to_db = |v: &[f64]| -> Vec<f64> {
                 v.iter()
@@ -643,10 +671,14 @@ impl Recorder for RerunRecorder {
                     })
                     .collect()
             };
-            let rigid = to_db(&g.rigid);
-            let iso = to_db(&g.isolated);
+            let rigid = to_db(&pick(&g.rigid));
+            let iso = to_db(&pick(&g.isolated));
             let all: Vec<f64> = rigid.iter().chain(&iso).copied().collect();
-            let axes = Axes::fit(&s.frequencies_hz, &all, 20.0, 160.0, "dB");
+            // Three stacked views share the tab: a flatter plot fills each.
+            let axes = Axes {
+                y_per_unit: 1.2,
+                ..Axes::fit(&freqs, &all, 20.0, 120.0, "dB")
+            };
             let base = format!("spectra/{}", g.name);
             plot2d::log_grid(rec, &format!("{base}/grid"), &axes).map_err(|x| err(&self.tmp, x))?;
             if !g.rigid.is_empty() {
@@ -654,7 +686,7 @@ impl Recorder for RerunRecorder {
                     rec,
                     &format!("{base}/rigid"),
                     &axes,
-                    &s.frequencies_hz,
+                    &freqs,
                     &rigid,
                     [150, 150, 150],
                     &format!("rigid mount [dB re 1 {}]", g.unit),
@@ -665,7 +697,7 @@ impl Recorder for RerunRecorder {
                 rec,
                 &format!("{base}/isolated"),
                 &axes,
-                &s.frequencies_hz,
+                &freqs,
                 &iso,
                 [255, 150, 40],
                 &format!("isolated [dB re 1 {}]", g.unit),
@@ -674,19 +706,15 @@ impl Recorder for RerunRecorder {
             let marks: Vec<(f64, String)> = s
                 .lines
                 .iter()
-                .map(|l| {
-                    (
-                        l.frequency_hz,
-                        format!("{:.1} Hz {}", l.frequency_hz, l.label),
-                    )
-                })
+                .map(|l| (l.frequency_hz, format!("{:.1} Hz", l.frequency_hz)))
                 .collect();
             plot2d::log_marks(rec, &format!("{base}/lines"), &axes, &marks)
                 .map_err(|x| err(&self.tmp, x))?;
-            let [x1, y0] = axes.xy(axes.f_hz[1], axes.value[1]);
+            // The legend at the plot's lower right, clear of the line labels above it.
+            let [x1, y1] = axes.xy(axes.f_hz[1], axes.value[0]);
             rec.log_static(
                 format!("{base}/legend"),
-                &rerun::Points2D::new([[x1 + 30.0, y0], [x1 + 30.0, y0 + 14.0]])
+                &rerun::Points2D::new([[x1 + 30.0, y1 - 40.0], [x1 + 30.0, y1 - 20.0]])
                     .with_labels(["rigid mount".to_string(), "isolated".to_string()])
                     .with_colors([[150u8, 150, 150, 255], [255, 150, 40, 255]])
                     .with_radii([4.0f32])

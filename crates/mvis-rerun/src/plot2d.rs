@@ -24,6 +24,9 @@ pub struct Axes {
     pub value_step: f64,
     /// Unit shown on the value labels.
     pub unit: &'static str,
+    /// Vertical extent of one unit of the value (2D scene units; [`Y_PER_UNIT`] unless a
+    /// wide, short view needs a flatter plot).
+    pub y_per_unit: f64,
 }
 
 impl Axes {
@@ -32,19 +35,8 @@ impl Axes {
         let v = value.clamp(self.value[0], self.value[1]);
         [
             (X_PER_DECADE * f_hz.log10()) as f32,
-            (-Y_PER_UNIT * v) as f32,
+            (-self.y_per_unit * v) as f32,
         ]
-    }
-
-    /// The visible rectangle (x range, y range) with margins for the labels.
-    pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
-        let x0 = X_PER_DECADE * self.f_hz[0].log10();
-        let x1 = X_PER_DECADE * self.f_hz[1].log10();
-        let y0 = -Y_PER_UNIT * self.value[1];
-        let y1 = -Y_PER_UNIT * self.value[0];
-        let mx = 0.08 * (x1 - x0).max(1.0);
-        let my = 0.08 * (y1 - y0).max(1.0);
-        ([x0 - 1.5 * mx, x1 + mx], [y0 - my, y1 + 1.5 * my])
     }
 
     /// Axes for the given frequencies and values: whole decades, the value range rounded
@@ -78,6 +70,7 @@ impl Axes {
             value: [vmin, vmax],
             value_step: step,
             unit,
+            y_per_unit: Y_PER_UNIT,
         }
     }
 }
@@ -103,7 +96,7 @@ pub fn log_grid(rec: &RecordingStream, entity: &str, axes: &Axes) -> RecordingSt
         let f = 10f64.powi(d);
         major.push(vec![axes.xy(f, v0), axes.xy(f, v1)]);
         let [x, y] = axes.xy(f, v0);
-        label_at.push([x, y + 12.0]);
+        label_at.push([x, y]);
         labels.push(frequency_label(f));
         if d < d1 {
             for m in 2..10 {
@@ -116,9 +109,13 @@ pub fn log_grid(rec: &RecordingStream, entity: &str, axes: &Axes) -> RecordingSt
     for k in 0..=n {
         let v = v0 + k as f64 * axes.value_step;
         major.push(vec![axes.xy(axes.f_hz[0], v), axes.xy(axes.f_hz[1], v)]);
+        // Rerun draws a point's label just below the point: each value label hangs from a
+        // visible tick at the left end of its grid line (a label placed beside the line read
+        // as half a division lower, inflating the values read against it).
         let [x, y] = axes.xy(axes.f_hz[0], v);
-        label_at.push([x - 30.0, y]);
+        label_at.push([x - 45.0, y]);
         labels.push(format!("{v} {}", axes.unit));
+        major.push(vec![[x - 45.0, y], [x, y]]);
     }
     rec.log_static(
         format!("{entity}/major"),
@@ -136,7 +133,7 @@ pub fn log_grid(rec: &RecordingStream, entity: &str, axes: &Axes) -> RecordingSt
         format!("{entity}/labels"),
         &Points2D::new(label_at)
             .with_labels(labels)
-            .with_radii([0.1f32])
+            .with_radii([1.5f32])
             .with_colors([[200u8, 200, 200, 255]])
             .with_show_labels(true),
     )?;
@@ -191,8 +188,10 @@ pub fn log_marks(
             continue;
         }
         strips.push(vec![axes.xy(*f, axes.value[0]), axes.xy(*f, axes.value[1])]);
+        // Staggered in four rows above the plot, so that neighbouring lines' labels do not
+        // pile into one block.
         let [x, y] = axes.xy(*f, axes.value[1]);
-        at.push([x, y - 6.0 - 10.0 * (at.len() % 3) as f32]);
+        at.push([x, y - 12.0 - 18.0 * (at.len() % 4) as f32]);
         labels.push(label.clone());
     }
     rec.log_static(
@@ -207,7 +206,9 @@ pub fn log_marks(
             .with_labels(labels)
             .with_radii([0.1f32])
             .with_colors([[120u8, 190, 255, 255]])
-            .with_show_labels(true),
+            // Lines a few hertz apart piled their labels into one unreadable block: the
+            // labels show on hover (and the lines are listed in the disturbance's outputs).
+            .with_show_labels(false),
     )
 }
 

@@ -136,6 +136,9 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let run_dt = plan.dt_s;
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
+    if let Some(problem) = mvis_analysis::run_plan::recording_size_problem(&sc, &plan) {
+        warnings.push(format!("mvis run would refuse to record this: {problem}"));
+    }
     if json {
         let summary = mvis_report::modes_report::modes_summary(&sc, analysis);
         let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;

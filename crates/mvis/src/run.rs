@@ -22,6 +22,13 @@ pub struct Sinks {
     pub rerun: bool,
 }
 
+impl Sinks {
+    /// Whether any recording is written.
+    pub fn any(self) -> bool {
+        self.mcap || self.rerun
+    }
+}
+
 /// The signal that asked the run to stop (SIGINT from Ctrl-C, SIGTERM from a batch
 /// scheduler at its time limit), 0 while none has: long loops stop, the recordings are
 /// finalised and marked incomplete, and the exit code is 128 + the signal (130, 143).
@@ -46,9 +53,6 @@ fn install_signal_handlers() {
         }
     });
 }
-
-/// The most samples `run.mcap` and `run.rrd` may hold (about 1 kB per sample: 5 GB).
-const MAX_RECORDED_SAMPLES: f64 = 5e6;
 
 /// Prints the expected work of a long computation before it starts (over
 /// [`ANNOUNCE_WORK_S`](mvis_analysis::run_plan::ANNOUNCE_WORK_S) of estimated wall time).
@@ -77,6 +81,38 @@ pub(crate) fn stop_signal() -> usize {
 /// What the recorders are told about a scenario: the rates and the 3D scene's
 /// magnification come from the plan (`[recording] exaggeration` overrides the automatic
 /// magnification), the recording id from the run's identity.
+/// The files `mvis run` and `mvis transmissibility` write, by name (the `bode_*` plots by
+/// prefix): a new run into a folder removes the previous run's, so that an interrupted run,
+/// a run without recordings or a scenario without transmissibility never leaves stale results
+/// of another run beside its own. Only these names are touched.
+const RUN_OUTPUTS: [&str; 6] = [
+    "summary.json",
+    "run.mcap",
+    "run.rrd",
+    "cmg_spectra.csv",
+    "cmg_spectrum.svg",
+    "transmissibility.csv",
+];
+
+fn remove_stale_outputs(dir: &Path) -> Result<(), Failure> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the output folder", dir.display()))?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ours = RUN_OUTPUTS.contains(&name.as_str())
+            || (name.starts_with("bode_") && (name.ends_with(".svg") || name.ends_with(".png")));
+        if ours && e.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(e.path()).with_context(|| {
+                format!(
+                    "{}: cannot remove the previous run's file",
+                    e.path().display()
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// The recorder's channel group of a scenario's `[recording] channels` entry.
 fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_record::Channels {
     use mvis_model::isolator_scenario::RecordingChannel as C;
@@ -165,6 +201,10 @@ fn run_meta(
         base_moves: !matches!(iso.base, mvis_hexapod::BaseKind::Fixed),
         rotor_center_m: match &sc.disturbance {
             Disturbance::Cmg(m) => Some(m.spec.rotor_center_m),
+            _ => None,
+        },
+        seed: match &sc.disturbance {
+            Disturbance::Cmg(m) => Some(m.spec.seed),
             _ => None,
         },
         tension_scale_n: plan.map_or(1.0, |p| p.tension_scale_n),
@@ -467,6 +507,7 @@ pub fn transmissibility(
         .map_err(|e| Failure::from_analysis(scenario, e))?;
     let dir = out_dir_for("transmissibility", scenario, out);
     let _out_lock = crate::create_out_dir(&dir)?;
+    remove_stale_outputs(&dir)?;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&run_meta(&sc, None, &dir))
         .context("starting the recordings")?;
@@ -639,21 +680,24 @@ pub fn run(
         }
     }
     announce_work(cli, "the CMG run", Some(plan.steps as f64), 1);
-    let recorded_samples = plan.steps as f64 / plan.record_stride.max(1) as f64;
-    if (sinks.mcap || sinks.rerun) && recorded_samples > MAX_RECORDED_SAMPLES {
+    if sinks.any()
+        && let Some(problem) = mvis_analysis::run_plan::recording_size_problem(&sc, &plan)
+    {
         return Err(Failure::bad_input(anyhow::anyhow!(
-            "{}: recording: {recorded_samples:.3e} samples at {:.4e} Hz ({}) over simulation.duration_s = {} s is more than the {MAX_RECORDED_SAMPLES:.0e} samples a recording may hold (about 1 kB each); shorten the run, remove the line, or run with --no-mcap --no-rerun",
-            path.display(),
-            plan.record_rate_hz,
-            plan.record_rule,
-            sc.duration_s
+            "{}: {problem}",
+            path.display()
         )));
     }
     let dir = out_dir_for("run", &path, out);
     let _out_lock = crate::create_out_dir(&dir)?;
+    remove_stale_outputs(&dir)?;
     let modes_summary = mvis_report::modes_report::modes_summary(&sc, &plan.modes);
     // 2. CMG (or sine) time-domain run, recorded.
-    let meta = run_meta(&sc, Some(&plan), &dir);
+    let mut meta = run_meta(&sc, Some(&plan), &dir);
+    if let Some(seed) = cli.seed {
+        // Two runs of one scenario with different seeds must be told apart in the viewers.
+        meta.title = format!("{} (--seed {seed})", meta.title);
+    }
     let dt = plan.dt_s;
     let mut rec = open_recorders(&dir, sinks)?;
     rec.begin(&meta).context("starting the recordings")?;
@@ -757,10 +801,19 @@ pub fn run(
         Some(r)
     };
     if interrupted() {
+        // Interrupted after the CMG run's last step (or without one): the transmissibility
+        // part is missing, so the recordings are incomplete all the same.
+        if matches!(status, mvis_record::RunStatus::Complete) {
+            status = mvis_record::RunStatus::Incomplete {
+                reason: "interrupted after the CMG run, before the transmissibility".to_string(),
+            };
+        }
         close_recorders(cli, &mut rec, &status)?;
-        return Err(Failure::interrupted(
-            "interrupted; the recordings hold what was simulated",
-        ));
+        return Err(Failure::interrupted(if sinks.any() {
+            "interrupted; the recordings hold what was simulated"
+        } else {
+            "interrupted"
+        }));
     }
     // 3. Transmissibility.
     let t = match transmissibility_part(cli, &sc, &dir) {
@@ -1123,11 +1176,11 @@ mod tests {
             mvis_record::Channels::NAMES.len()
         );
         for c in RecordingChannel::ALL {
-            let (_, bits) = mvis_record::Channels::NAMES
+            let bits = mvis_record::Channels::NAMES
                 .iter()
                 .find(|(n, _)| *n == c.as_str())
-                .unwrap();
-            assert_eq!(super::recorded_channel(c), *bits, "{c:?}");
+                .map(|(_, b)| *b);
+            assert_eq!(Some(super::recorded_channel(c)), bits, "{c:?}");
         }
         assert_eq!(
             mvis_record::Channels::union(RecordingChannel::ALL.map(super::recorded_channel)),
