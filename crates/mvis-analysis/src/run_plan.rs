@@ -629,6 +629,17 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     // The largest whole stride that keeps the rate (a rate faster than 1/dt records every step).
     let record_stride = ((1.0 / (record_rate_hz * dt) + 1e-9).floor() as u64).max(1);
     let record_rate_hz = 1.0 / (record_stride as f64 * dt);
+    if let Some(r) = requested_rate
+        && r > record_rate_hz * (1.0 + 1e-9)
+        && record_stride == 1
+    {
+        warnings.push(Warning {
+            topic: "recording",
+            message: format!(
+                "recording.rate_hz = {r} Hz is above the step rate: every step is recorded ({record_rate_hz:.1} Hz at dt = {dt:.3e} s); give a smaller simulation.dt_s for a faster record"
+            ),
+        });
+    }
     if needed_rate > 0.0 && record_rate_hz < needed_rate * (1.0 - 1e-9) {
         warnings.push(Warning {
             topic: "recording",

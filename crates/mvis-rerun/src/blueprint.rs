@@ -8,8 +8,7 @@
 use rerun::blueprint::components::{ContainerKind, QueryExpression, RootContainer, ViewClass};
 use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, TimePanelBlueprint, ViewBlueprint, ViewContents,
-    ViewportBlueprint,
+    ContainerBlueprint, TimePanelBlueprint, ViewBlueprint, ViewContents, ViewportBlueprint,
 };
 use rerun::{AsComponents, RecordingStream, RecordingStreamBuilder};
 
@@ -131,13 +130,6 @@ impl BlueprintWriter {
         self.rec.log(
             "time_panel",
             &TimePanelBlueprint::new().with_timeline(timeline.to_string()),
-        )?;
-        // The blueprint tree (left) starts collapsed, so that at a laptop's 1400 px the
-        // 3D view's title and the plots' tick labels fit; the selection panel (right) keeps
-        // the recording's properties in view.
-        self.rec.log(
-            "blueprint_panel",
-            &PanelBlueprint::new().with_state(rerun::blueprint::components::PanelState::Collapsed),
         )?;
         let msgs = self.storage.take();
         let blueprint_id = msgs
