@@ -436,7 +436,10 @@ pub fn transmissibility_work(
     let Some(req) = &sc.transmissibility else {
         return Ok(None);
     };
-    if !req.methods.iter().any(|m| m == "time_domain") {
+    if !req
+        .methods
+        .contains(&crate::transmissibility::Method::TimeDomain)
+    {
         return Ok(None);
     }
     let spec = crate::transmissibility::spec_from_request(&sc.isolator, req);

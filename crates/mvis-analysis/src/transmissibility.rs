@@ -18,54 +18,7 @@ use nalgebra::{DMatrix, Isometry3, Translation3, UnitQuaternion, Vector3};
 use num_complex::Complex64;
 use rayon::prelude::*;
 
-/// Force or motion transmissibility.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kind {
-    /// Wrench → base reaction wrench.
-    Force,
-    /// Base motion → payload motion.
-    Motion,
-}
-
-impl Kind {
-    /// `force` | `motion`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Force => "force",
-            Self::Motion => "motion",
-        }
-    }
-
-    /// Axis names of inputs and outputs.
-    pub fn axes(self) -> [&'static str; 6] {
-        match self {
-            Self::Force => ["fx", "fy", "fz", "mx", "my", "mz"],
-            Self::Motion => ["x", "y", "z", "rx", "ry", "rz"],
-        }
-    }
-}
-
-/// How a point was computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Method {
-    /// Linearised at u = 0.
-    Linear,
-    /// fluid_entrance struts with R at the fixed point of their orifice-speed amplitudes.
-    EquivalentLinear,
-    /// Nonlinear stepped sine.
-    TimeDomain,
-}
-
-impl Method {
-    /// `linear` | `equivalent_linear` | `time_domain`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Linear => "linear",
-            Self::EquivalentLinear => "equivalent_linear",
-            Self::TimeDomain => "time_domain",
-        }
-    }
-}
+pub use mvis_model::transmissibility::{Kind, Method};
 
 /// What to compute.
 #[derive(Clone, Debug, PartialEq)]
@@ -684,15 +637,10 @@ pub fn run_request(
             ..spec_from_request(isolator, req)
         };
         for m in &req.methods {
-            match m.as_str() {
-                "linear" => out.extend(linear(isolator, &spec)?),
-                "equivalent_linear" => out.extend(equivalent_linear(isolator, &spec)?),
-                "time_domain" => out.extend(stepped_sine(isolator, &spec, &on_point)?),
-                other => {
-                    return Err(TransmissibilityError::Invalid(format!(
-                        "unknown method {other}"
-                    )));
-                }
+            match m {
+                Method::Linear => out.extend(linear(isolator, &spec)?),
+                Method::EquivalentLinear => out.extend(equivalent_linear(isolator, &spec)?),
+                Method::TimeDomain => out.extend(stepped_sine(isolator, &spec, &on_point)?),
             }
         }
     }
@@ -705,11 +653,7 @@ pub fn spec_from_request(
     req: &mvis_model::transmissibility::TransmissibilityRequest,
 ) -> Spec {
     Spec {
-        kind: if req.kind == "motion" {
-            Kind::Motion
-        } else {
-            Kind::Force
-        },
+        kind: req.kind,
         frequencies_hz: req.frequencies_hz.clone(),
         inputs: req.inputs.clone(),
         excitation_amplitude: req.excitation_amplitude,

@@ -156,15 +156,6 @@ pub struct DamperScenario {
     pub warnings: Vec<String>,
 }
 
-fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
-    ModelError::Invalid {
-        path: path.to_path_buf(),
-        field: field.into(),
-        reason: reason.into(),
-        location: None,
-    }
-}
-
 impl DamperScenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
@@ -190,7 +181,11 @@ impl DamperScenario {
         base.validate()
             .map_err(|e| damper_error(path, "damper", e))?;
         if file.cases.is_empty() {
-            return Err(invalid(path, "case", "at least one [[case]] is required"));
+            return Err(ModelError::invalid(
+                path,
+                "case",
+                "at least one [[case]] is required",
+            ));
         }
         let mut cases = Vec::with_capacity(file.cases.len());
         let mut warnings = Vec::new();
@@ -202,14 +197,14 @@ impl DamperScenario {
                     .chars()
                     .all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch))
             {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     format!("{label}.name"),
                     "must be non-empty and use only letters, digits, '_', '-' and '.'",
                 ));
             }
             if c.name.chars().count() > MAX_CASE_NAME_CHARS {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     format!("{label}.name"),
                     format!(
@@ -219,7 +214,7 @@ impl DamperScenario {
                 ));
             }
             if cases.iter().any(|k: &DamperCase| k.name == c.name) {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     format!("{label}.name"),
                     "duplicate case name",
@@ -230,7 +225,7 @@ impl DamperScenario {
                 ("frequency_hz", c.frequency_hz),
             ] {
                 if !(value.is_finite() && value > 0.0) {
-                    return Err(invalid(
+                    return Err(ModelError::invalid(
                         path,
                         format!("{label}.{field}"),
                         format!("{value} must be finite and strictly positive"),
@@ -303,7 +298,7 @@ fn damper_error(path: &Path, table: &str, e: DamperError) -> ModelError {
             field,
             value,
             reason,
-        } => invalid(
+        } => ModelError::invalid(
             path,
             format!("{table}.{field}"),
             format!("{value}: {reason}"),
@@ -337,7 +332,7 @@ fn time_domain_settings(
         settle_tolerance: t.settle_tolerance.unwrap_or(d.settle_tolerance),
     };
     if !(20..=1_000_000).contains(&s.steps_per_cycle) {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.steps_per_cycle",
             format!("{} is outside 20..=1000000", s.steps_per_cycle),
@@ -348,7 +343,7 @@ fn time_domain_settings(
             .steps_per_cycle
             .is_multiple_of(s.history_samples_per_cycle)
     {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.history_samples_per_cycle",
             format!(
@@ -358,14 +353,14 @@ fn time_domain_settings(
         ));
     }
     if s.history_cycles == 0 || s.history_cycles > 10_000 {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.history_cycles",
             "must be in 1..=10000",
         ));
     }
     if s.min_cycles < 2 || s.max_cycles < s.min_cycles {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.min_cycles",
             format!(
@@ -379,7 +374,7 @@ fn time_domain_settings(
     let history_steps = s.history_cycles as f64 * s.steps_per_cycle as f64;
     let history_bytes = history_steps * HISTORY_BYTES_PER_STEP;
     if history_bytes > MAX_HISTORY_BYTES {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.history_cycles",
             format!(
@@ -394,7 +389,7 @@ fn time_domain_settings(
     // Work: a case that never settles runs max_cycles.
     let worst_steps = s.max_cycles as f64 * s.steps_per_cycle as f64;
     if worst_steps > MAX_CASE_STEPS {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.max_cycles",
             format!(
@@ -404,7 +399,7 @@ fn time_domain_settings(
         ));
     }
     if !(s.settle_tolerance.is_finite() && s.settle_tolerance > 0.0) {
-        return Err(invalid(
+        return Err(ModelError::invalid(
             path,
             "time_domain.settle_tolerance",
             "must be finite and positive",

@@ -180,15 +180,6 @@ pub enum Disturbance {
     Cmg(Box<CmgModel>),
 }
 
-fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
-    ModelError::Invalid {
-        path: path.to_path_buf(),
-        field: field.into(),
-        reason: reason.into(),
-        location: None,
-    }
-}
-
 /// Resolves `[disturbance]`; `default_point_m` (the payload COM) is used where no rotor centre
 /// or sine point is given; `seed` (the load option, `--seed`) replaces the file's seed.
 pub fn resolve(
@@ -215,7 +206,7 @@ pub fn resolve(
     match kind {
         "none" => {
             if cmg_only || sine_only {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.kind",
                     "is \"none\" but other disturbance fields are set",
@@ -225,21 +216,21 @@ pub fn resolve(
         }
         "sine" => {
             if cmg_only {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.kind",
                     "is \"sine\" but CMG fields (preset, rotor, gimbal, imbalance, harmonic, broadband) are set",
                 ));
             }
             let f = t.frequency_hz.ok_or_else(|| {
-                invalid(
+                ModelError::invalid(
                     path,
                     "disturbance.frequency_hz",
                     "is required for kind = \"sine\"",
                 )
             })?;
             if !(f.is_finite() && f > 0.0) {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.frequency_hz",
                     format!("{f} must be finite and strictly positive"),
@@ -248,7 +239,7 @@ pub fn resolve(
             let force = Vector3::from(t.force_n.unwrap_or([0.0; 3]));
             let torque = Vector3::from(t.torque_n_m.unwrap_or([0.0; 3]));
             if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.force_n",
                     "force and torque must be finite",
@@ -263,7 +254,7 @@ pub fn resolve(
         }
         "cmg" => {
             if sine_only {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.kind",
                     "is \"cmg\" but sine fields (force_n, torque_n_m, frequency_hz, point_m) are set",
@@ -271,7 +262,7 @@ pub fn resolve(
             }
             cmg(path, t, default_point_m, seed).map(|c| Disturbance::Cmg(Box::new(c)))
         }
-        other => Err(invalid(
+        other => Err(ModelError::invalid(
             path,
             "disturbance.kind",
             format!("unknown kind {other:?}; expected cmg, sine or none"),
@@ -301,7 +292,7 @@ fn cmg(
         Some("hr16_100") => CmgSpec::hr16_100(center),
         Some("cmg_example") => CmgSpec::cmg_example(center),
         Some(other) => {
-            return Err(invalid(
+            return Err(ModelError::invalid(
                 path,
                 "disturbance.preset",
                 format!("unknown preset {other:?}; expected hr16_100 or cmg_example"),
@@ -311,7 +302,7 @@ fn cmg(
     if t.preset.is_none() {
         let r = t.rotor.as_ref();
         if r.and_then(|r| r.speed_rpm.or(r.ramp_to_rpm)).is_none() {
-            return Err(invalid(
+            return Err(ModelError::invalid(
                 path,
                 "disturbance.rotor.speed_rpm",
                 "is required without a preset (or give ramp_from_rpm/ramp_to_rpm/ramp_duration_s)",
@@ -330,7 +321,7 @@ fn cmg(
             r.ramp_from_rpm.is_some() || r.ramp_to_rpm.is_some() || r.ramp_duration_s.is_some();
         if ramp {
             if r.speed_rpm.is_some() {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.rotor.speed_rpm",
                     "give either speed_rpm or the ramp_* fields, not both",
@@ -338,7 +329,7 @@ fn cmg(
             }
             let need = |v: Option<f64>, f: &str| {
                 v.ok_or_else(|| {
-                    invalid(
+                    ModelError::invalid(
                         path,
                         format!("disturbance.rotor.{f}"),
                         "is required for a run-up",
@@ -364,7 +355,7 @@ fn cmg(
         }
         match (g.rate_deg_s, &g.rate_profile) {
             (Some(_), Some(_)) => {
-                return Err(invalid(
+                return Err(ModelError::invalid(
                     path,
                     "disturbance.gimbal.rate_profile",
                     "give either rate_deg_s or rate_profile, not both",
@@ -393,7 +384,7 @@ fn cmg(
     if let Some(rel) = &t.harmonics_csv {
         let p = path.parent().unwrap_or(Path::new(".")).join(rel);
         let text = std::fs::read_to_string(&p).map_err(|e| {
-            invalid(
+            ModelError::invalid(
                 path,
                 "disturbance.harmonics_csv",
                 format!("{}: {e}", p.display()),
@@ -408,7 +399,7 @@ fn cmg(
     }
     for (i, h) in t.harmonics.iter().enumerate() {
         let kind = HarmonicKind::parse(&h.kind).ok_or_else(|| {
-            invalid(
+            ModelError::invalid(
                 path,
                 format!("disturbance.harmonic[{i}].kind"),
                 format!(
@@ -433,162 +424,8 @@ fn cmg(
     }
     spec.build().map_err(|e| match e {
         mvis_cmg::CmgError::Invalid { field, reason } => {
-            invalid(path, format!("disturbance.{field}"), reason)
+            ModelError::invalid(path, format!("disturbance.{field}"), reason)
         }
-        other => invalid(path, "disturbance", other.to_string()),
+        other => ModelError::invalid(path, "disturbance", other.to_string()),
     })
-}
-
-/// The disturbance of a scenario and its time grid, for `mvis disturbance`: either a
-/// disturbance scenario (`[disturbance]`, `[simulation]`, `title`, `description`) or an
-/// isolator scenario, which is then validated whole (every section, not only these two).
-#[derive(Clone, Debug)]
-pub struct DisturbanceScenario {
-    /// The file.
-    pub path: std::path::PathBuf,
-    /// Its text.
-    pub source_text: String,
-    /// Title.
-    pub title: String,
-    /// The disturbance.
-    pub disturbance: Disturbance,
-    /// Duration \[s\] (default 1).
-    pub duration_s: f64,
-    /// Sample step \[s\] (default 1e-4).
-    pub dt_s: f64,
-}
-
-/// A disturbance scenario file as written.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DisturbanceFile {
-    title: Option<String>,
-    #[allow(dead_code)]
-    description: Option<String>,
-    disturbance: Option<DisturbanceTable>,
-    #[serde(default)]
-    simulation: crate::isolator_scenario::SimulationTable,
-}
-
-/// The default sample step of `mvis disturbance` \[s\].
-pub const DEFAULT_DISTURBANCE_DT_S: f64 = 1e-4;
-/// The most samples `mvis disturbance` evaluates (it keeps the whole history).
-pub const MAX_DISTURBANCE_SAMPLES: f64 = 5e7;
-
-impl DisturbanceScenario {
-    /// Reads a scenario's disturbance.
-    pub fn load(path: &Path) -> Result<Self, ModelError> {
-        Self::load_with(path, &crate::LoadOptions::default())
-    }
-
-    /// Reads a scenario's disturbance with load options (`--seed`).
-    pub fn load_with(path: &Path, options: &crate::LoadOptions) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml_with(path, &text, options)
-    }
-
-    /// Reads a scenario's disturbance from its text; `path` is used in messages and to
-    /// resolve a harmonic table file. Validation errors carry the line and column of the
-    /// field.
-    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
-        Self::from_toml_with(path, text, &crate::LoadOptions::default())
-    }
-
-    /// [`Self::from_toml`] with load options.
-    pub fn from_toml_with(
-        path: &Path,
-        text: &str,
-        options: &crate::LoadOptions,
-    ) -> Result<Self, ModelError> {
-        match crate::kind::kind_of(path, text)? {
-            crate::ScenarioKind::Isolator => {
-                let sc = crate::IsolatorScenario::from_toml_with(path, text, options)?;
-                if matches!(sc.disturbance, Disturbance::None) {
-                    return Err(invalid(
-                        path,
-                        "disturbance",
-                        "the scenario has no disturbance (add a [disturbance] section)",
-                    )
-                    .located(path, text));
-                }
-                Self::with_grid(path, text, sc.title, sc.disturbance, sc.duration_s, sc.dt_s)
-                    .map_err(|e| e.located(path, text))
-            }
-            crate::ScenarioKind::Damper => Err(invalid(
-                path,
-                "disturbance",
-                "this is a damper scenario ([damper] and [[case]]): it has no [disturbance]; use `mvis damper`",
-            )),
-            crate::ScenarioKind::Disturbance => {
-                Self::from_toml_unlocated(path, text, options).map_err(|e| e.located(path, text))
-            }
-        }
-    }
-
-    fn with_grid(
-        path: &Path,
-        text: &str,
-        title: String,
-        disturbance: Disturbance,
-        duration_s: f64,
-        dt_s: Option<f64>,
-    ) -> Result<Self, ModelError> {
-        let dt_s = dt_s.unwrap_or(DEFAULT_DISTURBANCE_DT_S);
-        let samples = duration_s / dt_s;
-        if samples > MAX_DISTURBANCE_SAMPLES {
-            return Err(invalid(
-                path,
-                "simulation.duration_s",
-                format!(
-                    "{duration_s} s at dt_s = {dt_s} s is {samples:.3e} samples, more than the {MAX_DISTURBANCE_SAMPLES:e} `mvis disturbance` keeps"
-                ),
-            ));
-        }
-        if samples < 16.0 {
-            return Err(invalid(
-                path,
-                "simulation.duration_s",
-                format!(
-                    "{duration_s} s at dt_s = {dt_s} s is {samples:.0} samples: a spectrum needs at least 16"
-                ),
-            ));
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            source_text: text.to_string(),
-            title,
-            disturbance,
-            duration_s,
-            dt_s,
-        })
-    }
-
-    fn from_toml_unlocated(
-        path: &Path,
-        text: &str,
-        options: &crate::LoadOptions,
-    ) -> Result<Self, ModelError> {
-        let file: DisturbanceFile = toml::from_str(text).map_err(|e| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        let sim = crate::isolator_scenario::resolve_simulation(path, &file.simulation)?;
-        let Some(table) = &file.disturbance else {
-            return Err(invalid(
-                path,
-                "disturbance",
-                "the file has no [disturbance] section",
-            ));
-        };
-        let disturbance = resolve(path, table, Vector3::zeros(), options.seed)?;
-        let title = file.title.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        });
-        Self::with_grid(path, text, title, disturbance, sim.duration_s, sim.dt_s)
-    }
 }

@@ -46,6 +46,17 @@ fn at(location: &Option<Location>) -> String {
 }
 
 impl ModelError {
+    /// An unlocated validation error about `field` of `path` (located later, from the TOML
+    /// spans, by [`Self::located`]): the one constructor every resolver uses.
+    pub fn invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Invalid {
+            path: path.to_path_buf(),
+            field: field.into(),
+            reason: reason.into(),
+            location: None,
+        }
+    }
+
     /// Fills in the line and column of an [`Invalid`](Self::Invalid) error about the scenario
     /// file `path` whose text is `text`, from the TOML parser's spans. Errors about other
     /// files (a URDF, a harmonic table) and errors already located are returned unchanged.
@@ -107,8 +118,49 @@ pub(crate) fn parse_error(
             _ => {}
         }
     }
+    if let Some(field) = e.span().and_then(|span| field_at(text, span.start)) {
+        message.push_str(&format!("\nfield: {field}"));
+    }
     ModelError::Parse {
         path: path.to_path_buf(),
         message,
     }
+}
+
+/// The dotted TOML path of the key whose line holds byte `offset` (`strut.law`,
+/// `strut.override[1].law`), from the nearest table header above it; `None` off a key line.
+fn field_at(text: &str, offset: usize) -> Option<String> {
+    let before = text.get(..offset)?;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next()?;
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        return None;
+    }
+    let mut table = String::new();
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    for l in before[..line_start].lines() {
+        let l = l.trim();
+        if let Some(name) = l
+            .strip_prefix("[[")
+            .and_then(|r| r.split_once("]]"))
+            .map(|(n, _)| n.trim())
+        {
+            let n = counts.entry(name.to_string()).or_insert(0);
+            table = format!("{name}[{n}]");
+            *n += 1;
+        } else if let Some(name) = l
+            .strip_prefix('[')
+            .and_then(|r| r.split_once(']'))
+            .map(|(n, _)| n.trim())
+        {
+            table = name.to_string();
+        }
+    }
+    Some(if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    })
 }

@@ -37,7 +37,7 @@ pub struct BodyTable {
 #[serde(deny_unknown_fields)]
 pub struct HexapodTable {
     /// `explicit` (default when anchors are given), `general`, `cubic` or `urdf`.
-    pub geometry: Option<String>,
+    pub geometry: Option<GeometryName>,
     /// Explicit base anchors \[m\].
     pub base_anchors_m: Option<Vec<[f64; 3]>>,
     /// Explicit payload anchors \[m\].
@@ -70,57 +70,142 @@ pub struct HexapodTable {
     pub payload_anchor_prefix: Option<String>,
 }
 
-/// Strut fields shared by `[strut]` and `[[strut.override]]`.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StrutFields {
-    /// `dashpot` | `three_parameter` | `fluid_linear` | `fluid_entrance`.
-    pub law: Option<String>,
-    /// Parallel stiffness k_a [N/m].
-    pub stiffness_n_per_m: Option<f64>,
-    /// Damping c [N·s/m] (dashpot, three_parameter).
-    pub damping_n_s_per_m: Option<f64>,
-    /// Series stiffness k_b [N/m] (three_parameter).
-    pub series_stiffness_n_per_m: Option<f64>,
-    /// The fluid damper (fluid laws).
-    pub damper: Option<DamperParams>,
+/// A strut law by name (`[strut] law`), parsed at the TOML boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StrutLawName {
+    /// A spring k_a parallel to a linear dashpot c.
+    Dashpot,
+    /// k_a parallel to (k_b in series with c).
+    ThreeParameter,
+    /// The fluid damper with its linear orifice resistance.
+    FluidLinear,
+    /// The fluid damper with the entrance effect of Ma et al. (the default).
+    FluidEntrance,
 }
 
-/// `[strut]`.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StrutTable {
-    /// Law (default `fluid_entrance`).
-    pub law: Option<String>,
-    /// k_a [N/m].
-    pub stiffness_n_per_m: Option<f64>,
-    /// c [N·s/m].
-    pub damping_n_s_per_m: Option<f64>,
-    /// k_b [N/m].
-    pub series_stiffness_n_per_m: Option<f64>,
-    /// The fluid damper.
-    pub damper: Option<DamperParams>,
-    /// Per-strut overrides.
-    #[serde(rename = "override", default)]
-    pub overrides: Vec<StrutOverride>,
+impl StrutLawName {
+    /// The name in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Dashpot => "dashpot",
+            Self::ThreeParameter => "three_parameter",
+            Self::FluidLinear => "fluid_linear",
+            Self::FluidEntrance => "fluid_entrance",
+        }
+    }
+
+    /// Whether the law is a fluid damper (it needs a `damper` table).
+    pub fn is_fluid(self) -> bool {
+        matches!(self, Self::FluidLinear | Self::FluidEntrance)
+    }
 }
 
-/// `[[strut.override]]`: any strut field, for one strut.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StrutOverride {
-    /// Strut index 0–5.
-    pub index: usize,
-    /// Law.
-    pub law: Option<String>,
-    /// k_a [N/m].
-    pub stiffness_n_per_m: Option<f64>,
-    /// c [N·s/m].
-    pub damping_n_s_per_m: Option<f64>,
-    /// k_b [N/m].
-    pub series_stiffness_n_per_m: Option<f64>,
-    /// The fluid damper (replaces the whole table).
-    pub damper: Option<DamperParams>,
+/// A hexapod geometry by name (`[hexapod] geometry`), parsed at the TOML boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GeometryName {
+    /// Anchors given as coordinates.
+    Explicit,
+    /// Two circles of anchor pairs.
+    General,
+    /// Struts along the edges of a cube.
+    Cubic,
+    /// Anchors from URDF links.
+    Urdf,
+}
+
+impl GeometryName {
+    /// The name in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Explicit => "explicit",
+            Self::General => "general",
+            Self::Cubic => "cubic",
+            Self::Urdf => "urdf",
+        }
+    }
+}
+
+/// How the base moves (`[base] kind`), parsed at the TOML boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaseKindName {
+    /// Held still (force transmissibility, the CMG run).
+    Fixed,
+    /// Moved (motion transmissibility).
+    Prescribed,
+    /// A free-floating bus with mass properties.
+    Free,
+}
+
+impl BaseKindName {
+    /// The name in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Fixed => "fixed",
+            Self::Prescribed => "prescribed",
+            Self::Free => "free",
+        }
+    }
+}
+
+/// Declares a strut table: the fields every strut table has (law, k_a, c, k_b, damper) and
+/// the table's own ones, once (serde's `flatten` does not work with `deny_unknown_fields`).
+macro_rules! strut_table {
+    ($(#[$meta:meta])* $name:ident { $($(#[$fmeta:meta])* $field:ident : $ty:ty),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug, Default, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $($(#[$fmeta])* pub $field: $ty,)*
+            /// `dashpot` | `three_parameter` | `fluid_linear` | `fluid_entrance`.
+            pub law: Option<StrutLawName>,
+            /// Parallel stiffness k_a [N/m].
+            pub stiffness_n_per_m: Option<f64>,
+            /// Damping c [N·s/m] (dashpot, three_parameter).
+            pub damping_n_s_per_m: Option<f64>,
+            /// Series stiffness k_b [N/m] (three_parameter).
+            pub series_stiffness_n_per_m: Option<f64>,
+            /// The fluid damper (fluid laws; in an override it replaces the whole table).
+            pub damper: Option<DamperParams>,
+        }
+
+        impl $name {
+            /// The strut fields alone.
+            pub fn fields(&self) -> StrutFields {
+                StrutFields {
+                    law: self.law,
+                    stiffness_n_per_m: self.stiffness_n_per_m,
+                    damping_n_s_per_m: self.damping_n_s_per_m,
+                    series_stiffness_n_per_m: self.series_stiffness_n_per_m,
+                    damper: self.damper,
+                }
+            }
+        }
+    };
+}
+
+strut_table! {
+    /// Strut fields shared by `[strut]` and `[[strut.override]]`.
+    StrutFields {}
+}
+
+strut_table! {
+    /// `[strut]`: the law of every strut, and per-strut overrides.
+    StrutTable {
+        /// Per-strut overrides.
+        #[serde(rename = "override", default)]
+        overrides: Vec<StrutOverride>,
+    }
+}
+
+strut_table! {
+    /// `[[strut.override]]`: any strut field, for one strut.
+    StrutOverride {
+        /// Strut index 0–5.
+        index: usize,
+    }
 }
 
 /// `[base]`.
@@ -128,7 +213,7 @@ pub struct StrutOverride {
 #[serde(deny_unknown_fields)]
 pub struct BaseTable {
     /// `fixed` (default) | `prescribed` | `free`.
-    pub kind: Option<String>,
+    pub kind: Option<BaseKindName>,
     /// free: URDF with the bus link.
     pub urdf: Option<String>,
     /// free: bus link name.
@@ -143,19 +228,9 @@ pub struct BaseTable {
     pub box_size_m: Option<[f64; 3]>,
 }
 
-/// `[simulation]`.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulationTable {
-    /// Step \[s\] (default: the recommended one, 200 steps per period of the highest mode).
-    pub dt_s: Option<f64>,
-    /// Duration \[s\] (default 1).
-    pub duration_s: Option<f64>,
-    /// CMG run: initial transient discarded before the spectra \[s\] (default 20 % of the run).
-    pub settle_s: Option<f64>,
-    /// CMG run: bands for the RMS table [[low, high], …] \[Hz\].
-    pub rms_bands_hz: Option<Vec<[f64; 2]>>,
-}
+pub use crate::simulation::{
+    MAX_DURATION_S, MAX_STEPS, SimulationSettings, SimulationTable, resolve_simulation,
+};
 
 /// The whole file.
 #[derive(Clone, Debug, Deserialize)]
@@ -302,12 +377,7 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn invalid(&self, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
-        ModelError::Invalid {
-            path: self.path.to_path_buf(),
-            field: field.into(),
-            reason: reason.into(),
-            location: None,
-        }
+        ModelError::invalid(self.path, field, reason)
     }
 
     fn urdf(&mut self, field: &str, rel: &str) -> Result<usize, ModelError> {
@@ -412,7 +482,12 @@ fn anchors6(
     Ok(std::array::from_fn(|i| Vector3::from(v[i])))
 }
 
-fn law(ctx: &Ctx, field: &str, name: &str, f: &StrutFields) -> Result<StrutSpec, ModelError> {
+fn law(
+    ctx: &Ctx,
+    field: &str,
+    name: StrutLawName,
+    f: &StrutFields,
+) -> Result<StrutSpec, ModelError> {
     let k = require(
         ctx,
         &format!("{field}.stiffness_n_per_m"),
@@ -420,32 +495,54 @@ fn law(ctx: &Ctx, field: &str, name: &str, f: &StrutFields) -> Result<StrutSpec,
         "(the parallel stiffness k_a)",
     )?;
     let law = match name {
-        "dashpot" => DamperLaw::Dashpot {
-            damping_n_s_per_m: require(ctx, &format!("{field}.damping_n_s_per_m"), f.damping_n_s_per_m, "for law = \"dashpot\"")?,
+        StrutLawName::Dashpot => DamperLaw::Dashpot {
+            damping_n_s_per_m: require(
+                ctx,
+                &format!("{field}.damping_n_s_per_m"),
+                f.damping_n_s_per_m,
+                "for law = \"dashpot\"",
+            )?,
         },
-        "three_parameter" => DamperLaw::ThreeParameter {
+        StrutLawName::ThreeParameter => DamperLaw::ThreeParameter {
             series_stiffness_n_per_m: require(
                 ctx,
                 &format!("{field}.series_stiffness_n_per_m"),
                 f.series_stiffness_n_per_m,
                 "for law = \"three_parameter\"",
             )?,
-            damping_n_s_per_m: require(ctx, &format!("{field}.damping_n_s_per_m"), f.damping_n_s_per_m, "for law = \"three_parameter\"")?,
+            damping_n_s_per_m: require(
+                ctx,
+                &format!("{field}.damping_n_s_per_m"),
+                f.damping_n_s_per_m,
+                "for law = \"three_parameter\"",
+            )?,
         },
-        "fluid_linear" | "fluid_entrance" => {
-            let d = f.damper.ok_or_else(|| ctx.invalid(format!("{field}.damper"), format!("a [strut.damper] table is required for law = {name:?}")))?;
+        StrutLawName::FluidLinear | StrutLawName::FluidEntrance => {
+            let d = f.damper.ok_or_else(|| {
+                ctx.invalid(
+                    format!("{field}.damper"),
+                    format!(
+                        "a [strut.damper] table is required for law = {:?}",
+                        name.as_str()
+                    ),
+                )
+            })?;
             // Validated here, with the structured error, so that the field path names the key
             // (and the error points at its value in the file).
-            d.validate().map_err(|mvis_damper::DamperError::InvalidParameter { field: f3, value, reason }| {
-                ctx.invalid(format!("{field}.damper.{f3}"), format!("{value}: {reason}"))
-            })?;
-            if name == "fluid_linear" { DamperLaw::FluidLinear(d) } else { DamperLaw::FluidEntrance(d) }
-        }
-        other => {
-            return Err(ctx.invalid(
-                format!("{field}.law"),
-                format!("unknown law {other:?}; expected dashpot, three_parameter, fluid_linear or fluid_entrance"),
-            ))
+            d.validate().map_err(
+                |mvis_damper::DamperError::InvalidParameter {
+                     field: f3,
+                     value,
+                     reason,
+                 }| {
+                    ctx.invalid(format!("{field}.damper.{f3}"), format!("{value}: {reason}"))
+                },
+            )?;
+            if name == StrutLawName::FluidLinear {
+                DamperLaw::FluidLinear(d)
+            } else {
+                DamperLaw::FluidEntrance(d)
+            }
         }
     };
     let spec = StrutSpec {
@@ -519,12 +616,13 @@ impl IsolatorScenario {
 
         // Base.
         let b = &file.base;
-        let kind = b.kind.as_deref().unwrap_or("fixed");
+        let kind = b.kind.unwrap_or(BaseKindName::Fixed);
         let (base, mut base_visuals) = match kind {
-            "fixed" | "prescribed" => {
+            BaseKindName::Fixed | BaseKindName::Prescribed => {
                 if b.mass_kg.is_some() || b.urdf.is_some() {
                     warnings.push(format!(
-                        "base.kind = {kind:?}: the bus mass properties are ignored"
+                        "base.kind = {:?}: the bus mass properties are ignored",
+                        kind.as_str()
                     ));
                 }
                 let size = b.box_size_m.unwrap_or([0.5, 0.5, 0.05]);
@@ -533,7 +631,7 @@ impl IsolatorScenario {
                     root_from_box: nalgebra::Isometry3::translation(0.0, 0.0, -0.5 * size[2]),
                 };
                 (
-                    if kind == "fixed" {
+                    if kind == BaseKindName::Fixed {
                         BaseKind::Fixed
                     } else {
                         BaseKind::Prescribed
@@ -541,7 +639,7 @@ impl IsolatorScenario {
                     vec![vis],
                 )
             }
-            "free" => {
+            BaseKindName::Free => {
                 let (mp, vis) = body(
                     &mut ctx,
                     "base",
@@ -554,46 +652,30 @@ impl IsolatorScenario {
                 )?;
                 (BaseKind::Free(mp), vis)
             }
-            other => {
-                return Err(ctx.invalid(
-                    "base.kind",
-                    format!("unknown kind {other:?}; expected fixed, prescribed or free"),
-                ));
-            }
         };
 
         // Geometry.
         let h = &file.hexapod;
-        let geometry = h.geometry.clone().unwrap_or_else(|| {
-            if h.base_anchors_m.is_some() {
-                "explicit".into()
-            } else {
-                String::new()
-            }
-        });
+        let geometry = h
+            .geometry
+            .or(h.base_anchors_m.as_ref().map(|_| GeometryName::Explicit));
         let hexapod_err = |e: mvis_hexapod::HexapodError| match e {
             mvis_hexapod::HexapodError::InvalidGeometry { field, reason } => {
-                ctx_invalid(path, format!("hexapod.{field}"), reason)
+                ModelError::invalid(path, format!("hexapod.{field}"), reason)
             }
-            other => ctx_invalid(path, "hexapod", other.to_string()),
+            other => ModelError::invalid(path, "hexapod", other.to_string()),
         };
-        if !["explicit", "general", "cubic", "urdf", ""].contains(&geometry.as_str()) {
-            return Err(ctx.invalid(
-                "hexapod.geometry",
-                format!("unknown geometry {geometry:?}; expected explicit, general, cubic or urdf"),
-            ));
-        }
         // Keys of another geometry are errors, not silently ignored.
-        let keys_of: [(&str, &[(&str, bool)]); 4] = [
+        let keys_of: [(GeometryName, &[(&str, bool)]); 4] = [
             (
-                "explicit",
+                GeometryName::Explicit,
                 &[
                     ("base_anchors_m", h.base_anchors_m.is_some()),
                     ("payload_anchors_m", h.payload_anchors_m.is_some()),
                 ],
             ),
             (
-                "general",
+                GeometryName::General,
                 &[
                     ("base_radius_m", h.base_radius_m.is_some()),
                     ("top_radius_m", h.top_radius_m.is_some()),
@@ -604,7 +686,7 @@ impl IsolatorScenario {
                 ],
             ),
             (
-                "cubic",
+                GeometryName::Cubic,
                 &[
                     ("cube_edge_m", h.cube_edge_m.is_some()),
                     ("cube_center_height_m", h.cube_center_height_m.is_some()),
@@ -613,7 +695,7 @@ impl IsolatorScenario {
                 ],
             ),
             (
-                "urdf",
+                GeometryName::Urdf,
                 &[
                     ("urdf", h.urdf.is_some()),
                     ("base_anchor_prefix", h.base_anchor_prefix.is_some()),
@@ -622,23 +704,23 @@ impl IsolatorScenario {
             ),
         ];
         for (g, keys) in keys_of {
-            if g == geometry || geometry.is_empty() {
+            let Some(geometry) = geometry.filter(|&own| own != g) else {
                 continue;
-            }
+            };
             if let Some((k, _)) = keys.iter().find(|(_, set)| *set) {
                 return Err(ctx.invalid(
                     format!("hexapod.{k}"),
-                    format!("belongs to geometry = \"{g}\", not \"{geometry}\"; remove it or change the geometry"),
+                    format!("belongs to geometry = \"{}\", not \"{}\"; remove it or change the geometry", g.as_str(), geometry.as_str()),
                 ));
             }
         }
-        let hexapod = match geometry.as_str() {
-            "explicit" => Hexapod::new(
+        let hexapod = match geometry {
+            Some(GeometryName::Explicit) => Hexapod::new(
                 anchors6(&ctx, "hexapod.base_anchors_m", &h.base_anchors_m)?,
                 anchors6(&ctx, "hexapod.payload_anchors_m", &h.payload_anchors_m)?,
             )
             .map_err(hexapod_err)?,
-            "general" => GeneralGeometry {
+            Some(GeometryName::General) => GeneralGeometry {
                 base_radius_m: require(&ctx, "hexapod.base_radius_m", h.base_radius_m, "for geometry = \"general\"")?,
                 top_radius_m: require(&ctx, "hexapod.top_radius_m", h.top_radius_m, "for geometry = \"general\"")?,
                 base_half_spacing_deg: require(&ctx, "hexapod.base_half_spacing_deg", h.base_half_spacing_deg, "for geometry = \"general\"")?,
@@ -648,7 +730,7 @@ impl IsolatorScenario {
             }
             .build()
             .map_err(hexapod_err)?,
-            "cubic" => CubicGeometry {
+            Some(GeometryName::Cubic) => CubicGeometry {
                 cube_edge_m: require(&ctx, "hexapod.cube_edge_m", h.cube_edge_m, "for geometry = \"cubic\"")?,
                 cube_center_height_m: require(&ctx, "hexapod.cube_center_height_m", h.cube_center_height_m, "for geometry = \"cubic\"")?,
                 base_plane_z_m: h.base_plane_z_m.unwrap_or(0.0),
@@ -656,7 +738,7 @@ impl IsolatorScenario {
             }
             .build()
             .map_err(hexapod_err)?,
-            "urdf" => {
+            Some(GeometryName::Urdf) => {
                 let rel = h.urdf.clone().or_else(|| p.urdf.clone()).ok_or_else(|| {
                     ctx.invalid("hexapod.urdf", "is required for geometry = \"urdf\" when the payload is not a URDF")
                 })?;
@@ -666,10 +748,9 @@ impl IsolatorScenario {
                 let payload_anchors = m.anchors(h.payload_anchor_prefix.as_deref().unwrap_or("payload_anchor_"))?;
                 Hexapod::new(base_anchors, payload_anchors).map_err(hexapod_err)?
             }
-            "" => {
+            None => {
                 return Err(ctx.invalid("hexapod.geometry", "is required: \"cubic\", \"general\", \"urdf\" or \"explicit\" (with base_anchors_m and payload_anchors_m)"))
             }
-            other => return Err(ctx.invalid("hexapod.geometry", format!("unknown geometry {other:?}; expected explicit, general, cubic or urdf"))),
         };
         // A held or moved base is drawn as a plate whose top carries the base anchors (a
         // plate under z = 0 left the struts' lower ends floating above it).
@@ -687,17 +768,11 @@ impl IsolatorScenario {
 
         // Struts.
         let s = &file.strut;
-        let base_fields = StrutFields {
-            law: s.law.clone(),
-            stiffness_n_per_m: s.stiffness_n_per_m,
-            damping_n_s_per_m: s.damping_n_s_per_m,
-            series_stiffness_n_per_m: s.series_stiffness_n_per_m,
-            damper: s.damper,
-        };
-        let base_law = s.law.clone().unwrap_or_else(|| "fluid_entrance".into());
-        let default_spec = law(&ctx, "strut", &base_law, &base_fields)?;
+        let base_fields = s.fields();
+        let base_law = s.law.unwrap_or(StrutLawName::FluidEntrance);
+        let default_spec = law(&ctx, "strut", base_law, &base_fields)?;
         if let Some(d) = &base_fields.damper
-            && matches!(base_law.as_str(), "fluid_linear" | "fluid_entrance")
+            && base_law.is_fluid()
         {
             warnings.extend(crate::damper_scenario::damper_plausibility(
                 "strut.damper",
@@ -722,7 +797,7 @@ impl IsolatorScenario {
             }
             seen[o.index] = true;
             let merged = StrutFields {
-                law: o.law.clone().or_else(|| base_fields.law.clone()),
+                law: o.law.or(base_fields.law),
                 stiffness_n_per_m: o.stiffness_n_per_m.or(base_fields.stiffness_n_per_m),
                 damping_n_s_per_m: o.damping_n_s_per_m.or(base_fields.damping_n_s_per_m),
                 series_stiffness_n_per_m: o
@@ -730,8 +805,8 @@ impl IsolatorScenario {
                     .or(base_fields.series_stiffness_n_per_m),
                 damper: o.damper.or(base_fields.damper),
             };
-            let name = merged.law.clone().unwrap_or_else(|| base_law.clone());
-            struts[o.index] = law(&ctx, &field, &name, &merged)?;
+            let name = merged.law.unwrap_or(base_law);
+            struts[o.index] = law(&ctx, &field, name, &merged)?;
             if let Some(d) = &o.damper {
                 warnings.extend(crate::damper_scenario::damper_plausibility(
                     &format!("{field}.damper"),
@@ -754,9 +829,9 @@ impl IsolatorScenario {
                 BaseKind::Prescribed => "prescribed",
                 BaseKind::Free(_) => "free",
             };
-            let need = match t.kind.as_str() {
-                "force" => "fixed",
-                _ => "prescribed",
+            let need = match t.kind {
+                crate::transmissibility::Kind::Force => "fixed",
+                crate::transmissibility::Kind::Motion => "prescribed",
             };
             if base_kind == "free" {
                 return Err(ctx.invalid(
@@ -769,7 +844,7 @@ impl IsolatorScenario {
                     "transmissibility.kind",
                     format!(
                         "{:?} transmissibility needs base.kind = {need:?} (force: the base is held and its reaction measured; motion: the base is moved), but base.kind = {base_kind:?}",
-                        t.kind
+                        t.kind.as_str()
                     ),
                 ));
             }
@@ -879,104 +954,6 @@ impl IsolatorScenario {
     }
 }
 
-/// The validated `[simulation]` table: the one resolver of its keys (isolator and
-/// disturbance scenarios alike).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SimulationSettings {
-    /// Requested step \[s\] (`None`: the run chooses).
-    pub dt_s: Option<f64>,
-    /// Duration \[s\] (default 1).
-    pub duration_s: f64,
-    /// Start of the analysed record \[s\] (default 20 % of the duration).
-    pub settle_s: f64,
-    /// RMS bands as given.
-    pub rms_bands_hz: Option<Vec<[f64; 2]>>,
-}
-
-/// The longest run accepted \[s\].
-pub const MAX_DURATION_S: f64 = 1e5;
-/// The most steps a run with a given dt may take.
-pub const MAX_STEPS: f64 = 1e10;
-
 /// The largest `[recording] exaggeration` (the automatic factor keeps shown rotations below
 /// 0.1 rad; beyond 1e6 a µm motion is drawn at metres).
 pub const MAX_EXAGGERATION: f64 = 1e6;
-
-/// Validates `[simulation]`.
-pub fn resolve_simulation(
-    path: &Path,
-    sim: &SimulationTable,
-) -> Result<SimulationSettings, ModelError> {
-    let bad =
-        |field: &str, reason: String| ctx_invalid(path, format!("simulation.{field}"), reason);
-    if let Some(dt) = sim.dt_s
-        && !(dt.is_finite() && dt > 0.0)
-    {
-        return Err(bad(
-            "dt_s",
-            format!("{dt} must be finite and strictly positive"),
-        ));
-    }
-    let duration_s = sim.duration_s.unwrap_or(1.0);
-    if !(duration_s.is_finite() && duration_s > 0.0) {
-        return Err(bad(
-            "duration_s",
-            format!("{duration_s} must be finite and strictly positive"),
-        ));
-    }
-    if duration_s > MAX_DURATION_S {
-        return Err(bad(
-            "duration_s",
-            format!("{duration_s} s exceeds the {MAX_DURATION_S:e} s limit of one run"),
-        ));
-    }
-    if let Some(dt) = sim.dt_s
-        && duration_s / dt > MAX_STEPS
-    {
-        return Err(bad(
-            "dt_s",
-            format!(
-                "{dt:e} s over duration_s = {duration_s} s is {:.3e} steps, more than the {MAX_STEPS:e} a run may take",
-                duration_s / dt
-            ),
-        ));
-    }
-    let settle_s = sim.settle_s.unwrap_or(0.2 * duration_s);
-    if !(settle_s.is_finite() && settle_s >= 0.0 && settle_s < duration_s) {
-        return Err(bad(
-            "settle_s",
-            format!("{settle_s} must be in [0, duration_s = {duration_s})"),
-        ));
-    }
-    if let Some(bands) = &sim.rms_bands_hz {
-        if bands.is_empty() {
-            return Err(bad(
-                "rms_bands_hz",
-                "is empty; leave it out for the default bands".into(),
-            ));
-        }
-        for b in bands {
-            if !(b[0].is_finite() && b[1].is_finite() && b[0] >= 0.0 && b[1] > b[0]) {
-                return Err(bad(
-                    "rms_bands_hz",
-                    format!("band {b:?} must satisfy 0 ≤ low < high (finite)"),
-                ));
-            }
-        }
-    }
-    Ok(SimulationSettings {
-        dt_s: sim.dt_s,
-        duration_s,
-        settle_s,
-        rms_bands_hz: sim.rms_bands_hz.clone(),
-    })
-}
-
-fn ctx_invalid(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> ModelError {
-    ModelError::Invalid {
-        path: path.to_path_buf(),
-        field: field.into(),
-        reason: reason.into(),
-        location: None,
-    }
-}

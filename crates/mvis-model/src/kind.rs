@@ -111,3 +111,54 @@ pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
         ScenarioKind::Isolator
     })
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use std::collections::BTreeSet;
+
+    use super::*;
+
+    /// The top-level keys a schema accepts, from serde's own "expected one of" list for an
+    /// unknown key (so the list cannot drift from the schema).
+    fn schema_keys<T: serde::de::DeserializeOwned + std::fmt::Debug>() -> BTreeSet<String> {
+        let e = toml::from_str::<T>("zzz_not_a_key = 1")
+            .unwrap_err()
+            .to_string();
+        let list = e.split("expected one of").nth(1).unwrap_or_default();
+        list.split(',')
+            .map(|k| k.trim().trim_matches('`').to_string())
+            .filter(|k| !k.is_empty())
+            .collect()
+    }
+
+    fn set(names: &[&str]) -> BTreeSet<String> {
+        names.iter().map(|s| (*s).to_string()).collect()
+    }
+
+    /// Pins a review finding: `mvis disturbance` accepted a top-level `[analysis]` that no
+    /// schema knows. The kind rule's tables are exactly each schema's tables.
+    #[test]
+    fn the_kind_rule_knows_exactly_the_tables_of_each_schema() {
+        let common = set(&["title", "description"]);
+        let mut isolator = set(&ISOLATOR_TABLES);
+        isolator.extend(set(&["disturbance", "simulation"]));
+        isolator.extend(common.clone());
+        assert_eq!(
+            schema_keys::<crate::isolator_scenario::IsolatorScenarioFile>(),
+            isolator
+        );
+        let mut damper = set(&DAMPER_TABLES);
+        damper.extend(common.clone());
+        assert_eq!(
+            schema_keys::<crate::damper_scenario::DamperScenarioFile>(),
+            damper
+        );
+        let mut disturbance = set(&["disturbance", "simulation"]);
+        disturbance.extend(common);
+        assert_eq!(
+            schema_keys::<crate::disturbance_scenario::DisturbanceFile>(),
+            disturbance
+        );
+    }
+}

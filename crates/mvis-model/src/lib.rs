@@ -29,15 +29,18 @@
 
 pub mod damper_scenario;
 pub mod disturbance;
+pub mod disturbance_scenario;
 mod error;
 pub mod isolator_scenario;
 pub mod kind;
 pub mod locate;
+pub mod simulation;
 pub mod transmissibility;
 pub mod urdf;
 
 pub use damper_scenario::{DamperCase, DamperScenario, TimeDomainSettings};
-pub use disturbance::{Disturbance, DisturbanceScenario};
+pub use disturbance::Disturbance;
+pub use disturbance_scenario::DisturbanceScenario;
 pub use error::ModelError;
 pub use isolator_scenario::IsolatorScenario;
 pub use kind::{ScenarioKind, kind_of};

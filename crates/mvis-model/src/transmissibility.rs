@@ -21,14 +21,87 @@ use serde::Deserialize;
 
 use crate::ModelError;
 
+/// Force or motion transmissibility (`[transmissibility] kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// Wrench → base reaction wrench.
+    Force,
+    /// Base motion → payload motion.
+    Motion,
+}
+
+impl Kind {
+    /// `force` | `motion`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Force => "force",
+            Self::Motion => "motion",
+        }
+    }
+
+    /// Axis names of inputs and outputs.
+    pub fn axes(self) -> [&'static str; 6] {
+        match self {
+            Self::Force => ["fx", "fy", "fz", "mx", "my", "mz"],
+            Self::Motion => ["x", "y", "z", "rx", "ry", "rz"],
+        }
+    }
+}
+
+/// How a point is computed (`[transmissibility] methods`; declared in the order they run).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Linearised at u = 0.
+    Linear,
+    /// fluid_entrance struts with R at the fixed point of their orifice-speed amplitudes.
+    EquivalentLinear,
+    /// Nonlinear stepped sine.
+    TimeDomain,
+}
+
+impl Method {
+    /// `linear` | `equivalent_linear` | `time_domain`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::EquivalentLinear => "equivalent_linear",
+            Self::TimeDomain => "time_domain",
+        }
+    }
+}
+
+impl std::fmt::Display for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The spacing of a generated frequency grid (`[transmissibility] spacing`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Spacing {
+    /// Logarithmic (the default).
+    Log,
+    /// Linear.
+    Linear,
+}
+
 /// `[transmissibility]` as written.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransmissibilityTable {
     /// force | motion.
-    pub kind: Option<String>,
+    pub kind: Option<Kind>,
     /// Methods.
-    pub methods: Option<Vec<String>>,
+    pub methods: Option<Vec<Method>>,
     /// Explicit frequencies \[Hz\].
     pub frequencies_hz: Option<Vec<f64>>,
     /// Grid start \[Hz\].
@@ -38,7 +111,7 @@ pub struct TransmissibilityTable {
     /// Grid points.
     pub points: Option<usize>,
     /// log | linear.
-    pub spacing: Option<String>,
+    pub spacing: Option<Spacing>,
     /// Input axes by name.
     pub inputs: Option<Vec<String>>,
     /// Excitation amplitude per input [N, N·m, m or rad].
@@ -62,10 +135,10 @@ pub struct TransmissibilityTable {
 /// A validated transmissibility request.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransmissibilityRequest {
-    /// `force` or `motion`.
-    pub kind: String,
+    /// Force or motion.
+    pub kind: Kind,
     /// Methods, in the order linear, equivalent_linear, time_domain.
-    pub methods: Vec<String>,
+    pub methods: Vec<Method>,
     /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Input axes 0–5.
@@ -88,16 +161,9 @@ pub struct TransmissibilityRequest {
     pub max_windows: usize,
 }
 
-const FORCE_AXES: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
-const MOTION_AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
-
+/// A validation error about `transmissibility.{field}`.
 fn invalid(path: &Path, field: &str, reason: impl Into<String>) -> ModelError {
-    ModelError::Invalid {
-        path: path.to_path_buf(),
-        field: format!("transmissibility.{field}"),
-        reason: reason.into(),
-        location: None,
-    }
+    ModelError::invalid(path, format!("transmissibility.{field}"), reason)
 }
 
 /// Validates `[transmissibility]`.
@@ -105,38 +171,13 @@ pub fn resolve(
     path: &Path,
     t: &TransmissibilityTable,
 ) -> Result<TransmissibilityRequest, ModelError> {
-    let kind = t.kind.clone().unwrap_or_else(|| "force".into());
-    let axes = match kind.as_str() {
-        "force" => FORCE_AXES,
-        "motion" => MOTION_AXES,
-        other => {
-            return Err(invalid(
-                path,
-                "kind",
-                format!("unknown kind {other:?}; expected force or motion"),
-            ));
-        }
-    };
-    let mut methods = t.methods.clone().unwrap_or_else(|| vec!["linear".into()]);
-    for m in &methods {
-        if !["linear", "equivalent_linear", "time_domain"].contains(&m.as_str()) {
-            return Err(invalid(
-                path,
-                "methods",
-                format!("unknown method {m:?}; expected linear, equivalent_linear or time_domain"),
-            ));
-        }
-    }
+    let kind = t.kind.unwrap_or(Kind::Force);
+    let axes = kind.axes();
+    let mut methods = t.methods.clone().unwrap_or_else(|| vec![Method::Linear]);
     if methods.is_empty() {
         return Err(invalid(path, "methods", "needs at least one method"));
     }
-    let order = |m: &String| {
-        ["linear", "equivalent_linear", "time_domain"]
-            .iter()
-            .position(|x| x == m)
-            .unwrap_or(3)
-    };
-    methods.sort_by_key(order);
+    methods.sort();
     methods.dedup();
     let frequencies_hz = match (&t.frequencies_hz, t.start_hz, t.stop_hz, t.points) {
         (Some(f), None, None, None) => f.clone(),
@@ -155,17 +196,7 @@ pub fn resolve(
                     format!("{n} must be in 2..=100000"),
                 ));
             }
-            let log = match t.spacing.as_deref().unwrap_or("log") {
-                "log" => true,
-                "linear" => false,
-                other => {
-                    return Err(invalid(
-                        path,
-                        "spacing",
-                        format!("unknown spacing {other:?}; expected log or linear"),
-                    ));
-                }
-            };
+            let log = t.spacing.unwrap_or(Spacing::Log) == Spacing::Log;
             (0..n)
                 .map(|k| {
                     let u = k as f64 / (n - 1) as f64;
@@ -226,7 +257,7 @@ pub fn resolve(
                         path,
                         "inputs",
                         format!(
-                            "unknown axis {n:?} for kind = {kind:?}; expected {}",
+                            "unknown axis {n:?} for kind = \"{kind}\"; expected {}",
                             axes.join(", ")
                         ),
                     )
@@ -248,7 +279,7 @@ pub fn resolve(
             v
         }
     };
-    let default_amp = if kind == "force" { 1.0 } else { 1e-6 };
+    let default_amp = if kind == Kind::Force { 1.0 } else { 1e-6 };
     let mut amps: Vec<f64> = match (&t.excitation_amplitude, &t.excitation_amplitudes) {
         (Some(_), Some(_)) => {
             return Err(invalid(

@@ -300,7 +300,11 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         outln!(
             "transmissibility: {} via {}, {} frequencies, {} input(s)",
             t.kind,
-            t.methods.join(" + "),
+            t.methods
+                .iter()
+                .map(|m| m.as_str())
+                .collect::<Vec<_>>()
+                .join(" + "),
             t.frequencies_hz.len(),
             t.inputs.len()
         );

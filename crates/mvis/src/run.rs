@@ -439,7 +439,10 @@ pub fn transmissibility_part(
         work.map(|w| w.expected_steps),
         rayon::current_num_threads(),
     );
-    let n_td = if req.methods.iter().any(|m| m == "time_domain") {
+    let n_td = if req
+        .methods
+        .contains(&mvis_analysis::transmissibility::Method::TimeDomain)
+    {
         (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64
     } else {
         0

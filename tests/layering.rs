@@ -1,0 +1,117 @@
+//! The workspace's layering, from the manifests: physics (damper, cmg, hexapod) → model →
+//! solvers (sim, analysis) → output (record, rerun, report) → front end (mvis). No crate
+//! depends on a crate of a layer to its right; the physics crates use no simulation engine,
+//! file format or plotting crate; the recorders do not pull in the rigid-body engine. See
+//! ARCHITECTURE.md.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use mvis_test_support::repo_path;
+
+/// Each workspace crate's layer (0 = physics … 4 = front end).
+const LAYERS: [(&str, u8); 10] = [
+    ("mvis-damper", 0),
+    ("mvis-cmg", 0),
+    ("mvis-hexapod", 0),
+    ("mvis-model", 1),
+    ("mvis-sim", 2),
+    ("mvis-analysis", 2),
+    ("mvis-record", 3),
+    ("mvis-rerun", 3),
+    ("mvis-report", 3),
+    ("mvis", 4),
+];
+
+/// Outside crates the physics layer must not use.
+const NOT_IN_PHYSICS: [&str; 6] = [
+    "rapier3d-f64",
+    "toml",
+    "mcap",
+    "rerun",
+    "plotters",
+    "urdf-rs",
+];
+
+/// The `[dependencies]` names of every workspace crate's manifest.
+fn dependencies() -> BTreeMap<String, BTreeSet<String>> {
+    let mut out = BTreeMap::new();
+    let mut manifests = vec![repo_path("Cargo.toml")];
+    for e in std::fs::read_dir(repo_path("crates")).unwrap().flatten() {
+        let m = e.path().join("Cargo.toml");
+        if m.exists() {
+            manifests.push(m);
+        }
+    }
+    for m in manifests {
+        let t: toml::Table = std::fs::read_to_string(&m).unwrap().parse().unwrap();
+        let name = t["package"]["name"].as_str().unwrap().to_string();
+        let deps = t
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .map(|d| d.keys().cloned().collect())
+            .unwrap_or_default();
+        out.insert(name, deps);
+    }
+    out
+}
+
+fn layer(name: &str) -> Option<u8> {
+    LAYERS.iter().find(|(n, _)| *n == name).map(|(_, l)| *l)
+}
+
+#[test]
+fn every_workspace_crate_has_a_layer() {
+    let deps = dependencies();
+    for name in deps.keys() {
+        assert!(layer(name).is_some(), "{name} has no layer in LAYERS");
+    }
+    assert_eq!(deps.len(), LAYERS.len(), "{:?}", deps.keys());
+}
+
+#[test]
+fn no_crate_depends_on_a_crate_to_its_right() {
+    for (name, deps) in dependencies() {
+        let own = layer(&name).unwrap();
+        for d in &deps {
+            if let Some(l) = layer(d) {
+                assert!(l <= own, "{name} (layer {own}) depends on {d} (layer {l})");
+            }
+        }
+    }
+}
+
+#[test]
+fn physics_crates_use_no_engine_format_or_plotting_crate() {
+    for (name, deps) in dependencies() {
+        if layer(&name) == Some(0) {
+            for d in NOT_IN_PHYSICS {
+                assert!(!deps.contains(d), "{name} depends on {d}");
+            }
+        }
+    }
+}
+
+/// The recorders sit below the solvers' data types: neither `mvis-record` nor `mvis-rerun`
+/// reaches the rigid-body engine through any workspace crate.
+#[test]
+fn the_recorders_do_not_pull_in_rapier() {
+    let deps = dependencies();
+    for root in ["mvis-record", "mvis-rerun"] {
+        let mut seen = BTreeSet::new();
+        let mut todo = vec![root.to_string()];
+        while let Some(c) = todo.pop() {
+            if !seen.insert(c.clone()) {
+                continue;
+            }
+            if let Some(ds) = deps.get(&c) {
+                todo.extend(ds.iter().cloned());
+            }
+        }
+        assert!(
+            !seen.contains("rapier3d-f64") && !seen.contains("mvis-sim"),
+            "{root} reaches {seen:?}"
+        );
+    }
+}
