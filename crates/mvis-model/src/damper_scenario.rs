@@ -159,10 +159,7 @@ pub struct DamperScenario {
 impl DamperScenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::error::read_text(path)?;
         Self::from_toml(path, &text)
     }
 

@@ -54,10 +54,7 @@ impl DisturbanceScenario {
 
     /// Reads a scenario's disturbance with load options (`--seed`).
     pub fn load_with(path: &Path, options: &crate::LoadOptions) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::error::read_text(path)?;
         Self::from_toml_with(path, &text, options)
     }
 

@@ -45,6 +45,14 @@ fn at(location: &Option<Location>) -> String {
     location.map(|l| format!(":{l}")).unwrap_or_default()
 }
 
+/// Reads a scenario file's text (an unreadable file is [`ModelError::Io`]).
+pub(crate) fn read_text(path: &Path) -> Result<String, ModelError> {
+    std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 impl ModelError {
     /// An unlocated validation error about `field` of `path` (located later, from the TOML
     /// spans, by [`Self::located`]): the one constructor every resolver uses.
