@@ -7,33 +7,6 @@ use mvis_model::{DamperScenario, Disturbance, IsolatorScenario, ScenarioKind};
 
 use crate::{Cli, Failure};
 
-/// The commented starter scenario that `mvis init` writes.
-pub const STARTER: &str = include_str!("starter.toml");
-
-pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
-    let dir = dir.unwrap_or(Path::new("."));
-    let _out_lock = crate::create_out_dir(dir)?;
-    let path = dir.join("scenario.toml");
-    if path.exists() && !force {
-        return Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!("{} exists; use --force to overwrite it", path.display()),
-        });
-    }
-    mvis_report::write_atomic(&path, STARTER.as_bytes()).context("writing the starter scenario")?;
-    if !cli.quiet {
-        outln!(
-            "wrote {}\nnext: mvis check {0}   then   mvis run {0} --out {1}",
-            path.display(),
-            path.parent()
-                .unwrap_or(Path::new("."))
-                .join("out")
-                .display()
-        );
-    }
-    Ok(())
-}
-
 /// Which loader `check` uses for a file: the explicit rule of `mvis_model::kind` (a file
 /// that cannot be read goes to the isolator loader, which reports why).
 fn kind_of_file(path: &Path) -> Result<ScenarioKind, Failure> {

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use mvis_model::{DamperScenario, ModelError};
+use mvis_model::ModelError;
 
 /// `println!` that stops printing, quietly, once stdout is closed (`mvis … | head -1`):
 /// a closed pipe is not an error of the run, whose exit code stays what it would be.
@@ -29,7 +29,13 @@ macro_rules! outln {
 }
 
 mod check;
+mod compare;
+mod damper;
+mod disturbance;
+mod init;
+mod modes;
 mod run;
+mod transmissibility;
 
 /// Set when stdout turned out to be closed.
 pub(crate) static STDOUT_CLOSED: std::sync::atomic::AtomicBool =
@@ -264,9 +270,11 @@ enum Command {
 }
 
 /// A failure with its exit code.
+/// Built only by the constructors below, one per exit code (0 is success; 1 a failed
+/// analysis; 2 bad input; 130/143 an interrupt).
 pub(crate) struct Failure {
-    pub(crate) code: u8,
-    pub(crate) error: anyhow::Error,
+    code: u8,
+    error: anyhow::Error,
 }
 
 impl Failure {
@@ -317,16 +325,13 @@ impl Failure {
 
 impl From<ModelError> for Failure {
     fn from(e: ModelError) -> Self {
-        Self {
-            code: 2,
-            error: e.into(),
-        }
+        Self::bad_input(e)
     }
 }
 
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
-        Self { code: 1, error }
+        Self::analysis(error)
     }
 }
 
@@ -379,7 +384,7 @@ fn set_threads(t: Threads) -> Result<(), Failure> {
 fn run(cli: &Cli) -> Result<(), Failure> {
     match &cli.command {
         Command::Check { scenario, json } => check::check(cli, scenario, *json),
-        Command::Init { dir, force } => check::init(cli, dir.as_deref(), *force),
+        Command::Init { dir, force } => init::init(cli, dir.as_deref(), *force),
         Command::Run {
             scenario,
             threads,
@@ -411,7 +416,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             no_rerun,
         } => {
             set_threads(*threads)?;
-            run::transmissibility(
+            transmissibility::transmissibility(
                 cli,
                 scenario,
                 out.as_deref(),
@@ -432,11 +437,11 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             frequency_tolerance,
             strict,
             json,
-        } => run::compare(
+        } => compare::compare(
             cli,
             golden,
             new,
-            &run::CompareFlags {
+            &compare::CompareFlags {
                 tolerance_db: *tolerance_db,
                 tolerance_deg: *tolerance_deg,
                 tolerance_thd: *tolerance_thd,
@@ -453,13 +458,13 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             json,
         } => {
             set_threads(*threads)?;
-            damper(cli, scenario.as_deref(), out.as_deref(), *json)
+            damper::damper(cli, scenario.as_deref(), out.as_deref(), *json)
         }
         Command::Modes {
             scenario,
             out,
             json,
-        } => modes(cli, scenario, out.as_deref(), *json),
+        } => modes::modes(cli, scenario, out.as_deref(), *json),
         Command::Disturbance {
             scenario,
             seed,
@@ -467,7 +472,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             json,
         } => {
             let cli = &cli.with_seed(seed.seed);
-            disturbance(cli, scenario, out.as_deref(), *json)
+            disturbance::disturbance(cli, scenario, out.as_deref(), *json)
         }
     }
 }
@@ -495,55 +500,6 @@ pub(crate) fn progress(cli: &Cli, len: u64, what: &str) -> ProgressBar {
     );
     bar.set_prefix(what.to_string());
     bar
-}
-
-fn damper(
-    cli: &Cli,
-    scenario: Option<&Path>,
-    out: Option<&Path>,
-    json: bool,
-) -> Result<(), Failure> {
-    let path = scenario
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| default_scenario(DEFAULT_DAMPER_SCENARIO));
-    let sc = DamperScenario::load(&path)?;
-    let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| {
-        let stem = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "damper".into());
-        PathBuf::from("out").join("damper").join(stem)
-    });
-    let _out_lock = create_out_dir(&out_dir)?;
-    for w in &sc.warnings {
-        if !cli.quiet {
-            eprintln!("warning: {}: {w}", path.display());
-        }
-    }
-    let bar = progress(cli, sc.cases.len() as u64, "damper cases");
-    let results = mvis_analysis::damper_cases::evaluate_cases(&sc.cases, &sc.time_domain, |name| {
-        bar.set_message(name.to_string());
-        bar.inc(1);
-    })
-    .map_err(|e| Failure {
-        code: 2,
-        error: anyhow::Error::new(e).context(path.display().to_string()),
-    })?;
-    bar.finish_and_clear();
-    mvis_report::damper_report::write_damper_outputs(&out_dir, &sc, &results)
-        .with_context(|| format!("writing outputs into {}", out_dir.display()))?;
-    let summary = mvis_report::damper_report::summary(&sc, &results);
-    if json {
-        let text = serde_json::to_string_pretty(&summary).context("serialising summary")?;
-        outln!("{text}");
-    } else if !cli.quiet {
-        print_damper_table(&summary);
-        outln!(
-            "\nwrote {} (summary.json, per-case CSV and SVG plots)",
-            out_dir.display()
-        );
-    }
-    Ok(())
 }
 
 /// Warns when a requested dt is near the explicit step's limit (fewer than 100 steps per
@@ -574,12 +530,11 @@ pub(crate) fn load_options(cli: &Cli) -> mvis_model::LoadOptions {
 /// names a file, a folder that cannot be created, or one that another mvis process is
 /// writing). The lock is released when the guard drops.
 pub(crate) fn create_out_dir(dir: &Path) -> Result<OutLock, Failure> {
-    std::fs::create_dir_all(dir).map_err(|e| Failure {
-        code: 2,
-        error: anyhow::Error::new(e).context(format!(
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure::bad_input(anyhow::Error::new(e).context(format!(
             "{}: cannot create the output folder (--out)",
             dir.display()
-        )),
+        )))
     })?;
     OutLock::take(dir)
 }
@@ -686,222 +641,6 @@ pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(
     mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
         .context("writing summary.json")?;
     Ok(())
-}
-
-fn disturbance(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
-    let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
-    let bar = progress(cli, 1, "evaluating disturbance");
-    let run =
-        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s);
-    bar.finish_and_clear();
-    let dir = out_dir_for("disturbance", scenario, out);
-    let _out_lock = create_out_dir(&dir)?;
-    mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
-        .with_context(|| format!("writing outputs into {}", dir.display()))?;
-    let summary = mvis_report::disturbance_report::summary(&sc, &run);
-    if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("serialising summary")?
-        );
-    } else if !cli.quiet {
-        outln!(
-            "{} ({} disturbance, {} s at {} s)",
-            summary.title,
-            summary.kind,
-            summary.duration_s,
-            summary.sample_dt_s
-        );
-        if let Some(rpm) = summary.spin_rate_rpm {
-            outln!(
-                "spin {rpm:.1} rpm, rotor momentum {:?} N·m·s",
-                summary.momentum_n_m_s.unwrap_or_default()
-            );
-        }
-        if let Some(note) = &summary.line_table_note {
-            outln!("no line table: {note}");
-        } else {
-            outln!(
-                "{:>12} {:>14} {:>18} {:>14} {:>14}   (vector amplitudes [N or N·m])",
-                "f [Hz]",
-                "kind",
-                "source",
-                "expected",
-                "measured"
-            );
-        }
-        for l in &summary.lines {
-            outln!(
-                "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
-                l.frequency_hz,
-                l.kind,
-                l.source,
-                l.amplitude,
-                l.measured_amplitude
-            );
-        }
-        outln!(
-            "RMS |F| = {:.4e} N, RMS |T| = {:.4e} N·m",
-            summary.force_rms_n,
-            summary.torque_rms_n_m
-        );
-        outln!("wrote {}", dir.display());
-    }
-    Ok(())
-}
-
-fn modes(cli: &Cli, scenario: &Path, out: Option<&Path>, json: bool) -> Result<(), Failure> {
-    let sc = mvis_model::IsolatorScenario::load(scenario)?;
-    for w in &sc.warnings {
-        if !cli.quiet {
-            eprintln!("warning: {}: {w}", scenario.display());
-        }
-    }
-    let analysis = mvis_analysis::run_plan::analyse_scenario_modes(&sc)
-        .map_err(|e| Failure::from_analysis(scenario, e))?;
-    let mut summary = mvis_report::modes_report::modes_summary(&sc, &analysis);
-    summary.warnings.extend(warn_dt(cli, scenario, &analysis));
-    let dir = out_dir_for("modes", scenario, out);
-    let _out_lock = create_out_dir(&dir)?;
-    write_json(&dir.join("summary.json"), &summary)?;
-    if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("serialising summary")?
-        );
-    } else if !cli.quiet {
-        outln!("{}", summary.title);
-        outln!(
-            "payload {:.3} kg, COM [{:.4}, {:.4}, {:.4}] m, struts: {}",
-            summary.payload_mass_kg,
-            summary.payload_com_m[0],
-            summary.payload_com_m[1],
-            summary.payload_com_m[2],
-            summary.strut_laws.join(", ")
-        );
-        outln!("\nrigid-body modes");
-        outln!(
-            "{:>3} {:>12} {:>10} {:>10}   shape |x y z| [m], |rx ry rz| [rad] ∠ phase [deg], largest = 1",
-            "#",
-            "f_n [Hz]",
-            "zeta",
-            "f_d [Hz]"
-        );
-        let shape = |m: &mvis_report::modes_report::ModeJson| -> String {
-            m.shape_magnitude
-                .iter()
-                .zip(&m.shape_phase_deg)
-                .map(|(a, p)| {
-                    if *a < 5e-4 {
-                        "      0     ".to_string()
-                    } else {
-                        format!("{a:5.3}∠{p:+5.0}°")
-                    }
-                })
-                .collect::<Vec<_>>()
-                .join(" ")
-        };
-        for (i, m) in summary.modes.iter().enumerate() {
-            match m.time_constant_s {
-                Some(tau) => outln!(
-                    "{:>3} {:>12} {:>10.4} {:>10}   {}   (real pole, τ = {tau:.3e} s)",
-                    i + 1,
-                    "-",
-                    m.damping_ratio,
-                    "-",
-                    shape(m)
-                ),
-                None => outln!(
-                    "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
-                    i + 1,
-                    m.frequency_hz,
-                    m.damping_ratio,
-                    m.damped_frequency_hz,
-                    shape(m)
-                ),
-            }
-        }
-        if !summary.strut_modes.is_empty() {
-            outln!("\nstrut internal modes");
-            outln!(
-                "{:>3} {:>12} {:>10} {:>10} {:>12}",
-                "#",
-                "f_n [Hz]",
-                "zeta",
-                "f_d [Hz]",
-                "τ [s]"
-            );
-            for (i, m) in summary.strut_modes.iter().enumerate() {
-                outln!(
-                    "{:>3} {:>12.4} {:>10.4} {:>10.4} {:>12}",
-                    i + 1,
-                    m.frequency_hz,
-                    m.damping_ratio,
-                    m.damped_frequency_hz,
-                    m.time_constant_s
-                        .map(|t| format!("{t:.3e}"))
-                        .unwrap_or_else(|| "-".into())
-                );
-            }
-        }
-        outln!("\nstatic stiffness about the payload COM [N/m | N/rad | N·m/m | N·m/rad]");
-        for row in &summary.stiffness_matrix_about_com {
-            let r: Vec<String> = row.iter().map(|v| format!("{v:>11.4e}")).collect();
-            outln!("  {}", r.join(" "));
-        }
-        outln!(
-            "\ndt: {:.3e} s{} gives {:.0} steps per period of {} (the fastest rigid-body-coupled pole); recommended {:.3e} s",
-            summary.dt.dt_s,
-            if summary.dt.requested {
-                ""
-            } else {
-                " (recommended)"
-            },
-            summary.dt.steps_per_period,
-            analysis.dt.limiting_pole(),
-            summary.dt.recommended_dt_s
-        );
-        outln!("wrote {}", dir.join("summary.json").display());
-    }
-    Ok(())
-}
-
-fn print_damper_table(s: &mvis_report::damper_report::DamperSummary) {
-    outln!("{}", s.title);
-    outln!(
-        "{:<28} {:>8} {:>9} {:>13} | {:>10} {:>11} {:>11} | {:>10} {:>11} {:>7} | {:>10} {:>11} {:>9}",
-        "case",
-        "f [Hz]",
-        "x0 [mm]",
-        "roots",
-        "lin F [N]",
-        "k [N/m]",
-        "c [N·s/m]",
-        "eql F [N]",
-        "c [N·s/m]",
-        "c(U)",
-        "td F [N]",
-        "E/cyc [J]",
-        "Re peak"
-    );
-    for c in &s.cases {
-        outln!(
-            "{:<28} {:>8.2} {:>9} {:>13} | {:>10} {:>11.4e} {:>11.4e} | {:>10} {:>11.4e} {:>7.4} | {:>10} {:>11.4e} {:>9}",
-            c.name,
-            c.frequency_hz,
-            run::sig(Some(c.amplitude_m * 1e3)),
-            c.root_case,
-            run::sig(Some(c.linear.force_amplitude_n)),
-            c.linear.stiffness_n_per_m,
-            c.linear.damping_n_s_per_m,
-            run::sig(Some(c.equivalent_linear.steady.force_amplitude_n)),
-            c.equivalent_linear.steady.damping_n_s_per_m,
-            c.equivalent_linear.resistance_factor,
-            run::sig(Some(c.time_domain.force_amplitude_n)),
-            c.time_domain.energy_per_cycle_j,
-            run::sig(Some(c.time_domain.peak_reynolds)),
-        );
-    }
 }
 
 #[cfg(test)]

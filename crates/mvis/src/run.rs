@@ -37,7 +37,7 @@ static STOP_SIGNAL: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::Atomic
 
 /// Installs the SIGINT and SIGTERM handlers once; a handler that cannot be installed is
 /// reported (the run goes on, but that signal then kills it without finalising).
-fn install_signal_handlers() {
+pub(crate) fn install_signal_handlers() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         for (name, signal) in [
@@ -94,7 +94,7 @@ const RUN_OUTPUTS: [&str; 6] = [
     "transmissibility.csv",
 ];
 
-fn remove_stale_outputs(dir: &Path) -> Result<(), Failure> {
+pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), Failure> {
     let entries = std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot list the output folder", dir.display()))?;
     for e in entries.flatten() {
@@ -130,7 +130,7 @@ fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_
 }
 
 /// Without a plan (`mvis transmissibility` records no time series) the defaults apply.
-fn run_meta(
+pub(crate) fn run_meta(
     sc: &IsolatorScenario,
     plan: Option<&mvis_analysis::run_plan::RunPlan>,
     dir: &Path,
@@ -274,7 +274,9 @@ fn spectra_record(
 }
 
 /// The transmissibility curves for the recordings, one per method, amplitude and pair.
-fn transmissibility_record(t: &TransmissibilityOutcome) -> mvis_record::TransmissibilityRecord {
+pub(crate) fn transmissibility_record(
+    t: &TransmissibilityOutcome,
+) -> mvis_record::TransmissibilityRecord {
     let axes = t.kind.axes();
     let mut keys: Vec<(u8, u64, usize, usize)> = t
         .points
@@ -325,7 +327,10 @@ fn transmissibility_record(t: &TransmissibilityOutcome) -> mvis_record::Transmis
 }
 
 /// Opens the recorders on a worker thread (formatting and compression overlap the run).
-fn open_recorders(dir: &Path, sinks: Sinks) -> Result<mvis_record::BackgroundRecorders, Failure> {
+pub(crate) fn open_recorders(
+    dir: &Path,
+    sinks: Sinks,
+) -> Result<mvis_record::BackgroundRecorders, Failure> {
     let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
     if sinks.mcap {
         v.push(Box::new(
@@ -367,7 +372,7 @@ fn response_warnings(r: &mvis_analysis::cmg_run::CmgRunResult) -> Vec<String> {
 }
 
 /// Finalises the recorders; on an incomplete run says so on stderr.
-fn close_recorders(
+pub(crate) fn close_recorders(
     cli: &Cli,
     rec: &mut mvis_record::BackgroundRecorders,
     status: &mvis_record::RunStatus,
@@ -390,7 +395,11 @@ fn close_recorders(
 /// Ends a failed run: finalises the recorders marked incomplete with the failure as the
 /// reason, and hands the failure back (a failure to finalise is reported, not returned, so
 /// that it cannot hide the original error).
-fn abort(cli: &Cli, rec: &mut mvis_record::BackgroundRecorders, failure: Failure) -> Failure {
+pub(crate) fn abort(
+    cli: &Cli,
+    rec: &mut mvis_record::BackgroundRecorders,
+    failure: Failure,
+) -> Failure {
     let status = mvis_record::RunStatus::Incomplete {
         reason: format!("{:#}", failure.error),
     };
@@ -404,10 +413,7 @@ fn abort(cli: &Cli, rec: &mut mvis_record::BackgroundRecorders, failure: Failure
 pub const DEFAULT_RUN_SCENARIO: &str = "scenarios/default.toml";
 
 fn bad_input(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> Failure {
-    Failure {
-        code: 2,
-        error: anyhow::Error::new(e).context(path.display().to_string()),
-    }
+    Failure::bad_input(anyhow::Error::new(e).context(path.display().to_string()))
 }
 
 /// The transmissibility part of a run.
@@ -475,92 +481,9 @@ pub fn transmissibility_part(
     }))
 }
 
-#[derive(Serialize)]
-struct TransmissibilityOnly<'a> {
-    command: &'static str,
-    scenario: String,
-    title: &'a str,
-    mvis_version: &'static str,
-    transmissibility: &'a mvis_report::transmissibility_report::TransmissibilitySummary,
-    warnings: &'a [String],
-}
-
-pub fn transmissibility(
-    cli: &Cli,
-    scenario: &Path,
-    out: Option<&Path>,
-    json: bool,
-    sinks: Sinks,
-) -> Result<(), Failure> {
-    install_signal_handlers();
-    let sc = IsolatorScenario::load(scenario)?;
-    if sc.transmissibility.is_none() {
-        return Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!(
-                "{}: transmissibility: the scenario has no [transmissibility] section",
-                scenario.display()
-            ),
-        });
-    }
-    // The same modal checks as `mvis modes` (`mvis run` has made them in its plan): a model
-    // whose eigenvalues are round-off has no meaningful frequency response either. The
-    // stepped sine chooses its own dt, so the scenario's is not checked here.
-    mvis_analysis::analyse_modes(&sc.isolator, None)
-        .map_err(|e| Failure::from_analysis(scenario, e))?;
-    let dir = out_dir_for("transmissibility", scenario, out);
-    let _out_lock = crate::create_out_dir(&dir)?;
-    remove_stale_outputs(&dir)?;
-    let mut rec = open_recorders(&dir, sinks)?;
-    rec.begin(&run_meta(&sc, None, &dir))
-        .context("starting the recordings")?;
-    let t = match transmissibility_part(cli, &sc, &dir) {
-        Ok(t) => t.context("no transmissibility requested")?,
-        Err(e) => return Err(abort(cli, &mut rec, e)),
-    };
-    if let Err(e) = rec.transmissibility(&transmissibility_record(&t)) {
-        return Err(abort(
-            cli,
-            &mut rec,
-            Failure {
-                code: 1,
-                error: anyhow::Error::new(e).context("recording transmissibility"),
-            },
-        ));
-    }
-    close_recorders(cli, &mut rec, &mvis_record::RunStatus::Complete)?;
-    let mut warnings = sc.warnings.clone();
-    warnings.extend(t.summary.warnings.iter().cloned());
-    if !cli.quiet {
-        for w in &warnings {
-            eprintln!("warning: {}: {w}", scenario.display());
-        }
-    }
-    let doc = TransmissibilityOnly {
-        command: "transmissibility",
-        scenario: scenario.display().to_string(),
-        title: &sc.title,
-        mvis_version: env!("CARGO_PKG_VERSION"),
-        transmissibility: &t.summary,
-        warnings: &warnings,
-    };
-    write_json(&dir.join("summary.json"), &doc)?;
-    if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&doc).context("serialising summary")?
-        );
-    } else if !cli.quiet {
-        print_transmissibility(&t.summary);
-        outln!(
-            "wrote {} (transmissibility.csv, summary.json, Bode plots)",
-            dir.display()
-        );
-    }
-    Ok(())
-}
-
-fn print_transmissibility(s: &mvis_report::transmissibility_report::TransmissibilitySummary) {
+pub(crate) fn print_transmissibility(
+    s: &mvis_report::transmissibility_report::TransmissibilitySummary,
+) {
     outln!(
         "\n{} transmissibility ({}), diagonal pairs",
         s.kind,
@@ -989,183 +912,6 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
     if let Some(t) = t {
         print_transmissibility(&t.summary);
     }
-}
-
-/// The flags of `mvis compare`.
-pub struct CompareFlags {
-    /// \[dB\].
-    pub tolerance_db: f64,
-    /// \[deg\].
-    pub tolerance_deg: f64,
-    /// Absolute.
-    pub tolerance_thd: f64,
-    /// \[dB\].
-    pub floor_db: f64,
-    /// Relative.
-    pub frequency_tolerance: f64,
-    /// Fail on extra rows.
-    pub strict: bool,
-}
-
-fn check_range(flag: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<(), Failure> {
-    let ok = v.is_finite() && if lo_open { v > lo } else { v >= lo } && v <= hi;
-    if !ok {
-        return Err(Failure::bad_input(anyhow::anyhow!(
-            "--{flag} {v}: must be finite and in {}{lo}, {hi}]",
-            if lo_open { "(" } else { "[" }
-        )));
-    }
-    Ok(())
-}
-
-pub fn compare(
-    cli: &Cli,
-    golden: &Path,
-    new: &Path,
-    f: &CompareFlags,
-    json: bool,
-) -> Result<(), Failure> {
-    check_range("tolerance-db", f.tolerance_db, 0.0, 60.0, true)?;
-    check_range("tolerance-deg", f.tolerance_deg, 0.0, 180.0, true)?;
-    check_range("tolerance-thd", f.tolerance_thd, 0.0, 10.0, true)?;
-    check_range("floor-db", f.floor_db, 0.0, 400.0, true)?;
-    check_range(
-        "frequency-tolerance",
-        f.frequency_tolerance,
-        0.0,
-        1e-3,
-        false,
-    )?;
-    let opts = mvis_report::compare::CompareOptions {
-        tolerance_db: f.tolerance_db,
-        tolerance_deg: f.tolerance_deg,
-        tolerance_thd: f.tolerance_thd,
-        floor_db: f.floor_db,
-        match_tolerance: f.frequency_tolerance,
-        strict: f.strict,
-        keep_worst: 100,
-    };
-    let c = mvis_report::compare::compare(golden, new, &opts).map_err(Failure::bad_input)?;
-    if json {
-        let v = serde_json::json!({
-            "command": "compare", "golden": golden.display().to_string(), "new": new.display().to_string(),
-            "tolerance_db": f.tolerance_db, "tolerance_deg": f.tolerance_deg, "tolerance_thd": f.tolerance_thd,
-            "floor_db": f.floor_db, "frequency_tolerance": f.frequency_tolerance, "strict": f.strict,
-            "pass": c.pass, "compared": c.compared, "compared_db": c.compared_db,
-            "compared_absolute": c.compared_absolute, "phase_skipped": c.phase_skipped,
-            "failures": c.failures, "missing_count": c.missing_count, "missing": c.missing,
-            "extra_count": c.extra_count, "extra": c.extra, "kinds_differ": c.kinds_differ,
-            "unsettled_count": c.unsettled_count, "unsettled": c.unsettled,
-            "worst": c.worst,
-        });
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&v).context("serialising the comparison")?
-        );
-    } else if !cli.quiet || !c.pass {
-        outln!(
-            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}), {} in absolute terms below the {} dB floor (phase and THD skipped)",
-            c.compared,
-            new.display(),
-            golden.display(),
-            c.compared_db,
-            sig(Some(f.tolerance_db)),
-            sig(Some(f.tolerance_deg)),
-            sig(Some(f.tolerance_thd)),
-            c.compared_absolute,
-            sig(Some(f.floor_db))
-        );
-        if let Some(k) = &c.kinds_differ {
-            outln!("{k}");
-        }
-        let shown: Vec<_> = c
-            .worst
-            .iter()
-            .filter(|d| d.significance > 0.0)
-            .take(10)
-            .collect();
-        if !shown.is_empty() {
-            outln!(
-                "{:<38} {:>11} {:>9} {:>10} {:>10} {:>9} {:>8} {:>8} {:>9}",
-                "pair (most significant first)",
-                "f [Hz]",
-                "amp",
-                "golden dB",
-                "new dB",
-                "Δ dB",
-                "Δ deg",
-                "Δ THD",
-                "Δ/tol"
-            );
-        }
-        for d in shown {
-            let flag = if d.significance > 1.0 { "  FAIL" } else { "" };
-            outln!(
-                "{:<38} {:>11.4} {:>9} {:>10.3} {:>10.3} {:>9.4} {:>8.3} {:>8.4} {:>9}{flag}{}",
-                d.pair,
-                d.frequency_hz,
-                sig(Some(d.excitation_amplitude)),
-                d.golden_db,
-                d.new_db,
-                d.delta_db,
-                d.delta_deg,
-                d.delta_thd,
-                sig(Some(d.significance)),
-                if d.compared == "absolute" {
-                    " (absolute, below floor)"
-                } else {
-                    ""
-                }
-            );
-        }
-        for m in c.missing.iter().take(10) {
-            outln!("missing in new: {m}");
-        }
-        if c.missing_count > 10 {
-            outln!("… and {} more missing rows", c.missing_count - 10);
-        }
-        for e in c.extra.iter().take(10) {
-            outln!("extra in new: {e}");
-        }
-        if c.extra_count > 10 {
-            outln!("… and {} more extra rows", c.extra_count - 10);
-        }
-        if c.extra_count > 0 && !f.strict {
-            outln!(
-                "({} extra rows are not compared; --strict fails on them)",
-                c.extra_count
-            );
-        }
-        for u in c.unsettled.iter().take(10) {
-            outln!("unsettled in new (not a steady response): {u}");
-        }
-        if c.unsettled_count > 10 {
-            outln!("… and {} more unsettled rows", c.unsettled_count - 10);
-        }
-        outln!(
-            "{}: {} of {} rows beyond tolerance, {} missing, {} extra",
-            if c.pass { "ok" } else { "FAILED" },
-            c.failures,
-            c.compared,
-            c.missing_count,
-            c.extra_count
-        );
-    }
-    if !c.pass {
-        return Err(Failure::analysis(anyhow::anyhow!(
-            "transmissibility regression: {} rows beyond tolerance, {} missing, {} extra, {} unsettled{}{}",
-            c.failures,
-            c.missing_count,
-            c.extra_count,
-            c.unsettled_count,
-            if f.strict { " (--strict)" } else { "" },
-            c.kinds_differ
-                .as_ref()
-                .map(|k| format!("; {k}"))
-                .unwrap_or_default()
-        )));
-    }
-    Ok(())
 }
 
 #[cfg(test)]

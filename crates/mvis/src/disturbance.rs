@@ -1,0 +1,74 @@
+//! `mvis disturbance`: the disturbance alone, its time history, spectrum and lines.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use crate::{Cli, Failure, create_out_dir, load_options, out_dir_for, progress};
+
+pub(crate) fn disturbance(
+    cli: &Cli,
+    scenario: &Path,
+    out: Option<&Path>,
+    json: bool,
+) -> Result<(), Failure> {
+    let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
+    let bar = progress(cli, 1, "evaluating disturbance");
+    let run =
+        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s);
+    bar.finish_and_clear();
+    let dir = out_dir_for("disturbance", scenario, out);
+    let _out_lock = create_out_dir(&dir)?;
+    mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
+        .with_context(|| format!("writing outputs into {}", dir.display()))?;
+    let summary = mvis_report::disturbance_report::summary(&sc, &run);
+    if json {
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(&summary).context("serialising summary")?
+        );
+    } else if !cli.quiet {
+        outln!(
+            "{} ({} disturbance, {} s at {} s)",
+            summary.title,
+            summary.kind,
+            summary.duration_s,
+            summary.sample_dt_s
+        );
+        if let Some(rpm) = summary.spin_rate_rpm {
+            outln!(
+                "spin {rpm:.1} rpm, rotor momentum {:?} N·m·s",
+                summary.momentum_n_m_s.unwrap_or_default()
+            );
+        }
+        if let Some(note) = &summary.line_table_note {
+            outln!("no line table: {note}");
+        } else {
+            outln!(
+                "{:>12} {:>14} {:>18} {:>14} {:>14}   (vector amplitudes [N or N·m])",
+                "f [Hz]",
+                "kind",
+                "source",
+                "expected",
+                "measured"
+            );
+        }
+        for l in &summary.lines {
+            outln!(
+                "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
+                l.frequency_hz,
+                l.kind,
+                l.source,
+                l.amplitude,
+                l.measured_amplitude
+            );
+        }
+        outln!(
+            "RMS |F| = {:.4e} N, RMS |T| = {:.4e} N·m",
+            summary.force_rms_n,
+            summary.torque_rms_n_m
+        );
+        outln!("wrote {}", dir.display());
+    }
+    Ok(())
+}

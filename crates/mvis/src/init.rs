@@ -1,0 +1,34 @@
+//! `mvis init`: writes a starter scenario.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use crate::{Cli, Failure};
+
+/// The commented starter scenario that `mvis init` writes.
+pub const STARTER: &str = include_str!("starter.toml");
+
+pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
+    let dir = dir.unwrap_or(Path::new("."));
+    let _out_lock = crate::create_out_dir(dir)?;
+    let path = dir.join("scenario.toml");
+    if path.exists() && !force {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{} exists; use --force to overwrite it",
+            path.display()
+        )));
+    }
+    mvis_report::write_atomic(&path, STARTER.as_bytes()).context("writing the starter scenario")?;
+    if !cli.quiet {
+        outln!(
+            "wrote {}\nnext: mvis check {0}   then   mvis run {0} --out {1}",
+            path.display(),
+            path.parent()
+                .unwrap_or(Path::new("."))
+                .join("out")
+                .display()
+        );
+    }
+    Ok(())
+}
