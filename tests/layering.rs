@@ -115,3 +115,42 @@ fn the_recorders_do_not_pull_in_rapier() {
         );
     }
 }
+
+/// `cargo tree` with every edge kind's features, one `package|features` line per package.
+fn features(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let o = std::process::Command::new(cargo)
+        .current_dir(repo_path(""))
+        .args(["tree", "--offline", "--prefix", "none", "-f", "{p}|{f}"])
+        .args(args)
+        .output()
+        .expect("cargo tree runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8_lossy(&o.stdout).lines() {
+        let line = line.replace(" (*)", "");
+        if let Some((p, f)) = line.split_once('|') {
+            out.entry(p.trim().to_string())
+                .or_default()
+                .insert(f.to_string());
+        }
+    }
+    out
+}
+
+/// Pins the README's claim: after `cargo run --release -- run`, `cargo test --release
+/// --workspace` reuses its build. Measured false before: the tests' dev-dependencies turned
+/// on more features of serde and rustix, and 81 crates (rerun's among them) recompiled.
+/// Every package of the binary's graph has the same features in the test graph.
+#[test]
+fn the_run_and_the_test_builds_resolve_the_same_features() {
+    let run = features(&["-p", "mvis", "-e", "normal,build"]);
+    let test = features(&["--workspace", "-e", "normal,build,dev"]);
+    assert!(run.len() > 100, "{}", run.len());
+    let differ: Vec<_> = run
+        .iter()
+        .filter(|(p, f)| test.get(*p).is_some_and(|t| t != *f))
+        .map(|(p, f)| format!("{p}: run {f:?}, test {:?}", test[p]))
+        .collect();
+    assert!(differ.is_empty(), "{differ:#?}");
+}

@@ -388,6 +388,28 @@ fn recording_channels_are_honoured_in_both_files() {
             || p.starts_with("/transmissibility")),
         "{paths:?}"
     );
+    // Poses only: the Rerun sink records no strut, twist, disturbance or wrench plot (it
+    // recorded every strut and wrench plot whatever `channels` said), only the poses group's
+    // own motion relative to the base (`/payload/motion` in the MCAP, one message table).
+    let poses = tempfile::tempdir().unwrap();
+    let sc = scenario(poses.path(), 0.3, "channels = [\"poses\"]");
+    run(poses.path(), &sc);
+    let i = inspect_rrd(&python, &poses.path().join("run.rrd"));
+    let paths: Vec<&str> = i["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    let plots: Vec<&&str> = paths.iter().filter(|p| p.starts_with("/plots")).collect();
+    assert!(!plots.is_empty(), "{paths:?}");
+    assert!(
+        plots
+            .iter()
+            .all(|p| p.starts_with("/plots/payload/displacement_m")
+                || p.starts_with("/plots/payload/rotation_rad")),
+        "{plots:?}"
+    );
 }
 
 /// Pins the flip: the ×1000 magnification about the base origin drew the payload upside

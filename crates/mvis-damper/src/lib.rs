@@ -8,7 +8,7 @@
 //! | [`params`] | geometry and oil in SI, derived R_h, A_P, A_g, V0, K0, A1, A3, Ω_F, Δ, root case |
 //! | [`linear`] | H(s) = F/X, k_eq(ω), c_eq(ω), the closed-form sine response from rest in all three root cases |
 //! | [`entrance`] | Langhaar's entrance-effect factor c(u) and the equivalent-linear fixed point |
-//! | [`time_domain`] | the (ΔP, Q) state model with an exact stiff-stable step; the strut force element |
+//! | [`time_domain`] | the (ΔP, Q) state model with an exact stiff-stable step |
 //!
 //! Assumptions and limitations (paper §2): small stroke (V1 = V2 = V0), laminar orifice flow,
 //! constant bulk modulus and viscosity, no cavitation, lumped oil column. The entrance
@@ -34,7 +34,5 @@ pub use entrance::{EntranceLaw, EquivalentLinear, FlowAnchor, equivalent_linear}
 pub use error::DamperError;
 pub use linear::{ForceDecomposition, LinearDamper, SineResponse, SteadyHarmonic, TransientTerms};
 pub use params::{DamperParams, Derived, RootCase};
-pub use time_domain::{
-    AxialForceElement, FluidDamperElement, FluidDamperModel, FluidDamperState, ResistanceLaw,
-};
+pub use time_domain::{FluidDamperModel, FluidDamperState, ResistanceLaw};
 pub mod harmonic;

@@ -390,47 +390,64 @@ fn prescribed_base_offset_carries_the_payload_along() {
     );
 }
 
+/// A free bus and its payload exchange momentum only through the struts. Linear momentum is
+/// exact to rounding (the strut forces act in equal and opposite pairs along the strut line);
+/// angular momentum drifts with the rigid-body rotation update, which is first order in dt:
+/// measured 3.6e-7 relative over 2 s at dt = 1e-4 s, and halving dt halves it.
 #[test]
-fn free_bus_and_payload_conserve_total_momentum() {
-    let mut iso = common::isolator(
-        DamperLaw::Dashpot {
-            damping_n_s_per_m: 50.0,
-        },
-        2.0e4,
-    );
-    let bus = MassProperties {
-        mass_kg: 600.0,
-        com_m: Vector3::new(0.0, 0.0, -0.6),
-        inertia_kg_m2: nalgebra::Matrix3::new(180.0, 2.0, -1.5, 2.0, 210.0, 1.0, -1.5, 1.0, 150.0),
-    };
-    iso.base = BaseKind::Free(bus);
-    let model = SimModel::new(iso, 1e-4).unwrap();
-    let mut state = SimState::new(&model);
-    state.set_payload_velocity(
-        &model,
-        &Vector3::new(1e-3, -2e-3, 1.5e-3),
-        &Vector3::new(0.01, -0.02, 0.015),
-    );
-    let momentum = |s: &SimState| {
-        let (p, b) = (s.payload_kinematics(), s.base_kinematics().unwrap());
-        let lin = |k: &mvis_sim::BodyKinematics| k.mass_kg * k.velocity_m_s;
-        let ang = |k: &mvis_sim::BodyKinematics| {
-            k.com_m.cross(&lin(k)) + k.inertia_world_kg_m2 * k.angular_velocity_rad_s
+fn free_bus_and_payload_conserve_linear_momentum_exactly_and_angular_momentum_to_first_order() {
+    let drift = |dt: f64| -> (f64, f64) {
+        let mut iso = common::isolator(
+            DamperLaw::Dashpot {
+                damping_n_s_per_m: 50.0,
+            },
+            2.0e4,
+        );
+        let bus = MassProperties {
+            mass_kg: 600.0,
+            com_m: Vector3::new(0.0, 0.0, -0.6),
+            inertia_kg_m2: nalgebra::Matrix3::new(
+                180.0, 2.0, -1.5, 2.0, 210.0, 1.0, -1.5, 1.0, 150.0,
+            ),
         };
-        (lin(&p) + lin(&b), ang(&p) + ang(&b))
+        iso.base = BaseKind::Free(bus);
+        let model = SimModel::new(iso, dt).unwrap();
+        let mut state = SimState::new(&model);
+        state.set_payload_velocity(
+            &model,
+            &Vector3::new(1e-3, -2e-3, 1.5e-3),
+            &Vector3::new(0.01, -0.02, 0.015),
+        );
+        let momentum = |s: &SimState| {
+            let (p, b) = (s.payload_kinematics(), s.base_kinematics().unwrap());
+            let lin = |k: &mvis_sim::BodyKinematics| k.mass_kg * k.velocity_m_s;
+            let ang = |k: &mvis_sim::BodyKinematics| {
+                k.com_m.cross(&lin(k)) + k.inertia_world_kg_m2 * k.angular_velocity_rad_s
+            };
+            (lin(&p) + lin(&b), ang(&p) + ang(&b))
+        };
+        let (p0, l0) = momentum(&state);
+        let mut worst: (f64, f64) = (0.0, 0.0);
+        for _ in 0..(2.0 / dt).round() as usize {
+            step(&model, &mut state, &Inputs::default()).unwrap();
+            let (p, l) = momentum(&state);
+            worst.0 = worst.0.max((p - p0).norm() / p0.norm());
+            worst.1 = worst.1.max((l - l0).norm() / l0.norm());
+        }
+        // The struts did work: the payload moved relative to the bus.
+        assert!(state.output.struts.iter().any(|s| s.tension_n.abs() > 1e-3));
+        worst
     };
-    let (p0, l0) = momentum(&state);
-    let mut worst: (f64, f64) = (0.0, 0.0);
-    for _ in 0..20_000 {
-        step(&model, &mut state, &Inputs::default()).unwrap();
-        let (p, l) = momentum(&state);
-        worst.0 = worst.0.max((p - p0).norm() / p0.norm());
-        worst.1 = worst.1.max((l - l0).norm() / l0.norm());
-    }
-    // Strut forces act in equal and opposite pairs along the strut line: linear momentum is
-    // exact to rounding, angular momentum to the first-order gyroscopic integration.
-    assert!(worst.0 < 1e-10, "linear momentum {:e}", worst.0);
-    assert!(worst.1 < 1e-4, "angular momentum {:e}", worst.1);
-    // The struts did work: the payload moved relative to the bus.
-    assert!(state.output.struts.iter().any(|s| s.tension_n.abs() > 1e-3));
+    let (lin_a, ang_a) = drift(1e-4);
+    let (lin_b, ang_b) = drift(5e-5);
+    assert!(
+        lin_a < 1e-10 && lin_b < 1e-10,
+        "linear momentum {lin_a:e}, {lin_b:e}"
+    );
+    assert!(ang_a < 1e-6, "angular momentum {ang_a:e}");
+    let order = ang_a / ang_b;
+    assert!(
+        (1.6..2.4).contains(&order),
+        "angular drift {ang_a:e} at dt = 1e-4 s, {ang_b:e} at 5e-5 s: ratio {order}, not first order"
+    );
 }
