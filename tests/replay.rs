@@ -281,6 +281,16 @@ fn inspect_rrd(python: &Path, rrd: &Path) -> serde_json::Value {
     serde_json::from_str(out.trim()).unwrap()
 }
 
+/// The entity paths of a recording, read with Rerun's own Python reader.
+fn rrd_paths(python: &Path, rrd: &Path) -> Vec<String> {
+    inspect_rrd(python, rrd)["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect()
+}
+
 /// Pins three bugs: every run had the recording id `mvis-run` (two runs opened together
 /// merged), the transmissibility tab sat on `sim_time` with data on another timeline (it
 /// opened empty), and the blueprint's tabs were all "Vertical container".
@@ -371,13 +381,7 @@ fn recording_channels_are_honoured_in_both_files() {
         .collect();
     assert_eq!(topics, ["/struts"]);
     let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
-    let i = inspect_rrd(&python, &dir.path().join("run.rrd"));
-    let paths: Vec<&str> = i["paths"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p.as_str().unwrap())
-        .collect();
+    let paths = rrd_paths(&python, &dir.path().join("run.rrd"));
     assert!(
         paths.iter().any(|p| p.starts_with("/plots/struts/")),
         "{paths:?}"
@@ -394,14 +398,8 @@ fn recording_channels_are_honoured_in_both_files() {
     let poses = tempfile::tempdir().unwrap();
     let sc = scenario(poses.path(), 0.3, "channels = [\"poses\"]");
     run(poses.path(), &sc);
-    let i = inspect_rrd(&python, &poses.path().join("run.rrd"));
-    let paths: Vec<&str> = i["paths"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p.as_str().unwrap())
-        .collect();
-    let plots: Vec<&&str> = paths.iter().filter(|p| p.starts_with("/plots")).collect();
+    let paths = rrd_paths(&python, &poses.path().join("run.rrd"));
+    let plots: Vec<&String> = paths.iter().filter(|p| p.starts_with("/plots")).collect();
     assert!(!plots.is_empty(), "{paths:?}");
     assert!(
         plots
