@@ -48,8 +48,8 @@ pub fn run_coupled(
     steps: u64,
     mut each: impl FnMut(&StepOutput, &DisturbanceSample) -> std::ops::ControlFlow<()>,
 ) -> Result<u64, SimError> {
-    let dt = model.dt_s;
-    let t0 = state.output.t_s;
+    let dt = model.dt_s();
+    let t0 = state.output().t_s;
     let mut stepper = match disturbance {
         Disturbance::Cmg(m) => Some(CmgStepper::new(m, t0, dt)),
         _ => None,
@@ -76,7 +76,7 @@ pub fn run_coupled(
         };
         // The CMG's wrench is in payload axes (it turns with the payload); a sine wrench is
         // given in base axes.
-        let r = state.output.payload_pose.rotation;
+        let r = state.output().payload_pose.rotation;
         let (force, torque) = if rotor {
             (r * d.force_n, r * d.torque_n_m)
         } else {
@@ -274,9 +274,9 @@ struct FreeBusMount {
 
 impl RigidMount {
     fn new(model: &SimModel, point_m: Vector3<f64>) -> Self {
-        match &model.isolator.base {
+        match &model.isolator().base {
             BaseKind::Free(bus) => {
-                let p = &model.isolator.payload;
+                let p = &model.isolator().payload;
                 let m = p.mass_kg + bus.mass_kg;
                 let c = (p.com_m * p.mass_kg + bus.com_m * bus.mass_kg) / m;
                 let shift = |mp: &MassProperties| {
@@ -293,7 +293,7 @@ impl RigidMount {
                     inertia_inv: i.try_inverse().unwrap_or_else(Matrix3::zeros),
                     bus: *bus,
                     omega_rad_s: Vector3::zeros(),
-                    dt_s: model.dt_s,
+                    dt_s: model.dt_s(),
                 }))
             }
             _ => RigidMount::Fixed { point_m },
@@ -382,7 +382,7 @@ pub fn cmg_analysis(
     settings: &CmgRunSettings,
     mut sink: impl FnMut(&StepOutput, &DisturbanceSample) -> std::ops::ControlFlow<()>,
 ) -> Result<CmgRunResult, SimError> {
-    let dt = model.dt_s;
+    let dt = model.dt_s();
     let point = match disturbance {
         Disturbance::Cmg(m) => m.spec.rotor_center_m,
         Disturbance::Sine { point_m, .. } => *point_m,
@@ -423,7 +423,7 @@ pub fn cmg_analysis(
     let mut state = SimState::new(model);
     // (strut, entrance law, 1 / chamber length) of the fluid struts.
     let fluid: Vec<(usize, mvis_damper::EntranceLaw, f64)> = model
-        .isolator
+        .isolator()
         .struts
         .iter()
         .enumerate()

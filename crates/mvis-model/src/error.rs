@@ -126,7 +126,11 @@ pub(crate) fn parse_error(
             _ => {}
         }
     }
-    if let Some(field) = e.span().and_then(|span| field_at(text, span.start)) {
+    // A bad value (unknown variant, wrong type) names its field; an unknown key is its own
+    // name already.
+    if !message.contains("unknown field")
+        && let Some(field) = e.span().and_then(|span| field_at(text, span.start))
+    {
         message.push_str(&format!("\nfield: {field}"));
     }
     ModelError::Parse {

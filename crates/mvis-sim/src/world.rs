@@ -78,20 +78,50 @@ pub fn check_dt(linear: &LinearModel, dt_s: f64) -> Result<DtCheck, SimError> {
 #[derive(Clone, Debug)]
 pub struct SimModel {
     /// The isolator.
-    pub isolator: Isolator,
-    /// Prepared struts.
-    pub struts: [Strut; 6],
-    /// Rest lengths L0 \[m\].
-    pub rest_lengths_m: [f64; 6],
-    /// Step \[s\].
-    pub dt_s: f64,
+    isolator: Isolator,
+    /// Prepared struts (built from the isolator's strut specs).
+    struts: [Strut; 6],
+    /// Rest lengths L0 \[m\] (of the isolator's hexapod).
+    rest_lengths_m: [f64; 6],
+    /// Step \[s\] (checked against the model's fastest pole).
+    dt_s: f64,
     /// The linearised model (modes, dt check).
-    pub linear: LinearModel,
+    linear: LinearModel,
     /// The dt check.
-    pub dt_check: DtCheck,
+    dt_check: DtCheck,
 }
 
 impl SimModel {
+    /// The isolator it was built from.
+    pub fn isolator(&self) -> &Isolator {
+        &self.isolator
+    }
+
+    /// The prepared struts.
+    pub fn struts(&self) -> &[Strut; 6] {
+        &self.struts
+    }
+
+    /// Rest lengths L0 \[m\].
+    pub fn rest_lengths_m(&self) -> &[f64; 6] {
+        &self.rest_lengths_m
+    }
+
+    /// The step \[s\].
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The linearised model.
+    pub fn linear(&self) -> &LinearModel {
+        &self.linear
+    }
+
+    /// The dt check of [`Self::dt_s`].
+    pub fn dt_check(&self) -> &DtCheck {
+        &self.dt_check
+    }
+
     /// Builds and validates the model; rejects a dt that cannot resolve the highest mode.
     pub fn new(isolator: Isolator, dt_s: f64) -> Result<Self, SimError> {
         isolator.validate()?;
@@ -179,13 +209,25 @@ pub struct SimState {
     ccd: CCDSolver,
     payload: RigidBodyHandle,
     base: Option<RigidBodyHandle>,
-    /// Strut internal states.
-    pub strut_states: [StrutState; 6],
-    /// The last output (geometry and tensions at the current time).
-    pub output: StepOutput,
+    /// Strut internal states (set with [`SimState::set_strut_states`], which re-measures).
+    strut_states: [StrutState; 6],
+    /// The last output: the geometry and tensions of the bodies' current poses (kept in step
+    /// with them by every setter; the next step's forces are taken from it).
+    output: StepOutput,
     /// Steps taken.
-    pub steps: u64,
+    steps: u64,
+    /// The struts' lines at the poses of `output` (computed once per step).
+    lines: StrutLines,
     prescribed_base: (Isometry3<f64>, Vector3<f64>, Vector3<f64>),
+}
+
+/// The six struts' world anchor points and unit vectors (payload anchor minus base anchor,
+/// normalised) at one pair of body poses.
+#[derive(Clone, Copy, Debug, Default)]
+struct StrutLines {
+    payload_m: [Vector3<f64>; 6],
+    base_m: [Vector3<f64>; 6],
+    unit: [Vector3<f64>; 6],
 }
 
 fn rapier_mass(m: &mvis_hexapod::MassProperties) -> RapierMass {
@@ -247,13 +289,14 @@ impl SimState {
                 base_reaction_torque_n_m: Vector3::zeros(),
             },
             steps: 0,
+            lines: StrutLines::default(),
             prescribed_base: (Isometry3::identity(), Vector3::zeros(), Vector3::zeros()),
         };
         // A zero-length step makes rapier take the mass properties in.
         state.params.dt = 0.0;
         state.rapier_step();
         state.params.dt = model.dt_s;
-        state.output = state.measure(model, 0.0);
+        (state.output, state.lines) = state.measure(model, 0.0);
         state
     }
 
@@ -275,6 +318,21 @@ impl SimState {
         );
     }
 
+    /// The last output: geometry and tensions at the current time.
+    pub fn output(&self) -> &StepOutput {
+        &self.output
+    }
+
+    /// The struts' internal states.
+    pub fn strut_states(&self) -> &[StrutState; 6] {
+        &self.strut_states
+    }
+
+    /// Steps taken since the state was created.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
     /// Payload pose (body frame = payload frame) in the base/world frame.
     pub fn payload_pose(&self) -> Isometry3<f64> {
         pose_to_na(self.bodies[self.payload].position())
@@ -290,7 +348,7 @@ impl SimState {
         let b = &mut self.bodies[self.payload];
         b.set_linvel(to_glam(linear_m_s), true);
         b.set_angvel(to_glam(angular_rad_s), true);
-        self.output = self.measure(model, self.output.t_s);
+        (self.output, self.lines) = self.measure(model, self.output.t_s);
     }
 
     /// Sets the prescribed base pose and velocity at the current time (initial conditions of a
@@ -304,14 +362,14 @@ impl SimState {
     ) {
         if matches!(model.isolator.base, BaseKind::Prescribed) {
             self.prescribed_base = (*pose, *velocity_m_s, *angular_velocity_rad_s);
-            self.output = self.measure(model, self.output.t_s);
+            (self.output, self.lines) = self.measure(model, self.output.t_s);
         }
     }
 
     /// Sets the strut internal states (initial conditions) and re-measures the tensions.
     pub fn set_strut_states(&mut self, model: &SimModel, states: [StrutState; 6]) {
         self.strut_states = states;
-        self.output = self.measure(model, self.output.t_s);
+        (self.output, self.lines) = self.measure(model, self.output.t_s);
     }
 
     /// Moves the payload (initial conditions); the damper states are left as they are.
@@ -322,7 +380,7 @@ impl SimState {
         self.params.dt = 0.0;
         self.rapier_step();
         self.params.dt = model.dt_s;
-        self.output = self.measure(model, self.output.t_s);
+        (self.output, self.lines) = self.measure(model, self.output.t_s);
     }
 
     /// The payload's world kinematics.
@@ -383,7 +441,7 @@ impl SimState {
     }
 
     /// Geometry, rates and tensions at the current state.
-    fn measure(&self, model: &SimModel, t_s: f64) -> StepOutput {
+    fn measure(&self, model: &SimModel, t_s: f64) -> (StepOutput, StrutLines) {
         let pb = &self.bodies[self.payload];
         let pose = pose_to_na(pb.position());
         let com = to_na(pb.center_of_mass());
@@ -392,6 +450,7 @@ impl SimState {
         let (base_pose, vb, wb, _) = self.base_pose_and_velocity(model);
         let hex = &model.isolator.hexapod;
         let mut struts = [StrutOutput::default(); 6];
+        let mut lines = StrutLines::default();
         let mut force = Vector3::zeros();
         let mut torque = Vector3::zeros();
         for i in 0..6 {
@@ -404,6 +463,7 @@ impl SimState {
             let l = p - b;
             let len = l.norm();
             let s = l / len;
+            (lines.payload_m[i], lines.base_m[i], lines.unit[i]) = (p, b, s);
             let vp = v + w.cross(&(p - com));
             let vbp = vb + wb.cross(&(b - base_pose.translation.vector));
             let rate = s.dot(&(vp - vbp));
@@ -424,7 +484,7 @@ impl SimState {
             torque += (b - base_pose.translation.vector).cross(&fb);
         }
         let rb_inv = base_pose.rotation.inverse();
-        StepOutput {
+        let out = StepOutput {
             t_s,
             payload_pose: pose,
             payload_velocity_m_s: v,
@@ -434,7 +494,8 @@ impl SimState {
             struts,
             base_reaction_force_n: rb_inv * force,
             base_reaction_torque_n_m: rb_inv * torque,
-        }
+        };
+        (out, lines)
     }
 }
 
@@ -499,11 +560,11 @@ pub fn step(
             reason: "non-finite force, torque, momentum or base motion".into(),
         });
     }
-    let hex = &model.isolator.hexapod;
-    // Forces at t_n.
+    // Forces at t_n, along the struts' lines at the current poses (measured with `before`).
     {
         let pose = before.payload_pose;
-        let (base_pose, _, _, base_com) = state.base_pose_and_velocity(model);
+        let (_, _, _, base_com) = state.base_pose_and_velocity(model);
+        let lines = state.lines;
         let pb = &state.bodies[state.payload];
         let com = to_na(pb.center_of_mass());
         let w = to_na(pb.angvel());
@@ -512,14 +573,8 @@ pub fn step(
         let mut f_base = Vector3::zeros();
         let mut t_base = Vector3::zeros();
         for i in 0..6 {
-            let p = pose
-                .transform_point(&Point3::from(hex.payload_anchors_m[i]))
-                .coords;
-            let b = base_pose
-                .transform_point(&Point3::from(hex.base_anchors_m[i]))
-                .coords;
-            let s = (p - b) / before.struts[i].length_m;
-            let f = s * before.struts[i].tension_n;
+            let (p, b) = (lines.payload_m[i], lines.base_m[i]);
+            let f = lines.unit[i] * before.struts[i].tension_n;
             f_payload -= f;
             t_payload -= (p - com).cross(&f);
             f_base += f;
@@ -571,7 +626,7 @@ pub fn step(
     state.steps += 1;
     let t = state.steps as f64 * dt;
     // New geometry; the tensions in `after` still use the old damper states.
-    let mut after = state.measure(model, t);
+    let (mut after, lines) = state.measure(model, t);
     after.payload_acceleration_m_s2 =
         (after.payload_velocity_m_s - before.payload_velocity_m_s) / dt;
     for i in 0..6 {
@@ -608,25 +663,19 @@ pub fn step(
             });
         }
     }
-    // Base reaction with the updated tensions.
+    // Base reaction with the updated tensions, along the lines just measured.
     let base_pose = after.base_pose;
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     for i in 0..6 {
-        let p = after
-            .payload_pose
-            .transform_point(&Point3::from(hex.payload_anchors_m[i]))
-            .coords;
-        let b = base_pose
-            .transform_point(&Point3::from(hex.base_anchors_m[i]))
-            .coords;
-        let f = (p - b) / after.struts[i].length_m * after.struts[i].tension_n;
+        let f = lines.unit[i] * after.struts[i].tension_n;
         force += f;
-        torque += (b - base_pose.translation.vector).cross(&f);
+        torque += (lines.base_m[i] - base_pose.translation.vector).cross(&f);
     }
     let rb_inv = base_pose.rotation.inverse();
     after.base_reaction_force_n = rb_inv * force;
     after.base_reaction_torque_n_m = rb_inv * torque;
     state.output = after;
+    state.lines = lines;
     Ok(after)
 }

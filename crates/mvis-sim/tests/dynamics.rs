@@ -39,7 +39,7 @@ fn modal_frequencies_match_fft_of_free_response_within_0p1_percent() {
     let inputs = Inputs::default();
     for _ in 0..n {
         let o = step(&model, &mut state, &inputs).unwrap();
-        if !state.steps.is_multiple_of(10) {
+        if !state.steps().is_multiple_of(10) {
             continue; // 1 kHz is plenty for modes below 20 Hz
         }
         let t = o.payload_pose.translation.vector;
@@ -71,8 +71,8 @@ fn energy(model: &SimModel, state: &SimState, v: &Vector3<f64>, w: &Vector3<f64>
     let ke = 0.5 * m * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
     let pe: f64 = (0..6)
         .map(|i| {
-            0.5 * model.isolator.struts[i].parallel_stiffness_n_per_m
-                * state.output.struts[i].elongation_m.powi(2)
+            0.5 * model.isolator().struts[i].parallel_stiffness_n_per_m
+                * state.output().struts[i].elongation_m.powi(2)
         })
         .sum();
     ke + pe
@@ -102,16 +102,16 @@ fn energy_is_conserved_with_undamped_struts() {
     let mut worst: f64 = 0.0;
     for k in 0..=1_000_000u32 {
         let (v_n, w_n) = (
-            state.output.payload_velocity_m_s,
-            state.output.payload_angular_velocity_rad_s,
+            state.output().payload_velocity_m_s,
+            state.output().payload_angular_velocity_rad_s,
         );
         let sample = k % 1000 == 0;
         let pe_and_state = if sample {
             // Kinetic part needs v at n and n+1; store the potential energy and v_n now.
             let pe: f64 = (0..6)
                 .map(|i| {
-                    0.5 * model.isolator.struts[i].parallel_stiffness_n_per_m
-                        * state.output.struts[i].elongation_m.powi(2)
+                    0.5 * model.isolator().struts[i].parallel_stiffness_n_per_m
+                        * state.output().struts[i].elongation_m.powi(2)
                 })
                 .sum();
             Some((pe, v_n, w_n))
@@ -122,8 +122,8 @@ fn energy_is_conserved_with_undamped_struts() {
         let (i_world, m) = (kin.inertia_world_kg_m2, kin.mass_kg);
         step(&model, &mut state, &inputs).unwrap();
         if let Some((pe, v0, w0)) = pe_and_state {
-            let v = 0.5 * (v0 + state.output.payload_velocity_m_s);
-            let w = 0.5 * (w0 + state.output.payload_angular_velocity_rad_s);
+            let v = 0.5 * (v0 + state.output().payload_velocity_m_s);
+            let w = 0.5 * (w0 + state.output().payload_angular_velocity_rad_s);
             let e = pe + 0.5 * m * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
             let e0v = *e0.get_or_insert(e);
             worst = worst.max((e / e0v - 1.0).abs());
@@ -135,8 +135,8 @@ fn energy_is_conserved_with_undamped_struts() {
     let raw = energy(
         &model,
         &state,
-        &state.output.payload_velocity_m_s,
-        &state.output.payload_angular_velocity_rad_s,
+        &state.output().payload_velocity_m_s,
+        &state.output().payload_angular_velocity_rad_s,
     );
     assert!(raw.is_finite());
 }
@@ -215,7 +215,7 @@ fn static_wrench_gives_k_inverse_w_and_base_reaction_equals_applied_wrench() {
     for _ in 0..60_000 {
         step(&model, &mut state, &inputs).unwrap();
     }
-    let o = state.output;
+    let o = *state.output();
     let expected = k.try_inverse().unwrap() * Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z);
     let dx = o.payload_pose * nalgebra::Point3::from(com) - nalgebra::Point3::from(com);
     let rot = o.payload_pose.rotation.scaled_axis();
@@ -375,7 +375,7 @@ fn prescribed_base_offset_carries_the_payload_along() {
         step(&model, &mut state, &inputs).unwrap();
     }
     // At rest the struts are unloaded again only if the payload followed the base rigidly.
-    let o = state.output;
+    let o = *state.output();
     let rel = base_pose.inverse() * o.payload_pose;
     assert!(
         rel.translation.vector.norm() < 1e-9,
@@ -435,7 +435,13 @@ fn free_bus_and_payload_conserve_linear_momentum_exactly_and_angular_momentum_to
             worst.1 = worst.1.max((l - l0).norm() / l0.norm());
         }
         // The struts did work: the payload moved relative to the bus.
-        assert!(state.output.struts.iter().any(|s| s.tension_n.abs() > 1e-3));
+        assert!(
+            state
+                .output()
+                .struts
+                .iter()
+                .any(|s| s.tension_n.abs() > 1e-3)
+        );
         worst
     };
     let (lin_a, ang_a) = drift(1e-4);

@@ -68,14 +68,15 @@ fn shadow_energy(model: &SimModel, state: &SimState) -> f64 {
     let k = state.payload_kinematics();
     let (v, w) = (k.velocity_m_s, k.angular_velocity_rad_s);
     let kinetic = 0.5 * k.mass_kg * v.norm_squared() + 0.5 * w.dot(&(k.inertia_world_kg_m2 * w));
-    let hex = &model.isolator.hexapod;
+    let hex = &model.isolator().hexapod;
     let pose = state.payload_pose();
     let mut potential = 0.0;
     let mut power = 0.0;
     for i in 0..6 {
-        let strut = &state.output.struts[i];
-        potential +=
-            0.5 * model.isolator.struts[i].parallel_stiffness_n_per_m * strut.elongation_m.powi(2);
+        let strut = &state.output().struts[i];
+        potential += 0.5
+            * model.isolator().struts[i].parallel_stiffness_n_per_m
+            * strut.elongation_m.powi(2);
         let p = pose
             .transform_point(&Point3::from(hex.payload_anchors_m[i]))
             .coords;
@@ -84,7 +85,7 @@ fn shadow_energy(model: &SimModel, state: &SimState) -> f64 {
         // The strut's force on the payload is −tension·s, its power −tension·δ̇.
         power -= strut.tension_n * rate;
     }
-    kinetic + potential + 0.5 * model.dt_s * power
+    kinetic + potential + 0.5 * model.dt_s() * power
 }
 
 #[test]
