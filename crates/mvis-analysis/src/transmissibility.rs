@@ -11,7 +11,7 @@
 
 use std::f64::consts::TAU;
 
-use mvis_damper::{EntranceLaw, FluidDamperState};
+use mvis_damper::EntranceLaw;
 use mvis_hexapod::{BaseKind, DamperLaw, HexapodError, Isolator, LinearModel, StrutState};
 use mvis_sim::{Inputs, SimError, SimModel, SimState, step};
 use nalgebra::{DMatrix, Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -319,21 +319,14 @@ fn one_sine(
     .ok_or(TransmissibilityError::Singular(f))?;
     let col = |k: usize| x[(k, j)] * a;
     let n_q = lin.layout.n_q;
-    let mut strut_states = [StrutState::default(); 6];
-    for (i, s) in strut_states.iter_mut().enumerate() {
+    let strut_states: [StrutState; 6] = std::array::from_fn(|i| {
         let (o, k) = lin.layout.strut_offsets[i];
-        match k {
-            1 => s.dashpot_elongation_m = col(o).im,
-            2 => {
-                let mut fl = FluidDamperState::default();
-                fl.pressure_difference_pa = col(o).im;
-                fl.flow_m3_s = col(o + 1).im;
-                fl.flow_rate_m3_s2 = (col(o + 1) * Complex64::new(0.0, w)).im;
-                s.fluid = fl;
-            }
-            _ => {}
-        }
-    }
+        let x: Vec<f64> = (o..o + k).map(|m| col(m).im).collect();
+        let x_dot: Vec<f64> = (o..o + k)
+            .map(|m| (col(m) * Complex64::new(0.0, w)).im)
+            .collect();
+        iso.struts[i].state_from_linear(&x, &x_dot)
+    });
     state.set_strut_states(&model, strut_states);
     let c = iso.payload.com_m;
     let dc = Vector3::new(col(0).im, col(1).im, col(2).im);

@@ -172,6 +172,24 @@ impl StrutSpec {
         self.state_space_with_resistance_factor(1.0)
     }
 
+    /// The time-domain internal state matching the strut's states of the state-space form
+    /// (`x`, in the order of [`Self::state_space`]) and their time derivatives (`x_dot`):
+    /// the one place that knows which linear state is which (a warm start from a linear
+    /// steady state asks the strut, instead of guessing from the state count).
+    pub fn state_from_linear(&self, x: &[f64], x_dot: &[f64]) -> StrutState {
+        let mut s = StrutState::default();
+        match self.law {
+            DamperLaw::Dashpot { .. } => {}
+            DamperLaw::ThreeParameter { .. } => s.dashpot_elongation_m = x[0],
+            DamperLaw::FluidLinear(_) | DamperLaw::FluidEntrance(_) => {
+                s.fluid.pressure_difference_pa = x[0];
+                s.fluid.flow_m3_s = x[1];
+                s.fluid.flow_rate_m3_s2 = x_dot[1];
+            }
+        }
+        s
+    }
+
     /// The state-space form with the orifice resistance scaled by `factor` (R = factor·R_h):
     /// the equivalent-linear strut at a given orifice speed amplitude. Ignored by the
     /// non-fluid laws.

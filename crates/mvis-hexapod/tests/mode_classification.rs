@@ -87,3 +87,48 @@ fn relaxation_poles_of_three_parameter_struts_are_strut_modes() {
         assert!(s > 0.0 && s < 1e5 / 400.0 * 1.01, "{m:?}");
     }
 }
+
+/// A strut maps its linear states to its time-domain state by name: each state of the
+/// state-space form lands in the `StrutState` field of the same name (the stepped sine's warm
+/// start asked the state count instead, which silently fits any law with as many states).
+#[test]
+fn a_strut_maps_each_linear_state_to_the_time_domain_field_of_its_name() {
+    let laws = [
+        DamperLaw::Dashpot {
+            damping_n_s_per_m: 10.0,
+        },
+        DamperLaw::ThreeParameter {
+            series_stiffness_n_per_m: 5e4,
+            damping_n_s_per_m: 40.0,
+        },
+        DamperLaw::FluidLinear(mvis_damper::DamperParams::PAPER_TABLE4),
+        DamperLaw::FluidEntrance(mvis_damper::DamperParams::PAPER_TABLE4),
+    ];
+    for law in laws {
+        let spec = StrutSpec {
+            parallel_stiffness_n_per_m: 2e4,
+            law,
+        };
+        let ss = spec.state_space();
+        let n = ss.state_names.len();
+        let x: Vec<f64> = (0..n).map(|k| 1.5 + k as f64).collect();
+        let x_dot: Vec<f64> = (0..n).map(|k| -7.0 - k as f64).collect();
+        let s = spec.state_from_linear(&x, &x_dot);
+        let field = |name: &str| match name {
+            "dashpot_elongation_m" => s.dashpot_elongation_m,
+            "pressure_difference_pa" => s.fluid.pressure_difference_pa,
+            "flow_m3_s" => s.fluid.flow_m3_s,
+            other => panic!("unmapped state {other}"),
+        };
+        for (k, name) in ss.state_names.iter().enumerate() {
+            assert_eq!(field(name), x[k], "{law:?}: {name}");
+        }
+        // The flow's rate is the derivative of the flow state.
+        if let Some(k) = ss.state_names.iter().position(|n| *n == "flow_m3_s") {
+            assert_eq!(s.fluid.flow_rate_m3_s2, x_dot[k]);
+        }
+        if n == 0 {
+            assert_eq!(s, StrutState::default());
+        }
+    }
+}
