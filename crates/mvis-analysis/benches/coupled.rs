@@ -13,17 +13,9 @@ use mvis_damper::DamperParams;
 use mvis_hexapod::*;
 use mvis_model::Disturbance;
 use mvis_sim::{SimModel, SimState};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 fn bench(c: &mut Criterion) {
-    let hexapod = CubicGeometry {
-        cube_edge_m: 0.25,
-        cube_center_height_m: 0.10,
-        base_plane_z_m: 0.02,
-        top_plane_z_m: 0.17,
-    }
-    .build()
-    .unwrap();
     let damper = DamperParams {
         piston_diameter_m: 0.008,
         chamber_length_m: 0.05,
@@ -38,20 +30,8 @@ fn bench(c: &mut Criterion) {
         parse_harmonics_csv(include_str!("../../../models/wheel_harmonics_example.csv")).unwrap();
     let h = spec.build().unwrap().evaluate(0.0).momentum_n_m_s;
     let iso = Isolator {
-        payload: MassProperties {
-            mass_kg: 24.0,
-            com_m: Vector3::new(0.002, -0.001, 0.10),
-            inertia_kg_m2: Matrix3::new(
-                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
-            ),
-        },
-        hexapod,
-        struts: [StrutSpec {
-            parallel_stiffness_n_per_m: 2e4,
-            law: DamperLaw::FluidEntrance(damper),
-        }; 6],
-        base: BaseKind::Fixed,
         internal_momentum_n_m_s: h,
+        ..Isolator::cmg_example(DamperLaw::FluidEntrance(damper))
     };
     let model = SimModel::new(iso, 1e-5).unwrap();
     let d = Disturbance::Cmg(Box::new(spec.build().unwrap()));

@@ -9,42 +9,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use mvis_analysis::transmissibility::{Kind, Spec, frequency_grid, linear, stepped_sine};
 use mvis_damper::DamperParams;
 use mvis_hexapod::*;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 fn isolator() -> Isolator {
-    let hexapod = CubicGeometry {
-        cube_edge_m: 0.25,
-        cube_center_height_m: 0.10,
-        base_plane_z_m: 0.02,
-        top_plane_z_m: 0.17,
-    }
-    .build()
-    .unwrap();
-    let damper = DamperParams {
-        piston_diameter_m: 0.005,
-        chamber_length_m: 0.039,
-        orifice_diameter_m: 0.00093,
-        orifice_length_m: 0.02,
-        density_kg_m3: 960.0,
-        kinematic_viscosity_cst: 1000.0,
-        bulk_modulus_pa: 1e8,
-    };
-    Isolator {
-        payload: MassProperties {
-            mass_kg: 24.0,
-            com_m: Vector3::new(0.002, -0.001, 0.10),
-            inertia_kg_m2: Matrix3::new(
-                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
-            ),
-        },
-        hexapod,
-        struts: [StrutSpec {
-            parallel_stiffness_n_per_m: 2e4,
-            law: DamperLaw::FluidEntrance(damper),
-        }; 6],
-        base: BaseKind::Fixed,
-        internal_momentum_n_m_s: Vector3::zeros(),
-    }
+    Isolator::cmg_example(DamperLaw::FluidEntrance(DamperParams::DEFAULT_DESIGN))
 }
 
 fn spec(points: usize) -> Spec {

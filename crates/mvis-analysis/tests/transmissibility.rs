@@ -20,29 +20,12 @@ fn damper() -> DamperParams {
     }
 }
 
+/// The example design's hexapod and struts under a payload with its own COM and inertia.
 fn isolator(law: DamperLaw, com: Vector3<f64>, inertia: Matrix3<f64>) -> Isolator {
-    let hexapod = CubicGeometry {
-        cube_edge_m: 0.25,
-        cube_center_height_m: 0.10,
-        base_plane_z_m: 0.02,
-        top_plane_z_m: 0.17,
-    }
-    .build()
-    .unwrap();
-    Isolator {
-        payload: MassProperties {
-            mass_kg: 24.0,
-            com_m: com,
-            inertia_kg_m2: inertia,
-        },
-        hexapod,
-        struts: [StrutSpec {
-            parallel_stiffness_n_per_m: 2e4,
-            law,
-        }; 6],
-        base: BaseKind::Fixed,
-        internal_momentum_n_m_s: Vector3::zeros(),
-    }
+    let mut iso = Isolator::cmg_example(law);
+    iso.payload.com_m = com;
+    iso.payload.inertia_kg_m2 = inertia;
+    iso
 }
 
 fn generic(law: DamperLaw) -> Isolator {

@@ -33,6 +33,19 @@ pub struct DamperParams {
 }
 
 impl DamperParams {
+    /// The damper of the shipped example design (`scenarios/default.toml`): a 5 mm piston over
+    /// a 39 mm chamber, a 0.93 × 20 mm orifice, 1000 cSt silicone oil, an effective bulk
+    /// modulus of 1e8 Pa (oil and bellows); c0 = A_P²·R_h ≈ 400 N·s/m.
+    pub const DEFAULT_DESIGN: Self = Self {
+        piston_diameter_m: 0.005,
+        chamber_length_m: 0.039,
+        orifice_diameter_m: 0.00093,
+        orifice_length_m: 0.020,
+        density_kg_m3: 960.0,
+        kinematic_viscosity_cst: 1000.0,
+        bulk_modulus_pa: 1.0e8,
+    };
+
     /// The damper of the paper's tables: D = 25 mm, L = 50 mm, d = 2 mm, L_g = 10 mm,
     /// ρ = 903 kg/m³, ν = 200 cSt, β = 100 MPa (Table 4).
     pub const PAPER_TABLE4: Self = Self {

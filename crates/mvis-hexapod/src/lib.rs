@@ -18,13 +18,15 @@
 
 pub mod eigen;
 pub mod geometry;
+pub mod isolator;
 pub mod linear;
 pub mod modes;
 pub mod output;
 pub mod strut;
 
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};
-pub use linear::{BaseKind, Isolator, LinearModel, MassProperties, Mode, Modes};
+pub use isolator::{BaseKind, Isolator, MassProperties};
+pub use linear::{LinearModel, Mode, Modes};
 pub use strut::{DamperLaw, Strut, StrutSpec, StrutState, StrutStateSpace};
 
 /// Errors of the hexapod model; the library never panics on user input.

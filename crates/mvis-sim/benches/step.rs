@@ -7,9 +7,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use mvis_damper::DamperParams;
-use mvis_hexapod::{BaseKind, CubicGeometry, DamperLaw, Isolator, MassProperties, StrutSpec};
+use mvis_hexapod::{DamperLaw, Isolator};
 use mvis_sim::{Inputs, SimModel, SimState, step};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use rapier3d_f64::glamx::{DMat3, DVec3};
 use rapier3d_f64::prelude::{
     BroadPhaseBvh, CCDSolver, ColliderSet, ImpulseJointSet, IntegrationParameters, IslandManager,
@@ -17,30 +17,7 @@ use rapier3d_f64::prelude::{
 };
 
 fn isolator(law: DamperLaw) -> Isolator {
-    let hexapod = CubicGeometry {
-        cube_edge_m: 0.25,
-        cube_center_height_m: 0.10,
-        base_plane_z_m: 0.02,
-        top_plane_z_m: 0.17,
-    }
-    .build()
-    .unwrap();
-    Isolator {
-        payload: MassProperties {
-            mass_kg: 24.0,
-            com_m: Vector3::new(0.002, -0.001, 0.10),
-            inertia_kg_m2: Matrix3::new(
-                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
-            ),
-        },
-        hexapod,
-        struts: [StrutSpec {
-            parallel_stiffness_n_per_m: 2e4,
-            law,
-        }; 6],
-        base: BaseKind::Fixed,
-        internal_momentum_n_m_s: Vector3::zeros(),
-    }
+    Isolator::cmg_example(law)
 }
 
 fn bench(c: &mut Criterion) {

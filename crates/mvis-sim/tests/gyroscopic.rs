@@ -10,36 +10,17 @@ mod common;
 
 use mvis_hexapod::*;
 use mvis_sim::{Inputs, SimModel, SimState, step};
-use nalgebra::{Matrix3, Point3, Vector3};
+use nalgebra::{Point3, Vector3};
 
 const H_N_M_S: f64 = 100.0;
 
 /// `scenarios/hexapod/cubic_dashpot.toml`, written inline, with strut damping `c`.
 fn cubic_dashpot(c_n_s_per_m: f64) -> Isolator {
     Isolator {
-        payload: MassProperties {
-            mass_kg: 24.0,
-            com_m: Vector3::new(0.002, -0.001, 0.10),
-            inertia_kg_m2: Matrix3::new(
-                0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
-            ),
-        },
-        hexapod: CubicGeometry {
-            cube_edge_m: 0.25,
-            cube_center_height_m: 0.10,
-            base_plane_z_m: 0.02,
-            top_plane_z_m: 0.17,
-        }
-        .build()
-        .unwrap(),
-        struts: [StrutSpec {
-            parallel_stiffness_n_per_m: 2.0e4,
-            law: DamperLaw::Dashpot {
-                damping_n_s_per_m: c_n_s_per_m,
-            },
-        }; 6],
-        base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::new(0.0, 0.0, H_N_M_S),
+        ..Isolator::cmg_example(DamperLaw::Dashpot {
+            damping_n_s_per_m: c_n_s_per_m,
+        })
     }
 }
 

@@ -1,0 +1,160 @@
+//! The isolator: a rigid payload on six struts over a held, moved or free base. The model's
+//! root type, which the linear model ([`crate::linear`]), the time domain (`mvis-sim`) and the
+//! analyses all take.
+
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+use crate::{CubicGeometry, DamperLaw, Hexapod, HexapodError, StrutSpec};
+
+/// Mass properties of a rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassProperties {
+    /// m \[kg\].
+    pub mass_kg: f64,
+    /// COM in the body frame (= base frame at rest) \[m\].
+    pub com_m: Vector3<f64>,
+    /// Inertia about the COM, body axes [kg·m²].
+    pub inertia_kg_m2: Matrix3<f64>,
+}
+
+impl MassProperties {
+    /// Checks mass > 0 and inertia symmetric positive definite (triangle inequalities hold
+    /// automatically for a physical body and are checked too).
+    pub fn validate(&self, what: &'static str) -> Result<(), HexapodError> {
+        let bad_field = |field: &'static str, reason: String| HexapodError::InvalidMass {
+            what,
+            field,
+            reason,
+        };
+        let bad = |reason: String| bad_field("inertia_kg_m2", reason);
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return Err(bad_field(
+                "mass_kg",
+                format!(
+                    "mass {} kg must be finite and strictly positive",
+                    self.mass_kg
+                ),
+            ));
+        }
+        let com_finite = self.com_m.iter().all(|v| v.is_finite());
+        if !com_finite || !self.inertia_kg_m2.iter().all(|v| v.is_finite()) {
+            return Err(bad_field(
+                if com_finite { "inertia_kg_m2" } else { "com_m" },
+                "COM and inertia must be finite".into(),
+            ));
+        }
+        let i = &self.inertia_kg_m2;
+        let asym = (i - i.transpose()).abs().max();
+        if asym > 1e-9 * i.abs().max() {
+            return Err(bad(format!(
+                "inertia tensor is not symmetric (asymmetry {asym:e} kg·m²)"
+            )));
+        }
+        let eig = i.symmetric_eigenvalues();
+        let min = eig.min();
+        if !(min > 0.0) {
+            return Err(bad(format!(
+                "inertia tensor is not positive definite (principal moments {:?} kg·m²)",
+                eig.as_slice()
+            )));
+        }
+        let (a, b, c) = (eig[0], eig[1], eig[2]);
+        let tol = 1e-9 * (a + b + c);
+        if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+            return Err(bad(format!(
+                "principal moments {:?} kg·m² violate the triangle inequality",
+                eig.as_slice()
+            )));
+        }
+        Ok(())
+    }
+
+    /// The 6×6 mass matrix about the COM, diag(m·I, I_com).
+    pub fn mass_matrix(&self) -> Matrix6<f64> {
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.mass_kg));
+        m.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&self.inertia_kg_m2);
+        m
+    }
+}
+
+/// How the base is held.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BaseKind {
+    /// Rigidly fixed (force transmissibility).
+    Fixed,
+    /// Prescribed motion (motion transmissibility).
+    Prescribed,
+    /// A free body (the spacecraft bus).
+    Free(MassProperties),
+}
+
+/// Everything the linear model needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Isolator {
+    /// Payload.
+    pub payload: MassProperties,
+    /// Geometry.
+    pub hexapod: Hexapod,
+    /// The six struts.
+    pub struts: [StrutSpec; 6],
+    /// Base.
+    pub base: BaseKind,
+    /// Constant internal angular momentum of the payload (a spinning rotor), payload frame
+    /// [N·m·s].
+    pub internal_momentum_n_m_s: Vector3<f64>,
+}
+
+impl Isolator {
+    /// Validates all parts.
+    pub fn validate(&self) -> Result<(), HexapodError> {
+        self.payload.validate("payload")?;
+        if let BaseKind::Free(b) = &self.base {
+            b.validate("base")?;
+        }
+        for (i, s) in self.struts.iter().enumerate() {
+            s.validate().map_err(|e| e.in_strut(i))?;
+        }
+        Ok(())
+    }
+
+    /// The static stiffness about the payload COM (base fixed): Jᵀ·diag(k_static)·J, where a
+    /// strut's static stiffness is k_a (every damper law relaxes at zero frequency).
+    pub fn static_stiffness_about_com(&self) -> Matrix6<f64> {
+        let k: [f64; 6] = std::array::from_fn(|i| self.struts[i].parallel_stiffness_n_per_m);
+        self.hexapod.stiffness_matrix(&k, &self.payload.com_m)
+    }
+
+    /// The shipped example design (`scenarios/default.toml`): a 24 kg CMG, its COM slightly off
+    /// axis at the cube centre, on the 0.25 m cubic hexapod cut at z = 0.02 and 0.17 m, six
+    /// struts of `law` with k_a = 2e4 N/m, on a held base, rotor at rest. The one fixture the
+    /// benches and tests share.
+    pub fn cmg_example(law: DamperLaw) -> Self {
+        let hexapod = CubicGeometry {
+            cube_edge_m: 0.25,
+            cube_center_height_m: 0.10,
+            base_plane_z_m: 0.02,
+            top_plane_z_m: 0.17,
+        }
+        .build()
+        .expect("the example geometry is valid");
+        Self {
+            payload: MassProperties {
+                mass_kg: 24.0,
+                com_m: Vector3::new(0.002, -0.001, 0.10),
+                inertia_kg_m2: Matrix3::new(
+                    0.42, 0.008, -0.004, 0.008, 0.45, 0.006, -0.004, 0.006, 0.36,
+                ),
+            },
+            hexapod,
+            struts: [StrutSpec {
+                parallel_stiffness_n_per_m: 2e4,
+                law,
+            }; 6],
+            base: BaseKind::Fixed,
+            internal_momentum_n_m_s: Vector3::zeros(),
+        }
+    }
+}
