@@ -48,15 +48,15 @@ pub enum ResistanceLaw {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluidDamperModel {
     /// A_P \[m²\].
-    pub piston_area_m2: f64,
+    piston_area_m2: f64,
     /// k1 = 2β/V0 [Pa/m³].
-    pub compliance_gain_pa_per_m3: f64,
+    compliance_gain_pa_per_m3: f64,
     /// k2 = A_g/(ρ L_g) [m⁴/kg].
-    pub inertance_gain_m4_per_kg: f64,
+    inertance_gain_m4_per_kg: f64,
     /// R_h [Pa·s/m³].
-    pub laminar_resistance_pa_s_m3: f64,
+    laminar_resistance_pa_s_m3: f64,
     /// The resistance law.
-    pub law: ResistanceLaw,
+    law: ResistanceLaw,
 }
 
 /// The mutable state of a time-domain damper.
@@ -748,14 +748,16 @@ mod tests {
         );
     }
 
-    /// A state stepped by a laminar model whose resistance is then changed (the fields are
-    /// public) must not keep the old cached transition: the bug the cache key pins.
+    /// A state stepped by one laminar model and then by another (the model is immutable,
+    /// but a state is plain data that can move between models) must not keep the first
+    /// model's cached transition: the bug the cache key pins.
     #[test]
     fn laminar_cache_follows_a_changed_model() {
         let p = DamperParams::PAPER_TABLE4;
-        let mut model = FluidDamperModel::laminar(&p);
+        let first = FluidDamperModel::laminar(&p);
         let mut state = FluidDamperState::default();
-        model.step(&mut state, 1e-5, 0.0, 1e-2);
+        first.step(&mut state, 1e-5, 0.0, 1e-2);
+        let mut model = first;
         model.laminar_resistance_pa_s_m3 *= 3.0;
         let mut fresh = state;
         fresh.cache = None;

@@ -17,6 +17,7 @@
 //! ```
 
 pub mod eigen;
+pub mod frf;
 pub mod geometry;
 pub mod isolator;
 pub mod linear;

@@ -1,0 +1,205 @@
+//! Transmissibility (DESIGN.md §6): linear FRF, equivalent-linear FRF, and the nonlinear
+//! stepped sine in the time domain.
+//!
+//! - **Force** (fixed base): T_F[o, j] = base reaction wrench about the base origin (o) per
+//!   unit disturbance wrench at the reference point (j); axes fx fy fz mx my mz.
+//! - **Motion** (prescribed base): T_X[o, j] = payload motion at the reference point per unit
+//!   base motion at the base origin; axes x y z rx ry rz.
+//!
+//! Complex values use the sine convention: an input a·sin ωt produces the output
+//! Im(T·a·e^{jωt}).
+
+use std::f64::consts::TAU;
+
+use mvis_damper::EntranceLaw;
+use mvis_hexapod::{BaseKind, DamperLaw, HexapodError, Isolator, LinearModel, StrutState};
+use mvis_sim::{Inputs, SimError, SimModel, SimState, step};
+use nalgebra::{DMatrix, Isometry3, Translation3, UnitQuaternion, Vector3};
+use num_complex::Complex64;
+use rayon::prelude::*;
+
+mod frf;
+mod metrics;
+mod stepped_sine;
+
+pub use frf::{equivalent_linear, linear};
+pub use metrics::{PairMetrics, metrics, refine_linear_metrics};
+pub use stepped_sine::{
+    STEPPED_SINE_ERROR_TARGET_DB, SteppedSineWork, stepped_sine, stepped_sine_work,
+};
+
+pub use mvis_model::transmissibility::{Kind, Method};
+
+/// What to compute.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spec {
+    /// Force or motion.
+    pub kind: Kind,
+    /// Frequencies \[Hz\].
+    pub frequencies_hz: Vec<f64>,
+    /// Input axes (0–5).
+    pub inputs: Vec<usize>,
+    /// Excitation amplitude per input axis [N, N·m, m or rad].
+    pub excitation_amplitude: f64,
+    /// Reference point, payload frame \[m\].
+    pub reference_point_m: Vector3<f64>,
+    /// Stepped sine: relative change of the fundamental between consecutive windows that
+    /// counts as settled.
+    pub settle_tolerance: f64,
+    /// Stepped sine: minimum steps per excitation period.
+    pub min_steps_per_cycle: usize,
+    /// Stepped sine: cycles per DFT window.
+    pub window_cycles: usize,
+    /// Stepped sine: maximum windows before giving up settling (the last one is used and
+    /// flagged).
+    pub max_windows: usize,
+}
+
+/// One input/output pair at one frequency.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Kind.
+    pub kind: Kind,
+    /// Method.
+    pub method: Method,
+    /// Input axis.
+    pub input: usize,
+    /// Output axis.
+    pub output: usize,
+    /// Frequency \[Hz\].
+    pub frequency_hz: f64,
+    /// Excitation amplitude [N, N·m, m or rad].
+    pub excitation_amplitude: f64,
+    /// Complex transmissibility (sine convention).
+    pub value: Complex64,
+    /// Total harmonic distortion of the output, harmonics 2–5 (0 for the linear methods).
+    pub thd: f64,
+    /// Whether the stepped sine settled within `max_windows`.
+    pub settled: bool,
+    /// Stepped sine: the integrator's predicted magnitude error at this point \[dB\] (largest
+    /// over the outputs that carry signal; [`mvis_sim::accuracy`]), `None` for the other
+    /// methods and for motion transmissibility.
+    pub integrator_error_db: Option<f64>,
+    /// The fluid struts' regime at this point: (peak orifice Reynolds number, peak c − 1)
+    /// over the struts (equivalent-linear: at the fixed point's orifice-speed amplitude;
+    /// stepped sine: over the measured window). `None` for the linear method and without
+    /// fluid struts.
+    pub regime: Option<(f64, f64)>,
+}
+
+/// Errors.
+#[derive(Debug, thiserror::Error)]
+pub enum TransmissibilityError {
+    /// The model is invalid.
+    #[error(transparent)]
+    Model(#[from] HexapodError),
+    /// The simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A singular frequency response (undamped resonance exactly on a frequency).
+    #[error("the frequency response is singular at {0} Hz")]
+    Singular(f64),
+    /// Bad request.
+    #[error("{0}")]
+    Invalid(String),
+    /// The caller stopped the sweep (its progress callback returned `false`).
+    #[error("the sweep was interrupted")]
+    Interrupted,
+}
+
+fn model_for(isolator: &Isolator, kind: Kind) -> Isolator {
+    let mut iso = isolator.clone();
+    iso.base = match kind {
+        Kind::Force => BaseKind::Fixed,
+        Kind::Motion => BaseKind::Prescribed,
+    };
+    iso
+}
+
+fn frf(lin: &LinearModel, kind: Kind, w: f64, p: &Vector3<f64>) -> Option<DMatrix<Complex64>> {
+    match kind {
+        Kind::Force => lin.force_transmissibility(w, p),
+        Kind::Motion => lin.motion_transmissibility(w, p),
+    }
+}
+
+fn check(isolator: &Isolator, spec: &Spec) -> Result<(), TransmissibilityError> {
+    if matches!(isolator.base, BaseKind::Free(_)) {
+        return Err(TransmissibilityError::Invalid("transmissibility needs base.kind = \"fixed\" or \"prescribed\" (a free bus has no reaction to measure)".into()));
+    }
+    if spec
+        .frequencies_hz
+        .iter()
+        .any(|f| !(f.is_finite() && *f > 0.0))
+    {
+        return Err(TransmissibilityError::Invalid(
+            "frequencies must be finite and positive".into(),
+        ));
+    }
+    if spec.inputs.iter().any(|i| *i > 5) {
+        return Err(TransmissibilityError::Invalid("input axes are 0–5".into()));
+    }
+    Ok(())
+}
+
+/// Log- or linearly spaced frequencies.
+pub fn frequency_grid(start_hz: f64, stop_hz: f64, points: usize, log: bool) -> Vec<f64> {
+    if points <= 1 {
+        return vec![start_hz];
+    }
+    (0..points)
+        .map(|k| {
+            let u = k as f64 / (points - 1) as f64;
+            if log {
+                start_hz * (stop_hz / start_hz).powf(u)
+            } else {
+                start_hz + (stop_hz - start_hz) * u
+            }
+        })
+        .collect()
+}
+
+/// Runs every method of a scenario's request. `on_point` is called once per stepped-sine run
+/// and stops the sweep by returning `false` (as in [`stepped_sine`]).
+pub fn run_request(
+    isolator: &Isolator,
+    req: &mvis_model::transmissibility::TransmissibilityRequest,
+    on_point: impl Fn() -> bool + Sync,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    let mut out = Vec::new();
+    for &a in &req.excitation_amplitudes {
+        let spec = Spec {
+            excitation_amplitude: a,
+            ..spec_from_request(isolator, req)
+        };
+        for m in &req.methods {
+            match m {
+                Method::Linear => out.extend(linear(isolator, &spec)?),
+                Method::EquivalentLinear => out.extend(equivalent_linear(isolator, &spec)?),
+                Method::TimeDomain => out.extend(stepped_sine(isolator, &spec, &on_point)?),
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The analysis spec of a scenario request.
+pub fn spec_from_request(
+    isolator: &Isolator,
+    req: &mvis_model::transmissibility::TransmissibilityRequest,
+) -> Spec {
+    Spec {
+        kind: req.kind,
+        frequencies_hz: req.frequencies_hz.clone(),
+        inputs: req.inputs.clone(),
+        excitation_amplitude: req.excitation_amplitude,
+        reference_point_m: req
+            .reference_point_m
+            .map(Vector3::from)
+            .unwrap_or(isolator.payload.com_m),
+        settle_tolerance: req.settle_tolerance,
+        min_steps_per_cycle: req.min_steps_per_cycle,
+        window_cycles: req.window_cycles,
+        max_windows: req.max_windows,
+    }
+}
