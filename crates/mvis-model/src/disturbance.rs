@@ -126,14 +126,37 @@ pub struct BroadbandTable {
     pub lines: Option<usize>,
 }
 
+/// A disturbance kind (`[disturbance] kind`), parsed at the TOML boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceKind {
+    /// A CMG or wheel.
+    Cmg,
+    /// A sine wrench.
+    Sine,
+    /// Nothing applied.
+    None,
+}
+
+/// A wheel preset (`[disturbance] preset`), parsed at the TOML boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WheelPreset {
+    /// The HR16-100 reaction wheel (Masterson's harmonics).
+    #[serde(rename = "hr16_100")]
+    Hr16100,
+    /// The example CMG: a 20 N·m·s rotor at 6000 rpm.
+    CmgExample,
+}
+
 /// `[disturbance]`.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DisturbanceTable {
     /// cmg | sine | none.
-    pub kind: Option<String>,
+    pub kind: Option<DisturbanceKind>,
     /// hr16_100 | cmg_example.
-    pub preset: Option<String>,
+    pub preset: Option<WheelPreset>,
     /// Seed (default 1).
     pub seed: Option<u64>,
     /// Harmonic table file.
@@ -188,10 +211,11 @@ pub fn resolve(
     default_point_m: Vector3<f64>,
     seed: Option<u64>,
 ) -> Result<Disturbance, ModelError> {
-    let kind = t
-        .kind
-        .as_deref()
-        .unwrap_or(if t.preset.is_some() { "cmg" } else { "none" });
+    let kind = t.kind.unwrap_or(if t.preset.is_some() {
+        DisturbanceKind::Cmg
+    } else {
+        DisturbanceKind::None
+    });
     let cmg_only = t.preset.is_some()
         || t.rotor.is_some()
         || t.gimbal.is_some()
@@ -204,7 +228,7 @@ pub fn resolve(
         || t.frequency_hz.is_some()
         || t.point_m.is_some();
     match kind {
-        "none" => {
+        DisturbanceKind::None => {
             if cmg_only || sine_only {
                 return Err(ModelError::invalid(
                     path,
@@ -214,7 +238,7 @@ pub fn resolve(
             }
             Ok(Disturbance::None)
         }
-        "sine" => {
+        DisturbanceKind::Sine => {
             if cmg_only {
                 return Err(ModelError::invalid(
                     path,
@@ -252,7 +276,7 @@ pub fn resolve(
                 point_m: t.point_m.map(Vector3::from).unwrap_or(default_point_m),
             })
         }
-        "cmg" => {
+        DisturbanceKind::Cmg => {
             if sine_only {
                 return Err(ModelError::invalid(
                     path,
@@ -262,11 +286,6 @@ pub fn resolve(
             }
             cmg(path, t, default_point_m, seed).map(|c| Disturbance::Cmg(Box::new(c)))
         }
-        other => Err(ModelError::invalid(
-            path,
-            "disturbance.kind",
-            format!("unknown kind {other:?}; expected cmg, sine or none"),
-        )),
     }
 }
 
@@ -282,22 +301,15 @@ fn cmg(
         .and_then(|r| r.center_m)
         .map(Vector3::from)
         .unwrap_or(default_center);
-    let mut spec = match t.preset.as_deref() {
+    let mut spec = match t.preset {
         None => CmgSpec {
             static_imbalance_kg_m: 0.0,
             dynamic_imbalance_kg_m2: 0.0,
             spin_inertia_kg_m2: 0.0,
             ..CmgSpec::hr16_100(center)
         },
-        Some("hr16_100") => CmgSpec::hr16_100(center),
-        Some("cmg_example") => CmgSpec::cmg_example(center),
-        Some(other) => {
-            return Err(ModelError::invalid(
-                path,
-                "disturbance.preset",
-                format!("unknown preset {other:?}; expected hr16_100 or cmg_example"),
-            ));
-        }
+        Some(WheelPreset::Hr16100) => CmgSpec::hr16_100(center),
+        Some(WheelPreset::CmgExample) => CmgSpec::cmg_example(center),
     };
     if t.preset.is_none() {
         let r = t.rotor.as_ref();

@@ -139,9 +139,13 @@ impl DisturbanceScenario {
         text: &str,
         options: &crate::LoadOptions,
     ) -> Result<Self, ModelError> {
-        let file: DisturbanceFile = toml::from_str(text).map_err(|e| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+        let file: DisturbanceFile = toml::from_str(text).map_err(|e| {
+            let mut message = e.to_string().trim_end().to_string();
+            crate::error::name_the_field(&mut message, text, &e);
+            ModelError::Parse {
+                path: path.to_path_buf(),
+                message,
+            }
         })?;
         let sim = crate::simulation::resolve_simulation(path, &file.simulation)?;
         let Some(table) = &file.disturbance else {

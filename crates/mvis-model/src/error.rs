@@ -126,16 +126,20 @@ pub(crate) fn parse_error(
             _ => {}
         }
     }
-    // A bad value (unknown variant, wrong type) names its field; an unknown key is its own
-    // name already.
+    name_the_field(&mut message, text, e);
+    ModelError::Parse {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// Appends `field: <path>` to a parser message about a bad value (unknown variant, wrong
+/// type); an unknown key is its own name already.
+pub(crate) fn name_the_field(message: &mut String, text: &str, e: &toml::de::Error) {
     if !message.contains("unknown field")
         && let Some(field) = e.span().and_then(|span| field_at(text, span.start))
     {
         message.push_str(&format!("\nfield: {field}"));
-    }
-    ModelError::Parse {
-        path: path.to_path_buf(),
-        message,
     }
 }
 
