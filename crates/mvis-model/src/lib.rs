@@ -30,6 +30,7 @@
 pub mod damper_scenario;
 pub mod disturbance;
 pub mod disturbance_scenario;
+pub mod edit;
 mod error;
 pub mod isolator_scenario;
 pub mod kind;
