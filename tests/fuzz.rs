@@ -387,7 +387,17 @@ fn generated_inputs_end_in_success_or_a_located_error_never_a_crash_hang_or_nan(
                         } else {
                             Path::new(&rel).file_name().unwrap().to_str().unwrap()
                         };
-                        if let Some(why) = verdict(o, file, out) {
+                        let half_written = (cmd == "damper"
+                            && o.code == Some(1)
+                            && out.is_some_and(|d| {
+                                std::fs::read_dir(d).into_iter().flatten().flatten().any(|e| {
+                                    e.file_name() != ".mvis.lock"
+                                })
+                            }))
+                        .then(|| {
+                            "a failed damper run left result files (the set is written whole or not at all)".to_string()
+                        });
+                        if let Some(why) = half_written.or_else(|| verdict(o, file, out)) {
                             failures.lock().unwrap().push(format!(
                                 "case {case} ({target} mutated, {cmd} {rel}): {why}\n{}",
                                 o.stderr.lines().take(4).collect::<Vec<_>>().join("\n")

@@ -44,7 +44,7 @@ fn temporary_sibling(path: &Path) -> PathBuf {
 }
 
 /// The first CSV cell that holds NaN or an infinity ("column x, line n"), if any.
-fn non_finite_csv_cell(bytes: &[u8]) -> Option<String> {
+pub(crate) fn non_finite_csv_cell(bytes: &[u8]) -> Option<String> {
     let text = std::str::from_utf8(bytes).ok()?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next()?.split(',').collect();

@@ -336,11 +336,12 @@ pub fn write_damper_outputs(
         path: out_dir.to_path_buf(),
         source,
     })?;
-    let mut written = Vec::new();
+    // Every file is rendered and checked first, then written: a case whose history is not
+    // finite fails the command before any file of the set is written (an earlier case's CSV
+    // no longer stays behind beside no summary).
+    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let mut put = |name: String, bytes: &[u8]| -> Result<(), ReportError> {
-        let path = out_dir.join(name);
-        write_atomic(&path, bytes)?;
-        written.push(path);
+        files.push((out_dir.join(name), bytes.to_vec()));
         Ok(())
     };
     for r in results {
@@ -427,5 +428,20 @@ pub fn write_damper_outputs(
     let json = crate::json_checked(&out_dir.join("summary.json"), &summary(scenario, results))?;
     // summary.json last: its presence means the folder is complete.
     put("summary.json".into(), format!("{json}\n").as_bytes())?;
+    for (path, bytes) in &files {
+        if path.extension().is_some_and(|e| e == "csv")
+            && let Some(field) = crate::atomic::non_finite_csv_cell(bytes)
+        {
+            return Err(ReportError::NonFinite {
+                path: path.clone(),
+                field,
+            });
+        }
+    }
+    let mut written = Vec::new();
+    for (path, bytes) in files {
+        write_atomic(&path, &bytes)?;
+        written.push(path);
+    }
     Ok(written)
 }
