@@ -217,6 +217,14 @@ fn an_unbounded_stepped_sine_is_rejected_before_it_starts() {
     for cmd in ["check", "transmissibility"] {
         rejected_at(cmd, &text, "transmissibility.frequencies_hz");
     }
+    // A generated grid names start_hz, even when a comment mentions frequencies_hz (the key
+    // was picked by searching the file's text for "frequencies_hz").
+    let generated = with(
+        BASE,
+        "methods = [\"linear\"]\nstart_hz = 1.0",
+        "# frequencies_hz would list them one by one\nmethods = [\"time_domain\"]\nstart_hz = 1e-4",
+    );
+    rejected_at("check", &generated, "transmissibility.start_hz");
 }
 
 /// Pins a hang: a 1e6 harmonic (a 1e8 Hz line) gave dt = 2.5e-10 s and a 2.5e8 Hz recording;

@@ -449,7 +449,7 @@ pub fn transmissibility_work(
     work.expected_steps *= families;
     work.worst_steps *= families;
     if !(work.worst_steps <= MAX_STEPS) {
-        let field = if sc.source_text.contains("frequencies_hz") {
+        let field = if req.frequencies_given {
             "transmissibility.frequencies_hz"
         } else {
             "transmissibility.start_hz"

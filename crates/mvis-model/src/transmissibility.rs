@@ -141,6 +141,9 @@ pub struct TransmissibilityRequest {
     pub methods: Vec<Method>,
     /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
+    /// Where the grid came from: `frequencies_hz` as given (true) or generated from
+    /// `start_hz`, `stop_hz` and `points` (false); errors about the grid name that key.
+    pub frequencies_given: bool,
     /// Input axes 0–5.
     pub inputs: Vec<usize>,
     /// The first amplitude (`excitation_amplitudes[0]`).
@@ -359,6 +362,7 @@ pub fn resolve(
     Ok(TransmissibilityRequest {
         kind,
         methods,
+        frequencies_given: t.frequencies_hz.is_some(),
         frequencies_hz,
         inputs,
         excitation_amplitude: amp,
