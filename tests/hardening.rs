@@ -153,6 +153,17 @@ fn review_findings_meaningless_but_finite_inputs_are_rejected() {
         &with(BASE, "title = \"hardening\"", "title = \"a\\u001b[31mRED\""),
         "control characters",
     );
+    // c = 1e-300 on a three-parameter strut: the modes failed with "no eigenvalue method
+    // converged" (exit 1); the relaxation rate k_b/c is bounded instead.
+    rejected_at(
+        "modes",
+        &with(
+            BASE,
+            "law = \"dashpot\"\nstiffness_n_per_m = 2.0e4\ndamping_n_s_per_m = 10.0",
+            "law = \"three_parameter\"\nstiffness_n_per_m = 2.0e4\nseries_stiffness_n_per_m = 5.0e4\ndamping_n_s_per_m = 1e-300",
+        ),
+        "strut.damping_n_s_per_m",
+    );
 }
 
 /// Pins a bug: an orifice 1000× too small made `modes` list growing modes (ζ = −0.94) and

@@ -103,6 +103,9 @@ pub struct StrutState {
     pub fluid: FluidDamperState,
 }
 
+/// The fastest relaxation k_b/c a three-parameter strut may have \[1/s\].
+pub const MAX_RELAXATION_RATE_PER_S: f64 = 1e9;
+
 /// A strut ready to step: its spec and, for the fluid laws, the prepared damper model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Strut {
@@ -155,6 +158,18 @@ impl StrutSpec {
                         c,
                         "must be finite and strictly positive",
                     ));
+                }
+                // The series branch relaxes at k_b/c: beyond 1e9 /s (a nanosecond) no step
+                // resolves it and the eigenvalues lose all precision (c = 1e-300 made the
+                // modes fail with "no eigenvalue method converged").
+                let rate = kb / c;
+                if !(rate <= MAX_RELAXATION_RATE_PER_S) {
+                    return Err(HexapodError::InvalidStrut {
+                        field: "damping_n_s_per_m",
+                        reason: format!(
+                            "{c:e}: with series_stiffness_n_per_m = {kb:e} the series branch relaxes at k_b/c = {rate:.3e} /s, above {MAX_RELAXATION_RATE_PER_S:e} /s (faster than any step can follow); for a strut without that branch use law = \"dashpot\""
+                        ),
+                    });
                 }
             }
             DamperLaw::FluidLinear(p) | DamperLaw::FluidEntrance(p) => {
