@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::Context;
 use mvis_model::{DamperScenario, Disturbance, IsolatorScenario, ScenarioKind};
 
-use crate::{Cli, Failure};
+use crate::{Cli, Failure, print_json};
 
 /// Which loader `check` uses for a file: the explicit rule of `mvis_model::kind` (a file
 /// that cannot be read goes to the isolator loader, which reports why).
@@ -14,14 +14,6 @@ fn kind_of_file(path: &Path) -> Result<ScenarioKind, Failure> {
         Ok(text) => Ok(mvis_model::kind_of(path, &text)?),
         Err(_) => Ok(ScenarioKind::Isolator),
     }
-}
-
-fn print_json(v: &serde_json::Value) -> Result<(), Failure> {
-    outln!(
-        "{}",
-        serde_json::to_string_pretty(v).context("serialising the resolved model")?
-    );
-    Ok(())
 }
 
 /// `mvis check`: validates and prints the resolved model (as JSON with `json`: `kind`

@@ -2,8 +2,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
-
 use crate::run::sig;
 use crate::{Cli, Failure};
 
@@ -74,10 +72,7 @@ pub fn compare(
             "unsettled_count": c.unsettled_count, "unsettled": c.unsettled,
             "worst": c.worst,
         });
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&v).context("serialising the comparison")?
-        );
+        crate::print_json(&v)?;
     } else if !cli.quiet || !c.pass {
         outln!(
             "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}), {} in absolute terms below the {} dB floor (phase and THD skipped)",

@@ -44,8 +44,7 @@ pub(crate) fn damper(
         .with_context(|| format!("writing outputs into {}", out_dir.display()))?;
     let summary = mvis_report::damper_report::summary(&sc, &results);
     if json {
-        let text = serde_json::to_string_pretty(&summary).context("serialising summary")?;
-        outln!("{text}");
+        crate::print_json(&summary)?;
     } else if !cli.quiet {
         print_damper_table(&summary);
         outln!(

@@ -23,10 +23,7 @@ pub(crate) fn disturbance(
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
     if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("serialising summary")?
-        );
+        crate::print_json(&summary)?;
     } else if !cli.quiet {
         outln!(
             "{} ({} disturbance, {} s at {} s)",

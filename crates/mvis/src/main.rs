@@ -636,6 +636,15 @@ pub(crate) fn out_dir_for(kind: &str, scenario: &Path, out: Option<&Path>) -> Pa
     })
 }
 
+/// Prints `value` as pretty JSON on stdout (`--json`).
+pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), Failure> {
+    outln!(
+        "{}",
+        serde_json::to_string_pretty(value).context("serialising the JSON output")?
+    );
+    Ok(())
+}
+
 pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
     let text = mvis_report::json_checked(path, value).map_err(Failure::analysis)?;
     mvis_report::write_atomic(path, format!("{text}\n").as_bytes())

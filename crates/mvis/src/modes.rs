@@ -2,8 +2,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
-
 use crate::{Cli, Failure, create_out_dir, out_dir_for, warn_dt, write_json};
 
 pub(crate) fn modes(
@@ -26,10 +24,7 @@ pub(crate) fn modes(
     let _out_lock = create_out_dir(&dir)?;
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("serialising summary")?
-        );
+        crate::print_json(&summary)?;
     } else if !cli.quiet {
         outln!("{}", summary.title);
         outln!(

@@ -799,10 +799,7 @@ pub fn run(
     };
     write_json(&dir.join("summary.json"), &summary)?;
     if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("serialising summary")?
-        );
+        crate::print_json(&summary)?;
     } else if !cli.quiet {
         print_run(&summary, t.as_ref());
         outln!("\nwrote {}", dir.display());

@@ -77,10 +77,7 @@ pub fn transmissibility(
     };
     write_json(&dir.join("summary.json"), &doc)?;
     if json {
-        outln!(
-            "{}",
-            serde_json::to_string_pretty(&doc).context("serialising summary")?
-        );
+        crate::print_json(&doc)?;
     } else if !cli.quiet {
         print_transmissibility(&t.summary);
         outln!(
