@@ -23,21 +23,35 @@ pub(super) fn push_matrix(
     t: &DMatrix<Complex64>,
 ) {
     for &j in &spec.inputs {
-        for o in 0..6 {
-            out.push(Point {
-                kind: spec.kind,
-                method,
-                input: j,
-                output: o,
-                frequency_hz: f,
-                excitation_amplitude: spec.excitation_amplitude,
-                value: t[(o, j)],
-                thd: 0.0,
-                settled: true,
-                integrator_error_db: None,
-                regime: None,
-            });
-        }
+        push_column(out, spec, method, f, t, j, None);
+    }
+}
+
+/// Pushes the six outputs of input `j` of a frequency-domain matrix `t` at `f` (exact: no
+/// distortion, settled, no integrator error).
+fn push_column(
+    out: &mut Vec<Point>,
+    spec: &Spec,
+    method: Method,
+    f: f64,
+    t: &DMatrix<Complex64>,
+    j: usize,
+    regime: Option<(f64, f64)>,
+) {
+    for o in 0..6 {
+        out.push(Point {
+            kind: spec.kind,
+            method,
+            input: j,
+            output: o,
+            frequency_hz: f,
+            excitation_amplitude: spec.excitation_amplitude,
+            value: t[(o, j)],
+            thd: 0.0,
+            settled: true,
+            integrator_error_db: None,
+            regime,
+        });
     }
 }
 
@@ -101,21 +115,7 @@ pub fn equivalent_linear(
                     }
                 }
             }
-            for o in 0..6 {
-                out.push(Point {
-                    kind: spec.kind,
-                    method: Method::EquivalentLinear,
-                    input: j,
-                    output: o,
-                    frequency_hz: f,
-                    excitation_amplitude: spec.excitation_amplitude,
-                    value: t[(o, j)],
-                    thd: 0.0,
-                    settled: true,
-                    integrator_error_db: None,
-                    regime,
-                });
-            }
+            push_column(&mut out, spec, Method::EquivalentLinear, f, &t, j, regime);
         }
     }
     Ok(out)
