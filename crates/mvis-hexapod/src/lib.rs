@@ -25,6 +25,7 @@ pub mod modes;
 pub mod output;
 pub mod strut;
 
+pub use frf::{Frf, FrfMethod};
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};
 pub use isolator::{BaseKind, Isolator, MassProperties};
 pub use linear::{LinearModel, Mode, Modes};

@@ -6,9 +6,11 @@ use super::*;
 pub fn linear(isolator: &Isolator, spec: &Spec) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     let lin = model_for(isolator, spec.kind).linearise()?;
+    let prepared = prepared_frf(&lin, spec.kind, &spec.reference_point_m);
     let mut out = Vec::with_capacity(spec.frequencies_hz.len() * spec.inputs.len() * 6);
     for &f in &spec.frequencies_hz {
-        let t = frf(&lin, spec.kind, TAU * f, &spec.reference_point_m)
+        let t = prepared
+            .at(TAU * f)
             .ok_or(TransmissibilityError::Singular(f))?;
         push_matrix(&mut out, spec, Method::Linear, f, &t);
     }

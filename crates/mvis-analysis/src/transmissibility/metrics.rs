@@ -180,8 +180,9 @@ pub fn refine_linear_metrics(
         .filter(|f| *f > lo && *f < hi)
         .collect();
     let p = spec.reference_point_m;
+    let prepared = prepared_frf(&lin, spec.kind, &p);
     let mag = |f: f64, o: usize, j: usize| -> f64 {
-        frf(&lin, spec.kind, TAU * f, &p).map_or(0.0, |t| t[(o, j)].norm())
+        prepared.entry(TAU * f, o, j).map_or(0.0, |t| t.norm())
     };
     let mut grid = spec.frequencies_hz.clone();
     grid.sort_by(f64::total_cmp);

@@ -116,6 +116,15 @@ fn model_for(isolator: &Isolator, kind: Kind) -> Isolator {
     iso
 }
 
+/// The many-frequency FRF of `kind` at the reference point (modal, with the Hessenberg
+/// fallback: [`mvis_hexapod::Frf`]).
+pub fn prepared_frf(lin: &LinearModel, kind: Kind, p: &Vector3<f64>) -> mvis_hexapod::Frf {
+    match kind {
+        Kind::Force => lin.force_frf(p),
+        Kind::Motion => lin.motion_frf(p),
+    }
+}
+
 fn frf(lin: &LinearModel, kind: Kind, w: f64, p: &Vector3<f64>) -> Option<DMatrix<Complex64>> {
     match kind {
         Kind::Force => lin.force_transmissibility(w, p),
