@@ -12,6 +12,9 @@ pub struct ModesAnalysis {
     pub linear: LinearModel,
     /// Its modes.
     pub modes: Modes,
+    /// Every eigenvalue of the state matrix (conjugate pairs both listed), for a modal FRF
+    /// of the same model ([`mvis_hexapod::Frf::with_poles`]).
+    pub eigenvalues: Vec<num_complex::Complex64>,
     /// Static stiffness about the payload COM, Jᵀ·diag(k_a)·J.
     pub stiffness_about_com: Matrix6<f64>,
     /// The dt check at the requested dt (or the recommended one if none was given).
@@ -96,7 +99,8 @@ pub fn analyse_modes(
     dt_s: Option<f64>,
 ) -> Result<ModesAnalysis, AnalysisError> {
     let linear = isolator.linearise()?;
-    let modes = linear.modes()?;
+    let eig = mvis_hexapod::eigen::eigenvalues(&linear.a)?;
+    let modes = linear.modes_with(&eig)?;
     passive_modes_do_not_grow(&modes)?;
     let probe = linear.dt_check_with(&modes, 1.0);
     let dt = dt_s.unwrap_or(probe.recommended_dt_s);
@@ -114,6 +118,7 @@ pub fn analyse_modes(
         stiffness_about_com: isolator.static_stiffness_about_com(),
         linear,
         modes,
+        eigenvalues: eig.values,
         dt: check,
         dt_s: dt,
         dt_requested: dt_s.is_some(),

@@ -20,9 +20,9 @@ fn bench(c: &mut Criterion) {
         b.iter(|| iso.linearise().unwrap())
     });
     g.bench_function("prepare_force_frf_24_states", |b| {
-        b.iter(|| lin.force_frf(&p))
+        b.iter(|| lin.force_frf(&p, None))
     });
-    let frf = lin.force_frf(&p);
+    let frf = lin.force_frf(&p, None);
     assert_eq!(frf.method(), FrfMethod::Modal);
     g.bench_function("modal_6x6_at_1000_frequencies", |b| {
         b.iter(|| {

@@ -150,6 +150,20 @@ impl Frf {
         b_v: Option<&DMatrix<f64>>,
         c: &DMatrix<f64>,
     ) -> Self {
+        Self::with_poles(a, b_p, b_v, c, None)
+    }
+
+    /// As [`Self::new`], with A's eigenvalues already known (all n, conjugate pairs exact,
+    /// as [`crate::eigen::eigenvalues`] gives them): the modal form then skips its own
+    /// Schur decomposition. Wrong poles cannot pass unnoticed: the modal form is checked
+    /// against the Hessenberg solve either way.
+    pub fn with_poles(
+        a: &DMatrix<f64>,
+        b_p: &DMatrix<f64>,
+        b_v: Option<&DMatrix<f64>>,
+        c: &DMatrix<f64>,
+        poles: Option<&[Complex64]>,
+    ) -> Self {
         // On the balanced matrix A_b = D⁻¹·A·D (T = C·D·(jωI − A_b)⁻¹·D⁻¹·B): the
         // orthogonal reduction is accurate relative to ‖A‖, and unbalanced, the fluid
         // struts' Pa and m³/s entries swamp the rigid bodies' (errors of order 1 were seen).
@@ -169,7 +183,7 @@ impl Frf {
             h,
         };
         if let Some((terms, condition)) =
-            modal_form(&frf.h, &frf.c_z, &frf.zt_bp, frf.zt_bv.as_ref())
+            modal_form(&frf.h, &frf.c_z, &frf.zt_bp, frf.zt_bv.as_ref(), poles)
         {
             frf.terms = terms;
             frf.condition = condition;
@@ -418,6 +432,7 @@ fn modal_form(
     c_z: &DMatrix<f64>,
     zt_bp: &DMatrix<f64>,
     zt_bv: Option<&DMatrix<f64>>,
+    known_poles: Option<&[Complex64]>,
 ) -> Option<(Vec<ModalTerm>, f64)> {
     let n = h.nrows();
     if n == 0 || c_z.nrows() != 6 || zt_bp.ncols() != 6 || zt_bv.is_some_and(|b| b.ncols() != 6) {
@@ -426,11 +441,13 @@ fn modal_form(
     // nalgebra's Schur, without the eigen module's per-pair residual checks (the modal form
     // is checked against the Hessenberg solve instead); the eigen module's checked methods
     // where it does not converge.
-    let poles: Vec<Complex64> =
-        match nalgebra::linalg::Schur::try_new(h.clone(), f64::EPSILON, 10_000) {
+    let poles: Vec<Complex64> = match known_poles {
+        Some(p) => p.to_vec(),
+        None => match nalgebra::linalg::Schur::try_new(h.clone(), f64::EPSILON, 10_000) {
             Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
             None => crate::eigen::eigenvalues(h).ok()?.values,
-        };
+        },
+    };
     if poles.len() != n || !poles.iter().all(|l| l.is_finite()) {
         return None;
     }
@@ -487,12 +504,12 @@ fn modal_form(
     // pairs) make one term: the pair's second residue is the first's conjugate (A, B, C
     // real). Every other pole is a term of its own.
     for k in 0..n {
-        if poles[k].im > 0.0 {
-            if let Some(m) = (0..n).find(|&m| !used[m] && poles[m] == poles[k].conj()) {
-                used[k] = true;
-                used[m] = true;
-                push(k, true);
-            }
+        if poles[k].im > 0.0
+            && let Some(m) = (0..n).find(|&m| !used[m] && poles[m] == poles[k].conj())
+        {
+            used[k] = true;
+            used[m] = true;
+            push(k, true);
         }
     }
     for k in 0..n {
@@ -506,15 +523,17 @@ fn modal_form(
 impl LinearModel {
     /// The force transmissibility at `point_m` prepared for many frequencies (see
     /// [`Self::force_transmissibility`]).
-    pub fn force_frf(&self, point_m: &Vector3<f64>) -> Frf {
+    /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
+    pub fn force_frf(&self, point_m: &Vector3<f64>, poles: Option<&[Complex64]>) -> Frf {
         let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
         let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
-        Frf::new(&self.a, &b, None, &(jt * &self.c_tension))
+        Frf::with_poles(&self.a, &b, None, &(jt * &self.c_tension), poles)
     }
 
     /// The motion transmissibility at `point_m` prepared for many frequencies (see
     /// [`Self::motion_transmissibility`]).
-    pub fn motion_frf(&self, point_m: &Vector3<f64>) -> Frf {
+    /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
+    pub fn motion_frf(&self, point_m: &Vector3<f64>, poles: Option<&[Complex64]>) -> Frf {
         let n = self.layout.n;
         let bp = self.b_base.view((0, 0), (n, 6)).clone_owned();
         let bv = self.b_base.view((0, 6), (n, 6)).clone_owned();
@@ -523,6 +542,6 @@ impl LinearModel {
             sel[(i, i)] = 1.0;
         }
         let c = self.motion_at_point(point_m) * sel;
-        Frf::new(&self.a, &bp, Some(&bv), &c)
+        Frf::with_poles(&self.a, &bp, Some(&bv), &c, poles)
     }
 }

@@ -188,8 +188,15 @@ impl LinearModel {
     /// numerically split by ~√ε). They are reported as zero-frequency modes with shapes from
     /// the null space of the strut Jacobian (motions that stretch no strut).
     pub fn modes(&self) -> Result<Modes, EigenError> {
+        self.modes_with(&crate::eigen::eigenvalues(&self.a)?)
+    }
+
+    /// As [`Self::modes`], from A's eigenvalues already found by
+    /// [`crate::eigen::eigenvalues`] (so that a caller that also needs them, for a modal
+    /// FRF, decomposes A once).
+    pub fn modes_with(&self, eig: &crate::eigen::Eigenvalues) -> Result<Modes, EigenError> {
         let n_q = self.layout.n_q;
-        let eig = crate::eigen::eigenvalues(&self.a)?;
+        let eig = eig.clone();
         let eigenvalues = eig.values;
         let scale = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
         let zero_tol = 1e-6 * scale;

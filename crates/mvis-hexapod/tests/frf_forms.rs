@@ -41,7 +41,7 @@ const TOL: f64 = 1e-9;
 fn check_force(iso: &Isolator, what: &str) {
     let lin = iso.linearise().unwrap();
     let p = Vector3::new(0.01, -0.02, 0.12);
-    let frf = lin.force_frf(&p);
+    let frf = lin.force_frf(&p, None);
     assert_eq!(
         frf.method(),
         FrfMethod::Modal,
@@ -108,7 +108,7 @@ fn modal_motion_frf_equals_the_dense_solve() {
         iso.base = BaseKind::Prescribed;
         let lin = iso.linearise().unwrap();
         let p = iso.payload.com_m;
-        let frf = lin.motion_frf(&p);
+        let frf = lin.motion_frf(&p, None);
         assert_eq!(frf.method(), FrfMethod::Modal, "{}", law.name());
         for w in frequencies_rad_s() {
             let direct = lin.motion_transmissibility(w, &p).unwrap();
@@ -141,8 +141,7 @@ fn a_defective_state_matrix_falls_back_to_the_hessenberg_solve() {
     );
     for w in [0.1, 1.0, 2.0, 7.0, 100.0] {
         let m = DMatrix::from_fn(3, 3, |r, k| {
-            Complex64::new(if r == k { 0.0 } else { 0.0 }, if r == k { w } else { 0.0 })
-                - Complex64::new(a[(r, k)], 0.0)
+            Complex64::new(0.0, if r == k { w } else { 0.0 }) - Complex64::new(a[(r, k)], 0.0)
         });
         let x = m.lu().solve(&b.map(|v| Complex64::new(v, 0.0))).unwrap();
         let direct = c.map(|v| Complex64::new(v, 0.0)) * x;

@@ -346,3 +346,154 @@ mod tick_tests {
         assert_eq!(tick_label_on(1e-6, 0.0), "1e-6");
     }
 }
+
+/// A heat map: z over a grid of x × y cells (`z[iy][ix]`, None for a missing cell, drawn
+/// grey), with a colour bar labelled `z_label`. The axes are the cell indices labelled with
+/// the grid's values (so log- and linearly spaced grids both read directly).
+#[derive(Clone, Debug)]
+pub struct HeatMap {
+    /// Title.
+    pub title: String,
+    /// X axis label, with unit.
+    pub x_label: String,
+    /// Y axis label, with unit.
+    pub y_label: String,
+    /// Colour bar label, with unit.
+    pub z_label: String,
+    /// The x values of the columns.
+    pub x: Vec<f64>,
+    /// The y values of the rows.
+    pub y: Vec<f64>,
+    /// Values, `z[iy][ix]`.
+    pub z: Vec<Vec<Option<f64>>>,
+}
+
+/// The viridis-like colour of t ∈ [0, 1] (a five-stop ramp, dark blue to yellow).
+fn ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = t * 4.0;
+    let k = (s.floor() as usize).min(3);
+    let u = s - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |p: f64, q: f64| (p + u * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Renders a heat map as SVG.
+pub fn render_heatmap_svg(map: &HeatMap, width: u32, height: u32) -> Result<String, ReportError> {
+    register_font_once()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        let e = |e: &dyn std::fmt::Display| ReportError::Plot(e.to_string());
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let (main, bar) = root.split_horizontally(width.saturating_sub(110));
+        let values: Vec<f64> = map
+            .z
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect();
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo, hi)
+        } else if lo.is_finite() {
+            (lo - 0.5, lo + 0.5)
+        } else {
+            (0.0, 1.0)
+        };
+        let (nx, ny) = (map.x.len().max(1), map.y.len().max(1));
+        let mut chart = ChartBuilder::on(&main)
+            .caption(&map.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
+            .map_err(|x| e(&x))?;
+        let label_of = |v: &[f64], t: f64| -> String {
+            let i = t.floor() as usize;
+            v.get(i).map(|x| tick_label(*x)).unwrap_or_default()
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&map.x_label)
+            .y_desc(&map.y_label)
+            .x_labels(nx.min(10) * 2 + 1)
+            .y_labels(ny.min(10) * 2 + 1)
+            .x_label_formatter(&|t| {
+                if (t.fract() - 0.5).abs() < 1e-9 {
+                    label_of(&map.x, *t)
+                } else {
+                    String::new()
+                }
+            })
+            .y_label_formatter(&|t| {
+                if (t.fract() - 0.5).abs() < 1e-9 {
+                    label_of(&map.y, *t)
+                } else {
+                    String::new()
+                }
+            })
+            .draw()
+            .map_err(|x| e(&x))?;
+        let cells = map.z.iter().enumerate().flat_map(|(iy, row)| {
+            row.iter().enumerate().map(move |(ix, v)| {
+                let colour = match v {
+                    Some(v) if v.is_finite() => ramp((v - lo) / (hi - lo)),
+                    _ => RGBColor(190, 190, 190),
+                };
+                Rectangle::new(
+                    [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
+                    colour.filled(),
+                )
+            })
+        });
+        chart.draw_series(cells).map_err(|x| e(&x))?;
+        // The colour bar.
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(40)
+            .margin_bottom(60)
+            .margin_right(8)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..1.0, lo..hi)
+            .map_err(|x| e(&x))?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 13))
+            .y_desc(&map.z_label)
+            .y_label_formatter(&|v| tick_label_on(*v, hi - lo))
+            .draw()
+            .map_err(|x| e(&x))?;
+        let steps = 64;
+        cb.draw_series((0..steps).map(|k| {
+            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+            Rectangle::new(
+                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+                ramp(0.5 * (a + b)).filled(),
+            )
+        }))
+        .map_err(|x| e(&x))?;
+        root.present().map_err(|x| e(&x))?;
+    }
+    Ok(svg)
+}

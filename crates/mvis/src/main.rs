@@ -35,6 +35,7 @@ mod disturbance;
 mod init;
 mod modes;
 mod run;
+mod study;
 mod transmissibility;
 
 /// Set when stdout turned out to be closed.
@@ -252,6 +253,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Isolation studies: a grid, a Monte Carlo, a Latin hypercube or an optimisation over
+    /// any scenario keys; study.csv (one row per design), study.json and plots. Sharded with
+    /// --shard for a Slurm job array (`mvis study slurm`), joined with `mvis study merge`.
+    #[command(
+        args_conflicts_with_subcommands = true,
+        subcommand_negates_reqs = true,
+        after_help = "Examples:\n  mvis study studies/orifice_viscosity_grid.toml          # → out/study/orifice_viscosity_grid\n  mvis study studies/tolerance_monte_carlo.toml --threads 2 --json\n  mvis study studies/orifice_viscosity_grid.toml --shard 0/4 --out trade   # one shard\n  mvis study merge trade                                   # join the shards\n  mvis study slurm studies/tolerance_monte_carlo.toml --shards 16 --out mc  # job-array scripts\n\nExit codes: 0 ok (failed designs are rows with status failed), 1 a failed study or missing designs at merge, 2 bad input, 130/143 interrupted (finished rows kept; --resume continues)."
+    )]
+    Study(study::StudyArgs),
     /// Linearise the isolator about equilibrium and list its modes (rigid-body and strut
     /// internal), the stiffness matrix about the payload COM, and the recommended dt.
     #[command(
@@ -465,6 +475,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             out,
             json,
         } => modes::modes(cli, scenario, out.as_deref(), *json),
+        Command::Study(args) => study::study(cli, args),
         Command::Disturbance {
             scenario,
             seed,
@@ -550,7 +561,13 @@ impl OutLock {
     const NAME: &'static str = ".mvis.lock";
 
     fn take(dir: &Path) -> Result<Self, Failure> {
-        let path = dir.join(Self::NAME);
+        Self::take_named(dir, Self::NAME)
+    }
+
+    /// A lock of its own name, for writers that share a folder but not files (the shards
+    /// of a study, each writing shard-I-of-N.*).
+    pub(crate) fn take_named(dir: &Path, name: &str) -> Result<Self, Failure> {
+        let path = dir.join(name);
         let me = std::process::id();
         for _ in 0..2 {
             match std::fs::OpenOptions::new()

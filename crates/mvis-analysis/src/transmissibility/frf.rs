@@ -6,7 +6,18 @@ use super::*;
 pub fn linear(isolator: &Isolator, spec: &Spec) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     let lin = model_for(isolator, spec.kind).linearise()?;
-    let prepared = prepared_frf(&lin, spec.kind, &spec.reference_point_m);
+    linear_prepared(
+        &prepared_frf(&lin, spec.kind, &spec.reference_point_m, None),
+        spec,
+    )
+}
+
+/// [`linear`] from an FRF already prepared for the spec's kind and reference point (the
+/// caller has checked the spec).
+pub fn linear_prepared(
+    prepared: &mvis_hexapod::Frf,
+    spec: &Spec,
+) -> Result<Vec<Point>, TransmissibilityError> {
     let mut out = Vec::with_capacity(spec.frequencies_hz.len() * spec.inputs.len() * 6);
     for &f in &spec.frequencies_hz {
         let t = prepared

@@ -163,24 +163,35 @@ pub fn refine_linear_metrics(
         return Ok(());
     }
     let lin = model_for(isolator, spec.kind).linearise()?;
+    let modes = lin
+        .modes()
+        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?;
+    let mode_freqs: Vec<f64> = modes.rigid.iter().map(|m| m.frequency_hz).collect();
+    let prepared = prepared_frf(&lin, spec.kind, &spec.reference_point_m, None);
+    refine_linear_metrics_prepared(&prepared, &mode_freqs, spec, metrics);
+    Ok(())
+}
+
+/// [`refine_linear_metrics`] with the FRF already prepared (for the spec's kind and
+/// reference point) and the rigid-body modes' frequencies \[Hz\] already known.
+pub fn refine_linear_metrics_prepared(
+    prepared: &mvis_hexapod::Frf,
+    rigid_mode_frequencies_hz: &[f64],
+    spec: &Spec,
+    metrics: &mut [PairMetrics],
+) {
     let (lo, hi) = spec
         .frequencies_hz
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
     if !(lo < hi) {
-        return Ok(());
+        return;
     }
-    let modes = lin
-        .modes()
-        .map_err(|e| TransmissibilityError::Sim(SimError::Modes(e)))?;
-    let mode_freqs: Vec<f64> = modes
-        .rigid
+    let mode_freqs: Vec<f64> = rigid_mode_frequencies_hz
         .iter()
-        .map(|m| m.frequency_hz)
+        .copied()
         .filter(|f| *f > lo && *f < hi)
         .collect();
-    let p = spec.reference_point_m;
-    let prepared = prepared_frf(&lin, spec.kind, &p);
     let mag = |f: f64, o: usize, j: usize| -> f64 {
         prepared.entry(TAU * f, o, j).map_or(0.0, |t| t.norm())
     };
@@ -246,5 +257,4 @@ pub fn refine_linear_metrics(
         }
         m.refined = true;
     }
-    Ok(())
 }

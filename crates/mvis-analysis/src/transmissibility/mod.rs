@@ -22,8 +22,8 @@ mod frf;
 mod metrics;
 mod stepped_sine;
 
-pub use frf::{equivalent_linear, linear};
-pub use metrics::{PairMetrics, metrics, refine_linear_metrics};
+pub use frf::{equivalent_linear, linear, linear_prepared};
+pub use metrics::{PairMetrics, metrics, refine_linear_metrics, refine_linear_metrics_prepared};
 pub use stepped_sine::{
     STEPPED_SINE_ERROR_TARGET_DB, SteppedSineWork, stepped_sine, stepped_sine_work,
 };
@@ -109,19 +109,32 @@ pub enum TransmissibilityError {
 
 fn model_for(isolator: &Isolator, kind: Kind) -> Isolator {
     let mut iso = isolator.clone();
-    iso.base = match kind {
-        Kind::Force => BaseKind::Fixed,
-        Kind::Motion => BaseKind::Prescribed,
-    };
+    iso.base = base_for(kind);
     iso
 }
 
 /// The many-frequency FRF of `kind` at the reference point (modal, with the Hessenberg
 /// fallback: [`mvis_hexapod::Frf`]).
-pub fn prepared_frf(lin: &LinearModel, kind: Kind, p: &Vector3<f64>) -> mvis_hexapod::Frf {
+/// `poles`: the state matrix's eigenvalues if already known (as
+/// [`crate::ModesAnalysis::eigenvalues`]).
+pub fn prepared_frf(
+    lin: &LinearModel,
+    kind: Kind,
+    p: &Vector3<f64>,
+    poles: Option<&[Complex64]>,
+) -> mvis_hexapod::Frf {
     match kind {
-        Kind::Force => lin.force_frf(p),
-        Kind::Motion => lin.motion_frf(p),
+        Kind::Force => lin.force_frf(p, poles),
+        Kind::Motion => lin.motion_frf(p, poles),
+    }
+}
+
+/// The base a transmissibility of `kind` is computed with: fixed for force, prescribed for
+/// motion (whatever the scenario's own base).
+pub fn base_for(kind: Kind) -> BaseKind {
+    match kind {
+        Kind::Force => BaseKind::Fixed,
+        Kind::Motion => BaseKind::Prescribed,
     }
 }
 
