@@ -311,7 +311,7 @@ fn ctrl_c_keeps_every_finished_row_and_resume_completes_the_same_bytes() {
     );
     let kept = std::fs::read_to_string(&csv).unwrap();
     let n = kept.lines().count() - 1;
-    assert!(n >= 200 && n < 3000, "{n} rows kept");
+    assert!((200..3000).contains(&n), "{n} rows kept");
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("--resume"),
         "{}",
@@ -363,4 +363,120 @@ fn the_optimisation_example_meets_its_constraint() {
     let history = json["optimum"]["history"].as_array().unwrap();
     assert!(!history.is_empty() && history.len() <= 60);
     assert!(out.join("convergence.svg").exists());
+}
+
+#[test]
+fn a_study_whose_every_design_fails_or_whose_constraints_cannot_be_met_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    // The default design's payload comes from its URDF: payload.mass_kg fails every design.
+    let study = dir.path().join("mass.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[study]\nscenario = {:?}\nkind = \"grid\"\n[[parameter]]\nkey = \"payload.mass_kg\"\nvalues = [20.0, 30.0]\n[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n",
+            repo_path("scenarios/default.toml").display().to_string()
+        ),
+    )
+    .unwrap();
+    let o = run_mvis(
+        EXE,
+        &["study", s(&study), "--out", s(&dir.path().join("m"))],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("every design failed"), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.path().join("m/study.csv")).unwrap();
+    assert_eq!(csv.matches(",failed,").count(), 2, "{csv}");
+    // An attenuation the damping cannot reach.
+    let text = std::fs::read_to_string(repo_path("studies/damping_optimization.toml"))
+        .unwrap()
+        .replace("max = -32.0", "max = -60.0")
+        .replace(
+            "../scenarios/",
+            &format!("{}/", repo_path("scenarios").display()),
+        );
+    let study = dir.path().join("impossible.toml");
+    std::fs::write(&study, text).unwrap();
+    let o = run_mvis(
+        EXE,
+        &["study", s(&study), "--out", s(&dir.path().join("i"))],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no evaluated design meets the constraints"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn the_slurm_scripts_carry_the_site_options_and_cancel_the_merge_on_a_failed_task() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sl");
+    let o = run_mvis(
+        EXE,
+        &[
+            "study",
+            "slurm",
+            s(&repo_path("studies/tolerance_monte_carlo.toml")),
+            "--shards",
+            "8",
+            "--out",
+            s(&out),
+            "--sbatch=--time=01:00:00",
+            "--sbatch=--partition=cpu",
+            "--cpus-per-task",
+            "2",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let submit = std::fs::read_to_string(out.join("submit.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=0-7",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --time=01:00:00",
+        "#SBATCH --partition=cpu",
+        "#SBATCH --job-name=mvis-tolerance_monte_carlo",
+        "--threads 2",
+    ] {
+        assert!(submit.contains(line), "{line} missing:\n{submit}");
+    }
+    let merge = std::fs::read_to_string(out.join("merge.sbatch")).unwrap();
+    assert!(
+        merge.contains("#SBATCH --kill-on-invalid-dep=yes") && merge.contains("study merge"),
+        "{merge}"
+    );
+    assert!(
+        stdout(&o).contains("--dependency=afterok:"),
+        "{}",
+        stdout(&o)
+    );
+    // More shards than designs, and an --array override, are bad input; nothing is written.
+    let o = run_mvis(
+        EXE,
+        &[
+            "study",
+            "slurm",
+            s(&repo_path("studies/orifice_viscosity_grid.toml")),
+            "--shards",
+            "50",
+            "--out",
+            s(&dir.path().join("x")),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!dir.path().join("x").exists());
+    let o = run_mvis(
+        EXE,
+        &[
+            "study",
+            "slurm",
+            s(&repo_path("studies/orifice_viscosity_grid.toml")),
+            "--shards",
+            "4",
+            "--sbatch=--array=0-1",
+            "--out",
+            s(&dir.path().join("y")),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }

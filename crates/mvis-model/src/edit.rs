@@ -27,10 +27,64 @@ pub fn with_values(
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
+    let pristine = doc.clone();
     for (key, value) in values {
         set(path, &mut doc, key, value.clone())?;
     }
-    let edited = toml::to_string(&doc).map_err(|e| {
+    match validate(path, &doc, values) {
+        // A key the base scenario leaves out has no type to keep: a whole float given to
+        // an integer key of the schema is retried as an integer (the first error stands if
+        // the retry fails too).
+        Err(first @ ModelError::Parse { .. })
+            if first.to_string().contains("floating point")
+                && values
+                    .iter()
+                    .any(|(_, v)| v.as_float().is_some_and(|f| f.fract() == 0.0)) =>
+        {
+            let mut doc = pristine;
+            for (key, value) in values {
+                let value = match value {
+                    toml::Value::Float(f) if f.fract() == 0.0 && f.abs() < 9e15 => {
+                        toml::Value::Integer(*f as i64)
+                    }
+                    v => v.clone(),
+                };
+                set(path, &mut doc, key, value)?;
+            }
+            validate(path, &doc, values).map_err(|_| first)
+        }
+        other => other,
+    }
+}
+
+/// Checks that `key` can be set in the scenario `text` (of file `path`): a dotted key whose
+/// tables exist or can be created, a valid `strut.override.N`, and a scalar at its end (not
+/// a table, an array or an override's `index`). The schema itself is checked by
+/// [`with_values`].
+pub fn check_key(path: &Path, text: &str, key: &str) -> Result<(), ModelError> {
+    let mut doc: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.len() >= 4 && parts[0] == "strut" && parts[1] == "override" && parts[3] == "index" {
+        return Err(ModelError::invalid(
+            path,
+            key,
+            "an override's index names its strut and cannot be varied",
+        ));
+    }
+    set(path, &mut doc, key, toml::Value::Float(0.0))
+}
+
+fn validate(
+    path: &Path,
+    doc: &toml::Table,
+    values: &[(&str, toml::Value)],
+) -> Result<(String, crate::IsolatorScenario), ModelError> {
+    let edited = toml::to_string(doc).map_err(|e| {
         ModelError::invalid(
             path,
             "edit",
@@ -155,6 +209,20 @@ fn set(
         k += 1;
     }
     let last = parts[parts.len() - 1];
+    if let Some(existing @ (toml::Value::Table(_) | toml::Value::Array(_))) = table.get(last) {
+        return Err(ModelError::invalid(
+            path,
+            key,
+            format!(
+                "is {} of the scenario, not a number: a study varies one scalar key",
+                if existing.is_table() {
+                    "a table"
+                } else {
+                    "an array"
+                }
+            ),
+        ));
+    }
     let value = match (table.get(last), value) {
         // A study's values are floats: an integer key keeps its type when the value is whole.
         (Some(toml::Value::Integer(_)), toml::Value::Float(f))

@@ -127,7 +127,9 @@ fn box_muller(rng: &mut ChaCha8Rng) -> f64 {
 fn from_unit(d: &Domain, u: f64) -> f64 {
     match d {
         Domain::Values(v) => v[((u * v.len() as f64) as usize).min(v.len() - 1)],
-        Domain::Uniform { low, high } | Domain::Bounds { low, high } => low + u * (high - low),
+        Domain::Uniform { low, high, log } | Domain::Bounds { low, high, log } => {
+            Domain::from_unit_box(*low, *high, *log, u)
+        }
         Domain::Normal { mean, std } => mean + std * normal_quantile(u),
         Domain::Lognormal { median, sigma } => median * (sigma * normal_quantile(u)).exp(),
     }

@@ -120,20 +120,28 @@ pub fn evaluate(
         .iter()
         .map(|m| {
             let value = match m.kind {
-                MetricKind::ModeHz => {
+                MetricKind::ModeHz | MetricKind::ModeDampingRatio => {
+                    // The isolation modes: a free bus's zero-frequency rigid motions are not
+                    // counted.
                     let k = m.index.unwrap_or(1);
-                    modes
+                    let mode = modes
                         .modes
                         .rigid
-                        .get(k - 1)
-                        .map(|mode| mode.frequency_hz)
+                        .iter()
+                        .filter(|r| r.frequency_hz > 0.0)
+                        .nth(k - 1)
                         .ok_or_else(|| {
                             format!(
-                                "{}: the model has {} rigid-body modes, not {k}",
+                                "{}: the model has {} rigid-body modes of non-zero frequency, not {k}",
                                 m.name,
-                                modes.modes.rigid.len()
+                                modes.modes.rigid.iter().filter(|r| r.frequency_hz > 0.0).count()
                             )
-                        })?
+                        })?;
+                    if m.kind == MetricKind::ModeHz {
+                        mode.frequency_hz
+                    } else {
+                        mode.damping_ratio
+                    }
                 }
                 kind => {
                     let (i, o) = m.pair.unwrap_or((0, 0));
@@ -160,8 +168,8 @@ pub fn evaluate(
                                     format!("{}: {f} Hz is outside the design's frequency grid", m.name)
                                 })?
                         }
-                        MetricKind::ModeHz => {
-                            return Err(format!("{}: mode_hz reads no curve", m.name));
+                        MetricKind::ModeHz | MetricKind::ModeDampingRatio => {
+                            return Err(format!("{}: a modal metric reads no curve", m.name));
                         }
                     }
                 }

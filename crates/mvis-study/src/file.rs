@@ -74,14 +74,29 @@ pub enum MetricKind {
     CornerHz,
     /// 20·log10|T| of `pair` at `frequency_hz` \[dB\].
     AttenuationDb,
-    /// Frequency of rigid-body mode `index` (1-based, ascending) of the linearised model \[Hz\].
+    /// Natural frequency |λ|/2π of rigid-body mode `index` (1-based, ascending; zero-frequency
+    /// rigid motions of a free bus not counted) of the linearised model \[Hz\].
     ModeHz,
+    /// Damping ratio ζ = −Re λ/|λ| of that mode (1 for a real, overdamped pole).
+    ModeDampingRatio,
 }
 
 impl MetricKind {
+    /// The name in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MetricKind::PeakDb => "peak_db",
+            MetricKind::PeakHz => "peak_hz",
+            MetricKind::CornerHz => "corner_hz",
+            MetricKind::AttenuationDb => "attenuation_db",
+            MetricKind::ModeHz => "mode_hz",
+            MetricKind::ModeDampingRatio => "mode_damping_ratio",
+        }
+    }
+
     /// Whether the metric reads a transmissibility curve (and so needs `pair`).
     pub fn needs_pair(self) -> bool {
-        !matches!(self, MetricKind::ModeHz)
+        !matches!(self, MetricKind::ModeHz | MetricKind::ModeDampingRatio)
     }
 
     /// The unit of the metric's value.
@@ -89,6 +104,7 @@ impl MetricKind {
         match self {
             MetricKind::PeakDb | MetricKind::AttenuationDb => "dB",
             MetricKind::PeakHz | MetricKind::CornerHz | MetricKind::ModeHz => "Hz",
+            MetricKind::ModeDampingRatio => "1",
         }
     }
 }
@@ -205,12 +221,14 @@ pub struct ConstraintTable {
 pub enum Domain {
     /// A list (grid; monte_carlo and latin_hypercube pick among them uniformly).
     Values(Vec<f64>),
-    /// Uniform on [low, high].
+    /// Uniform on [low, high] (log-uniform with `spacing = "log"`).
     Uniform {
         /// Lower bound.
         low: f64,
         /// Upper bound.
         high: f64,
+        /// Uniform in ln x.
+        log: bool,
     },
     /// Normal.
     Normal {
@@ -226,12 +244,14 @@ pub enum Domain {
         /// Standard deviation of ln.
         sigma: f64,
     },
-    /// optimize: the box [low, high].
+    /// optimize: the box [low, high] (searched in ln x with `spacing = "log"`).
     Bounds {
         /// Lower bound.
         low: f64,
         /// Upper bound.
         high: f64,
+        /// Scaled logarithmically.
+        log: bool,
     },
 }
 
@@ -286,6 +306,10 @@ pub struct Constraint {
 pub struct Study {
     /// The study file.
     pub path: PathBuf,
+    /// What the study's rows depend on: a hash (FNV-1a, 64 bits, hex) of the study file's
+    /// text, the base scenario's and its URDF files'. `--resume` and `study merge` refuse
+    /// rows written under another fingerprint.
+    pub fingerprint: String,
     /// Title.
     pub title: String,
     /// Kind.
@@ -332,7 +356,11 @@ impl Study {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        resolve(path, &file).map_err(|e| e.located(path, text))
+        let mut study = resolve(path, &file).map_err(|e| e.located(path, text))?;
+        let mut parts: Vec<&[u8]> = vec![text.as_bytes(), study.scenario_text.as_bytes()];
+        parts.extend(study.base.urdf_files.iter().map(|(_, t)| t.as_bytes()));
+        study.fingerprint = fingerprint(&parts);
+        Ok(study)
     }
 
     /// Column names of study.csv: `design`, the parameter keys, the metric names, `status`,
@@ -389,35 +417,53 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
             domain,
         });
     }
-    // Keys against the scenario schema, before any design runs: set every key to its first
-    // value (its midpoint for optimize, the mean/median for a distribution). Only an unknown
-    // key or a wrong type is bad input here; a value the schema rejects is a failed design.
-    let probe: Vec<(&str, toml::Value)> = parameters
-        .iter()
-        .map(|p| (p.key.as_str(), toml::Value::Float(p.domain.typical())))
-        .collect();
-    match mvis_model::edit::with_values(&scenario_path, &scenario_text, &probe) {
-        Ok(_) => {}
-        Err(ModelError::Invalid { field, reason, .. })
-            if reason.starts_with("is not a key") || reason.starts_with("is not a dotted") =>
-        {
-            let i = parameters.iter().position(|p| p.key == field).unwrap_or(0);
-            return Err(invalid(
-                format!("parameter[{i}].key"),
-                format!("{field} {reason}"),
-            ));
+    // Keys against the scenario schema, before any design runs: each key alone must be a
+    // scalar of the scenario (edit::check_key), and setting it alone to its values (the
+    // first 200 of a list; the typical value of a distribution or a box) must fit the
+    // schema's types. Only a value the schema rejects as unphysical is a failed design.
+    for (i, p) in parameters.iter().enumerate() {
+        let at = format!("parameter[{i}].key");
+        mvis_model::edit::check_key(&scenario_path, &scenario_text, &p.key)
+            .map_err(|e| invalid(at.clone(), edit_reason(&p.key, e)))?;
+        let probes: Vec<f64> = match &p.domain {
+            Domain::Values(v) => {
+                let mut seen: Vec<f64> = Vec::new();
+                for x in v {
+                    if seen.len() >= 200 {
+                        break;
+                    }
+                    if !seen.iter().any(|y| y.to_bits() == x.to_bits()) {
+                        seen.push(*x);
+                    }
+                }
+                seen
+            }
+            d => vec![d.typical()],
+        };
+        for v in probes {
+            match mvis_model::edit::with_values(
+                &scenario_path,
+                &scenario_text,
+                &[(p.key.as_str(), toml::Value::Float(v))],
+            ) {
+                Ok(_) => {}
+                Err(ModelError::Invalid { reason, .. }) if reason.starts_with("is not a key") => {
+                    return Err(invalid(at, format!("{} {reason}", p.key)));
+                }
+                Err(e @ ModelError::Parse { .. }) => {
+                    return Err(invalid(
+                        at,
+                        format!(
+                            "{} = {v} does not fit the scenario schema: {}",
+                            p.key,
+                            edit_reason(&p.key, e)
+                        ),
+                    ));
+                }
+                Err(e @ ModelError::Io { .. }) => return Err(e),
+                Err(ModelError::Invalid { .. }) => {} // an unphysical value: a failed design
+            }
         }
-        Err(ModelError::Parse { message, .. }) => {
-            return Err(invalid(
-                "parameter".into(),
-                format!(
-                    "a parameter key does not fit the scenario schema ({}): {}",
-                    scenario_path.display(),
-                    message.lines().next().unwrap_or_default()
-                ),
-            ));
-        }
-        Err(_) => {} // a value the schema rejects: that design fails, the study goes on
     }
     let designs = match kind {
         StudyKind::Grid => {
@@ -440,6 +486,12 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
         },
         StudyKind::Optimize => 0, // set from the objective below
     };
+    if f.study.seed.is_some() && kind == StudyKind::Grid {
+        return Err(invalid(
+            "study.seed".into(),
+            "a grid draws nothing: seed is for monte_carlo and latin_hypercube studies".into(),
+        ));
+    }
     if f.study.samples.is_some() && matches!(kind, StudyKind::Grid | StudyKind::Optimize) {
         return Err(invalid(
             "study.samples".into(),
@@ -503,14 +555,17 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
             (true, None, _) => {
                 return Err(invalid(
                     at("pair"),
-                    format!("a {:?} metric needs pair = \"input>output\"", m.kind),
+                    format!("a {} metric needs pair = \"input>output\"", m.kind.as_str()),
                 ));
             }
             (true, Some(p), Some(req)) => {
                 Some(parse_pair(p, req).map_err(|r| invalid(at("pair"), r))?)
             }
             (false, Some(_), _) => {
-                return Err(invalid(at("pair"), "mode_hz takes no pair".into()));
+                return Err(invalid(
+                    at("pair"),
+                    format!("{} takes no pair", m.kind.as_str()),
+                ));
             }
             _ => None,
         };
@@ -554,19 +609,28 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
             }
             (_, None) => None,
         };
-        let index = match (m.kind, m.index) {
-            (MetricKind::ModeHz, Some(k)) if (1..=6).contains(&k) => Some(k as usize),
-            (MetricKind::ModeHz, Some(k)) => {
+        let modal = matches!(m.kind, MetricKind::ModeHz | MetricKind::ModeDampingRatio);
+        let index = match (modal, m.index) {
+            (true, Some(k)) if (1..=6).contains(&k) => Some(k as usize),
+            (true, Some(k)) => {
                 return Err(invalid(
                     at("index"),
                     format!("{k} must be 1–6 (the payload's rigid-body modes, ascending)"),
                 ));
             }
-            (MetricKind::ModeHz, None) => {
-                return Err(invalid(at("index"), "mode_hz needs index (1-based)".into()));
+            (true, None) => {
+                return Err(invalid(
+                    at("index"),
+                    format!("{} needs index (1-based)", m.kind.as_str()),
+                ));
             }
-            (_, Some(_)) => return Err(invalid(at("index"), "is only for mode_hz".into())),
-            (_, None) => None,
+            (false, Some(_)) => {
+                return Err(invalid(
+                    at("index"),
+                    "is only for mode_hz and mode_damping_ratio".into(),
+                ));
+            }
+            (false, None) => None,
         };
         metrics.push(Metric {
             name: m.name.clone(),
@@ -675,6 +739,7 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
     };
     Ok(Study {
         path: path.to_path_buf(),
+        fingerprint: String::new(),
         title: f
             .title
             .clone()
@@ -694,11 +759,22 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
 }
 
 impl Domain {
+    /// The point u ∈ [0, 1] of the box [low, high], linearly or in ln x.
+    pub fn from_unit_box(low: f64, high: f64, log: bool, u: f64) -> f64 {
+        if log {
+            low * (high / low).powf(u)
+        } else {
+            low + u * (high - low)
+        }
+    }
+
     /// A representative value (first value, mean, median, midpoint): used to check the key.
     pub fn typical(&self) -> f64 {
         match self {
             Domain::Values(v) => v[0],
-            Domain::Uniform { low, high } | Domain::Bounds { low, high } => 0.5 * (low + high),
+            Domain::Uniform { low, high, log } | Domain::Bounds { low, high, log } => {
+                Domain::from_unit_box(*low, *high, *log, 0.5)
+            }
             Domain::Normal { mean, .. } => *mean,
             Domain::Lognormal { median, .. } => *median,
         }
@@ -744,6 +820,14 @@ fn parameter_domain(
             if !(1..=1_000_000).contains(&n) {
                 return Err((at("points"), format!("{n} must be in 1..=1000000")));
             }
+            if n == 1 && a != b {
+                return Err((
+                    at("points"),
+                    format!(
+                        "points = 1 takes the one value start = stop (here {a} and {b}); use values = [...] or more points"
+                    ),
+                ));
+            }
             let log = p.spacing == Some(ValueSpacing::Log);
             if log && !(a > 0.0 && b > 0.0) {
                 return Err((
@@ -761,7 +845,9 @@ fn parameter_domain(
                         if log {
                             a * (b / a).powf(u)
                         } else {
-                            a + (b - a) * u
+                            // Weighted ends: 0.0007…0.0013 in 7 points gives 0.0008, not
+                            // 0.0007999999999999999.
+                            (a * (n - 1 - k) as f64 + b * k as f64) / (n - 1) as f64
                         }
                     })
                     .collect(),
@@ -792,6 +878,27 @@ fn parameter_domain(
         }
         Ok((lo, hi))
     };
+    // `spacing = "log"` on a box: ln-uniform draws, or an optimiser scaled in ln x.
+    let log_box = |low: f64| -> Result<bool, FieldError> {
+        match p.spacing {
+            Some(ValueSpacing::Log) if !(low > 0.0) => {
+                Err((at("spacing"), format!("log spacing needs low ({low}) > 0")))
+            }
+            Some(ValueSpacing::Log) => Ok(true),
+            _ => Ok(false),
+        }
+    };
+    let spacing_unused = p.spacing.is_some()
+        && list.is_none()
+        && !(matches!(kind, StudyKind::Optimize)
+            || p.distribution == Some(DistributionName::Uniform));
+    if spacing_unused {
+        return Err((
+            at("spacing"),
+            "is for start/stop/points, a uniform distribution (log-uniform) and optimize boxes"
+                .into(),
+        ));
+    }
     match kind {
         StudyKind::Grid => {
             check_unused(&[
@@ -820,7 +927,11 @@ fn parameter_domain(
                 ("sigma", p.sigma.is_some()),
             ])?;
             let (low, high) = bounds(p.low, p.high)?;
-            Ok(Domain::Bounds { low, high })
+            Ok(Domain::Bounds {
+                low,
+                high,
+                log: log_box(low)?,
+            })
         }
         StudyKind::MonteCarlo | StudyKind::LatinHypercube => {
             if let Some(v) = list {
@@ -849,7 +960,11 @@ fn parameter_domain(
                         ("sigma", p.sigma.is_some()),
                     ])?;
                     let (low, high) = bounds(p.low, p.high)?;
-                    Ok(Domain::Uniform { low, high })
+                    Ok(Domain::Uniform {
+                        low,
+                        high,
+                        log: log_box(low)?,
+                    })
                 }
                 DistributionName::Normal => {
                     check_unused(&[
@@ -916,4 +1031,41 @@ fn parse_pair(pair: &str, req: &TransmissibilityRequest) -> Result<(usize, usize
         ));
     }
     Ok((i, o))
+}
+
+/// FNV-1a (64 bits) over the parts, each followed by a zero byte; as 16 hex digits.
+pub fn fingerprint(parts: &[&[u8]]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in p.iter().chain(std::iter::once(&0u8)) {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// The reason of an edit error, without the location (which points into the edited text, not
+/// a file the user has) and the key (named by the caller).
+fn edit_reason(key: &str, e: ModelError) -> String {
+    match e {
+        ModelError::Invalid { field, reason, .. } if field == key => reason,
+        ModelError::Invalid { field, reason, .. } => format!("{field}: {reason}"),
+        // The parser's reason line: not its location, its snippet or its `field:` note.
+        ModelError::Parse { message, .. } => message
+            .lines()
+            .rev()
+            .map(str::trim)
+            .filter(|l| {
+                !l.is_empty()
+                    && !l.starts_with("TOML parse error")
+                    && !l.starts_with("field:")
+                    && !l.starts_with('|')
+                    && !l.starts_with(|c: char| c.is_ascii_digit())
+            })
+            .next()
+            .unwrap_or_default()
+            .to_string(),
+        other => other.to_string(),
+    }
 }

@@ -37,7 +37,7 @@ pub enum StudyError {
     #[error(transparent)]
     Input(#[from] mvis_model::ModelError),
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,

@@ -19,6 +19,8 @@ use crate::table::{ExistingRows, Format, status_ok};
 pub struct ShardRecord {
     /// The study file (absolute).
     pub study: PathBuf,
+    /// The study's fingerprint ([`crate::Study::fingerprint`]): every shard must share it.
+    pub fingerprint: String,
     /// Title.
     pub title: String,
     /// The study's kind.
@@ -55,6 +57,8 @@ pub struct MergeOutcome {
     pub csv: PathBuf,
     /// The study file the shards ran.
     pub study: PathBuf,
+    /// Its fingerprint when they ran.
+    pub fingerprint: String,
     /// Shards merged.
     pub shards: u64,
     /// Designs.
@@ -75,7 +79,13 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> StudyError + '_ {
 }
 
 /// The shard records in `dir`, all of one study and one shard count.
-fn records(dir: &Path) -> Result<Vec<ShardRecord>, StudyError> {
+pub fn records(dir: &Path) -> Result<Vec<ShardRecord>, StudyError> {
+    if !dir.is_dir() {
+        return Err(StudyError::Request(format!(
+            "{}: not a folder of study shards",
+            dir.display()
+        )));
+    }
     let mut found = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io(dir))? {
         let entry = entry.map_err(io(dir))?;
@@ -100,6 +110,7 @@ fn records(dir: &Path) -> Result<Vec<ShardRecord>, StudyError> {
     let first = found[0].1.clone();
     for (path, r) in &found {
         let same = r.study == first.study
+            && r.fingerprint == first.fingerprint
             && r.designs == first.designs
             && r.shard_count == first.shard_count
             && r.columns == first.columns;
@@ -107,16 +118,23 @@ fn records(dir: &Path) -> Result<Vec<ShardRecord>, StudyError> {
             return Err(StudyError::Mismatch {
                 path: path.clone(),
                 reason: format!(
-                    "this shard ({} of {}, {} designs of {}) is not of the same study as {} ({} of {}, {} designs of {})",
+                    "this shard ({} of {}, {} designs of {}, fingerprint {}) is not of the same study as {} ({} of {}, {} designs of {}, fingerprint {}){}",
                     r.shard_index,
                     r.shard_count,
                     r.designs,
                     r.study.display(),
+                    r.fingerprint,
                     found[0].0.display(),
                     first.shard_index,
                     first.shard_count,
                     first.designs,
-                    first.study.display()
+                    first.study.display(),
+                    first.fingerprint,
+                    if r.shard_count != first.shard_count {
+                        ": the shard counts differ; remove the stale shard files of the other count"
+                    } else {
+                        ""
+                    }
                 ),
             });
         }
@@ -222,10 +240,13 @@ pub fn merge(dir: &Path) -> Result<MergeOutcome, StudyError> {
         }
         staged.write(&line)?;
     }
+    let id = crate::run::fingerprint_path(&path);
+    mvis_report::write_atomic(&id, format!("{}\n", first.fingerprint).as_bytes())?;
     staged.commit()?;
     Ok(MergeOutcome {
         csv: path,
         study: first.study.clone(),
+        fingerprint: first.fingerprint.clone(),
         shards: count,
         designs: first.designs,
         ok,

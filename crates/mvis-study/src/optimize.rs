@@ -69,6 +69,8 @@ struct State<'a> {
     rows: Vec<(u64, Vec<f64>, Vec<f64>)>,
     best: Option<(f64, u64)>,
     last: Option<LastPoint>,
+    /// Every point evaluated: COBYLA may ask for one again, which is not a new design.
+    memo: std::collections::HashMap<Vec<u64>, Result<Vec<f64>, String>>,
     ok: u64,
     failed: u64,
     resumed: u64,
@@ -78,13 +80,13 @@ struct State<'a> {
     observer: &'a dyn Observer,
 }
 
-fn bounds(study: &Study) -> Vec<(f64, f64)> {
+fn bounds(study: &Study) -> Vec<(f64, f64, bool)> {
     study
         .parameters
         .iter()
         .map(|p| match p.domain {
-            Domain::Bounds { low, high } => (low, high),
-            _ => (0.0, 1.0),
+            Domain::Bounds { low, high, log } => (low, high, log),
+            _ => (0.0, 1.0, false),
         })
         .collect()
 }
@@ -123,6 +125,7 @@ pub fn run(
     let path = options.out_dir.join("study.csv");
     let format = format_of(study);
     let cached = if options.resume && path.exists() {
+        crate::run::check_fingerprint(&path, study)?;
         read_cache(&path, &format)?
     } else {
         BTreeMap::new()
@@ -140,6 +143,7 @@ pub fn run(
         rows: Vec::new(),
         best: None,
         last: None,
+        memo: std::collections::HashMap::new(),
         ok: 0,
         failed: 0,
         resumed: 0,
@@ -158,13 +162,16 @@ pub fn run(
         {
             return m.clone();
         }
+        if let Some(m) = s.memo.get(&key) {
+            return m.clone();
+        }
         if s.stopped || s.error.is_some() || s.next >= study.designs {
             return Err("stopped".into());
         }
         let values: Vec<f64> = x
             .iter()
             .zip(&boxes)
-            .map(|(u, (lo, hi))| lo + u.clamp(0.0, 1.0) * (hi - lo))
+            .map(|(u, (lo, hi, log))| Domain::from_unit_box(*lo, *hi, *log, u.clamp(0.0, 1.0)))
             .collect();
         let design = s.next;
         let outcome = match s.cached.remove(&design) {
@@ -172,7 +179,7 @@ pub fn run(
                 if old_values
                     .iter()
                     .zip(&values)
-                    .any(|(a, b)| a.to_string() != b.to_string())
+                    .any(|(a, b)| crate::table::number(*a) != crate::table::number(*b))
                 {
                     s.error = Some(StudyError::Mismatch {
                         path: options.out_dir.join("study.csv"),
@@ -245,6 +252,7 @@ pub fn run(
         if !observer.keep_going() {
             s.stopped = true;
         }
+        s.memo.insert(key.clone(), outcome.clone());
         s.last = Some((key, outcome.clone()));
         outcome
     };
@@ -296,8 +304,12 @@ pub fn run(
         }),
     );
     let termination = match result {
+        Ok((cobyla::SuccessStatus::XtolReached, _, _)) => {
+            "converged: the step fell below 1e-4 of each box".to_string()
+        }
+        Ok((cobyla::SuccessStatus::MaxEvalReached, _, _)) => "max_evaluations reached".to_string(),
         Ok((status, _, _)) => format!("{status:?}"),
-        Err((status, _, _)) => format!("{status:?}"),
+        Err((status, _, _)) => format!("COBYLA failed: {status:?}"),
     };
     drop(constraints);
     let s = state.into_inner();
@@ -325,7 +337,7 @@ pub fn run(
     let (ok, failed, resumed, evaluated, stopped) =
         (s.ok, s.failed, s.resumed, s.evaluated, s.stopped);
     let total = s.next;
-    s.staged.commit()?;
+    s.staged.commit_for(study)?;
     Ok(RunOutcome {
         csv: path,
         total,

@@ -23,18 +23,25 @@ pub const MAX_PLOTTED: u64 = 20_000;
 
 fn unit_of_key(key: &str) -> String {
     let last = key.rsplit('.').next().unwrap_or(key);
+    // Longest suffixes first: `_n_s_per_m` before `_per_m` before `_m`.
     for (suffix, unit) in [
-        ("_m", "m"),
-        ("_cst", "cSt"),
-        ("_pa", "Pa"),
-        ("_n_per_m", "N/m"),
+        ("_n_m_per_rad", "N·m/rad"),
         ("_n_s_per_m", "N·s/m"),
+        ("_n_m_s", "N·m·s"),
+        ("_n_per_m", "N/m"),
+        ("_kg_m3", "kg/m³"),
+        ("_kg_m2", "kg·m²"),
+        ("_rad_s", "rad/s"),
+        ("_cst", "cSt"),
+        ("_rpm", "rpm"),
+        ("_rad", "rad"),
         ("_kg", "kg"),
         ("_hz", "Hz"),
+        ("_pa", "Pa"),
+        ("_m", "m"),
         ("_s", "s"),
-        ("_kg_m2", "kg·m²"),
-        ("_rpm", "rpm"),
         ("_c", "°C"),
+        ("_n", "N"),
     ] {
         if last.ends_with(suffix) {
             return format!("{key} [{unit}]");
@@ -128,11 +135,13 @@ pub fn write_plots(
     }
     if let (Some(opt), Some(obj)) = (optimum, &study.objective) {
         let name = &study.metrics[obj.metric].name;
-        let all: Vec<(f64, f64)> = opt
-            .history
-            .iter()
-            .filter_map(|e| e.objective.map(|v| (e.design as f64, v)))
-            .collect();
+        let points = |feasible: bool| -> Vec<(f64, f64)> {
+            opt.history
+                .iter()
+                .filter(|e| e.feasible == feasible)
+                .filter_map(|e| e.objective.map(|v| (e.design as f64, v)))
+                .collect()
+        };
         let best: Vec<(f64, f64)> = opt
             .history
             .iter()
@@ -146,7 +155,8 @@ pub fn write_plots(
             "evaluation (design)",
             format!("{name} [{}]", study.metrics[obj.metric].kind.unit()),
             vec![
-                Series::markers("every evaluation", all),
+                Series::markers("feasible evaluation", points(true)),
+                Series::markers("infeasible (violates a constraint)", points(false)),
                 Series::solid("best feasible so far", best),
             ],
         );
@@ -175,6 +185,7 @@ fn is_log(d: &Domain) -> bool {
                 }
         }
         Domain::Lognormal { .. } => true,
+        Domain::Uniform { log, .. } | Domain::Bounds { log, .. } => *log,
         _ => false,
     }
 }
@@ -218,8 +229,88 @@ pub struct Summary<'a> {
     pub optimum: Option<&'a crate::optimize::Optimum>,
     /// optimize: the best design (also in `optimum`).
     pub best: Option<serde_json::Value>,
+    /// Per metric over the ok designs: count, mean, std (n − 1), min, 5th, 50th and 95th
+    /// percentiles (linear interpolation between order statistics) and max.
+    pub statistics: BTreeMap<String, Statistics>,
     /// The files written.
     pub files: Vec<String>,
+}
+
+/// A metric's distribution over the ok designs.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Statistics {
+    /// Designs with a value.
+    pub count: u64,
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation (0 for one design).
+    pub std: f64,
+    /// Smallest.
+    pub min: f64,
+    /// 5th percentile.
+    pub p05: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+/// The percentile q ∈ [0, 1] of sorted values (linear between order statistics).
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    let x = q * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x.fract());
+    if i + 1 < sorted.len() {
+        sorted[i] + f * (sorted[i + 1] - sorted[i])
+    } else {
+        sorted[i]
+    }
+}
+
+/// Every metric's [`Statistics`] over the ok rows of a study CSV.
+pub fn statistics(study: &Study, csv: &Path) -> Result<BTreeMap<String, Statistics>, StudyError> {
+    let format = format_of(study);
+    let np = study.parameters.len();
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); study.metrics.len()];
+    let mut rows = ExistingRows::open(csv, &format)?;
+    while let Some((_, line)) = rows.next_row()? {
+        if status_ok(&line, &format) {
+            let cells = numeric_cells(&line, &format);
+            for (m, v) in values.iter_mut().enumerate() {
+                v.push(cells[np + m]);
+            }
+        }
+    }
+    Ok(study
+        .metrics
+        .iter()
+        .zip(values)
+        .filter(|(_, v)| !v.is_empty())
+        .map(|(m, mut v)| {
+            v.sort_by(f64::total_cmp);
+            let n = v.len() as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let var = if v.len() > 1 {
+                v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+            } else {
+                0.0
+            };
+            (
+                m.name.clone(),
+                Statistics {
+                    count: v.len() as u64,
+                    mean,
+                    std: var.sqrt(),
+                    min: v[0],
+                    p05: percentile(&v, 0.05),
+                    p50: percentile(&v, 0.5),
+                    p95: percentile(&v, 0.95),
+                    max: v[v.len() - 1],
+                },
+            )
+        })
+        .collect())
 }
 
 /// ok / failed / resumed / evaluated.
@@ -236,7 +327,11 @@ pub struct Counts {
 }
 
 /// The summary of a run.
-pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf]) -> Summary<'a> {
+pub fn summary<'a>(
+    study: &'a Study,
+    outcome: &'a RunOutcome,
+    files: &[PathBuf],
+) -> Result<Summary<'a>, StudyError> {
     let axes = study.request.as_ref().map(|r| r.kind.axes());
     let parameters = study
         .parameters
@@ -246,9 +341,10 @@ pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf])
             m.insert("key", serde_json::json!(p.key));
             let (how, detail) = match &p.domain {
                 Domain::Values(v) => ("values", serde_json::json!(v)),
-                Domain::Uniform { low, high } => {
-                    ("uniform", serde_json::json!({"low": low, "high": high}))
-                }
+                Domain::Uniform { low, high, log } => (
+                    "uniform",
+                    serde_json::json!({"low": low, "high": high, "log": log}),
+                ),
                 Domain::Normal { mean, std } => {
                     ("normal", serde_json::json!({"mean": mean, "std": std}))
                 }
@@ -256,9 +352,10 @@ pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf])
                     "lognormal",
                     serde_json::json!({"median": median, "sigma": sigma}),
                 ),
-                Domain::Bounds { low, high } => {
-                    ("bounds", serde_json::json!({"low": low, "high": high}))
-                }
+                Domain::Bounds { low, high, log } => (
+                    "bounds",
+                    serde_json::json!({"low": low, "high": high, "log": log}),
+                ),
             };
             m.insert("domain", serde_json::json!(how));
             m.insert(how_key(how), detail);
@@ -271,10 +368,7 @@ pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf])
         .map(|x| {
             let mut m = BTreeMap::new();
             m.insert("name", serde_json::json!(x.name));
-            m.insert(
-                "kind",
-                serde_json::to_value(format!("{:?}", x.kind)).unwrap_or_default(),
-            );
+            m.insert("kind", serde_json::json!(x.kind.as_str()));
             m.insert("unit", serde_json::json!(x.kind.unit()));
             if let (Some((i, o)), Some(axes)) = (x.pair, axes) {
                 m.insert(
@@ -296,7 +390,7 @@ pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf])
             |d| serde_json::json!({"design": d, "parameters": o.parameters, "metrics": o.metrics}),
         )
     });
-    Summary {
+    Ok(Summary {
         command: "study",
         title: &study.title,
         kind: study.kind.as_str(),
@@ -320,11 +414,12 @@ pub fn summary<'a>(study: &'a Study, outcome: &'a RunOutcome, files: &[PathBuf])
         metrics,
         optimum: outcome.optimum.as_ref(),
         best,
+        statistics: statistics(study, &outcome.csv)?,
         files: files
             .iter()
             .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
             .collect(),
-    }
+    })
 }
 
 fn how_key(how: &str) -> &'static str {

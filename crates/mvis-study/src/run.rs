@@ -145,7 +145,22 @@ impl Staged {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+        // A run killed outright (SIGKILL) leaves its temporary behind: remove those whose
+        // process is gone (best effort; they hold nothing the CSV needs).
+        let prefix = format!(".{name}.partial-");
+        if let Some(dir) = path.parent()
+            && let Ok(entries) = std::fs::read_dir(dir)
+        {
+            for e in entries.flatten() {
+                let f = e.file_name().to_string_lossy().into_owned();
+                if let Some(pid) = f.strip_prefix(&prefix)
+                    && !Path::new(&format!("/proc/{pid}")).exists()
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let tmp = path.with_file_name(format!("{prefix}{}", std::process::id()));
         let file = std::fs::File::create(&tmp).map_err(|source| StudyError::Io {
             path: tmp.clone(),
             source,
@@ -183,6 +198,14 @@ impl Staged {
         self.out.get_ref().sync_all().map_err(io)?;
         std::fs::rename(&self.tmp, &self.path).map_err(io)
     }
+
+    /// As [`Self::commit`], first recording the study's fingerprint beside the CSV
+    /// ([`fingerprint_path`]), so that a later `--resume` can tell whose rows it holds.
+    pub(crate) fn commit_for(self, study: &Study) -> Result<(), StudyError> {
+        let id = fingerprint_path(&self.path);
+        mvis_report::write_atomic(&id, format!("{}\n", study.fingerprint).as_bytes())?;
+        self.commit()
+    }
 }
 
 impl Drop for Staged {
@@ -190,6 +213,41 @@ impl Drop for Staged {
         // After a commit the temporary is gone; after an error it is removed (best effort:
         // the error that stopped the write is the one reported).
         let _ = std::fs::remove_file(&self.tmp);
+    }
+}
+
+/// The file beside a study CSV that records the fingerprint of the study that wrote it:
+/// `.study.csv.fingerprint`.
+pub fn fingerprint_path(csv: &Path) -> PathBuf {
+    let name = csv
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    csv.with_file_name(format!(".{name}.fingerprint"))
+}
+
+/// Checks that an existing CSV was written by this study (its fingerprint file matches).
+pub(crate) fn check_fingerprint(csv: &Path, study: &Study) -> Result<(), StudyError> {
+    let id = fingerprint_path(csv);
+    let found = std::fs::read_to_string(&id)
+        .ok()
+        .map(|t| t.trim().to_string());
+    match found {
+        Some(f) if f == study.fingerprint => Ok(()),
+        Some(f) => Err(StudyError::Mismatch {
+            path: csv.to_path_buf(),
+            reason: format!(
+                "was written by another version of the study or its base scenario (fingerprint {f}, now {}): its rows cannot be resumed; remove it or choose another --out",
+                study.fingerprint
+            ),
+        }),
+        None => Err(StudyError::Mismatch {
+            path: csv.to_path_buf(),
+            reason: format!(
+                "has no {} recording which study wrote it, so its rows cannot be resumed; remove it or choose another --out",
+                id.display()
+            ),
+        }),
     }
 }
 
@@ -234,6 +292,9 @@ pub fn run(
     let path = options.out_dir.join(name);
     let format = format_of(study);
     let resume_from = options.resume && path.exists();
+    if resume_from {
+        check_fingerprint(&path, study)?;
+    }
     let done = if resume_from {
         designs_in(&path, &format)?
     } else {
@@ -344,7 +405,7 @@ pub fn run(
         }
     }
     copy_old_below(None, &mut staged, &mut ok, &mut failed)?;
-    staged.commit()?;
+    staged.commit_for(study)?;
     Ok(RunOutcome {
         csv: path,
         total,

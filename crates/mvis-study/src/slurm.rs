@@ -35,16 +35,13 @@ fn abs(p: &Path) -> Result<PathBuf, StudyError> {
     })
 }
 
-/// Writes `submit.sbatch` and `merge.sbatch` into `out_dir` (see the module docs).
-/// `mvis_exe` is the executable the tasks run; `cpus_per_task` sets `--cpus-per-task` and
-/// the tasks' `--threads`.
-pub fn write_scripts(
+/// Checks a request for scripts before anything is written.
+pub fn check(
     study: &Study,
     shards: u64,
-    out_dir: &Path,
-    mvis_exe: &Path,
     cpus_per_task: usize,
-) -> Result<SlurmScripts, StudyError> {
+    sbatch: &[String],
+) -> Result<(), StudyError> {
     if study.kind == StudyKind::Optimize {
         return Err(StudyError::Request(
             "an optimize study is one sequence of evaluations and cannot run as a job array (run it with `mvis study`)".into(),
@@ -61,6 +58,40 @@ pub fn write_scripts(
             "--cpus-per-task must be at least 1".into(),
         ));
     }
+    if let Some(o) = sbatch
+        .iter()
+        .find(|o| !o.starts_with("--") || o.contains('\n') || o.starts_with("--array"))
+    {
+        return Err(StudyError::Request(format!(
+            "--sbatch {o:?}: give one long sbatch option such as --time=02:00:00 (not --array, which the shards set)"
+        )));
+    }
+    Ok(())
+}
+
+/// Writes `submit.sbatch` and `merge.sbatch` into `out_dir` (see the module docs).
+/// `mvis_exe` is the executable the tasks run; `cpus_per_task` sets `--cpus-per-task` and
+/// the tasks' `--threads`; `sbatch` are extra `#SBATCH` options for both scripts.
+pub fn write_scripts(
+    study: &Study,
+    shards: u64,
+    out_dir: &Path,
+    mvis_exe: &Path,
+    cpus_per_task: usize,
+    sbatch: &[String],
+) -> Result<SlurmScripts, StudyError> {
+    check(study, shards, cpus_per_task, sbatch)?;
+    let name = study
+        .path
+        .file_stem()
+        .map(|s| {
+            s.to_string_lossy().replace(
+                |c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-',
+                "_",
+            )
+        })
+        .unwrap_or_else(|| "study".into());
+    let extra: String = sbatch.iter().map(|o| format!("#SBATCH {o}\n")).collect();
     let (exe, study_path, dir) = (abs(mvis_exe)?, abs(&study.path)?, abs(out_dir)?);
     let q = |p: &Path| sh(&p.to_string_lossy());
     let submit = format!(
@@ -68,13 +99,14 @@ pub fn write_scripts(
          # {title}: {designs} designs in {shards} shards (written by `mvis study slurm`).\n\
          # Task I runs the designs with design % {shards} == I into shard-I-of-{shards}.csv;\n\
          # --resume lets a requeued task continue where it stopped.\n\
-         #SBATCH --job-name=mvis-study\n\
+         #SBATCH --job-name=mvis-{name}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --ntasks=1\n\
          #SBATCH --cpus-per-task={cpus_per_task}\n\
          #SBATCH --output={log}\n\
+         {extra}\
          set -euo pipefail\n\
-         exec {exe} study {study} --out {dir} --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --resume --threads {cpus_per_task} --quiet\n",
+         exec {exe} study {study} --out {dir} --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --resume --threads {cpus_per_task}\n",
         title = study.title.replace('\n', " "),
         designs = study.designs,
         last = shards - 1,
@@ -87,9 +119,11 @@ pub fn write_scripts(
         "#!/bin/bash\n\
          # Joins the shards of the array job into study.csv (submit with\n\
          # --dependency=afterok:<array job id>).\n\
-         #SBATCH --job-name=mvis-study-merge\n\
+         #SBATCH --job-name=mvis-{name}-merge\n\
          #SBATCH --ntasks=1\n\
          #SBATCH --output={log}\n\
+         #SBATCH --kill-on-invalid-dep=yes\n\
+         {extra}\
          set -euo pipefail\n\
          exec {exe} study merge {dir}\n",
         log = dir.join("slurm-merge-%j.out").to_string_lossy(),

@@ -43,13 +43,13 @@ impl Format {
         let mut s = row.design.to_string();
         for v in &row.values {
             s.push(',');
-            s.push_str(&v.to_string());
+            s.push_str(&number(*v));
         }
         match &row.outcome {
             Ok(m) => {
                 for v in m {
                     s.push(',');
-                    s.push_str(&v.to_string());
+                    s.push_str(&number(*v));
                 }
                 s.push_str(",ok,\n");
             }
@@ -63,6 +63,61 @@ impl Format {
             }
         }
         s
+    }
+}
+
+/// A number as study.csv writes it: Rust's shortest round-trip form, in scientific notation
+/// below 1e-5 and from 1e16 on (so that 5e-324 is not a 320-digit decimal).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        v.to_string()
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Checks that a row of an existing CSV is one this study would write: the design index,
+/// every parameter and (for `ok`) metric a number in study.csv's form, the status `ok` with
+/// an empty error or `failed` with empty metrics and a reason.
+pub fn check_line(line: &str, format: &Format) -> Result<(), String> {
+    let body = line.strip_suffix('\n').unwrap_or(line);
+    let fixed = 2 + format.parameters + format.metrics;
+    let cells: Vec<&str> = body.splitn(fixed + 1, ',').collect();
+    if cells.len() != fixed + 1 {
+        return Err(format!(
+            "{} cells where {} are expected",
+            cells.len(),
+            fixed + 1
+        ));
+    }
+    let canonical = |c: &str| {
+        c.parse::<f64>()
+            .is_ok_and(|v| v.is_finite() && number(v) == c)
+    };
+    if cells[0].parse::<u64>().map(|d| d.to_string()) != Ok(cells[0].to_string()) {
+        return Err(format!("{:?} is not a design index", cells[0]));
+    }
+    let params = &cells[1..1 + format.parameters];
+    if let Some(c) = params.iter().find(|c| !canonical(c)) {
+        return Err(format!(
+            "parameter cell {c:?} is not a number as study.csv writes it"
+        ));
+    }
+    let metrics = &cells[1 + format.parameters..fixed - 1];
+    let (status, error) = (cells[fixed - 1], cells[fixed]);
+    match status {
+        "ok" if metrics.iter().all(|c| canonical(c)) && error.is_empty() => Ok(()),
+        "failed"
+            if metrics.iter().all(|c| c.is_empty())
+                && !error.is_empty()
+                && (!error.starts_with('"') || (error.len() >= 2 && error.ends_with('"'))) =>
+        {
+            Ok(())
+        }
+        "ok" => Err("an ok row needs every metric as a number and an empty error".into()),
+        "failed" => Err("a failed row needs empty metrics and its reason".into()),
+        other => Err(format!("status {other:?} is neither ok nor failed")),
     }
 }
 
@@ -102,6 +157,7 @@ pub struct ExistingRows {
     last: Option<u64>,
     line_number: usize,
     peeked: Option<(u64, String)>,
+    format: Format,
 }
 
 impl ExistingRows {
@@ -119,9 +175,9 @@ impl ExistingRows {
             return Err(StudyError::Mismatch {
                 path: path.to_path_buf(),
                 reason: format!(
-                    "its header ({}) is not this study's ({})",
-                    header.trim_end(),
-                    format.header().trim_end()
+                    "its header {:?} is not this study's {:?}",
+                    header,
+                    format.header()
                 ),
             });
         }
@@ -131,6 +187,7 @@ impl ExistingRows {
             last: None,
             line_number: 1,
             peeked: None,
+            format: format.clone(),
         })
     }
 
@@ -151,6 +208,15 @@ impl ExistingRows {
             return Ok(None);
         }
         self.line_number += 1;
+        if let Err(why) = check_line(&line, &self.format) {
+            return Err(StudyError::Mismatch {
+                path: self.path.clone(),
+                reason: format!(
+                    "line {} is not a row of this study ({why}); remove the file or choose another --out",
+                    self.line_number
+                ),
+            });
+        }
         let Some(d) = design_of(&line) else {
             return Err(StudyError::Mismatch {
                 path: self.path.clone(),

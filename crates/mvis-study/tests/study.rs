@@ -179,7 +179,7 @@ pair = "fz>fz"
     );
     for i in 1..=6 {
         text.push_str(&format!(
-            "[[metric]]\nname = \"mode{i}_hz\"\nkind = \"mode_hz\"\nindex = {i}\n"
+            "[[metric]]\nname = \"mode{i}_hz\"\nkind = \"mode_hz\"\nindex = {i}\n[[metric]]\nname = \"zeta{i}\"\nkind = \"mode_damping_ratio\"\nindex = {i}\n"
         ));
     }
     let path = write_study(dir.path(), "grid.toml", &text);
@@ -210,6 +210,13 @@ pair = "fz>fz"
             assert!(
                 (f / want - 1.0).abs() < 1e-9,
                 "k {k}, c {c}, mode {}: {f} vs {want} Hz",
+                i + 1
+            );
+            let zeta: f64 = row[&format!("zeta{}", i + 1)].parse().unwrap();
+            let want = c * wn / (2.0 * k);
+            assert!(
+                (zeta - want).abs() < 1e-9,
+                "k {k}, c {c}, mode {}: ζ {zeta} vs {want}",
                 i + 1
             );
         }
@@ -353,6 +360,7 @@ fn sharded_threaded_and_resumed_studies_are_byte_identical() {
         let o = run_into(&study, &sharded, Some(s), 1, false, &Silent);
         let record = mvis_study::merge::ShardRecord {
             study: study.path.clone(),
+            fingerprint: study.fingerprint.clone(),
             title: study.title.clone(),
             kind: study.kind.as_str().into(),
             designs: study.designs,
@@ -654,4 +662,161 @@ fn bad_study_input_is_named_before_any_design_runs() {
             && e.contains("not among the base scenario's transmissibility inputs (fx)"),
         "{e}"
     );
+}
+
+#[test]
+fn resume_and_merge_refuse_rows_of_another_study_or_a_corrupted_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = monte_carlo(dir.path(), "monte_carlo");
+    let out = dir.path().join("run");
+    run_into(&study, &out, None, 2, false, &Silent);
+    let csv = out.join("study.csv");
+    let good = std::fs::read_to_string(&csv).unwrap();
+    // The same file with another seed: its rows are not this study's.
+    let text = std::fs::read_to_string(&study.path)
+        .unwrap()
+        .replace("seed = 7", "seed = 8");
+    std::fs::write(&study.path, text).unwrap();
+    let other = Study::load(&study.path).unwrap();
+    assert_ne!(other.fingerprint, study.fingerprint);
+    let e = mvis_study::run::run(
+        &other,
+        &RunOptions {
+            out_dir: out.clone(),
+            resume: true,
+            ..Default::default()
+        },
+        &Silent,
+    )
+    .unwrap_err();
+    assert!(
+        e.is_bad_input() && e.to_string().contains("another version of the study"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        good,
+        "a refused resume must not touch the file"
+    );
+    // A row cut short (but ending in a newline) is refused, naming its line.
+    let mut lines: Vec<&str> = good.lines().collect();
+    let cut = &lines[5][..lines[5].len() / 2];
+    lines[5] = cut;
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    let e = mvis_study::run::run(
+        &study,
+        &RunOptions {
+            out_dir: out.clone(),
+            resume: true,
+            ..Default::default()
+        },
+        &Silent,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("line 6 is not a row of this study"),
+        "{e}"
+    );
+    // Shards of two fingerprints do not merge.
+    let sh = dir.path().join("sh");
+    for (i, s) in [(0, &study), (1, &other)] {
+        let o = run_into(
+            s,
+            &sh,
+            Some(Shard { index: i, count: 2 }),
+            1,
+            false,
+            &Silent,
+        );
+        let record = mvis_study::merge::ShardRecord {
+            study: s.path.clone(),
+            fingerprint: s.fingerprint.clone(),
+            title: s.title.clone(),
+            kind: s.kind.as_str().into(),
+            designs: s.designs,
+            shard_index: i,
+            shard_count: 2,
+            columns: s.columns(),
+            parameters: s.parameters.len(),
+            metrics: s.metrics.len(),
+            complete: o.complete,
+            wall_time_s: o.wall_time_s,
+            evaluated: o.evaluated,
+        };
+        std::fs::write(
+            sh.join(mvis_study::merge::record_name(i, 2)),
+            serde_json::to_string(&record).unwrap(),
+        )
+        .unwrap();
+    }
+    let e = mvis_study::merge::merge(&sh).unwrap_err();
+    assert!(e.to_string().contains("not of the same study"), "{e}");
+    assert!(!sh.join("study.csv").exists());
+}
+
+#[test]
+fn each_parameter_key_is_checked_alone_and_blamed_by_its_index() {
+    let dir = tempfile::tempdir().unwrap();
+    dashpot_scenario(dir.path());
+    let cases = [
+        ("payload.com_m", "[1.0]", "is an array of the scenario"),
+        ("strut", "[1.0]", "is a table of the scenario"),
+        (
+            "strut.override.9.stiffness_n_per_m",
+            "[1.0]",
+            "9 is not a strut index",
+        ),
+        ("strut.override.2.index", "[3.0]", "cannot be varied"),
+        (
+            "transmissibility.points",
+            "[60.0, 2.5]",
+            "2.5 does not fit the scenario schema",
+        ),
+        ("strut.stiffnes", "[1.0]", "strut.stiffnes is not a key"),
+    ];
+    for (key, values, reason) in cases {
+        let text = format!(
+            "[study]\nscenario = \"dashpot.toml\"\nkind = \"grid\"\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\nvalues = [10.0]\n[[parameter]]\nkey = \"{key}\"\nvalues = {values}\n[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n"
+        );
+        let path = write_study(dir.path(), "keys.toml", &text);
+        let e = Study::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("keys.toml:8:") && e.contains("parameter[1].key") && e.contains(reason),
+            "{key}: {e}"
+        );
+    }
+    // An integer key the base scenario leaves out takes whole values.
+    let text = "[study]\nscenario = \"dashpot.toml\"\nkind = \"grid\"\n[[parameter]]\nkey = \"transmissibility.window_cycles\"\nvalues = [4.0]\n[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n";
+    let path = write_study(dir.path(), "int.toml", text);
+    Study::load(&path).unwrap();
+}
+
+#[test]
+fn log_spacing_draws_log_uniform_values_and_scales_the_optimiser() {
+    let dir = tempfile::tempdir().unwrap();
+    dashpot_scenario(dir.path());
+    let path = write_study(
+        dir.path(),
+        "log.toml",
+        "[study]\nscenario = \"dashpot.toml\"\nkind = \"latin_hypercube\"\nsamples = 100\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\ndistribution = \"uniform\"\nlow = 1.0\nhigh = 10000.0\nspacing = \"log\"\n[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n",
+    );
+    let study = Study::load(&path).unwrap();
+    let strata = mvis_study::design::Strata::new(&study);
+    // Log-uniform strata: exactly one draw per decade quarter... each of the 100 strata of
+    // ln c holds one design.
+    let mut seen = [false; 100];
+    for i in 0..100 {
+        let c = mvis_study::design::values(&study, &strata, i).unwrap()[0];
+        let s = (c.log10() / 4.0 * 100.0).floor() as usize;
+        assert!(!seen[s], "stratum {s} twice");
+        seen[s] = true;
+    }
+    // spacing on a normal is refused.
+    let bad = write_study(
+        dir.path(),
+        "bad.toml",
+        "[study]\nscenario = \"dashpot.toml\"\nkind = \"monte_carlo\"\nsamples = 3\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\ndistribution = \"normal\"\nmean = 60.0\nstd = 1.0\nspacing = \"log\"\n[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n",
+    );
+    let e = Study::load(&bad).unwrap_err().to_string();
+    assert!(e.contains("parameter[0].spacing"), "{e}");
 }

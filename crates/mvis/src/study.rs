@@ -60,6 +60,10 @@ enum StudyAction {
         /// CPUs per array task (its --threads).
         #[arg(long, default_value_t = 1)]
         cpus_per_task: usize,
+        /// An extra `#SBATCH` option for both scripts, e.g. --sbatch=--time=02:00:00 or
+        /// --sbatch=--partition=cpu (repeatable).
+        #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+        sbatch: Vec<String>,
     },
 }
 
@@ -79,7 +83,8 @@ pub(crate) fn study(cli: &Cli, args: &StudyArgs) -> Result<(), Failure> {
             shards,
             out,
             cpus_per_task,
-        }) => slurm(cli, study, *shards, out.as_deref(), *cpus_per_task),
+            sbatch,
+        }) => slurm(cli, study, *shards, out.as_deref(), *cpus_per_task, sbatch),
         None => {
             let Some(path) = &args.study else {
                 return Err(Failure::bad_input(anyhow::anyhow!(
@@ -91,27 +96,46 @@ pub(crate) fn study(cli: &Cli, args: &StudyArgs) -> Result<(), Failure> {
     }
 }
 
-/// A progress bar with designs done, failed and the ETA; stops on SIGINT/SIGTERM.
+/// A progress bar with designs done, failed and the ETA; outside a terminal (a Slurm
+/// task's log) a line at every tenth of the designs. Stops on SIGINT/SIGTERM.
 struct Progress {
     bar: ProgressBar,
     failed: std::sync::atomic::AtomicU64,
+    /// Print lines (not quiet, stderr not a terminal).
+    lines: bool,
+    total: std::sync::atomic::AtomicU64,
+    done: std::sync::atomic::AtomicU64,
+    start: std::time::Instant,
 }
 
 impl mvis_study::Observer for Progress {
     fn started(&self, total: u64, resumed: u64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.total.store(total, Relaxed);
+        self.done.store(resumed, Relaxed);
         self.bar.set_length(total);
         self.bar.set_position(resumed);
         self.bar.reset_eta();
     }
     fn design_done(&self, ok: bool) {
-        if !ok {
-            let f = self
-                .failed
-                .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-                + 1;
+        use std::sync::atomic::Ordering::Relaxed;
+        let failed = if ok {
+            self.failed.load(Relaxed)
+        } else {
+            let f = self.failed.fetch_add(1, Relaxed) + 1;
             self.bar.set_message(format!("{f} failed"));
-        }
+            f
+        };
         self.bar.inc(1);
+        let done = self.done.fetch_add(1, Relaxed) + 1;
+        let total = self.total.load(Relaxed).max(1);
+        if self.lines && (done * 10 / total) != ((done - 1) * 10 / total) {
+            let t = self.start.elapsed().as_secs_f64();
+            eprintln!(
+                "designs {done}/{total} ({failed} failed), {t:.1} s, ETA {:.0} s",
+                t / done as f64 * (total - done.min(total)) as f64
+            );
+        }
     }
     fn keep_going(&self) -> bool {
         crate::run::stop_signal() == 0
@@ -142,6 +166,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         .map(Shard::parse)
         .transpose()
         .map_err(failure)?;
+    if shard.is_some() && study.objective.is_some() {
+        return Err(failure(StudyError::Request(
+            "--shard: an optimize study is one sequence of evaluations and cannot be sharded (shard a grid or a Monte Carlo instead)".into(),
+        )));
+    }
     let dir = out_dir_for("study", path, args.out.as_deref());
     std::fs::create_dir_all(&dir).map_err(|e| {
         Failure::bad_input(anyhow::Error::new(e).context(format!(
@@ -157,12 +186,26 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         )?,
         None => crate::OutLock::take_named(&dir, ".mvis.lock")?,
     };
+    if study.objective.is_some() && args.threads.threads.is_some_and(|t| t > 1) && !cli.quiet {
+        eprintln!(
+            "note: an optimize study evaluates one design at a time: --threads does not apply"
+        );
+    }
     if !cli.quiet {
         eprintln!(
-            "{}: {} {} designs{}{}",
+            "{}: {}{} {}{}{}",
             path.display(),
+            if study.objective.is_some() {
+                "up to "
+            } else {
+                ""
+            },
             study.designs,
-            study.kind.as_str(),
+            if study.objective.is_some() {
+                "optimize evaluations".to_string()
+            } else {
+                format!("{} designs", study.kind.as_str())
+            },
             shard
                 .map(|s| format!(", shard {}/{}", s.index, s.count))
                 .unwrap_or_default(),
@@ -179,6 +222,10 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
     let observer = Progress {
         bar: progress(cli),
         failed: std::sync::atomic::AtomicU64::new(0),
+        lines: !cli.quiet && !std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        total: std::sync::atomic::AtomicU64::new(0),
+        done: std::sync::atomic::AtomicU64::new(0),
+        start: std::time::Instant::now(),
     };
     let options = RunOptions {
         out_dir: dir.clone(),
@@ -192,6 +239,7 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
     let json_doc = if let Some(s) = shard {
         let record = ShardRecord {
             study: std::path::absolute(&study.path).unwrap_or(study.path.clone()),
+            fingerprint: study.fingerprint.clone(),
             title: study.title.clone(),
             kind: study.kind.as_str().into(),
             designs: study.designs,
@@ -205,7 +253,7 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
             evaluated: outcome.evaluated,
         };
         write_json(&dir.join(record_name(s.index, s.count)), &record)?;
-        serde_json::to_value(mvis_study::plots::summary(&study, &outcome, &files))
+        serde_json::to_value(mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?)
             .context("serialising the summary")?
     } else {
         if outcome.complete {
@@ -214,7 +262,7 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
                     .map_err(failure)?,
             );
         }
-        let summary = mvis_study::plots::summary(&study, &outcome, &files);
+        let summary = mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?;
         write_json(&dir.join("study.json"), &summary)?;
         serde_json::to_value(&summary).context("serialising the summary")?
     };
@@ -222,7 +270,8 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         print_json(&json_doc)?;
     } else if !cli.quiet {
         outln!(
-            "{}: {} ok, {} failed{} in {:.2} s ({:.1} designs/s, {} threads)",
+            "{}{}: {} ok, {} failed{} in {:.2} s ({:.1} designs/s, {} thread{})",
+            if outcome.complete { "" } else { "stopped: " },
             study.title,
             outcome.ok,
             outcome.failed,
@@ -233,8 +282,38 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
             },
             outcome.wall_time_s,
             outcome.designs_per_second(),
-            outcome.threads
+            outcome.threads,
+            if outcome.threads == 1 { "" } else { "s" }
         );
+        if outcome.optimum.is_none()
+            && outcome.ok > 1
+            && let Some(stats) = json_doc["statistics"].as_object()
+        {
+            outln!(
+                "{:<24} {:>12} {:>10} {:>12} {:>12} {:>12}  unit",
+                "metric (ok designs)",
+                "mean",
+                "std",
+                "p05",
+                "p50",
+                "p95"
+            );
+            for m in &study.metrics {
+                if let Some(s) = stats.get(&m.name) {
+                    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+                    outln!(
+                        "{:<24} {:>12.5} {:>10.4} {:>12.5} {:>12.5} {:>12.5}  {}",
+                        m.name,
+                        f("mean"),
+                        f("std"),
+                        f("p05"),
+                        f("p50"),
+                        f("p95"),
+                        m.kind.unit()
+                    );
+                }
+            }
+        }
         if let Some(opt) = &outcome.optimum {
             match opt.best_design {
                 Some(d) => {
@@ -255,18 +334,51 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         outln!("wrote {}", dir.display());
     }
     if !outcome.complete {
-        return Err(Failure::interrupted(format!(
-            "the study stopped with {} of {} designs done; `--resume` continues",
-            outcome.ok + outcome.failed,
+        return Err(Failure::interrupted(if study.objective.is_some() {
+            format!(
+                "the optimisation stopped after {} evaluations; `--resume` replays them and continues",
+                outcome.ok + outcome.failed
+            )
+        } else {
+            format!(
+                "the study stopped with {} of {} designs done; `--resume` continues",
+                outcome.ok + outcome.failed,
+                outcome.total
+            )
+        }));
+    }
+    if outcome.ok == 0 && outcome.failed > 0 {
+        return Err(Failure::analysis(anyhow::anyhow!(
+            "{}: every design failed ({} of {}); study.csv names each reason",
+            path.display(),
+            outcome.failed,
             outcome.total
+        )));
+    }
+    if let Some(opt) = &outcome.optimum
+        && opt.best_design.is_none()
+    {
+        return Err(Failure::analysis(anyhow::anyhow!(
+            "{}: no evaluated design meets the constraints; study.csv holds every evaluation",
+            path.display()
         )));
     }
     Ok(())
 }
 
 fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
+    // The study the shards ran, loaded and checked before anything is written.
+    let first = mvis_study::merge::records(dir).map_err(failure)?.remove(0);
+    let study = Study::load(&first.study)?;
+    if study.fingerprint != first.fingerprint {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: the study file or its base scenario changed since the shards ran (fingerprint {} then, {} now); the merged study.csv holds the rows as they ran, but its plots and study.json would describe another study: restore the files or rerun the shards",
+            first.study.display(),
+            first.fingerprint,
+            study.fingerprint
+        )));
+    }
     let m = mvis_study::merge::merge(dir).map_err(failure)?;
-    let study = Study::load(&m.study)?;
     let mut files = vec![m.csv.clone()];
     files.extend(mvis_study::plots::write_plots(&study, &m.csv, None).map_err(failure)?);
     let outcome = mvis_study::RunOutcome {
@@ -281,7 +393,7 @@ fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
         threads: 0,
         optimum: None,
     };
-    let mut summary = mvis_study::plots::summary(&study, &outcome, &files);
+    let mut summary = mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?;
     summary.shard = Some(format!("merged from {} shards", m.shards));
     summary.designs_per_second = if m.shard_wall_time_s > 0.0 {
         m.designs as f64 / m.shard_wall_time_s
@@ -310,8 +422,10 @@ fn slurm(
     shards: u64,
     out: Option<&Path>,
     cpus_per_task: usize,
+    sbatch: &[String],
 ) -> Result<(), Failure> {
     let study = Study::load(path)?;
+    mvis_study::slurm::check(&study, shards, cpus_per_task, sbatch).map_err(failure)?;
     let dir = out_dir_for("study", path, out);
     std::fs::create_dir_all(&dir).map_err(|e| {
         Failure::bad_input(anyhow::Error::new(e).context(format!(
@@ -320,8 +434,13 @@ fn slurm(
         )))
     })?;
     let exe = std::env::current_exe().context("locating the mvis executable")?;
-    let s = mvis_study::slurm::write_scripts(&study, shards, &dir, &exe, cpus_per_task)
+    let s = mvis_study::slurm::write_scripts(&study, shards, &dir, &exe, cpus_per_task, sbatch)
         .map_err(failure)?;
+    if shards > 1000 && !cli.quiet {
+        eprintln!(
+            "warning: {shards} array tasks: Slurm's default MaxArraySize is 1001 (task ids up to 1000); ask the site, or use fewer shards with more CPUs each"
+        );
+    }
     if !cli.quiet {
         outln!(
             "wrote {} and {} ({} designs in {shards} array tasks)",
