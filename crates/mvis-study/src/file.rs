@@ -1056,14 +1056,13 @@ fn edit_reason(key: &str, e: ModelError) -> String {
             .lines()
             .rev()
             .map(str::trim)
-            .filter(|l| {
+            .find(|l| {
                 !l.is_empty()
                     && !l.starts_with("TOML parse error")
                     && !l.starts_with("field:")
                     && !l.starts_with('|')
                     && !l.starts_with(|c: char| c.is_ascii_digit())
             })
-            .next()
             .unwrap_or_default()
             .to_string(),
         other => other.to_string(),

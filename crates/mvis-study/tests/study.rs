@@ -326,6 +326,30 @@ fn run_into(
     .unwrap()
 }
 
+/// Writes the shard record `mvis study --shard` writes beside a shard's CSV.
+fn write_record(study: &Study, dir: &Path, index: u64, count: u64, o: &mvis_study::RunOutcome) {
+    let record = mvis_study::merge::ShardRecord {
+        study: study.path.clone(),
+        fingerprint: study.fingerprint.clone(),
+        title: study.title.clone(),
+        kind: study.kind.as_str().into(),
+        designs: study.designs,
+        shard_index: index,
+        shard_count: count,
+        columns: study.columns(),
+        parameters: study.parameters.len(),
+        metrics: study.metrics.len(),
+        complete: o.complete,
+        wall_time_s: o.wall_time_s,
+        evaluated: o.evaluated,
+    };
+    std::fs::write(
+        dir.join(mvis_study::merge::record_name(index, count)),
+        serde_json::to_string(&record).unwrap(),
+    )
+    .unwrap();
+}
+
 #[test]
 fn sharded_threaded_and_resumed_studies_are_byte_identical() {
     let dir = tempfile::tempdir().unwrap();
@@ -358,26 +382,7 @@ fn sharded_threaded_and_resumed_studies_are_byte_identical() {
     for i in 0..3 {
         let s = Shard { index: i, count: 3 };
         let o = run_into(&study, &sharded, Some(s), 1, false, &Silent);
-        let record = mvis_study::merge::ShardRecord {
-            study: study.path.clone(),
-            fingerprint: study.fingerprint.clone(),
-            title: study.title.clone(),
-            kind: study.kind.as_str().into(),
-            designs: study.designs,
-            shard_index: i,
-            shard_count: 3,
-            columns: study.columns(),
-            parameters: study.parameters.len(),
-            metrics: study.metrics.len(),
-            complete: o.complete,
-            wall_time_s: o.wall_time_s,
-            evaluated: o.evaluated,
-        };
-        std::fs::write(
-            sharded.join(mvis_study::merge::record_name(i, 3)),
-            serde_json::to_string(&record).unwrap(),
-        )
-        .unwrap();
+        write_record(&study, &sharded, i, 3, &o);
         if i == 1 {
             // Merging with a shard missing names the missing designs and writes nothing.
             let e = mvis_study::merge::merge(&sharded).unwrap_err();
@@ -728,26 +733,7 @@ fn resume_and_merge_refuse_rows_of_another_study_or_a_corrupted_row() {
             false,
             &Silent,
         );
-        let record = mvis_study::merge::ShardRecord {
-            study: s.path.clone(),
-            fingerprint: s.fingerprint.clone(),
-            title: s.title.clone(),
-            kind: s.kind.as_str().into(),
-            designs: s.designs,
-            shard_index: i,
-            shard_count: 2,
-            columns: s.columns(),
-            parameters: s.parameters.len(),
-            metrics: s.metrics.len(),
-            complete: o.complete,
-            wall_time_s: o.wall_time_s,
-            evaluated: o.evaluated,
-        };
-        std::fs::write(
-            sh.join(mvis_study::merge::record_name(i, 2)),
-            serde_json::to_string(&record).unwrap(),
-        )
-        .unwrap();
+        write_record(s, &sh, i, 2, &o);
     }
     let e = mvis_study::merge::merge(&sh).unwrap_err();
     assert!(e.to_string().contains("not of the same study"), "{e}");
