@@ -664,8 +664,15 @@ pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), Failure> {
 
 pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
     let text = mvis_report::json_checked(path, value).map_err(Failure::analysis)?;
-    mvis_report::write_atomic(path, format!("{text}\n").as_bytes())
-        .context("writing summary.json")?;
+    mvis_report::write_atomic(path, format!("{text}\n").as_bytes()).with_context(|| {
+        format!(
+            "writing {}",
+            path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned()
+            )
+        )
+    })?;
     Ok(())
 }
 
