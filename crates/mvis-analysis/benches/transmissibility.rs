@@ -21,6 +21,7 @@ fn spec(points: usize) -> Spec {
         frequencies_hz: frequency_grid(1.0, 1000.0, points, true),
         inputs: (0..6).collect(),
         excitation_amplitude: 1.0,
+        excitation: Default::default(),
         reference_point_m: Vector3::new(0.002, -0.001, 0.10),
         settle_tolerance: 1e-5,
         min_steps_per_cycle: 400,

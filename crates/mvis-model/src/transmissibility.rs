@@ -10,6 +10,7 @@
 //! spacing = "log"                        # log (default) | linear
 //! inputs = ["fx", "fy", "fz", "mx", "my", "mz"]   # default all six; x … rz for motion
 //! excitation_amplitude = 1.0             # N or N·m (force); m or rad (motion)
+//! # excitation = "acceleration"          # motion only: amplitudes in m/s² or rad/s²
 //! # or excitation_amplitudes = [1.0, 10.0]   # an amplitude family: every method at each
 //! reference_point_m = [0.0, 0.0, 0.1]    # payload frame; default the payload COM
 //! attenuation_frequencies_hz = [100.0]   # reported in summary.json
@@ -94,6 +95,30 @@ pub enum Spacing {
     Linear,
 }
 
+/// How a motion transmissibility's base amplitude is specified (`[transmissibility]
+/// excitation`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Excitation {
+    /// The amplitude is a displacement [m or rad], the same at every frequency (the
+    /// default).
+    #[default]
+    Displacement,
+    /// The amplitude is an acceleration [m/s² or rad/s²] at every frequency, as sine
+    /// qualification levels are specified: the displacement is a/ω².
+    Acceleration,
+}
+
+impl Excitation {
+    /// The name in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Excitation::Displacement => "displacement",
+            Excitation::Acceleration => "acceleration",
+        }
+    }
+}
+
 /// `[transmissibility]` as written.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -118,6 +143,8 @@ pub struct TransmissibilityTable {
     pub excitation_amplitude: Option<f64>,
     /// Several amplitudes (an amplitude family), instead of `excitation_amplitude`.
     pub excitation_amplitudes: Option<Vec<f64>>,
+    /// displacement | acceleration (motion only).
+    pub excitation: Option<Excitation>,
     /// Reference point, payload frame \[m\].
     pub reference_point_m: Option<[f64; 3]>,
     /// Frequencies for the attenuation table \[Hz\].
@@ -150,6 +177,8 @@ pub struct TransmissibilityRequest {
     pub excitation_amplitude: f64,
     /// Every amplitude, ascending: each method runs at each.
     pub excitation_amplitudes: Vec<f64>,
+    /// What the amplitudes are: displacements, or accelerations (motion only).
+    pub excitation: Excitation,
     /// Reference point (None: the payload COM).
     pub reference_point_m: Option<[f64; 3]>,
     /// Attenuation frequencies \[Hz\].
@@ -282,7 +311,20 @@ pub fn resolve(
             v
         }
     };
-    let default_amp = if kind == Kind::Force { 1.0 } else { 1e-6 };
+    let excitation = t.excitation.unwrap_or_default();
+    if excitation == Excitation::Acceleration && kind != Kind::Motion {
+        return Err(invalid(
+            path,
+            "excitation",
+            "\"acceleration\" specifies a base motion: it needs kind = \"motion\"",
+        ));
+    }
+    let default_amp = match (kind, excitation) {
+        (Kind::Force, _) => 1.0,
+        (Kind::Motion, Excitation::Displacement) => 1e-6,
+        // 1e-3 m/s² (≈ 0.1 mg): micro-vibration level.
+        (Kind::Motion, Excitation::Acceleration) => 1e-3,
+    };
     let mut amps: Vec<f64> = match (&t.excitation_amplitude, &t.excitation_amplitudes) {
         (Some(_), Some(_)) => {
             return Err(invalid(
@@ -367,6 +409,7 @@ pub fn resolve(
         inputs,
         excitation_amplitude: amp,
         excitation_amplitudes: amps,
+        excitation,
         reference_point_m: t.reference_point_m,
         attenuation_frequencies_hz: att,
         settle_tolerance,
@@ -374,4 +417,28 @@ pub fn resolve(
         window_cycles: t.window_cycles.unwrap_or(2).max(1),
         max_windows: t.max_windows.unwrap_or(400).max(2),
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod excitation_tests {
+    use super::*;
+
+    #[test]
+    fn an_acceleration_level_needs_a_motion_transmissibility() {
+        let t: TransmissibilityTable =
+            toml::from_str("kind = \"force\"\nexcitation = \"acceleration\"\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n")
+                .unwrap();
+        let e = resolve(Path::new("s.toml"), &t).unwrap_err().to_string();
+        assert!(
+            e.contains("transmissibility.excitation") && e.contains("kind = \"motion\""),
+            "{e}"
+        );
+        let t: TransmissibilityTable =
+            toml::from_str("kind = \"motion\"\nexcitation = \"acceleration\"\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n")
+                .unwrap();
+        let r = resolve(Path::new("s.toml"), &t).unwrap();
+        assert_eq!(r.excitation, Excitation::Acceleration);
+        assert_eq!(r.excitation_amplitude, 1e-3);
+    }
 }

@@ -155,6 +155,9 @@ pub struct TransmissibilitySummary {
     pub methods: Vec<&'static str>,
     /// Number of frequencies.
     pub frequencies: usize,
+    /// What the amplitudes are: `displacement` (N, N·m for force; m, rad for motion) or
+    /// `acceleration` (m/s², rad/s², motion only).
+    pub excitation: &'static str,
     /// Excitation amplitude (the first of `excitation_amplitudes`).
     pub excitation_amplitude: f64,
     /// Every excitation amplitude, ascending.
@@ -180,7 +183,12 @@ pub struct TransmissibilitySummary {
 pub const THD_FLOOR_DB: f64 = 40.0;
 
 /// Builds the block.
-pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> TransmissibilitySummary {
+pub fn summary(
+    kind: Kind,
+    excitation: mvis_model::transmissibility::Excitation,
+    points: &[Point],
+    metrics: &[PairMetrics],
+) -> TransmissibilitySummary {
     let axes = kind.axes();
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
     methods.sort();
@@ -220,7 +228,7 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
             }
             None => regime.push(RegimeJson {
                 method: p.method.as_str(),
-                excitation_amplitude: p.excitation_amplitude,
+        excitation_amplitude: p.excitation_amplitude,
                 peak_orifice_reynolds: re,
                 peak_resistance_factor_minus_one: c,
                 at_frequency_hz: p.frequency_hz,
@@ -244,6 +252,7 @@ pub fn summary(kind: Kind, points: &[Point], metrics: &[PairMetrics]) -> Transmi
         kind: kind.as_str(),
         methods: methods.iter().map(|m| m.as_str()).collect(),
         frequencies: freqs.len(),
+        excitation: excitation.as_str(),
         excitation_amplitude: points
             .iter()
             .map(|p| p.excitation_amplitude)

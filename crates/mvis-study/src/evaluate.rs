@@ -47,8 +47,14 @@ pub fn evaluate(
         .collect();
     let (_, sc) = mvis_model::edit::with_values(&study.scenario_path, &study.scenario_text, &edits)
         .map_err(model_error)?;
-    let modes = mvis_analysis::analyse_modes(&sc.isolator, None)
-        .map_err(|e| one_line(format!("modes: {e}")))?;
+    let modes = mvis_analysis::analyse_modes(&sc.isolator, None).map_err(|e| {
+        let e = e.to_string();
+        one_line(if e.starts_with("modes") {
+            e
+        } else {
+            format!("modes: {e}")
+        })
+    })?;
     let curves = match (&study.request, &sc.transmissibility) {
         (Some(_), Some(req)) => {
             let mut spec = spec_from_request(&sc.isolator, req);

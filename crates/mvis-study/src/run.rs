@@ -259,11 +259,41 @@ pub(crate) fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, StudyErr
         .map_err(|e| StudyError::Request(format!("--threads: {e}")))
 }
 
-/// The designs of an existing CSV (resume), ascending.
-fn designs_in(path: &Path, format: &Format) -> Result<Vec<u64>, StudyError> {
+/// The designs of an existing CSV (resume), ascending; each row's parameters must be the
+/// ones this study gives that design (same text in study.csv's number form).
+fn designs_in(
+    path: &Path,
+    format: &Format,
+    study: &Study,
+    strata: &Strata,
+) -> Result<Vec<u64>, StudyError> {
     let mut rows = ExistingRows::open(path, format)?;
     let mut out = Vec::new();
-    while let Some((d, _)) = rows.next_row()? {
+    let mut line_number = 1;
+    while let Some((d, line)) = rows.next_row()? {
+        line_number += 1;
+        let expected = values(study, strata, d);
+        let cells: Vec<&str> = line.split(',').skip(1).take(format.parameters).collect();
+        let same = expected.as_ref().is_some_and(|v| {
+            v.iter()
+                .zip(&cells)
+                .all(|(x, c)| crate::table::number(*x) == *c)
+        });
+        if !same {
+            return Err(StudyError::Mismatch {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "line {line_number}: design {d} holds other parameters than this study gives it ({}); remove the file or choose another --out",
+                    expected
+                        .map(|v| v
+                            .iter()
+                            .map(|x| crate::table::number(*x))
+                            .collect::<Vec<_>>()
+                            .join(", "))
+                        .unwrap_or_else(|| "no such design".into())
+                ),
+            });
+        }
         out.push(d);
     }
     Ok(out)
@@ -295,8 +325,9 @@ pub fn run(
     if resume_from {
         check_fingerprint(&path, study)?;
     }
+    let strata = Strata::new(study);
     let done = if resume_from {
-        designs_in(&path, &format)?
+        designs_in(&path, &format, study, &strata)?
     } else {
         Vec::new()
     };
@@ -313,11 +344,13 @@ pub fn run(
             ),
         });
     }
-    let total = if shard.index < study.designs {
-        (study.designs - shard.index).div_ceil(shard.count)
-    } else {
-        0
-    };
+    if shard.index >= study.designs {
+        return Err(StudyError::Request(format!(
+            "--shard {}/{}: the study has {} designs, so this shard holds none (use at most {} shards)",
+            shard.index, shard.count, study.designs, study.designs
+        )));
+    }
+    let total = (study.designs - shard.index).div_ceil(shard.count);
     observer.started(total, done.len() as u64);
     let mut old = if resume_from {
         Some(ExistingRows::open(&path, &format)?)
@@ -327,7 +360,6 @@ pub fn run(
     let mut staged = Staged::create(&path)?;
     staged.write(&format.header())?;
     let pool = pool(options.threads)?;
-    let strata = Strata::new(study);
     let (mut ok, mut failed, mut resumed, mut evaluated) = (0u64, 0u64, 0u64, 0u64);
     let mut copy_old_below = |limit: Option<u64>,
                               staged: &mut Staged,

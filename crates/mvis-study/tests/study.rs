@@ -806,3 +806,41 @@ fn log_spacing_draws_log_uniform_values_and_scales_the_optimiser() {
     let e = Study::load(&bad).unwrap_err().to_string();
     assert!(e.contains("parameter[0].spacing"), "{e}");
 }
+
+#[test]
+fn resume_refuses_a_row_whose_parameters_are_not_the_designs() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = monte_carlo(dir.path(), "monte_carlo");
+    let out = dir.path().join("run");
+    run_into(&study, &out, None, 2, false, &Silent);
+    let csv = out.join("study.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    // Design 7's stiffness replaced by another valid-looking number.
+    let forged: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("7,") {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                cells[1] = "20000";
+                cells.join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&csv, forged.join("\n") + "\n").unwrap();
+    let e = mvis_study::run::run(
+        &study,
+        &RunOptions {
+            out_dir: out.clone(),
+            resume: true,
+            ..Default::default()
+        },
+        &Silent,
+    )
+    .unwrap_err();
+    assert!(
+        e.is_bad_input() && e.to_string().contains("design 7 holds other parameters"),
+        "{e}"
+    );
+}

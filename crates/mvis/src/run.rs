@@ -468,7 +468,8 @@ pub fn transmissibility_part(
     let points = points?;
     let mut m = metrics(&points, &req.attenuation_frequencies_hz);
     refine_linear_metrics(&sc.isolator, &spec, &mut m).map_err(|e| bad_input(&sc.path, e))?;
-    let summary = mvis_report::transmissibility_report::summary(spec.kind, &points, &m);
+    let summary =
+        mvis_report::transmissibility_report::summary(spec.kind, spec.excitation, &points, &m);
     let png = mvis_report::transmissibility_report::write_transmissibility(
         dir, spec.kind, &points, &sc.title,
     )

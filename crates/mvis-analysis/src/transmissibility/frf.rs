@@ -111,7 +111,7 @@ pub fn equivalent_linear(
                     for (i, law) in laws.iter().enumerate() {
                         if let Some((law, _)) = law {
                             let (o, _) = lin.layout.strut_offsets[i];
-                            let q_amp = x[(o + 1, j)].norm() * spec.excitation_amplitude;
+                            let q_amp = x[(o + 1, j)].norm() * spec.drive_amplitude(f);
                             let u = q_amp * law.inverse_orifice_area_per_m2;
                             let c = law.factor(u);
                             here = (here.0.max(law.reynolds(u)), here.1.max(c - 1.0));

@@ -39,8 +39,11 @@ pub struct Spec {
     pub frequencies_hz: Vec<f64>,
     /// Input axes (0–5).
     pub inputs: Vec<usize>,
-    /// Excitation amplitude per input axis [N, N·m, m or rad].
+    /// Excitation amplitude per input axis [N, N·m, m or rad; m/s² or rad/s² with
+    /// `excitation = Acceleration`].
     pub excitation_amplitude: f64,
+    /// Whether a motion amplitude is a displacement or an acceleration.
+    pub excitation: mvis_model::transmissibility::Excitation,
     /// Reference point, payload frame \[m\].
     pub reference_point_m: Vector3<f64>,
     /// Stepped sine: relative change of the fundamental between consecutive windows that
@@ -53,6 +56,19 @@ pub struct Spec {
     /// Stepped sine: maximum windows before giving up settling (the last one is used and
     /// flagged).
     pub max_windows: usize,
+}
+
+impl Spec {
+    /// The input's amplitude at `frequency_hz` as the model is driven: the wrench or base
+    /// displacement [N, N·m, m or rad]; an acceleration amplitude a becomes a/ω².
+    pub fn drive_amplitude(&self, frequency_hz: f64) -> f64 {
+        match self.excitation {
+            mvis_model::transmissibility::Excitation::Displacement => self.excitation_amplitude,
+            mvis_model::transmissibility::Excitation::Acceleration => {
+                self.excitation_amplitude / (TAU * frequency_hz).powi(2)
+            }
+        }
+    }
 }
 
 /// One input/output pair at one frequency.
@@ -215,6 +231,7 @@ pub fn spec_from_request(
         frequencies_hz: req.frequencies_hz.clone(),
         inputs: req.inputs.clone(),
         excitation_amplitude: req.excitation_amplitude,
+        excitation: req.excitation,
         reference_point_m: req
             .reference_point_m
             .map(Vector3::from)

@@ -68,7 +68,9 @@ pub(super) fn one_sine(
     let dt = period / steps_per_cycle as f64;
     let model = SimModel::new(iso.clone(), dt)?;
     let mut state = SimState::new(&model);
-    let a = spec.excitation_amplitude;
+    // The drive (an acceleration level becomes a/ω²); the points keep the specified
+    // amplitude.
+    let a = spec.drive_amplitude(f);
     let p = spec.reference_point_m;
     // Warm start from the linear steady state x(t) = Im(X·a·e^{jωt}) at t = 0.
     let x = match spec.kind {
@@ -237,7 +239,7 @@ pub(super) fn one_sine(
                 input: j,
                 output: o,
                 frequency_hz: f,
-                excitation_amplitude: a,
+                excitation_amplitude: spec.excitation_amplitude,
                 // Sine convention: y = Im(Y·e^{jωt}) has single-bin DFT −j·Y.
                 value: h[0] * Complex64::new(0.0, 1.0) / a,
                 thd,
