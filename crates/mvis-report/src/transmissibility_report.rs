@@ -228,7 +228,7 @@ pub fn summary(
             }
             None => regime.push(RegimeJson {
                 method: p.method.as_str(),
-        excitation_amplitude: p.excitation_amplitude,
+                excitation_amplitude: p.excitation_amplitude,
                 peak_orifice_reynolds: re,
                 peak_resistance_factor_minus_one: c,
                 at_frequency_hz: p.frequency_hz,
