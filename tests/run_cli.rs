@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use mvis_test_support::{list_dir, run_mvis, stderr, stdout};
+use mvis_test_support::{list_dir, repo_path, run_mvis, stderr, stdout};
 use serde_json::Value;
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
@@ -106,4 +106,47 @@ fn run_rejects_a_scenario_without_an_isolator() {
         "{}",
         stderr(&o)
     );
+}
+
+/// An acceleration-specified amplitude family through `mvis transmissibility`: every row of
+/// the table names its level and unit, the regime lines too, and summary.json states the
+/// excitation.
+#[test]
+fn an_acceleration_amplitude_family_prints_each_level_with_its_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(repo_path("scenarios/reference/fluid_entrance_cubic.toml"))
+        .unwrap();
+    let head = base.split("[transmissibility]").next().unwrap();
+    let text = format!(
+        "{head}[base]\nkind = \"prescribed\"\n\n[transmissibility]\nkind = \"motion\"\nexcitation = \"acceleration\"\nexcitation_amplitudes = [0.5, 20.0]\nmethods = [\"linear\", \"equivalent_linear\"]\ninputs = [\"z\"]\nstart_hz = 1.0\nstop_hz = 100.0\npoints = 30\n"
+    );
+    let sc = dir.path().join("acc.toml");
+    std::fs::write(&sc, text).unwrap();
+    let o = run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            sc.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+            "--no-mcap",
+            "--no-rerun",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("amp. [m/s²]"), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.trim_start().starts_with("20 ") && l.contains("equivalent_linear")),
+        "{out}"
+    );
+    assert!(
+        out.contains("regime (equivalent_linear at amplitude 20 m/s²)"),
+        "{out}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("o/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["transmissibility"]["excitation"], "acceleration");
 }

@@ -490,8 +490,27 @@ pub(crate) fn print_transmissibility(
         s.kind,
         s.methods.join(", ")
     );
+    // An amplitude family gets an amplitude column (in the unit the levels are given in).
+    let family = s.excitation_amplitudes.len() > 1;
+    let unit = match (s.kind, s.excitation) {
+        ("force", _) => "N",
+        (_, "acceleration") => "m/s²",
+        _ => "m",
+    };
+    let amplitude = |a: f64| {
+        if family {
+            format!("{:>12}", format!("{a}"))
+        } else {
+            String::new()
+        }
+    };
     outln!(
-        "{:>18} {:>7} {:>10} {:>11} {:>11} {:>18} {:>12}",
+        "{}{:>18} {:>7} {:>10} {:>11} {:>11} {:>18} {:>12}",
+        if family {
+            format!("{:>12}", format!("amp. [{unit}]"))
+        } else {
+            String::new()
+        },
         "method",
         "pair",
         "peak [dB]",
@@ -514,7 +533,8 @@ pub(crate) fn print_transmissibility(
             .collect::<Vec<_>>()
             .join(" ");
         outln!(
-            "{:>18} {:>7} {:>10.2} {:>11.2} {:>11} {:>18} {:>12}",
+            "{}{:>18} {:>7} {:>10.2} {:>11.2} {:>11} {:>18} {:>12}",
+            amplitude(p.excitation_amplitude),
             p.method,
             format!("{}>{}", p.input, p.output),
             p.peak_db,
@@ -530,7 +550,7 @@ pub(crate) fn print_transmissibility(
     }
     for r in &s.regime {
         outln!(
-            "regime ({} at amplitude {}): peak orifice Re {:.3}, peak c − 1 = {:.2e} at {:.2} Hz: {}",
+            "regime ({} at amplitude {} {unit}): peak orifice Re {:.3}, peak c − 1 = {:.2e} at {:.2} Hz: {}",
             r.method,
             r.excitation_amplitude,
             r.peak_orifice_reynolds,
