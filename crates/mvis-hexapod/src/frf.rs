@@ -49,11 +49,26 @@ impl LinearModel {
         omega_rad_s: f64,
         point_m: &Vector3<f64>,
     ) -> Option<DMatrix<Complex64>> {
-        let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
+        let (b, out) = self.force_maps(point_m);
         let x = self.solve_at(omega_rad_s, &b)?;
-        let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
-        let out = jt * &self.c_tension; // 6×n
         Some(out.map(|v| Complex64::new(v, 0.0)) * x)
+    }
+
+    /// The force transmissibility's input map B_w·S (n×6, a wrench at `point_m`) and output
+    /// map J_b0ᵀ·C_f (6×n, the base reaction wrench about the base origin).
+    fn force_maps(&self, point_m: &Vector3<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
+        let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
+        (b, jt * &self.c_tension)
+    }
+
+    /// The prescribed-base input maps for q_b and q̇_b (n×6 each).
+    fn base_input_maps(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = self.layout.n;
+        (
+            self.b_base.view((0, 0), (n, 6)).clone_owned(),
+            self.b_base.view((0, 6), (n, 6)).clone_owned(),
+        )
     }
 
     /// Motion transmissibility T_X(jω) (6×6): payload motion at `point_m` per unit base
@@ -64,12 +79,7 @@ impl LinearModel {
         point_m: &Vector3<f64>,
     ) -> Option<DMatrix<Complex64>> {
         let n_q = self.layout.n_q;
-        // Base input [q_b; q̇_b] = [I; jω·I]·q_b.
-        let bp = self.b_base.view((0, 0), (self.layout.n, 6)).clone_owned();
-        let bv = self.b_base.view((0, 6), (self.layout.n, 6)).clone_owned();
-        let xp = self.solve_at(omega_rad_s, &bp)?;
-        let xv = self.solve_at(omega_rad_s, &bv)?;
-        let x = xp + xv * Complex64::new(0.0, omega_rad_s);
+        let x = self.base_state_response(omega_rad_s)?;
         let o = self
             .motion_at_point(point_m)
             .map(|v| Complex64::new(v, 0.0));
@@ -89,8 +99,8 @@ impl LinearModel {
 
     /// The full state response to prescribed base motion (n×6).
     pub fn base_state_response(&self, omega_rad_s: f64) -> Option<DMatrix<Complex64>> {
-        let bp = self.b_base.view((0, 0), (self.layout.n, 6)).clone_owned();
-        let bv = self.b_base.view((0, 6), (self.layout.n, 6)).clone_owned();
+        // Base input [q_b; q̇_b] = [I; jω·I]·q_b.
+        let (bp, bv) = self.base_input_maps();
         let xp = self.solve_at(omega_rad_s, &bp)?;
         let xv = self.solve_at(omega_rad_s, &bv)?;
         Some(xp + xv * Complex64::new(0.0, omega_rad_s))
@@ -106,16 +116,6 @@ pub enum FrfMethod {
     /// the eigenvector basis is ill-conditioned (a defective or nearly defective A) or the
     /// modal sum disagrees with it at the check frequencies.
     Hessenberg,
-}
-
-impl FrfMethod {
-    /// The name in reports (`modal`, `hessenberg`).
-    pub fn as_str(self) -> &'static str {
-        match self {
-            FrfMethod::Modal => "modal",
-            FrfMethod::Hessenberg => "hessenberg",
-        }
-    }
 }
 
 /// Largest accepted condition number ‖V‖_F·‖V⁻¹‖_F of the (column-normalised) eigenvector
@@ -525,9 +525,8 @@ impl LinearModel {
     /// [`Self::force_transmissibility`]).
     /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
     pub fn force_frf(&self, point_m: &Vector3<f64>, poles: Option<&[Complex64]>) -> Frf {
-        let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
-        let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
-        Frf::with_poles(&self.a, &b, None, &(jt * &self.c_tension), poles)
+        let (b, c) = self.force_maps(point_m);
+        Frf::with_poles(&self.a, &b, None, &c, poles)
     }
 
     /// The motion transmissibility at `point_m` prepared for many frequencies (see
@@ -535,8 +534,7 @@ impl LinearModel {
     /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
     pub fn motion_frf(&self, point_m: &Vector3<f64>, poles: Option<&[Complex64]>) -> Frf {
         let n = self.layout.n;
-        let bp = self.b_base.view((0, 0), (n, 6)).clone_owned();
-        let bv = self.b_base.view((0, 6), (n, 6)).clone_owned();
+        let (bp, bv) = self.base_input_maps();
         let mut sel = DMatrix::zeros(6, n);
         for i in 0..6.min(self.layout.n_q) {
             sel[(i, i)] = 1.0;

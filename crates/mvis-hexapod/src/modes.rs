@@ -133,8 +133,50 @@ impl LinearModel {
         lambda: Complex64,
         found: &[DVector<Complex64>],
     ) -> DVector<Complex64> {
+        let n = self.a.nrows();
         let (balanced, scale) = balance(&self.a);
-        inverse_iteration(&balanced, &scale, lambda, found)
+        let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
+        let m = DMatrix::from_fn(n, n, |r, c| {
+            Complex64::new(balanced[(r, c)], 0.0)
+                - if r == c {
+                    shift
+                } else {
+                    Complex64::new(0.0, 0.0)
+                }
+        });
+        let lu = m.lu();
+        // The found vectors in balanced coordinates (D⁻¹·u), normalised.
+        let avoid: Vec<DVector<Complex64>> = found
+            .iter()
+            .map(|u| {
+                let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
+                let norm = w.norm();
+                w / Complex64::new(norm, 0.0)
+            })
+            .collect();
+        let project = |v: &mut DVector<Complex64>| {
+            for u in &avoid {
+                let c = u.dotc(v);
+                *v -= u * c;
+            }
+        };
+        let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
+        project(&mut v);
+        for _ in 0..3 {
+            if let Some(mut x) = lu.solve(&v) {
+                project(&mut x);
+                let norm = x.norm();
+                if norm > 0.0 && norm.is_finite() {
+                    v = x / Complex64::new(norm, 0.0);
+                }
+            }
+        }
+        // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
+        for (k, s) in scale.iter().enumerate() {
+            v[k] *= Complex64::new(*s, 0.0);
+        }
+        let norm = v.norm();
+        v / Complex64::new(norm, 0.0)
     }
 
     /// (kinetic fraction, energy fraction) of the rigid bodies in eigenvector `v`.
@@ -196,8 +238,7 @@ impl LinearModel {
     /// FRF, decomposes A once).
     pub fn modes_with(&self, eig: &crate::eigen::Eigenvalues) -> Result<Modes, EigenError> {
         let n_q = self.layout.n_q;
-        let eig = eig.clone();
-        let eigenvalues = eig.values;
+        let eigenvalues = eig.values.clone();
         let scale = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
         let zero_tol = 1e-6 * scale;
         let n_zero = eigenvalues.iter().filter(|l| l.norm() <= zero_tol).count();
@@ -381,59 +422,4 @@ impl LinearModel {
         self.limiting_pole(modes, min_fraction)
             .map_or(0.0, |m| m.eigenvalue.norm())
     }
-}
-
-/// Inverse iteration for the eigenvector of λ on a balanced matrix D⁻¹·A·D (`balanced`, with
-/// D's diagonal `scale`), mapped back to A's states and normalised; kept orthogonal (in the
-/// balanced coordinates) to the vectors in `found` (see
-/// [`LinearModel::eigenvector_avoiding`]).
-pub(crate) fn inverse_iteration(
-    balanced: &DMatrix<f64>,
-    scale: &[f64],
-    lambda: Complex64,
-    found: &[DVector<Complex64>],
-) -> DVector<Complex64> {
-    let n = balanced.nrows();
-    let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
-    let m = DMatrix::from_fn(n, n, |r, c| {
-        Complex64::new(balanced[(r, c)], 0.0)
-            - if r == c {
-                shift
-            } else {
-                Complex64::new(0.0, 0.0)
-            }
-    });
-    let lu = m.lu();
-    // The found vectors in balanced coordinates (D⁻¹·u), normalised.
-    let avoid: Vec<DVector<Complex64>> = found
-        .iter()
-        .map(|u| {
-            let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
-            let norm = w.norm();
-            w / Complex64::new(norm, 0.0)
-        })
-        .collect();
-    let project = |v: &mut DVector<Complex64>| {
-        for u in &avoid {
-            let c = u.dotc(v);
-            *v -= u * c;
-        }
-    };
-    let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
-    project(&mut v);
-    for _ in 0..3 {
-        if let Some(mut x) = lu.solve(&v) {
-            project(&mut x);
-            let norm = x.norm();
-            if norm > 0.0 && norm.is_finite() {
-                v = x / Complex64::new(norm, 0.0);
-            }
-        }
-    }
-    // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
-    for (k, s) in scale.iter().enumerate() {
-        v[k] *= Complex64::new(*s, 0.0);
-    }
-    let norm = v.norm();
-    v / Complex64::new(norm, 0.0)
 }

@@ -21,12 +21,7 @@ pub fn with_values(
     text: &str,
     values: &[(&str, toml::Value)],
 ) -> Result<(String, crate::IsolatorScenario), ModelError> {
-    let mut doc: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+    let mut doc = parse(path, text)?;
     let pristine = doc.clone();
     for (key, value) in values {
         set(path, &mut doc, key, value.clone())?;
@@ -62,12 +57,7 @@ pub fn with_values(
 /// a table, an array or an override's `index`). The schema itself is checked by
 /// [`with_values`].
 pub fn check_key(path: &Path, text: &str, key: &str) -> Result<(), ModelError> {
-    let mut doc: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+    let mut doc = parse(path, text)?;
     let parts: Vec<&str> = key.split('.').collect();
     if parts.len() >= 4 && parts[0] == "strut" && parts[1] == "override" && parts[3] == "index" {
         return Err(ModelError::invalid(
@@ -77,6 +67,15 @@ pub fn check_key(path: &Path, text: &str, key: &str) -> Result<(), ModelError> {
         ));
     }
     set(path, &mut doc, key, toml::Value::Float(0.0))
+}
+
+/// The scenario text as a TOML table (a parse error names the file).
+fn parse(path: &Path, text: &str) -> Result<toml::Table, ModelError> {
+    text.parse()
+        .map_err(|e: toml::de::Error| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })
 }
 
 fn validate(

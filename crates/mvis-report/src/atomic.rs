@@ -35,7 +35,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     result.map_err(err)
 }
 
-fn temporary_sibling(path: &Path) -> PathBuf {
+/// The temporary file [`write_atomic`] writes before renaming it over `path`:
+/// `.<name>.partial-<pid>` in the same folder (also used by writers that stream a file and
+/// rename it at the end).
+pub fn temporary_sibling(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -20,7 +20,7 @@ pub mod plot;
 pub mod run_report;
 pub mod transmissibility_report;
 
-pub use atomic::{json_checked, write_atomic};
+pub use atomic::{json_checked, temporary_sibling, write_atomic};
 
 use std::path::PathBuf;
 

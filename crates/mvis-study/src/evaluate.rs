@@ -121,28 +121,27 @@ pub fn evaluate(
         .as_ref()
         .map(|r| r.kind.axes())
         .unwrap_or_default();
+    // The isolation modes: a free bus's zero-frequency rigid motions are not counted.
+    let isolation_modes: Vec<&mvis_hexapod::Mode> = modes
+        .modes
+        .rigid
+        .iter()
+        .filter(|r| r.frequency_hz > 0.0)
+        .collect();
     study
         .metrics
         .iter()
         .map(|m| {
             let value = match m.kind {
                 MetricKind::ModeHz | MetricKind::ModeDampingRatio => {
-                    // The isolation modes: a free bus's zero-frequency rigid motions are not
-                    // counted.
                     let k = m.index.unwrap_or(1);
-                    let mode = modes
-                        .modes
-                        .rigid
-                        .iter()
-                        .filter(|r| r.frequency_hz > 0.0)
-                        .nth(k - 1)
-                        .ok_or_else(|| {
-                            format!(
-                                "{}: the model has {} rigid-body modes of non-zero frequency, not {k}",
-                                m.name,
-                                modes.modes.rigid.iter().filter(|r| r.frequency_hz > 0.0).count()
-                            )
-                        })?;
+                    let mode = isolation_modes.get(k - 1).ok_or_else(|| {
+                        format!(
+                            "{}: the model has {} rigid-body modes of non-zero frequency, not {k}",
+                            m.name,
+                            isolation_modes.len()
+                        )
+                    })?;
                     if m.kind == MetricKind::ModeHz {
                         mode.frequency_hz
                     } else {

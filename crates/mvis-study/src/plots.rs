@@ -106,19 +106,20 @@ pub fn write_plots(
             (&study.parameters[1].domain, &study.parameters[0].domain)
     {
         // Grid order: the last parameter fastest, so design = iy·nx + ix with y the first
-        // parameter. Every design's cell, from the full file (a grid's cells are few).
+        // parameter. Every design's cell, for every metric, in one pass over the file.
         let nx = xs.len() as u64;
-        for (m, metric) in study.metrics.iter().enumerate() {
-            let mut z = vec![vec![None; xs.len()]; ys.len()];
-            let mut rows = ExistingRows::open(csv, &format)?;
-            while let Some((d, line)) = rows.next_row()? {
-                if status_ok(&line, &format) {
-                    let (iy, ix) = ((d / nx) as usize, (d % nx) as usize);
-                    if iy < ys.len() {
-                        z[iy][ix] = Some(numeric_cells(&line, &format)[np + m]);
-                    }
+        let mut cells = vec![vec![vec![None; xs.len()]; ys.len()]; nm];
+        let mut rows = ExistingRows::open(csv, &format)?;
+        while let Some((d, line)) = rows.next_row()? {
+            let (iy, ix) = ((d / nx) as usize, (d % nx) as usize);
+            if status_ok(&line, &format) && iy < ys.len() {
+                let values = numeric_cells(&line, &format);
+                for (m, z) in cells.iter_mut().enumerate() {
+                    z[iy][ix] = Some(values[np + m]);
                 }
             }
+        }
+        for (metric, z) in study.metrics.iter().zip(cells) {
             let map = HeatMap {
                 title: format!("{} over the grid", metric.name),
                 x_label: unit_of_key(&study.parameters[1].key),
@@ -164,7 +165,6 @@ pub fn write_plots(
         mvis_report::write_atomic(&path, render_svg(&[chart], 900, 420)?.as_bytes())?;
         written.push(path);
     }
-    let _ = nm;
     Ok(written)
 }
 

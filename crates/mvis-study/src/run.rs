@@ -141,26 +141,28 @@ pub(crate) struct Staged {
 
 impl Staged {
     pub(crate) fn create(path: &Path) -> Result<Self, StudyError> {
-        let name = path
+        let tmp = mvis_report::temporary_sibling(path);
+        // A run killed outright (SIGKILL) leaves its temporary behind: remove those whose
+        // process is gone (best effort; they hold nothing the CSV needs).
+        let tmp_name = tmp
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        // A run killed outright (SIGKILL) leaves its temporary behind: remove those whose
-        // process is gone (best effort; they hold nothing the CSV needs).
-        let prefix = format!(".{name}.partial-");
+        let prefix = tmp_name
+            .strip_suffix(&std::process::id().to_string())
+            .unwrap_or(&tmp_name);
         if let Some(dir) = path.parent()
             && let Ok(entries) = std::fs::read_dir(dir)
         {
             for e in entries.flatten() {
                 let f = e.file_name().to_string_lossy().into_owned();
-                if let Some(pid) = f.strip_prefix(&prefix)
+                if let Some(pid) = f.strip_prefix(prefix)
                     && !Path::new(&format!("/proc/{pid}")).exists()
                 {
                     let _ = std::fs::remove_file(e.path());
                 }
             }
         }
-        let tmp = path.with_file_name(format!("{prefix}{}", std::process::id()));
         let file = std::fs::File::create(&tmp).map_err(|source| StudyError::Io {
             path: tmp.clone(),
             source,
@@ -331,8 +333,8 @@ pub fn run(
     } else {
         Vec::new()
     };
-    let in_scope = |d: u64| d % shard.count == shard.index;
-    if let Some(d) = done.iter().find(|d| !in_scope(**d) || **d >= study.designs) {
+    // (designs_in has checked that each row is a design of the study.)
+    if let Some(d) = done.iter().find(|d| **d % shard.count != shard.index) {
         return Err(StudyError::Mismatch {
             path: path.clone(),
             reason: format!(

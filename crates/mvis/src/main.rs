@@ -541,13 +541,18 @@ pub(crate) fn load_options(cli: &Cli) -> mvis_model::LoadOptions {
 /// names a file, a folder that cannot be created, or one that another mvis process is
 /// writing). The lock is released when the guard drops.
 pub(crate) fn create_out_dir(dir: &Path) -> Result<OutLock, Failure> {
+    make_out_dir(dir)?;
+    OutLock::take(dir)
+}
+
+/// Creates the output folder (bad input if it cannot be).
+pub(crate) fn make_out_dir(dir: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).map_err(|e| {
         Failure::bad_input(anyhow::Error::new(e).context(format!(
             "{}: cannot create the output folder (--out)",
             dir.display()
         )))
-    })?;
-    OutLock::take(dir)
+    })
 }
 
 /// The lock on an output folder: a file `.mvis.lock` holding the writer's pid, created

@@ -172,12 +172,7 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         )));
     }
     let dir = out_dir_for("study", path, args.out.as_deref());
-    std::fs::create_dir_all(&dir).map_err(|e| {
-        Failure::bad_input(anyhow::Error::new(e).context(format!(
-            "{}: cannot create the output folder (--out)",
-            dir.display()
-        )))
-    })?;
+    crate::make_out_dir(&dir)?;
     // Shards share the folder but not files: each takes a lock of its own.
     let _lock = match shard {
         Some(s) => crate::OutLock::take_named(
@@ -427,12 +422,7 @@ fn slurm(
     let study = Study::load(path)?;
     mvis_study::slurm::check(&study, shards, cpus_per_task, sbatch).map_err(failure)?;
     let dir = out_dir_for("study", path, out);
-    std::fs::create_dir_all(&dir).map_err(|e| {
-        Failure::bad_input(anyhow::Error::new(e).context(format!(
-            "{}: cannot create the output folder (--out)",
-            dir.display()
-        )))
-    })?;
+    crate::make_out_dir(&dir)?;
     let exe = std::env::current_exe().context("locating the mvis executable")?;
     let s = mvis_study::slurm::write_scripts(&study, shards, &dir, &exe, cpus_per_task, sbatch)
         .map_err(failure)?;
