@@ -726,9 +726,10 @@ fn unsettled_points_are_in_the_summary_and_the_csv() {
         "{w:?}"
     );
     let csv = std::fs::read_to_string(out.join("transmissibility.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with(",settled"));
+    // `settled`, then `stable` last (empty: the stepped sine gives no verdict).
+    assert!(csv.lines().next().unwrap().ends_with(",settled,stable"));
     assert!(
         csv.lines()
-            .any(|l| l.contains(",time_domain,") && l.ends_with(",false"))
+            .any(|l| l.contains(",time_domain,") && l.ends_with(",false,"))
     );
 }

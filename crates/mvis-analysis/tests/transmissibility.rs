@@ -48,6 +48,7 @@ fn spec(kind: Kind, freqs: Vec<f64>, inputs: Vec<usize>, amp: f64, point: Vector
         min_steps_per_cycle: 400,
         window_cycles: 2,
         max_windows: 400,
+        harmonics: 5,
     }
 }
 

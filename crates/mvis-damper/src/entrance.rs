@@ -175,6 +175,25 @@ impl EntranceLaw {
         }
     }
 
+    /// The entrance effect's excess pressure drop n(Q) = (R(Q) − R_h)·Q \[Pa\] for an orifice
+    /// flow Q of either sign, and its slope dn/dQ \[Pa·s/m³\]: the one nonlinear term of a
+    /// `fluid_entrance` strut, as harmonic balance needs it (DESIGN.md §10). With
+    /// R − R_h = g·w, n = g·w·Q, so dn/dQ = (7/4)·g·w where the flow is developing
+    /// (w = |Q|^(3/4)) and 2·g·w where it is fully developed (w = |Q|); both vanish at Q = 0,
+    /// where n is continuous with a continuous slope.
+    #[inline]
+    pub fn excess_pressure_and_slope(&self, flow_m3_s: f64) -> (f64, f64) {
+        let q = flow_m3_s.abs();
+        let f = &self.flow_form;
+        if q >= f.switch_flow_m3_s {
+            let gw = f.developing_gain * three_quarter_power(q);
+            (gw * flow_m3_s, 1.75 * gw)
+        } else {
+            let gw = f.developed_gain * q;
+            (gw * flow_m3_s, 2.0 * gw)
+        }
+    }
+
     /// The orifice Reynolds number Re = ρud/μ at a mean orifice speed u [m/s].
     pub fn reynolds(&self, speed_m_s: f64) -> f64 {
         self.reynolds_per_speed_s_m * speed_m_s.abs()
@@ -372,6 +391,40 @@ pub fn equivalent_linear(
 #[allow(clippy::unwrap_used, clippy::excessive_precision)]
 mod tests {
     use super::*;
+
+    /// n(Q) = (c(u) − 1)·R_h·Q against the closed-form factor, and dn/dQ against central
+    /// differences of n, on both branches and both signs (relative 1e-12 and 1e-6).
+    #[test]
+    fn excess_pressure_and_its_slope_match_the_factor_and_finite_differences() {
+        let p = DamperParams::PAPER_TABLE4;
+        let law = EntranceLaw::new(&p);
+        let ag = p.orifice_area_m2();
+        let switch = law.flow_form.switch_flow_m3_s;
+        for k in -20..20 {
+            for sign in [-1.0, 1.0] {
+                let q = sign * switch * 1.5f64.powi(k);
+                // Stay clear of the branch switch, where the slope steps.
+                if ((q.abs() / switch) - 1.0).abs() < 0.05 {
+                    continue;
+                }
+                let (n, slope) = law.excess_pressure_and_slope(q);
+                let expect = (law.factor(q.abs() / ag) - 1.0) * law.laminar_resistance_pa_s_m3 * q;
+                assert!(
+                    ((n - expect) / expect).abs() < 1e-12,
+                    "n at {q}: {n} vs {expect}"
+                );
+                let h = q.abs() * 1e-5;
+                let fd = (law.excess_pressure_and_slope(q + h).0
+                    - law.excess_pressure_and_slope(q - h).0)
+                    / (2.0 * h);
+                assert!(
+                    ((slope - fd) / fd).abs() < 1e-6,
+                    "slope at {q}: {slope} vs {fd}"
+                );
+            }
+        }
+        assert_eq!(law.excess_pressure_and_slope(0.0), (0.0, 0.0));
+    }
 
     /// The binomial series against 40-digit references (mpmath) at the ends of its reach and
     /// inside it: within ε relative (the references are at the f64 arguments).

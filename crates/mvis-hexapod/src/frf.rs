@@ -56,19 +56,28 @@ impl LinearModel {
 
     /// The force transmissibility's input map B_w·S (n×6, a wrench at `point_m`) and output
     /// map J_b0ᵀ·C_f (6×n, the base reaction wrench about the base origin).
-    fn force_maps(&self, point_m: &Vector3<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    pub fn force_maps(&self, point_m: &Vector3<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
         let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
         let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
         (b, jt * &self.c_tension)
     }
 
     /// The prescribed-base input maps for q_b and q̇_b (n×6 each).
-    fn base_input_maps(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+    pub fn base_input_maps(&self) -> (DMatrix<f64>, DMatrix<f64>) {
         let n = self.layout.n;
         (
             self.b_base.view((0, 0), (n, 6)).clone_owned(),
             self.b_base.view((0, 6), (n, 6)).clone_owned(),
         )
+    }
+
+    /// The motion transmissibility's output map (6×n): the payload's motion at `point_m`
+    /// from the state (its rigid coordinates through [`Self::motion_at_point`]).
+    pub fn motion_output_map(&self, point_m: &Vector3<f64>) -> DMatrix<f64> {
+        let mut c = DMatrix::zeros(6, self.layout.n);
+        c.view_mut((0, 0), (6, 6))
+            .copy_from(&self.motion_at_point(point_m));
+        c
     }
 
     /// Motion transmissibility T_X(jω) (6×6): payload motion at `point_m` per unit base
@@ -533,13 +542,8 @@ impl LinearModel {
     /// [`Self::motion_transmissibility`]).
     /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
     pub fn motion_frf(&self, point_m: &Vector3<f64>, poles: Option<&[Complex64]>) -> Frf {
-        let n = self.layout.n;
         let (bp, bv) = self.base_input_maps();
-        let mut sel = DMatrix::zeros(6, n);
-        for i in 0..6.min(self.layout.n_q) {
-            sel[(i, i)] = 1.0;
-        }
-        let c = self.motion_at_point(point_m) * sel;
+        let c = self.motion_output_map(point_m);
         Frf::with_poles(&self.a, &bp, Some(&bv), &c, poles)
     }
 }

@@ -3,7 +3,8 @@
 //! ```toml
 //! [transmissibility]
 //! kind = "force"                         # force (fixed base) | motion (prescribed base)
-//! methods = ["linear", "time_domain"]    # linear | equivalent_linear | time_domain
+//! methods = ["linear", "time_domain"]    # linear | equivalent_linear | time_domain | harmonic_balance
+//! # harmonics = 5                        # harmonic_balance: harmonics 1…H of the excitation
 //! start_hz = 1.0                         # or frequencies_hz = [1.0, 2.0, …]
 //! stop_hz = 1000.0
 //! points = 50
@@ -60,15 +61,18 @@ pub enum Method {
     EquivalentLinear,
     /// Nonlinear stepped sine.
     TimeDomain,
+    /// Harmonic balance of the nonlinear struts (`harmonics` harmonics, Floquet stability).
+    HarmonicBalance,
 }
 
 impl Method {
-    /// `linear` | `equivalent_linear` | `time_domain`.
+    /// `linear` | `equivalent_linear` | `time_domain` | `harmonic_balance`.
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Linear => "linear",
             Self::EquivalentLinear => "equivalent_linear",
             Self::TimeDomain => "time_domain",
+            Self::HarmonicBalance => "harmonic_balance",
         }
     }
 }
@@ -157,6 +161,8 @@ pub struct TransmissibilityTable {
     pub window_cycles: Option<usize>,
     /// Stepped sine: maximum windows (default 400).
     pub max_windows: Option<usize>,
+    /// Harmonic balance: harmonics of the excitation frequency kept (default 5).
+    pub harmonics: Option<usize>,
 }
 
 /// A validated transmissibility request.
@@ -164,7 +170,7 @@ pub struct TransmissibilityTable {
 pub struct TransmissibilityRequest {
     /// Force or motion.
     pub kind: Kind,
-    /// Methods, in the order linear, equivalent_linear, time_domain.
+    /// Methods, in the order linear, equivalent_linear, time_domain, harmonic_balance.
     pub methods: Vec<Method>,
     /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
@@ -191,7 +197,14 @@ pub struct TransmissibilityRequest {
     pub window_cycles: usize,
     /// Maximum windows.
     pub max_windows: usize,
+    /// Harmonic balance: harmonics 1…H kept in every state.
+    pub harmonics: usize,
 }
+
+/// `harmonics` when not given.
+pub const HARMONICS_DEFAULT: usize = 5;
+/// The largest accepted `harmonics`.
+pub const HARMONICS_LIMIT: usize = 31;
 
 /// A validation error about `transmissibility.{field}`.
 fn invalid(path: &Path, field: &str, reason: impl Into<String>) -> ModelError {
@@ -401,7 +414,16 @@ pub fn resolve(
             format!("{min_steps_per_cycle} is below 20"),
         ));
     }
+    let harmonics = t.harmonics.unwrap_or(HARMONICS_DEFAULT);
+    if !(1..=HARMONICS_LIMIT).contains(&harmonics) {
+        return Err(invalid(
+            path,
+            "harmonics",
+            format!("{harmonics} must be in 1..={HARMONICS_LIMIT}"),
+        ));
+    }
     Ok(TransmissibilityRequest {
+        harmonics,
         kind,
         methods,
         frequencies_given: t.frequencies_hz.is_some(),

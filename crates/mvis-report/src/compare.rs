@@ -309,12 +309,23 @@ impl<R: BufRead> CsvReader<R> {
                 }
                 Ok(v)
             };
+            // A failed point (harmonic balance without convergence) has no numbers and
+            // `settled = false`: it counts as unsettled (a regression), never as a value.
+            let failed = c[6].is_empty() && c[7].is_empty() && c[8].is_empty();
+            if failed && settled {
+                return Err(bad(
+                    path,
+                    n,
+                    "magnitude, phase_deg and thd are empty but settled is not false",
+                ));
+            }
+            let value = |s: &str, what: &str| if failed { Ok(0.0) } else { num(s, what) };
             let f = Fields {
                 frequency_hz: num(c[4], "frequency_hz")?,
                 amplitude: num(c[5], "excitation_amplitude")?,
-                magnitude: num(c[6], "magnitude")?,
-                phase_deg: num(c[7], "phase_deg")?,
-                thd: num(c[8], "thd")?,
+                magnitude: value(c[6], "magnitude")?,
+                phase_deg: value(c[7], "phase_deg")?,
+                thd: value(c[8], "thd")?,
                 settled,
             };
             if f.thd < 0.0 {

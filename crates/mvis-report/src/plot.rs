@@ -81,6 +81,9 @@ pub struct Chart {
     pub log_x: bool,
     /// Logarithmic y axis.
     pub log_y: bool,
+    /// The legend in the lower left corner instead of the upper right (for curves that fall
+    /// to the right).
+    pub legend_lower_left: bool,
 }
 
 impl Chart {
@@ -98,6 +101,7 @@ impl Chart {
             series,
             log_x: false,
             log_y: false,
+            legend_lower_left: false,
         }
     }
 }
@@ -222,7 +226,11 @@ macro_rules! draw_into {
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if chart.legend_lower_left {
+                SeriesLabelPosition::LowerLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .draw()
             .map_err(|e| e.to_string())?;
         Ok(())

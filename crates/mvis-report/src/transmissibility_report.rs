@@ -1,21 +1,24 @@
 //! `transmissibility.csv` (DESIGN.md §7 contract), its `summary.json` block, and Bode plots.
 //!
 //! CSV columns, one row per (method, input, output, frequency):
-//! `kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd`.
+//! `kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd`,
+//! then `settled` and, last, `stable`.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mvis_analysis::transmissibility::{Kind, Method, PairMetrics, Point};
+use mvis_analysis::transmissibility::{AmplitudePeak, Kind, Method, PairMetrics, Point};
 use serde::Serialize;
 
 use crate::plot::{Chart, Series, render_svg};
 use crate::{ReportError, write_atomic};
 
 /// The contract header (DESIGN.md §7), then the columns mvis adds: `settled` (`true`, or
-/// `false` for a stepped-sine point that did not settle within `max_windows`).
-pub const CSV_HEADER: &str =
-    "kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd,settled";
+/// `false` for a stepped-sine point that did not settle within `max_windows` and for a
+/// harmonic-balance point where Newton failed: that row's magnitude, phase and THD are
+/// empty), and last `stable` (harmonic balance: `true` or `false` from the Floquet
+/// multipliers; empty for the methods that do not tell).
+pub const CSV_HEADER: &str = "kind,method,input,output,frequency_hz,excitation_amplitude,magnitude,phase_deg,thd,settled,stable";
 
 /// The nine contract columns every transmissibility CSV starts with.
 pub const CONTRACT_COLUMNS: [&str; 9] = [
@@ -69,24 +72,36 @@ pub fn csv(points: &[Point]) -> String {
         let axes = p.kind.axes();
         let col = peak[&column_key(p)];
         let zero = p.value.norm() < STRUCTURAL_ZERO * col;
-        let (m, ph, thd) = if zero {
-            (0.0, 0.0, 0.0)
+        let numbers = if !p.value.is_finite() {
+            // A failed point (settled = false): no number to read.
+            ",,".to_string()
+        } else if zero {
+            "0,0,0".to_string()
         } else {
-            (p.value.norm(), p.value.arg().to_degrees(), p.thd)
+            format!(
+                "{},{},{}",
+                p.value.norm(),
+                p.value.arg().to_degrees(),
+                p.thd
+            )
+        };
+        let stable = match p.stable {
+            Some(true) => "true",
+            Some(false) => "false",
+            None => "",
         };
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             p.kind.as_str(),
             p.method.as_str(),
             axes[p.input],
             axes[p.output],
             p.frequency_hz,
             p.excitation_amplitude,
-            m,
-            ph,
-            thd,
-            p.settled
+            numbers,
+            p.settled,
+            stable
         );
     }
     out
@@ -129,6 +144,91 @@ pub struct AttenuationJson {
     pub magnitude_db: Option<f64>,
 }
 
+/// One (method, amplitude, input, frequency) point of a sweep, for the lists of failed and
+/// unstable points.
+#[derive(Clone, Debug, Serialize)]
+pub struct FailedJson {
+    /// The method.
+    pub method: &'static str,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+    /// Input axis name.
+    pub input: &'static str,
+    /// \[Hz\].
+    pub frequency_hz: f64,
+}
+
+/// One level of an amplitude family in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct AmplitudeJson {
+    /// The level (N, N·m for force; m, rad or m/s², rad/s² for motion).
+    pub excitation_amplitude: f64,
+    /// The method the peaks are read from (the most exact run: harmonic_balance,
+    /// time_domain, equivalent_linear, linear).
+    pub method: &'static str,
+    /// Peak orifice Reynolds number of the method over the sweep at this level.
+    pub peak_orifice_reynolds: Option<f64>,
+    /// Peak c − 1 over the sweep at this level.
+    pub peak_resistance_factor_minus_one: Option<f64>,
+    /// `micro-vibration (linear regime)` or `nonlinear (entrance effect matters)`.
+    pub regime: Option<&'static str>,
+    /// The largest peak over the inputs' diagonal pairs: its input axis.
+    pub input: Option<&'static str>,
+    /// … its |T| (refined between grid points by a parabola in ln f and dB).
+    pub peak_magnitude: Option<f64>,
+    /// … in dB.
+    pub peak_db: Option<f64>,
+    /// … and its frequency \[Hz\].
+    pub peak_frequency_hz: Option<f64>,
+    /// Largest fluid-strut stroke over the peaks, over the chamber length.
+    pub peak_stroke_fraction: Option<f64>,
+    /// Where the per-strut values come from.
+    pub struts_from: &'static str,
+    /// Per input axis: its diagonal pair's peak and the struts there.
+    pub peaks: Vec<InputPeakJson>,
+}
+
+/// One input's diagonal-pair peak at one level.
+#[derive(Clone, Debug, Serialize)]
+pub struct InputPeakJson {
+    /// Input axis (the pair is input → input).
+    pub input: &'static str,
+    /// Peak |T|: the vertex of the parabola through the grid maximum and its neighbours (in
+    /// ln f and dB).
+    pub peak_magnitude: f64,
+    /// Peak |T| \[dB\].
+    pub peak_db: f64,
+    /// Frequency of the peak \[Hz\].
+    pub peak_frequency_hz: f64,
+    /// Largest fluid-strut stroke at the peak over its chamber length.
+    pub peak_stroke_fraction: Option<f64>,
+    /// Each strut at the peak (empty where harmonic balance did not converge there).
+    pub struts: Vec<StrutJson>,
+}
+
+/// One strut's describing function at a level's peak.
+#[derive(Clone, Debug, Serialize)]
+pub struct StrutJson {
+    /// Strut index (0–5).
+    pub strut: usize,
+    /// Amplitude of the elongation's fundamental \[m\].
+    pub elongation_amplitude_m: f64,
+    /// k_eq = Re(f̂/δ̂), the parallel spring included \[N/m\].
+    pub equivalent_stiffness_n_per_m: f64,
+    /// c_eq = Im(f̂/δ̂)/ω \[N·s/m\].
+    pub equivalent_damping_n_s_per_m: f64,
+    /// Peak stroke over the chamber length (fluid struts).
+    pub peak_stroke_fraction: Option<f64>,
+    /// Peak orifice Reynolds number (fluid_entrance).
+    pub peak_orifice_reynolds: Option<f64>,
+    /// Peak c − 1 (fluid_entrance).
+    pub peak_resistance_factor_minus_one: Option<f64>,
+}
+
+/// A stroke above this fraction of the chamber length leaves the small-stroke model
+/// (V1 = V2 = V0): warned, as `mvis run` does.
+pub const STROKE_WARNING_FRACTION: f64 = 0.2;
+
 /// The fluid struts' regime of one method at one amplitude.
 #[derive(Clone, Debug, Serialize)]
 pub struct RegimeJson {
@@ -164,6 +264,12 @@ pub struct TransmissibilitySummary {
     pub excitation_amplitudes: Vec<f64>,
     /// Stepped-sine points that did not settle (marked `settled = false` in the CSV).
     pub unsettled_points: usize,
+    /// Harmonic-balance (input, frequency) points where Newton did not converge (their CSV
+    /// rows have `settled = false` and empty numbers).
+    pub failed_points: Vec<FailedJson>,
+    /// Harmonic-balance (input, frequency) points whose periodic solution is unstable
+    /// (`stable = false` in the CSV).
+    pub unstable_points: Vec<FailedJson>,
     /// Largest THD of the stepped sine over the pairs whose fundamental is within
     /// `thd_floor_db` of its column's largest (elsewhere THD divides round-off by round-off).
     pub max_thd: f64,
@@ -173,6 +279,9 @@ pub struct TransmissibilitySummary {
     pub max_integrator_error_db: Option<f64>,
     /// The fluid struts' regime per nonlinear method and amplitude.
     pub regime: Vec<RegimeJson>,
+    /// Per amplitude: the peak, its frequency, the regime and each strut's equivalent
+    /// stiffness and damping at the peak.
+    pub amplitudes: Vec<AmplitudeJson>,
     /// Warnings (also printed).
     pub warnings: Vec<String>,
     /// Per pair.
@@ -182,12 +291,14 @@ pub struct TransmissibilitySummary {
 /// THD is left out of `max_thd` below this floor of the column peak \[dB\].
 pub const THD_FLOOR_DB: f64 = 40.0;
 
-/// Builds the block.
+/// Builds the block. `peaks`: [`mvis_analysis::transmissibility::amplitude_peaks`] of the
+/// points.
 pub fn summary(
     kind: Kind,
     excitation: mvis_model::transmissibility::Excitation,
     points: &[Point],
     metrics: &[PairMetrics],
+    peaks: &[AmplitudePeak],
 ) -> TransmissibilitySummary {
     let axes = kind.axes();
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
@@ -203,11 +314,49 @@ pub fn summary(
         .filter(|p| p.value.norm() >= floor * peak[&column_key(p)])
         .map(|p| p.thd)
         .fold(0.0, f64::max);
-    let unsettled = points.iter().filter(|p| !p.settled).count();
+    let unsettled = points
+        .iter()
+        .filter(|p| !p.settled && p.method != Method::HarmonicBalance)
+        .count();
     let mut warnings = Vec::new();
     if unsettled > 0 {
         warnings.push(format!(
             "{unsettled} stepped-sine points did not settle within max_windows (raise transmissibility.max_windows); they are marked settled = false in transmissibility.csv"
+        ));
+    }
+    let axes_of = kind.axes();
+    let mut failed: Vec<FailedJson> = Vec::new();
+    let mut unstable: Vec<FailedJson> = Vec::new();
+    for p in points.iter().filter(|p| p.output == p.input) {
+        let entry = || FailedJson {
+            method: p.method.as_str(),
+            excitation_amplitude: p.excitation_amplitude,
+            input: axes_of[p.input],
+            frequency_hz: p.frequency_hz,
+        };
+        if p.method == Method::HarmonicBalance && !p.settled {
+            failed.push(entry());
+        }
+        if p.stable == Some(false) {
+            unstable.push(entry());
+        }
+    }
+    if !failed.is_empty() {
+        warnings.push(format!(
+            "harmonic balance did not converge at {} (input, frequency) points, even with the frequency step halved {} times (first: {} at {} Hz, amplitude {}); their rows in transmissibility.csv have settled = false and no magnitude",
+            failed.len(),
+            mvis_analysis::transmissibility::MAX_STEP_HALVINGS,
+            failed[0].input,
+            failed[0].frequency_hz,
+            failed[0].excitation_amplitude
+        ));
+    }
+    if !unstable.is_empty() {
+        warnings.push(format!(
+            "harmonic balance found {} unstable periodic solutions (a Floquet multiplier outside the unit circle; first: {} at {} Hz): a time-domain run does not settle on them; they are marked stable = false",
+            unstable.len(),
+            unstable[0].input,
+            unstable[0].frequency_hz
         ));
     }
     // Regime per (method, amplitude).
@@ -248,7 +397,87 @@ pub fn summary(
             ));
         }
     }
+    let db = |m: f64| 20.0 * m.max(1e-300).log10();
+    let amplitudes: Vec<AmplitudeJson> = peaks
+        .iter()
+        .map(|p| {
+            let inputs: Vec<InputPeakJson> = p
+                .inputs
+                .iter()
+                .map(|ip| {
+                    let struts: Vec<StrutJson> = ip
+                        .struts
+                        .iter()
+                        .flatten()
+                        .map(|s| StrutJson {
+                            strut: s.strut,
+                            elongation_amplitude_m: s.elongation_amplitude_m,
+                            equivalent_stiffness_n_per_m: s.equivalent_stiffness_n_per_m,
+                            equivalent_damping_n_s_per_m: s.equivalent_damping_n_s_per_m,
+                            peak_stroke_fraction: s.peak_stroke_fraction,
+                            peak_orifice_reynolds: s.peak_orifice_reynolds,
+                            peak_resistance_factor_minus_one: s.peak_resistance_factor_minus_one,
+                        })
+                        .collect();
+                    InputPeakJson {
+                        input: axes[ip.input],
+                        peak_magnitude: ip.peak_magnitude,
+                        peak_db: db(ip.peak_magnitude),
+                        peak_frequency_hz: ip.peak_frequency_hz,
+                        peak_stroke_fraction: struts
+                            .iter()
+                            .filter_map(|s| s.peak_stroke_fraction)
+                            .reduce(f64::max),
+                        struts,
+                    }
+                })
+                .collect();
+            let top = inputs
+                .iter()
+                .max_by(|a, b| a.peak_magnitude.total_cmp(&b.peak_magnitude));
+            AmplitudeJson {
+                excitation_amplitude: p.excitation_amplitude,
+                method: p.method.as_str(),
+                peak_orifice_reynolds: p.regime.map(|r| r.0),
+                peak_resistance_factor_minus_one: p.regime.map(|r| r.1),
+                regime: p.regime.map(|r| crate::run_report::regime_name(r.1)),
+                input: top.map(|t| t.input),
+                peak_magnitude: top.map(|t| t.peak_magnitude),
+                peak_db: top.map(|t| t.peak_db),
+                peak_frequency_hz: top.map(|t| t.peak_frequency_hz),
+                peak_stroke_fraction: inputs
+                    .iter()
+                    .filter_map(|i| i.peak_stroke_fraction)
+                    .reduce(f64::max),
+                struts_from: "harmonic balance at each peak's input and frequency",
+                peaks: inputs,
+            }
+        })
+        .collect();
+    for a in &amplitudes {
+        for i in &a.peaks {
+            if let Some(f) = i
+                .peak_stroke_fraction
+                .filter(|f| *f > STROKE_WARNING_FRACTION)
+            {
+                warnings.push(format!(
+                    "at amplitude {} ({} input): a fluid strut's stroke reaches {:.0} % of its chamber length at the {:.2} Hz peak; the model assumes a small stroke (V1 = V2 = V0)",
+                    a.excitation_amplitude,
+                    i.input,
+                    100.0 * f,
+                    i.peak_frequency_hz
+                ));
+            }
+            if i.struts.is_empty() {
+                warnings.push(format!(
+                    "at amplitude {} ({} input): harmonic balance did not converge at the {:.2} Hz peak, so summary.json has no per-strut equivalent stiffness and damping there",
+                    a.excitation_amplitude, i.input, i.peak_frequency_hz
+                ));
+            }
+        }
+    }
     TransmissibilitySummary {
+        amplitudes,
         kind: kind.as_str(),
         methods: methods.iter().map(|m| m.as_str()).collect(),
         frequencies: freqs.len(),
@@ -265,6 +494,8 @@ pub fn summary(
             a
         },
         unsettled_points: unsettled,
+        failed_points: failed,
+        unstable_points: unstable,
         max_thd,
         thd_floor_db: THD_FLOOR_DB,
         max_integrator_error_db: points
@@ -339,11 +570,13 @@ pub fn bode_svgs(
     methods.dedup();
     let mag_series = |c: &[&Point]| {
         c.iter()
+            .filter(|p| p.value.is_finite())
             .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
             .collect::<Vec<_>>()
     };
     let phase_series = |c: &[&Point]| {
         c.iter()
+            .filter(|p| p.value.is_finite())
             .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
             .collect::<Vec<_>>()
     };
@@ -351,6 +584,7 @@ pub fn bode_svgs(
         Method::Linear => Series::solid(label, pts),
         Method::EquivalentLinear => Series::dashed(label, pts),
         Method::TimeDomain => Series::markers(label, pts),
+        Method::HarmonicBalance => Series::solid(label, pts),
     };
     let mut out = Vec::new();
     let unit = match kind {
@@ -394,6 +628,9 @@ pub fn bode_svgs(
             render_svg(&[mag, ph], 1000, 420)?,
         ));
     }
+    if let Some(svg) = amplitude_family_svg(kind, points, title)? {
+        out.push((format!("amplitude_family_{}.svg", kind.as_str()), svg));
+    }
     // Overview: the diagonal pairs of the first method (linear if present).
     if let Some(&m) = methods.first() {
         let mut mag = Chart::new(
@@ -419,6 +656,104 @@ pub fn bode_svgs(
         ));
     }
     Ok(out)
+}
+
+/// An amplitude family's peaks: the largest |T| of each method's diagonal pair per input
+/// against the amplitude, and the frequency of that peak (every method refined alike, by the
+/// parabola through the grid maximum and its neighbours in ln f and dB). An input whose
+/// curves repeat another's is drawn once. `None` for a single amplitude.
+pub fn amplitude_family_svg(
+    kind: Kind,
+    points: &[Point],
+    title: &str,
+) -> Result<Option<String>, ReportError> {
+    let amps = amplitudes(points);
+    if amps.len() < 2 {
+        return Ok(None);
+    }
+    let axes = kind.axes();
+    let unit = match kind {
+        Kind::Force => "N or N·m",
+        Kind::Motion => "m, rad, or m/s², rad/s² (acceleration levels)",
+    };
+    let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
+    inputs.sort();
+    inputs.dedup();
+    let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
+    methods.sort();
+    methods.dedup();
+    let mut peak = Chart::new(
+        format!("{title}: peak |T| against amplitude (diagonal pairs)"),
+        format!("excitation amplitude [{unit}]"),
+        "peak |T| [dB]",
+        Vec::new(),
+    );
+    let mut at = Chart::new(
+        "frequency of the peak, against its value at the lowest amplitude",
+        format!("excitation amplitude [{unit}]"),
+        "peak frequency change [%]",
+        Vec::new(),
+    );
+    peak.log_x = true;
+    at.log_x = true;
+    // Inputs whose curves repeat another's (a symmetric design's x and y) are drawn once.
+    // (frequency, |T|) of one curve.
+    type Curve = Vec<(f64, f64)>;
+    let curves_of = |m: Method, j: usize| -> Vec<Curve> {
+        amps.iter()
+            .map(|&a| {
+                curve(points, m, a, j, j)
+                    .iter()
+                    .filter(|p| p.value.is_finite())
+                    .map(|p| (p.frequency_hz, p.value.norm()))
+                    .collect()
+            })
+            .collect()
+    };
+    let same = |a: &[Curve], b: &[Curve]| {
+        a.len() == b.len()
+            && a.iter().zip(b).all(|(x, y)| {
+                x.len() == y.len()
+                    && x.iter()
+                        .zip(y)
+                        .all(|(p, q)| (p.1 - q.1).abs() <= 1e-9 * p.1.abs().max(q.1.abs()))
+            })
+    };
+    let mut drawn: Vec<(usize, Vec<Curve>)> = Vec::new();
+    for &j in &inputs {
+        let c = curves_of(methods[methods.len() - 1], j);
+        if !drawn.iter().any(|(_, d)| same(d, &c)) {
+            drawn.push((j, c));
+        }
+    }
+    for &m in &methods {
+        for &(j, _) in &drawn {
+            let mut pk = Vec::new();
+            let mut fr = Vec::new();
+            for (&a, c) in amps.iter().zip(curves_of(m, j)) {
+                let (f, mag): (Vec<f64>, Vec<f64>) = c.into_iter().unzip();
+                if let Some((fp, mp)) = mvis_analysis::transmissibility::parabolic_peak(&f, &mag) {
+                    pk.push((a, 20.0 * mp.max(1e-300).log10()));
+                    fr.push((a, fp));
+                }
+            }
+            let f0 = fr.first().map_or(1.0, |p: &(f64, f64)| p.1);
+            let fr: Vec<(f64, f64)> = fr
+                .iter()
+                .map(|&(a, f)| (a, 100.0 * (f / f0 - 1.0)))
+                .collect();
+            let label = format!("{} {} → {}", m.as_str(), axes[j], axes[j]);
+            let series = |pts| match m {
+                Method::Linear => Series::dashed(label.clone(), pts),
+                _ => Series::solid(label.clone(), pts),
+            };
+            peak.series.push(series(pk));
+            at.series.push(series(fr));
+        }
+    }
+    peak.legend_lower_left = true;
+    at.legend_lower_left = true;
+    Ok(Some(render_svg(&[peak, at], 1000, 420)?))
 }
 
 /// Writes `transmissibility.csv`, the Bode SVGs and `bode_<kind>.png` (the diagonal
@@ -481,4 +816,84 @@ pub fn write_transmissibility(
         420,
         &dir.join(format!("bode_{}.png", kind.as_str())),
     )
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use num_complex::Complex64;
+
+    fn point(method: Method, value: Complex64, settled: bool, stable: Option<bool>) -> Point {
+        Point {
+            kind: Kind::Force,
+            method,
+            input: 0,
+            output: 0,
+            frequency_hz: 10.0,
+            excitation_amplitude: 1.0,
+            value,
+            thd: if value.is_finite() { 0.01 } else { f64::NAN },
+            settled,
+            integrator_error_db: None,
+            regime: None,
+            stable,
+        }
+    }
+
+    /// A failed harmonic-balance point is written without numbers and `settled = false`,
+    /// listed and warned about in the summary, and `mvis compare` counts it as unsettled
+    /// (a regression) rather than reading a value; `stable` is the last column.
+    #[test]
+    fn a_failed_harmonic_balance_point_has_no_numbers_and_fails_the_comparison() {
+        let good = point(
+            Method::HarmonicBalance,
+            Complex64::new(0.5, 0.1),
+            true,
+            Some(true),
+        );
+        let failed = Point {
+            frequency_hz: 20.0,
+            ..point(
+                Method::HarmonicBalance,
+                Complex64::new(f64::NAN, f64::NAN),
+                false,
+                None,
+            )
+        };
+        let text = csv(&[good, failed]);
+        let rows: Vec<&str> = text.lines().collect();
+        assert!(rows[0].ends_with(",thd,settled,stable"));
+        assert!(rows[1].ends_with(",true,true"), "{}", rows[1]);
+        assert_eq!(
+            rows[2], "force,harmonic_balance,fx,fx,20,1,,,,false,",
+            "the failed row"
+        );
+        let s = summary(Kind::Force, Default::default(), &[good, failed], &[], &[]);
+        assert_eq!(s.failed_points.len(), 1);
+        assert_eq!(s.failed_points[0].frequency_hz, 20.0);
+        assert_eq!(
+            s.unsettled_points, 0,
+            "a failed HB point is not a stepped-sine one"
+        );
+        assert!(s.warnings.iter().any(|w| w.contains("did not converge")));
+        let dir = tempfile::tempdir().unwrap();
+        let golden = dir.path().join("golden.csv");
+        let new = dir.path().join("new.csv");
+        std::fs::write(
+            &golden,
+            csv(&[
+                good,
+                Point {
+                    frequency_hz: 20.0,
+                    ..good
+                },
+            ]),
+        )
+        .unwrap();
+        std::fs::write(&new, &text).unwrap();
+        let c = crate::compare::compare(&golden, &new, &Default::default()).unwrap();
+        assert_eq!(c.unsettled_count, 1);
+        assert!(!c.pass);
+    }
 }

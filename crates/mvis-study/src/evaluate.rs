@@ -11,8 +11,9 @@
 //! after the same passivity check as `mvis modes`.
 
 use mvis_analysis::transmissibility::{
-    Method, base_for, equivalent_linear, linear, linear_prepared, metrics, prepared_frf,
-    refine_linear_metrics, refine_linear_metrics_prepared, spec_from_request, stepped_sine,
+    Method, base_for, equivalent_linear, harmonic_balance, linear, linear_prepared, metrics,
+    prepared_frf, refine_linear_metrics, refine_linear_metrics_prepared, spec_from_request,
+    stepped_sine,
 };
 use mvis_model::ModelError;
 
@@ -93,8 +94,16 @@ pub fn evaluate(
                 (Method::Linear, None) => linear(&sc.isolator, &spec),
                 (Method::EquivalentLinear, _) => equivalent_linear(&sc.isolator, &spec),
                 (Method::TimeDomain, _) => stepped_sine(&sc.isolator, &spec, keep_going),
+                (Method::HarmonicBalance, _) => harmonic_balance(&sc.isolator, &spec),
             }
             .map_err(fail)?;
+            if let Some(p) = points.iter().find(|p| !p.value.is_finite()) {
+                return Err(format!(
+                    "harmonic balance did not converge at {} Hz (input {})",
+                    p.frequency_hz,
+                    req.kind.axes()[p.input]
+                ));
+            }
             let mut m = metrics(&points, &attenuation);
             m.retain(|c| {
                 study

@@ -273,6 +273,26 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             t.frequencies_hz.len(),
             t.inputs.len()
         );
+        if t.methods
+            .contains(&mvis_model::transmissibility::Method::HarmonicBalance)
+        {
+            outln!(
+                "  harmonic_balance: harmonics 1…{} (odd ones solved), Floquet stability per point",
+                t.harmonics
+            );
+        }
+        if t.excitation_amplitudes.len() > 1 {
+            outln!(
+                "  amplitude family: {} levels ({}), excitation = {}",
+                t.excitation_amplitudes.len(),
+                t.excitation_amplitudes
+                    .iter()
+                    .map(|a| a.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                t.excitation.as_str()
+            );
+        }
     }
     for w in &warnings {
         eprintln!("warning: {}: {w}", path.display());

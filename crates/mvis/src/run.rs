@@ -100,7 +100,8 @@ pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), Failure> {
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         let ours = RUN_OUTPUTS.contains(&name.as_str())
-            || (name.starts_with("bode_") && (name.ends_with(".svg") || name.ends_with(".png")));
+            || ((name.starts_with("bode_") || name.starts_with("amplitude_family_"))
+                && (name.ends_with(".svg") || name.ends_with(".png")));
         if ours && e.file_type().is_ok_and(|t| t.is_file()) {
             std::fs::remove_file(e.path()).with_context(|| {
                 format!(
@@ -304,6 +305,9 @@ pub(crate) fn transmissibility_record(
                         && p.input == i
                         && p.output == o
                 })
+                // A failed harmonic-balance point has no value: it is left out of the
+                // recorded curve (summary.json and the CSV list it).
+                .filter(|p| p.value.is_finite())
                 .collect();
             c.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
             let first = c.first()?;
@@ -468,8 +472,15 @@ pub fn transmissibility_part(
     let points = points?;
     let mut m = metrics(&points, &req.attenuation_frequencies_hz);
     refine_linear_metrics(&sc.isolator, &spec, &mut m).map_err(|e| bad_input(&sc.path, e))?;
-    let summary =
-        mvis_report::transmissibility_report::summary(spec.kind, spec.excitation, &points, &m);
+    let peaks = mvis_analysis::transmissibility::amplitude_peaks(&sc.isolator, &spec, &points)
+        .map_err(|e| bad_input(&sc.path, e))?;
+    let summary = mvis_report::transmissibility_report::summary(
+        spec.kind,
+        spec.excitation,
+        &points,
+        &m,
+        &peaks,
+    );
     let png = mvis_report::transmissibility_report::write_transmissibility(
         dir, spec.kind, &points, &sc.title,
     )
@@ -558,6 +569,57 @@ pub(crate) fn print_transmissibility(
             r.at_frequency_hz,
             r.regime
         );
+    }
+    if family {
+        outln!(
+            "\namplitude family (peak of the diagonal pairs; struts at the peak, by harmonic balance)"
+        );
+        outln!(
+            "{:>12} {:>17} {:>6} {:>10} {:>9} {:>11} {:>17} {:>17}",
+            format!("amp. [{unit}]"),
+            "method",
+            "input",
+            "peak [dB]",
+            "at [Hz]",
+            "stroke [%]",
+            "k_eq [N/m]",
+            "c_eq [N·s/m]"
+        );
+        for a in &s.amplitudes {
+            for i in &a.peaks {
+                let range = |v: Vec<f64>| match (
+                    v.iter().copied().reduce(f64::min),
+                    v.iter().copied().reduce(f64::max),
+                ) {
+                    (Some(lo), Some(hi)) if (hi - lo) <= 5e-4 * hi.abs() => format!("{lo:.4e}"),
+                    (Some(lo), Some(hi)) => format!("{lo:.3e}–{hi:.3e}"),
+                    _ => "-".into(),
+                };
+                outln!(
+                    "{:>12} {:>17} {:>6} {:>10.2} {:>9.2} {:>11} {:>17} {:>17}",
+                    format!("{}", a.excitation_amplitude),
+                    a.method,
+                    i.input,
+                    i.peak_db,
+                    i.peak_frequency_hz,
+                    i.peak_stroke_fraction
+                        .map(|f| format!("{:.2}", 100.0 * f))
+                        .unwrap_or_else(|| "-".into()),
+                    range(
+                        i.struts
+                            .iter()
+                            .map(|s| s.equivalent_stiffness_n_per_m)
+                            .collect()
+                    ),
+                    range(
+                        i.struts
+                            .iter()
+                            .map(|s| s.equivalent_damping_n_s_per_m)
+                            .collect()
+                    ),
+                );
+            }
+        }
     }
 }
 

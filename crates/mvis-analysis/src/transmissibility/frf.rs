@@ -1,5 +1,7 @@
 //! The frequency-domain methods: the linear FRF and the equivalent-linear fixed point.
 
+use nalgebra::DVector;
+
 use super::*;
 
 /// The linear FRF at every frequency, for the requested inputs and all six outputs.
@@ -64,72 +66,83 @@ fn push_column(
             settled: true,
             integrator_error_db: None,
             regime,
+            stable: None,
         });
     }
 }
 
-/// Per-strut orifice data for the equivalent-linear fixed point.
-pub(super) fn entrance_laws(isolator: &Isolator) -> [Option<(EntranceLaw, usize)>; 6] {
-    std::array::from_fn(|i| match isolator.struts[i].law {
-        DamperLaw::FluidEntrance(p) => Some((EntranceLaw::new(&p), i)),
-        _ => None,
-    })
-}
-
 /// The equivalent-linear FRF at the excitation amplitude: for each input axis and frequency,
 /// every `fluid_entrance` strut's resistance is evaluated at the amplitude of its own steady
-/// orifice speed, iterated to a fixed point. Returns the points and the converged factors.
+/// orifice speed, iterated to a fixed point (relaxed: the map is decreasing in c, so plain
+/// iteration can oscillate).
+///
+/// Each iteration is the condensed linear solve of harmonic balance with one harmonic: with
+/// P = S·(jωI − A)⁻¹·G at R = R_h (computed once per frequency), the flows at factors c
+/// solve (I − P·diag((c − 1)·R_h))·Q̂ = Q̂_lin, an m×m system (m nonlinear struts) instead of
+/// a new linearisation per iteration.
 pub fn equivalent_linear(
     isolator: &Isolator,
     spec: &Spec,
 ) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     let iso = model_for(isolator, spec.kind);
-    let laws = entrance_laws(&iso);
-    let base = iso.linearise()?;
-    let mut out = Vec::new();
-    for &f in &spec.frequencies_hz {
-        let w = TAU * f;
-        for &j in &spec.inputs {
-            let mut factors = [1.0; 6];
-            let mut regime: Option<(f64, f64)> = None;
-            let mut t = frf(&base, spec.kind, w, &spec.reference_point_m)
-                .ok_or(TransmissibilityError::Singular(f))?;
-            if laws.iter().any(Option::is_some) {
-                for _ in 0..200 {
-                    let lin = iso.linearise_with_resistance_factors(&factors)?;
-                    let x = match spec.kind {
-                        Kind::Force => lin.wrench_state_response(w, &spec.reference_point_m),
-                        Kind::Motion => lin.base_state_response(w),
-                    }
-                    .ok_or(TransmissibilityError::Singular(f))?;
-                    t = frf(&lin, spec.kind, w, &spec.reference_point_m)
-                        .ok_or(TransmissibilityError::Singular(f))?;
-                    let mut change: f64 = 0.0;
-                    let mut next = factors;
-                    let mut here = (0.0f64, 0.0f64);
-                    for (i, law) in laws.iter().enumerate() {
-                        if let Some((law, _)) = law {
-                            let (o, _) = lin.layout.strut_offsets[i];
-                            let q_amp = x[(o + 1, j)].norm() * spec.drive_amplitude(f);
-                            let u = q_amp * law.inverse_orifice_area_per_m2;
-                            let c = law.factor(u);
-                            here = (here.0.max(law.reynolds(u)), here.1.max(c - 1.0));
-                            // Relaxed update: the map is decreasing in c, so plain iteration
-                            // can oscillate.
-                            next[i] = 0.5 * (factors[i] + c);
+    let (ctx, _) = super::harmonic_balance::Context::new(&iso, spec, 1)?;
+    let m = ctx.nonlinear.len();
+    let columns: Vec<Vec<Point>> = spec
+        .frequencies_hz
+        .par_iter()
+        .map(|&f| {
+            let fd = ctx.frequency_data(f)?;
+            let drive = spec.drive_amplitude(f);
+            let mut out = Vec::with_capacity(6 * spec.inputs.len());
+            for &j in &spec.inputs {
+                let mut t = fd.t_lin.clone();
+                let mut regime = None;
+                if m > 0 {
+                    let q_lin = DVector::from_fn(m, |i, _| fd.q_lin[(i, j)] * drive);
+                    let mut factors = vec![1.0; m];
+                    let mut excess = DVector::<Complex64>::zeros(m);
+                    let mut q = q_lin.clone();
+                    for _ in 0..200 {
+                        for (i, nl) in ctx.nonlinear.iter().enumerate() {
+                            excess[i] = Complex64::new(
+                                (factors[i] - 1.0) * nl.law.laminar_resistance_pa_s_m3,
+                                0.0,
+                            );
+                        }
+                        let system = DMatrix::from_fn(m, m, |r, c| {
+                            let d = if r == c { 1.0 } else { 0.0 };
+                            Complex64::new(d, 0.0) - fd.p[0][(r, c)] * excess[c]
+                        });
+                        q = system
+                            .lu()
+                            .solve(&q_lin)
+                            .ok_or(TransmissibilityError::Singular(f))?;
+                        let mut change: f64 = 0.0;
+                        let mut here = (0.0f64, 0.0f64);
+                        for (i, nl) in ctx.nonlinear.iter().enumerate() {
+                            let u = q[i].norm() * nl.law.inverse_orifice_area_per_m2;
+                            let c = nl.law.factor(u);
+                            here = (here.0.max(nl.law.reynolds(u)), here.1.max(c - 1.0));
                             change = change.max((c / factors[i] - 1.0).abs());
+                            factors[i] = 0.5 * (factors[i] + c);
+                        }
+                        regime = Some(here);
+                        if change < 1e-10 {
+                            break;
                         }
                     }
-                    factors = next;
-                    regime = Some(here);
-                    if change < 1e-10 {
-                        break;
+                    // The transmissibility at the factors the flows were solved with.
+                    let n_hat: DVector<Complex64> = q.component_mul(&excess);
+                    let y = &fd.y[0] * n_hat;
+                    for o in 0..6 {
+                        t[(o, j)] += y[o] / drive;
                     }
                 }
+                push_column(&mut out, spec, Method::EquivalentLinear, f, &t, j, regime);
             }
-            push_column(&mut out, spec, Method::EquivalentLinear, f, &t, j, regime);
-        }
-    }
-    Ok(out)
+            Ok(out)
+        })
+        .collect::<Result<_, TransmissibilityError>>()?;
+    Ok(columns.into_iter().flatten().collect())
 }

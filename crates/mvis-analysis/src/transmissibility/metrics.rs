@@ -67,6 +67,8 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
                         && p.excitation_amplitude.to_bits() == amp_bits
                         && p.input == input
                         && p.output == output
+                        // A failed harmonic-balance point has no value (and is reported).
+                        && p.value.is_finite()
                 })
                 .collect();
             curve.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
@@ -117,6 +119,38 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
             }
         })
         .collect()
+}
+
+/// The peak of a sampled magnitude curve refined by the parabola through the grid maximum
+/// and its two neighbours in (ln f, dB): its vertex (frequency \[Hz\], |T|). At either end
+/// of the grid, or where the three points do not bend down, the grid maximum itself.
+/// `frequencies_hz` ascending, `magnitudes` the same length.
+pub fn parabolic_peak(frequencies_hz: &[f64], magnitudes: &[f64]) -> Option<(f64, f64)> {
+    let (i, _) = magnitudes
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.is_finite())
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
+    let grid = (frequencies_hz[i], magnitudes[i]);
+    if i == 0 || i + 1 >= magnitudes.len() {
+        return Some(grid);
+    }
+    let x: [f64; 3] = std::array::from_fn(|k| frequencies_hz[i + k - 1].ln());
+    let y: [f64; 3] = std::array::from_fn(|k| 20.0 * magnitudes[i + k - 1].max(1e-300).log10());
+    if !y.iter().all(|v| v.is_finite()) {
+        return Some(grid);
+    }
+    // y = a·(x − x1)² + b·(x − x1) + y1 through the three points.
+    let (h0, h2) = (x[0] - x[1], x[2] - x[1]);
+    let (d0, d2) = (y[0] - y[1], y[2] - y[1]);
+    let a = (d2 / h2 - d0 / h0) / (h2 - h0);
+    let b = d0 / h0 - a * h0;
+    if !(a < 0.0) {
+        return Some(grid);
+    }
+    let dx = (-b / (2.0 * a)).clamp(h0, h2);
+    let peak_db = y[1] + b * dx + a * dx * dx;
+    Some(((x[1] + dx).exp(), 10f64.powf(peak_db / 20.0)))
 }
 
 /// Golden-section maximisation of g over [a, b] (in whatever variable g takes).

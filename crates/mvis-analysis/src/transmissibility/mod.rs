@@ -18,12 +18,21 @@ use nalgebra::{DMatrix, Isometry3, Translation3, UnitQuaternion, Vector3};
 use num_complex::Complex64;
 use rayon::prelude::*;
 
+mod family;
 mod frf;
+mod harmonic_balance;
 mod metrics;
 mod stepped_sine;
 
+pub use family::{AmplitudePeak, InputPeak, amplitude_peaks};
 pub use frf::{equivalent_linear, linear, linear_prepared};
-pub use metrics::{PairMetrics, metrics, refine_linear_metrics, refine_linear_metrics_prepared};
+pub use harmonic_balance::{
+    DEFAULT_HARMONICS, FLOQUET_STABILITY_MARGIN, FLOQUET_STEPS_PER_HALF_PERIOD, MAX_HARMONICS,
+    MAX_STEP_HALVINGS, StrutEquivalent, harmonic_balance, strut_equivalents,
+};
+pub use metrics::{
+    PairMetrics, metrics, parabolic_peak, refine_linear_metrics, refine_linear_metrics_prepared,
+};
 pub use stepped_sine::{
     STEPPED_SINE_ERROR_TARGET_DB, SteppedSineWork, stepped_sine, stepped_sine_work,
 };
@@ -56,6 +65,8 @@ pub struct Spec {
     /// Stepped sine: maximum windows before giving up settling (the last one is used and
     /// flagged).
     pub max_windows: usize,
+    /// Harmonic balance: harmonics 1…H of the excitation frequency kept in every state.
+    pub harmonics: usize,
 }
 
 impl Spec {
@@ -90,7 +101,8 @@ pub struct Point {
     pub value: Complex64,
     /// Total harmonic distortion of the output, harmonics 2–5 (0 for the linear methods).
     pub thd: f64,
-    /// Whether the stepped sine settled within `max_windows`.
+    /// Whether the stepped sine settled within `max_windows`, or harmonic balance converged
+    /// (`false`: a failed point, its `value` and `thd` NaN).
     pub settled: bool,
     /// Stepped sine: the integrator's predicted magnitude error at this point \[dB\] (largest
     /// over the outputs that carry signal; [`mvis_sim::accuracy`]), `None` for the other
@@ -101,6 +113,9 @@ pub struct Point {
     /// stepped sine: over the measured window). `None` for the linear method and without
     /// fluid struts.
     pub regime: Option<(f64, f64)>,
+    /// Harmonic balance: whether the periodic solution is stable (its Floquet multipliers);
+    /// `None` for the methods that do not tell.
+    pub stable: Option<bool>,
 }
 
 /// Errors.
@@ -154,13 +169,6 @@ pub fn base_for(kind: Kind) -> BaseKind {
     }
 }
 
-fn frf(lin: &LinearModel, kind: Kind, w: f64, p: &Vector3<f64>) -> Option<DMatrix<Complex64>> {
-    match kind {
-        Kind::Force => lin.force_transmissibility(w, p),
-        Kind::Motion => lin.motion_transmissibility(w, p),
-    }
-}
-
 fn check(isolator: &Isolator, spec: &Spec) -> Result<(), TransmissibilityError> {
     if matches!(isolator.base, BaseKind::Free(_)) {
         return Err(TransmissibilityError::Invalid("transmissibility needs base.kind = \"fixed\" or \"prescribed\" (a free bus has no reaction to measure)".into()));
@@ -178,6 +186,16 @@ fn check(isolator: &Isolator, spec: &Spec) -> Result<(), TransmissibilityError> 
         return Err(TransmissibilityError::Invalid("input axes are 0–5".into()));
     }
     Ok(())
+}
+
+/// Orders points as the linear methods give them: by frequency, then input, then output.
+fn sort_points(points: &mut [Point]) {
+    points.sort_by(|a, b| {
+        a.frequency_hz
+            .total_cmp(&b.frequency_hz)
+            .then(a.input.cmp(&b.input))
+            .then(a.output.cmp(&b.output))
+    });
 }
 
 /// Log- or linearly spaced frequencies.
@@ -215,6 +233,7 @@ pub fn run_request(
                 Method::Linear => out.extend(linear(isolator, &spec)?),
                 Method::EquivalentLinear => out.extend(equivalent_linear(isolator, &spec)?),
                 Method::TimeDomain => out.extend(stepped_sine(isolator, &spec, &on_point)?),
+                Method::HarmonicBalance => out.extend(harmonic_balance(isolator, &spec)?),
             }
         }
     }
@@ -240,5 +259,6 @@ pub fn spec_from_request(
         min_steps_per_cycle: req.min_steps_per_cycle,
         window_cycles: req.window_cycles,
         max_windows: req.max_windows,
+        harmonics: req.harmonics,
     }
 }

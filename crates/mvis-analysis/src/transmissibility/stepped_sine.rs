@@ -44,12 +44,7 @@ pub fn stepped_sine(
         .collect();
     // Order as the linear methods: by frequency, then input, then output.
     let mut points: Vec<Point> = results?.into_iter().flatten().collect();
-    points.sort_by(|a, b| {
-        a.frequency_hz
-            .total_cmp(&b.frequency_hz)
-            .then(a.input.cmp(&b.input))
-            .then(a.output.cmp(&b.output))
-    });
+    sort_points(&mut points);
     Ok(points)
 }
 
@@ -246,6 +241,7 @@ pub(super) fn one_sine(
                 settled,
                 integrator_error_db: accuracy_db,
                 regime,
+                stable: None,
             }
         })
         .collect())
