@@ -383,3 +383,20 @@ fn strut_equivalents_of_linear_fluid_struts_are_the_papers_transfer_function() {
         }
     }
 }
+
+/// A sweep stops when its callback says so (Ctrl-C or SIGTERM in the CLI), as the stepped
+/// sine does: a review found harmonic balance ignoring both.
+#[test]
+fn harmonic_balance_stops_when_asked() {
+    let sc = load("launch/force_sine.toml");
+    let s = spec(&sc, 40.0, vec![0], 5);
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let r = harmonic_balance_with(&sc.isolator, &s, || {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) < 3
+    });
+    assert!(
+        matches!(r, Err(TransmissibilityError::Interrupted)),
+        "{r:?}"
+    );
+    assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 4);
+}

@@ -201,6 +201,10 @@ pub struct TransmissibilityRequest {
     pub harmonics: usize,
 }
 
+/// The accepted excitation amplitudes, in any of their units: below, the struts' flows
+/// underflow; above, the nonlinear methods overflow (and no isolator sees such a level).
+pub const AMPLITUDE_RANGE: (f64, f64) = (1e-20, 1e9);
+
 /// `harmonics` when not given.
 pub const HARMONICS_DEFAULT: usize = 5;
 /// The largest accepted `harmonics`.
@@ -369,6 +373,19 @@ pub fn resolve(
             format!("{a} must be finite and strictly positive"),
         ));
     }
+    if let Some(a) = amps
+        .iter()
+        .find(|a| !(AMPLITUDE_RANGE.0..=AMPLITUDE_RANGE.1).contains(*a))
+    {
+        return Err(invalid(
+            path,
+            field,
+            format!(
+                "{a:e} is outside {:e} to {:e} (N, N·m, m, rad, m/s² or rad/s²): no isolator level, and beyond the range the nonlinear methods' numbers hold (a unit slip?)",
+                AMPLITUDE_RANGE.0, AMPLITUDE_RANGE.1
+            ),
+        ));
+    }
     amps.sort_by(f64::total_cmp);
     if let Some(w) = amps.windows(2).find(|w| w[1] - w[0] <= 1e-9 * w[1]) {
         return Err(invalid(path, field, format!("{} is listed twice", w[0])));
@@ -462,5 +479,31 @@ mod excitation_tests {
         let r = resolve(Path::new("s.toml"), &t).unwrap();
         assert_eq!(r.excitation, Excitation::Acceleration);
         assert_eq!(r.excitation_amplitude, 1e-3);
+    }
+
+    /// Amplitudes beyond any isolator level (where the nonlinear methods' numbers overflow or
+    /// underflow: the bug a review found at 1e300 N and 5e-324 N) are bad input, naming the
+    /// key.
+    #[test]
+    fn amplitudes_outside_the_numerics_range_are_rejected() {
+        for (amps, ok) in [
+            ("[1e-20, 1e9]", true),
+            ("[1e10]", false),
+            ("[5e-324]", false),
+        ] {
+            let t: TransmissibilityTable = toml::from_str(&format!(
+                "excitation_amplitudes = {amps}\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n"
+            ))
+            .unwrap();
+            let r = resolve(Path::new("s.toml"), &t);
+            assert_eq!(r.is_ok(), ok, "{amps}: {r:?}");
+            if let Err(e) = r {
+                let e = e.to_string();
+                assert!(
+                    e.contains("transmissibility.excitation_amplitudes") && e.contains("outside"),
+                    "{e}"
+                );
+            }
+        }
     }
 }

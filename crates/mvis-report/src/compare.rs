@@ -121,6 +121,8 @@ struct CsvReader<R: BufRead> {
     width: usize,
     /// The index of the `settled` column, if the file has one.
     settled_col: Option<usize>,
+    /// The index of the `stable` column, if the file has one.
+    stable_col: Option<usize>,
 }
 
 fn bad(path: &Path, line: usize, reason: impl Into<String>) -> ReportError {
@@ -157,6 +159,7 @@ impl CsvReader<std::io::BufReader<std::fs::File>> {
             line_no: 0,
             width: 0,
             settled_col: None,
+            stable_col: None,
         };
         r.header()?;
         Ok(r)
@@ -213,6 +216,7 @@ impl<R: BufRead> CsvReader<R> {
         }
         self.width = cols.len();
         self.settled_col = cols.iter().position(|c| *c == "settled");
+        self.stable_col = cols.iter().position(|c| *c == "stable");
         Ok(())
     }
 
@@ -229,6 +233,7 @@ impl<R: BufRead> CsvReader<R> {
             }
             let mut c: [&str; 9] = [""; 9];
             let mut settled_cell = "";
+            let mut stable_cell = "";
             let mut count = 0;
             for (k, part) in line.split(',').enumerate() {
                 if k < 9 {
@@ -236,6 +241,9 @@ impl<R: BufRead> CsvReader<R> {
                 }
                 if Some(k) == self.settled_col {
                     settled_cell = part.trim();
+                }
+                if Some(k) == self.stable_col {
+                    stable_cell = part.trim();
                 }
                 count = k + 1;
             }
@@ -292,6 +300,19 @@ impl<R: BufRead> CsvReader<R> {
                         &self.path,
                         n,
                         format!("settled `{other}` is not true or false"),
+                    ));
+                }
+            };
+            // An unstable periodic solution (`stable = false`) is not a response the system
+            // settles on: it counts as unsettled.
+            let settled = match stable_cell {
+                "" | "true" => settled,
+                "false" => false,
+                other => {
+                    return Err(bad(
+                        &self.path,
+                        n,
+                        format!("stable `{other}` is not true, false or empty"),
                     ));
                 }
             };
@@ -410,7 +431,8 @@ pub struct Comparison {
     pub worst: Vec<Deviation>,
     /// Set when the two files hold different kinds (force against motion).
     pub kinds_differ: Option<String>,
-    /// How many rows of the new file did not settle (`settled` false): their numbers are
+    /// How many rows of the new file did not settle (`settled` false, or `stable` false: an
+    /// unstable periodic solution): their numbers are
     /// not a steady response, so the comparison fails on them.
     pub unsettled_count: usize,
     /// The first unsettled rows.

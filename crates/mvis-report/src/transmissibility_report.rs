@@ -130,8 +130,10 @@ pub struct PairJson {
     pub attenuation_db: Vec<AttenuationJson>,
     /// Slope over the last decade [dB/decade].
     pub high_frequency_slope_db_per_decade: Option<f64>,
-    /// `refined` (peak, corner and attenuation found on the exact linear FRF) or `grid`
-    /// (read off the sweep's frequencies: only as fine as the grid).
+    /// `refined` (peak, corner and attenuation found on the exact linear FRF) or `parabolic`
+    /// (read off the sweep's frequencies: the peak is the vertex of the parabola through the
+    /// grid maximum and its neighbours in ln f and dB, the corner and attenuation
+    /// log-interpolated).
     pub resolution: &'static str,
 }
 
@@ -172,15 +174,7 @@ pub struct AmplitudeJson {
     pub peak_resistance_factor_minus_one: Option<f64>,
     /// `micro-vibration (linear regime)` or `nonlinear (entrance effect matters)`.
     pub regime: Option<&'static str>,
-    /// The largest peak over the inputs' diagonal pairs: its input axis.
-    pub input: Option<&'static str>,
-    /// … its |T| (refined between grid points by a parabola in ln f and dB).
-    pub peak_magnitude: Option<f64>,
-    /// … in dB.
-    pub peak_db: Option<f64>,
-    /// … and its frequency \[Hz\].
-    pub peak_frequency_hz: Option<f64>,
-    /// Largest fluid-strut stroke over the peaks, over the chamber length.
+    /// The largest fluid-strut stroke over every input's peak, over the chamber length.
     pub peak_stroke_fraction: Option<f64>,
     /// Where the per-strut values come from.
     pub struts_from: &'static str,
@@ -193,8 +187,9 @@ pub struct AmplitudeJson {
 pub struct InputPeakJson {
     /// Input axis (the pair is input → input).
     pub input: &'static str,
-    /// Peak |T|: the vertex of the parabola through the grid maximum and its neighbours (in
-    /// ln f and dB).
+    /// Peak |T|: exact for harmonic balance (golden-section search with it between the grid
+    /// neighbours of the grid's maximum), else the vertex of the parabola through the grid
+    /// maximum and its neighbours (in ln f and dB).
     pub peak_magnitude: f64,
     /// Peak |T| \[dB\].
     pub peak_db: f64,
@@ -258,14 +253,14 @@ pub struct TransmissibilitySummary {
     /// What the amplitudes are: `displacement` (N, N·m for force; m, rad for motion) or
     /// `acceleration` (m/s², rad/s², motion only).
     pub excitation: &'static str,
-    /// Excitation amplitude (the first of `excitation_amplitudes`).
-    pub excitation_amplitude: f64,
+    /// Excitation amplitude (the first of `excitation_amplitudes`; null without points).
+    pub excitation_amplitude: Option<f64>,
     /// Every excitation amplitude, ascending.
     pub excitation_amplitudes: Vec<f64>,
     /// Stepped-sine points that did not settle (marked `settled = false` in the CSV).
     pub unsettled_points: usize,
-    /// Harmonic-balance (input, frequency) points where Newton did not converge (their CSV
-    /// rows have `settled = false` and empty numbers).
+    /// (input, frequency) points without a finite value: harmonic balance where Newton did
+    /// not converge (their CSV rows have `settled = false` and empty numbers).
     pub failed_points: Vec<FailedJson>,
     /// Harmonic-balance (input, frequency) points whose periodic solution is unstable
     /// (`stable = false` in the CSV).
@@ -314,9 +309,11 @@ pub fn summary(
         .filter(|p| p.value.norm() >= floor * peak[&column_key(p)])
         .map(|p| p.thd)
         .fold(0.0, f64::max);
+    // Stepped-sine points that ran out of windows keep their (flagged) numbers; points
+    // without a finite value are failed points, listed below.
     let unsettled = points
         .iter()
-        .filter(|p| !p.settled && p.method != Method::HarmonicBalance)
+        .filter(|p| !p.settled && p.value.is_finite())
         .count();
     let mut warnings = Vec::new();
     if unsettled > 0 {
@@ -334,7 +331,7 @@ pub fn summary(
             input: axes_of[p.input],
             frequency_hz: p.frequency_hz,
         };
-        if p.method == Method::HarmonicBalance && !p.settled {
+        if !p.value.is_finite() {
             failed.push(entry());
         }
         if p.stable == Some(false) {
@@ -343,7 +340,8 @@ pub fn summary(
     }
     if !failed.is_empty() {
         warnings.push(format!(
-            "harmonic balance did not converge at {} (input, frequency) points, even with the frequency step halved {} times (first: {} at {} Hz, amplitude {}); their rows in transmissibility.csv have settled = false and no magnitude",
+            "{} has no solution at {} (input, frequency) points (harmonic balance: Newton did not converge, from the linear start and with the frequency step from the previous point halved up to {} times; first: {} at {} Hz, amplitude {}); their rows in transmissibility.csv have settled = false and no magnitude",
+            failed[0].method,
             failed.len(),
             mvis_analysis::transmissibility::MAX_STEP_HALVINGS,
             failed[0].input,
@@ -432,19 +430,12 @@ pub fn summary(
                     }
                 })
                 .collect();
-            let top = inputs
-                .iter()
-                .max_by(|a, b| a.peak_magnitude.total_cmp(&b.peak_magnitude));
             AmplitudeJson {
                 excitation_amplitude: p.excitation_amplitude,
                 method: p.method.as_str(),
                 peak_orifice_reynolds: p.regime.map(|r| r.0),
                 peak_resistance_factor_minus_one: p.regime.map(|r| r.1),
                 regime: p.regime.map(|r| crate::run_report::regime_name(r.1)),
-                input: top.map(|t| t.input),
-                peak_magnitude: top.map(|t| t.peak_magnitude),
-                peak_db: top.map(|t| t.peak_db),
-                peak_frequency_hz: top.map(|t| t.peak_frequency_hz),
                 peak_stroke_fraction: inputs
                     .iter()
                     .filter_map(|i| i.peak_stroke_fraction)
@@ -456,7 +447,15 @@ pub fn summary(
         .collect();
     for a in &amplitudes {
         for i in &a.peaks {
-            if let Some(f) = i
+            if let Some(f) = i.peak_stroke_fraction.filter(|f| *f > 1.0) {
+                warnings.push(format!(
+                    "at amplitude {} ({} input): a fluid strut's stroke reaches {:.0} % of its chamber length at the {:.2} Hz peak: the piston would strike the chamber's end, so this level is outside the model (small strokes, V1 = V2 = V0) and its numbers are not physical",
+                    a.excitation_amplitude,
+                    i.input,
+                    100.0 * f,
+                    i.peak_frequency_hz
+                ));
+            } else if let Some(f) = i
                 .peak_stroke_fraction
                 .filter(|f| *f > STROKE_WARNING_FRACTION)
             {
@@ -485,8 +484,7 @@ pub fn summary(
         excitation_amplitude: points
             .iter()
             .map(|p| p.excitation_amplitude)
-            .reduce(f64::min)
-            .unwrap_or(0.0),
+            .reduce(f64::min),
         excitation_amplitudes: {
             let mut a: Vec<f64> = points.iter().map(|p| p.excitation_amplitude).collect();
             a.sort_by(f64::total_cmp);
@@ -524,7 +522,7 @@ pub fn summary(
                     })
                     .collect(),
                 high_frequency_slope_db_per_decade: m.high_frequency_slope_db_per_decade,
-                resolution: if m.refined { "refined" } else { "grid" },
+                resolution: if m.refined { "refined" } else { "parabolic" },
             })
             .collect(),
     }
@@ -794,7 +792,11 @@ pub fn write_transmissibility(
     let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
     mag.log_x = true;
     ph.log_x = true;
-    let a0 = amplitudes(points).first().copied().unwrap_or(0.0);
+    let Some(&a0) = amplitudes(points).first() else {
+        return Err(ReportError::Plot(
+            "no transmissibility points to plot".into(),
+        ));
+    };
     for &j in &inputs {
         let c = curve(points, m, a0, j, j);
         mag.series.push(Series::solid(
@@ -895,5 +897,18 @@ mod tests {
         let c = crate::compare::compare(&golden, &new, &Default::default()).unwrap();
         assert_eq!(c.unsettled_count, 1);
         assert!(!c.pass);
+        // An unstable solution in the new file is no steady response either.
+        let unstable = Point {
+            frequency_hz: 20.0,
+            stable: Some(false),
+            ..good
+        };
+        std::fs::write(&new, csv(&[good, unstable])).unwrap();
+        let c = crate::compare::compare(&golden, &new, &Default::default()).unwrap();
+        assert_eq!(c.unsettled_count, 1);
+        assert!(!c.pass);
+        std::fs::write(&new, csv(&[good, unstable]).replace(",false\n", ",maybe\n")).unwrap();
+        let e = crate::compare::compare(&golden, &new, &Default::default()).unwrap_err();
+        assert!(e.to_string().contains("stable `maybe`"), "{e}");
     }
 }

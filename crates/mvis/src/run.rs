@@ -449,15 +449,22 @@ pub fn transmissibility_part(
         work.map(|w| w.expected_steps),
         rayon::current_num_threads(),
     );
-    let n_td = if req
+    // The stepped sine and harmonic balance report each (input, frequency) point.
+    let per_method =
+        (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64;
+    let n_points = req
         .methods
-        .contains(&mvis_analysis::transmissibility::Method::TimeDomain)
-    {
-        (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64
-    } else {
-        0
-    };
-    let bar = progress(cli, n_td.max(1), "transmissibility (stepped sine)");
+        .iter()
+        .filter(|m| {
+            matches!(
+                m,
+                mvis_analysis::transmissibility::Method::TimeDomain
+                    | mvis_analysis::transmissibility::Method::HarmonicBalance
+            )
+        })
+        .count() as u64
+        * per_method;
+    let bar = progress(cli, n_points.max(1), "transmissibility (nonlinear sweeps)");
     let points = run_request(&sc.isolator, req, || {
         bar.inc(1);
         !interrupted()
@@ -470,6 +477,18 @@ pub fn transmissibility_part(
     });
     bar.finish_and_clear();
     let points = points?;
+    // A method that produced no number at all has failed as an analysis.
+    for m in &req.methods {
+        let mine = points.iter().filter(|p| p.method == *m);
+        let total = mine.clone().count();
+        if total > 0 && mine.clone().all(|p| !p.value.is_finite()) {
+            return Err(Failure::analysis(anyhow::anyhow!(
+                "{}: transmissibility: {} produced no finite value at any of its {total} points (harmonic balance: Newton did not converge anywhere; check the amplitudes)",
+                sc.path.display(),
+                m.as_str(),
+            )));
+        }
+    }
     let mut m = metrics(&points, &req.attenuation_frequencies_hz);
     refine_linear_metrics(&sc.isolator, &spec, &mut m).map_err(|e| bad_input(&sc.path, e))?;
     let peaks = mvis_analysis::transmissibility::amplitude_peaks(&sc.isolator, &spec, &points)
@@ -830,7 +849,12 @@ pub fn run(
         Err(e) => return Err(abort(cli, &mut rec, e)),
     };
     if let Some(t) = &t {
-        warnings.extend(t.summary.warnings.iter().cloned());
+        for w in &t.summary.warnings {
+            if !cli.quiet {
+                eprintln!("warning: {}: {w}", path.display());
+            }
+            warnings.push(w.clone());
+        }
         if let Err(e) = rec.transmissibility(&transmissibility_record(t)) {
             return Err(abort(
                 cli,

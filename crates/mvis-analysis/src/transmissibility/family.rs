@@ -23,14 +23,21 @@ pub struct AmplitudePeak {
 pub struct InputPeak {
     /// Input axis (0–5); the pair is input → input.
     pub input: usize,
-    /// Peak |T|: the vertex of the parabola through the grid maximum and its neighbours
-    /// (ln f, dB; [`parabolic_peak`]).
+    /// Peak |T|: found exactly between the grid neighbours of the grid's maximum for
+    /// harmonic balance ([`refine_peak`]); for the other methods the vertex of the parabola
+    /// through the grid maximum and its neighbours (ln f, dB; [`parabolic_peak`]).
     pub peak_magnitude: f64,
     /// Its frequency \[Hz\].
     pub peak_frequency_hz: f64,
     /// Each strut's describing function at the peak (harmonic balance at this amplitude,
     /// input and frequency); `None` where Newton did not converge there.
     pub struts: Option<Vec<StrutEquivalent>>,
+}
+
+/// The grid neighbours of the grid's maximum (`None` at either end of the grid).
+fn grid_bracket(f: &[f64], m: &[f64]) -> Option<(f64, f64)> {
+    let (i, _) = m.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    (i > 0 && i + 1 < f.len()).then(|| (f[i - 1], f[i + 1]))
 }
 
 /// The method whose points answer for a level: the most exact present.
@@ -85,8 +92,19 @@ pub fn amplitude_peaks(
             curve.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
             let f: Vec<f64> = curve.iter().map(|p| p.frequency_hz).collect();
             let m: Vec<f64> = curve.iter().map(|p| p.value.norm()).collect();
-            let Some((peak_frequency_hz, peak_magnitude)) = parabolic_peak(&f, &m) else {
+            let Some(parabolic) = parabolic_peak(&f, &m) else {
                 continue;
+            };
+            // Harmonic balance solves at any frequency: its peak is found exactly between
+            // the grid neighbours of the grid's maximum; the other methods take the
+            // parabola's vertex.
+            let (peak_frequency_hz, peak_magnitude) = match grid_bracket(&f, &m) {
+                Some((lo, hi)) if method == Method::HarmonicBalance => {
+                    refine_peak(isolator, &level_spec, j, lo, hi)?
+                        .filter(|r| r.1 >= m.iter().copied().fold(0.0, f64::max))
+                        .unwrap_or(parabolic)
+                }
+                _ => parabolic,
             };
             peaks.push(InputPeak {
                 input: j,

@@ -309,6 +309,9 @@ impl Context {
         let m = self.nonlinear.len();
         let dim = 2 * m * k;
         let reference = q_lin.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        if !reference.is_finite() {
+            return None;
+        }
         if m == 0 || reference == 0.0 {
             return Some(guess);
         }
@@ -327,10 +330,15 @@ impl Context {
             }
             r
         };
+        // NaN-propagating (f64::max would drop a NaN and call the residual zero).
         let size = |r: &[Complex64]| {
-            r.iter()
-                .map(|z| z.re.abs().max(z.im.abs()))
-                .fold(0.0, f64::max)
+            r.iter().fold(0.0f64, |a, z| {
+                if a.is_nan() || z.re.is_nan() || z.im.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(z.re.abs()).max(z.im.abs())
+                }
+            })
         };
         let mut q = guess;
         let mut jn = vec![DMatrix::zeros(2 * k, 2 * k); m];
@@ -477,6 +485,45 @@ impl Context {
         let mu = mvis_hexapod::eigen::hqr(&mb)?;
         Some(mu.iter().map(|z| z.norm()).fold(0.0, f64::max))
     }
+}
+
+/// The peak of |T[input, input]| by harmonic balance between `lower_hz` and `upper_hz` (the
+/// grid neighbours of the grid's maximum), by golden-section search on ln f with the
+/// solution at every trial frequency (from the linear start): (frequency \[Hz\], |T|).
+/// `None` when Newton fails at a trial frequency.
+pub fn refine_peak(
+    isolator: &Isolator,
+    spec: &Spec,
+    input: usize,
+    lower_hz: f64,
+    upper_hz: f64,
+) -> Result<Option<(f64, f64)>, TransmissibilityError> {
+    check(isolator, spec)?;
+    let iso = model_for(isolator, spec.kind);
+    let (ctx, _) = Context::new(&iso, spec, spec.harmonics)?;
+    let failed = std::cell::Cell::new(false);
+    let magnitude = |ln_f: f64| -> f64 {
+        let f = ln_f.exp();
+        let Ok(fd) = ctx.frequency_data(f) else {
+            failed.set(true);
+            return f64::NEG_INFINITY;
+        };
+        let drive = spec.drive_amplitude(f);
+        let q_lin = linear_flows(&ctx, &fd, input, drive);
+        match ctx.newton(&fd, &q_lin, q_lin.clone()) {
+            Some(q) => {
+                let (t, _, _) = ctx.outputs(&fd, input, drive, &q);
+                t[input].norm()
+            }
+            None => {
+                failed.set(true);
+                f64::NEG_INFINITY
+            }
+        }
+    };
+    // 40 iterations shrink the bracket by 0.618⁴⁰ ≈ 4e-9.
+    let (ln_f, peak) = super::metrics::golden_max(&magnitude, lower_hz.ln(), upper_hz.ln(), 40);
+    Ok((!failed.get() && peak.is_finite()).then(|| (ln_f.exp(), peak)))
 }
 
 /// One strut's describing function at a periodic solution: its tension's fundamental over
@@ -631,6 +678,17 @@ pub fn harmonic_balance(
     isolator: &Isolator,
     spec: &Spec,
 ) -> Result<Vec<Point>, TransmissibilityError> {
+    harmonic_balance_with(isolator, spec, || true)
+}
+
+/// [`harmonic_balance`] with a callback after each (input, frequency) point: returning
+/// `false` stops the sweep with [`TransmissibilityError::Interrupted`] (Ctrl-C, a
+/// scheduler's SIGTERM), as the stepped sine does.
+pub fn harmonic_balance_with(
+    isolator: &Isolator,
+    spec: &Spec,
+    on_point: impl Fn() -> bool + Sync,
+) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     if !(1..=MAX_HARMONICS).contains(&spec.harmonics) {
         return Err(TransmissibilityError::Invalid(format!(
@@ -649,7 +707,7 @@ pub fn harmonic_balance(
     let columns: Vec<Vec<Point>> = spec
         .inputs
         .par_iter()
-        .map(|&j| sweep_input(&ctx, spec, &data, j))
+        .map(|&j| sweep_input(&ctx, spec, &data, j, &on_point))
         .collect::<Result<_, _>>()?;
     let mut points: Vec<Point> = columns.into_iter().flatten().collect();
     sort_points(&mut points);
@@ -692,16 +750,26 @@ fn sweep_input(
     spec: &Spec,
     data: &[FrequencyData],
     j: usize,
+    on_point: &(impl Fn() -> bool + Sync),
 ) -> Result<Vec<Point>, TransmissibilityError> {
     let mut out = Vec::with_capacity(data.len() * 6);
     let mut history: Vec<Solution> = Vec::new();
     for fd in data {
+        if !on_point() {
+            return Err(TransmissibilityError::Interrupted);
+        }
         let f = fd.frequency_hz;
-        let solved = solve_with_halving(ctx, spec, &mut history, fd, j)?;
         let drive = spec.drive_amplitude(f);
+        let solved = solve_with_halving(ctx, spec, &mut history, fd, j)?
+            .map(|q| (ctx.outputs(fd, j, drive, &q), q))
+            // A solution whose numbers overflowed is no solution.
+            .filter(|((t, thd, _), q)| {
+                t.iter().all(|v| v.is_finite())
+                    && thd.iter().all(|v| v.is_finite())
+                    && q.iter().all(|v| v.is_finite())
+            });
         let (value, thd, regime, stable, settled) = match solved {
-            Some(q) => {
-                let (t, thd, regime) = ctx.outputs(fd, j, drive, &q);
+            Some(((t, thd, regime), q)) => {
                 let stable = ctx
                     .floquet_radius(f, &q)
                     .map(|r| r <= 1.0 + FLOQUET_STABILITY_MARGIN);

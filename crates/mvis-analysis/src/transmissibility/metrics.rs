@@ -59,7 +59,7 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
     keys.sort();
     keys.dedup();
     keys.into_iter()
-        .map(|(method, amp_bits, input, output)| {
+        .filter_map(|(method, amp_bits, input, output)| {
             let mut curve: Vec<&Point> = points
                 .iter()
                 .filter(|p| {
@@ -71,14 +71,21 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
                         && p.value.is_finite()
                 })
                 .collect();
+            // A pair whose every point failed has no metrics (the failures are reported).
+            if curve.is_empty() {
+                return None;
+            }
             curve.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
             let f: Vec<f64> = curve.iter().map(|p| p.frequency_hz).collect();
             let mag: Vec<f64> = curve.iter().map(|p| p.value.norm()).collect();
             let db: Vec<f64> = mag.iter().map(|m| 20.0 * m.max(1e-300).log10()).collect();
-            let (ipk, pk) = mag
+            let (ipk, _) = mag
                 .iter()
                 .enumerate()
                 .fold((0, 0.0), |a, (i, m)| if *m > a.1 { (i, *m) } else { a });
+            // The peak between grid points: the parabola's vertex (the linear method's is
+            // refined on the exact FRF afterwards).
+            let (peak_f, pk) = parabolic_peak(&f, &mag).unwrap_or((0.0, 0.0));
             let corner = if input == output {
                 (ipk..f.len().saturating_sub(1))
                     .find(|&i| mag[i] >= 1.0 && mag[i + 1] < 1.0)
@@ -102,13 +109,13 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
                 let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
                 (sxx > 0.0).then(|| sxy / sxx)
             });
-            PairMetrics {
+            Some(PairMetrics {
                 method,
                 excitation_amplitude: f64::from_bits(amp_bits),
                 input,
                 output,
                 peak_magnitude: pk,
-                peak_frequency_hz: f.get(ipk).copied().unwrap_or(0.0),
+                peak_frequency_hz: peak_f,
                 corner_frequency_hz: corner,
                 attenuation_db: attenuation_frequencies_hz
                     .iter()
@@ -116,7 +123,7 @@ pub fn metrics(points: &[Point], attenuation_frequencies_hz: &[f64]) -> Vec<Pair
                     .collect(),
                 high_frequency_slope_db_per_decade: slope,
                 refined: false,
-            }
+            })
         })
         .collect()
 }
@@ -234,12 +241,14 @@ pub fn refine_linear_metrics_prepared(
     for m in metrics.iter_mut().filter(|m| m.method == Method::Linear) {
         let (o, j) = (m.output, m.input);
         let g = |x: f64| mag(x.exp(), o, j);
-        let mut best = (m.peak_frequency_hz, m.peak_magnitude);
-        // Brackets: the grid neighbours of the grid peak, and ±20 % around each mode.
+        // Start from the grid's maximum (not the parabola's vertex, which can overshoot the
+        // exact curve). Brackets: its grid neighbours, and ±20 % around each mode.
         let ipk = grid
             .iter()
-            .position(|f| *f == m.peak_frequency_hz)
-            .unwrap_or(0);
+            .enumerate()
+            .max_by(|a, b| mag(*a.1, o, j).total_cmp(&mag(*b.1, o, j)))
+            .map_or(0, |(i, _)| i);
+        let mut best = (grid[ipk], mag(grid[ipk], o, j));
         let mut brackets = vec![(
             grid[ipk.saturating_sub(1)],
             grid[(ipk + 1).min(grid.len() - 1)],

@@ -28,7 +28,8 @@ pub use family::{AmplitudePeak, InputPeak, amplitude_peaks};
 pub use frf::{equivalent_linear, linear, linear_prepared};
 pub use harmonic_balance::{
     DEFAULT_HARMONICS, FLOQUET_STABILITY_MARGIN, FLOQUET_STEPS_PER_HALF_PERIOD, MAX_HARMONICS,
-    MAX_STEP_HALVINGS, StrutEquivalent, harmonic_balance, strut_equivalents,
+    MAX_STEP_HALVINGS, StrutEquivalent, harmonic_balance, harmonic_balance_with, refine_peak,
+    strut_equivalents,
 };
 pub use metrics::{
     PairMetrics, metrics, parabolic_peak, refine_linear_metrics, refine_linear_metrics_prepared,
@@ -216,7 +217,8 @@ pub fn frequency_grid(start_hz: f64, stop_hz: f64, points: usize, log: bool) -> 
 }
 
 /// Runs every method of a scenario's request. `on_point` is called once per stepped-sine run
-/// and stops the sweep by returning `false` (as in [`stepped_sine`]).
+/// and harmonic-balance point, and stops the sweep by returning `false` (as in
+/// [`stepped_sine`]).
 pub fn run_request(
     isolator: &Isolator,
     req: &mvis_model::transmissibility::TransmissibilityRequest,
@@ -233,8 +235,17 @@ pub fn run_request(
                 Method::Linear => out.extend(linear(isolator, &spec)?),
                 Method::EquivalentLinear => out.extend(equivalent_linear(isolator, &spec)?),
                 Method::TimeDomain => out.extend(stepped_sine(isolator, &spec, &on_point)?),
-                Method::HarmonicBalance => out.extend(harmonic_balance(isolator, &spec)?),
+                Method::HarmonicBalance => {
+                    out.extend(harmonic_balance_with(isolator, &spec, &on_point)?)
+                }
             }
+        }
+    }
+    // A point without a finite value never counts as settled, whatever the method.
+    for p in &mut out {
+        if !p.value.is_finite() {
+            p.settled = false;
+            p.stable = None;
         }
     }
     Ok(out)
