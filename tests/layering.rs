@@ -1,6 +1,6 @@
 //! The workspace's layering, from the manifests: physics (damper, cmg, hexapod) → model →
-//! solvers (sim, analysis) → output (record, rerun, report) → studies (study) → front end
-//! (mvis). No crate
+//! solvers (sim, analysis) → output (record, rerun, report) → studies and pipelines (study,
+//! pipeline) → front end (mvis). No crate
 //! depends on a crate of a layer to its right; the physics crates use no simulation engine,
 //! file format or plotting crate; the recorders do not pull in the rigid-body engine. See
 //! ARCHITECTURE.md.
@@ -12,7 +12,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use mvis_test_support::repo_path;
 
 /// Each workspace crate's layer (0 = physics … 5 = front end).
-const LAYERS: [(&str, u8); 11] = [
+const LAYERS: [(&str, u8); 12] = [
     ("mvis-damper", 0),
     ("mvis-cmg", 0),
     ("mvis-hexapod", 0),
@@ -23,6 +23,7 @@ const LAYERS: [(&str, u8); 11] = [
     ("mvis-rerun", 3),
     ("mvis-report", 3),
     ("mvis-study", 4),
+    ("mvis-pipeline", 4),
     ("mvis", 5),
 ];
 

@@ -366,20 +366,20 @@ fn runs_are_separate_recordings_and_transmissibility_views_open_populated() {
     assert!(names.contains(&"payload rotation [µrad]"), "{names:?}");
 }
 
+/// The topics of an MCAP file's channels.
+fn mcap_topics(path: &Path) -> Vec<String> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    summary.channels.values().map(|c| c.topic.clone()).collect()
+}
+
 /// `[recording] channels` is honoured by both sinks: only the strut states are recorded.
 #[test]
 fn recording_channels_are_honoured_in_both_files() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 0.3, "channels = [\"struts\"]");
     run(dir.path(), &sc);
-    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let topics: Vec<&str> = summary
-        .channels
-        .values()
-        .map(|c| c.topic.as_str())
-        .collect();
-    assert_eq!(topics, ["/struts"]);
+    assert_eq!(mcap_topics(&dir.path().join("run.mcap")), ["/struts"]);
     let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
     let paths = rrd_paths(&python, &dir.path().join("run.rrd"));
     assert!(
@@ -392,20 +392,32 @@ fn recording_channels_are_honoured_in_both_files() {
             || p.starts_with("/transmissibility")),
         "{paths:?}"
     );
-    // Poses only: the Rerun sink records no strut, twist, disturbance or wrench plot (it
-    // recorded every strut and wrench plot whatever `channels` said), only the poses group's
-    // own motion relative to the base (`/payload/motion` in the MCAP, one message table).
+    // Poses only (pins the bug: the Rerun sink recorded every strut and wrench plot whatever
+    // `channels` said): no plot entity at all; the poses are the MCAP's `/tf`.
     let poses = tempfile::tempdir().unwrap();
     let sc = scenario(poses.path(), 0.3, "channels = [\"poses\"]");
     run(poses.path(), &sc);
+    assert_eq!(mcap_topics(&poses.path().join("run.mcap")), ["/tf"]);
     let paths = rrd_paths(&python, &poses.path().join("run.rrd"));
+    let plots: Vec<&String> = paths
+        .iter()
+        .filter(|p| p.starts_with("/plots") || p.starts_with("/transmissibility"))
+        .collect();
+    assert!(plots.is_empty(), "{plots:?}");
+    // Twist only: the payload's motion relative to the base and its twist, nothing else.
+    let twist = tempfile::tempdir().unwrap();
+    let sc = scenario(twist.path(), 0.3, "channels = [\"twist\"]");
+    run(twist.path(), &sc);
+    let paths = rrd_paths(&python, &twist.path().join("run.rrd"));
     let plots: Vec<&String> = paths.iter().filter(|p| p.starts_with("/plots")).collect();
-    assert!(!plots.is_empty(), "{paths:?}");
     assert!(
         plots
             .iter()
-            .all(|p| p.starts_with("/plots/payload/displacement_m")
-                || p.starts_with("/plots/payload/rotation_rad")),
+            .any(|p| p.starts_with("/plots/payload/displacement_m")),
+        "{plots:?}"
+    );
+    assert!(
+        plots.iter().all(|p| p.starts_with("/plots/payload/")),
         "{plots:?}"
     );
 }

@@ -65,14 +65,14 @@ pub enum RecordError {
 pub struct Channels(pub u32);
 
 impl Channels {
-    /// Base and payload poses (`/tf`) and the payload's motion relative to the base
-    /// (`/payload/motion`).
+    /// Base and payload poses (`/tf`; in Rerun the bodies' transforms): no plot.
     pub const POSES: Self = Self(1);
     /// The 3D scene (`/scene`).
     pub const SCENE: Self = Self(2);
     /// Strut states (`/struts`).
     pub const STRUTS: Self = Self(4);
-    /// Payload twist and acceleration (`/payload/twist`).
+    /// The payload's motion relative to the base (`/payload/motion`), its twist and
+    /// acceleration (`/payload/twist`), and their plots.
     pub const TWIST: Self = Self(8);
     /// The disturbance (`/disturbance`).
     pub const DISTURBANCE: Self = Self(16);

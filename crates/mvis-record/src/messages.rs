@@ -172,7 +172,7 @@ pub const MESSAGES: [Message; 5] = [
         topic: "/payload/motion",
         schema: "mvis.PayloadMotion",
         doc: "The payload's true motion relative to its base: its COM's displacement and its rotation (a rotation vector), base axes.",
-        group: Channels::POSES,
+        group: Channels::TWIST,
         frame_id: "base",
         plot_prefix: "plots/payload",
         fields: &[

@@ -322,14 +322,7 @@ impl Failure {
     /// the model is bad input (2); a solver that fails on valid input is an analysis failure
     /// (1).
     pub(crate) fn from_analysis(path: &Path, e: mvis_analysis::AnalysisError) -> Self {
-        use mvis_analysis::AnalysisError as E;
-        match e {
-            E::Scenario(m) => Self::bad_input(m),
-            E::Modes(_) | E::IllConditioned(_) => {
-                Self::analysis(anyhow::Error::new(e).context(path.display().to_string()))
-            }
-            other => Self::bad_input(anyhow::Error::new(other).context(path.display().to_string())),
-        }
+        mvis_pipeline::RunError::from_analysis(path, e).into()
     }
 }
 
@@ -411,7 +404,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 scenario.as_deref(),
                 out.as_deref(),
                 *json,
-                run::Sinks {
+                mvis_pipeline::Sinks {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
                 },
@@ -431,7 +424,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 scenario,
                 out.as_deref(),
                 *json,
-                run::Sinks {
+                mvis_pipeline::Sinks {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
                 },
@@ -668,17 +661,7 @@ pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), Failure> {
 }
 
 pub(crate) fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Failure> {
-    let text = mvis_report::json_checked(path, value).map_err(Failure::analysis)?;
-    mvis_report::write_atomic(path, format!("{text}\n").as_bytes()).with_context(|| {
-        format!(
-            "writing {}",
-            path.file_name().map_or_else(
-                || path.display().to_string(),
-                |n| n.to_string_lossy().into_owned()
-            )
-        )
-    })?;
-    Ok(())
+    Ok(mvis_pipeline::write_json(path, value)?)
 }
 
 #[cfg(test)]

@@ -1,33 +1,13 @@
-//! `mvis run`, `mvis transmissibility` and `mvis compare`.
+//! `mvis run`: flags to the pipeline (`mvis_pipeline`), its reports to the terminal.
 
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-use anyhow::Context;
-use mvis_analysis::transmissibility::{
-    Kind, Point, TransmissibilityError, metrics, refine_linear_metrics, run_request,
-    spec_from_request,
-};
-use mvis_model::{Disturbance, IsolatorScenario};
-use mvis_record::Recorder as _;
-use serde::Serialize;
+use indicatif::ProgressBar;
+use mvis_model::IsolatorScenario;
+use mvis_pipeline::{Observer, RunError, RunOptions, RunSummary, Sinks};
 
-use crate::{Cli, Failure, out_dir_for, progress, write_json};
-
-/// Which recordings to write.
-#[derive(Clone, Copy, Debug)]
-pub struct Sinks {
-    /// run.mcap.
-    pub mcap: bool,
-    /// run.rrd.
-    pub rerun: bool,
-}
-
-impl Sinks {
-    /// Whether any recording is written.
-    pub fn any(self) -> bool {
-        self.mcap || self.rerun
-    }
-}
+use crate::{Cli, Failure, out_dir_for, progress};
 
 /// The signal that asked the run to stop (SIGINT from Ctrl-C, SIGTERM from a batch
 /// scheduler at its time limit), 0 while none has: long loops stop, the recordings are
@@ -54,462 +34,122 @@ pub(crate) fn install_signal_handlers() {
     });
 }
 
-/// Prints the expected work of a long computation before it starts (over
-/// [`ANNOUNCE_WORK_S`](mvis_analysis::run_plan::ANNOUNCE_WORK_S) of estimated wall time).
-pub(crate) fn announce_work(cli: &Cli, what: &str, steps: Option<f64>, threads: usize) {
-    use mvis_analysis::run_plan::{ANNOUNCE_WORK_S, SECONDS_PER_STEP, describe_work};
-    if let Some(steps) = steps
-        && steps * SECONDS_PER_STEP / threads.max(1) as f64 > ANNOUNCE_WORK_S
-        && !cli.quiet
-    {
-        eprintln!(
-            "note: {what} is about {} (Ctrl-C stops it and keeps what was simulated)",
-            describe_work(steps, threads)
-        );
-    }
-}
-
-fn interrupted() -> bool {
-    stop_signal() != 0
-}
-
 /// The signal that stopped the run (0: none).
 pub(crate) fn stop_signal() -> usize {
     STOP_SIGNAL.load(std::sync::atomic::Ordering::SeqCst)
 }
 
-/// What the recorders are told about a scenario: the rates and the 3D scene's
-/// magnification come from the plan (`[recording] exaggeration` overrides the automatic
-/// magnification), the recording id from the run's identity.
-/// The files `mvis run` and `mvis transmissibility` write, by name (the `bode_*` plots by
-/// prefix): a new run into a folder removes the previous run's, so that an interrupted run,
-/// a run without recordings or a scenario without transmissibility never leaves stale results
-/// of another run beside its own. Only these names are touched.
-const RUN_OUTPUTS: [&str; 6] = [
-    "summary.json",
-    "run.mcap",
-    "run.rrd",
-    "cmg_spectra.csv",
-    "cmg_spectrum.svg",
-    "transmissibility.csv",
-];
+/// The terminal's view of a pipeline: warnings and notes on stderr (not with `--quiet`),
+/// one progress bar per loop, the recorded files, and the stop signal.
+pub(crate) struct Terminal<'a> {
+    cli: &'a Cli,
+    path: &'a Path,
+    bar: Mutex<Option<ProgressBar>>,
+}
 
-pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), Failure> {
-    let entries = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot list the output folder", dir.display()))?;
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let ours = RUN_OUTPUTS.contains(&name.as_str())
-            || ((name.starts_with("bode_") || name.starts_with("amplitude_family_"))
-                && (name.ends_with(".svg") || name.ends_with(".png")));
-        if ours && e.file_type().is_ok_and(|t| t.is_file()) {
-            std::fs::remove_file(e.path()).with_context(|| {
-                format!(
-                    "{}: cannot remove the previous run's file",
-                    e.path().display()
-                )
-            })?;
+impl<'a> Terminal<'a> {
+    pub(crate) fn new(cli: &'a Cli, path: &'a Path) -> Self {
+        Self {
+            cli,
+            path,
+            bar: Mutex::new(None),
         }
     }
-    Ok(())
-}
 
-/// The recorder's channel group of a scenario's `[recording] channels` entry.
-fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_record::Channels {
-    use mvis_model::isolator_scenario::RecordingChannel as C;
-    use mvis_record::Channels;
-    match c {
-        C::Poses => Channels::POSES,
-        C::Scene => Channels::SCENE,
-        C::Struts => Channels::STRUTS,
-        C::Twist => Channels::TWIST,
-        C::Disturbance => Channels::DISTURBANCE,
-        C::BaseWrench => Channels::BASE_WRENCH,
-        C::Transmissibility => Channels::TRANSMISSIBILITY,
-        C::Spectra => Channels::SPECTRA,
+    fn bar(&self) -> std::sync::MutexGuard<'_, Option<ProgressBar>> {
+        // A poisoned lock only means a panicking thread held the bar: keep drawing.
+        self.bar
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 }
 
-/// Without a plan (`mvis transmissibility` records no time series) the defaults apply.
-pub(crate) fn run_meta(
-    sc: &IsolatorScenario,
-    plan: Option<&mvis_analysis::run_plan::RunPlan>,
-    dir: &Path,
-) -> mvis_record::RunMeta {
-    let r = &sc.recording;
-    let options = mvis_record::RecordingOptions {
-        rate_hz: plan.map_or(mvis_analysis::run_plan::DEFAULT_RECORD_RATE_HZ, |p| {
-            p.record_rate_hz
-        }),
-        channels: r
-            .channels
-            .as_ref()
-            .map(|c| mvis_record::Channels::union(c.iter().map(|&c| recorded_channel(c))))
-            .unwrap_or(mvis_record::Channels::ALL),
-        magnification: r
-            .exaggeration
-            .unwrap_or_else(|| plan.map_or(1.0, |p| p.motion.magnification())),
-        scene_rate_hz: mvis_record::scene::SCENE_RATE_HZ,
-    };
-    let boxes = |v: &[mvis_model::VisualBox]| {
-        v.iter()
-            .map(|b| mvis_record::SceneBox {
-                size_m: b.size_m,
-                pose: b.root_from_box,
-            })
-            .collect()
-    };
-    let iso = &sc.isolator;
-    let model = serde_json::json!({
-        "payload": {"mass_kg": iso.payload.mass_kg, "com_m": [iso.payload.com_m.x, iso.payload.com_m.y, iso.payload.com_m.z],
-                    "inertia_kg_m2": (0..3).map(|i| (0..3).map(|j| iso.payload.inertia_kg_m2[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>()},
-        "base_anchors_m": iso.hexapod.base_anchors_m.iter().map(|a| [a.x, a.y, a.z]).collect::<Vec<_>>(),
-        "payload_anchors_m": iso.hexapod.payload_anchors_m.iter().map(|a| [a.x, a.y, a.z]).collect::<Vec<_>>(),
-        "strut_laws": iso.struts.iter().map(|s| s.law.name()).collect::<Vec<_>>(),
-        "strut_parallel_stiffness_n_per_m": iso.struts.iter().map(|s| s.parallel_stiffness_n_per_m).collect::<Vec<_>>(),
-        "base": match iso.base { mvis_hexapod::BaseKind::Fixed => "fixed", mvis_hexapod::BaseKind::Prescribed => "prescribed", mvis_hexapod::BaseKind::Free(_) => "free" },
-        "internal_momentum_n_m_s": [iso.internal_momentum_n_m_s.x, iso.internal_momentum_n_m_s.y, iso.internal_momentum_n_m_s.z],
-    });
-    let version = env!("CARGO_PKG_VERSION");
-    // The same scenario, seed and output folder give the same id (the outputs are
-    // deterministic); any difference gives another.
-    let dir_abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
-    let id_source = format!(
-        "{}\n{}\n{:?}\n{}\n{}",
-        dir_abs.display(),
-        sc.path.display(),
-        plan.and_then(|p| p.seed),
-        version,
-        sc.source_text
-    );
-    mvis_record::RunMeta {
-        title: sc.title.clone(),
-        recording_id: mvis_record::recording_id(&id_source),
-        scenario_path: sc.path.display().to_string(),
-        scenario_text: sc.source_text.clone(),
-        urdf_files: sc
-            .urdf_files
-            .iter()
-            .map(|(p, t)| (p.display().to_string(), t.clone()))
-            .collect(),
-        model_json: model.to_string(),
-        mvis_version: version.to_string(),
-        base_anchors_m: iso.hexapod.base_anchors_m,
-        payload_anchors_m: iso.hexapod.payload_anchors_m,
-        payload_com_m: iso.payload.com_m,
-        payload_boxes: boxes(&sc.payload_visuals),
-        base_boxes: boxes(&sc.base_visuals),
-        base_moves: !matches!(iso.base, mvis_hexapod::BaseKind::Fixed),
-        rotor_center_m: match &sc.disturbance {
-            Disturbance::Cmg(m) => Some(m.spec.rotor_center_m),
-            _ => None,
-        },
-        seed: match &sc.disturbance {
-            Disturbance::Cmg(m) => Some(m.spec.seed),
-            _ => None,
-        },
-        tension_scale_n: plan.map_or(1.0, |p| p.tension_scale_n),
-        settle_s: sc.settle_s,
-        duration_s: sc.duration_s,
-        options,
-    }
-}
-
-/// The CMG run's spectra for the recordings: vector amplitude spectra of the transmitted
-/// force and moment against the rigid mount's, and of the payload acceleration, with the
-/// expected lines marked.
-fn spectra_record(
-    r: &mvis_analysis::cmg_run::CmgRunResult,
-    plan: &mvis_analysis::run_plan::RunPlan,
-) -> mvis_record::SpectraRecord {
-    let s = &r.spectrum;
-    let vector = |c: std::ops::Range<usize>| -> Vec<f64> {
-        (0..s.frequencies_hz.len())
-            .map(|k| {
-                c.clone()
-                    .map(|ch| s.amplitude[ch].get(k).copied().unwrap_or(0.0).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .collect()
-    };
-    let group =
-        |name: &str, unit: &str, rigid: Vec<f64>, isolated: Vec<f64>| mvis_record::SpectrumGroup {
-            name: name.into(),
-            unit: unit.into(),
-            rigid,
-            isolated,
-        };
-    let lines = if r.lines.is_empty() {
-        plan.lines_at_top_speed
-            .iter()
-            .map(|l| mvis_record::LineMark {
-                frequency_hz: l.frequency_hz,
-                label: format!("{} (at top speed)", l.kind.as_str()),
-                amplitudes: Vec::new(),
-            })
-            .collect()
-    } else {
-        r.lines
-            .iter()
-            .map(|l| mvis_record::LineMark {
-                frequency_hz: l.frequency_hz,
-                label: l.kind(),
-                amplitudes: vec![
-                    Some((l.rigid_force_n, l.transmitted_force_n)),
-                    Some((l.rigid_moment_n_m, l.transmitted_moment_n_m)),
-                    None,
-                ],
-            })
-            .collect()
-    };
-    mvis_record::SpectraRecord {
-        frequencies_hz: s.frequencies_hz.clone(),
-        groups: vec![
-            group("force", "N", vector(6..9), vector(0..3)),
-            group("moment", "N·m", vector(9..12), vector(3..6)),
-            group("acceleration", "m/s²", Vec::new(), vector(12..15)),
-        ],
-        lines,
-    }
-}
-
-/// The transmissibility curves for the recordings, one per method, amplitude and pair.
-pub(crate) fn transmissibility_record(
-    t: &TransmissibilityOutcome,
-) -> mvis_record::TransmissibilityRecord {
-    let axes = t.kind.axes();
-    let mut keys: Vec<(u8, u64, usize, usize)> = t
-        .points
-        .iter()
-        .map(|p| {
-            (
-                p.method as u8,
-                p.excitation_amplitude.to_bits(),
-                p.input,
-                p.output,
-            )
-        })
-        .collect();
-    keys.sort_unstable();
-    keys.dedup();
-    let curves = keys
-        .into_iter()
-        .filter_map(|(m, a, i, o)| {
-            let mut c: Vec<&Point> = t
-                .points
-                .iter()
-                .filter(|p| {
-                    p.method as u8 == m
-                        && p.excitation_amplitude.to_bits() == a
-                        && p.input == i
-                        && p.output == o
-                })
-                // A failed harmonic-balance point has no value: it is left out of the
-                // recorded curve (summary.json and the CSV list it).
-                .filter(|p| p.value.is_finite())
-                .collect();
-            c.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
-            let first = c.first()?;
-            Some(mvis_record::Curve {
-                method: first.method.as_str().to_string(),
-                excitation_amplitude: first.excitation_amplitude,
-                input: axes[i].to_string(),
-                output: axes[o].to_string(),
-                frequency_hz: c.iter().map(|p| p.frequency_hz).collect(),
-                magnitude: c.iter().map(|p| p.value.norm()).collect(),
-                phase_deg: c.iter().map(|p| p.value.arg().to_degrees()).collect(),
-                thd: c.iter().map(|p| p.thd).collect(),
-            })
-        })
-        .collect();
-    mvis_record::TransmissibilityRecord {
-        kind: t.kind.as_str().to_string(),
-        curves,
-        bode_png: Some(t.png.clone()),
-    }
-}
-
-/// Opens the recorders on a worker thread (formatting and compression overlap the run).
-pub(crate) fn open_recorders(
-    dir: &Path,
-    sinks: Sinks,
-) -> Result<mvis_record::BackgroundRecorders, Failure> {
-    let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
-    if sinks.mcap {
-        v.push(Box::new(
-            mvis_record::mcap_sink::McapRecorder::create(&dir.join("run.mcap"))
-                .context("creating run.mcap")?,
-        ));
-    }
-    if sinks.rerun {
-        v.push(Box::new(
-            mvis_rerun::RerunRecorder::create(&dir.join("run.rrd")).context("creating run.rrd")?,
-        ));
-    }
-    Ok(
-        mvis_record::BackgroundRecorders::spawn(mvis_record::Recorders(v))
-            .context("starting the recordings")?,
-    )
-}
-
-/// Warnings for a simulated response that left the model's range: an orifice Reynolds
-/// number above the laminar limit (R_h and the Langhaar law assume laminar flow) or a stroke
-/// above 20 % of the chamber length (the model takes V1 = V2 = V0), in the steady regime
-/// after settle_s (the start-up transient is reported separately).
-fn response_warnings(r: &mvis_analysis::cmg_run::CmgRunResult) -> Vec<String> {
-    let limit = mvis_damper::entrance::LAMINAR_REYNOLDS_LIMIT;
-    let mut w = r.warnings.clone();
-    if r.regime.steady_peak_reynolds > limit {
-        w.push(format!(
-            "the orifice Reynolds number reached {:.0} in the run, above the laminar limit {limit}; R_h and the Langhaar law assume laminar flow",
-            r.regime.steady_peak_reynolds
-        ));
-    }
-    if r.regime.steady_peak_stroke_fraction > 0.2 {
-        w.push(format!(
-            "a fluid strut's stroke reached {:.0} % of its chamber length; the model assumes a small stroke (V1 = V2 = V0)",
-            100.0 * r.regime.steady_peak_stroke_fraction
-        ));
-    }
-    w
-}
-
-/// Finalises the recorders; on an incomplete run says so on stderr.
-pub(crate) fn close_recorders(
-    cli: &Cli,
-    rec: &mut mvis_record::BackgroundRecorders,
-    status: &mvis_record::RunStatus,
-) -> Result<Vec<PathBuf>, Failure> {
-    let files = rec.finish(status).context("finalising the recordings")?;
-    if let mvis_record::RunStatus::Incomplete { reason } = status {
-        for f in &files {
-            eprintln!(
-                "note: {} is finalised and marked incomplete ({reason})",
-                f.display()
-            );
+impl Observer for Terminal<'_> {
+    fn warning(&self, message: &str) {
+        if !self.cli.quiet {
+            eprintln!("warning: {}: {message}", self.path.display());
         }
-    } else if !cli.quiet && !files.is_empty() {
-        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-        eprintln!("recorded {}", names.join(", "));
     }
-    Ok(files)
+    fn note(&self, message: &str) {
+        if !self.cli.quiet {
+            eprintln!("note: {message}");
+        }
+    }
+    fn begin(&self, what: &str, total: u64) {
+        *self.bar() = Some(progress(self.cli, total, what));
+    }
+    fn advance(&self, units: u64) {
+        if let Some(b) = self.bar().as_ref() {
+            b.inc(units);
+        }
+    }
+    fn end(&self) {
+        if let Some(b) = self.bar().take() {
+            b.finish_and_clear();
+        }
+    }
+    fn recorded(&self, files: &[PathBuf], incomplete: Option<&str>) {
+        if let Some(reason) = incomplete {
+            for f in files {
+                eprintln!(
+                    "note: {} is finalised and marked incomplete ({reason})",
+                    f.display()
+                );
+            }
+        } else if !self.cli.quiet && !files.is_empty() {
+            let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+            eprintln!("recorded {}", names.join(", "));
+        }
+    }
+    fn secondary_error(&self, message: &str) {
+        eprintln!("error: {message}");
+    }
+    fn keep_going(&self) -> bool {
+        stop_signal() == 0
+    }
 }
 
-/// Ends a failed run: finalises the recorders marked incomplete with the failure as the
-/// reason, and hands the failure back (a failure to finalise is reported, not returned, so
-/// that it cannot hide the original error).
-pub(crate) fn abort(
-    cli: &Cli,
-    rec: &mut mvis_record::BackgroundRecorders,
-    failure: Failure,
-) -> Failure {
-    let status = mvis_record::RunStatus::Incomplete {
-        reason: format!("{:#}", failure.error),
-    };
-    if let Err(e) = close_recorders(cli, rec, &status) {
-        eprintln!("error: {:#}", e.error);
+impl From<RunError> for Failure {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::BadInput(e) => Self::bad_input(e),
+            RunError::Analysis(e) => Self::analysis(e),
+            RunError::Interrupted(m) => Self::interrupted(m),
+        }
     }
-    failure
 }
 
 /// The scenario `mvis run` runs when none is given.
 pub const DEFAULT_RUN_SCENARIO: &str = "scenarios/default.toml";
 
-fn bad_input(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> Failure {
-    Failure::bad_input(anyhow::Error::new(e).context(path.display().to_string()))
-}
-
-/// The transmissibility part of a run.
-pub struct TransmissibilityOutcome {
-    /// Points.
-    pub points: Vec<Point>,
-    /// Kind.
-    pub kind: Kind,
-    /// The summary block.
-    pub summary: mvis_report::transmissibility_report::TransmissibilitySummary,
-    /// The Bode overview as PNG.
-    pub png: Vec<u8>,
-}
-
-pub fn transmissibility_part(
+pub fn run(
     cli: &Cli,
-    sc: &IsolatorScenario,
-    dir: &Path,
-) -> Result<Option<TransmissibilityOutcome>, Failure> {
-    let Some(req) = &sc.transmissibility else {
-        return Ok(None);
+    scenario: Option<&Path>,
+    out: Option<&Path>,
+    json: bool,
+    sinks: Sinks,
+) -> Result<(), Failure> {
+    install_signal_handlers();
+    let path: PathBuf = scenario
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
+    let sc = IsolatorScenario::load_with(&path, &crate::load_options(cli))?;
+    let terminal = Terminal::new(cli, &path);
+    let options = RunOptions {
+        sinks,
+        seed_in_title: cli.seed,
     };
-    let spec = spec_from_request(&sc.isolator, req);
-    let work = mvis_analysis::run_plan::transmissibility_work(sc)
-        .map_err(|e| Failure::from_analysis(&sc.path, e))?;
-    announce_work(
-        cli,
-        "the time_domain sweep",
-        work.map(|w| w.expected_steps),
-        rayon::current_num_threads(),
-    );
-    // The stepped sine and harmonic balance report each (input, frequency) point.
-    let per_method =
-        (req.inputs.len() * req.frequencies_hz.len() * req.excitation_amplitudes.len()) as u64;
-    let n_points = req
-        .methods
-        .iter()
-        .filter(|m| {
-            matches!(
-                m,
-                mvis_analysis::transmissibility::Method::TimeDomain
-                    | mvis_analysis::transmissibility::Method::HarmonicBalance
-            )
-        })
-        .count() as u64
-        * per_method;
-    let bar = progress(cli, n_points.max(1), "transmissibility (nonlinear sweeps)");
-    let points = run_request(&sc.isolator, req, || {
-        bar.inc(1);
-        !interrupted()
-    })
-    .map_err(|e| match e {
-        TransmissibilityError::Interrupted => Failure::interrupted(
-            "interrupted during the transmissibility sweep; the recordings hold what was simulated",
-        ),
-        e => bad_input(&sc.path, e),
-    });
-    bar.finish_and_clear();
-    let points = points?;
-    // A method that produced no number at all has failed as an analysis.
-    for m in &req.methods {
-        let mine = points.iter().filter(|p| p.method == *m);
-        let total = mine.clone().count();
-        if total > 0 && mine.clone().all(|p| !p.value.is_finite()) {
-            return Err(Failure::analysis(anyhow::anyhow!(
-                "{}: transmissibility: {} produced no finite value at any of its {total} points (harmonic balance: Newton did not converge anywhere; check the amplitudes)",
-                sc.path.display(),
-                m.as_str(),
-            )));
-        }
+    let prepared = mvis_pipeline::prepare_run(&sc, options, &terminal)?;
+    let dir = out_dir_for("run", &path, out);
+    let _out_lock = crate::create_out_dir(&dir)?;
+    let outcome = prepared.execute(&dir, &terminal)?;
+    if json {
+        crate::print_json(&outcome.summary)?;
+    } else if !cli.quiet {
+        print_run(&outcome.summary);
+        outln!("\nwrote {}", dir.display());
     }
-    let mut m = metrics(&points, &req.attenuation_frequencies_hz);
-    refine_linear_metrics(&sc.isolator, &spec, &mut m).map_err(|e| bad_input(&sc.path, e))?;
-    let peaks = mvis_analysis::transmissibility::amplitude_peaks(&sc.isolator, &spec, &points)
-        .map_err(|e| bad_input(&sc.path, e))?;
-    let summary = mvis_report::transmissibility_report::summary(
-        spec.kind,
-        spec.excitation,
-        &points,
-        &m,
-        &peaks,
-    );
-    let png = mvis_report::transmissibility_report::write_transmissibility(
-        dir, spec.kind, &points, &sc.title,
-    )
-    .with_context(|| format!("writing transmissibility outputs into {}", dir.display()))?;
-    Ok(Some(TransmissibilityOutcome {
-        points,
-        kind: spec.kind,
-        summary,
-        png,
-    }))
+    Ok(())
 }
 
 pub(crate) fn print_transmissibility(
@@ -642,278 +282,6 @@ pub(crate) fn print_transmissibility(
     }
 }
 
-#[derive(Serialize)]
-struct RunSummary<'a> {
-    command: &'static str,
-    scenario: String,
-    title: &'a str,
-    mvis_version: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    seed: Option<u64>,
-    modes: Vec<mvis_report::modes_report::ModeJson>,
-    strut_modes: Vec<mvis_report::modes_report::ModeJson>,
-    stiffness_matrix_about_com: Vec<Vec<f64>>,
-    dt: mvis_report::modes_report::DtJson,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    cmg_run: Option<mvis_report::run_report::CmgRunJson>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    transmissibility: Option<&'a mvis_report::transmissibility_report::TransmissibilitySummary>,
-    recording: RecordingJson,
-    warnings: &'a [String],
-}
-
-/// `summary.json` `recording`: how the recordings were made.
-#[derive(Serialize)]
-struct RecordingJson {
-    /// Record rate of the time series \[Hz\].
-    rate_hz: f64,
-    /// Why this rate.
-    rate_rule: String,
-    /// Magnification of the payload's motion relative to its base in the 3D scenes.
-    magnification: f64,
-    /// Whether it was automatic (else `[recording] exaggeration`).
-    magnification_auto: bool,
-    /// 3D scene rate \[Hz\].
-    scene_rate_hz: f64,
-    /// The 3D scene shows the motion below this \[Hz\].
-    scene_lowpass_hz: f64,
-    /// Tension of full strut colour \[N\].
-    tension_scale_n: f64,
-    /// Channel groups recorded.
-    channels: Vec<&'static str>,
-    /// The files written.
-    files: Vec<String>,
-}
-
-pub fn run(
-    cli: &Cli,
-    scenario: Option<&Path>,
-    out: Option<&Path>,
-    json: bool,
-    sinks: Sinks,
-) -> Result<(), Failure> {
-    install_signal_handlers();
-    let path: PathBuf = scenario
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));
-    let sc = IsolatorScenario::load_with(&path, &crate::load_options(cli))?;
-    // 1. The plan: modes, dt, lines, bands, accuracy, warnings.
-    let plan =
-        mvis_analysis::run_plan::plan_run(&sc).map_err(|e| Failure::from_analysis(&path, e))?;
-    let mut warnings = sc.warnings.clone();
-    warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
-    if !cli.quiet {
-        for w in &warnings {
-            eprintln!("warning: {}: {w}", path.display());
-        }
-    }
-    announce_work(cli, "the CMG run", Some(plan.steps as f64), 1);
-    if sinks.any()
-        && let Some(problem) = mvis_analysis::run_plan::recording_size_problem(&sc, &plan)
-    {
-        return Err(Failure::bad_input(anyhow::anyhow!(
-            "{}: {problem}",
-            path.display()
-        )));
-    }
-    let dir = out_dir_for("run", &path, out);
-    let _out_lock = crate::create_out_dir(&dir)?;
-    remove_stale_outputs(&dir)?;
-    let modes_summary = mvis_report::modes_report::modes_summary(&sc, &plan.modes);
-    // 2. CMG (or sine) time-domain run, recorded.
-    let mut meta = run_meta(&sc, Some(&plan), &dir);
-    if let Some(seed) = cli.seed {
-        // Two runs of one scenario with different seeds must be told apart in the viewers.
-        meta.title = format!("{} (--seed {seed})", meta.title);
-    }
-    let dt = plan.dt_s;
-    let mut rec = open_recorders(&dir, sinks)?;
-    rec.begin(&meta).context("starting the recordings")?;
-    let mut status = mvis_record::RunStatus::Complete;
-    let cmg = if matches!(sc.disturbance, Disturbance::None) {
-        None
-    } else {
-        let model = match mvis_sim::SimModel::new(sc.isolator.clone(), dt) {
-            Ok(m) => m,
-            Err(e) => {
-                return Err(abort(cli, &mut rec, bad_input(&path, e)));
-            }
-        };
-        let steps = plan.steps;
-        let bar = progress(cli, steps, "CMG time-domain run");
-        let every = (steps / 200).max(1);
-        let stride = plan.record_stride;
-        let mut k = 0u64;
-        let mut rec_err: Option<mvis_record::RecordError> = None;
-        let settings = mvis_analysis::cmg_run::CmgRunSettings {
-            steps,
-            settle_s: sc.settle_s,
-            bands_hz: plan.bands_hz.clone(),
-            sample_dt_s: plan.sample_dt_s,
-            transient_modes: plan.transient_modes.clone(),
-        };
-        let result = mvis_analysis::cmg_run::cmg_analysis(
-            &model,
-            &sc.disturbance,
-            &plan.line_table_lines,
-            &settings,
-            |out, d| {
-                k += 1;
-                if k.is_multiple_of(every) {
-                    bar.inc(every);
-                }
-                if k.is_multiple_of(stride)
-                    && let Err(e) = rec.record(&mvis_record::Frame {
-                        out: *out,
-                        disturbance: *d,
-                    })
-                {
-                    rec_err = Some(e);
-                    return std::ops::ControlFlow::Break(());
-                }
-                if interrupted() {
-                    std::ops::ControlFlow::Break(())
-                } else {
-                    std::ops::ControlFlow::Continue(())
-                }
-            },
-        );
-        bar.finish_and_clear();
-        let r = match result {
-            Ok(r) => r,
-            Err(e) => {
-                return Err(abort(
-                    cli,
-                    &mut rec,
-                    Failure::analysis(anyhow::Error::new(e).context("CMG run")),
-                ));
-            }
-        };
-        if let Some(e) = rec_err {
-            return Err(abort(
-                cli,
-                &mut rec,
-                Failure::analysis(anyhow::Error::new(e).context("recording")),
-            ));
-        }
-        if interrupted() {
-            status = mvis_record::RunStatus::Incomplete {
-                reason: format!(
-                    "interrupted at t = {:.4} s of {} s",
-                    r.steps as f64 * dt,
-                    sc.duration_s
-                ),
-            };
-        } else {
-            for w in response_warnings(&r) {
-                if !cli.quiet {
-                    eprintln!("warning: {}: {w}", path.display());
-                }
-                warnings.push(w);
-            }
-            if let Err(e) = rec.spectra(&spectra_record(&r, &plan)) {
-                return Err(abort(
-                    cli,
-                    &mut rec,
-                    Failure::analysis(anyhow::Error::new(e).context("recording the spectra")),
-                ));
-            }
-            if let Err(e) = mvis_report::run_report::write_cmg(&dir, &r, &plan, &sc.title) {
-                return Err(abort(
-                    cli,
-                    &mut rec,
-                    Failure::analysis(anyhow::Error::new(e).context("writing CMG run outputs")),
-                ));
-            }
-        }
-        Some(r)
-    };
-    if interrupted() {
-        // Interrupted after the CMG run's last step (or without one): the transmissibility
-        // part is missing, so the recordings are incomplete all the same.
-        if matches!(status, mvis_record::RunStatus::Complete) {
-            status = mvis_record::RunStatus::Incomplete {
-                reason: "interrupted after the CMG run, before the transmissibility".to_string(),
-            };
-        }
-        close_recorders(cli, &mut rec, &status)?;
-        return Err(Failure::interrupted(if sinks.any() {
-            "interrupted; the recordings hold what was simulated"
-        } else {
-            "interrupted"
-        }));
-    }
-    // 3. Transmissibility.
-    let t = match transmissibility_part(cli, &sc, &dir) {
-        Ok(t) => t,
-        Err(e) => return Err(abort(cli, &mut rec, e)),
-    };
-    if let Some(t) = &t {
-        for w in &t.summary.warnings {
-            if !cli.quiet {
-                eprintln!("warning: {}: {w}", path.display());
-            }
-            warnings.push(w.clone());
-        }
-        if let Err(e) = rec.transmissibility(&transmissibility_record(t)) {
-            return Err(abort(
-                cli,
-                &mut rec,
-                Failure::analysis(anyhow::Error::new(e).context("recording transmissibility")),
-            ));
-        }
-    }
-    let files = close_recorders(cli, &mut rec, &status)?;
-    let o = meta.options;
-    let recording = RecordingJson {
-        rate_hz: o.rate_hz,
-        rate_rule: plan.record_rule.clone(),
-        magnification: o.magnification,
-        magnification_auto: sc.recording.exaggeration.is_none(),
-        scene_rate_hz: o.scene_rate_hz,
-        scene_lowpass_hz: o.scene_rate_hz / 5.0,
-        tension_scale_n: meta.tension_scale_n,
-        channels: mvis_record::Channels::NAMES
-            .iter()
-            .filter(|(_, c)| o.channels.contains(*c))
-            .map(|(n, _)| *n)
-            .collect(),
-        files: files
-            .iter()
-            .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
-            .collect(),
-    };
-    let summary = RunSummary {
-        command: "run",
-        scenario: path.display().to_string(),
-        title: &sc.title,
-        mvis_version: env!("CARGO_PKG_VERSION"),
-        seed: plan.seed,
-        modes: modes_summary.modes.clone(),
-        strut_modes: modes_summary.strut_modes.clone(),
-        stiffness_matrix_about_com: modes_summary.stiffness_matrix_about_com.clone(),
-        dt: mvis_report::modes_report::DtJson {
-            dt_s: dt,
-            requested: sc.dt_s.is_some(),
-            ..modes_summary.dt.clone()
-        },
-        cmg_run: cmg
-            .as_ref()
-            .map(|r| mvis_report::run_report::cmg_json(r, &plan)),
-        transmissibility: t.as_ref().map(|t| &t.summary),
-        recording,
-        warnings: &warnings,
-    };
-    write_json(&dir.join("summary.json"), &summary)?;
-    if json {
-        crate::print_json(&summary)?;
-    } else if !cli.quiet {
-        print_run(&summary, t.as_ref());
-        outln!("\nwrote {}", dir.display());
-    }
-    Ok(())
-}
-
 /// A number with four significant digits (scientific outside 1e-3…1e5), or `-`.
 pub(crate) fn sig(v: Option<f64>) -> String {
     match v {
@@ -928,7 +296,7 @@ pub(crate) fn sig(v: Option<f64>) -> String {
     }
 }
 
-fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
+fn print_run(summary: &RunSummary) {
     outln!("{}", summary.title);
     outln!("\nrigid-body modes");
     outln!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
@@ -1013,31 +381,7 @@ fn print_run(summary: &RunSummary, t: Option<&TransmissibilityOutcome>) {
             );
         }
     }
-    if let Some(t) = t {
-        print_transmissibility(&t.summary);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    /// The scenario's channel names and the recorder's (used in outputs) are one table.
-    #[test]
-    fn scenario_channels_map_to_the_recorder_channels_of_the_same_name() {
-        use mvis_model::isolator_scenario::RecordingChannel;
-        assert_eq!(
-            RecordingChannel::ALL.len(),
-            mvis_record::Channels::NAMES.len()
-        );
-        for c in RecordingChannel::ALL {
-            let bits = mvis_record::Channels::NAMES
-                .iter()
-                .find(|(n, _)| *n == c.as_str())
-                .map(|(_, b)| *b);
-            assert_eq!(Some(super::recorded_channel(c)), bits, "{c:?}");
-        }
-        assert_eq!(
-            mvis_record::Channels::union(RecordingChannel::ALL.map(super::recorded_channel)),
-            mvis_record::Channels::ALL
-        );
+    if let Some(t) = &summary.transmissibility {
+        print_transmissibility(t);
     }
 }

@@ -1,0 +1,181 @@
+//! A scenario's whole run, from the validated model to its files: `mvis run` (the plan, the
+//! CMG run fed to the recordings, the transmissibility, `summary.json`) and
+//! `mvis transmissibility` (the transmissibility alone).
+//!
+//! The front end only loads the scenario, takes the output folder, reports what an
+//! [`Observer`] is told (warnings, progress, the recorded files) and maps a [`RunError`] to
+//! its exit code; the sequence itself lives here, so that every front end (the CLI, scripts)
+//! runs the same one.
+
+use std::path::{Path, PathBuf};
+
+mod records;
+mod run;
+mod transmissibility;
+
+pub use records::{run_meta, transmissibility_record};
+pub use run::{PreparedRun, RecordingJson, RunOptions, RunOutcome, RunSummary, prepare_run};
+pub use transmissibility::{
+    PreparedTransmissibility, TransmissibilityOnly, TransmissibilityOutcome,
+    prepare_transmissibility, transmissibility_part,
+};
+
+/// Which recordings to write.
+#[derive(Clone, Copy, Debug)]
+pub struct Sinks {
+    /// run.mcap.
+    pub mcap: bool,
+    /// run.rrd.
+    pub rerun: bool,
+}
+
+impl Sinks {
+    /// Whether any recording is written.
+    pub fn any(self) -> bool {
+        self.mcap || self.rerun
+    }
+}
+
+/// What a run tells its front end while it goes. Every method has a silent default.
+pub trait Observer: Sync {
+    /// A warning about the scenario or its response, once, as it is found.
+    fn warning(&self, _message: &str) {}
+    /// A note before a long computation (its expected work).
+    fn note(&self, _message: &str) {}
+    /// A loop of `total` units named `what` starts.
+    fn begin(&self, _what: &str, _total: u64) {}
+    /// `units` more units of the current loop are done.
+    fn advance(&self, _units: u64) {}
+    /// The current loop is over.
+    fn end(&self) {}
+    /// The recordings are finalised: the files, and the reason when the run is incomplete.
+    fn recorded(&self, _files: &[PathBuf], _incomplete: Option<&str>) {}
+    /// An error met while ending a run that had already failed (reported, never returned,
+    /// so that it cannot hide the first error).
+    fn secondary_error(&self, _message: &str) {}
+    /// Whether to go on (false stops the run at the next step or point: Ctrl-C, SIGTERM).
+    fn keep_going(&self) -> bool {
+        true
+    }
+}
+
+/// An observer that reports nothing and never stops.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// Why a run failed, by what the user must do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scenario (or the output folder) is wrong: fix the input.
+    #[error("{0:#}")]
+    BadInput(anyhow::Error),
+    /// A valid scenario whose analysis failed (a diverged run, a file that cannot be
+    /// written).
+    #[error("{0:#}")]
+    Analysis(anyhow::Error),
+    /// Stopped by the observer; what was done is kept.
+    #[error("{0}")]
+    Interrupted(String),
+}
+
+impl RunError {
+    /// An analysis error about `path`: a located scenario error or a dt that cannot resolve
+    /// the model is bad input; a solver that fails on valid input is an analysis failure.
+    pub fn from_analysis(path: &Path, e: mvis_analysis::AnalysisError) -> Self {
+        use mvis_analysis::AnalysisError as E;
+        match e {
+            E::Scenario(m) => Self::BadInput(m.into()),
+            E::Modes(_) | E::IllConditioned(_) => {
+                Self::Analysis(anyhow::Error::new(e).context(path.display().to_string()))
+            }
+            other => Self::BadInput(anyhow::Error::new(other).context(path.display().to_string())),
+        }
+    }
+
+    /// Bad input about `path`.
+    pub(crate) fn bad_input(
+        path: &Path,
+        e: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        Self::BadInput(anyhow::Error::new(e).context(path.display().to_string()))
+    }
+
+    /// A failed analysis step, with what was being done.
+    pub(crate) fn analysis(
+        what: &'static str,
+        e: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        Self::Analysis(anyhow::Error::new(e).context(what))
+    }
+}
+
+/// The files `mvis run` and `mvis transmissibility` write, by name (the `bode_*` and
+/// `amplitude_family_*` plots by prefix): a new run into a folder removes the previous run's,
+/// so that an interrupted run, a run without recordings or a scenario without
+/// transmissibility never leaves stale results of another run beside its own. Only these
+/// names are touched.
+const RUN_OUTPUTS: [&str; 6] = [
+    "summary.json",
+    "run.mcap",
+    "run.rrd",
+    "cmg_spectra.csv",
+    "cmg_spectrum.svg",
+    "transmissibility.csv",
+];
+
+/// Removes the previous run's outputs from `dir` (the names above).
+pub fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        RunError::Analysis(
+            anyhow::Error::new(e)
+                .context(format!("{}: cannot list the output folder", dir.display())),
+        )
+    })?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ours = RUN_OUTPUTS.contains(&name.as_str())
+            || ((name.starts_with("bode_") || name.starts_with("amplitude_family_"))
+                && (name.ends_with(".svg") || name.ends_with(".png")));
+        if ours && e.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(e.path()).map_err(|err| {
+                RunError::Analysis(anyhow::Error::new(err).context(format!(
+                    "{}: cannot remove the previous run's file",
+                    e.path().display()
+                )))
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `value` as pretty JSON to `path`, atomically, after checking that every number is
+/// finite (serde_json would write NaN as `null`).
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RunError> {
+    let text = mvis_report::json_checked(path, value)
+        .map_err(|e| RunError::Analysis(anyhow::Error::new(e)))?;
+    mvis_report::write_atomic(path, format!("{text}\n").as_bytes()).map_err(|e| {
+        RunError::Analysis(anyhow::Error::new(e).context(format!(
+            "writing {}",
+            path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned()
+            )
+        )))
+    })
+}
+
+/// The note printed before a long computation (over
+/// [`ANNOUNCE_WORK_S`](mvis_analysis::run_plan::ANNOUNCE_WORK_S) of estimated wall time).
+pub fn work_note(what: &str, steps: Option<f64>, threads: usize) -> Option<String> {
+    use mvis_analysis::run_plan::{ANNOUNCE_WORK_S, SECONDS_PER_STEP, describe_work};
+    let steps = steps?;
+    (steps * SECONDS_PER_STEP / threads.max(1) as f64 > ANNOUNCE_WORK_S).then(|| {
+        format!(
+            "{what} is about {} (Ctrl-C stops it and keeps what was simulated)",
+            describe_work(steps, threads)
+        )
+    })
+}
+
+/// The version written into every summary and recording.
+pub const MVIS_VERSION: &str = env!("CARGO_PKG_VERSION");
