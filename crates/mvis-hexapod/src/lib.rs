@@ -24,12 +24,14 @@ pub mod linear;
 pub mod modes;
 pub mod output;
 pub mod strut;
+pub mod wheel;
 
 pub use frf::{Frf, FrfMethod};
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};
 pub use isolator::{BaseKind, Isolator, MassProperties};
 pub use linear::{LinearModel, Mode, Modes};
 pub use strut::{DamperLaw, Strut, StrutSpec, StrutState, StrutStateSpace};
+pub use wheel::{Wheel, WheelMode, WheelModeKind, Whirl};
 
 /// Errors of the hexapod model; the library never panics on user input.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -56,6 +58,14 @@ pub enum HexapodError {
         /// Which strut.
         index: usize,
         /// The field.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// Bad wheel (rotor on bearings) parameter.
+    #[error("wheel: {field}: {reason}")]
+    InvalidWheel {
+        /// The field, named as the scenario key.
         field: &'static str,
         /// Why.
         reason: String,

@@ -133,50 +133,7 @@ impl LinearModel {
         lambda: Complex64,
         found: &[DVector<Complex64>],
     ) -> DVector<Complex64> {
-        let n = self.a.nrows();
-        let (balanced, scale) = balance(&self.a);
-        let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
-        let m = DMatrix::from_fn(n, n, |r, c| {
-            Complex64::new(balanced[(r, c)], 0.0)
-                - if r == c {
-                    shift
-                } else {
-                    Complex64::new(0.0, 0.0)
-                }
-        });
-        let lu = m.lu();
-        // The found vectors in balanced coordinates (D⁻¹·u), normalised.
-        let avoid: Vec<DVector<Complex64>> = found
-            .iter()
-            .map(|u| {
-                let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
-                let norm = w.norm();
-                w / Complex64::new(norm, 0.0)
-            })
-            .collect();
-        let project = |v: &mut DVector<Complex64>| {
-            for u in &avoid {
-                let c = u.dotc(v);
-                *v -= u * c;
-            }
-        };
-        let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
-        project(&mut v);
-        for _ in 0..3 {
-            if let Some(mut x) = lu.solve(&v) {
-                project(&mut x);
-                let norm = x.norm();
-                if norm > 0.0 && norm.is_finite() {
-                    v = x / Complex64::new(norm, 0.0);
-                }
-            }
-        }
-        // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
-        for (k, s) in scale.iter().enumerate() {
-            v[k] *= Complex64::new(*s, 0.0);
-        }
-        let norm = v.norm();
-        v / Complex64::new(norm, 0.0)
+        eigenvector_of(&self.a, lambda, found)
     }
 
     /// (kinetic fraction, energy fraction) of the rigid bodies in eigenvector `v`.
@@ -422,4 +379,58 @@ impl LinearModel {
         self.limiting_pole(modes, min_fraction)
             .map_or(0.0, |m| m.eigenvalue.norm())
     }
+}
+
+/// The eigenvector of `a` for its eigenvalue λ by inverse iteration on the balanced matrix,
+/// mapped back to the original coordinates, kept orthogonal (in the balanced coordinates) to
+/// `found` (see [`LinearModel::eigenvector_avoiding`]); unit norm.
+pub fn eigenvector_of(
+    a: &DMatrix<f64>,
+    lambda: Complex64,
+    found: &[DVector<Complex64>],
+) -> DVector<Complex64> {
+    let n = a.nrows();
+    let (balanced, scale) = balance(a);
+    let shift = lambda + Complex64::new(1e-10, 1e-10) * lambda.norm().max(1.0);
+    let m = DMatrix::from_fn(n, n, |r, c| {
+        Complex64::new(balanced[(r, c)], 0.0)
+            - if r == c {
+                shift
+            } else {
+                Complex64::new(0.0, 0.0)
+            }
+    });
+    let lu = m.lu();
+    // The found vectors in balanced coordinates (D⁻¹·u), normalised.
+    let avoid: Vec<DVector<Complex64>> = found
+        .iter()
+        .map(|u| {
+            let w = DVector::from_fn(n, |k, _| u[k] / Complex64::new(scale[k], 0.0));
+            let norm = w.norm();
+            w / Complex64::new(norm, 0.0)
+        })
+        .collect();
+    let project = |v: &mut DVector<Complex64>| {
+        for u in &avoid {
+            let c = u.dotc(v);
+            *v -= u * c;
+        }
+    };
+    let mut v = DVector::from_fn(n, |i, _| Complex64::new(1.0 + 0.1 * i as f64, 0.3));
+    project(&mut v);
+    for _ in 0..3 {
+        if let Some(mut x) = lu.solve(&v) {
+            project(&mut x);
+            let norm = x.norm();
+            if norm > 0.0 && norm.is_finite() {
+                v = x / Complex64::new(norm, 0.0);
+            }
+        }
+    }
+    // Balanced A = D⁻¹·A·D, so an eigenvector of A is D·v.
+    for (k, s) in scale.iter().enumerate() {
+        v[k] *= Complex64::new(*s, 0.0);
+    }
+    let norm = v.norm();
+    v / Complex64::new(norm, 0.0)
 }
