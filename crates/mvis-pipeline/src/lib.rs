@@ -13,11 +13,9 @@ mod records;
 mod run;
 mod transmissibility;
 
-pub use records::{run_meta, transmissibility_record};
 pub use run::{PreparedRun, RecordingJson, RunOptions, RunOutcome, RunSummary, prepare_run};
 pub use transmissibility::{
-    PreparedTransmissibility, TransmissibilityOnly, TransmissibilityOutcome,
-    prepare_transmissibility, transmissibility_part,
+    PreparedTransmissibility, TransmissibilityOnly, prepare_transmissibility,
 };
 
 /// Which recordings to write.
@@ -37,8 +35,15 @@ impl Sinks {
 }
 
 /// What a run tells its front end while it goes. Every method has a silent default.
+///
+/// Threads and frequency: `advance` and `keep_going` are called from the sweeps' worker
+/// threads (rayon) as well as the caller's, `keep_going` once per time step of the CMG run
+/// (about 10⁵ calls in the default run) and once per stepped-sine or harmonic-balance point:
+/// keep both cheap (an atomic load).
 pub trait Observer: Sync {
-    /// A warning about the scenario or its response, once, as it is found.
+    /// A warning about the scenario or its response, once each: in a run as each is found (the
+    /// scenario's and the plan's before anything runs); for the transmissibility alone, all
+    /// of them after the sweep (the order `mvis transmissibility` prints them in).
     fn warning(&self, _message: &str) {}
     /// A note before a long computation (its expected work).
     fn note(&self, _message: &str) {}
@@ -57,6 +62,11 @@ pub trait Observer: Sync {
     fn keep_going(&self) -> bool {
         true
     }
+    /// What stopped the run once `keep_going` said no (`SIGINT`), for the recordings'
+    /// incomplete status.
+    fn stopped_by(&self) -> Option<String> {
+        None
+    }
 }
 
 /// An observer that reports nothing and never stops.
@@ -66,11 +76,11 @@ impl Observer for Silent {}
 /// Why a run failed, by what the user must do about it.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    /// The scenario (or the output folder) is wrong: fix the input.
+    /// The scenario is wrong: fix the input.
     #[error("{0:#}")]
     BadInput(anyhow::Error),
-    /// A valid scenario whose analysis failed (a diverged run, a file that cannot be
-    /// written).
+    /// A valid scenario whose analysis failed (a diverged run; an output file or folder that
+    /// cannot be listed or written).
     #[error("{0:#}")]
     Analysis(anyhow::Error),
     /// Stopped by the observer; what was done is kept.
@@ -123,8 +133,10 @@ const RUN_OUTPUTS: [&str; 6] = [
     "transmissibility.csv",
 ];
 
-/// Removes the previous run's outputs from `dir` (the names above).
-pub fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
+/// Removes the previous run's outputs from `dir`: `summary.json`, `run.mcap`, `run.rrd`,
+/// `cmg_spectra.csv`, `cmg_spectrum.svg`, `transmissibility.csv` and the `bode_*` and
+/// `amplitude_family_*` plots.
+pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
     let entries = std::fs::read_dir(dir).map_err(|e| {
         RunError::Analysis(
             anyhow::Error::new(e)
@@ -166,7 +178,7 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RunE
 
 /// The note printed before a long computation (over
 /// [`ANNOUNCE_WORK_S`](mvis_analysis::run_plan::ANNOUNCE_WORK_S) of estimated wall time).
-pub fn work_note(what: &str, steps: Option<f64>, threads: usize) -> Option<String> {
+pub(crate) fn work_note(what: &str, steps: Option<f64>, threads: usize) -> Option<String> {
     use mvis_analysis::run_plan::{ANNOUNCE_WORK_S, SECONDS_PER_STEP, describe_work};
     let steps = steps?;
     (steps * SECONDS_PER_STEP / threads.max(1) as f64 > ANNOUNCE_WORK_S).then(|| {

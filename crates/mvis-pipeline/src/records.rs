@@ -6,7 +6,7 @@ use std::path::Path;
 use mvis_analysis::transmissibility::Point;
 use mvis_model::{Disturbance, IsolatorScenario};
 
-use crate::TransmissibilityOutcome;
+use crate::transmissibility::TransmissibilityOutcome;
 
 /// The recorder's channel group of a scenario's `[recording] channels` entry.
 fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_record::Channels {
@@ -28,7 +28,7 @@ fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_
 /// magnification come from the plan (`[recording] exaggeration` overrides the automatic
 /// magnification), the recording id from the run's identity.
 /// Without a plan (`mvis transmissibility` records no time series) the defaults apply.
-pub fn run_meta(
+pub(crate) fn run_meta(
     sc: &IsolatorScenario,
     plan: Option<&mvis_analysis::run_plan::RunPlan>,
     dir: &Path,
@@ -172,7 +172,9 @@ pub(crate) fn spectra_record(
 }
 
 /// The transmissibility curves for the recordings, one per method, amplitude and pair.
-pub fn transmissibility_record(t: &TransmissibilityOutcome) -> mvis_record::TransmissibilityRecord {
+pub(crate) fn transmissibility_record(
+    t: &TransmissibilityOutcome,
+) -> mvis_record::TransmissibilityRecord {
     let axes = t.kind.axes();
     let mut keys: Vec<(u8, u64, usize, usize)> = t
         .points

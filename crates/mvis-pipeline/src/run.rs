@@ -181,9 +181,11 @@ pub(crate) fn abort(
     rec: &mut mvis_record::BackgroundRecorders,
     failure: RunError,
 ) -> RunError {
-    let status = mvis_record::RunStatus::Incomplete {
-        reason: failure.to_string(),
+    let reason = match (&failure, observer.stopped_by()) {
+        (RunError::Interrupted(m), Some(by)) => format!("{m}; stopped by {by}"),
+        _ => failure.to_string(),
     };
+    let status = mvis_record::RunStatus::Incomplete { reason };
     if let Err(e) = close_recorders(observer, rec, &status) {
         observer.secondary_error(&e.to_string());
     }
@@ -238,16 +240,13 @@ impl PreparedRun<'_> {
         let cmg = if matches!(sc.disturbance, Disturbance::None) {
             None
         } else {
-            let (r, incomplete) = match cmg_part(sc, &plan, dir, &mut rec, observer) {
+            let (r, incomplete) = match cmg_part(sc, &plan, dir, &mut rec, observer, &mut warnings)
+            {
                 Ok(r) => r,
                 Err(e) => return Err(abort(observer, &mut rec, e)),
             };
             if let Some(reason) = incomplete {
                 status = mvis_record::RunStatus::Incomplete { reason };
-            } else {
-                warnings.extend(response_warnings(&r).into_iter().inspect(|w| {
-                    observer.warning(w);
-                }));
             }
             Some(r)
         };
@@ -337,12 +336,15 @@ impl PreparedRun<'_> {
 
 /// The CMG (or sine) time-domain run, every `record_stride`-th step recorded, and its
 /// outputs (spectra, `cmg_spectra.csv`): the result, and the reason when it was interrupted.
+/// The response's warnings are reported (and added to `warnings`) before its outputs are
+/// written.
 fn cmg_part(
     sc: &IsolatorScenario,
     plan: &RunPlan,
     dir: &Path,
     rec: &mut mvis_record::BackgroundRecorders,
     observer: &dyn Observer,
+    warnings: &mut Vec<String>,
 ) -> Result<(mvis_analysis::cmg_run::CmgRunResult, Option<String>), RunError> {
     let dt = plan.dt_s;
     let model = mvis_sim::SimModel::new(sc.isolator.clone(), dt)
@@ -400,6 +402,10 @@ fn cmg_part(
             sc.duration_s
         );
         return Ok((r, Some(reason)));
+    }
+    for w in response_warnings(&r) {
+        observer.warning(&w);
+        warnings.push(w);
     }
     rec.spectra(&spectra_record(&r, plan))
         .map_err(|e| RunError::analysis("recording the spectra", e))?;

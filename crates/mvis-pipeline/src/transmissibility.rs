@@ -18,7 +18,7 @@ use crate::run::{abort, close_recorders, open_recorders};
 use crate::{MVIS_VERSION, Observer, RunError, Sinks, remove_stale_outputs, work_note, write_json};
 
 /// The transmissibility part of a run.
-pub struct TransmissibilityOutcome {
+pub(crate) struct TransmissibilityOutcome {
     /// Points.
     pub points: Vec<Point>,
     /// Kind.
@@ -31,7 +31,7 @@ pub struct TransmissibilityOutcome {
 
 /// Runs the scenario's `[transmissibility]` (`None` without one) and writes
 /// `transmissibility.csv` and its plots into `dir`.
-pub fn transmissibility_part(
+pub(crate) fn transmissibility_part(
     sc: &IsolatorScenario,
     dir: &Path,
     observer: &dyn Observer,
@@ -133,6 +133,7 @@ pub struct TransmissibilityOnly {
 /// A transmissibility-only run whose scenario is checked, before anything is written.
 pub struct PreparedTransmissibility<'a> {
     sc: &'a IsolatorScenario,
+    sinks: Sinks,
 }
 
 /// Checks a scenario for `mvis transmissibility`: it has a `[transmissibility]` section and
@@ -141,6 +142,7 @@ pub struct PreparedTransmissibility<'a> {
 /// sine chooses its own dt, so the scenario's is not checked here. Nothing is written.
 pub fn prepare_transmissibility(
     sc: &IsolatorScenario,
+    sinks: Sinks,
 ) -> Result<PreparedTransmissibility<'_>, RunError> {
     if sc.transmissibility.is_none() {
         return Err(RunError::BadInput(anyhow::anyhow!(
@@ -150,7 +152,7 @@ pub fn prepare_transmissibility(
     }
     mvis_analysis::analyse_modes(&sc.isolator, None)
         .map_err(|e| RunError::from_analysis(&sc.path, e))?;
-    Ok(PreparedTransmissibility { sc })
+    Ok(PreparedTransmissibility { sc, sinks })
 }
 
 impl PreparedTransmissibility<'_> {
@@ -159,10 +161,9 @@ impl PreparedTransmissibility<'_> {
     pub fn execute(
         self,
         dir: &Path,
-        sinks: Sinks,
         observer: &dyn Observer,
     ) -> Result<TransmissibilityOnly, RunError> {
-        run_transmissibility(self.sc, dir, sinks, observer)
+        run_transmissibility(self.sc, dir, self.sinks, observer)
     }
 }
 

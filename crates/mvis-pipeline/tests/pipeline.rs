@@ -62,6 +62,9 @@ impl Observer for Log {
         self.stop_after
             .is_none_or(|n| self.units.load(Ordering::SeqCst) < n)
     }
+    fn stopped_by(&self) -> Option<String> {
+        (!self.keep_going()).then(|| "SIGTEST".to_string())
+    }
 }
 
 const MCAP_ONLY: RunOptions = RunOptions {
@@ -142,11 +145,42 @@ fn a_stop_request_finalises_the_recordings_marked_incomplete() {
 fn transmissibility_alone_needs_its_section_and_writes_nothing_without_it() {
     let sc = scenario("[transmissibility]");
     assert!(sc.transmissibility.is_none());
-    let err = mvis_pipeline::prepare_transmissibility(&sc).err().unwrap();
+    let err = mvis_pipeline::prepare_transmissibility(&sc, MCAP_ONLY.sinks)
+        .err()
+        .unwrap();
     assert!(matches!(err, RunError::BadInput(_)), "{err}");
     assert!(
         err.to_string()
             .ends_with("transmissibility: the scenario has no [transmissibility] section"),
         "{err}"
+    );
+}
+
+/// Pins a review finding: an interrupt during the transmissibility sweep recorded its reason
+/// without the signal that stopped it.
+#[test]
+fn a_stopped_sweep_records_what_stopped_it() {
+    let mut sc = scenario("");
+    let req = sc.transmissibility.as_mut().unwrap();
+    req.methods = vec![mvis_model::transmissibility::Method::TimeDomain];
+    let dir = tempfile::tempdir().unwrap();
+    let log = Log {
+        stop_after: Some(0),
+        ..Log::default()
+    };
+    let sinks = Sinks {
+        mcap: true,
+        rerun: false,
+    };
+    let prepared = mvis_pipeline::prepare_transmissibility(&sc, sinks).unwrap();
+    let err = prepared.execute(dir.path(), &log).err().unwrap();
+    assert!(matches!(err, RunError::Interrupted(_)), "{err}");
+    let recorded = log.recorded.lock().unwrap().clone();
+    assert_eq!(recorded.len(), 1);
+    let reason = recorded[0].1.clone().unwrap();
+    assert!(
+        reason.starts_with("interrupted during the transmissibility sweep")
+            && reason.ends_with("; stopped by SIGTEST"),
+        "{reason}"
     );
 }

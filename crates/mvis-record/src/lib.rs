@@ -65,7 +65,8 @@ pub enum RecordError {
 pub struct Channels(pub u32);
 
 impl Channels {
-    /// Base and payload poses (`/tf`; in Rerun the bodies' transforms): no plot.
+    /// Base and payload poses (the MCAP's `/tf`); nothing in Rerun, whose 3D transforms are
+    /// the scene's (`SCENE`).
     pub const POSES: Self = Self(1);
     /// The 3D scene (`/scene`).
     pub const SCENE: Self = Self(2);

@@ -107,6 +107,13 @@ impl Observer for Terminal<'_> {
     fn keep_going(&self) -> bool {
         stop_signal() == 0
     }
+    fn stopped_by(&self) -> Option<String> {
+        match stop_signal() {
+            0 => None,
+            s if s == signal_hook::consts::SIGTERM as usize => Some("SIGTERM".into()),
+            _ => Some("SIGINT".into()),
+        }
+    }
 }
 
 impl From<RunError> for Failure {

@@ -1,5 +1,5 @@
 //! `mvis transmissibility`: the transmissibility of a scenario alone (CSV, Bode plots,
-//! recordings), run by `mvis_pipeline::run_transmissibility`.
+//! recordings), run by `mvis_pipeline::prepare_transmissibility` and its `execute`.
 
 use std::path::Path;
 
@@ -18,11 +18,11 @@ pub fn transmissibility(
 ) -> Result<(), Failure> {
     install_signal_handlers();
     let sc = IsolatorScenario::load(scenario)?;
-    let prepared = mvis_pipeline::prepare_transmissibility(&sc)?;
+    let prepared = mvis_pipeline::prepare_transmissibility(&sc, sinks)?;
     let dir = out_dir_for("transmissibility", scenario, out);
     let terminal = Terminal::new(cli, scenario);
     let _out_lock = crate::create_out_dir(&dir)?;
-    let doc = prepared.execute(&dir, sinks, &terminal)?;
+    let doc = prepared.execute(&dir, &terminal)?;
     if json {
         crate::print_json(&doc)?;
     } else if !cli.quiet {
