@@ -39,6 +39,7 @@ fn symmetric_isolator(c: f64, h_z: f64) -> Isolator {
         }; 6],
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::new(0.0, 0.0, h_z),
+        wheel: None,
     }
 }
 

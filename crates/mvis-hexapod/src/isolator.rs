@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
-use crate::{CubicGeometry, DamperLaw, Hexapod, HexapodError, StrutSpec};
+use crate::{CubicGeometry, DamperLaw, Hexapod, HexapodError, StrutSpec, Wheel};
 
 /// Mass properties of a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,9 +102,70 @@ pub struct Isolator {
     pub struts: [StrutSpec; 6],
     /// Base.
     pub base: BaseKind,
-    /// Constant internal angular momentum of the payload (a spinning rotor), payload frame
-    /// [N·m·s].
+    /// Constant internal angular momentum of the payload (a spinning rotor fixed in the
+    /// housing), payload frame [N·m·s]. A flexible wheel carries its own momentum
+    /// (J_s·Ω·ŝ, see [`Isolator::wheel`]): do not count it here too.
     pub internal_momentum_n_m_s: Vector3<f64>,
+    /// The wheel as a flexible rotor on its bearings inside the payload (`None`: a rigid
+    /// rotor, whose momentum is `internal_momentum_n_m_s`). The payload's mass properties
+    /// include the rotor at rest.
+    pub wheel: Option<MountedWheel>,
+}
+
+/// A wheel mounted in the payload: the rotor on its bearings at `center_m`, spinning at
+/// `spin_rate_rad_s` about `spin_axis`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MountedWheel {
+    /// The rotor and its bearings.
+    pub wheel: Wheel,
+    /// The rotor centre (the bearings' centre), payload frame \[m\].
+    pub center_m: Vector3<f64>,
+    /// The spin axis, payload frame (normalised when used).
+    pub spin_axis: Vector3<f64>,
+    /// Ω about `spin_axis` \[rad/s\].
+    pub spin_rate_rad_s: f64,
+}
+
+impl MountedWheel {
+    /// Rotor axes in the payload frame: (e1, e2, ŝ), right-handed, ŝ along the spin axis.
+    pub fn axes(&self) -> [Vector3<f64>; 3] {
+        let s = self.spin_axis.normalize();
+        // The payload axis least aligned with ŝ, made perpendicular.
+        let pick = if s.x.abs() <= s.y.abs() && s.x.abs() <= s.z.abs() {
+            Vector3::x()
+        } else if s.y.abs() <= s.z.abs() {
+            Vector3::y()
+        } else {
+            Vector3::z()
+        };
+        let e1 = (pick - s * s.dot(&pick)).normalize();
+        [e1, s.cross(&e1), s]
+    }
+
+    /// The rotor's momentum J_s·Ω·ŝ, payload frame [N·m·s].
+    pub fn momentum_n_m_s(&self) -> Vector3<f64> {
+        self.spin_axis.normalize() * (self.wheel.spin_inertia_kg_m2 * self.spin_rate_rad_s)
+    }
+
+    /// Checks the wheel, a finite centre, a finite non-zero axis and a finite speed.
+    pub fn validate(&self) -> Result<(), HexapodError> {
+        self.wheel.validate()?;
+        let bad = |field: &'static str, reason: &str| HexapodError::InvalidWheel {
+            field,
+            reason: reason.into(),
+        };
+        if !self.center_m.iter().all(|v| v.is_finite()) {
+            return Err(bad("center_m", "must be finite"));
+        }
+        let n = self.spin_axis.norm();
+        if !(n.is_finite() && n > 1e-12) {
+            return Err(bad("spin_axis", "must be a finite, non-zero vector"));
+        }
+        if !self.spin_rate_rad_s.is_finite() {
+            return Err(bad("spin_rate_rad_s", "must be finite"));
+        }
+        Ok(())
+    }
 }
 
 impl Isolator {
@@ -116,6 +177,9 @@ impl Isolator {
         }
         for (i, s) in self.struts.iter().enumerate() {
             s.validate().map_err(|e| e.in_strut(i))?;
+        }
+        if let Some(w) = &self.wheel {
+            w.validate()?;
         }
         Ok(())
     }
@@ -155,6 +219,7 @@ impl Isolator {
             }; 6],
             base: BaseKind::Fixed,
             internal_momentum_n_m_s: Vector3::zeros(),
+            wheel: None,
         }
     }
 }

@@ -28,7 +28,7 @@ pub mod wheel;
 
 pub use frf::{Frf, FrfMethod};
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};
-pub use isolator::{BaseKind, Isolator, MassProperties};
+pub use isolator::{BaseKind, Isolator, MassProperties, MountedWheel};
 pub use linear::{LinearModel, Mode, Modes};
 pub use strut::{DamperLaw, Strut, StrutSpec, StrutState, StrutStateSpace};
 pub use wheel::{Wheel, WheelMode, WheelModeKind, Whirl};

@@ -18,13 +18,15 @@ use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 use crate::HexapodError;
 pub use crate::eigen::balance;
 use crate::geometry::skew;
-use crate::isolator::{BaseKind, Isolator};
+use crate::isolator::{BaseKind, Isolator, MountedWheel};
 pub use crate::modes::{DtCheck, MIN_STEPS_PER_PERIOD, Mode, Modes, RECOMMENDED_STEPS_PER_PERIOD};
 
 /// Which part of the state vector a state belongs to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StateLayout {
-    /// Number of rigid-body coordinates (6 or 12).
+    /// Number of rigid-body coordinates: 6 (payload) or 12 (and a free bus), plus a flexible
+    /// wheel's 4 or 5 bearing coordinates (rotor axes e1, e2, (ŝ) translations, then the
+    /// tilts about e1, e2; see [`MountedWheel::axes`]).
     pub n_q: usize,
     /// Offsets of each strut's internal states (and their count).
     pub strut_offsets: [(usize, usize); 6],
@@ -49,7 +51,8 @@ pub struct LinearModel {
     pub layout: StateLayout,
     /// The mass matrix of the rigid coordinates (n_q×n_q).
     pub mass: DMatrix<f64>,
-    /// The parallel-spring stiffness matrix of the rigid coordinates, Jᵀ·diag(k_a)·J.
+    /// The stiffness matrix of the rigid coordinates: the parallel springs Jᵀ·diag(k_a)·J
+    /// and a flexible wheel's bearings.
     pub parallel_stiffness: DMatrix<f64>,
     /// Potential-energy weights of all internal states (n, zero for rigid states).
     pub potential_weights: DVector<f64>,
@@ -72,6 +75,82 @@ pub struct LinearModel {
     /// Each strut's linear state-space form (its internal states sit at
     /// `layout.strut_offsets`).
     pub strut_spaces: Vec<crate::StrutStateSpace>,
+    /// Where a flexible wheel's bearing coordinates sit (`None` without one).
+    pub wheel: Option<WheelLayout>,
+}
+
+/// A flexible wheel's place in the linear model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelLayout {
+    /// Index of its first bearing coordinate in q.
+    pub offset: usize,
+    /// Its translation coordinates (2, or 3 with an axial spring); the two tilts follow.
+    pub translations: usize,
+    /// Rotor axes (e1, e2, ŝ) in the payload frame.
+    pub axes: [Vector3<f64>; 3],
+    /// Ω about ŝ \[rad/s\].
+    pub spin_rate_rad_s: f64,
+    /// From the payload COM to the rotor centre, payload frame \[m\].
+    pub arm_m: Vector3<f64>,
+    /// m_r \[kg\].
+    pub rotor_mass_kg: f64,
+    /// J_t [kg·m²].
+    pub transverse_inertia_kg_m2: f64,
+}
+
+impl LinearModel {
+    /// The whirl of a mode (eigenvalue with Im λ > 0, eigenvector `v` over the states): the
+    /// sense in which the rotor's absolute tilt (the payload's rotation plus the bearing tilt,
+    /// on e1 and e2) turns about ŝ, relative to the spin; `None` without a wheel, at rest, in a
+    /// mode where the rotor translates more than it tilts, or when the tilt is not circular
+    /// enough ([`crate::wheel::WHIRL_CIRCULARITY`]).
+    pub fn whirl(&self, v: &nalgebra::DVector<num_complex::Complex64>) -> crate::Whirl {
+        use num_complex::Complex64;
+        let Some(w) = &self.wheel else {
+            return crate::Whirl::None;
+        };
+        if w.spin_rate_rad_s == 0.0 {
+            return crate::Whirl::None;
+        }
+        let t = w.offset + w.translations;
+        let tilt = |e: &Vector3<f64>, k: usize| -> Complex64 {
+            (0..3).map(|i| v[3 + i] * e[i]).sum::<Complex64>() + v[t + k]
+        };
+        let (a1, a2) = (tilt(&w.axes[0], 0), tilt(&w.axes[1], 1));
+        // Only a mode in which the rotor mostly tilts whirls: its tilt's share of the rotor's
+        // motion, J_t·|a|² against m_r·|u_c|² (u_c: the rotor centre's displacement, the
+        // payload's plus θ × r plus the bearing translations).
+        let theta = [v[3], v[4], v[5]];
+        let arm = &w.arm_m;
+        let cross = [
+            theta[1] * arm.z - theta[2] * arm.y,
+            theta[2] * arm.x - theta[0] * arm.z,
+            theta[0] * arm.y - theta[1] * arm.x,
+        ];
+        let centre: f64 = (0..3)
+            .map(|i| {
+                let bearing: Complex64 = (0..w.translations)
+                    .map(|k| v[w.offset + k] * w.axes[k][i])
+                    .sum();
+                (v[i] + cross[i] + bearing).norm_sqr()
+            })
+            .sum();
+        let tilt_energy = w.transverse_inertia_kg_m2 * (a1.norm_sqr() + a2.norm_sqr());
+        if !(tilt_energy > w.rotor_mass_kg * centre) {
+            return crate::Whirl::None;
+        }
+        // Of Re(a·e^{jωt}): a1·ȧ2 − a2·ȧ1 averaged is ω·(−Im(conj(a1)·a2)), positive when the
+        // tilt turns positively about ŝ (e1 → e2).
+        let sense = -(a1.conj() * a2).im;
+        let size = a1.norm_sqr() + a2.norm_sqr();
+        if !(size > 0.0 && 2.0 * sense.abs() / size > crate::wheel::WHIRL_CIRCULARITY) {
+            crate::Whirl::None
+        } else if sense * w.spin_rate_rad_s > 0.0 {
+            crate::Whirl::Forward
+        } else {
+            crate::Whirl::Backward
+        }
+    }
 }
 
 impl Isolator {
@@ -88,7 +167,9 @@ impl Isolator {
     ) -> Result<LinearModel, HexapodError> {
         self.validate()?;
         let free = matches!(self.base, BaseKind::Free(_));
-        let n_q = if free { 12 } else { 6 };
+        let n_body = if free { 12 } else { 6 };
+        // A flexible wheel adds its bearing coordinates after the bodies'.
+        let n_q = n_body + self.wheel.map_or(0, |w| w.wheel.coordinates());
         let spaces: Vec<_> = self
             .struts
             .iter()
@@ -120,6 +201,29 @@ impl Isolator {
             .copy_from(&self.payload.mass_matrix());
         if let BaseKind::Free(b) = &self.base {
             mass.view_mut((6, 6), (6, 6)).copy_from(&b.mass_matrix());
+        }
+        // The wheel: its bearing coordinates' mass, stiffness and damping, and the map from
+        // q̇ to the rotor's angular velocity (for its gyroscopic term).
+        let mut bearing_stiffness = DMatrix::zeros(n_q, n_q);
+        let mut bearing_damping = DMatrix::zeros(n_q, n_q);
+        let mut rotor_rotation = DMatrix::zeros(3, n_q);
+        rotor_rotation.view_mut((0, 3), (3, 3)).fill_with_identity();
+        if let Some(w) = &self.wheel {
+            wheel_blocks(
+                w,
+                &self.payload.com_m,
+                n_body,
+                &mut mass,
+                &mut bearing_stiffness,
+                &mut bearing_damping,
+                &mut rotor_rotation,
+            );
+        }
+        if self.wheel.is_some() && mass.clone().cholesky().is_none() {
+            return Err(HexapodError::InvalidWheel {
+                field: "rotor_mass_kg",
+                reason: "the payload's mass properties must include the rotor: with the rotor taken out, the housing's mass matrix is not positive definite (rotor mass or inertia larger than the payload's)".into(),
+            });
         }
         let mass_inv = mass
             .clone()
@@ -184,8 +288,13 @@ impl Isolator {
         let mut g = DMatrix::zeros(n_q, n_q);
         g.view_mut((3, 3), (3, 3))
             .copy_from(&skew(&self.internal_momentum_n_m_s));
-        let gyro = &mass_inv * &g;
+        if let Some(w) = &self.wheel {
+            // The rotor's momentum tilts with the rotor: h × ω_rotor, mapped back.
+            g += rotor_rotation.transpose() * skew(&w.momentum_n_m_s()) * &rotor_rotation;
+        }
+        let gyro = &mass_inv * (&g - &bearing_damping);
         add_block(&mut a, n_q, n_q, &gyro);
+        add_block(&mut a, n_q, 0, &(-(&mass_inv * &bearing_stiffness)));
         let mut b_wrench = DMatrix::zeros(n, 6);
         b_wrench
             .view_mut((n_q, 0), (n_q, 6))
@@ -195,7 +304,7 @@ impl Isolator {
             6,
             self.struts.iter().map(|s| s.parallel_stiffness_n_per_m),
         ));
-        let parallel_stiffness = &jt * ka * &j;
+        let parallel_stiffness = &jt * ka * &j + &bearing_stiffness;
         Ok(LinearModel {
             a,
             b_wrench,
@@ -220,8 +329,72 @@ impl Isolator {
             series_stiffness_n_per_m: std::array::from_fn(|i| spaces[i].series_stiffness_n_per_m),
             gyroscopic: g,
             strut_spaces: spaces,
+            wheel: self.wheel.map(|w| WheelLayout {
+                offset: n_body,
+                translations: w.wheel.coordinates() - 2,
+                axes: w.axes(),
+                spin_rate_rad_s: w.spin_rate_rad_s,
+                arm_m: w.center_m - self.payload.com_m,
+                rotor_mass_kg: w.wheel.rotor_mass_kg,
+                transverse_inertia_kg_m2: w.wheel.transverse_inertia_kg_m2,
+            }),
         })
     }
+}
+
+/// A flexible wheel's blocks, its bearing coordinates starting at `offset` (DESIGN.md §12).
+/// The payload's mass properties hold the rotor at rest, so only the rotor's motion relative
+/// to the housing adds kinetic energy: with the rotor centre's velocity
+/// v_c = v_p + ω_p × r + Σ d_k·η̇_k (r from the payload COM to the rotor centre, d_k the
+/// translation directions) and the rotor's angular velocity ω_r = ω_p + Σ e_k·η̇_θk, the mass
+/// matrix gains m_r·d_k and m_r·(r × d_k) against the payload's translation and rotation,
+/// J_t·e_k against its rotation, and m_r or J_t on the diagonal.
+fn wheel_blocks(
+    w: &MountedWheel,
+    payload_com_m: &Vector3<f64>,
+    offset: usize,
+    mass: &mut DMatrix<f64>,
+    stiffness: &mut DMatrix<f64>,
+    damping: &mut DMatrix<f64>,
+    rotor_rotation: &mut DMatrix<f64>,
+) {
+    let [e1, e2, s_hat] = w.axes();
+    let r = w.center_m - payload_com_m;
+    let (m_r, j_t) = (w.wheel.rotor_mass_kg, w.wheel.transverse_inertia_kg_m2);
+    let mut translations = vec![e1, e2];
+    if w.wheel.axial_stiffness_n_per_m.is_some() {
+        translations.push(s_hat);
+    }
+    let n_t = translations.len();
+    let couple = |mass: &mut DMatrix<f64>, row: usize, col: usize, v: Vector3<f64>| {
+        for i in 0..3 {
+            mass[(row + i, col)] = v[i];
+            mass[(col, row + i)] = v[i];
+        }
+    };
+    for (k, d) in translations.iter().enumerate() {
+        let col = offset + k;
+        couple(mass, 0, col, *d * m_r);
+        couple(mass, 3, col, r.cross(d) * m_r);
+        mass[(col, col)] = m_r;
+    }
+    for (k, e) in [e1, e2].iter().enumerate() {
+        let col = offset + n_t + k;
+        couple(mass, 3, col, *e * j_t);
+        mass[(col, col)] = j_t;
+        for i in 0..3 {
+            rotor_rotation[(i, col)] = e[i];
+        }
+    }
+    // The bearings' K and C: diagonal in the bearing coordinates, as on a rigid housing.
+    let mats = w.wheel.matrices(0.0);
+    let n = mats.stiffness.nrows();
+    stiffness
+        .view_mut((offset, offset), (n, n))
+        .copy_from(&mats.stiffness);
+    damping
+        .view_mut((offset, offset), (n, n))
+        .copy_from(&mats.damping);
 }
 
 /// m[r0.., c0..] += block.

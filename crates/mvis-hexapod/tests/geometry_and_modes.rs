@@ -118,6 +118,7 @@ fn undamped_modes_equal_generalised_eigenvalues_of_k_and_m() {
         struts,
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
+        wheel: None,
     };
     let modes = iso.linearise().unwrap().modes().unwrap();
     // Independent: symmetric eigenproblem L⁻¹·K·L⁻ᵀ with M = L·Lᵀ (Cholesky).
@@ -166,6 +167,7 @@ fn free_base_adds_six_rigid_modes_and_conserves_momentum_structure() {
         struts: [strut; 6],
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
+        wheel: None,
     };
     let free = Isolator {
         base: BaseKind::Free(bus),
@@ -235,6 +237,7 @@ fn repeated_modes_of_a_cubic_hexapod_get_independent_shapes() {
         }),
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
+        wheel: None,
     };
     let modes = iso.linearise().unwrap().modes().unwrap();
     // Cubic, COM at the centre, equal struts: translation stiffness 2·k_a on every axis.

@@ -30,6 +30,7 @@ fn iso(law: DamperLaw) -> Isolator {
         }; 6],
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
+        wheel: None,
     }
 }
 

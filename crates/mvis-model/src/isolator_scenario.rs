@@ -918,6 +918,7 @@ impl IsolatorScenario {
             struts,
             base,
             internal_momentum_n_m_s,
+            wheel: None,
         };
         isolator
             .validate()

@@ -36,7 +36,8 @@
 //!     law: DamperLaw::Dashpot { damping_n_s_per_m: 20.0 } };
 //! let isolator = Isolator { payload: MassProperties { mass_kg: 20.0,
 //!     com_m: Vector3::new(0.0, 0.0, 0.2), inertia_kg_m2: Matrix3::from_diagonal_element(0.3) },
-//!     hexapod, struts: [strut; 6], base: BaseKind::Fixed, internal_momentum_n_m_s: Vector3::zeros() };
+//!     hexapod, struts: [strut; 6], base: BaseKind::Fixed, internal_momentum_n_m_s: Vector3::zeros(),
+//!     wheel: None };
 //! let model = SimModel::new(isolator, 1e-4).unwrap();
 //! let mut state = SimState::new(&model);
 //! let mut inputs = Inputs::default();

@@ -16,6 +16,12 @@ pub enum SimError {
     /// The model is invalid.
     #[error(transparent)]
     Model(#[from] mvis_hexapod::HexapodError),
+    /// The isolator has a flexible wheel, which the time domain does not model yet (its
+    /// rotor would be held rigidly in the housing: a silently different model).
+    #[error(
+        "wheel: the time domain does not model a flexible wheel yet; the linear analyses (modes, linear transmissibility) do"
+    )]
+    FlexibleWheel,
     /// The step is too long for the model's modes.
     #[error(
         "dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps_per_period:.1} steps per period; at least {min_steps} needed): use dt_s ≤ {suggested_dt_s:.3e} s"
@@ -125,6 +131,9 @@ impl SimModel {
     /// Builds and validates the model; rejects a dt that cannot resolve the highest mode.
     pub fn new(isolator: Isolator, dt_s: f64) -> Result<Self, SimError> {
         isolator.validate()?;
+        if isolator.wheel.is_some() {
+            return Err(SimError::FlexibleWheel);
+        }
         let mut struts = Vec::with_capacity(6);
         for (i, s) in isolator.struts.iter().enumerate() {
             struts.push(s.build().map_err(|e| e.in_strut(i))?);

@@ -30,6 +30,7 @@ pub fn isolator(law: DamperLaw, k_parallel: f64) -> Isolator {
         }; 6],
         base: BaseKind::Fixed,
         internal_momentum_n_m_s: Vector3::zeros(),
+        wheel: None,
     }
 }
 
