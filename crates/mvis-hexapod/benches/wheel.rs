@@ -14,15 +14,7 @@ use nalgebra::Vector3;
 fn with_wheel(spin_rate_rad_s: f64) -> Isolator {
     Isolator {
         wheel: Some(MountedWheel {
-            wheel: Wheel {
-                rotor_mass_kg: 3.0,
-                transverse_inertia_kg_m2: 0.012,
-                spin_inertia_kg_m2: 0.02,
-                radial_stiffness_n_per_m: 3.0 * (TAU * 300.0f64).powi(2),
-                rocking_stiffness_n_m_per_rad: 0.012 * (TAU * 100.0f64).powi(2),
-                axial_stiffness_n_per_m: Some(3.0 * (TAU * 400.0f64).powi(2)),
-                damping_ratio: 0.02,
-            },
+            wheel: Wheel::example(0.02),
             center_m: Vector3::new(0.002, -0.001, 0.12),
             spin_axis: Vector3::z(),
             spin_rate_rad_s,

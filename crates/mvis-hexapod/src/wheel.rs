@@ -122,6 +122,22 @@ pub struct RotorMatrices {
 pub const WHIRL_CIRCULARITY: f64 = 0.5;
 
 impl Wheel {
+    /// An example rotor, the one fixture the tests and benches share: 3 kg, J_t 0.012 and
+    /// J_s 0.02 kg·m², bearing modes on a rigid housing at 300 Hz (radial), 400 Hz (axial)
+    /// and 100 Hz (rocking at rest), with `damping_ratio`.
+    pub fn example(damping_ratio: f64) -> Self {
+        let k = |m: f64, f_hz: f64| m * (std::f64::consts::TAU * f_hz).powi(2);
+        Self {
+            rotor_mass_kg: 3.0,
+            transverse_inertia_kg_m2: 0.012,
+            spin_inertia_kg_m2: 0.02,
+            radial_stiffness_n_per_m: k(3.0, 300.0),
+            rocking_stiffness_n_m_per_rad: k(0.012, 100.0),
+            axial_stiffness_n_per_m: Some(k(3.0, 400.0)),
+            damping_ratio,
+        }
+    }
+
     /// Checks every parameter: masses, inertias and stiffnesses finite and > 0, the damping
     /// ratio finite in [0, 1).
     pub fn validate(&self) -> Result<(), HexapodError> {
@@ -307,18 +323,8 @@ fn classify(
 mod tests {
     use super::*;
 
-    /// A reaction-wheel-like rotor: 3 kg, J_t 0.012, J_s 0.02 kg·m², a 300 Hz radial and a
-    /// ~100 Hz rocking bearing mode.
     fn wheel(damping_ratio: f64) -> Wheel {
-        Wheel {
-            rotor_mass_kg: 3.0,
-            transverse_inertia_kg_m2: 0.012,
-            spin_inertia_kg_m2: 0.02,
-            radial_stiffness_n_per_m: 3.0 * (std::f64::consts::TAU * 300.0f64).powi(2),
-            rocking_stiffness_n_m_per_rad: 0.012 * (std::f64::consts::TAU * 100.0f64).powi(2),
-            axial_stiffness_n_per_m: Some(3.0 * (std::f64::consts::TAU * 400.0f64).powi(2)),
-            damping_ratio,
-        }
+        Wheel::example(damping_ratio)
     }
 
     /// The eigenvalues against the closed form at 10 speeds up to 12000 rpm, both spin

@@ -13,15 +13,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use num_complex::Complex64;
 
 fn wheel(damping_ratio: f64) -> Wheel {
-    Wheel {
-        rotor_mass_kg: 3.0,
-        transverse_inertia_kg_m2: 0.012,
-        spin_inertia_kg_m2: 0.02,
-        radial_stiffness_n_per_m: 3.0 * (TAU * 300.0f64).powi(2),
-        rocking_stiffness_n_m_per_rad: 0.012 * (TAU * 100.0f64).powi(2),
-        axial_stiffness_n_per_m: Some(3.0 * (TAU * 400.0f64).powi(2)),
-        damping_ratio,
-    }
+    Wheel::example(damping_ratio)
 }
 
 fn mounted(w: Wheel, spin_rate_rad_s: f64) -> MountedWheel {

@@ -469,15 +469,7 @@ fn a_flexible_wheel_is_refused_by_the_time_domain() {
         2e4,
     );
     iso.wheel = Some(MountedWheel {
-        wheel: Wheel {
-            rotor_mass_kg: 3.0,
-            transverse_inertia_kg_m2: 0.012,
-            spin_inertia_kg_m2: 0.02,
-            radial_stiffness_n_per_m: 1e7,
-            rocking_stiffness_n_m_per_rad: 5e3,
-            axial_stiffness_n_per_m: None,
-            damping_ratio: 0.02,
-        },
+        wheel: Wheel::example(0.02),
         center_m: Vector3::new(0.0, 0.0, 0.1),
         spin_axis: Vector3::z(),
         spin_rate_rad_s: 600.0,
