@@ -561,3 +561,54 @@ fn check_warns_about_a_recording_that_run_would_refuse() {
         stderr(&o)
     );
 }
+
+/// Pins a fuzz finding (case 1662): a base-motion level of 1e9 m made the stepped sine run
+/// away, which was reported as bad input without a location. It is bad input, located at the
+/// amplitude, and nothing is written.
+#[test]
+fn a_runaway_stepped_sine_blames_the_excitation_level() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_path(
+        "scenarios/reference/motion_three_parameter_cubic.toml",
+    ))
+    .unwrap()
+    .replace(
+        "excitation_amplitudes = [1e-6, 2e-6]",
+        "excitation_amplitudes = [1e9, 2e-6]",
+    );
+    let p = dir.path().join("runaway.toml");
+    std::fs::write(&p, &text).unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(EXE)
+        .args([
+            "transmissibility",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--no-mcap",
+            "--no-rerun",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("excitation_amplitudes"))
+        .unwrap()
+        + 1;
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!("runaway.toml:{line}:"))
+            && e.contains("transmissibility.excitation_amplitudes")
+            && e.contains("diverged"),
+        "{e}"
+    );
+    assert!(
+        list_dir(&out)
+            .iter()
+            .all(|f| f == ".mvis.lock" || !f.ends_with(".csv")),
+        "{:?}",
+        list_dir(&out)
+    );
+}

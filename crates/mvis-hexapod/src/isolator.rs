@@ -180,6 +180,7 @@ impl Isolator {
         }
         if let Some(w) = &self.wheel {
             w.validate()?;
+            self.validate_wheel_mass()?;
         }
         Ok(())
     }

@@ -167,7 +167,7 @@ impl Isolator {
     ) -> Result<LinearModel, HexapodError> {
         self.validate()?;
         let free = matches!(self.base, BaseKind::Free(_));
-        let n_body = if free { 12 } else { 6 };
+        let n_body = self.body_coordinates();
         // A flexible wheel adds its bearing coordinates after the bodies'.
         let n_q = n_body + self.wheel.map_or(0, |w| w.wheel.coordinates());
         let spaces: Vec<_> = self
@@ -196,35 +196,12 @@ impl Isolator {
         if free {
             j.view_mut((0, 6), (6, 6)).copy_from(&(-jb));
         }
-        let mut mass = DMatrix::zeros(n_q, n_q);
-        mass.view_mut((0, 0), (6, 6))
-            .copy_from(&self.payload.mass_matrix());
-        if let BaseKind::Free(b) = &self.base {
-            mass.view_mut((6, 6), (6, 6)).copy_from(&b.mass_matrix());
-        }
-        // The wheel: its bearing coordinates' mass, stiffness and damping, and the map from
-        // q̇ to the rotor's angular velocity (for its gyroscopic term).
-        let mut bearing_stiffness = DMatrix::zeros(n_q, n_q);
-        let mut bearing_damping = DMatrix::zeros(n_q, n_q);
-        let mut rotor_rotation = DMatrix::zeros(3, n_q);
-        rotor_rotation.view_mut((0, 3), (3, 3)).fill_with_identity();
-        if let Some(w) = &self.wheel {
-            wheel_blocks(
-                w,
-                &self.payload.com_m,
-                n_body,
-                &mut mass,
-                &mut bearing_stiffness,
-                &mut bearing_damping,
-                &mut rotor_rotation,
-            );
-        }
-        if self.wheel.is_some() && mass.clone().cholesky().is_none() {
-            return Err(HexapodError::InvalidWheel {
-                field: "rotor_mass_kg",
-                reason: "the payload's mass properties must include the rotor: with the rotor taken out, the housing's mass matrix is not positive definite (rotor mass or inertia larger than the payload's)".into(),
-            });
-        }
+        let RigidMatrices {
+            mass,
+            bearing_stiffness,
+            bearing_damping,
+            rotor_rotation,
+        } = self.rigid_matrices()?;
         let mass_inv = mass
             .clone()
             .try_inverse()
@@ -339,6 +316,71 @@ impl Isolator {
                 transverse_inertia_kg_m2: w.wheel.transverse_inertia_kg_m2,
             }),
         })
+    }
+}
+
+/// The rigid coordinates' mass matrix, a flexible wheel's bearing stiffness and damping
+/// (zero elsewhere), and the map from q̇ to the rotor's angular velocity.
+struct RigidMatrices {
+    mass: DMatrix<f64>,
+    bearing_stiffness: DMatrix<f64>,
+    bearing_damping: DMatrix<f64>,
+    rotor_rotation: DMatrix<f64>,
+}
+
+impl Isolator {
+    /// The number of bodies' coordinates (6, or 12 with a free bus).
+    fn body_coordinates(&self) -> usize {
+        if matches!(self.base, BaseKind::Free(_)) {
+            12
+        } else {
+            6
+        }
+    }
+
+    /// The rigid coordinates' matrices; with a flexible wheel, the check that the payload's
+    /// mass properties hold the rotor (the mass matrix positive definite).
+    fn rigid_matrices(&self) -> Result<RigidMatrices, HexapodError> {
+        let n_body = self.body_coordinates();
+        let n_q = n_body + self.wheel.map_or(0, |w| w.wheel.coordinates());
+        let mut mass = DMatrix::zeros(n_q, n_q);
+        mass.view_mut((0, 0), (6, 6))
+            .copy_from(&self.payload.mass_matrix());
+        if let BaseKind::Free(b) = &self.base {
+            mass.view_mut((6, 6), (6, 6)).copy_from(&b.mass_matrix());
+        }
+        let mut bearing_stiffness = DMatrix::zeros(n_q, n_q);
+        let mut bearing_damping = DMatrix::zeros(n_q, n_q);
+        let mut rotor_rotation = DMatrix::zeros(3, n_q);
+        rotor_rotation.view_mut((0, 3), (3, 3)).fill_with_identity();
+        if let Some(w) = &self.wheel {
+            wheel_blocks(
+                w,
+                &self.payload.com_m,
+                n_body,
+                &mut mass,
+                &mut bearing_stiffness,
+                &mut bearing_damping,
+                &mut rotor_rotation,
+            );
+            if mass.clone().cholesky().is_none() {
+                return Err(HexapodError::InvalidWheel {
+                    field: "rotor_mass_kg",
+                    reason: "the payload's mass properties must include the rotor: with the rotor taken out, the housing's mass matrix is not positive definite (rotor mass or inertia larger than the payload's)".into(),
+                });
+            }
+        }
+        Ok(RigidMatrices {
+            mass,
+            bearing_stiffness,
+            bearing_damping,
+            rotor_rotation,
+        })
+    }
+
+    /// Checks that a flexible wheel fits its payload (see [`Isolator::validate`]).
+    pub(crate) fn validate_wheel_mass(&self) -> Result<(), HexapodError> {
+        self.rigid_matrices().map(|_| ())
     }
 }
 

@@ -76,6 +76,12 @@ pub struct Mode {
     /// compressibility, k_b of a three-parameter strut) and the oil's motion. Used to tell
     /// rigid-body modes from strut internal modes.
     pub rigid_energy_fraction: f64,
+    /// The number of leading entries of the shape that are the bodies' (6, or 12 with a free
+    /// bus); a flexible wheel's bearing coordinates follow.
+    pub body_coordinates: usize,
+    /// The whirl of a flexible wheel's rotor in this mode ([`LinearModel::whirl`]; `None`
+    /// without a wheel).
+    pub whirl: crate::Whirl,
 }
 
 impl Mode {
@@ -195,6 +201,7 @@ impl LinearModel {
     /// FRF, decomposes A once).
     pub fn modes_with(&self, eig: &crate::eigen::Eigenvalues) -> Result<Modes, EigenError> {
         let n_q = self.layout.n_q;
+        let body_coordinates = self.wheel.map_or(n_q, |w| w.offset);
         let eigenvalues = eig.values.clone();
         let scale = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
         let zero_tol = 1e-6 * scale;
@@ -245,6 +252,8 @@ impl LinearModel {
                     shape,
                     rigid_kinetic_fraction: 1.0,
                     rigid_energy_fraction: 1.0,
+                    body_coordinates,
+                    whirl: crate::Whirl::None,
                 });
             }
         }
@@ -295,6 +304,12 @@ impl LinearModel {
                 shape_complex,
                 rigid_kinetic_fraction: kinetic,
                 rigid_energy_fraction: energy,
+                body_coordinates,
+                whirl: if lambda.im > 0.0 {
+                    self.whirl(&v)
+                } else {
+                    crate::Whirl::None
+                },
             });
         }
         // The rigid bodies own 2·n_q states (less the zero-frequency motions): take first

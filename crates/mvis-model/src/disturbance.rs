@@ -29,6 +29,14 @@
 //! coefficient = 2.8e-6          # C_i [N/Hz² or N·m/Hz²]
 //! kind = "radial_force"         # radial_force | axial_force | radial_torque
 //!
+//! [disturbance.wheel]           # optional: the rotor on its bearings (absent: rigid)
+//! rotor_mass_kg = 3.0
+//! transverse_inertia_kg_m2 = 0.012   # J_t about the rotor centre
+//! radial_stiffness_n_per_m = 1.07e7
+//! rocking_stiffness_n_m_per_rad = 4.7e3
+//! axial_stiffness_n_per_m = 1.9e7    # optional: rigid axially if absent
+//! damping_ratio = 0.02               # of each bearing mode at zero speed
+//!
 //! [disturbance.broadband]       # optional
 //! force_psd_n2_per_hz = 1e-8
 //! torque_psd_n2m2_per_hz = 0.0
@@ -70,6 +78,24 @@ pub struct RotorTable {
     pub ramp_start_s: Option<f64>,
     /// Run-up length \[s\].
     pub ramp_duration_s: Option<f64>,
+}
+
+/// `[disturbance.wheel]`: the rotor on its bearings (DESIGN.md §12).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelTable {
+    /// m_r \[kg\].
+    pub rotor_mass_kg: f64,
+    /// J_t about the rotor centre [kg·m²].
+    pub transverse_inertia_kg_m2: f64,
+    /// k_r \[N/m\].
+    pub radial_stiffness_n_per_m: f64,
+    /// k_θ [N·m/rad].
+    pub rocking_stiffness_n_m_per_rad: f64,
+    /// k_z \[N/m\] (absent: rigid axially).
+    pub axial_stiffness_n_per_m: Option<f64>,
+    /// ζ of each bearing mode at zero speed.
+    pub damping_ratio: f64,
 }
 
 /// `[disturbance.gimbal]`.
@@ -163,6 +189,8 @@ pub struct DisturbanceTable {
     pub harmonics_csv: Option<String>,
     /// Rotor.
     pub rotor: Option<RotorTable>,
+    /// The rotor's bearings (a flexible wheel).
+    pub wheel: Option<WheelTable>,
     /// Gimbal.
     pub gimbal: Option<GimbalTable>,
     /// Imbalance.
@@ -218,6 +246,7 @@ pub fn resolve(
     });
     let cmg_only = t.preset.is_some()
         || t.rotor.is_some()
+        || t.wheel.is_some()
         || t.gimbal.is_some()
         || t.imbalance.is_some()
         || !t.harmonics.is_empty()
@@ -243,7 +272,7 @@ pub fn resolve(
                 return Err(ModelError::invalid(
                     path,
                     "disturbance.kind",
-                    "is \"sine\" but CMG fields (preset, rotor, gimbal, imbalance, harmonic, broadband) are set",
+                    "is \"sine\" but CMG fields (preset, rotor, wheel, gimbal, imbalance, harmonic, broadband) are set",
                 ));
             }
             let f = t.frequency_hz.ok_or_else(|| {
@@ -287,6 +316,47 @@ pub fn resolve(
             cmg(path, t, default_point_m, seed).map(|c| Disturbance::Cmg(Box::new(c)))
         }
     }
+}
+
+/// The flexible wheel of `[disturbance.wheel]` on the built CMG `model`: its rotor centre,
+/// its spin axis, speed and J_s at t = 0 (`None` without the table).
+pub fn resolve_wheel(
+    path: &Path,
+    t: &DisturbanceTable,
+    model: &CmgModel,
+) -> Result<Option<mvis_hexapod::MountedWheel>, ModelError> {
+    let Some(w) = &t.wheel else {
+        return Ok(None);
+    };
+    let at_start = model.evaluate(0.0);
+    if !(model.spec.spin_inertia_kg_m2 > 0.0) {
+        return Err(ModelError::invalid(
+            path,
+            "disturbance.rotor.spin_inertia_kg_m2",
+            "a flexible wheel needs the rotor's spin inertia (> 0)",
+        ));
+    }
+    let mounted = mvis_hexapod::MountedWheel {
+        wheel: mvis_hexapod::Wheel {
+            rotor_mass_kg: w.rotor_mass_kg,
+            transverse_inertia_kg_m2: w.transverse_inertia_kg_m2,
+            spin_inertia_kg_m2: model.spec.spin_inertia_kg_m2,
+            radial_stiffness_n_per_m: w.radial_stiffness_n_per_m,
+            rocking_stiffness_n_m_per_rad: w.rocking_stiffness_n_m_per_rad,
+            axial_stiffness_n_per_m: w.axial_stiffness_n_per_m,
+            damping_ratio: w.damping_ratio,
+        },
+        center_m: model.spec.rotor_center_m,
+        spin_axis: at_start.spin_axis,
+        spin_rate_rad_s: at_start.spin_rate_rad_s,
+    };
+    mounted.validate().map_err(|e| match e {
+        mvis_hexapod::HexapodError::InvalidWheel { field, reason } => {
+            ModelError::invalid(path, format!("disturbance.wheel.{field}"), reason)
+        }
+        other => ModelError::invalid(path, "disturbance.wheel", other.to_string()),
+    })?;
+    Ok(Some(mounted))
 }
 
 fn cmg(

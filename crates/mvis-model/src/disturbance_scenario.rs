@@ -74,6 +74,9 @@ impl DisturbanceScenario {
         match crate::kind::kind_of(path, text)? {
             crate::ScenarioKind::Isolator => {
                 let sc = crate::IsolatorScenario::from_toml_with(path, text, options)?;
+                if sc.isolator.wheel.is_some() {
+                    return Err(no_flexible_wheel(path).located(path, text));
+                }
                 if matches!(sc.disturbance, Disturbance::None) {
                     return Err(ModelError::invalid(
                         path,
@@ -155,6 +158,9 @@ impl DisturbanceScenario {
                 "the file has no [disturbance] section",
             ));
         };
+        if table.wheel.is_some() {
+            return Err(no_flexible_wheel(path));
+        }
         let disturbance = resolve(path, table, Vector3::zeros(), options.seed)?;
         let title = file.title.clone().unwrap_or_else(|| {
             path.file_stem()
@@ -163,4 +169,15 @@ impl DisturbanceScenario {
         });
         Self::with_grid(path, text, title, disturbance, sim.duration_s, sim.dt_s)
     }
+}
+
+/// `mvis disturbance` computes the wheel's own disturbance with the rotor rigid in its
+/// housing; with a flexible wheel the housing feels the bearing forces instead, which it does
+/// not model yet: refused rather than silently rigid.
+fn no_flexible_wheel(path: &Path) -> ModelError {
+    ModelError::invalid(
+        path,
+        "disturbance.wheel",
+        "mvis disturbance does not model a flexible wheel yet (the housing would feel the rigid rotor's disturbance); remove [disturbance.wheel] for the rigid wheel, or use mvis modes for the wheel's modes",
+    )
 }

@@ -106,11 +106,17 @@ pub(crate) fn parse_error(
 ) -> ModelError {
     let mut message = e.to_string().trim_end().to_string();
     if text.trim().is_empty() {
-        message = match expected {
-            ScenarioKind::Isolator => "the file is empty (an isolator scenario needs at least [payload], [hexapod] and [strut]; `mvis init` writes a starter)",
-            ScenarioKind::Damper => "the file is empty (a damper scenario needs a [damper] table and at least one [[case]])",
-        }
-        .into();
+        // Located at its first line, like every other scenario error.
+        return ModelError::Invalid {
+            path: path.to_path_buf(),
+            field: "scenario".into(),
+            reason: match expected {
+                ScenarioKind::Isolator => "the file is empty (an isolator scenario needs at least [payload], [hexapod] and [strut]; `mvis init` writes a starter)",
+                ScenarioKind::Damper => "the file is empty (a damper scenario needs a [damper] table and at least one [[case]])",
+            }
+            .into(),
+            location: Some(crate::locate::Location { line: 1, column: 1 }),
+        };
     } else if let Ok(t) = text.parse::<toml::Table>() {
         let damper = t.contains_key("damper") || t.contains_key("case");
         let isolator = ["payload", "hexapod", "strut"]

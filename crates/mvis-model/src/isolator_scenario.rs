@@ -907,8 +907,16 @@ impl IsolatorScenario {
                 ));
             }
         }
-        // A spinning rotor makes the payload a gyrostat in the linear model too: h at t = 0.
+        // A flexible wheel carries its momentum on its own rotor; a rigid one makes the
+        // payload a gyrostat in the linear model too: h at t = 0.
+        let wheel = match &disturbance {
+            crate::Disturbance::Cmg(model) => {
+                crate::disturbance::resolve_wheel(path, &file.disturbance, model)?
+            }
+            _ => None,
+        };
         let internal_momentum_n_m_s = match &disturbance {
+            crate::Disturbance::Cmg(_) if wheel.is_some() => Vector3::zeros(),
             crate::Disturbance::Cmg(model) => model.evaluate(0.0).momentum_n_m_s,
             _ => Vector3::zeros(),
         };
@@ -918,11 +926,14 @@ impl IsolatorScenario {
             struts,
             base,
             internal_momentum_n_m_s,
-            wheel: None,
+            wheel,
         };
-        isolator
-            .validate()
-            .map_err(|e| ctx.invalid("strut", e.to_string()))?;
+        isolator.validate().map_err(|e| match e {
+            mvis_hexapod::HexapodError::InvalidWheel { field, reason } => {
+                ctx.invalid(format!("disturbance.wheel.{field}"), reason)
+            }
+            e => ctx.invalid("strut", e.to_string()),
+        })?;
         let title = file.title.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -119,6 +119,28 @@ impl RunError {
     }
 }
 
+/// Refuses a flexible wheel where the time domain would run (it does not model one yet), as
+/// bad input located at `[disturbance.wheel]`, before anything is written.
+pub(crate) fn refuse_wheel_in_time_domain(
+    sc: &mvis_model::IsolatorScenario,
+    what: &str,
+) -> Result<(), RunError> {
+    if sc.isolator.wheel.is_none() {
+        return Ok(());
+    }
+    Err(RunError::BadInput(
+        mvis_model::ModelError::invalid(
+            &sc.path,
+            "disturbance.wheel",
+            format!(
+                "{what} does not model a flexible wheel yet (only the linear analyses do: mvis modes, and mvis transmissibility with the linear, equivalent_linear and harmonic_balance methods)"
+            ),
+        )
+        .located(&sc.path, &sc.source_text)
+        .into(),
+    ))
+}
+
 /// The files `mvis run` and `mvis transmissibility` write, by name (the `bode_*` and
 /// `amplitude_family_*` plots by prefix): a new run into a folder removes the previous run's,
 /// so that an interrupted run, a run without recordings or a scenario without

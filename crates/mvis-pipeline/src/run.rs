@@ -45,6 +45,10 @@ pub fn prepare_run<'a>(
     options: RunOptions,
     observer: &dyn Observer,
 ) -> Result<PreparedRun<'a>, RunError> {
+    if !matches!(sc.disturbance, Disturbance::None) {
+        crate::refuse_wheel_in_time_domain(sc, "mvis run's time-domain CMG run")?;
+    }
+    crate::transmissibility::check_time_domain(sc)?;
     let plan =
         mvis_analysis::run_plan::plan_run(sc).map_err(|e| RunError::from_analysis(&sc.path, e))?;
     let mut warnings = sc.warnings.clone();

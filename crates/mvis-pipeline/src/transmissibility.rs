@@ -68,6 +68,26 @@ pub(crate) fn transmissibility_part(
             "interrupted during the transmissibility sweep; the recordings hold what was simulated"
                 .into(),
         ),
+        // The sweep chooses its own stable dt, so a stepped sine that runs away was driven
+        // beyond the model's small-motion range: the excitation level is the bad input.
+        e @ TransmissibilityError::Sim(mvis_sim::SimError::Diverged { .. }) => {
+            let key = if sc.source_text.contains("excitation_amplitudes") {
+                "transmissibility.excitation_amplitudes"
+            } else {
+                "transmissibility.excitation_amplitude"
+            };
+            RunError::BadInput(
+                mvis_model::ModelError::invalid(
+                    &sc.path,
+                    key,
+                    format!(
+                        "the time_domain sweep diverged ({e}): the excitation drives the struts beyond the model's small-motion range; lower it"
+                    ),
+                )
+                .located(&sc.path, &sc.source_text)
+                .into(),
+            )
+        }
         e => RunError::bad_input(&sc.path, e),
     });
     observer.end();
@@ -150,9 +170,20 @@ pub fn prepare_transmissibility(
             sc.path.display()
         )));
     }
+    check_time_domain(sc)?;
     mvis_analysis::analyse_modes(&sc.isolator, None)
         .map_err(|e| RunError::from_analysis(&sc.path, e))?;
     Ok(PreparedTransmissibility { sc, sinks })
+}
+
+/// The stepped sine (`time_domain`) refuses a flexible wheel.
+pub(crate) fn check_time_domain(sc: &IsolatorScenario) -> Result<(), RunError> {
+    match &sc.transmissibility {
+        Some(req) if req.methods.contains(&Method::TimeDomain) => {
+            crate::refuse_wheel_in_time_domain(sc, "the time_domain method (stepped sine)")
+        }
+        _ => Ok(()),
+    }
 }
 
 impl PreparedTransmissibility<'_> {

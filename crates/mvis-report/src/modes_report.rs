@@ -29,6 +29,15 @@ pub struct ModeJson {
     /// Bus shape phase \[deg\] (free base only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub base_shape_phase_deg: Option<Vec<f64>>,
+    /// A flexible wheel's rotor whirl in this mode: `forward`, `backward` or `none` (only with
+    /// `[disturbance.wheel]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub whirl: Option<&'static str>,
+    /// |shape| of the wheel's bearing coordinates [rotor-axis translations e1 e2 (ŝ) in m,
+    /// tilts about e1 e2 in rad, relative to the largest entry of the whole shape] (only with
+    /// `[disturbance.wheel]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheel_shape_magnitude: Option<Vec<f64>>,
     /// Time constant 1/|λ| of a real (non-oscillating) pole \[s\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_constant_s: Option<f64>,
@@ -47,13 +56,22 @@ pub struct ModeJson {
 
 /// Mode JSON from a mode.
 pub fn mode_json(m: &Mode) -> ModeJson {
+    // Payload, then the bus (a free base), then a flexible wheel's coordinates.
+    let bodies = m.body_coordinates;
     let split = |v: Vec<f64>| -> (Vec<f64>, Option<Vec<f64>>) {
-        if v.len() > 6 {
-            (v[..6].to_vec(), Some(v[6..].to_vec()))
+        if bodies > 6 {
+            (v[..6].to_vec(), Some(v[6..bodies].to_vec()))
         } else {
-            (v, None)
+            (v[..6].to_vec(), None)
         }
     };
+    let has_wheel = m.shape.len() > bodies;
+    let wheel_shape_magnitude = has_wheel.then(|| {
+        m.shape_complex[bodies..]
+            .iter()
+            .map(|z| if z.norm() < 1e-12 { 0.0 } else { z.norm() })
+            .collect()
+    });
     let clean = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
     let (shape, base) = split(m.shape.iter().map(|v| clean(*v)).collect());
     let (mag, base_mag) = split(m.shape_complex.iter().map(|z| clean(z.norm())).collect());
@@ -79,6 +97,8 @@ pub fn mode_json(m: &Mode) -> ModeJson {
         base_shape: base,
         base_shape_magnitude: base_mag,
         base_shape_phase_deg: base_ph,
+        whirl: has_wheel.then(|| m.whirl.as_str()),
+        wheel_shape_magnitude,
         time_constant_s: m.time_constant_s(),
         damped_frequency_hz: m.damped_frequency_hz,
         eigenvalue_re_per_s: m.eigenvalue.re,

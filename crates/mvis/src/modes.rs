@@ -68,12 +68,13 @@ pub(crate) fn modes(
                     shape(m)
                 ),
                 None => outln!(
-                    "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}",
+                    "{:>3} {:>12.4} {:>10.4} {:>10.4}   {}{}",
                     i + 1,
                     m.frequency_hz,
                     m.damping_ratio,
                     m.damped_frequency_hz,
-                    shape(m)
+                    shape(m),
+                    m.whirl.map(|w| format!("   whirl {w}")).unwrap_or_default()
                 ),
             }
         }
