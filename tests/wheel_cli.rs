@@ -112,6 +112,14 @@ fn the_time_domain_refuses_a_flexible_wheel_before_writing_anything() {
         assert!(e.contains("flexible_wheel.toml:"), "{e}");
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
+    // `mvis check` says so instead of planning a run.
+    let o = run_mvis(EXE, &["check", SCENARIO]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("refuse a flexible wheel") && !out.contains("mvis run uses"),
+        "{out}"
+    );
     // The linear transmissibility runs.
     let o = run_mvis(
         EXE,
@@ -147,4 +155,154 @@ fn a_bad_wheel_value_names_its_key_and_line() {
         e.contains("disturbance.wheel.damping_ratio") && e.contains(&format!(":{line}:")),
         "{e}"
     );
+}
+
+fn campbell(args: &[&str]) -> std::process::Output {
+    let mut a = vec!["campbell"];
+    a.extend_from_slice(args);
+    run_mvis(EXE, &a)
+}
+
+#[test]
+fn campbell_writes_the_diagram_its_csv_and_the_crossings() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    let scenario = repo_path(SCENARIO);
+    let o = campbell(&[
+        scenario.to_str().unwrap(),
+        "--points",
+        "61",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let written: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(printed, written);
+    assert_eq!(printed["rotor"], "flexible");
+    // The default range: 0 to the scenario's top speed (the preset's 6000 rpm).
+    assert_eq!(printed["from_rpm"], 0.0);
+    assert_eq!(printed["to_rpm"], 6000.0);
+    // The CSV: the contract's columns, one row per point of the JSON.
+    let csv = std::fs::read_to_string(out.join("campbell.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(
+        rows.next().unwrap(),
+        "speed_rpm,mode,frequency_hz,damping_ratio,whirl"
+    );
+    let points = printed["points"].as_array().unwrap();
+    assert_eq!(rows.count(), points.len());
+    // At the scenario's own speed the diagram's modes are `mvis modes`' (same model, a
+    // separate command path), to 1e-9.
+    let modes = modes_of(&scenario, &dir.path().join("m"));
+    let mut at_top: Vec<(f64, String)> = points
+        .iter()
+        .filter(|p| p["speed_rpm"] == 6000.0)
+        .map(|p| {
+            (
+                p["frequency_hz"].as_f64().unwrap(),
+                p["whirl"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    at_top.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut from_modes: Vec<(f64, String)> = modes
+        .iter()
+        .filter(|m| m["frequency_hz"].as_f64().unwrap() > 0.0 && m["time_constant_s"].is_null())
+        .map(|m| {
+            (
+                m["frequency_hz"].as_f64().unwrap(),
+                m["whirl"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    from_modes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert_eq!(
+        at_top.len(),
+        from_modes.len(),
+        "{at_top:?} vs {from_modes:?}"
+    );
+    for (a, b) in at_top.iter().zip(&from_modes) {
+        assert!((a.0 - b.0).abs() <= 1e-9 * b.0, "{a:?} vs {b:?}");
+        assert_eq!(a.1, b.1);
+    }
+    // Crossings lie on their line, inside the range, and the spin line meets the rotor's
+    // backward whirl (it starts at 100 Hz at rest and falls; 1×f_s reaches 100 Hz at 6000).
+    let crossings = printed["crossings"].as_array().unwrap();
+    assert!(!crossings.is_empty());
+    for x in crossings {
+        let (s, h, f) = (
+            x["speed_rpm"].as_f64().unwrap(),
+            x["line"].as_f64().unwrap(),
+            x["frequency_hz"].as_f64().unwrap(),
+        );
+        assert!((f - h * s / 60.0).abs() < 1e-9 * f.max(1.0), "{x}");
+        assert!((0.0..=6000.0).contains(&s), "{x}");
+    }
+    assert!(
+        crossings.iter().any(|x| x["line"] == 1.0
+            && x["whirl"] == "backward"
+            && x["frequency_hz"].as_f64().unwrap() > 40.0),
+        "{crossings:#?}"
+    );
+    let svg = std::fs::read_to_string(out.join("campbell.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Campbell diagram") && svg.contains("f_s"));
+}
+
+#[test]
+fn campbell_is_the_same_on_one_thread_and_two() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = repo_path(SCENARIO);
+    let csv = |threads: &str| {
+        let out = dir.path().join(threads);
+        let o = campbell(&[
+            scenario.to_str().unwrap(),
+            "--points",
+            "30",
+            "--to-rpm",
+            "9000",
+            "--threads",
+            threads,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read(out.join("campbell.csv")).unwrap()
+    };
+    assert_eq!(csv("1"), csv("2"));
+}
+
+#[test]
+fn campbell_refuses_bad_speeds_and_a_scenario_without_a_rotor() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = repo_path(SCENARIO);
+    for (args, needle) in [
+        (vec!["--to-rpm", "-5"], "--to-rpm -5"),
+        (vec!["--from-rpm", "nan"], "--from-rpm NaN"),
+        (vec!["--from-rpm", "7000"], "--from-rpm 7000"),
+        (vec!["--points", "1"], "--points 1"),
+    ] {
+        let out = dir.path().join("bad");
+        let mut a = vec![scenario.to_str().unwrap()];
+        a.extend(args.iter().copied());
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = campbell(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{args:?}");
+    }
+    let no_rotor = repo_path("scenarios/launch/sine_qualification.toml");
+    let out = dir.path().join("none");
+    let o = campbell(&[no_rotor.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("disturbance") && stderr(&o).contains("needs a rotor"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
 }

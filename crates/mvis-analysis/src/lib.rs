@@ -14,6 +14,7 @@
 //! assert!((r.equivalent_linear.steady.force_amplitude_n - 42.0).abs() < 0.42); // paper: 42 N
 //! ```
 
+pub mod campbell;
 pub mod cmg_run;
 pub mod damper_cases;
 pub mod disturbance;

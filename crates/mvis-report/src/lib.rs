@@ -11,6 +11,7 @@
 //! ```
 
 mod atomic;
+pub mod campbell_report;
 pub mod compare;
 pub mod damper_report;
 pub mod disturbance_report;

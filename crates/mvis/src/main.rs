@@ -28,6 +28,7 @@ macro_rules! outln {
     }};
 }
 
+mod campbell;
 mod check;
 mod compare;
 mod damper;
@@ -262,6 +263,35 @@ enum Command {
         after_help = "Examples:\n  mvis study studies/orifice_viscosity_grid.toml          # → out/study/orifice_viscosity_grid\n  mvis study studies/tolerance_monte_carlo.toml --threads 2 --json\n  mvis study studies/orifice_viscosity_grid.toml --shard 0/4 --out trade   # one shard\n  mvis study merge trade                                   # join the shards\n  mvis study slurm studies/tolerance_monte_carlo.toml --shards 16 --out mc  # job-array scripts\n\nExit codes: 0 ok (failed designs are rows with status failed), 1 a failed study or missing designs at merge, 2 bad input, 130/143 interrupted (finished rows kept; --resume continues)."
     )]
     Study(study::StudyArgs),
+    /// The modes against the rotor's speed (a Campbell diagram): campbell.csv (one row per
+    /// mode per speed, with its whirl), campbell.svg (the modes with the disturbance's lines
+    /// h·f_s over them) and summary.json with the crossings of lines and modes.
+    #[command(
+        after_help = "Examples:\n  mvis campbell scenarios/wheel/flexible_wheel.toml\n  mvis campbell scenarios/wheel/flexible_wheel.toml --from-rpm 0 --to-rpm 8000 --points 400 --json"
+    )]
+    Campbell {
+        /// Isolator scenario TOML with a CMG or wheel [disturbance] (a [disturbance.wheel]
+        /// makes the rotor flexible; without one the rigid rotor's momentum splits the
+        /// payload's modes).
+        scenario: PathBuf,
+        /// Lowest speed [rpm] (default 0).
+        #[arg(long, allow_negative_numbers = true)]
+        from_rpm: Option<f64>,
+        /// Highest speed [rpm] (default: the scenario's top speed).
+        #[arg(long, allow_negative_numbers = true)]
+        to_rpm: Option<f64>,
+        /// Number of speeds, evenly spaced, 2 to 100000.
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        #[command(flatten)]
+        threads: Threads,
+        /// Output folder (default: out/campbell/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also print summary.json ({"points": [...], "crossings": [...], …}) to stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Linearise the isolator about equilibrium and list its modes (rigid-body and strut
     /// internal), the stiffness matrix about the payload COM, and the recommended dt.
     #[command(
@@ -468,6 +498,28 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             out,
             json,
         } => modes::modes(cli, scenario, out.as_deref(), *json),
+        Command::Campbell {
+            scenario,
+            from_rpm,
+            to_rpm,
+            points,
+            threads,
+            out,
+            json,
+        } => {
+            set_threads(*threads)?;
+            campbell::campbell(
+                cli,
+                scenario,
+                &campbell::SpeedRange {
+                    from_rpm: *from_rpm,
+                    to_rpm: *to_rpm,
+                    points: *points,
+                },
+                out.as_deref(),
+                *json,
+            )
+        }
         Command::Study(args) => study::study(cli, args),
         Command::Disturbance {
             scenario,
