@@ -746,3 +746,40 @@ fn a_seeded_run_says_its_seed_and_replaces_the_previous_runs_outputs() {
             .unwrap();
     assert_eq!(summary["scenario"], sc2.display().to_string());
 }
+
+/// A run with a speed ramp carries its waterfalls in run.rrd: one image entity per channel
+/// under `/waterfall`, each shown by a 2D view of the blueprint's waterfall tab.
+#[test]
+fn a_speed_ramp_puts_its_waterfalls_in_the_recording_and_the_blueprint() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario(dir.path(), 2.0, ""))
+        .unwrap()
+        .replace(
+            "[disturbance.rotor]\n",
+            "[disturbance.rotor]\nramp_from_rpm = 3000.0\nramp_to_rpm = 6000.0\nramp_start_s = 0.2\nramp_duration_s = 1.8\n",
+        );
+    let sc = dir.path().join("ramp.toml");
+    std::fs::write(&sc, text).unwrap();
+    run(dir.path(), &sc);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let info = inspect_rrd(&python, &dir.path().join("run.rrd"));
+    let paths: Vec<&str> = info["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    for c in ["base_force", "payload_acceleration"] {
+        let entity = format!("/waterfall/{c}");
+        assert!(paths.contains(&entity.as_str()), "{paths:?}");
+        let views = info["views"].as_array().unwrap();
+        assert!(
+            views.iter().any(|v| v["class"] == "2D"
+                && v["name"]
+                    .as_str()
+                    .unwrap()
+                    .starts_with(&format!("waterfall of {c}"))),
+            "{views:?}"
+        );
+    }
+}

@@ -248,6 +248,12 @@ pub struct CmgRunResult {
     pub regime: Regime,
     /// Doubtful results, in words (also printed).
     pub warnings: Vec<String>,
+    /// Waterfalls of a speed ramp after the settle time: `base_force` \[N\] (the force the
+    /// isolator transmits to its base) and `payload_acceleration` \[m/s²\] (payload COM);
+    /// empty at constant speed.
+    pub waterfalls: Vec<crate::waterfall::Waterfall>,
+    /// Why a speed ramp has no waterfall (the analysed record too short), if so.
+    pub waterfall_note: Option<String>,
 }
 
 /// The rigid-mount reference wrench at the base origin, base axes, for one step.
@@ -438,6 +444,9 @@ pub fn cmg_analysis(
             _ => None,
         })
         .collect();
+    // A speed ramp's waterfall channels, after the settle time.
+    let ramp = crate::waterfall::ramp_of(disturbance, t_end - t_start);
+    let (mut wf_force, mut wf_accel): (Vec<[f64; 3]>, Vec<[f64; 3]>) = Default::default();
     let mut steady_speed = [0.0f64; 6];
     let mut transient_speed = (0.0f64, 0.0f64, 0usize); // (speed, time, strut)
     let mut steady_stroke = 0.0f64;
@@ -464,6 +473,10 @@ pub fn cmg_analysis(
             ];
             fit.push(out.t_s, &values);
             welch.push(&values);
+            if ramp.is_some() {
+                wf_force.push(f.into());
+                wf_accel.push(a.into());
+            }
         }
         sink(out, d)
     })?;
@@ -608,7 +621,29 @@ pub fn cmg_analysis(
         }
     }
     regime.steady_peak_stroke_fraction = steady_stroke;
+    let (waterfalls, waterfall_note) = match ramp {
+        None => (Vec::new(), None),
+        Some((spin, settings)) => {
+            let at = |t: f64| crate::waterfall::speed_rpm(&spin, t);
+            let (mut done, mut note) = (Vec::new(), None);
+            for (name, unit, x) in [
+                ("base_force", "N", &wf_force),
+                ("payload_acceleration", "m/s²", &wf_accel),
+            ] {
+                match crate::waterfall::waterfall(name, unit, x, sdt, t_start, at, settings) {
+                    Ok(w) => done.push(w),
+                    Err(e) => note = Some(e.to_string()),
+                }
+            }
+            if note.is_some() {
+                done.clear();
+            }
+            (done, note)
+        }
+    };
     Ok(CmgRunResult {
+        waterfalls,
+        waterfall_note,
         sample_dt_s: sdt,
         dt_s: dt,
         steps: k,

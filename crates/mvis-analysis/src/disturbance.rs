@@ -24,6 +24,10 @@ pub struct DisturbanceRun {
     pub line_table_note: Option<String>,
     /// The top line's frequency at the top speed \[Hz\] (the spectrum plot's range).
     pub top_line_hz: f64,
+    /// Waterfalls of the force and the torque, for a speed ramp (empty at constant speed).
+    pub waterfalls: Vec<crate::waterfall::Waterfall>,
+    /// Why a speed ramp has no waterfall (the record too short for a segment), if so.
+    pub waterfall_note: Option<String>,
 }
 
 fn top_line_hz(d: &Disturbance) -> f64 {
@@ -196,7 +200,16 @@ pub fn evaluate_disturbance(d: &Disturbance, duration_s: f64, dt_s: f64) -> Dist
             Err(_) => lines.into_iter().map(|l| (l, f64::NAN)).collect(),
         }
     };
+    // A run-up's waterfalls; one that cannot be computed is said, not dropped.
+    let (waterfalls, waterfall_note) =
+        match crate::waterfall::disturbance_waterfalls(d, &samples, dt_s) {
+            None => (Vec::new(), None),
+            Some(Ok(w)) => (w, None),
+            Some(Err(e)) => (Vec::new(), Some(e.to_string())),
+        };
     DisturbanceRun {
+        waterfalls,
+        waterfall_note,
         dt_s,
         samples,
         frequencies_hz: spectrum_freqs,

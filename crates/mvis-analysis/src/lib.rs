@@ -23,6 +23,7 @@ pub mod modes;
 pub mod run_plan;
 pub mod spectrum;
 pub mod transmissibility;
+pub mod waterfall;
 pub mod welch;
 
 pub use modes::{AnalysisError, ModesAnalysis, analyse_modes};

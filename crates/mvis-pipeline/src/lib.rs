@@ -146,8 +146,9 @@ pub(crate) fn refuse_wheel_in_time_domain(
 /// so that an interrupted run, a run without recordings or a scenario without
 /// transmissibility never leaves stale results of another run beside its own. Only these
 /// names are touched.
-const RUN_OUTPUTS: [&str; 6] = [
+const RUN_OUTPUTS: [&str; 7] = [
     "summary.json",
+    "waterfall.csv",
     "run.mcap",
     "run.rrd",
     "cmg_spectra.csv",
@@ -156,8 +157,8 @@ const RUN_OUTPUTS: [&str; 6] = [
 ];
 
 /// Removes the previous run's outputs from `dir`: `summary.json`, `run.mcap`, `run.rrd`,
-/// `cmg_spectra.csv`, `cmg_spectrum.svg`, `transmissibility.csv` and the `bode_*` and
-/// `amplitude_family_*` plots.
+/// `cmg_spectra.csv`, `cmg_spectrum.svg`, `transmissibility.csv`, `waterfall.csv` and the
+/// `bode_*`, `amplitude_family_*` and `waterfall_*` plots.
 pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
     let entries = std::fs::read_dir(dir).map_err(|e| {
         RunError::Analysis(
@@ -168,7 +169,9 @@ pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         let ours = RUN_OUTPUTS.contains(&name.as_str())
-            || ((name.starts_with("bode_") || name.starts_with("amplitude_family_"))
+            || ((name.starts_with("bode_")
+                || name.starts_with("amplitude_family_")
+                || name.starts_with("waterfall_"))
                 && (name.ends_with(".svg") || name.ends_with(".png")));
         if ours && e.file_type().is_ok_and(|t| t.is_file()) {
             std::fs::remove_file(e.path()).map_err(|err| {

@@ -168,6 +168,7 @@ pub(crate) fn spectra_record(
             group("acceleration", "m/s²", Vec::new(), vector(12..15)),
         ],
         lines,
+        waterfalls: Vec::new(),
     }
 }
 

@@ -290,6 +290,17 @@ pub struct SpectraRecord {
     pub groups: Vec<SpectrumGroup>,
     /// The expected lines.
     pub lines: Vec<LineMark>,
+    /// Waterfall images of a speed ramp (PNG, as `waterfall_<channel>.png`), by channel.
+    pub waterfalls: Vec<WaterfallImage>,
+}
+
+/// One waterfall as an image.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WaterfallImage {
+    /// The channel (`base_force`, `payload_acceleration`).
+    pub channel: String,
+    /// The PNG bytes.
+    pub png: Vec<u8>,
 }
 
 /// How a run ended.

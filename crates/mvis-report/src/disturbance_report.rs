@@ -68,6 +68,13 @@ pub struct DisturbanceSummary {
     pub force_rms_n: f64,
     /// RMS of |T| over the run [N·m].
     pub torque_rms_n_m: f64,
+    /// The waterfalls of a run-up (`force` and `torque`): window, overlap, amplitude
+    /// correction and files. Absent at constant speed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waterfall: Option<crate::waterfall_report::WaterfallJson>,
+    /// Why a run-up has no waterfall, if it has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waterfall_note: Option<String>,
 }
 
 /// 1.3× the top line at the top speed (a run-up's end speed, not its start) \[Hz\].
@@ -132,6 +139,8 @@ pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSum
         amplitude_convention: "vector amplitude: the semi-major axis of the ellipse the line's vector traces (a rotating vector's magnitude)",
         force_rms_n: f_rms,
         torque_rms_n_m: t_rms,
+        waterfall: crate::waterfall_report::summary(&run.waterfalls),
+        waterfall_note: run.waterfall_note.clone(),
     }
 }
 
@@ -283,7 +292,17 @@ pub fn write_disturbance_outputs(
         "disturbance_time.svg",
         render_svg(&[force_t, torque_t], 1000, 380)?.as_bytes(),
     )?;
+    let waterfall_files = match &sc.disturbance {
+        Disturbance::Cmg(model) => crate::waterfall_report::write_waterfalls(
+            out_dir,
+            &sc.title,
+            &run.waterfalls,
+            &mvis_analysis::campbell::cmg_lines(&model.spec),
+        )?,
+        _ => Vec::new(),
+    };
     let json = crate::json_checked(&out_dir.join("summary.json"), &summary(sc, run))?;
     put("summary.json", format!("{json}\n").as_bytes())?;
+    written.extend(waterfall_files);
     Ok(written)
 }

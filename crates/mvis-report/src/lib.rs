@@ -20,6 +20,7 @@ pub mod modes_report;
 pub mod plot;
 pub mod run_report;
 pub mod transmissibility_report;
+pub mod waterfall_report;
 
 pub use atomic::{json_checked, temporary_sibling, write_atomic};
 

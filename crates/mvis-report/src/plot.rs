@@ -296,7 +296,7 @@ fn draw_stacked<DB: DrawingBackend>(backend: DB, charts: &[Chart]) -> Result<(),
 /// the system's fonts.
 const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-fn register_font_once() -> Result<(), ReportError> {
+pub(crate) fn register_font_once() -> Result<(), ReportError> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE.get_or_init(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
@@ -377,7 +377,7 @@ pub struct HeatMap {
 }
 
 /// The viridis-like colour of t ∈ [0, 1] (a five-stop ramp, dark blue to yellow).
-fn ramp(t: f64) -> RGBColor {
+pub(crate) fn ramp(t: f64) -> RGBColor {
     const STOPS: [(f64, f64, f64); 5] = [
         (68.0, 1.0, 84.0),
         (59.0, 82.0, 139.0),
@@ -475,33 +475,45 @@ pub fn render_heatmap_svg(map: &HeatMap, width: u32, height: u32) -> Result<Stri
             })
         });
         chart.draw_series(cells).map_err(|x| e(&x))?;
-        // The colour bar.
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(40)
-            .margin_bottom(60)
-            .margin_right(8)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..1.0, lo..hi)
-            .map_err(|x| e(&x))?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_label_style(("sans-serif", 12))
-            .axis_desc_style(("sans-serif", 13))
-            .y_desc(&map.z_label)
-            .y_label_formatter(&|v| tick_label_on(*v, hi - lo))
-            .draw()
-            .map_err(|x| e(&x))?;
-        let steps = 64;
-        cb.draw_series((0..steps).map(|k| {
-            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
-            Rectangle::new(
-                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
-                ramp(0.5 * (a + b)).filled(),
-            )
-        }))
-        .map_err(|x| e(&x))?;
+        draw_colour_bar(&bar, lo, hi, &map.z_label, &|v| tick_label_on(v, hi - lo))?;
         root.present().map_err(|x| e(&x))?;
     }
     Ok(svg)
+}
+
+/// A vertical colour bar from `lo` to `hi` (the [`ramp`] colours) labelled `label`, on `area`.
+pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+    tick: &dyn Fn(f64) -> String,
+) -> Result<(), ReportError> {
+    let e = |x: &dyn std::fmt::Display| ReportError::Plot(x.to_string());
+    let mut cb = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(60)
+        .margin_right(8)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..1.0, lo..hi)
+        .map_err(|x| e(&x))?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .y_desc(label)
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(|x| e(&x))?;
+    let steps = 64;
+    cb.draw_series((0..steps).map(|k| {
+        let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+        Rectangle::new(
+            [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+            ramp(0.5 * (a + b)).filled(),
+        )
+    }))
+    .map_err(|x| e(&x))?;
+    Ok(())
 }

@@ -140,6 +140,13 @@ pub struct CmgRunJson {
     /// `micro-vibration (linear regime)` when the steady c − 1 < 1 %, else
     /// `nonlinear (entrance effect matters)`.
     pub regime: &'static str,
+    /// The waterfalls of a speed ramp (`base_force`, `payload_acceleration`): window,
+    /// overlap, amplitude correction and files. Absent at constant speed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waterfall: Option<crate::waterfall_report::WaterfallJson>,
+    /// Why a speed ramp has no waterfall, if it has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waterfall_note: Option<String>,
 }
 
 fn finite(v: Option<f64>) -> Option<f64> {
@@ -258,6 +265,8 @@ pub fn cmg_json(r: &CmgRunResult, plan: &RunPlan) -> CmgRunJson {
             .transient_peak_resistance_factor_minus_one,
         transient_peak_time_s: r.regime.transient_peak_time_s,
         regime: regime_name(r.regime.steady_peak_resistance_factor_minus_one),
+        waterfall: crate::waterfall_report::summary(&r.waterfalls),
+        waterfall_note: r.waterfall_note.clone(),
     }
 }
 

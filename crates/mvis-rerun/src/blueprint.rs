@@ -268,6 +268,22 @@ pub(crate) fn layout(
             tabs.push(w.container(ContainerKind::Vertical, name, &views, None, None)?);
         }
     }
+    if !r.waterfalls.is_empty() {
+        let mut views = Vec::new();
+        for c in &r.waterfalls {
+            let origin = format!("/waterfall/{c}");
+            views.push(w.view(
+                "2D",
+                &format!(
+                    "waterfall of {c}: speed against frequency, log amplitude (waterfall_{c}.png)"
+                ),
+                &origin,
+                &[&origin],
+                Vec::new(),
+            )?);
+        }
+        tabs.push(w.container(ContainerKind::Vertical, "waterfall", &views, None, None)?);
+    }
     if r.has_bode {
         let v = w.view(
             "2D",

@@ -138,6 +138,8 @@ pub struct RerunRecorder {
     diag_pairs: Vec<String>,
     has_bode: bool,
     spectra_groups: Vec<String>,
+    /// The channels of the waterfall images logged (`/waterfall/<channel>`).
+    waterfalls: Vec<String>,
     finished: Option<PathBuf>,
 }
 
@@ -163,6 +165,7 @@ impl RerunRecorder {
             diag_pairs: Vec::new(),
             has_bode: false,
             spectra_groups: Vec::new(),
+            waterfalls: Vec::new(),
             finished: None,
         })
     }
@@ -640,6 +643,19 @@ impl Recorder for RerunRecorder {
         }
         self.flush_columns()?;
         let rec = self.rec()?;
+        // A speed ramp's waterfalls, as the PNGs beside the recording.
+        for w in &s.waterfalls {
+            rec.log_static(
+                format!("waterfall/{}", w.channel),
+                &EncodedImage::new(w.png.clone()).with_media_type(rerun::MediaType::PNG),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+        }
+        let rec = {
+            self.waterfalls
+                .extend(s.waterfalls.iter().map(|w| w.channel.clone()));
+            self.rec()?
+        };
         // The band that matters: from 1 Hz to the decade above 1.3× the top expected line
         // (the whole 0.1 Hz – Nyquist span squeezed the lines into a sliver).
         let f_top = s.lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);

@@ -22,6 +22,9 @@ pub(crate) fn disturbance(
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
+    if let (Some(note), false) = (&summary.waterfall_note, cli.quiet) {
+        eprintln!("warning: {}: no waterfall: {note}", scenario.display());
+    }
     if json {
         crate::print_json(&summary)?;
     } else if !cli.quiet {
@@ -65,6 +68,21 @@ pub(crate) fn disturbance(
             summary.force_rms_n,
             summary.torque_rms_n_m
         );
+        if let Some(w) = &summary.waterfall {
+            outln!(
+                "waterfall: {} spectra of {:.3} s ({:.3} Hz bins, flat-top window, {:.0} % overlap) → {}, {}",
+                w.segments,
+                w.segment_s,
+                w.bin_hz,
+                100.0 * w.overlap,
+                w.csv,
+                w.channels
+                    .iter()
+                    .map(|c| c.plot.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
         outln!("wrote {}", dir.display());
     }
     Ok(())
