@@ -259,3 +259,43 @@ fn a_run_with_a_speed_ramp_writes_the_transmitted_force_and_acceleration_waterfa
         assert!((f - f_s).abs() <= bin, "{t} s: {f} Hz vs f_s {f_s} Hz");
     }
 }
+
+/// Pins two review findings: a near-step ramp asked for a 44 µs segment and wrote no
+/// waterfall; a later run without a waterfall left the previous run's files beside its own
+/// summary.
+#[test]
+fn a_step_in_speed_still_has_a_waterfall_and_a_later_run_leaves_no_stale_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("step.toml");
+    std::fs::write(
+        &sc,
+        runup().replace("ramp_duration_s = 4.0", "ramp_duration_s = 1e-6"),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let disturbance = |scenario: &std::path::Path| {
+        let o = run_mvis(
+            EXE,
+            &[
+                "disturbance",
+                scenario.to_str().unwrap(),
+                "--json",
+                "--quiet",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str::<Value>(&stdout(&o)).unwrap()
+    };
+    let v = disturbance(&sc);
+    assert!(
+        (v["waterfall"]["segment_s"].as_f64().unwrap() - 8.0 / 256.0).abs() < 1e-12,
+        "{v}"
+    );
+    assert!(out.join("waterfall.csv").exists());
+    let v = disturbance(&repo_path("scenarios/disturbance/hr16_wheel.toml"));
+    assert!(v.get("waterfall").is_none());
+    assert!(!out.join("waterfall.csv").exists());
+    assert!(!out.join("waterfall_force.png").exists());
+}

@@ -12,8 +12,8 @@
 //!   of the ellipse they trace ([`crate::lines::vector_amplitude`]): a rotating force of
 //!   magnitude A reads A, the convention of the line tables;
 //! - the segment length, unless given, keeps the top line from moving more than one bin
-//!   within a segment, T = 1/√(h_top·ḟ_s,max) (a bin 1/T), and at most an eighth of the
-//!   record; a constant speed takes the eighth.
+//!   within a segment, T = 1/√(h_top·ḟ_s,max) (a bin 1/T), at most an eighth of the record
+//!   and at least 1/256 of it (a near-step ramp); a constant speed takes the eighth.
 //!
 //! Limitations: a line moves by up to one bin within a segment during a ramp, so the peak of
 //! a ramping line reads somewhat low (the energy spreads over the bins it crosses); the
@@ -52,8 +52,10 @@ impl WaterfallSettings {
     ) -> Self {
         let eighth = duration_s / 8.0;
         let sweep = top_harmonic.abs() * max_spin_rate_change_hz_per_s.abs();
+        // A near-step ramp would ask for a vanishing segment: never below 1/256 of the
+        // record (the constant stretches around a step still read correctly).
         let segment_s = if sweep > 0.0 {
-            (1.0 / sweep.sqrt()).min(eighth)
+            (1.0 / sweep.sqrt()).min(eighth).max(duration_s / 256.0)
         } else {
             eighth
         };
@@ -110,7 +112,8 @@ fn format_bin(b: f64) -> String {
 pub enum WaterfallError {
     /// The record is shorter than one segment, or the segment shorter than 8 samples.
     #[error(
-        "a waterfall needs segments of at least 8 samples within the record: {samples} samples at {dt_s} s cannot hold a {segment_s} s segment"
+        "a waterfall segment of {segment_s:.3e} s is {} samples at {dt_s} s in a record of {samples} samples: it needs at least 8 samples and must fit in the record (lengthen simulation.duration_s or shorten simulation.dt_s)",
+        (segment_s / dt_s).round()
     )]
     TooShort {
         /// Samples in the record.

@@ -292,6 +292,10 @@ pub fn write_disturbance_outputs(
         "disturbance_time.svg",
         render_svg(&[force_t, torque_t], 1000, 380)?.as_bytes(),
     )?;
+    // A previous run's waterfall never stays beside a run that has none.
+    if run.waterfalls.is_empty() {
+        crate::waterfall_report::remove_stale(out_dir)?;
+    }
     let waterfall_files = match &sc.disturbance {
         Disturbance::Cmg(model) => crate::waterfall_report::write_waterfalls(
             out_dir,
