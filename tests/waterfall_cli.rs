@@ -82,17 +82,13 @@ fn peak_in(bins: &[(f64, f64)], lo: f64, hi: f64) -> (f64, f64) {
         .fold((0.0, -1.0), |a, b| if b.1 > a.1 { b } else { a })
 }
 
-#[test]
-fn a_run_up_waterfall_follows_its_lines_and_reads_their_amplitudes() {
-    let dir = tempfile::tempdir().unwrap();
-    let sc = dir.path().join("runup.toml");
-    std::fs::write(&sc, runup()).unwrap();
-    let out = dir.path().join("out");
+/// `mvis disturbance SCENARIO --json --quiet --out OUT`, which must succeed: its summary.
+fn disturbance(scenario: &std::path::Path, out: &std::path::Path) -> Value {
     let o = run_mvis(
         EXE,
         &[
             "disturbance",
-            sc.to_str().unwrap(),
+            scenario.to_str().unwrap(),
             "--json",
             "--quiet",
             "--out",
@@ -100,7 +96,16 @@ fn a_run_up_waterfall_follows_its_lines_and_reads_their_amplitudes() {
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    serde_json::from_str(&stdout(&o)).unwrap()
+}
+
+#[test]
+fn a_run_up_waterfall_follows_its_lines_and_reads_their_amplitudes() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("runup.toml");
+    std::fs::write(&sc, runup()).unwrap();
+    let out = dir.path().join("out");
+    let v = disturbance(&sc, &out);
     let w = &v["waterfall"];
     assert_eq!(w["window"], "flat_top");
     assert_eq!(w["overlap"], 0.75);
@@ -175,21 +180,7 @@ fn a_run_up_waterfall_follows_its_lines_and_reads_their_amplitudes() {
 fn a_constant_speed_has_no_waterfall() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = run_mvis(
-        EXE,
-        &[
-            "disturbance",
-            repo_path("scenarios/disturbance/hr16_wheel.toml")
-                .to_str()
-                .unwrap(),
-            "--json",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let v = disturbance(&repo_path("scenarios/disturbance/hr16_wheel.toml"), &out);
     assert!(v.get("waterfall").is_none());
     assert!(!out.join("waterfall.csv").exists());
 }
@@ -273,28 +264,13 @@ fn a_step_in_speed_still_has_a_waterfall_and_a_later_run_leaves_no_stale_one() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    let disturbance = |scenario: &std::path::Path| {
-        let o = run_mvis(
-            EXE,
-            &[
-                "disturbance",
-                scenario.to_str().unwrap(),
-                "--json",
-                "--quiet",
-                "--out",
-                out.to_str().unwrap(),
-            ],
-        );
-        assert!(o.status.success(), "{}", stderr(&o));
-        serde_json::from_str::<Value>(&stdout(&o)).unwrap()
-    };
-    let v = disturbance(&sc);
+    let v = disturbance(&sc, &out);
     assert!(
         (v["waterfall"]["segment_s"].as_f64().unwrap() - 8.0 / 256.0).abs() < 1e-12,
         "{v}"
     );
     assert!(out.join("waterfall.csv").exists());
-    let v = disturbance(&repo_path("scenarios/disturbance/hr16_wheel.toml"));
+    let v = disturbance(&repo_path("scenarios/disturbance/hr16_wheel.toml"), &out);
     assert!(v.get("waterfall").is_none());
     assert!(!out.join("waterfall.csv").exists());
     assert!(!out.join("waterfall_force.png").exists());

@@ -116,17 +116,12 @@ fn modes_at(
     let linear = iso.linearise()?;
     let eig = mvis_hexapod::eigen::eigenvalues(&linear.a)?;
     let modes: Modes = linear.modes_with(&eig)?;
-    if let Some(m) = modes
-        .rigid
-        .iter()
-        .chain(&modes.strut)
-        .find(|m| !m.damping_ratio.is_finite() || m.damping_ratio < -1e-6)
-    {
-        return Err(AnalysisError::IllConditioned(format!(
-            "at {speed_rpm} rpm an eigenvalue {:.4e}{:+.4e}i (ζ = {:.3}) grows, which no passive isolator with a spinning rotor can",
-            m.eigenvalue.re, m.eigenvalue.im, m.damping_ratio
-        )));
-    }
+    crate::modes::passive_modes_do_not_grow(&modes).map_err(|e| match e {
+        AnalysisError::IllConditioned(m) => {
+            AnalysisError::IllConditioned(format!("at {speed_rpm} rpm: {m}"))
+        }
+        e => e,
+    })?;
     Ok(SpeedModes {
         modes: modes
             .rigid

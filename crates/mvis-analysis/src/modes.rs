@@ -74,7 +74,7 @@ pub fn dt_too_large_reason(
 /// no eigenvalue grows. One that does (ζ < −1e-6) is round-off in a model whose time scales
 /// span more than double precision resolves (an orifice 1000× too small, a 1e-9 Pa bulk
 /// modulus), and every number derived from it would be wrong: an error, not a table.
-fn passive_modes_do_not_grow(modes: &mvis_hexapod::Modes) -> Result<(), AnalysisError> {
+pub(crate) fn passive_modes_do_not_grow(modes: &mvis_hexapod::Modes) -> Result<(), AnalysisError> {
     let all = || modes.rigid.iter().chain(&modes.strut);
     if let Some(m) = all().find(|m| {
         !(m.damping_ratio.is_finite() && m.eigenvalue.re.is_finite()) || m.damping_ratio < -1e-6

@@ -228,7 +228,7 @@ pub fn ramp_of(
     };
     let lines = crate::campbell::cmg_lines(&model.spec);
     let top_h = lines.iter().copied().fold(1.0, f64::max);
-    let top_rpm = from_rpm.abs().max(to_rpm.abs());
+    let top_rpm = crate::campbell::top_speed_rpm(&model.spec);
     let rate = if ramp_s > 0.0 {
         (to_rpm - from_rpm).abs() / 60.0 / ramp_s
     } else {

@@ -420,22 +420,19 @@ fn cmg_part(
         mvis_model::Disturbance::Cmg(m) => mvis_analysis::campbell::cmg_lines(&m.spec),
         _ => Vec::new(),
     };
-    let waterfall_files =
+    let written =
         mvis_report::waterfall_report::write_waterfalls(dir, &sc.title, &r.waterfalls, &lines)
             .map_err(|e| RunError::analysis("writing the waterfalls", e))?;
     let mut spectra = spectra_record(&r, plan);
-    for (w, path) in r.waterfalls.iter().zip(waterfall_files.iter().skip(1)) {
-        let png = std::fs::read(path).map_err(|e| {
-            RunError::Analysis(anyhow::anyhow!(
-                "reading the waterfall plot {}: {e}",
-                path.display()
-            ))
-        })?;
-        spectra.waterfalls.push(mvis_record::WaterfallImage {
+    spectra.waterfalls = r
+        .waterfalls
+        .iter()
+        .zip(written.pngs)
+        .map(|(w, png)| mvis_record::WaterfallImage {
             channel: w.channel.clone(),
             png,
-        });
-    }
+        })
+        .collect();
     rec.spectra(&spectra)
         .map_err(|e| RunError::analysis("recording the spectra", e))?;
     mvis_report::run_report::write_cmg(dir, &r, plan, &sc.title)

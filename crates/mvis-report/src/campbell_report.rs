@@ -206,12 +206,10 @@ fn chart(title: &str, c: &Campbell) -> Chart {
                 .collect(),
         ));
     }
-    let mut chart = Chart::new(
+    Chart::new(
         format!("{title}: Campbell diagram"),
         "rotor speed [rpm]",
         "natural frequency [Hz]",
         series,
-    );
-    chart.legend_lower_left = false;
-    chart
+    )
 }

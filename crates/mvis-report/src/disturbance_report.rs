@@ -296,17 +296,17 @@ pub fn write_disturbance_outputs(
     if run.waterfalls.is_empty() {
         crate::waterfall_report::remove_stale(out_dir)?;
     }
-    let waterfall_files = match &sc.disturbance {
+    let waterfalls = match &sc.disturbance {
         Disturbance::Cmg(model) => crate::waterfall_report::write_waterfalls(
             out_dir,
             &sc.title,
             &run.waterfalls,
             &mvis_analysis::campbell::cmg_lines(&model.spec),
         )?,
-        _ => Vec::new(),
+        _ => Default::default(),
     };
     let json = crate::json_checked(&out_dir.join("summary.json"), &summary(sc, run))?;
     put("summary.json", format!("{json}\n").as_bytes())?;
-    written.extend(waterfall_files);
+    written.extend(waterfalls.files);
     Ok(written)
 }

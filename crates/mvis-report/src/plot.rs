@@ -296,7 +296,7 @@ fn draw_stacked<DB: DrawingBackend>(backend: DB, charts: &[Chart]) -> Result<(),
 /// the system's fonts.
 const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-pub(crate) fn register_font_once() -> Result<(), ReportError> {
+fn register_font_once() -> Result<(), ReportError> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE.get_or_init(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
@@ -317,13 +317,22 @@ pub fn render_png(
     height_each: u32,
     path: &std::path::Path,
 ) -> Result<Vec<u8>, ReportError> {
+    write_png(path, stacked_size(charts, width, height_each), |b| {
+        draw_stacked(b, charts)
+    })
+}
+
+/// Draws a `size` bitmap with `draw` into a PNG file at `path` (a temporary sibling, renamed
+/// once complete, removed on failure) and returns its bytes.
+pub(crate) fn write_png(
+    path: &std::path::Path,
+    size: (u32, u32),
+    draw: impl FnOnce(BitMapBackend<'_>) -> Result<(), ReportError>,
+) -> Result<Vec<u8>, ReportError> {
     register_font_once()?;
     let tmp = path.with_extension("png.partial.png");
     let result = (|| {
-        draw_stacked(
-            BitMapBackend::new(&tmp, stacked_size(charts, width, height_each)),
-            charts,
-        )?;
+        draw(BitMapBackend::new(&tmp, size))?;
         let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
             path: tmp.clone(),
             source,

@@ -112,23 +112,34 @@ pub fn remove_stale(dir: &Path) -> Result<(), ReportError> {
     Ok(())
 }
 
-/// Writes `waterfall.csv` and the plots into `dir` (returns them); `lines` are the harmonic numbers h of
-/// the lines h·f_s drawn over the plots.
+/// What [`write_waterfalls`] wrote.
+#[derive(Clone, Debug, Default)]
+pub struct WrittenWaterfalls {
+    /// `waterfall.csv` and the plots.
+    pub files: Vec<std::path::PathBuf>,
+    /// The PNG bytes of each waterfall's plot, in the waterfalls' order.
+    pub pngs: Vec<Vec<u8>>,
+}
+
+/// Writes `waterfall.csv` and the plots into `dir` (nothing without waterfalls); `lines` are
+/// the harmonic numbers h of the lines h·f_s drawn over the plots.
 pub fn write_waterfalls(
     dir: &Path,
     title: &str,
     waterfalls: &[Waterfall],
     lines: &[f64],
-) -> Result<Vec<std::path::PathBuf>, ReportError> {
+) -> Result<WrittenWaterfalls, ReportError> {
+    let mut written = WrittenWaterfalls::default();
     if waterfalls.is_empty() {
-        return Ok(Vec::new());
+        return Ok(written);
     }
-    let mut written = vec![dir.join("waterfall.csv")];
-    write_atomic(&written[0], csv(waterfalls).as_bytes())?;
+    let csv_path = dir.join("waterfall.csv");
+    write_atomic(&csv_path, csv(waterfalls).as_bytes())?;
+    written.files.push(csv_path);
     for w in waterfalls {
         let path = dir.join(format!("waterfall_{}.png", w.channel));
-        render_png(title, w, lines, &path)?;
-        written.push(path);
+        written.pngs.push(render_png(title, w, lines, &path)?);
+        written.files.push(path);
     }
     Ok(written)
 }
@@ -136,27 +147,16 @@ pub fn write_waterfalls(
 /// Decades of amplitude shown below the peak.
 const DECADES: f64 = 5.0;
 
-/// Renders one waterfall as a PNG at `path` (via a temporary sibling, renamed at the end).
+/// Renders one waterfall as a PNG at `path` and returns its bytes.
 pub fn render_png(
     title: &str,
     w: &Waterfall,
     lines: &[f64],
     path: &Path,
-) -> Result<(), ReportError> {
-    crate::plot::register_font_once()?;
-    let tmp = crate::temporary_sibling(path).with_extension("png");
-    let result = draw(BitMapBackend::new(&tmp, (1000, 760)), title, w, lines)
-        .map_err(ReportError::Plot)
-        .and_then(|()| {
-            std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
-        });
-    if result.is_err() {
-        let _removed = std::fs::remove_file(&tmp);
-    }
-    result
+) -> Result<Vec<u8>, ReportError> {
+    crate::plot::write_png(path, (1000, 760), |b| {
+        draw(b, title, w, lines).map_err(ReportError::Plot)
+    })
 }
 
 fn draw<DB: DrawingBackend>(

@@ -642,6 +642,8 @@ impl Recorder for RerunRecorder {
             return Ok(());
         }
         self.flush_columns()?;
+        self.waterfalls
+            .extend(s.waterfalls.iter().map(|w| w.channel.clone()));
         let rec = self.rec()?;
         // A speed ramp's waterfalls, as the PNGs beside the recording.
         for w in &s.waterfalls {
@@ -651,11 +653,6 @@ impl Recorder for RerunRecorder {
             )
             .map_err(|x| err(&self.tmp, x))?;
         }
-        let rec = {
-            self.waterfalls
-                .extend(s.waterfalls.iter().map(|w| w.channel.clone()));
-            self.rec()?
-        };
         // The band that matters: from 1 Hz to the decade above 1.3× the top expected line
         // (the whole 0.1 Hz – Nyquist span squeezed the lines into a sliver).
         let f_top = s.lines.iter().map(|l| l.frequency_hz).fold(0.0, f64::max);
