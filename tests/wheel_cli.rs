@@ -248,6 +248,33 @@ fn campbell_writes_the_diagram_its_csv_and_the_crossings() {
             && x["frequency_hz"].as_f64().unwrap() > 40.0),
         "{crossings:#?}"
     );
+    // Each line's steady base response at each speed; the dynamic imbalance's moment peaks
+    // at the rotor's backward-whirl crossing of the spin line (within two speed steps).
+    let lines = std::fs::read_to_string(out.join("campbell_lines.csv")).unwrap();
+    let mut rows = lines.lines();
+    assert_eq!(
+        rows.next().unwrap(),
+        "speed_rpm,line,source,kind,frequency_hz,disturbance_amplitude,base_force_n,base_moment_n_m"
+    );
+    assert_eq!(
+        rows.count(),
+        2 * 60,
+        "two lines (U_s, U_d) at each speed above rest"
+    );
+    let peaks = printed["line_peaks"].as_array().unwrap();
+    let dynamic = peaks
+        .iter()
+        .find(|p| p["source"] == "dynamic_imbalance")
+        .unwrap();
+    let backward_crossing = crossings
+        .iter()
+        .filter(|x| x["line"] == 1.0 && x["whirl"] == "backward")
+        .map(|x| x["speed_rpm"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(
+        (dynamic["speed_rpm"].as_f64().unwrap() - backward_crossing).abs() <= 2.0 * 100.0,
+        "{dynamic} vs the crossing at {backward_crossing} rpm"
+    );
     let svg = std::fs::read_to_string(out.join("campbell.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("Campbell diagram") && svg.contains("f_s"));
 }

@@ -255,6 +255,80 @@ pub fn campbell(
     })
 }
 
+/// One disturbance line's steady transmitted wrench at one speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LineResponse {
+    /// Rotor speed \[rpm\].
+    pub speed_rpm: f64,
+    /// The line's harmonic number h.
+    pub line: f64,
+    /// `static_imbalance`, `dynamic_imbalance` or `harmonic`.
+    pub source: &'static str,
+    /// What the line is.
+    pub kind: mvis_cmg::HarmonicKind,
+    /// h·f_s \[Hz\].
+    pub frequency_hz: f64,
+    /// The line's own amplitude at the rotor [N or N·m] (U_s·Ω², U_d·Ω², C_i·f_s²).
+    pub disturbance_amplitude: f64,
+    /// The base reaction force it causes, vector amplitude \[N\].
+    pub base_force_n: f64,
+    /// The base reaction moment about the base origin, vector amplitude [N·m].
+    pub base_moment_n_m: f64,
+}
+
+/// The steady response of the base to each line of a CMG `disturbance` at each speed (the
+/// linear model at that speed, the line's wrench acting on the rotor: through the bearings of
+/// a flexible wheel, [`mvis_hexapod::LinearModel::rotor_wrench_map`]). Where a line crosses a
+/// bearing mode the transmitted force is amplified by the mode's 1/(2ζ) (Masterson's
+/// structural amplification). Lines are taken one at a time (lines at one frequency add
+/// with their phases); the gimbal is held at its angle at t = 0.
+pub fn line_responses(
+    isolator: &Isolator,
+    rotor: Rotor,
+    disturbance: &mvis_model::Disturbance,
+    speeds_rpm: &[f64],
+) -> Result<Vec<LineResponse>, AnalysisError> {
+    let mvis_model::Disturbance::Cmg(model) = disturbance else {
+        return Ok(Vec::new());
+    };
+    let center = model.spec.rotor_center_m;
+    let per_speed: Vec<Vec<LineResponse>> = speeds_rpm
+        .par_iter()
+        .map(|&speed_rpm| {
+            let lin = isolator_at_speed(isolator, rotor, speed_rpm).linearise()?;
+            let lines = model.lines_at(speed_rpm * std::f64::consts::TAU / 60.0);
+            let mut out = Vec::with_capacity(lines.len());
+            for l in lines.iter().filter(|l| l.frequency_hz > 0.0) {
+                let w = std::f64::consts::TAU * l.frequency_hz;
+                let t = lin
+                    .rotor_force_transmissibility(w, &center)
+                    .ok_or_else(|| {
+                        AnalysisError::IllConditioned(format!(
+                            "at {speed_rpm} rpm the response at {} Hz is singular",
+                            l.frequency_hz
+                        ))
+                    })?;
+                let u = crate::run_plan::line_phasor(disturbance, l);
+                let y: Vec<Complex64> = (0..6)
+                    .map(|r| (0..6).map(|c| t[(r, c)] * u[c]).sum())
+                    .collect();
+                out.push(LineResponse {
+                    speed_rpm,
+                    line: l.harmonic,
+                    source: l.source,
+                    kind: l.kind,
+                    frequency_hz: l.frequency_hz,
+                    disturbance_amplitude: l.amplitude,
+                    base_force_n: crate::lines::vector_amplitude(&y[0..3]),
+                    base_moment_n_m: crate::lines::vector_amplitude(&y[3..6]),
+                });
+            }
+            Ok(out)
+        })
+        .collect::<Result<_, AnalysisError>>()?;
+    Ok(per_speed.into_iter().flatten().collect())
+}
+
 /// `points` speeds from `from_rpm` to `to_rpm`, evenly spaced.
 pub fn speed_grid(from_rpm: f64, to_rpm: f64, points: usize) -> Vec<f64> {
     (0..points)

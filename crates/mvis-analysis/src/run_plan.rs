@@ -271,7 +271,7 @@ pub fn lines_at_top_speed(d: &Disturbance) -> Vec<Line> {
 /// The complex wrench amplitude [F; T] (payload axes, at the line's point) of a line, for
 /// the accuracy prediction: a radial vector rotates in the rotor plane, an axial one acts
 /// along the spin axis; a sine wrench is F·sin ωt.
-fn line_phasor(d: &Disturbance, line: &Line) -> [Complex64; 6] {
+pub(crate) fn line_phasor(d: &Disturbance, line: &Line) -> [Complex64; 6] {
     let mut u = [Complex64::new(0.0, 0.0); 6];
     let mut put = |off: usize, v: [Complex64; 3]| {
         for k in 0..3 {

@@ -192,3 +192,63 @@ fn a_rigid_rotors_momentum_lowers_the_payload_precession_with_speed() {
     }
     assert!(lowest[12] < 0.5 * lowest[0], "{lowest:?}");
 }
+
+/// Structural amplification (issue 15): on a stiff isolator (struts of 1e10 N/m, so the
+/// housing barely moves) the static imbalance's force reaches the base through the bearings,
+/// and against speed it peaks where the spin line crosses the radial mode √(k_r/m_r), at the
+/// single-degree-of-freedom amplification 1/(2ζ) of the transmitted force (within 2 %; the
+/// exact peak of |k + jcω|/|k − mω² + jcω| is √(1 + 4ζ²)/(2ζ), 0.08 % above).
+#[test]
+fn the_spin_line_force_is_amplified_by_one_over_two_zeta_at_the_radial_crossing() {
+    let zeta = 0.02;
+    let w = Wheel::example(zeta);
+    let centre = Vector3::new(0.002, -0.001, 0.12);
+    let mut iso = Isolator::cmg_example(DamperLaw::Dashpot {
+        damping_n_s_per_m: 50.0,
+    });
+    for s in iso.struts.iter_mut() {
+        s.parallel_stiffness_n_per_m = 1e10;
+    }
+    iso.wheel = Some(MountedWheel {
+        wheel: w,
+        center_m: centre,
+        spin_axis: Vector3::z(),
+        spin_rate_rad_s: 0.0,
+    });
+    let spec = mvis_cmg::CmgSpec {
+        dynamic_imbalance_kg_m2: 0.0,
+        harmonics: Vec::new(),
+        spin_inertia_kg_m2: w.spin_inertia_kg_m2,
+        ..mvis_cmg::CmgSpec::hr16_100(centre)
+    };
+    let d = mvis_model::Disturbance::Cmg(Box::new(spec.build().unwrap()));
+    let radial_rpm = 60.0 * (w.radial_stiffness_n_per_m / w.rotor_mass_kg).sqrt() / TAU;
+    let speeds = speed_grid(0.9 * radial_rpm, 1.1 * radial_rpm, 2001);
+    let r = mvis_analysis::campbell::line_responses(&iso, Rotor::Flexible, &d, &speeds).unwrap();
+    assert_eq!(
+        r.len(),
+        speeds.len(),
+        "one line (the static imbalance) per speed"
+    );
+    let (peak_rpm, amplification) = r
+        .iter()
+        .map(|x| (x.speed_rpm, x.base_force_n / x.disturbance_amplitude))
+        .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let want = 1.0 / (2.0 * zeta);
+    assert!(
+        (amplification / want - 1.0).abs() < 0.02,
+        "peak amplification {amplification}, 1/(2ζ) = {want}"
+    );
+    assert!(
+        (peak_rpm / radial_rpm - 1.0).abs() < 2e-3,
+        "peak at {peak_rpm} rpm, the radial crossing at {radial_rpm} rpm"
+    );
+    // Far below the mode the rotor follows the housing: the base feels the imbalance itself.
+    let low =
+        mvis_analysis::campbell::line_responses(&iso, Rotor::Flexible, &d, &[0.05 * radial_rpm])
+            .unwrap();
+    assert!(
+        (low[0].base_force_n / low[0].disturbance_amplitude - 1.0).abs() < 0.01,
+        "{low:?}"
+    );
+}

@@ -62,6 +62,52 @@ impl LinearModel {
         (b, jt * &self.c_tension)
     }
 
+    /// The input map (n×6) of a wrench [F; T] acting on the rotor at its centre, payload
+    /// axes: the imbalances' and harmonics' wrench. With a flexible wheel F does work on the
+    /// rotor centre's absolute displacement (the payload's motion there plus the bearing
+    /// translations) and T on the rotor's absolute rotation (the payload's plus the bearing
+    /// tilts), so the housing feels them only through the bearings; the generalised force is
+    /// then divided by the mass matrix. Without a wheel the rotor is rigid in the housing and
+    /// this is the payload wrench at `center_m` (with a wheel its own centre is used). A stiff
+    /// wheel gives the rigid rotor's map. `None` if the mass matrix is not positive definite
+    /// (never for a model that [`crate::Isolator::linearise`] built).
+    pub fn rotor_wrench_map(&self, center_m: &Vector3<f64>) -> Option<DMatrix<f64>> {
+        let Some(w) = &self.wheel else {
+            return Some(&self.b_wrench * self.wrench_at_point_to_com(center_m));
+        };
+        let n_q = self.layout.n_q;
+        let mut q = DMatrix::zeros(n_q, 6);
+        q.view_mut((0, 0), (3, 3)).fill_with_identity();
+        q.view_mut((3, 0), (3, 3)).copy_from(&skew(&w.arm_m));
+        q.view_mut((3, 3), (3, 3)).fill_with_identity();
+        for k in 0..w.translations {
+            for i in 0..3 {
+                q[(w.offset + k, i)] = w.axes[k][i];
+            }
+        }
+        for k in 0..2 {
+            for i in 0..3 {
+                q[(w.offset + w.translations + k, 3 + i)] = w.axes[k][i];
+            }
+        }
+        let accel = self.mass.clone().cholesky()?.solve(&q);
+        let mut b = DMatrix::zeros(self.layout.n, 6);
+        b.view_mut((n_q, 0), (n_q, 6)).copy_from(&accel);
+        Some(b)
+    }
+
+    /// T(jω) (6×6) from a wrench on the rotor at its centre ([`Self::rotor_wrench_map`]) to
+    /// the base reaction wrench about the base origin. Fixed base.
+    pub fn rotor_force_transmissibility(
+        &self,
+        omega_rad_s: f64,
+        center_m: &Vector3<f64>,
+    ) -> Option<DMatrix<Complex64>> {
+        let (_, out) = self.force_maps(center_m);
+        let x = self.solve_at(omega_rad_s, &self.rotor_wrench_map(center_m)?)?;
+        Some(out.map(|v| Complex64::new(v, 0.0)) * x)
+    }
+
     /// The prescribed-base input maps for q_b and q̇_b (n×6 each).
     pub fn base_input_maps(&self) -> (DMatrix<f64>, DMatrix<f64>) {
         let n = self.layout.n;

@@ -108,11 +108,17 @@ fn a_stiff_wheel_is_the_rigid_rotor() {
     let (lf, lr) = (flexible.linearise().unwrap(), rigid.linearise().unwrap());
     let point = mounted(stiff, omega).center_m;
     for f_hz in [3.0, 7.0, 20.0, 100.0] {
-        let x = lf.force_transmissibility(TAU * f_hz, &point).unwrap();
         let y = lr.force_transmissibility(TAU * f_hz, &point).unwrap();
         let scale = y.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        let diff = (&x - &y).iter().map(|v| v.norm()).fold(0.0, f64::max);
-        assert!(diff / scale < 1e-5, "{f_hz} Hz: {diff:e} of {scale:e}");
+        // Both a wrench on the housing and one on the rotor (the imbalances': through the
+        // stiff bearings) reach the base as on the rigid rotor.
+        for x in [
+            lf.force_transmissibility(TAU * f_hz, &point).unwrap(),
+            lf.rotor_force_transmissibility(TAU * f_hz, &point).unwrap(),
+        ] {
+            let diff = (&x - &y).iter().map(|v| v.norm()).fold(0.0, f64::max);
+            assert!(diff / scale < 1e-5, "{f_hz} Hz: {diff:e} of {scale:e}");
+        }
     }
 }
 
@@ -128,8 +134,17 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 /// Housing and rotor as two free bodies in absolute coordinates (each: its centre's
 /// displacement, its small rotation), struts on the housing, the bearings as springs on the
 /// relative motion at the rotor centre, the motor's hold on the spin as a torsion spring of
-/// 1e12 N·m/rad, the rotor's momentum on its own rotation: M·q̈ + (C − G)·q̇ + K·q = 0.
-fn two_body_eigenvalues(iso: &Isolator, strut_c: f64) -> Vec<Complex64> {
+/// 1e12 N·m/rad, the rotor's momentum on its own rotation: M·q̈ + (C − G)·q̇ + K·q = Q.
+struct TwoBody {
+    m: DMatrix<f64>,
+    c: DMatrix<f64>,
+    g: DMatrix<f64>,
+    k: DMatrix<f64>,
+    /// The strut Jacobian at the housing COM (6×6, on q[0..6]).
+    j: nalgebra::Matrix6<f64>,
+}
+
+fn two_body(iso: &Isolator, strut_c: f64) -> TwoBody {
     let w = iso.wheel.unwrap();
     let r = &w.wheel;
     let s = w.spin_axis.normalize();
@@ -190,6 +205,12 @@ fn two_body_eigenvalues(iso: &Isolator, strut_c: f64) -> Vec<Complex64> {
     let mut g = DMatrix::zeros(n, n);
     g.view_mut((9, 9), (3, 3))
         .copy_from(&skew(&(s * r.spin_inertia_kg_m2 * w.spin_rate_rad_s)));
+    TwoBody { m, c, g, k, j }
+}
+
+fn two_body_eigenvalues(iso: &Isolator, strut_c: f64) -> Vec<Complex64> {
+    let TwoBody { m, c, g, k, .. } = two_body(iso, strut_c);
+    let n = m.nrows();
     let m_inv = m.try_inverse().unwrap();
     let mut a = DMatrix::zeros(2 * n, 2 * n);
     a.view_mut((0, n), (n, n)).fill_with_identity();
@@ -228,6 +249,48 @@ fn coupled_modes_equal_an_independent_two_body_eigenproblem() {
                 "{speed_rpm} rpm: {x} has no match ({nearest:e})"
             );
         }
+    }
+}
+
+/// The imbalances act on the rotor (issue 15): the base reaction to a wrench on the rotor of
+/// a flexible wheel, through the bearings, equals the independent two-body model's forced
+/// response, D(ω)·q = Q with D = −ω²M + jω(C − G) + K and the base wrench J_b0ᵀ·(k_a + jωc)·J·q,
+/// to 1e-7 (rotor centre 6 cm off the COM, near and between the rotor's modes).
+#[test]
+fn a_wrench_on_the_rotor_reaches_the_base_as_the_two_body_model_says() {
+    let strut_c = 40.0;
+    let mut iso = Isolator::cmg_example(DamperLaw::Dashpot {
+        damping_n_s_per_m: strut_c,
+    });
+    let centre = Vector3::new(0.05, -0.03, 0.16);
+    iso.wheel = Some(MountedWheel {
+        center_m: centre,
+        ..mounted(wheel(0.02), rpm(4000.0))
+    });
+    let lin = iso.linearise().unwrap();
+    let tb = two_body(&iso, strut_c);
+    let ka = iso.struts[0].parallel_stiffness_n_per_m;
+    let jb0 = iso.hexapod.base_jacobian_at_rest(&Vector3::zeros());
+    for f_hz in [4.0, 60.0, 100.0, 180.0, 300.0, 410.0] {
+        let w = TAU * f_hz;
+        let ours = lin.rotor_force_transmissibility(w, &centre).unwrap();
+        let cz = |v: f64| Complex64::new(v, 0.0);
+        let d = tb.m.map(|v| cz(-w * w * v))
+            + (&tb.c - &tb.g).map(|v| Complex64::new(0.0, w * v))
+            + tb.k.map(cz);
+        let mut q = DMatrix::zeros(12, 6);
+        for i in 0..6 {
+            q[(6 + i, i)] = cz(1.0); // F on the rotor centre, T on the rotor
+        }
+        let x = d.lu().solve(&q).unwrap();
+        let strut = Complex64::new(ka, w * strut_c);
+        let theirs = jb0.transpose().map(cz) * (tb.j.map(cz) * x.view((0, 0), (6, 6)) * strut);
+        let scale = theirs.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let diff = (&ours - &theirs)
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        assert!(diff / scale < 1e-7, "{f_hz} Hz: {diff:e} of {scale:e}");
     }
 }
 

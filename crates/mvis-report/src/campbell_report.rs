@@ -1,11 +1,13 @@
 //! Outputs of `mvis campbell`: `campbell.csv` (`speed_rpm,mode,frequency_hz,damping_ratio,whirl`,
 //! one row per mode per speed), `campbell.svg` (the modes against speed with the lines h·f_s
-//! drawn over them and the crossings marked; `campbell.png` the same as a bitmap) and `summary.json` (with `points` and
-//! `crossings`, which `--json` prints).
+//! drawn over them and the crossings marked; `campbell.png` the same as a bitmap),
+//! `campbell_lines.csv` (each disturbance line's steady base force and moment at each speed)
+//! and `summary.json` (with `points`, `crossings` and each line's peak, which `--json`
+//! prints).
 
 use std::fmt::Write as _;
 
-use mvis_analysis::campbell::Campbell;
+use mvis_analysis::campbell::{Campbell, LineResponse};
 use serde::Serialize;
 
 use crate::ReportError;
@@ -69,6 +71,85 @@ pub struct CampbellSummary {
     pub points: Vec<PointJson>,
     /// Where the lines cross the modes.
     pub crossings: Vec<CrossingJson>,
+    /// The base's steady response to each line against speed (`campbell_lines.csv`): per
+    /// line, where it peaks.
+    pub line_peaks: Vec<LinePeakJson>,
+}
+
+/// Where one line's transmitted wrench peaks over the speed range.
+#[derive(Clone, Debug, Serialize)]
+pub struct LinePeakJson {
+    /// The line's harmonic number h.
+    pub line: f64,
+    /// static_imbalance | dynamic_imbalance | harmonic.
+    pub source: &'static str,
+    /// radial_force | axial_force | radial_torque.
+    pub kind: &'static str,
+    /// Speed of the peak \[rpm\].
+    pub speed_rpm: f64,
+    /// h·f_s there \[Hz\].
+    pub frequency_hz: f64,
+    /// The base force there \[N\] (force lines) or the base moment [N·m] (torque lines).
+    pub transmitted: f64,
+    /// `transmitted` over the line's own amplitude at that speed (1 when the rotor follows a
+    /// rigid housing; 1/(2ζ) at a bearing mode on a stiff isolator).
+    pub transmitted_per_disturbance: f64,
+}
+
+/// The peak of each line of `responses` (by harmonic number and source).
+pub fn line_peaks(responses: &[LineResponse]) -> Vec<LinePeakJson> {
+    let mut peaks: Vec<LinePeakJson> = Vec::new();
+    for r in responses {
+        let transmitted = match r.kind {
+            mvis_cmg::HarmonicKind::RadialTorque => r.base_moment_n_m,
+            _ => r.base_force_n,
+        };
+        let entry = LinePeakJson {
+            line: r.line,
+            source: r.source,
+            kind: r.kind.as_str(),
+            speed_rpm: r.speed_rpm,
+            frequency_hz: r.frequency_hz,
+            transmitted,
+            transmitted_per_disturbance: if r.disturbance_amplitude > 0.0 {
+                transmitted / r.disturbance_amplitude
+            } else {
+                0.0
+            },
+        };
+        match peaks
+            .iter_mut()
+            .find(|p| p.line == r.line && p.source == r.source && p.kind == entry.kind)
+        {
+            Some(p) if p.transmitted < transmitted => *p = entry,
+            Some(_) => {}
+            None => peaks.push(entry),
+        }
+    }
+    peaks
+}
+
+/// `campbell_lines.csv`: each line's steady base response at each speed.
+pub fn lines_csv(responses: &[LineResponse]) -> String {
+    let mut s = String::from(
+        "speed_rpm,line,source,kind,frequency_hz,disturbance_amplitude,base_force_n,base_moment_n_m\n",
+    );
+    for r in responses {
+        // Writing to a String cannot fail.
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{}",
+            r.speed_rpm,
+            r.line,
+            r.source,
+            r.kind.as_str(),
+            r.frequency_hz,
+            r.disturbance_amplitude,
+            r.base_force_n,
+            r.base_moment_n_m
+        );
+    }
+    s
 }
 
 /// How the summary says modes are tracked.
@@ -80,6 +161,7 @@ pub fn summary(
     title: &str,
     rotor: &'static str,
     c: &Campbell,
+    responses: &[LineResponse],
 ) -> CampbellSummary {
     CampbellSummary {
         command: "campbell",
@@ -114,6 +196,7 @@ pub fn summary(
                 whirl: x.whirl.as_str(),
             })
             .collect(),
+        line_peaks: line_peaks(responses),
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use mvis_analysis::campbell::{
-    Rotor, campbell as campbell_diagram, cmg_lines, speed_grid, top_speed_rpm,
+    Rotor, campbell as campbell_diagram, cmg_lines, line_responses, speed_grid, top_speed_rpm,
 };
 
 use crate::{Cli, Failure, create_out_dir, load_options, out_dir_for, progress, write_json};
@@ -99,12 +99,16 @@ pub(crate) fn campbell(
     );
     let diagram = campbell_diagram(&sc.isolator, rotor, &speeds, &lines)
         .map_err(|e| Failure::from_analysis(scenario, e))?;
+    let responses = line_responses(&sc.isolator, rotor, &sc.disturbance, &speeds)
+        .map_err(|e| Failure::from_analysis(scenario, e))?;
     bar.finish_and_clear();
     let rotor_name = match rotor {
         Rotor::Flexible => "flexible",
         Rotor::Rigid { .. } => "rigid",
     };
-    let summary = mvis_report::campbell_report::summary(scenario, &sc.title, rotor_name, &diagram);
+    let summary = mvis_report::campbell_report::summary(
+        scenario, &sc.title, rotor_name, &diagram, &responses,
+    );
     let svg =
         mvis_report::campbell_report::svg(&sc.title, &diagram).context("plotting campbell.svg")?;
     let dir = out_dir_for("campbell", scenario, out);
@@ -118,6 +122,10 @@ pub(crate) fn campbell(
         mvis_report::campbell_report::csv(&diagram).as_bytes(),
     )?;
     write("campbell.svg", svg.as_bytes())?;
+    write(
+        "campbell_lines.csv",
+        mvis_report::campbell_report::lines_csv(&responses).as_bytes(),
+    )?;
     mvis_report::campbell_report::png(&sc.title, &diagram, &dir.join("campbell.png"))
         .context("plotting campbell.png")?;
     write_json(&dir.join("summary.json"), &summary)?;
@@ -157,6 +165,25 @@ pub(crate) fn campbell(
                     x.whirl
                 );
             }
+        }
+        outln!(
+            "each line's largest steady transmitted force (moment for torque lines) at the base:"
+        );
+        for p in &summary.line_peaks {
+            outln!(
+                "  {:>5}× {:<18} {:>9.1} rpm {:>9.2} Hz  {:.4e} {}  ({:.2}× the line's own amplitude)",
+                p.line,
+                p.source,
+                p.speed_rpm,
+                p.frequency_hz,
+                p.transmitted,
+                if p.kind == "radial_torque" {
+                    "N·m"
+                } else {
+                    "N"
+                },
+                p.transmitted_per_disturbance
+            );
         }
         outln!("wrote {}", dir.display());
     }
