@@ -24,7 +24,11 @@ fn code_keys(isolator: bool, toml_text: &str) -> BTreeSet<String> {
         .split("expected one of ")
         .nth(1)
         .unwrap_or_else(|| panic!("no key list in: {err}"));
-    tail.split(',')
+    // The list is one line; a hint may follow it.
+    tail.lines()
+        .next()
+        .unwrap_or_default()
+        .split(',')
         .map(|s| s.trim().trim_matches('`').trim().to_string())
         .filter(|s| !s.is_empty())
         .collect()

@@ -322,6 +322,16 @@ fn campbell_refuses_bad_speeds_and_a_scenario_without_a_rotor() {
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
         assert!(!out.exists(), "{args:?}");
     }
+    // A disturbance-only file is named as such (it used to stop at "missing field `payload`").
+    let o = campbell(&[repo_path("scenarios/disturbance/hr16_wheel.toml")
+        .to_str()
+        .unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("hint: this is a disturbance scenario"),
+        "{}",
+        stderr(&o)
+    );
     let no_rotor = repo_path("scenarios/launch/sine_qualification.toml");
     let out = dir.path().join("none");
     let o = campbell(&[no_rotor.to_str().unwrap(), "--out", out.to_str().unwrap()]);

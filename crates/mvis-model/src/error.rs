@@ -126,6 +126,11 @@ pub(crate) fn parse_error(
             ScenarioKind::Isolator if damper && !isolator => message.push_str(
                 "\nhint: this is a damper scenario ([damper] and [[case]] tables): use `mvis damper`",
             ),
+            ScenarioKind::Isolator if !damper && !isolator && t.contains_key("disturbance") => {
+                message.push_str(
+                    "\nhint: this is a disturbance scenario (a [disturbance] without [payload], [hexapod] and [strut]): `mvis disturbance` evaluates it; this command needs an isolator scenario",
+                )
+            }
             ScenarioKind::Damper if isolator && !damper => message.push_str(
                 "\nhint: this is an isolator scenario: use `mvis run`, `modes`, `transmissibility` or `check`",
             ),
