@@ -21,7 +21,7 @@
 //! Assumptions: the gimbal is held at its angle at t = 0; the operating point (the strut
 //! linearisation) does not change with speed.
 
-use mvis_hexapod::{Isolator, Modes, Whirl};
+use mvis_hexapod::{Isolator, LinearModel, Modes, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 
@@ -107,13 +107,8 @@ struct SpeedModes {
     modes: Vec<(Vec<Complex64>, f64, f64, Whirl)>,
 }
 
-fn modes_at(
-    isolator: &Isolator,
-    rotor: Rotor,
-    speed_rpm: f64,
-) -> Result<SpeedModes, AnalysisError> {
-    let iso = isolator_at_speed(isolator, rotor, speed_rpm);
-    let linear = iso.linearise()?;
+/// The oscillatory body modes of the model linearised at `speed_rpm`.
+fn modes_at(linear: &LinearModel, speed_rpm: f64) -> Result<SpeedModes, AnalysisError> {
     let eig = mvis_hexapod::eigen::eigenvalues(&linear.a)?;
     let modes: Modes = linear.modes_with(&eig)?;
     crate::modes::passive_modes_do_not_grow(&modes).map_err(|e| match e {
@@ -160,10 +155,36 @@ pub fn campbell(
     speeds_rpm: &[f64],
     lines: &[f64],
 ) -> Result<Campbell, AnalysisError> {
-    let per_speed: Vec<SpeedModes> = speeds_rpm
+    campbell_with_line_responses(
+        isolator,
+        rotor,
+        speeds_rpm,
+        lines,
+        &mvis_model::Disturbance::None,
+    )
+    .map(|(c, _)| c)
+}
+
+/// [`campbell`] and [`line_responses`] of `disturbance` from one linearisation per speed.
+pub fn campbell_with_line_responses(
+    isolator: &Isolator,
+    rotor: Rotor,
+    speeds_rpm: &[f64],
+    lines: &[f64],
+    disturbance: &mvis_model::Disturbance,
+) -> Result<(Campbell, Vec<LineResponse>), AnalysisError> {
+    let (per_speed, responses): (Vec<SpeedModes>, Vec<Vec<LineResponse>>) = speeds_rpm
         .par_iter()
-        .map(|&s| modes_at(isolator, rotor, s))
-        .collect::<Result<_, _>>()?;
+        .map(|&s| {
+            let linear = isolator_at_speed(isolator, rotor, s).linearise()?;
+            Ok((
+                modes_at(&linear, s)?,
+                responses_at(&linear, disturbance, s)?,
+            ))
+        })
+        .collect::<Result<Vec<_>, AnalysisError>>()?
+        .into_iter()
+        .unzip();
     // Track: number the first speed's modes in frequency order; then match by MAC.
     let mut next_id = 0usize;
     let mut previous: Vec<(usize, Vec<Complex64>)> = Vec::new();
@@ -247,12 +268,15 @@ pub fn campbell(
             .then(a.line.total_cmp(&b.line))
             .then(a.mode.cmp(&b.mode))
     });
-    Ok(Campbell {
-        speeds_rpm: speeds_rpm.to_vec(),
-        lines: lines.to_vec(),
-        points,
-        crossings,
-    })
+    Ok((
+        Campbell {
+            speeds_rpm: speeds_rpm.to_vec(),
+            lines: lines.to_vec(),
+            points,
+            crossings,
+        },
+        responses.into_iter().flatten().collect(),
+    ))
 }
 
 /// One disturbance line's steady transmitted wrench at one speed.
@@ -288,45 +312,55 @@ pub fn line_responses(
     disturbance: &mvis_model::Disturbance,
     speeds_rpm: &[f64],
 ) -> Result<Vec<LineResponse>, AnalysisError> {
+    let per_speed: Vec<Vec<LineResponse>> = speeds_rpm
+        .par_iter()
+        .map(|&s| {
+            let linear = isolator_at_speed(isolator, rotor, s).linearise()?;
+            responses_at(&linear, disturbance, s)
+        })
+        .collect::<Result<_, AnalysisError>>()?;
+    Ok(per_speed.into_iter().flatten().collect())
+}
+
+/// The base's response to each line of a CMG `disturbance` (none for another) at one speed,
+/// from the model linearised there.
+fn responses_at(
+    lin: &LinearModel,
+    disturbance: &mvis_model::Disturbance,
+    speed_rpm: f64,
+) -> Result<Vec<LineResponse>, AnalysisError> {
     let mvis_model::Disturbance::Cmg(model) = disturbance else {
         return Ok(Vec::new());
     };
     let center = model.spec.rotor_center_m;
-    let per_speed: Vec<Vec<LineResponse>> = speeds_rpm
-        .par_iter()
-        .map(|&speed_rpm| {
-            let lin = isolator_at_speed(isolator, rotor, speed_rpm).linearise()?;
-            let lines = model.lines_at(speed_rpm * std::f64::consts::TAU / 60.0);
-            let mut out = Vec::with_capacity(lines.len());
-            for l in lines.iter().filter(|l| l.frequency_hz > 0.0) {
-                let w = std::f64::consts::TAU * l.frequency_hz;
-                let t = lin
-                    .rotor_force_transmissibility(w, &center)
-                    .ok_or_else(|| {
-                        AnalysisError::IllConditioned(format!(
-                            "at {speed_rpm} rpm the response at {} Hz is singular",
-                            l.frequency_hz
-                        ))
-                    })?;
-                let u = crate::run_plan::line_phasor(disturbance, l);
-                let y: Vec<Complex64> = (0..6)
-                    .map(|r| (0..6).map(|c| t[(r, c)] * u[c]).sum())
-                    .collect();
-                out.push(LineResponse {
-                    speed_rpm,
-                    line: l.harmonic,
-                    source: l.source,
-                    kind: l.kind,
-                    frequency_hz: l.frequency_hz,
-                    disturbance_amplitude: l.amplitude,
-                    base_force_n: crate::lines::vector_amplitude(&y[0..3]),
-                    base_moment_n_m: crate::lines::vector_amplitude(&y[3..6]),
-                });
-            }
-            Ok(out)
-        })
-        .collect::<Result<_, AnalysisError>>()?;
-    Ok(per_speed.into_iter().flatten().collect())
+    let lines = model.lines_at(speed_rpm * std::f64::consts::TAU / 60.0);
+    let mut out = Vec::with_capacity(lines.len());
+    for l in lines.iter().filter(|l| l.frequency_hz > 0.0) {
+        let w = std::f64::consts::TAU * l.frequency_hz;
+        let t = lin
+            .rotor_force_transmissibility(w, &center)
+            .ok_or_else(|| {
+                AnalysisError::IllConditioned(format!(
+                    "at {speed_rpm} rpm the response at {} Hz is singular",
+                    l.frequency_hz
+                ))
+            })?;
+        let u = crate::run_plan::line_phasor(disturbance, l);
+        let y: Vec<Complex64> = (0..6)
+            .map(|r| (0..6).map(|c| t[(r, c)] * u[c]).sum())
+            .collect();
+        out.push(LineResponse {
+            speed_rpm,
+            line: l.harmonic,
+            source: l.source,
+            kind: l.kind,
+            frequency_hz: l.frequency_hz,
+            disturbance_amplitude: l.amplitude,
+            base_force_n: crate::lines::vector_amplitude(&y[0..3]),
+            base_moment_n_m: crate::lines::vector_amplitude(&y[3..6]),
+        });
+    }
+    Ok(out)
 }
 
 /// `points` speeds from `from_rpm` to `to_rpm`, evenly spaced.

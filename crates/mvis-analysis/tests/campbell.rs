@@ -230,6 +230,16 @@ fn the_spin_line_force_is_amplified_by_one_over_two_zeta_at_the_radial_crossing(
         speeds.len(),
         "one line (the static imbalance) per speed"
     );
+    // The Campbell command's path (one linearisation per speed for both) gives the same.
+    let (_, together) = mvis_analysis::campbell::campbell_with_line_responses(
+        &iso,
+        Rotor::Flexible,
+        &speeds[..50],
+        &[1.0],
+        &d,
+    )
+    .unwrap();
+    assert_eq!(together, r[..50]);
     let (peak_rpm, amplification) = r
         .iter()
         .map(|x| (x.speed_rpm, x.base_force_n / x.disturbance_amplitude))

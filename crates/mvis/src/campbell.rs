@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use mvis_analysis::campbell::{
-    Rotor, campbell as campbell_diagram, cmg_lines, line_responses, speed_grid, top_speed_rpm,
+    Rotor, campbell_with_line_responses, cmg_lines, speed_grid, top_speed_rpm,
 };
 
 use crate::{Cli, Failure, create_out_dir, load_options, out_dir_for, progress, write_json};
@@ -97,10 +97,9 @@ pub(crate) fn campbell(
         1,
         &format!("Campbell diagram: modes at {} speeds", speeds.len()),
     );
-    let diagram = campbell_diagram(&sc.isolator, rotor, &speeds, &lines)
-        .map_err(|e| Failure::from_analysis(scenario, e))?;
-    let responses = line_responses(&sc.isolator, rotor, &sc.disturbance, &speeds)
-        .map_err(|e| Failure::from_analysis(scenario, e))?;
+    let (diagram, responses) =
+        campbell_with_line_responses(&sc.isolator, rotor, &speeds, &lines, &sc.disturbance)
+            .map_err(|e| Failure::from_analysis(scenario, e))?;
     bar.finish_and_clear();
     let rotor_name = match rotor {
         Rotor::Flexible => "flexible",
