@@ -1,7 +1,8 @@
 //! The flexible wheel end to end (`scenarios/wheel/flexible_wheel.toml`): `mvis modes` lists
 //! the rotor's bearing modes with their whirl, the whirl pair brackets the rigid-housing
-//! closed form's split, the commands whose time domain does not model the wheel refuse it
-//! before writing anything, and a bad wheel key is located.
+//! closed form's split, the time domain runs it (mvis run, and mvis disturbance at the
+//! housing through the bearings) and refuses a turning gimbal before writing anything, and a
+//! bad wheel key is located.
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -95,31 +96,91 @@ fn modes_list_the_wheel_modes_with_their_whirl() {
 }
 
 #[test]
-fn the_time_domain_refuses_a_flexible_wheel_before_writing_anything() {
+fn the_time_domain_runs_a_flexible_wheel_and_refuses_it_on_a_turning_gimbal() {
     let dir = tempfile::tempdir().unwrap();
-    for args in [vec!["run", SCENARIO], vec!["disturbance", SCENARIO]] {
-        let out = dir.path().join(args[0]);
-        let mut a = args.clone();
-        a.extend(["--out", out.to_str().unwrap()]);
-        let o = run_mvis(EXE, &a);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    // mvis run: the CMG run with the rotor on its bearings, at a step that resolves them.
+    let out = dir.path().join("run");
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            SCENARIO,
+            "--quiet",
+            "--no-rerun",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rule = summary["cmg_run"]["dt_rule"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert!(rule.contains("427.7 Hz"), "{rule}");
+    // mvis disturbance: the rotor's disturbance at the housing, through the bearings (the
+    // static imbalance's 100 Hz line, 1.895 N on the rotor, reaches the housing amplified by
+    // the 300 Hz radial mode: 1/(1 − (1/3)²) = 1.125).
+    let out = dir.path().join("disturbance");
+    let o = run_mvis(
+        EXE,
+        &[
+            "disturbance",
+            SCENARIO,
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(
+        d["housing_note"].as_str().unwrap().contains("bearings"),
+        "{d}"
+    );
+    let line = d["lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["source"] == "static_imbalance")
+        .unwrap();
+    let ratio = line["measured_amplitude"].as_f64().unwrap() / line["amplitude"].as_f64().unwrap();
+    assert!((ratio / 1.125 - 1.0).abs() < 2e-3, "amplification {ratio}");
+    // A turning gimbal would turn the bearing axes, which the time domain holds fixed: both
+    // refuse it, located at the rate, before writing anything.
+    let text = std::fs::read_to_string(repo_path(SCENARIO)).unwrap()
+        + "\n[disturbance.gimbal]\naxis = [1.0, 0.0, 0.0]\nrate_deg_s = 5.73\n";
+    let p = dir.path().join("gimbal.toml");
+    std::fs::write(&p, &text).unwrap();
+    let rate_line = text
+        .lines()
+        .position(|l| l.starts_with("rate_deg_s"))
+        .unwrap()
+        + 1;
+    for command in ["run", "disturbance"] {
+        let out = dir.path().join(format!("g_{command}"));
+        let o = run_mvis(
+            EXE,
+            &[command, p.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        );
+        assert_eq!(o.status.code(), Some(2), "{command}: {}", stderr(&o));
         let e = stderr(&o);
         assert!(
-            e.contains("disturbance.wheel") && e.contains("flexible wheel"),
-            "{e}"
+            e.contains("disturbance.gimbal.rate_deg_s")
+                && e.contains(&format!("gimbal.toml:{rate_line}:")),
+            "{command}: {e}"
         );
-        // Located at the table (file:line:column).
-        assert!(e.contains("flexible_wheel.toml:"), "{e}");
-        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+        assert!(!out.exists(), "{command} wrote {}", out.display());
     }
-    // `mvis check` says so instead of planning a run.
+    // mvis check plans the run, and says what a turning gimbal would meet.
     let o = run_mvis(EXE, &["check", SCENARIO]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let out = stdout(&o);
-    assert!(
-        out.contains("refuse a flexible wheel") && !out.contains("mvis run uses"),
-        "{out}"
-    );
+    assert!(stdout(&o).contains("mvis run uses"), "{}", stdout(&o));
+    let o = run_mvis(EXE, &["check", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let all = stdout(&o) + &stderr(&o);
+    assert!(all.contains("mvis run would refuse this"), "{all}");
     // The linear transmissibility runs.
     let o = run_mvis(
         EXE,

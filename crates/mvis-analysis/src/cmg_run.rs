@@ -86,6 +86,9 @@ pub fn run_coupled(
             force_n: force,
             torque_n_m: torque,
             application_point_m: point,
+            // A flexible wheel's rotor takes the imbalances and harmonics (and its momentum);
+            // the housing feels them through the bearings.
+            wrench_on_rotor: rotor,
             internal_momentum_n_m_s: d.momentum_n_m_s,
             internal_momentum_rate_n_m: d.momentum_rate_n_m,
             ..Inputs::default()

@@ -28,6 +28,9 @@ pub struct DisturbanceRun {
     pub waterfalls: Vec<crate::waterfall::Waterfall>,
     /// Why a speed ramp has no waterfall (the record too short for a segment), if so.
     pub waterfall_note: Option<String>,
+    /// With a flexible wheel: how the samples were obtained (the rotor's disturbance through
+    /// its bearings on a rigid housing).
+    pub housing_note: Option<String>,
 }
 
 fn top_line_hz(d: &Disturbance) -> f64 {
@@ -96,9 +99,117 @@ pub fn expected_lines(d: &Disturbance) -> Vec<Line> {
     }
 }
 
-/// Evaluates a disturbance over `duration_s` at `dt_s` and analyses its spectrum.
-pub fn evaluate_disturbance(d: &Disturbance, duration_s: f64, dt_s: f64) -> DisturbanceRun {
+/// Steps per period of a flexible wheel's fastest bearing mode in [`through_bearings`].
+pub const BEARING_STEPS_PER_PERIOD: f64 = 200.0;
+
+/// A CMG's samples at the housing through a flexible wheel's bearings (the rotor on a rigid
+/// housing, [`mvis_sim::BlockedRotor`]): the wrench on the rotor drives it, and each sample's
+/// force and torque (about the rotor centre) become the bearings' wrench on the housing. The
+/// rotor is integrated at a substep that gives [`BEARING_STEPS_PER_PERIOD`] steps per period
+/// of its fastest mode on a rigid housing at the top speed (radial, axial or forward whirl);
+/// the CMG is evaluated at every substep. The rotor starts [`BEARING_SETTLE_DECAYS`] decay
+/// times of its slowest bearing mode before t = 0 (a wheel at speed has been spinning: its
+/// start-up transient leaked into the least-squares lines by up to 150 % on the small ones),
+/// at most [`MAX_BEARING_PREROLL_S`].
+pub fn through_bearings(
+    model: &mvis_cmg::CmgModel,
+    wheel: &mvis_hexapod::MountedWheel,
+    n: usize,
+    dt_s: f64,
+) -> BearingSamples {
+    let w = &wheel.wheel;
+    let top_rad_s = crate::campbell::top_speed_rpm(&model.spec) * std::f64::consts::TAU / 60.0;
+    let fastest_rad_s = [
+        (w.radial_stiffness_n_per_m / w.rotor_mass_kg).sqrt(),
+        w.axial_stiffness_n_per_m
+            .map_or(0.0, |k| (k / w.rotor_mass_kg).sqrt()),
+        w.whirl_frequencies_rad_s(top_rad_s).1,
+    ]
+    .into_iter()
+    .fold(0.0, f64::max);
+    let needed = std::f64::consts::TAU / (BEARING_STEPS_PER_PERIOD * fastest_rad_s);
+    let substeps = (dt_s / needed).ceil().max(1.0) as usize;
+    let dt_sub = dt_s / substeps as f64;
+    // The slowest decay of the bearing modes at the starting speed.
+    let slowest_decay_s = w
+        .modes_on_rigid_housing(wheel.spin_rate_rad_s)
+        .ok()
+        .and_then(|modes| {
+            modes
+                .iter()
+                .map(|m| 1.0 / (m.damping_ratio * std::f64::consts::TAU * m.frequency_hz))
+                .reduce(f64::max)
+        })
+        .unwrap_or(f64::INFINITY);
+    let preroll_s = (BEARING_SETTLE_DECAYS * slowest_decay_s).min(MAX_BEARING_PREROLL_S);
+    let preroll_steps = (preroll_s / dt_sub).ceil() as usize;
+    let mut rotor = mvis_sim::BlockedRotor::new(wheel);
+    let mut stepper = CmgStepper::new(model, -(preroll_steps as f64) * dt_sub, dt_sub);
+    let mut current = stepper.next_sample();
+    let mut wrench = (Vector3::zeros(), Vector3::zeros());
+    // One substep: the rotor under the sample at its start, then the next sample.
+    let mut advance = |current: &mut DisturbanceSample,
+                       wrench: &mut (Vector3<f64>, Vector3<f64>)| {
+        *wrench = rotor.step(
+            &current.force_n,
+            &current.torque_n_m,
+            &current.momentum_n_m_s,
+            dt_sub,
+        );
+        *current = stepper.next_sample();
+    };
+    for _ in 0..preroll_steps {
+        advance(&mut current, &mut wrench);
+    }
+    let mut samples = Vec::with_capacity(n);
+    for _ in 0..n {
+        samples.push(DisturbanceSample {
+            force_n: wrench.0,
+            torque_n_m: wrench.1,
+            ..current
+        });
+        for _ in 0..substeps {
+            advance(&mut current, &mut wrench);
+        }
+    }
+    BearingSamples {
+        samples,
+        substeps,
+        preroll_s: preroll_steps as f64 * dt_sub,
+        settled: slowest_decay_s * BEARING_SETTLE_DECAYS <= MAX_BEARING_PREROLL_S,
+    }
+}
+
+/// Decay times of the slowest bearing mode the blocked rotor runs before t = 0.
+pub const BEARING_SETTLE_DECAYS: f64 = 10.0;
+
+/// The longest pre-roll \[s\] (undamped or nearly undamped bearings never settle).
+pub const MAX_BEARING_PREROLL_S: f64 = 20.0;
+
+/// [`through_bearings`]' result.
+#[derive(Clone, Debug)]
+pub struct BearingSamples {
+    /// The housing's samples at k·dt.
+    pub samples: Vec<DisturbanceSample>,
+    /// Rotor substeps per sample.
+    pub substeps: usize,
+    /// How long the rotor ran before t = 0 \[s\].
+    pub preroll_s: f64,
+    /// Whether that was [`BEARING_SETTLE_DECAYS`] decay times (false: the start-up transient
+    /// is still in the record).
+    pub settled: bool,
+}
+
+/// Evaluates a disturbance over `duration_s` at `dt_s` and analyses its spectrum; with a
+/// flexible `wheel`, at the housing, through its bearings ([`through_bearings`]).
+pub fn evaluate_disturbance(
+    d: &Disturbance,
+    wheel: Option<&mvis_hexapod::MountedWheel>,
+    duration_s: f64,
+    dt_s: f64,
+) -> DisturbanceRun {
     let n = (duration_s / dt_s).round().max(1.0) as usize;
+    let mut housing_note = None;
     let (samples, lines): (Vec<DisturbanceSample>, Vec<Line>) = match d {
         Disturbance::None => (vec![DisturbanceSample::default(); n], Vec::new()),
         Disturbance::Sine {
@@ -112,11 +223,32 @@ pub fn evaluate_disturbance(d: &Disturbance, duration_s: f64, dt_s: f64) -> Dist
                 .collect();
             (s, expected_lines(d))
         }
-        Disturbance::Cmg(model) => {
-            let mut stepper = CmgStepper::new(model, 0.0, dt_s);
-            let s = (0..n).map(|_| stepper.next_sample()).collect();
-            (s, expected_lines(d))
-        }
+        Disturbance::Cmg(model) => match wheel {
+            None => {
+                let mut stepper = CmgStepper::new(model, 0.0, dt_s);
+                let s = (0..n).map(|_| stepper.next_sample()).collect();
+                (s, expected_lines(d))
+            }
+            Some(w) => {
+                let b = through_bearings(model, w, n, dt_s);
+                let settle = if b.settled {
+                    format!(
+                        "run for {:.3} s before t = 0 so that its start-up transient has decayed",
+                        b.preroll_s
+                    )
+                } else {
+                    format!(
+                        "run for {:.3} s before t = 0, which does not settle its lightly damped bearings: their start-up transient is in the record",
+                        b.preroll_s
+                    )
+                };
+                housing_note = Some(format!(
+                    "at the housing through the flexible wheel's bearings (the rotor on a rigid housing, {} substeps per sample, {settle}); a line's expected amplitude is the rotor's own, its measured one the housing's",
+                    b.substeps
+                ));
+                (b.samples, expected_lines(d))
+            }
+        },
     };
     let channel = |f: fn(&DisturbanceSample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
     let chans = [
@@ -208,6 +340,7 @@ pub fn evaluate_disturbance(d: &Disturbance, duration_s: f64, dt_s: f64) -> Dist
             Some(Err(e)) => (Vec::new(), Some(e.to_string())),
         };
     DisturbanceRun {
+        housing_note,
         waterfalls,
         waterfall_note,
         dt_s,

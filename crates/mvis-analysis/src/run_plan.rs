@@ -326,7 +326,14 @@ pub fn predict_line_accuracy(
     dt_s: f64,
 ) -> Vec<LineAccuracy> {
     let point = point_of(d);
-    let Some(scheme) = mvis_sim::accuracy::DiscreteScheme::for_wrench(lin, dt_s, &point) else {
+    // A CMG's wrench acts on its rotor (a flexible wheel's, or the payload at its centre).
+    let scheme = match d {
+        Disturbance::Cmg(_) => {
+            mvis_sim::accuracy::DiscreteScheme::for_rotor_wrench(lin, dt_s, &point)
+        }
+        _ => mvis_sim::accuracy::DiscreteScheme::for_wrench(lin, dt_s, &point),
+    };
+    let Some(scheme) = scheme else {
         return Vec::new();
     };
     crate::cmg_run::merge_lines(lines)
@@ -339,7 +346,7 @@ pub fn predict_line_accuracy(
                 }
             }
             let w = std::f64::consts::TAU * group[0].frequency_hz;
-            let (f, m) = mvis_sim::accuracy::line_error_db(lin, &scheme, &point, w, &u);
+            let (f, m) = mvis_sim::accuracy::line_error_db(lin, &scheme, w, &u);
             let has_force = group.iter().any(|l| l.kind != HarmonicKind::RadialTorque);
             LineAccuracy {
                 frequency_hz: group[0].frequency_hz,
@@ -382,7 +389,33 @@ fn invalid(sc: &IsolatorScenario, field: &str, reason: String) -> AnalysisError 
 /// The modes of a scenario at its `simulation.dt_s`; a dt that cannot resolve them is bad
 /// input located at that key.
 pub fn analyse_scenario_modes(sc: &IsolatorScenario) -> Result<ModesAnalysis, AnalysisError> {
-    analyse_modes(&sc.isolator, sc.dt_s).map_err(|e| match e {
+    analyse_isolator_modes(sc, &sc.isolator)
+}
+
+/// A flexible wheel's modes at the CMG's top speed \[rpm\] (its forward whirl rises with
+/// speed, so a run-up's step must resolve them there too); `None` without a wheel or when the
+/// speed never changes.
+pub fn wheel_modes_at_top_speed(
+    sc: &IsolatorScenario,
+) -> Result<Option<(f64, ModesAnalysis)>, AnalysisError> {
+    let (Some(wheel), Disturbance::Cmg(m)) = (&sc.isolator.wheel, &sc.disturbance) else {
+        return Ok(None);
+    };
+    let rpm = crate::campbell::top_speed_rpm(&m.spec);
+    let at_start = wheel.spin_rate_rad_s.abs() * 60.0 / std::f64::consts::TAU;
+    if (rpm - at_start).abs() <= 1e-9 * rpm.max(1.0) {
+        return Ok(None);
+    }
+    let iso =
+        crate::campbell::isolator_at_speed(&sc.isolator, crate::campbell::Rotor::Flexible, rpm);
+    analyse_isolator_modes(sc, &iso).map(|a| Some((rpm, a)))
+}
+
+fn analyse_isolator_modes(
+    sc: &IsolatorScenario,
+    isolator: &mvis_hexapod::Isolator,
+) -> Result<ModesAnalysis, AnalysisError> {
+    analyse_modes(isolator, sc.dt_s).map_err(|e| match e {
         AnalysisError::DtTooLarge {
             dt_s,
             frequency_hz,
@@ -492,6 +525,14 @@ pub fn recording_size_problem(sc: &IsolatorScenario, plan: &RunPlan) -> Option<S
 /// bands and warnings.
 pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let modes = analyse_scenario_modes(sc)?;
+    // The step resolves a flexible wheel's modes at the top speed too.
+    let top_speed = wheel_modes_at_top_speed(sc)?;
+    let (limit, limit_where) = match &top_speed {
+        Some((rpm, t)) if t.dt.recommended_dt_s < modes.dt.recommended_dt_s => {
+            (&t.dt, format!(" at the top speed {rpm:.0} rpm"))
+        }
+        _ => (&modes.dt, String::new()),
+    };
     let mut warnings = Vec::new();
     let d = &sc.disturbance;
     let top = lines_at_top_speed(d);
@@ -543,8 +584,11 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let (mut dt, rule) = match sc.dt_s {
         Some(dt) => (dt, "simulation.dt_s".to_string()),
         None => {
-            let mut dt = modes.dt.recommended_dt_s;
-            let mut rule = format!("200 steps per period of {}", modes.dt.limiting_pole());
+            let mut dt = limit.recommended_dt_s;
+            let mut rule = format!(
+                "200 steps per period of {}{limit_where}",
+                limit.limiting_pole()
+            );
             if f_top > 0.0 && 1.0 / (40.0 * f_top) < dt {
                 dt = 1.0 / (40.0 * f_top);
                 rule = format!("40 steps per period of {top_what} ({f_top:.1} Hz)");
@@ -741,8 +785,11 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
             });
         }
     }
-    // dt near the explicit step's limit.
-    let check = lin.dt_check_with(&modes.modes, dt);
+    // dt near the explicit step's limit (at the top speed for a flexible wheel's run-up).
+    let check = match &top_speed {
+        Some((_, t)) if !limit_where.is_empty() => t.linear.dt_check_with(&t.modes, dt),
+        _ => lin.dt_check_with(&modes.modes, dt),
+    };
     if check.steps_per_period < 100.0 {
         warnings.push(Warning {
             topic: "dt",

@@ -44,7 +44,35 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
             "duration_s = 7.0\nsettle_s = 5.0",
         )],
     );
-    let plan = plan_run(&sc).unwrap();
+    let checked = check_lines_against_the_frf(&sc);
+    assert!(checked >= 15, "{checked}");
+}
+
+/// `scenarios/wheel/flexible_wheel.toml`: the HR16's lines act on the rotor, which sits on
+/// its bearings (radial pair at 321 Hz, whirl at 78 and 217 Hz at 6000 rpm): each line's
+/// transmitted force and moment equal the linear model's response to a wrench on the rotor
+/// within 0.1 dB (the 3× line at 300 Hz is amplified by the radial mode; a wrench put on the
+/// housing instead misses it by several dB).
+#[test]
+fn flexible_wheel_lines_match_the_rotor_frf_at_the_chosen_dt() {
+    let sc = load(
+        "scenarios/wheel/flexible_wheel.toml",
+        "\n[simulation]\nduration_s = 7.0\nsettle_s = 6.0\n",
+        &[(
+            "preset = \"hr16_100\"",
+            "preset = \"hr16_100\"\nharmonics_csv = \"../../models/wheel_harmonics_example.csv\"",
+        )],
+    );
+    assert!(sc.isolator.wheel.is_some());
+    let checked = check_lines_against_the_frf(&sc);
+    assert!(checked >= 8, "{checked}");
+}
+
+/// Runs the scenario at the plan's dt and checks every line of its table against the linear
+/// model's response to the line's phasor on the rotor (the payload at the rotor centre
+/// without a flexible wheel); returns the number of checks.
+fn check_lines_against_the_frf(sc: &IsolatorScenario) -> usize {
+    let plan = plan_run(sc).unwrap();
     // A fair test: the start-up transient has decayed by the settle time.
     assert!(
         plan.warnings.iter().all(|w| w.topic != "settle"),
@@ -101,7 +129,7 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
             }
         }
         let t = lin
-            .force_transmissibility(std::f64::consts::TAU * l.frequency_hz, &point)
+            .rotor_force_transmissibility(std::f64::consts::TAU * l.frequency_hz, &point)
             .unwrap();
         let y: Vec<Complex64> = (0..6)
             .map(|r| (0..6).map(|c| t[(r, c)] * u[c]).sum())
@@ -110,6 +138,7 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
         let db = |a: f64, b: f64| 20.0 * (a / b).log10();
         if l.carries_force {
             let e = db(l.transmitted_force_n, f);
+            eprintln!("{} Hz force: {e:+.4} dB", l.frequency_hz);
             assert!(e.abs() < 0.1, "{} Hz force: {e:+.3} dB", l.frequency_hz);
             checked += 1;
         }
@@ -117,11 +146,12 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
         // rotor centre, 2 mm off the axis, leaves 1e-5 of its rigid-mount moment).
         if m > 1e-3 * l.rigid_moment_n_m {
             let e = db(l.transmitted_moment_n_m, m);
+            eprintln!("{} Hz moment: {e:+.4} dB", l.frequency_hz);
             assert!(e.abs() < 0.1, "{} Hz moment: {e:+.3} dB", l.frequency_hz);
             checked += 1;
         }
     }
-    assert!(checked >= 15, "{checked}");
+    checked
 }
 
 /// The free-bus rigid-mount reference: the payload welded to a free bus, a sine force at the

@@ -174,6 +174,34 @@ fn stepped_sine_matches_linear_frf_with_a_spinning_rotor() {
     eprintln!("three_parameter with rotor: {w:?}");
 }
 
+/// A flexible wheel inside the payload (`Wheel::example`, spinning at 600 rad/s): the time
+/// domain integrates the rotor on its bearings with the payload, so the stepped sine through
+/// the whirl and radial modes equals the linear model's FRF within 0.1 dB and 1°.
+#[test]
+fn stepped_sine_matches_linear_frf_with_a_flexible_wheel() {
+    let mut iso = generic(DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: 1.2e5,
+        damping_n_s_per_m: 150.0,
+    });
+    iso.wheel = Some(mvis_hexapod::MountedWheel {
+        wheel: mvis_hexapod::Wheel::example(0.03),
+        center_m: Vector3::new(0.0, 0.0, 0.12),
+        spin_axis: Vector3::z(),
+        spin_rate_rad_s: 600.0,
+    });
+    let w = compare(
+        &iso,
+        &spec(
+            Kind::Force,
+            vec![20.0, 48.0, 150.0, 280.0],
+            vec![0, 3],
+            1.0,
+            iso.payload.com_m,
+        ),
+    );
+    eprintln!("three_parameter with a flexible wheel: {w:?}");
+}
+
 #[test]
 fn single_strut_axis_equals_the_damper_closed_form() {
     // Cubic hexapod, COM at the cube centre, diagonal inertia: z translation is decoupled and

@@ -110,6 +110,14 @@ pub enum GimbalRate {
 }
 
 impl GimbalRate {
+    /// Whether the gimbal never turns (a reaction wheel).
+    pub fn is_fixed(&self) -> bool {
+        match self {
+            Self::Constant(r) => *r == 0.0,
+            Self::Profile(pts) => pts.iter().all(|(_, r)| *r == 0.0),
+        }
+    }
+
     /// (angle increment since t = 0 \[rad\], rate [rad/s]) at t.
     pub fn at(&self, t_s: f64) -> (f64, f64) {
         match self {

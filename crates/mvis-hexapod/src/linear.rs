@@ -77,6 +77,10 @@ pub struct LinearModel {
     pub strut_spaces: Vec<crate::StrutStateSpace>,
     /// Where a flexible wheel's bearing coordinates sit (`None` without one).
     pub wheel: Option<WheelLayout>,
+    /// A flexible wheel's bearing stiffness K_b (n_q×n_q, zero without one).
+    pub bearing_stiffness: DMatrix<f64>,
+    /// Its bearing damping C_b (n_q×n_q, zero without one).
+    pub bearing_damping: DMatrix<f64>,
 }
 
 /// A flexible wheel's place in the linear model.
@@ -305,6 +309,8 @@ impl Isolator {
             }),
             series_stiffness_n_per_m: std::array::from_fn(|i| spaces[i].series_stiffness_n_per_m),
             gyroscopic: g,
+            bearing_stiffness,
+            bearing_damping,
             strut_spaces: spaces,
             wheel: self.wheel.map(|w| WheelLayout {
                 offset: n_body,

@@ -27,6 +27,9 @@ pub struct DisturbanceScenario {
     pub duration_s: f64,
     /// Sample step \[s\] (default 1e-4).
     pub dt_s: f64,
+    /// A flexible wheel (`[disturbance.wheel]`): the housing feels the rotor's disturbance
+    /// through its bearings.
+    pub wheel: Option<mvis_hexapod::MountedWheel>,
 }
 
 /// A disturbance scenario file as written.
@@ -74,8 +77,8 @@ impl DisturbanceScenario {
         match crate::kind::kind_of(path, text)? {
             crate::ScenarioKind::Isolator => {
                 let sc = crate::IsolatorScenario::from_toml_with(path, text, options)?;
-                if sc.isolator.wheel.is_some() {
-                    return Err(no_flexible_wheel(path).located(path, text));
+                if let Some(e) = wheel_on_moving_gimbal(path, &sc.disturbance, &sc.isolator.wheel) {
+                    return Err(e.located(path, text));
                 }
                 if matches!(sc.disturbance, Disturbance::None) {
                     return Err(ModelError::invalid(
@@ -86,6 +89,10 @@ impl DisturbanceScenario {
                     .located(path, text));
                 }
                 Self::with_grid(path, text, sc.title, sc.disturbance, sc.duration_s, sc.dt_s)
+                    .map(|d| Self {
+                        wheel: sc.isolator.wheel,
+                        ..d
+                    })
                     .map_err(|e| e.located(path, text))
             }
             crate::ScenarioKind::Damper => Err(ModelError::invalid(
@@ -134,6 +141,7 @@ impl DisturbanceScenario {
             disturbance,
             duration_s,
             dt_s,
+            wheel: None,
         })
     }
 
@@ -158,26 +166,43 @@ impl DisturbanceScenario {
                 "the file has no [disturbance] section",
             ));
         };
-        if table.wheel.is_some() {
-            return Err(no_flexible_wheel(path));
-        }
         let disturbance = resolve(path, table, Vector3::zeros(), options.seed)?;
+        let wheel = match &disturbance {
+            Disturbance::Cmg(m) => crate::disturbance::resolve_wheel(path, table, m)?,
+            _ => None,
+        };
+        if let Some(e) = wheel_on_moving_gimbal(path, &disturbance, &wheel) {
+            return Err(e);
+        }
         let title = file.title.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default()
         });
         Self::with_grid(path, text, title, disturbance, sim.duration_s, sim.dt_s)
+            .map(|d| Self { wheel, ..d })
     }
 }
 
-/// `mvis disturbance` computes the wheel's own disturbance with the rotor rigid in its
-/// housing; with a flexible wheel the housing feels the bearing forces instead, which it does
-/// not model yet: refused rather than silently rigid.
-fn no_flexible_wheel(path: &Path) -> ModelError {
-    ModelError::invalid(
+/// A flexible wheel's bearing axes are fixed in the housing: its gimbal must not turn.
+fn wheel_on_moving_gimbal(
+    path: &Path,
+    d: &Disturbance,
+    wheel: &Option<mvis_hexapod::MountedWheel>,
+) -> Option<ModelError> {
+    let Disturbance::Cmg(m) = d else {
+        return None;
+    };
+    if wheel.is_none() || m.spec.gimbal_rate.is_fixed() {
+        return None;
+    }
+    let field = match m.spec.gimbal_rate {
+        mvis_cmg::GimbalRate::Constant(_) => "disturbance.gimbal.rate_deg_s",
+        mvis_cmg::GimbalRate::Profile(_) => "disturbance.gimbal.rate_profile",
+    };
+    Some(ModelError::invalid(
         path,
-        "disturbance.wheel",
-        "mvis disturbance does not model a flexible wheel yet (the housing would feel the rigid rotor's disturbance); remove [disturbance.wheel] for the rigid wheel, or use mvis modes for the wheel's modes",
-    )
+        field,
+        "mvis disturbance holds a flexible wheel's bearing axes fixed in the housing, so its gimbal must not turn (set the rate to 0, or remove [disturbance.wheel] for the rigid rotor, which may gimbal)",
+    ))
 }

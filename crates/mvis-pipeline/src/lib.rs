@@ -119,21 +119,29 @@ impl RunError {
     }
 }
 
-/// Refuses a flexible wheel where the time domain would run (it does not model one yet), as
-/// bad input located at `[disturbance.wheel]`, before anything is written.
-pub(crate) fn refuse_wheel_in_time_domain(
+/// Refuses a flexible wheel on a turning gimbal where the time domain would run (its bearing
+/// axes are fixed in the housing: mvis_sim::rotor), as bad input located at the gimbal's
+/// rate, before anything is written.
+pub fn refuse_wheel_on_moving_gimbal(
     sc: &mvis_model::IsolatorScenario,
     what: &str,
 ) -> Result<(), RunError> {
-    if sc.isolator.wheel.is_none() {
+    let mvis_model::Disturbance::Cmg(m) = &sc.disturbance else {
+        return Ok(());
+    };
+    if sc.isolator.wheel.is_none() || m.spec.gimbal_rate.is_fixed() {
         return Ok(());
     }
+    let field = match m.spec.gimbal_rate {
+        mvis_cmg::GimbalRate::Constant(_) => "disturbance.gimbal.rate_deg_s",
+        mvis_cmg::GimbalRate::Profile(_) => "disturbance.gimbal.rate_profile",
+    };
     Err(RunError::BadInput(
         mvis_model::ModelError::invalid(
             &sc.path,
-            "disturbance.wheel",
+            field,
             format!(
-                "{what} does not model a flexible wheel yet (only the linear analyses do: mvis modes, and mvis transmissibility with the linear, equivalent_linear and harmonic_balance methods)"
+                "{what} holds a flexible wheel's bearing axes fixed in the housing, so its gimbal must not turn (set the rate to 0, or remove [disturbance.wheel] for the rigid rotor, which may gimbal)"
             ),
         )
         .located(&sc.path, &sc.source_text)

@@ -46,9 +46,8 @@ pub fn prepare_run<'a>(
     observer: &dyn Observer,
 ) -> Result<PreparedRun<'a>, RunError> {
     if !matches!(sc.disturbance, Disturbance::None) {
-        crate::refuse_wheel_in_time_domain(sc, "mvis run's time-domain CMG run")?;
+        crate::refuse_wheel_on_moving_gimbal(sc, "mvis run's time-domain CMG run")?;
     }
-    crate::transmissibility::check_time_domain(sc)?;
     let plan =
         mvis_analysis::run_plan::plan_run(sc).map_err(|e| RunError::from_analysis(&sc.path, e))?;
     let mut warnings = sc.warnings.clone();

@@ -170,20 +170,9 @@ pub fn prepare_transmissibility(
             sc.path.display()
         )));
     }
-    check_time_domain(sc)?;
     mvis_analysis::analyse_modes(&sc.isolator, None)
         .map_err(|e| RunError::from_analysis(&sc.path, e))?;
     Ok(PreparedTransmissibility { sc, sinks })
-}
-
-/// The stepped sine (`time_domain`) refuses a flexible wheel.
-pub(crate) fn check_time_domain(sc: &IsolatorScenario) -> Result<(), RunError> {
-    match &sc.transmissibility {
-        Some(req) if req.methods.contains(&Method::TimeDomain) => {
-            crate::refuse_wheel_in_time_domain(sc, "the time_domain method (stepped sine)")
-        }
-        _ => Ok(()),
-    }
 }
 
 impl PreparedTransmissibility<'_> {

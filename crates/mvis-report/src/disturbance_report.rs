@@ -75,6 +75,9 @@ pub struct DisturbanceSummary {
     /// Why a run-up has no waterfall, if it has none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub waterfall_note: Option<String>,
+    /// With a flexible wheel: the samples are the housing's, through the bearings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub housing_note: Option<String>,
 }
 
 /// 1.3× the top line at the top speed (a run-up's end speed, not its start) \[Hz\].
@@ -141,6 +144,7 @@ pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSum
         torque_rms_n_m: t_rms,
         waterfall: crate::waterfall_report::summary(&run.waterfalls),
         waterfall_note: run.waterfall_note.clone(),
+        housing_note: run.housing_note.clone(),
     }
 }
 

@@ -7,7 +7,8 @@
 //!
 //! ```text
 //! f_n   = C·z_n                                   tensions at t_n (C_f of the linear model)
-//! (M − dt/2·G)·v_n+1 = (M + dt/2·G)·v_n + dt·(−Jᵀ·f_n + B·u_n)   kick (gyroscopic: midpoint)
+//! (M − dt/2·(G − C_b))·v_n+1 = (M + dt/2·(G − C_b))·v_n + dt·(−Jᵀ·f_n − K_b·q_n + B·u_n)
+//!                                                 kick (gyroscopic, bearing damping: midpoint)
 //! q_n+1 = q_n + dt·v_n+1                          drift
 //! x_n+1 = e^{A_s·dt}·x_n + Γ0·(b_δ·δ_n + b_v·s) + Γ1·b_δ·s,   s = (δ_n+1 − δ_n)/dt
 //! ```
@@ -19,6 +20,10 @@
 //! (continuous) response is the integrator's error at ω: mvis uses it to choose the run's dt
 //! and to state the accuracy of every reported line ([`line_error_db`]).
 //!
+//! K_b and C_b are a flexible wheel's bearings (zero without one: [`crate::rotor`]). The
+//! input is a wrench at a point of the payload ([`DiscreteScheme::for_wrench`]) or on the
+//! rotor ([`DiscreteScheme::for_rotor_wrench`]).
+//!
 //! Limitations: small motion (the exact geometry of the time domain is linearised, as in the
 //! linear model); `fluid_entrance` struts at R = R_h; a dashpot's rate is the velocity of the
 //! step that ends at t_n, as in the simulation.
@@ -27,6 +32,16 @@ use nalgebra::{DMatrix, Vector3};
 use num_complex::Complex64;
 
 use mvis_hexapod::LinearModel;
+
+/// Where the scheme's wrench input acts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SchemeInput {
+    /// On the payload at this point, payload axes at rest \[m\].
+    Point(Vector3<f64>),
+    /// On the rotor at this centre (a flexible wheel's rotor; without one, the payload at
+    /// the centre) \[m\].
+    Rotor(Vector3<f64>),
+}
 
 /// The linear map of one step: z_n+1 = Φ·z_n + Γ·u_n, for a wrench input at a point.
 #[derive(Clone, Debug)]
@@ -39,6 +54,8 @@ pub struct DiscreteScheme {
     pub tension: DMatrix<f64>,
     /// The step \[s\].
     pub dt_s: f64,
+    /// Where the wrench acts.
+    pub input: SchemeInput,
 }
 
 /// Van Loan: the blocks (e^{A·h}, ∫₀^h e^{A·τ}dτ, ∫₀^h e^{A·τ}·(h − τ)dτ) of a small square A.
@@ -63,24 +80,59 @@ impl DiscreteScheme {
     /// Returns `None` for a prescribed base (its motion input is not modelled here) or a
     /// singular kick matrix.
     pub fn for_wrench(lin: &LinearModel, dt_s: f64, point_m: &Vector3<f64>) -> Option<Self> {
+        let s = lin.wrench_at_point_to_com(point_m);
+        Self::build(lin, dt_s, &lin.b_wrench * s, SchemeInput::Point(*point_m))
+    }
+
+    /// The scheme for a wrench on the rotor at `center_m` ([`LinearModel::rotor_wrench_map`]):
+    /// a CMG's imbalances and harmonics.
+    pub fn for_rotor_wrench(lin: &LinearModel, dt_s: f64, center_m: &Vector3<f64>) -> Option<Self> {
+        let b = lin.rotor_wrench_map(center_m)?;
+        Self::build(lin, dt_s, b, SchemeInput::Rotor(*center_m))
+    }
+
+    /// The continuous force transmissibility of the same input (the reference of
+    /// [`line_error_db`]).
+    pub fn continuous_force_transmissibility(
+        &self,
+        lin: &LinearModel,
+        omega_rad_s: f64,
+    ) -> Option<DMatrix<Complex64>> {
+        match &self.input {
+            SchemeInput::Point(p) => lin.force_transmissibility(omega_rad_s, p),
+            SchemeInput::Rotor(c) => lin.rotor_force_transmissibility(omega_rad_s, c),
+        }
+    }
+
+    /// `b_input` (n×6): the input rows of the state equation, whose q̈ rows times M are the
+    /// generalised force per unit wrench.
+    fn build(
+        lin: &LinearModel,
+        dt_s: f64,
+        b_input: DMatrix<f64>,
+        input: SchemeInput,
+    ) -> Option<Self> {
         let n_q = lin.layout.n_q;
         let n = lin.layout.n;
         let h = dt_s;
         let m = &lin.mass;
-        let g = &lin.gyroscopic;
-        let p = m - g * (0.5 * h);
+        // The gyroscopic terms and a wheel's bearing damping at the step's mean velocity.
+        let g = &lin.gyroscopic - &lin.bearing_damping;
+        let p = m - &g * (0.5 * h);
         let p_inv = p.try_inverse()?;
         let c = &lin.c_tension; // 6 × n
         let jt = lin.elongation_jacobian.transpose(); // n_q × 6
-        // Generalised force of the wrench: M·(rows n_q..2n_q of B_w·S).
-        let s = lin.wrench_at_point_to_com(point_m);
-        let bw = &lin.b_wrench * s;
-        let b_gen = m * bw.view((n_q, 0), (n_q, 6));
+        // Generalised force of the wrench: M·(rows n_q..2n_q of the input map).
+        let b_gen = m * b_input.view((n_q, 0), (n_q, 6));
         // v⁺ = V·z + W·u.
         let mut v_rows = DMatrix::zeros(n_q, n);
         let kick = -(&p_inv * &jt) * c * h; // n_q × n
         v_rows += &kick;
-        let carry = &p_inv * (m + g * (0.5 * h));
+        // A wheel's bearing springs at q_n.
+        let springs = -(&p_inv * &lin.bearing_stiffness) * h;
+        let mut block = v_rows.view_mut((0, 0), (n_q, n_q));
+        block += &springs;
+        let carry = &p_inv * (m + &g * (0.5 * h));
         let mut block = v_rows.view_mut((0, n_q), (n_q, n_q));
         block += &carry;
         let v_in = &p_inv * &b_gen * h; // n_q × 6
@@ -131,6 +183,7 @@ impl DiscreteScheme {
             gamma,
             tension: c.clone(),
             dt_s,
+            input,
         })
     }
 
@@ -160,19 +213,18 @@ impl DiscreteScheme {
     }
 }
 
-/// The integrator's magnitude error \[dB\] for a wrench phasor `u` (6 complex amplitudes at
-/// the point) at ω: 20·log10(|T_d·u| / |T·u|) for the force part (rows 0–2) and the moment
-/// part (rows 3–5) of the base reaction. `None` where either response vanishes.
+/// The integrator's magnitude error \[dB\] for a wrench phasor `u` (6 complex amplitudes, at
+/// the scheme's input) at ω: 20·log10(|T_d·u| / |T·u|) for the force part (rows 0–2) and the
+/// moment part (rows 3–5) of the base reaction. `None` where either response vanishes.
 pub fn line_error_db(
     lin: &LinearModel,
     scheme: &DiscreteScheme,
-    point_m: &Vector3<f64>,
     omega_rad_s: f64,
     u: &[Complex64; 6],
 ) -> (Option<f64>, Option<f64>) {
     let (Some(td), Some(tc)) = (
         scheme.force_transmissibility(lin, omega_rad_s),
-        lin.force_transmissibility(omega_rad_s, point_m),
+        scheme.continuous_force_transmissibility(lin, omega_rad_s),
     ) else {
         return (None, None);
     };

@@ -22,6 +22,9 @@
 //! order in dt; a dashpot's force uses the rate of the step that ends at t_n (first order).
 //! [`accuracy`] predicts the scheme's error at any step and frequency.
 //!
+//! A flexible wheel ([`mvis_hexapod::Isolator::wheel`]) adds the rotor's bearing coordinates,
+//! integrated with the payload in one coupled update ([`rotor`]).
+//!
 //! Assumptions and limitations: rigid payload and bus; massless struts; no gravity (orbit);
 //! dt must give ≥ 100–200 steps per period of every mode and excitation of interest
 //! ([`check_dt`], [`accuracy`]).
@@ -49,8 +52,10 @@
 pub mod accuracy;
 pub mod convert;
 pub use mvis_hexapod::linear::DtCheck;
+pub mod rotor;
 mod world;
 
+pub use rotor::{BlockedRotor, RotorModel, RotorState};
 pub use world::{
     BodyKinematics, Inputs, SimError, SimModel, SimState, StepOutput, StrutOutput, check_dt,
     gyroscopic_torque, step,

@@ -9,6 +9,7 @@ use rapier3d_f64::prelude::{
 };
 
 use crate::convert::{mat_to_glam, pose_to_na, to_glam, to_na};
+use crate::rotor::{PayloadStep, RotorModel, RotorState, coupled_update};
 
 /// Simulation errors.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -16,12 +17,14 @@ pub enum SimError {
     /// The model is invalid.
     #[error(transparent)]
     Model(#[from] mvis_hexapod::HexapodError),
-    /// The isolator has a flexible wheel, which the time domain does not model yet (its
-    /// rotor would be held rigidly in the housing: a silently different model).
-    #[error(
-        "wheel: the time domain does not model a flexible wheel yet; the linear analyses (modes, linear transmissibility) do"
-    )]
-    FlexibleWheel,
+    /// A flexible wheel's rotor ran away on its bearings.
+    #[error("diverged at t = {t_s:.6} s in the wheel's bearings: {reason}")]
+    WheelDiverged {
+        /// Simulation time \[s\].
+        t_s: f64,
+        /// What was seen.
+        reason: String,
+    },
     /// The step is too long for the model's modes.
     #[error(
         "dt_s = {dt_s} s cannot resolve the highest mode ({frequency_hz:.1} Hz, {steps_per_period:.1} steps per period; at least {min_steps} needed): use dt_s ≤ {suggested_dt_s:.3e} s"
@@ -95,6 +98,8 @@ pub struct SimModel {
     linear: LinearModel,
     /// The dt check.
     dt_check: DtCheck,
+    /// A flexible wheel's constants (`None`: the rotor, if any, is rigid in the housing).
+    rotor: Option<RotorModel>,
 }
 
 impl SimModel {
@@ -128,11 +133,20 @@ impl SimModel {
         &self.dt_check
     }
 
+    /// A flexible wheel's constants (`None` without one).
+    pub fn rotor(&self) -> Option<&RotorModel> {
+        self.rotor.as_ref()
+    }
+
     /// Builds and validates the model; rejects a dt that cannot resolve the highest mode.
     pub fn new(isolator: Isolator, dt_s: f64) -> Result<Self, SimError> {
         isolator.validate()?;
-        if isolator.wheel.is_some() {
-            return Err(SimError::FlexibleWheel);
+        if isolator.wheel.is_some() && isolator.internal_momentum_n_m_s != Vector3::zeros() {
+            // Inputs::internal_momentum_n_m_s is the wheel's then: the other would be lost.
+            return Err(SimError::Model(mvis_hexapod::HexapodError::InvalidWheel {
+                field: "internal_momentum_n_m_s",
+                reason: "the time domain carries one internal momentum, a flexible wheel's: the payload's other internal momentum must be zero".into(),
+            }));
         }
         let mut struts = Vec::with_capacity(6);
         for (i, s) in isolator.struts.iter().enumerate() {
@@ -141,7 +155,12 @@ impl SimModel {
         let struts: [Strut; 6] = std::array::from_fn(|i| struts[i]);
         let linear = isolator.linearise()?;
         let dt_check = check_dt(&linear, dt_s)?;
+        let rotor = isolator
+            .wheel
+            .as_ref()
+            .map(|w| RotorModel::new(w, &isolator.payload.com_m));
         Ok(Self {
+            rotor,
             rest_lengths_m: isolator.hexapod.rest_lengths_m(),
             isolator,
             struts,
@@ -161,7 +180,12 @@ pub struct Inputs {
     pub torque_n_m: Vector3<f64>,
     /// Where the force acts, payload frame \[m\] (`None`: the payload COM).
     pub application_point_m: Option<Vector3<f64>>,
-    /// Internal angular momentum h of the payload (a rotor), payload frame [N·m·s].
+    /// The wrench acts on the rotor of a flexible wheel (the force at the rotor's centre;
+    /// `application_point_m` is then not used), so that the housing feels it through the
+    /// bearings. Without a flexible wheel it acts on the payload at `application_point_m`.
+    pub wrench_on_rotor: bool,
+    /// Internal angular momentum h of the payload (a rotor), payload frame [N·m·s]. With a
+    /// flexible wheel this is the wheel's momentum: it tilts with the rotor.
     pub internal_momentum_n_m_s: Vector3<f64>,
     /// Its rate relative to the payload, ḣ_rel, payload frame [N·m].
     pub internal_momentum_rate_n_m: Vector3<f64>,
@@ -179,6 +203,7 @@ impl Default for Inputs {
             force_n: Vector3::zeros(),
             torque_n_m: Vector3::zeros(),
             application_point_m: None,
+            wrench_on_rotor: false,
             internal_momentum_n_m_s: Vector3::zeros(),
             internal_momentum_rate_n_m: Vector3::zeros(),
             base_pose: Isometry3::identity(),
@@ -220,6 +245,8 @@ pub struct SimState {
     base: Option<RigidBodyHandle>,
     /// Strut internal states (set with [`SimState::set_strut_states`], which re-measures).
     strut_states: [StrutState; 6],
+    /// A flexible wheel's bearing coordinates (at rest and unused without one).
+    rotor: RotorState,
     /// The last output: the geometry and tensions of the bodies' current poses (kept in step
     /// with them by every setter; the next step's forces are taken from it).
     output: StepOutput,
@@ -286,6 +313,7 @@ impl SimState {
             payload,
             base,
             strut_states: [StrutState::default(); 6],
+            rotor: RotorState::default(),
             output: StepOutput {
                 t_s: 0.0,
                 payload_pose: Isometry3::identity(),
@@ -335,6 +363,24 @@ impl SimState {
     /// The struts' internal states.
     pub fn strut_states(&self) -> &[StrutState; 6] {
         &self.strut_states
+    }
+
+    /// A flexible wheel's bearing coordinates and rates (`None` without one).
+    pub fn rotor_state(&self, model: &SimModel) -> Option<&RotorState> {
+        model.rotor.as_ref().map(|_| &self.rotor)
+    }
+
+    /// Sets a flexible wheel's bearing coordinates and rates (initial conditions; slots that
+    /// are not coordinates, z without an axial spring, are kept at zero). Ignored without one.
+    pub fn set_rotor_state(&mut self, model: &SimModel, rotor: &RotorState) {
+        if let Some(r) = &model.rotor {
+            for k in 0..crate::rotor::SLOTS {
+                if r.active[k] {
+                    self.rotor.coordinates[k] = rotor.coordinates[k];
+                    self.rotor.rates[k] = rotor.rates[k];
+                }
+            }
+        }
     }
 
     /// Steps taken since the state was created.
@@ -589,20 +635,48 @@ pub fn step(
             f_base += f;
             t_base += (b - base_com).cross(&f);
         }
-        // Disturbance wrench.
-        let point = match inputs.application_point_m {
-            Some(pt) => pose.transform_point(&Point3::from(pt)).coords,
-            None => com,
-        };
-        f_payload += inputs.force_n;
-        t_payload += (point - com).cross(&inputs.force_n) + inputs.torque_n_m;
+        // Disturbance wrench: on the payload, or on a flexible wheel's rotor.
+        let on_rotor = inputs.wrench_on_rotor && model.rotor.is_some();
+        if !on_rotor {
+            let point = match inputs.application_point_m {
+                Some(pt) => pose.transform_point(&Point3::from(pt)).coords,
+                None => com,
+            };
+            f_payload += inputs.force_n;
+            t_payload += (point - com).cross(&inputs.force_n) + inputs.torque_n_m;
+        }
         // Gyrostat: torque on the housing −(ω × h + ḣ_rel), h in world axes; with the
         // body's own ω × I·ω, integrated by the implicit midpoint rule (below), so that the
-        // gyroscopic coupling does no work.
+        // gyroscopic coupling does no work. A flexible wheel's h rides on its rotor's tilt.
         let h_w = pose.rotation * inputs.internal_momentum_n_m_s;
         let hdot_w = pose.rotation * inputs.internal_momentum_rate_n_m;
-        let i_w = SimState::kinematics(pb).inertia_world_kg_m2;
-        let t_payload = gyroscopic_torque(&i_w, &w, &h_w, &(t_payload - hdot_w), dt);
+        let k = SimState::kinematics(pb);
+        let (f_payload, t_payload) = match &model.rotor {
+            None => (
+                f_payload,
+                gyroscopic_torque(&k.inertia_world_kg_m2, &w, &h_w, &(t_payload - hdot_w), dt),
+            ),
+            Some(rotor) => {
+                let (rotor_force_n, rotor_torque_n_m) = if on_rotor {
+                    (inputs.force_n, inputs.torque_n_m)
+                } else {
+                    (Vector3::zeros(), Vector3::zeros())
+                };
+                let step = PayloadStep {
+                    rotation: &pose.rotation,
+                    mass_kg: k.mass_kg,
+                    inertia_world_kg_m2: &k.inertia_world_kg_m2,
+                    velocity_m_s: &k.velocity_m_s,
+                    angular_velocity_rad_s: &w,
+                    force_n: f_payload,
+                    torque_n_m: t_payload - hdot_w,
+                    rotor_force_n,
+                    rotor_torque_n_m,
+                    rotor_momentum_n_m_s: h_w,
+                };
+                coupled_update(rotor, &step, &mut state.rotor, dt)
+            }
+        };
         let pb = &mut state.bodies[state.payload];
         pb.reset_forces(false);
         pb.reset_torques(false);
@@ -669,6 +743,15 @@ pub fn step(
                     "elongation {:.3e} m exceeds half the rest length {:.3e} m (runaway motion; reduce dt_s or check the inputs)",
                     a.elongation_m, model.rest_lengths_m[i]
                 ),
+            });
+        }
+    }
+    if model.rotor.is_some() {
+        let r = &state.rotor;
+        if !r.coordinates.iter().chain(&r.rates).all(|x| x.is_finite()) {
+            return Err(SimError::WheelDiverged {
+                t_s: t,
+                reason: "non-finite rotor displacement or rate".into(),
             });
         }
     }

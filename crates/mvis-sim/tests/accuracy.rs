@@ -74,7 +74,7 @@ fn measured_error_db(steps: usize, dir: Vector3<f64>, point: Vector3<f64>) -> (f
         .sum::<f64>()
         .sqrt();
     let scheme = DiscreteScheme::for_wrench(&lin, dt, &point).unwrap();
-    let (predicted, _) = line_error_db(&lin, &scheme, &point, w, &u);
+    let (predicted, _) = line_error_db(&lin, &scheme, w, &u);
     (20.0 * (measured / exact).log10(), predicted.unwrap())
 }
 

@@ -457,24 +457,3 @@ fn free_bus_and_payload_conserve_linear_momentum_exactly_and_angular_momentum_to
         "angular drift {ang_a:e} at dt = 1e-4 s, {ang_b:e} at 5e-5 s: ratio {order}, not first order"
     );
 }
-
-/// A flexible wheel is not in the time domain yet: the model is refused, never run with the
-/// rotor silently held rigid.
-#[test]
-fn a_flexible_wheel_is_refused_by_the_time_domain() {
-    let mut iso = common::isolator(
-        DamperLaw::Dashpot {
-            damping_n_s_per_m: 50.0,
-        },
-        2e4,
-    );
-    iso.wheel = Some(MountedWheel {
-        wheel: Wheel::example(0.02),
-        center_m: Vector3::new(0.0, 0.0, 0.1),
-        spin_axis: Vector3::z(),
-        spin_rate_rad_s: 600.0,
-    });
-    assert!(iso.linearise().is_ok());
-    let err = SimModel::new(iso, 1e-5).err().unwrap();
-    assert!(matches!(err, mvis_sim::SimError::FlexibleWheel), "{err}");
-}

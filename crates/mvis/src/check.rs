@@ -19,9 +19,6 @@ fn kind_of_file(path: &Path) -> Result<ScenarioKind, Failure> {
 /// `mvis check`: validates and prints the resolved model (as JSON with `json`: `kind`
 /// `isolator` with the `mvis modes` summary and `run_dt_s`, `damper` with the derived
 /// quantities of every case, or `disturbance` with its lines).
-/// What `mvis check` says of a flexible wheel's scenario.
-const WHEEL_REFUSED: &str = "mvis run, mvis disturbance and the time_domain method refuse a flexible wheel: the time domain does not model it yet";
-
 pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let kind = kind_of_file(path)?;
     if kind == ScenarioKind::Disturbance {
@@ -103,12 +100,11 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let analysis = &plan.modes;
     let run_dt = plan.dt_s;
     let mut warnings = sc.warnings.clone();
-    // The plan's warnings are about the time-domain run, which a flexible wheel is refused.
-    let wheel = sc.isolator.wheel.is_some();
-    if wheel {
-        warnings.push(WHEEL_REFUSED.to_string());
-    } else {
-        warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
+    warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
+    if let Err(mvis_pipeline::RunError::BadInput(e)) =
+        mvis_pipeline::refuse_wheel_on_moving_gimbal(&sc, "mvis run's time-domain CMG run")
+    {
+        warnings.push(format!("mvis run would refuse this: {e:#}"));
     }
     if let Some(problem) = mvis_analysis::run_plan::recording_size_problem(&sc, &plan) {
         warnings.push(format!("mvis run would refuse to record this: {problem}"));
@@ -225,22 +221,21 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     );
     if let Some(w) = &sc.isolator.wheel {
         outln!(
-            "wheel: flexible rotor {} kg, J_t {} kg·m², at {:.0} rpm; in the modes and the linear methods ({WHEEL_REFUSED})",
+            "wheel: flexible rotor {} kg, J_t {} kg·m², at {:.0} rpm: its bearing coordinates are in the modes, the linear methods and the time domain",
             w.wheel.rotor_mass_kg,
             w.wheel.transverse_inertia_kg_m2,
             w.spin_rate_rad_s * 60.0 / std::f64::consts::TAU
         );
-    } else {
-        outln!(
-            "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
-            plan.dt_rule,
-            crate::run::sig(plan.max_line_error_db())
-        );
-        outln!(
-            "work: the CMG run is {}",
-            mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
-        );
     }
+    outln!(
+        "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
+        plan.dt_rule,
+        crate::run::sig(plan.max_line_error_db())
+    );
+    outln!(
+        "work: the CMG run is {}",
+        mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
+    );
     if let Some(w) = sweep_work {
         outln!(
             "      the time_domain sweep is {} (at most {:.2e} steps if no point settles before max_windows)",

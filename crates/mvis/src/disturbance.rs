@@ -14,8 +14,12 @@ pub(crate) fn disturbance(
 ) -> Result<(), Failure> {
     let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
     let bar = progress(cli, 1, "evaluating disturbance");
-    let run =
-        mvis_analysis::disturbance::evaluate_disturbance(&sc.disturbance, sc.duration_s, sc.dt_s);
+    let run = mvis_analysis::disturbance::evaluate_disturbance(
+        &sc.disturbance,
+        sc.wheel.as_ref(),
+        sc.duration_s,
+        sc.dt_s,
+    );
     bar.finish_and_clear();
     let dir = out_dir_for("disturbance", scenario, out);
     let _out_lock = create_out_dir(&dir)?;
@@ -40,6 +44,9 @@ pub(crate) fn disturbance(
                 "spin {rpm:.1} rpm, rotor momentum {:?} N·m·s",
                 summary.momentum_n_m_s.unwrap_or_default()
             );
+        }
+        if let Some(note) = &summary.housing_note {
+            outln!("{note}");
         }
         if let Some(note) = &summary.line_table_note {
             outln!("no line table: {note}");

@@ -135,9 +135,12 @@ pub(super) fn one_sine(
         window_peak_speed = [0.0; 6];
         for _ in 0..window {
             let t0 = n as f64 * dt;
-            // A spinning rotor (constant momentum) is part of the isolator in both domains.
+            // A spinning rotor (constant momentum) is part of the isolator in both domains; a
+            // flexible wheel's rides on its rotor.
             let mut inputs = Inputs {
-                internal_momentum_n_m_s: iso.internal_momentum_n_m_s,
+                internal_momentum_n_m_s: iso
+                    .wheel
+                    .map_or(iso.internal_momentum_n_m_s, |w| w.momentum_n_m_s()),
                 ..Inputs::default()
             };
             match spec.kind {
