@@ -191,6 +191,25 @@ fn a_rigid_rotors_momentum_lowers_the_payload_precession_with_speed() {
         assert!(w[1] < w[0], "the precession falls with speed: {lowest:?}");
     }
     assert!(lowest[12] < 0.5 * lowest[0], "{lowest:?}");
+    // The falling branch whirls against the spin (backward), its rising partner with it
+    // (forward, the nutation), as a rotor's whirl pair does; at rest nothing whirls.
+    let at = |rpm: f64| -> Vec<&mvis_analysis::campbell::CampbellPoint> {
+        let mut v: Vec<_> = c.points.iter().filter(|p| p.speed_rpm == rpm).collect();
+        v.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+        v
+    };
+    assert!(at(0.0).iter().all(|p| p.whirl == mvis_hexapod::Whirl::None));
+    let top = at(6000.0);
+    assert_eq!(top[0].whirl, mvis_hexapod::Whirl::Backward, "{top:?}");
+    let forward: Vec<f64> = top
+        .iter()
+        .filter(|p| p.whirl == mvis_hexapod::Whirl::Forward)
+        .map(|p| p.frequency_hz)
+        .collect();
+    assert_eq!(forward.len(), 1, "{top:?}");
+    // The nutation rises with speed: above every mode at rest.
+    let rest_max = at(0.0).iter().map(|p| p.frequency_hz).fold(0.0, f64::max);
+    assert!(forward[0] > rest_max, "{forward:?} vs {rest_max}");
 }
 
 /// Structural amplification (issue 15): on a stiff isolator (struts of 1e10 N/m, so the

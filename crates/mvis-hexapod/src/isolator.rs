@@ -126,20 +126,26 @@ pub struct MountedWheel {
     pub spin_rate_rad_s: f64,
 }
 
+/// Right-handed axes (e1, e2, ŝ) with ŝ along `axis` (normalised): e1 is the frame axis least
+/// aligned with ŝ, made perpendicular to it.
+pub fn axes_about(axis: &Vector3<f64>) -> [Vector3<f64>; 3] {
+    let s = axis.normalize();
+    // The payload axis least aligned with ŝ, made perpendicular.
+    let pick = if s.x.abs() <= s.y.abs() && s.x.abs() <= s.z.abs() {
+        Vector3::x()
+    } else if s.y.abs() <= s.z.abs() {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    let e1 = (pick - s * s.dot(&pick)).normalize();
+    [e1, s.cross(&e1), s]
+}
+
 impl MountedWheel {
     /// Rotor axes in the payload frame: (e1, e2, ŝ), right-handed, ŝ along the spin axis.
     pub fn axes(&self) -> [Vector3<f64>; 3] {
-        let s = self.spin_axis.normalize();
-        // The payload axis least aligned with ŝ, made perpendicular.
-        let pick = if s.x.abs() <= s.y.abs() && s.x.abs() <= s.z.abs() {
-            Vector3::x()
-        } else if s.y.abs() <= s.z.abs() {
-            Vector3::y()
-        } else {
-            Vector3::z()
-        };
-        let e1 = (pick - s * s.dot(&pick)).normalize();
-        [e1, s.cross(&e1), s]
+        axes_about(&self.spin_axis)
     }
 
     /// The rotor's momentum J_s·Ω·ŝ, payload frame [N·m·s].

@@ -111,7 +111,7 @@ impl LinearModel {
     pub fn whirl(&self, v: &nalgebra::DVector<num_complex::Complex64>) -> crate::Whirl {
         use num_complex::Complex64;
         let Some(w) = &self.wheel else {
-            return crate::Whirl::None;
+            return self.rigid_rotor_whirl(v);
         };
         if w.spin_rate_rad_s == 0.0 {
             return crate::Whirl::None;
@@ -150,6 +150,46 @@ impl LinearModel {
         if !(size > 0.0 && 2.0 * sense.abs() / size > crate::wheel::WHIRL_CIRCULARITY) {
             crate::Whirl::None
         } else if sense * w.spin_rate_rad_s > 0.0 {
+            crate::Whirl::Forward
+        } else {
+            crate::Whirl::Backward
+        }
+    }
+}
+
+impl LinearModel {
+    /// The whirl of a mode of a payload with a rigid rotor (internal momentum h, from the
+    /// gyroscopic matrix): the sense in which the payload's tilt about the two axes ⊥ h turns
+    /// about h (forward: with the spin, the nutation; backward: the precession). `None`
+    /// without a momentum, in a mode that translates more than it rotates (m·|x|² against
+    /// θᴴ·I·θ) or twists about h more than it tilts, or whose tilt is not circular enough.
+    fn rigid_rotor_whirl(&self, v: &nalgebra::DVector<num_complex::Complex64>) -> crate::Whirl {
+        use num_complex::Complex64;
+        let g = &self.gyroscopic;
+        let h = Vector3::new(g[(5, 4)], g[(3, 5)], g[(4, 3)]);
+        if !(h.norm() > 0.0) {
+            return crate::Whirl::None;
+        }
+        let [e1, e2, _] = crate::isolator::axes_about(&h);
+        let translation: f64 = (0..3).map(|i| self.mass[(i, i)] * v[i].norm_sqr()).sum();
+        let mut rotation = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                rotation += (v[3 + i].conj() * v[3 + j]).re * self.mass[(3 + i, 3 + j)];
+            }
+        }
+        if !(rotation > translation) {
+            return crate::Whirl::None;
+        }
+        let tilt = |e: &Vector3<f64>| -> Complex64 { (0..3).map(|i| v[3 + i] * e[i]).sum() };
+        let (a1, a2) = (tilt(&e1), tilt(&e2));
+        let sense = -(a1.conj() * a2).im;
+        let size = a1.norm_sqr() + a2.norm_sqr();
+        // A twist about h (the torsion mode) is no whirl, however circular its small tilt.
+        let twist = tilt(&h.normalize()).norm_sqr();
+        if !(size > twist && 2.0 * sense.abs() / size > crate::wheel::WHIRL_CIRCULARITY) {
+            crate::Whirl::None
+        } else if sense > 0.0 {
             crate::Whirl::Forward
         } else {
             crate::Whirl::Backward

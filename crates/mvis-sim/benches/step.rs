@@ -1,6 +1,6 @@
 //! Time-step benchmarks (issue target: one full step, rapier plus six `fluid_entrance` struts
 //! plus force application, ≤ 4 µs median), next to a bare rapier step of the same body so the
-//! struts' overhead is visible.
+//! struts' overhead is visible; and the same step with a flexible wheel's coupled update.
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use std::hint::black_box;
@@ -51,6 +51,34 @@ fn bench(c: &mut Criterion) {
                 let s = (std::f64::consts::TAU * 100.0 * k as f64 * 1e-5).sin();
                 let inputs = Inputs {
                     force_n: Vector3::new(2.0 * s, 1.0 * s, 0.5 * s),
+                    ..Inputs::default()
+                };
+                black_box(step(&model, &mut state, black_box(&inputs)).unwrap().struts[0].tension_n)
+            })
+        });
+    }
+    // A flexible wheel (issue 15): the same fluid hexapod with the example rotor on its
+    // bearings at 600 rad/s, its imbalance-like force on the rotor: the coupled update's cost.
+    {
+        let mut iso = isolator(DamperLaw::FluidEntrance(damper));
+        iso.wheel = Some(mvis_hexapod::MountedWheel {
+            wheel: mvis_hexapod::Wheel::example(0.02),
+            center_m: Vector3::new(0.0, 0.0, 0.12),
+            spin_axis: Vector3::z(),
+            spin_rate_rad_s: 600.0,
+        });
+        let h = iso.wheel.unwrap().momentum_n_m_s();
+        let model = SimModel::new(iso, 1e-5).unwrap();
+        let mut state = SimState::new(&model);
+        let mut k = 0u64;
+        g.bench_function("flexible_wheel_fluid_entrance_x6", |b| {
+            b.iter(|| {
+                k += 1;
+                let (s, c) = (600.0 * k as f64 * 1e-5).sin_cos();
+                let inputs = Inputs {
+                    force_n: Vector3::new(2.0 * c, 2.0 * s, 0.0),
+                    wrench_on_rotor: true,
+                    internal_momentum_n_m_s: h,
                     ..Inputs::default()
                 };
                 black_box(step(&model, &mut state, black_box(&inputs)).unwrap().struts[0].tension_n)
