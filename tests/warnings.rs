@@ -103,12 +103,12 @@ fn a_dt_near_the_stability_limit_is_warned_about_and_a_safe_one_is_not() {
     // The default design's fastest rigid-body-coupled mode is at 35 Hz: dt = 2e-5 s gives
     // about 1400 steps per period, 5e-4 s gives 57 (warned below 100, rejected below 10).
     let safe = check(2e-5);
-    assert!(!safe.contains("stability limit"), "{safe}");
+    assert!(!safe.contains("stable above π"), "{safe}");
     let near = check(5e-4);
     assert!(
         near.lines().any(|l| l.starts_with("warning: ")
             && l.contains("simulation.dt_s = 5.000e-4 s")
-            && l.contains("near the stability limit")),
+            && l.contains("stable above π steps per period")),
         "{near}"
     );
 }

@@ -218,6 +218,83 @@ fn a_bad_wheel_value_names_its_key_and_line() {
     );
 }
 
+/// Review findings pinned: a rotor no rigid body has (J_t < J_s/2), bearings so stiff or soft
+/// that no step resolves them (they ran for minutes, or gave NaN in summary.json), and a
+/// disturbance line above the Nyquist frequency are refused, located at their key, before
+/// anything is written; undamped bearings are run but said not to settle.
+#[test]
+fn impossible_wheels_are_refused_at_their_key_and_undamped_bearings_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(repo_path(SCENARIO)).unwrap();
+    let cases = [
+        (
+            "transverse_inertia_kg_m2 = 0.095",
+            "transverse_inertia_kg_m2 = 0.05",
+            "run",
+            "disturbance.wheel.transverse_inertia_kg_m2",
+        ),
+        (
+            "radial_stiffness_n_per_m = 1.066e7",
+            "radial_stiffness_n_per_m = 1e20",
+            "disturbance",
+            "disturbance.wheel.radial_stiffness_n_per_m",
+        ),
+        (
+            "radial_stiffness_n_per_m = 1.066e7",
+            "radial_stiffness_n_per_m = 1e-300",
+            "run",
+            "disturbance.wheel.radial_stiffness_n_per_m",
+        ),
+        (
+            "duration_s = 7.0",
+            "duration_s = 7.0\ndt_s = 1e-2",
+            "disturbance",
+            "simulation.dt_s",
+        ),
+    ];
+    for (i, (from, to, command, key)) in cases.iter().enumerate() {
+        assert!(base.contains(from), "{from}");
+        let text = base.replacen(from, to, 1);
+        let p = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&p, &text).unwrap();
+        let out = dir.path().join(format!("o{i}"));
+        let o = run_mvis(
+            EXE,
+            &[command, p.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        );
+        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
+        let e = stderr(&o);
+        let line = text
+            .lines()
+            .position(|l| l.starts_with(key.rsplit('.').next().unwrap()))
+            .unwrap()
+            + 1;
+        assert!(
+            e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")),
+            "{to}: {e}"
+        );
+        assert!(!out.exists(), "{to}: wrote {}", out.display());
+    }
+    let p = dir.path().join("undamped.toml");
+    std::fs::write(
+        &p,
+        base.replacen("damping_ratio = 0.02", "damping_ratio = 0.0", 1),
+    )
+    .unwrap();
+    let out = dir.path().join("u");
+    let o = run_mvis(
+        EXE,
+        &[
+            "disturbance",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("do not settle"), "{}", stderr(&o));
+}
+
 fn campbell(args: &[&str]) -> std::process::Output {
     let mut a = vec!["campbell"];
     a.extend_from_slice(args);

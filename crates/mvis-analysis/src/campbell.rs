@@ -378,12 +378,7 @@ pub fn speed_grid(from_rpm: f64, to_rpm: f64, points: usize) -> Vec<f64> {
 
 /// The rotor's top speed over its profile \[rpm\] (the default end of a Campbell diagram).
 pub fn top_speed_rpm(spec: &mvis_cmg::CmgSpec) -> f64 {
-    match spec.spin {
-        mvis_cmg::SpinProfile::Constant { speed_rpm } => speed_rpm.abs(),
-        mvis_cmg::SpinProfile::Ramp {
-            from_rpm, to_rpm, ..
-        } => from_rpm.abs().max(to_rpm.abs()),
-    }
+    spec.spin.top_speed_rpm()
 }
 
 /// The harmonic numbers of a CMG's lines: 1 for the imbalances (if any) and each harmonic's

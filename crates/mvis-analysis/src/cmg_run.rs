@@ -15,7 +15,8 @@
 //!   the base origin, including its momentum torque −ḣ (the gimbal output torque and
 //!   J_s·Ω̇ during a run-up). On a free bus it is the wrench the bus carries when payload and
 //!   bus are one rigid body (integrated alongside, with the rotor's momentum): the bus then
-//!   takes m_b/(m_b + m_p) of a force, not all of it.
+//!   takes m_b/(m_b + m_p) of a force, not all of it. A flexible wheel stays flexible in the
+//!   reference: the housing feels its rotor through the bearings (`RigidReference`).
 //! - **spectra** (for plots and band power): Welch averages of flat-top windowed, detrended
 //!   segments ([`crate::welch`]).
 //! - **band RMS**: the lines whose frequency lies in [low, high) (each counted once, from
@@ -259,6 +260,47 @@ pub struct CmgRunResult {
     pub waterfall_note: Option<String>,
 }
 
+/// The rigid-mount reference: the payload hard-mounted on the base (or welded to a free
+/// bus). A flexible wheel stays flexible in it: its rotor, driven by the CMG, reaches the
+/// housing through its bearings ([`mvis_sim::BlockedRotor`], the housing wrench that
+/// `mvis disturbance` reports), so the attenuation compares the isolator against the same
+/// wheel hard-mounted (the rotor's own wrench overstated the moment attenuation by 3 dB).
+struct RigidReference {
+    mount: RigidMount,
+    rotor: Option<mvis_sim::BlockedRotor>,
+    dt_s: f64,
+}
+
+impl RigidReference {
+    fn new(model: &SimModel, point_m: Vector3<f64>, disturbance: &Disturbance) -> Self {
+        let rotor = match (disturbance, &model.isolator().wheel) {
+            (Disturbance::Cmg(_), Some(w)) => Some(mvis_sim::BlockedRotor::new(w)),
+            _ => None,
+        };
+        Self {
+            mount: RigidMount::new(model, point_m),
+            rotor,
+            dt_s: model.dt_s(),
+        }
+    }
+
+    /// (force, moment about the base origin) for the disturbance of one step.
+    fn wrench(&mut self, d: &DisturbanceSample) -> (Vector3<f64>, Vector3<f64>) {
+        match self.rotor.as_mut() {
+            None => self.mount.wrench(d),
+            Some(r) => {
+                let (force_n, torque_n_m) =
+                    r.step(&d.force_n, &d.torque_n_m, &d.momentum_n_m_s, self.dt_s);
+                self.mount.wrench(&DisturbanceSample {
+                    force_n,
+                    torque_n_m,
+                    ..*d
+                })
+            }
+        }
+    }
+}
+
 /// The rigid-mount reference wrench at the base origin, base axes, for one step.
 enum RigidMount {
     Fixed {
@@ -428,7 +470,7 @@ pub fn cmg_analysis(
         slewing,
     )
     .with_transients(&settings.transient_modes);
-    let mut rigid = RigidMount::new(model, point);
+    let mut rigid = RigidReference::new(model, point, disturbance);
     let mut state = SimState::new(model);
     // (strut, entrance law, 1 / chamber length) of the fluid struts.
     let fluid: Vec<(usize, mvis_damper::EntranceLaw, f64)> = model

@@ -31,6 +31,9 @@ pub struct DisturbanceRun {
     /// With a flexible wheel: how the samples were obtained (the rotor's disturbance through
     /// its bearings on a rigid housing).
     pub housing_note: Option<String>,
+    /// With a flexible wheel: whether its start-up transient had decayed by t = 0 (false for
+    /// undamped or very lightly damped bearings).
+    pub bearings_settled: Option<bool>,
 }
 
 fn top_line_hz(d: &Disturbance) -> f64 {
@@ -62,7 +65,12 @@ pub fn expected_lines(d: &Disturbance) -> Vec<Line> {
         Disturbance::None => Vec::new(),
         Disturbance::Cmg(model) => {
             let (_, w, _) = model.spec.spin.at(0.0);
-            model.lines_at(w)
+            // A wheel at rest has no lines (their frequency and amplitude are zero).
+            model
+                .lines_at(w)
+                .into_iter()
+                .filter(|l| l.frequency_hz > 0.0)
+                .collect()
         }
         Disturbance::Sine {
             force_n,
@@ -118,17 +126,7 @@ pub fn through_bearings(
     dt_s: f64,
 ) -> BearingSamples {
     let w = &wheel.wheel;
-    let top_rad_s = crate::campbell::top_speed_rpm(&model.spec) * std::f64::consts::TAU / 60.0;
-    let fastest_rad_s = [
-        (w.radial_stiffness_n_per_m / w.rotor_mass_kg).sqrt(),
-        w.axial_stiffness_n_per_m
-            .map_or(0.0, |k| (k / w.rotor_mass_kg).sqrt()),
-        w.whirl_frequencies_rad_s(top_rad_s).1,
-    ]
-    .into_iter()
-    .fold(0.0, f64::max);
-    let needed = std::f64::consts::TAU / (BEARING_STEPS_PER_PERIOD * fastest_rad_s);
-    let substeps = (dt_s / needed).ceil().max(1.0) as usize;
+    let substeps = bearing_substeps(model, wheel, dt_s);
     let dt_sub = dt_s / substeps as f64;
     // The slowest decay of the bearing modes at the starting speed.
     let slowest_decay_s = w
@@ -137,11 +135,23 @@ pub fn through_bearings(
         .and_then(|modes| {
             modes
                 .iter()
-                .map(|m| 1.0 / (m.damping_ratio * std::f64::consts::TAU * m.frequency_hz))
+                .map(|m| {
+                    // An undamped bearing (ζ = 0, or its rounding below it) never settles.
+                    if m.damping_ratio > 0.0 {
+                        1.0 / (m.damping_ratio * std::f64::consts::TAU * m.frequency_hz)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
                 .reduce(f64::max)
         })
         .unwrap_or(f64::INFINITY);
-    let preroll_s = (BEARING_SETTLE_DECAYS * slowest_decay_s).min(MAX_BEARING_PREROLL_S);
+    // Undamped bearings never settle: no pre-roll then (the note says so).
+    let preroll_s = if slowest_decay_s.is_finite() {
+        (BEARING_SETTLE_DECAYS * slowest_decay_s).min(MAX_BEARING_PREROLL_S)
+    } else {
+        0.0
+    };
     let preroll_steps = (preroll_s / dt_sub).ceil() as usize;
     let mut rotor = mvis_sim::BlockedRotor::new(wheel);
     let mut stepper = CmgStepper::new(model, -(preroll_steps as f64) * dt_sub, dt_sub);
@@ -180,6 +190,77 @@ pub fn through_bearings(
     }
 }
 
+/// Rotor substeps per sample of `dt_s` in [`through_bearings`]: [`BEARING_STEPS_PER_PERIOD`]
+/// per period of the fastest bearing mode at the CMG's top speed.
+pub fn bearing_substeps(
+    model: &mvis_cmg::CmgModel,
+    wheel: &mvis_hexapod::MountedWheel,
+    dt_s: f64,
+) -> usize {
+    let top_rad_s = model.spec.spin.top_speed_rpm() * std::f64::consts::TAU / 60.0;
+    let fastest_rad_s = wheel.wheel.fastest_mode_rad_s(top_rad_s);
+    let needed = std::f64::consts::TAU / (BEARING_STEPS_PER_PERIOD * fastest_rad_s);
+    (dt_s / needed).ceil().max(1.0) as usize
+}
+
+/// The most rotor substeps `mvis disturbance` takes (about 30 s on one core).
+pub const MAX_BEARING_SUBSTEPS: f64 = 5e7;
+
+/// What `mvis disturbance` refuses before it evaluates anything, as bad input located at the
+/// key: a line at or above the Nyquist frequency of `simulation.dt_s` (it would alias, and
+/// its least-squares amplitude is undefined), and a flexible wheel whose bearings need more
+/// than [`MAX_BEARING_SUBSTEPS`] rotor substeps.
+pub fn check_disturbance(
+    sc: &mvis_model::DisturbanceScenario,
+) -> Result<(), mvis_model::ModelError> {
+    let locate = |key: &str, reason: String| {
+        mvis_model::ModelError::invalid(&sc.path, key, reason).located(&sc.path, &sc.source_text)
+    };
+    let nyquist_hz = 0.5 / sc.dt_s;
+    let top_line_hz = top_line_hz(&sc.disturbance);
+    if top_line_hz >= nyquist_hz {
+        return Err(locate(
+            "simulation.dt_s",
+            format!(
+                "{} s samples at {:.1} Hz: the disturbance's top line at {top_line_hz:.1} Hz is at or above the Nyquist frequency {nyquist_hz:.1} Hz (it would alias); use dt_s ≤ {:.3e} s",
+                sc.dt_s,
+                1.0 / sc.dt_s,
+                1.0 / (10.0 * top_line_hz)
+            ),
+        ));
+    }
+    if let (Disturbance::Cmg(m), Some(w)) = (&sc.disturbance, &sc.wheel) {
+        let substeps = bearing_substeps(m, w, sc.dt_s) as f64;
+        let samples = (sc.duration_s / sc.dt_s).round();
+        if substeps * samples > MAX_BEARING_SUBSTEPS {
+            let wh = &w.wheel;
+            let top_rad_s = m.spec.spin.top_speed_rpm() * std::f64::consts::TAU / 60.0;
+            let radial = (wh.radial_stiffness_n_per_m / wh.rotor_mass_kg).sqrt();
+            let axial = wh
+                .axial_stiffness_n_per_m
+                .map_or(0.0, |k| (k / wh.rotor_mass_kg).sqrt());
+            let fastest = wh.fastest_mode_rad_s(top_rad_s);
+            let key = if fastest == radial {
+                "disturbance.wheel.radial_stiffness_n_per_m"
+            } else if fastest == axial {
+                "disturbance.wheel.axial_stiffness_n_per_m"
+            } else {
+                "disturbance.wheel.rocking_stiffness_n_m_per_rad"
+            };
+            return Err(locate(
+                key,
+                format!(
+                    "the fastest bearing mode, {:.4e} Hz at the top speed, needs {substeps:.0} rotor substeps per sample: {:.3e} over {} s, more than the {MAX_BEARING_SUBSTEPS:e} mvis disturbance takes; soften the bearing, or shorten simulation.duration_s",
+                    fastest / std::f64::consts::TAU,
+                    substeps * samples,
+                    sc.duration_s
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Decay times of the slowest bearing mode the blocked rotor runs before t = 0.
 pub const BEARING_SETTLE_DECAYS: f64 = 10.0;
 
@@ -210,6 +291,7 @@ pub fn evaluate_disturbance(
 ) -> DisturbanceRun {
     let n = (duration_s / dt_s).round().max(1.0) as usize;
     let mut housing_note = None;
+    let mut bearings_settled = None;
     let (samples, lines): (Vec<DisturbanceSample>, Vec<Line>) = match d {
         Disturbance::None => (vec![DisturbanceSample::default(); n], Vec::new()),
         Disturbance::Sine {
@@ -231,6 +313,7 @@ pub fn evaluate_disturbance(
             }
             Some(w) => {
                 let b = through_bearings(model, w, n, dt_s);
+                bearings_settled = Some(b.settled);
                 let settle = if b.settled {
                     format!(
                         "run for {:.3} s before t = 0 so that its start-up transient has decayed",
@@ -238,7 +321,7 @@ pub fn evaluate_disturbance(
                     )
                 } else {
                     format!(
-                        "run for {:.3} s before t = 0, which does not settle its lightly damped bearings: their start-up transient is in the record",
+                        "run for {:.3} s before t = 0, which does not settle its undamped or lightly damped bearings: their start-up transient is in the record",
                         b.preroll_s
                     )
                 };
@@ -341,6 +424,7 @@ pub fn evaluate_disturbance(
         };
     DisturbanceRun {
         housing_note,
+        bearings_settled,
         waterfalls,
         waterfall_note,
         dt_s,

@@ -794,7 +794,7 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         warnings.push(Warning {
             topic: "dt",
             message: format!(
-                "{} = {dt:.3e} s gives only {:.0} steps per period of {} (near the stability limit of π); {:.3e} s is recommended",
+                "{} = {dt:.3e} s gives only {:.0} steps per period of {} (stable above π steps per period, but below 100 the mode's frequency and damping carry integrator error); {:.3e} s is recommended",
                 if sc.dt_s.is_some() { "simulation.dt_s" } else { "dt" },
                 check.steps_per_period,
                 check.limiting_pole(),
@@ -825,11 +825,19 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
                 warnings.push(Warning {
                     topic: "settle",
                     message: format!(
-                        "simulation.settle_s = {} s is shorter than four decay times (4 × {tau:.3} s) of the least-damped mode ({:.2} Hz, ζ = {:.4}): the start-up transient may dominate the low-frequency results; use settle_s ≥ {:.2} s",
+                        "simulation.settle_s = {} s is shorter than four decay times (4 × {tau:.3} s) of the least-damped mode ({:.2} Hz, ζ = {:.4}): the start-up transient may dominate the low-frequency results; use settle_s ≥ {:.2} s{}",
                         sc.settle_s,
                         m.frequency_hz,
                         m.damping_ratio,
-                        4.0 * tau
+                        4.0 * tau,
+                        if 4.0 * tau >= sc.duration_s {
+                            format!(
+                                " and a longer duration_s (now {} s; at least the settle time plus the analysed record)",
+                                sc.duration_s
+                            )
+                        } else {
+                            String::new()
+                        }
                     ),
                 });
             }

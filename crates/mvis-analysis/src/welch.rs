@@ -188,8 +188,14 @@ impl Welch {
         self.segments += 1;
     }
 
-    /// The averaged spectra (empty if no segment was complete).
-    pub fn finish(&self) -> WelchResult {
+    /// The averaged spectra (empty if no segment was complete). A record that the hop does
+    /// not end on gets one last segment, ending at its last sample, so that the spectra cover
+    /// the whole record (a run-up's last 2.5 s were left out: 65536 of 90000 samples).
+    pub fn finish(&mut self) -> WelchResult {
+        if self.segments > 0 && self.since_last > 0 {
+            self.process();
+            self.since_last = 0;
+        }
         let n = self.n;
         let fs = 1.0 / self.dt_s;
         let df = fs / n as f64;
@@ -265,6 +271,27 @@ pub fn band_power_excluding_lines(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A record the hop does not end on: its tail gets a segment of its own (a line that
+    /// appears only in the last 30 % of the record is in the spectrum).
+    #[test]
+    fn the_tail_of_the_record_is_in_the_spectrum() {
+        let dt = 1e-3;
+        let n = 3000;
+        let mut w = Welch::new(1, dt, n, 4096, &[], false);
+        for k in 0..n {
+            let t = k as f64 * dt;
+            let tail = if k >= 2100 { 1.0 } else { 0.0 };
+            w.push(&[tail * (std::f64::consts::TAU * 100.0 * t).sin()]);
+        }
+        let r = w.finish();
+        assert_eq!((r.segment_samples, r.segments), (2048, 2));
+        let k = (100.0 / r.resolution_hz).round() as usize;
+        let peak = (k - 2..=k + 2)
+            .map(|i| r.amplitude[0][i])
+            .fold(0.0, f64::max);
+        assert!(peak > 0.1, "{peak}");
+    }
 
     /// Sinusoid amplitude and white-noise PSD through many overlapping segments.
     #[test]

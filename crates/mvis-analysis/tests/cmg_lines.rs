@@ -44,7 +44,7 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
             "duration_s = 7.0\nsettle_s = 5.0",
         )],
     );
-    let checked = check_lines_against_the_frf(&sc);
+    let (checked, _) = check_lines_against_the_frf(&sc);
     assert!(checked >= 15, "{checked}");
 }
 
@@ -57,21 +57,49 @@ fn every_line_matches_the_frf_at_the_chosen_dt() {
 fn flexible_wheel_lines_match_the_rotor_frf_at_the_chosen_dt() {
     let sc = load(
         "scenarios/wheel/flexible_wheel.toml",
-        "\n[simulation]\nduration_s = 7.0\nsettle_s = 6.0\n",
+        "",
         &[(
             "preset = \"hr16_100\"",
             "preset = \"hr16_100\"\nharmonics_csv = \"../../models/wheel_harmonics_example.csv\"",
         )],
     );
     assert!(sc.isolator.wheel.is_some());
-    let checked = check_lines_against_the_frf(&sc);
+    let (checked, r) = check_lines_against_the_frf(&sc);
     assert!(checked >= 8, "{checked}");
+    // The rigid-mount reference keeps the wheel flexible: the static imbalance's 100 Hz force
+    // reaches the hard-mounted housing amplified by the radial mode (300 Hz on a rigid
+    // housing), |k + jωc| / |k − ω²m + jωc| (review finding: it was the rotor's own force,
+    // which overstated the moment attenuation by 3 dB).
+    let w = sc.isolator.wheel.unwrap().wheel;
+    let line = r
+        .lines
+        .iter()
+        .find(|l| (l.frequency_hz - 100.0).abs() < 1e-9)
+        .unwrap();
+    let (m, k) = (w.rotor_mass_kg, w.radial_stiffness_n_per_m);
+    let c = 2.0 * w.damping_ratio * (k * m).sqrt();
+    let omega = std::f64::consts::TAU * 100.0;
+    let jw = Complex64::new(0.0, omega);
+    let amplification = (k + jw * c).norm() / (k - omega * omega * m + jw * c).norm();
+    let static_imbalance = line
+        .lines
+        .iter()
+        .find(|d| d.source == "static_imbalance")
+        .unwrap();
+    let expected = static_imbalance.amplitude * amplification;
+    assert!(
+        (line.rigid_force_n / expected - 1.0).abs() < 2e-3,
+        "rigid force {} N, expected {expected} N",
+        line.rigid_force_n
+    );
 }
 
 /// Runs the scenario at the plan's dt and checks every line of its table against the linear
 /// model's response to the line's phasor on the rotor (the payload at the rotor centre
 /// without a flexible wheel); returns the number of checks.
-fn check_lines_against_the_frf(sc: &IsolatorScenario) -> usize {
+fn check_lines_against_the_frf(
+    sc: &IsolatorScenario,
+) -> (usize, mvis_analysis::cmg_run::CmgRunResult) {
     let plan = plan_run(sc).unwrap();
     // A fair test: the start-up transient has decayed by the settle time.
     assert!(
@@ -151,7 +179,7 @@ fn check_lines_against_the_frf(sc: &IsolatorScenario) -> usize {
             checked += 1;
         }
     }
-    checked
+    (checked, r)
 }
 
 /// The free-bus rigid-mount reference: the payload welded to a free bus, a sine force at the

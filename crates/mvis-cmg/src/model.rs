@@ -57,6 +57,18 @@ pub enum SpinProfile {
 const RPM: f64 = TAU / 60.0;
 
 impl SpinProfile {
+    /// The largest |speed| the profile reaches \[rpm\].
+    pub fn top_speed_rpm(&self) -> f64 {
+        match *self {
+            Self::Constant { speed_rpm } => speed_rpm.abs(),
+            Self::Ramp {
+                from_rpm, to_rpm, ..
+            } => from_rpm.abs().max(to_rpm.abs()),
+        }
+    }
+}
+
+impl SpinProfile {
     /// (φ \[rad\], Ω [rad/s], Ω̇ [rad/s²]) at t.
     pub fn at(&self, t_s: f64) -> (f64, f64, f64) {
         match *self {

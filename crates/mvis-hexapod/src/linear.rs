@@ -105,9 +105,10 @@ pub struct WheelLayout {
 impl LinearModel {
     /// The whirl of a mode (eigenvalue with Im λ > 0, eigenvector `v` over the states): the
     /// sense in which the rotor's absolute tilt (the payload's rotation plus the bearing tilt,
-    /// on e1 and e2) turns about ŝ, relative to the spin; `None` without a wheel, at rest, in a
-    /// mode where the rotor translates more than it tilts, or when the tilt is not circular
-    /// enough ([`crate::wheel::WHIRL_CIRCULARITY`]).
+    /// on e1 and e2) turns about ŝ, relative to the spin; `None` at rest, in a mode where the
+    /// rotor translates more than it tilts or the payload twists about ŝ more than the rotor
+    /// tilts, or when the tilt is not circular enough ([`crate::wheel::WHIRL_CIRCULARITY`]).
+    /// Without a wheel, a rigid rotor's: the payload's tilt about the axes ⊥ its momentum.
     pub fn whirl(&self, v: &nalgebra::DVector<num_complex::Complex64>) -> crate::Whirl {
         use num_complex::Complex64;
         let Some(w) = &self.wheel else {
@@ -141,6 +142,12 @@ impl LinearModel {
             .sum();
         let tilt_energy = w.transverse_inertia_kg_m2 * (a1.norm_sqr() + a2.norm_sqr());
         if !(tilt_energy > w.rotor_mass_kg * centre) {
+            return crate::Whirl::None;
+        }
+        // A twist of the payload about ŝ (its torsion mode) is no whirl, however circular the
+        // little tilt it carries.
+        let twist = (0..3).map(|i| v[3 + i] * w.axes[2][i]).sum::<Complex64>();
+        if !(a1.norm_sqr() + a2.norm_sqr() > twist.norm_sqr()) {
             return crate::Whirl::None;
         }
         // Of Re(a·e^{jωt}): a1·ȧ2 − a2·ȧ1 averaged is ω·(−Im(conj(a1)·a2)), positive when the
@@ -412,7 +419,7 @@ impl Isolator {
             if mass.clone().cholesky().is_none() {
                 return Err(HexapodError::InvalidWheel {
                     field: "rotor_mass_kg",
-                    reason: "the payload's mass properties must include the rotor: with the rotor taken out, the housing's mass matrix is not positive definite (rotor mass or inertia larger than the payload's)".into(),
+                    reason: "the payload's mass properties must include the rotor: with the rotor (its mass at rotor.center_m, J_t and J_s) taken out, the housing left has no positive mass and inertia about its own COM; lower rotor_mass_kg or transverse_inertia_kg_m2, or check the payload's mass, inertia_kg_m2 and rotor.center_m".into(),
                 });
             }
         }

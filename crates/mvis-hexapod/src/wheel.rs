@@ -117,6 +117,13 @@ pub struct RotorMatrices {
     pub tilt_index: usize,
 }
 
+/// The lowest bearing mode frequency on a rigid housing a wheel may have \[Hz\].
+pub const MIN_BEARING_MODE_HZ: f64 = 0.01;
+
+/// The highest \[Hz\]: above it no practical time step resolves the mode (a 100 kHz mode
+/// takes 2e7 steps per second of simulation).
+pub const MAX_BEARING_MODE_HZ: f64 = 1e5;
+
 /// A circularity |x·ẏ − y·ẋ| / (ω·(|x|² + |y|²)) above this gives a mode a whirl sense (1 for a
 /// circular whirl, 0 for a straight line).
 pub const WHIRL_CIRCULARITY: f64 = 0.5;
@@ -170,6 +177,42 @@ impl Wheel {
         )?;
         if let Some(k) = self.axial_stiffness_n_per_m {
             positive("axial_stiffness_n_per_m", k, "N/m")?;
+        }
+        // A rigid rotor's transverse inertia about its centre is J_s/2 plus m·(axial extent)².
+        if self.transverse_inertia_kg_m2 < 0.5 * self.spin_inertia_kg_m2 {
+            return Err(HexapodError::InvalidWheel {
+                field: "transverse_inertia_kg_m2",
+                reason: format!(
+                    "J_t = {} kg·m² is below half the spin inertia J_s = {} kg·m² (rotor.spin_inertia_kg_m2): no rigid rotor has that (a thin disc has J_t = J_s/2, a longer rotor more)",
+                    self.transverse_inertia_kg_m2, self.spin_inertia_kg_m2
+                ),
+            });
+        }
+        // The bearing modes on a rigid housing must be modes a time step can resolve and a
+        // spectrum can show: between MIN and MAX_BEARING_MODE_HZ.
+        let mut modes = vec![
+            (
+                "radial_stiffness_n_per_m",
+                self.radial_stiffness_n_per_m / self.rotor_mass_kg,
+            ),
+            (
+                "rocking_stiffness_n_m_per_rad",
+                self.rocking_stiffness_n_m_per_rad / self.transverse_inertia_kg_m2,
+            ),
+        ];
+        if let Some(k) = self.axial_stiffness_n_per_m {
+            modes.push(("axial_stiffness_n_per_m", k / self.rotor_mass_kg));
+        }
+        for (field, w2) in modes {
+            let f_hz = w2.sqrt() / std::f64::consts::TAU;
+            if !(f_hz.is_finite() && (MIN_BEARING_MODE_HZ..=MAX_BEARING_MODE_HZ).contains(&f_hz)) {
+                return Err(HexapodError::InvalidWheel {
+                    field,
+                    reason: format!(
+                        "gives a bearing mode at {f_hz:.4e} Hz (at rest, on a rigid housing), outside {MIN_BEARING_MODE_HZ}–{MAX_BEARING_MODE_HZ:e} Hz: a bearing that stiff is rigid (remove [disturbance.wheel], or the axial key, for a rigid rotor) and one that soft holds nothing; check the units (N/m, N·m/rad) and the rotor's mass and J_t"
+                    ),
+                });
+            }
         }
         if !(self.damping_ratio.is_finite() && (0.0..1.0).contains(&self.damping_ratio)) {
             return Err(HexapodError::InvalidWheel {
@@ -225,6 +268,19 @@ impl Wheel {
             stiffness: DMatrix::from_diagonal(&DVector::from_vec(springs)),
             tilt_index: t,
         }
+    }
+
+    /// The fastest bearing mode on a rigid housing up to the spin rate `top_spin_rad_s`
+    /// (radial, axial, or the forward whirl, which rises with speed) \[rad/s\].
+    pub fn fastest_mode_rad_s(&self, top_spin_rad_s: f64) -> f64 {
+        [
+            (self.radial_stiffness_n_per_m / self.rotor_mass_kg).sqrt(),
+            self.axial_stiffness_n_per_m
+                .map_or(0.0, |k| (k / self.rotor_mass_kg).sqrt()),
+            self.whirl_frequencies_rad_s(top_spin_rad_s).1,
+        ]
+        .into_iter()
+        .fold(0.0, f64::max)
     }
 
     /// The undamped whirl frequencies on a rigid housing, (backward, forward) \[rad/s\]: the

@@ -50,6 +50,10 @@ pub fn prepare_run<'a>(
     }
     let plan =
         mvis_analysis::run_plan::plan_run(sc).map_err(|e| RunError::from_analysis(&sc.path, e))?;
+    // A time-domain sweep too long to run is refused here, before a recording is opened (it
+    // left run.mcap and run.rrd behind when refused later).
+    mvis_analysis::run_plan::transmissibility_work(sc)
+        .map_err(|e| RunError::from_analysis(&sc.path, e))?;
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
     for w in &warnings {

@@ -4,7 +4,7 @@
 //! The payload's rapier body keeps the payload's mass properties, rotor included (the rotor at
 //! rest in the housing), exactly as the linear model does; the rotor's bearing coordinates
 //! η = [x, y, z, θx, θy] (the translations along the rotor axes e1, e2, ŝ, then the tilts
-//! about e1 and e2; payload frame, [m] and \[rad\]) add the kinetic energy of its motion
+//! about e1 and e2; payload frame, \[m\] and \[rad\]) add the kinetic energy of its motion
 //! relative to the housing. With the rotor centre's velocity v_c = v + ω × r + Σ d_k·η̇_k and
 //! the rotor's angular velocity ω_r = ω + Σ e_k·η̇_θk, the mass matrix of the generalised
 //! velocities [v, ω, η̇] (world axes at the step's start) is that of
@@ -47,7 +47,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 pub const SLOTS: usize = 5;
 const N: usize = 6 + SLOTS;
 
-/// The rotor's bearing coordinates and their rates (slots [x, y, z, θx, θy], [m] and \[rad\],
+/// The rotor's bearing coordinates and their rates (slots [x, y, z, θx, θy], \[m\] and \[rad\],
 /// rates [m/s] and [rad/s]; z stays zero without an axial spring).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RotorState {

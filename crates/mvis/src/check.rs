@@ -227,11 +227,17 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             w.spin_rate_rad_s * 60.0 / std::f64::consts::TAU
         );
     }
-    outln!(
-        "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
-        plan.dt_rule,
-        crate::run::sig(plan.max_line_error_db())
-    );
+    match plan.max_line_error_db() {
+        Some(e) => outln!(
+            "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
+            plan.dt_rule,
+            crate::run::sig(Some(e))
+        ),
+        None => outln!(
+            "    mvis run uses {run_dt:.3e} s ({}); no line table to predict the integrator error on (no lines, or a run-up whose lines move)",
+            plan.dt_rule
+        ),
+    }
     outln!(
         "work: the CMG run is {}",
         mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
@@ -259,13 +265,24 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             let spec = &model.spec;
             let (_, w, _) = spec.spin.at(0.0);
             outln!(
-                "disturbance: CMG, {:.0} rpm, h = {:.3} N·m·s",
+                "disturbance: CMG, {:.0} rpm at t = 0, h = {:.3} N·m·s",
                 w * 60.0 / std::f64::consts::TAU,
                 spec.spin_inertia_kg_m2 * w
             );
-            for l in &plan.lines_at_top_speed {
+            let top = mvis_analysis::campbell::top_speed_rpm(spec);
+            if matches!(spec.spin, mvis_cmg::SpinProfile::Ramp { .. }) {
                 outln!(
-                    "  line {:>9.3} Hz {:>14} {:>18} {:.4e}",
+                    "  its lines at the top speed {top:.0} rpm (a run-up: they sweep up to these):"
+                );
+            }
+            for l in &plan.lines_at_top_speed {
+                let unit = if l.kind == mvis_cmg::HarmonicKind::RadialTorque {
+                    "N·m"
+                } else {
+                    "N"
+                };
+                outln!(
+                    "  line {:>9.3} Hz {:>14} {:>18} {:.4e} {unit}",
                     l.frequency_hz,
                     l.kind.as_str(),
                     l.source,

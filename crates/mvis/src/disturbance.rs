@@ -13,6 +13,7 @@ pub(crate) fn disturbance(
     json: bool,
 ) -> Result<(), Failure> {
     let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
+    mvis_analysis::disturbance::check_disturbance(&sc)?;
     let bar = progress(cli, 1, "evaluating disturbance");
     let run = mvis_analysis::disturbance::evaluate_disturbance(
         &sc.disturbance,
@@ -26,6 +27,14 @@ pub(crate) fn disturbance(
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
+    if let (Some(false), false) = (run.bearings_settled, cli.quiet) {
+        eprintln!(
+            "warning: {}: disturbance.wheel.damping_ratio = {}: the bearings do not settle before t = 0 (within {} s), so their start-up transient is in the record (and in the lines and spectra)",
+            scenario.display(),
+            sc.wheel.map_or(0.0, |w| w.wheel.damping_ratio),
+            mvis_analysis::disturbance::MAX_BEARING_PREROLL_S
+        );
+    }
     if let (Some(note), false) = (&summary.waterfall_note, cli.quiet) {
         eprintln!("warning: {}: no waterfall: {note}", scenario.display());
     }
@@ -56,8 +65,16 @@ pub(crate) fn disturbance(
                 "f [Hz]",
                 "kind",
                 "source",
-                "expected",
-                "measured"
+                if summary.housing_note.is_some() {
+                    "on rotor"
+                } else {
+                    "expected"
+                },
+                if summary.housing_note.is_some() {
+                    "at housing"
+                } else {
+                    "measured"
+                }
             );
         }
         for l in &summary.lines {

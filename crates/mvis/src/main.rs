@@ -565,7 +565,7 @@ pub(crate) fn warn_dt(cli: &Cli, path: &Path, a: &mvis_analysis::ModesAnalysis) 
         return None;
     }
     let w = format!(
-        "simulation.dt_s = {:.3e} s gives only {:.0} steps per period of {} (near the stability limit of π); {:.3e} s is recommended",
+        "simulation.dt_s = {:.3e} s gives only {:.0} steps per period of {} (stable above π steps per period, but below 100 the mode's frequency and damping carry integrator error); {:.3e} s is recommended",
         a.dt_s,
         a.dt.steps_per_period,
         a.dt.limiting_pole(),

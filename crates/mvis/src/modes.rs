@@ -35,7 +35,17 @@ pub(crate) fn modes(
             summary.payload_com_m[2],
             summary.strut_laws.join(", ")
         );
-        outln!("\nrigid-body modes");
+        let wheel = summary
+            .modes
+            .iter()
+            .any(|m| m.wheel_shape_magnitude.is_some());
+        if wheel {
+            outln!(
+                "\nrigid-body and wheel modes (the payload's shape, then `wheel` with the largest of the rotor's bearing coordinates and its whirl; the largest of all = 1)"
+            );
+        } else {
+            outln!("\nrigid-body modes");
+        }
         outln!(
             "{:>3} {:>12} {:>10} {:>10}   shape |x y z| [m], |rx ry rz| [rad] ∠ phase [deg], largest = 1",
             "#",
@@ -43,6 +53,16 @@ pub(crate) fn modes(
             "zeta",
             "f_d [Hz]"
         );
+        let wheel_part = |m: &mvis_report::modes_report::ModeJson| -> String {
+            match &m.wheel_shape_magnitude {
+                Some(w) => format!(
+                    "   wheel {:.3} whirl {}",
+                    w.iter().copied().fold(0.0, f64::max),
+                    m.whirl.unwrap_or("none")
+                ),
+                None => String::new(),
+            }
+        };
         let shape = |m: &mvis_report::modes_report::ModeJson| -> String {
             m.shape_magnitude
                 .iter()
@@ -74,7 +94,7 @@ pub(crate) fn modes(
                     m.damping_ratio,
                     m.damped_frequency_hz,
                     shape(m),
-                    m.whirl.map(|w| format!("   whirl {w}")).unwrap_or_default()
+                    wheel_part(m)
                 ),
             }
         }

@@ -366,15 +366,21 @@ fn print_run(summary: &RunSummary) {
             }
         }
         let q = &c.quasi_static;
-        outln!(
-            "quasi-static moment at the base: isolated [{}, {}, {}] N·m, rigid [{}, {}, {}] N·m",
-            sig(Some(q.moment_n_m[0])),
-            sig(Some(q.moment_n_m[1])),
-            sig(Some(q.moment_n_m[2])),
-            sig(Some(q.rigid_moment_n_m[0])),
-            sig(Some(q.rigid_moment_n_m[1])),
-            sig(Some(q.rigid_moment_n_m[2]))
-        );
+        if c.line_table_note.is_some() {
+            outln!(
+                "quasi-static moment at the base: not fitted without a line table (during a run-up the motor's reaction −J_s·dΩ/dt acts on the housing: see /base/wrench in the recordings)"
+            );
+        } else {
+            outln!(
+                "quasi-static moment at the base: isolated [{}, {}, {}] N·m, rigid [{}, {}, {}] N·m",
+                sig(Some(q.moment_n_m[0])),
+                sig(Some(q.moment_n_m[1])),
+                sig(Some(q.moment_n_m[2])),
+                sig(Some(q.rigid_moment_n_m[0])),
+                sig(Some(q.rigid_moment_n_m[1])),
+                sig(Some(q.rigid_moment_n_m[2]))
+            );
+        }
         for b in &c.bands {
             outln!(
                 "band {:>6.1}–{:<7.1} Hz: force RMS {} N (rigid {}), moment RMS {} N·m (rigid {}), acceleration RMS {} m/s²",
