@@ -28,11 +28,13 @@ pub mod entrance;
 mod error;
 pub mod linear;
 pub mod params;
+pub mod thermal;
 pub mod time_domain;
 
 pub use entrance::{EntranceLaw, EquivalentLinear, FlowAnchor, equivalent_linear};
 pub use error::DamperError;
 pub use linear::{ForceDecomposition, LinearDamper, SineResponse, SteadyHarmonic, TransientTerms};
 pub use params::{DamperParams, Derived, RootCase};
+pub use thermal::OilTemperature;
 pub use time_domain::{FluidDamperModel, FluidDamperState, ResistanceLaw};
 pub mod harmonic;

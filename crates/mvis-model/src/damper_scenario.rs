@@ -58,6 +58,8 @@ pub struct CaseTable {
     pub kinematic_viscosity_cst: Option<f64>,
     /// Override of β \[Pa\].
     pub bulk_modulus_pa: Option<f64>,
+    /// Override of the oil's temperature \[°C\] (the `[damper]` table's reference and VTC).
+    pub temperature_c: Option<f64>,
 }
 
 /// The optional `[time_domain]` table.
@@ -86,8 +88,8 @@ pub struct DamperScenarioFile {
     pub title: Option<String>,
     /// Optional free text.
     pub description: Option<String>,
-    /// The damper.
-    pub damper: DamperParams,
+    /// The damper, with its oil temperature.
+    pub damper: crate::damper_table::DamperTable,
     /// The cases (TOML `[[case]]`).
     #[serde(rename = "case")]
     pub cases: Vec<CaseTable>,
@@ -174,9 +176,13 @@ impl DamperScenario {
         let file: DamperScenarioFile = toml::from_str(text).map_err(|e| {
             crate::error::parse_error(path, text, &e, crate::error::ScenarioKind::Damper)
         })?;
-        let base = file.damper;
-        base.validate()
+        let table = file.damper;
+        table
+            .resolve()
             .map_err(|e| damper_error(path, "damper", e))?;
+        // The cases override the damper at the reference temperature; the oil's temperature
+        // (the table's, or the case's own) then sets the viscosity.
+        let base = table.at_reference();
         if file.cases.is_empty() {
             return Err(ModelError::invalid(
                 path,
@@ -229,6 +235,17 @@ impl DamperScenario {
                     ));
                 }
             }
+            let oil = match (c.temperature_c, table.oil()) {
+                (Some(t), oil) => {
+                    let o = mvis_damper::OilTemperature {
+                        temperature_c: t,
+                        ..oil.unwrap_or_default()
+                    };
+                    o.validate().map_err(|e| damper_error(path, &label, e))?;
+                    Some(o)
+                }
+                (None, oil) => oil,
+            };
             let params = DamperParams {
                 piston_diameter_m: c.piston_diameter_m.unwrap_or(base.piston_diameter_m),
                 chamber_length_m: c.chamber_length_m.unwrap_or(base.chamber_length_m),
@@ -239,6 +256,12 @@ impl DamperScenario {
                     .kinematic_viscosity_cst
                     .unwrap_or(base.kinematic_viscosity_cst),
                 bulk_modulus_pa: c.bulk_modulus_pa.unwrap_or(base.bulk_modulus_pa),
+            };
+            let params = DamperParams {
+                kinematic_viscosity_cst: oil.map_or(params.kinematic_viscosity_cst, |o| {
+                    o.viscosity_cst(params.kinematic_viscosity_cst)
+                }),
+                ..params
             };
             params
                 .validate()

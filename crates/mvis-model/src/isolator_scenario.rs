@@ -3,7 +3,6 @@
 
 use std::path::{Path, PathBuf};
 
-use mvis_damper::DamperParams;
 use mvis_hexapod::{
     BaseKind, CubicGeometry, DamperLaw, GeneralGeometry, Hexapod, Isolator, MassProperties,
     StrutSpec,
@@ -167,8 +166,9 @@ macro_rules! strut_table {
             pub damping_n_s_per_m: Option<f64>,
             /// Series stiffness k_b [N/m] (three_parameter).
             pub series_stiffness_n_per_m: Option<f64>,
-            /// The fluid damper (fluid laws; in an override it replaces the whole table).
-            pub damper: Option<DamperParams>,
+            /// The fluid damper (fluid laws; in an override it replaces the whole table),
+            /// with its oil temperature.
+            pub damper: Option<crate::damper_table::DamperTable>,
         }
 
         impl $name {
@@ -368,6 +368,9 @@ pub struct IsolatorScenario {
     /// CMG run RMS bands [[low, high), …] \[Hz\] as given (`None`: the run chooses decade
     /// bands clear of the lines).
     pub rms_bands_hz: Option<Vec<[f64; 2]>>,
+    /// Each fluid strut's damper table as written (its oil temperature and the viscosity at
+    /// the reference); the isolator's struts carry the viscosity at the temperature.
+    pub damper_tables: [Option<crate::damper_table::DamperTable>; 6],
 }
 
 struct Ctx<'a> {
@@ -528,8 +531,9 @@ fn law(
                 )
             })?;
             // Validated here, with the structured error, so that the field path names the key
-            // (and the error points at its value in the file).
-            d.validate().map_err(
+            // (and the error points at its value in the file); the viscosity at the oil's
+            // temperature.
+            let d = d.resolve().map_err(
                 |mvis_damper::DamperError::InvalidParameter {
                      field: f3,
                      value,
@@ -773,8 +777,12 @@ impl IsolatorScenario {
         {
             warnings.extend(crate::damper_scenario::damper_plausibility(
                 "strut.damper",
-                d,
+                &d.at_temperature(),
             ));
+        }
+        let mut damper_tables = [None; 6];
+        if base_law.is_fluid() {
+            damper_tables = [base_fields.damper; 6];
         }
         let mut struts = [default_spec; 6];
         let mut seen = [false; 6];
@@ -804,10 +812,11 @@ impl IsolatorScenario {
             };
             let name = merged.law.unwrap_or(base_law);
             struts[o.index] = law(&ctx, &field, name, &merged)?;
+            damper_tables[o.index] = if name.is_fluid() { merged.damper } else { None };
             if let Some(d) = &o.damper {
                 warnings.extend(crate::damper_scenario::damper_plausibility(
                     &format!("{field}.damper"),
-                    d,
+                    &d.at_temperature(),
                 ));
             }
         }
@@ -959,6 +968,7 @@ impl IsolatorScenario {
             recording,
             settle_s,
             rms_bands_hz,
+            damper_tables,
         })
     }
 }

@@ -28,6 +28,7 @@
 //! ```
 
 pub mod damper_scenario;
+pub mod damper_table;
 pub mod disturbance;
 pub mod disturbance_scenario;
 pub mod edit;

@@ -180,6 +180,32 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             iso.struts[i].law.name()
         );
     }
+    // The oil's viscosity in use (at its temperature), once per distinct damper table.
+    let mut described: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, t) in sc.damper_tables.iter().enumerate() {
+        if let Some(t) = t {
+            let d = t.describe_viscosity();
+            match described.iter_mut().find(|(s, _)| *s == d) {
+                Some((_, idx)) => idx.push(i),
+                None => described.push((d, vec![i])),
+            }
+        }
+    }
+    for (d, idx) in &described {
+        let which = if idx.len() == 6 {
+            "every strut".to_string()
+        } else {
+            format!(
+                "strut{} {}",
+                if idx.len() > 1 { "s" } else { "" },
+                idx.iter()
+                    .map(|i| i.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
+        outln!("damper oil ({which}): {d}");
+    }
     outln!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
     let k = &analysis.stiffness_about_com;
     for r in 0..6 {
