@@ -162,6 +162,13 @@ fn impossible_temperatures_and_coefficients_are_refused_at_their_key() {
             "reference_temperature_c = -274.0",
             "strut.damper.reference_temperature_c",
         ),
+        // Above absolute zero but far beyond the law (ν infinite): named at the temperature,
+        // not at the viscosity the file gives (review finding).
+        (
+            "temperature_c = 25.0",
+            "temperature_c = -270.0",
+            "strut.damper.temperature_c",
+        ),
     ]
     .iter()
     .enumerate()
@@ -192,4 +199,35 @@ fn impossible_temperatures_and_coefficients_are_refused_at_their_key() {
     let o = run_mvis(EXE, &["damper", s(&p), "--out", s(&dir.path().join("d"))]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("temperature_c"), "{}", stderr(&o));
+}
+
+/// Accepted but doubtful, said (review findings): a temperature no damper oil sees, a VTC no
+/// damper oil has, and a damper table that a non-fluid law never reads.
+#[test]
+fn doubtful_oil_values_and_an_unused_damper_table_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to, says) in [
+        (
+            "temperature_c = 25.0",
+            "temperature_c = 200.0",
+            "strut.damper.temperature_c = 200 °C is outside",
+        ),
+        (
+            "viscosity_temperature_coefficient = 0.6",
+            "viscosity_temperature_coefficient = 0.05",
+            "strut.damper.viscosity_temperature_coefficient = 0.05 is outside",
+        ),
+        (
+            "law = \"fluid_entrance\"",
+            "law = \"dashpot\"\ndamping_n_s_per_m = 400.0",
+            "does not use the [strut.damper] table",
+        ),
+    ] {
+        let p = dir.path().join("w.toml");
+        std::fs::write(&p, default_with(from, to)).unwrap();
+        let o = run_mvis(EXE, &["check", s(&p)]);
+        assert!(o.status.success(), "{to}: {}", stderr(&o));
+        let all = stdout(&o) + &stderr(&o);
+        assert!(all.contains(says), "{to}: {all}");
+    }
 }

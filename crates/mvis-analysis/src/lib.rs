@@ -9,7 +9,7 @@
 //! use mvis_damper::DamperParams;
 //! use mvis_model::{DamperCase, TimeDomainSettings};
 //! let case = DamperCase { name: "t4".into(), amplitude_m: 1e-3, frequency_hz: 5.0,
-//!                         params: DamperParams::PAPER_TABLE4 };
+//!                         params: DamperParams::PAPER_TABLE4, oil: None };
 //! let r = evaluate_case(&case, &TimeDomainSettings::default()).unwrap();
 //! assert!((r.equivalent_linear.steady.force_amplitude_n - 42.0).abs() < 0.42); // paper: 42 N
 //! ```

@@ -34,6 +34,14 @@ pub const VTC_LOW_C: f64 = 37.8;
 pub const DEFAULT_REFERENCE_TEMPERATURE_C: f64 = 25.0;
 /// The default viscosity–temperature coefficient (typical of PDMS silicone oils).
 pub const DEFAULT_VISCOSITY_TEMPERATURE_COEFFICIENT: f64 = 0.6;
+/// The smallest ν(T)/ν_ref accepted.
+pub const MIN_VISCOSITY_FACTOR: f64 = 1e-3;
+/// The largest ν(T)/ν_ref accepted.
+pub const MAX_VISCOSITY_FACTOR: f64 = 1e3;
+/// Temperatures outside this range \[°C\] are warned about.
+pub const PLAUSIBLE_TEMPERATURE_C: (f64, f64) = (-60.0, 150.0);
+/// VTCs outside this range are warned about.
+pub const PLAUSIBLE_VTC: (f64, f64) = (0.4, 0.9);
 
 /// The oil's temperature and its viscosity law. The scenario keys of `[damper]` and
 /// `[strut.damper]`, same names.
@@ -63,8 +71,8 @@ impl OilTemperature {
     /// The error names the field.
     pub fn validate(&self) -> Result<(), DamperError> {
         for (field, value) in [
-            ("temperature_c", self.temperature_c),
             ("reference_temperature_c", self.reference_temperature_c),
+            ("temperature_c", self.temperature_c),
         ] {
             if !(value.is_finite() && value > -ZERO_CELSIUS_K) {
                 return Err(DamperError::InvalidParameter {
@@ -84,7 +92,45 @@ impl OilTemperature {
                 reason: "must be in (0, 1): VTC = 1 − ν(98.9 °C)/ν(37.8 °C) of an oil whose viscosity falls with temperature (silicone oils about 0.5–0.62)".into(),
             });
         }
+        // Andrade's exponential extrapolated far from its data (37.8–98.9 °C) runs away: near
+        // absolute zero ν is infinite.
+        let factor = self.viscosity_factor();
+        if !(factor.is_finite() && (MIN_VISCOSITY_FACTOR..=MAX_VISCOSITY_FACTOR).contains(&factor))
+        {
+            return Err(DamperError::InvalidParameter {
+                field: "temperature_c",
+                value: self.temperature_c,
+                reason: format!(
+                    "gives ν(T) = {factor:.3e} × its value at reference_temperature_c = {} °C, beyond the {MIN_VISCOSITY_FACTOR:e}–{MAX_VISCOSITY_FACTOR:e} that Andrade's law may be extrapolated to (silicone oils are used between about −60 and +150 °C)",
+                    self.reference_temperature_c
+                ),
+            });
+        }
         Ok(())
+    }
+
+    /// Warnings for a temperature or VTC outside what damper oils see (accepted).
+    pub fn plausibility(&self, table: &str) -> Vec<String> {
+        let mut w = Vec::new();
+        for (field, t) in [
+            ("temperature_c", self.temperature_c),
+            ("reference_temperature_c", self.reference_temperature_c),
+        ] {
+            if !(PLAUSIBLE_TEMPERATURE_C.0..=PLAUSIBLE_TEMPERATURE_C.1).contains(&t) {
+                w.push(format!(
+                    "{table}.{field} = {t} °C is outside {}–{} °C, where silicone damper oils are used (Andrade's law is fitted on 37.8–98.9 °C through the VTC; far outside it the viscosity is an extrapolation)",
+                    PLAUSIBLE_TEMPERATURE_C.0, PLAUSIBLE_TEMPERATURE_C.1
+                ));
+            }
+        }
+        let vtc = self.viscosity_temperature_coefficient;
+        if !(PLAUSIBLE_VTC.0..=PLAUSIBLE_VTC.1).contains(&vtc) {
+            w.push(format!(
+                "{table}.viscosity_temperature_coefficient = {vtc} is outside {}–{}, unusual for a damper oil (silicone oils about 0.5–0.62, mineral oils higher)",
+                PLAUSIBLE_VTC.0, PLAUSIBLE_VTC.1
+            ));
+        }
+        w
     }
 
     /// Andrade's B \[K\] from the VTC.
@@ -203,6 +249,12 @@ mod tests {
                 other => panic!("{oil:?}: {other:?}"),
             }
         }
-        assert!(at(-273.0).validate().is_ok());
+        // Above absolute zero but beyond the law's reach (ν ×1e303): refused at the
+        // temperature; the orbit's range is accepted.
+        match at(-273.0).validate() {
+            Err(DamperError::InvalidParameter { field, .. }) => assert_eq!(field, "temperature_c"),
+            other => panic!("{other:?}"),
+        }
+        assert!(at(-60.0).validate().is_ok() && at(150.0).validate().is_ok());
     }
 }

@@ -137,8 +137,10 @@ pub struct DamperCase {
     pub amplitude_m: f64,
     /// f \[Hz\].
     pub frequency_hz: f64,
-    /// The damper with the case's overrides applied.
+    /// The damper with the case's overrides applied, its viscosity at the oil's temperature.
     pub params: DamperParams,
+    /// The oil's temperature and law (`None`: the viscosity as given).
+    pub oil: Option<mvis_damper::OilTemperature>,
 }
 
 /// A validated `mvis damper` scenario.
@@ -257,6 +259,15 @@ impl DamperScenario {
                     .unwrap_or(base.kinematic_viscosity_cst),
                 bulk_modulus_pa: c.bulk_modulus_pa.unwrap_or(base.bulk_modulus_pa),
             };
+            // The typed values are checked (and warned about) as written, then the
+            // viscosity at the oil's temperature.
+            params
+                .validate()
+                .map_err(|e| damper_error(path, &label, e))?;
+            warnings.extend(damper_plausibility(&label, &params));
+            if let Some(o) = &oil {
+                warnings.extend(o.plausibility(&label));
+            }
             let params = DamperParams {
                 kinematic_viscosity_cst: oil.map_or(params.kinematic_viscosity_cst, |o| {
                     o.viscosity_cst(params.kinematic_viscosity_cst)
@@ -266,7 +277,6 @@ impl DamperScenario {
             params
                 .validate()
                 .map_err(|e| damper_error(path, &label, e))?;
-            warnings.extend(damper_plausibility(&label, &params));
             if c.amplitude_m > 0.2 * params.chamber_length_m {
                 warnings.push(format!(
                     "{label}: amplitude_m = {} m is {:.0} % of chamber_length_m; the model assumes a small stroke (V1 = V2 = V0)",
@@ -293,6 +303,7 @@ impl DamperScenario {
                 amplitude_m: c.amplitude_m,
                 frequency_hz: c.frequency_hz,
                 params,
+                oil,
             });
         }
         let time_domain = time_domain_settings(path, &file.time_domain)?;

@@ -74,11 +74,12 @@ impl DamperTable {
     /// viscosity at the oil's temperature. The error names the field.
     pub fn resolve(&self) -> Result<DamperParams, DamperError> {
         let reference = self.at_reference();
+        // The typed values first (an error shows what the file says), then the temperature.
+        reference.validate()?;
         let oil = self.oil();
         if let Some(o) = &oil {
             o.validate()?;
         }
-        reference.validate()?;
         let params = DamperParams {
             kinematic_viscosity_cst: oil.map_or(reference.kinematic_viscosity_cst, |o| {
                 o.viscosity_cst(reference.kinematic_viscosity_cst)
@@ -87,6 +88,16 @@ impl DamperTable {
         };
         params.validate()?;
         Ok(params)
+    }
+
+    /// Warnings on the table as written: the damper's typed values
+    /// ([`crate::damper_scenario::damper_plausibility`]) and the oil's temperature and VTC.
+    pub fn plausibility(&self, table: &str) -> Vec<String> {
+        let mut w = crate::damper_scenario::damper_plausibility(table, &self.at_reference());
+        if let Some(o) = self.oil() {
+            w.extend(o.plausibility(table));
+        }
+        w
     }
 
     /// The damper at the oil's temperature without validation (for warnings on a table that

@@ -772,13 +772,19 @@ impl IsolatorScenario {
         let base_fields = s.fields();
         let base_law = s.law.unwrap_or(StrutLawName::FluidEntrance);
         let default_spec = law(&ctx, "strut", base_law, &base_fields)?;
-        if let Some(d) = &base_fields.damper
-            && base_law.is_fluid()
-        {
-            warnings.extend(crate::damper_scenario::damper_plausibility(
-                "strut.damper",
-                &d.at_temperature(),
-            ));
+        if let Some(d) = &base_fields.damper {
+            if base_law.is_fluid() {
+                warnings.extend(d.plausibility("strut.damper"));
+            } else if s
+                .overrides
+                .iter()
+                .all(|o| o.law.is_none_or(|l| !l.is_fluid()))
+            {
+                warnings.push(format!(
+                    "strut.damper: law = {:?} does not use the [strut.damper] table (only fluid_linear and fluid_entrance do): its values, the oil temperature included, have no effect",
+                    base_law.as_str()
+                ));
+            }
         }
         let mut damper_tables = [None; 6];
         if base_law.is_fluid() {
@@ -814,10 +820,14 @@ impl IsolatorScenario {
             struts[o.index] = law(&ctx, &field, name, &merged)?;
             damper_tables[o.index] = if name.is_fluid() { merged.damper } else { None };
             if let Some(d) = &o.damper {
-                warnings.extend(crate::damper_scenario::damper_plausibility(
-                    &format!("{field}.damper"),
-                    &d.at_temperature(),
-                ));
+                if name.is_fluid() {
+                    warnings.extend(d.plausibility(&format!("{field}.damper")));
+                } else {
+                    warnings.push(format!(
+                        "{field}.damper: law = {:?} does not use a damper table (only fluid_linear and fluid_entrance do): its values have no effect",
+                        name.as_str()
+                    ));
+                }
             }
         }
 

@@ -78,9 +78,18 @@ pub struct TimeDomainJson {
 /// Damper parameters and derived quantities, for reference.
 #[derive(Clone, Debug, Serialize)]
 pub struct DamperJson {
-    /// The scenario fields (SI, ν in cSt).
+    /// The scenario fields (SI, ν in cSt: at the oil's temperature).
     #[serde(flatten)]
     pub params: DamperParams,
+    /// The oil's temperature \[°C\] (with a temperature key).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
+    /// Where the table's viscosity is given \[°C\] (with a temperature key).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference_temperature_c: Option<f64>,
+    /// The VTC of the law (with a temperature key).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub viscosity_temperature_coefficient: Option<f64>,
     /// R_h [Pa·s/m³].
     pub laminar_resistance_pa_s_m3: f64,
     /// K0 [N/m].
@@ -178,6 +187,12 @@ fn case_json(r: &CaseResult) -> CaseJson {
         },
         damper: DamperJson {
             params: *p,
+            temperature_c: r.case.oil.map(|o| o.temperature_c),
+            reference_temperature_c: r.case.oil.map(|o| o.reference_temperature_c),
+            viscosity_temperature_coefficient: r
+                .case
+                .oil
+                .map(|o| o.viscosity_temperature_coefficient),
             laminar_resistance_pa_s_m3: d.laminar_resistance_pa_s_m3,
             oil_stiffness_n_per_m: d.oil_stiffness_n_per_m,
             low_frequency_damping_n_s_per_m: d.low_frequency_damping_n_s_per_m,

@@ -55,6 +55,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                     let d = c.params.derived();
                     serde_json::json!({
                         "name": c.name, "amplitude_m": c.amplitude_m, "frequency_hz": c.frequency_hz,
+                        "kinematic_viscosity_cst": c.params.kinematic_viscosity_cst,
+                        "temperature_c": c.oil.map(|o| o.temperature_c),
                         "oil_stiffness_n_per_m": d.oil_stiffness_n_per_m,
                         "low_frequency_damping_n_s_per_m": d.low_frequency_damping_n_s_per_m,
                         "fluid_natural_frequency_hz": d.fluid_natural_frequency_rad_s / std::f64::consts::TAU,
@@ -75,11 +77,15 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             );
             for c in &sc.cases {
                 let d = c.params.derived();
+                let oil = c
+                    .oil
+                    .map_or(String::new(), |o| format!(" at {} °C", o.temperature_c));
                 outln!(
-                    "  {:<28} x0 = {:.3e} m, f = {} Hz; K0 = {:.4e} N/m, c0 = {:.4e} N·s/m, Ω_F/2π = {:.1} Hz, roots {}",
+                    "  {:<28} x0 = {:.3e} m, f = {} Hz; ν = {:.5} cSt{oil}, K0 = {:.4e} N/m, c0 = {:.4e} N·s/m, Ω_F/2π = {:.1} Hz, roots {}",
                     c.name,
                     c.amplitude_m,
                     c.frequency_hz,
+                    c.params.kinematic_viscosity_cst,
                     d.oil_stiffness_n_per_m,
                     d.low_frequency_damping_n_s_per_m,
                     d.fluid_natural_frequency_rad_s / std::f64::consts::TAU,
