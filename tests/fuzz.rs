@@ -13,7 +13,8 @@
 //! and never in a panic (101), an abort (134), a signal, or a hang (a per-case timeout).
 //!
 //! `MVIS_FUZZ_CASES` sets the number of generated inputs (default 2000, CI; 100000 for the long
-//! mode), `MVIS_FUZZ_SEED` the seed (default 1). Each input runs `check`; those that pass and
+//! mode), `MVIS_FUZZ_SEED` the seed (default 1), `MVIS_FUZZ_ONLY` one case to run alone (its
+//! mutated file printed, for reproducing a failure). Each input runs `check`; those that pass and
 //! whose `check --json` `expected_work` is small also run `modes`, `disturbance` (for a
 //! disturbance) and `run --no-mcap --no-rerun` or `damper`. The counts are printed.
 #![allow(clippy::unwrap_used, missing_docs)]
@@ -26,8 +27,10 @@ use std::sync::Mutex;
 use mvis_test_support::repo_path;
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
-/// A case that takes longer than this hangs.
-const TIMEOUT_S: u32 = 30;
+/// A case that takes longer than this hangs. A hang detector, not a timing test: case 368 (a three_parameter strut of k_b = 3.7 N/m, whose
+/// 108 s time constant keeps its stepped sine from settling before max_windows) takes 20 s
+/// alone and was killed at 30 s on a loaded two-core machine.
+const TIMEOUT_S: u32 = 90;
 /// Runs are only tried for inputs whose expected work is below this.
 const SMALL_WORK_STEPS: f64 = 3e5;
 
@@ -351,7 +354,12 @@ fn generated_inputs_end_in_success_or_a_located_error_never_a_crash_hang_or_nan(
                 let work = root.join(format!("w{t}"));
                 mirror(&work);
                 let count = |k: &str| *counts.lock().unwrap().entry(k.into()).or_default() += 1;
+                let only: Option<usize> =
+                    std::env::var("MVIS_FUZZ_ONLY").ok().and_then(|v| v.parse().ok());
                 for case in (t..cases).step_by(threads) {
+                    if only.is_some_and(|o| o != case) {
+                        continue;
+                    }
                     let mut rng = Rng(seed ^ (case as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
                     // Which file to mutate: mostly a scenario; sometimes the URDF or the CSV
                     // under a scenario that reads it.
@@ -369,7 +377,11 @@ fn generated_inputs_end_in_success_or_a_located_error_never_a_crash_hang_or_nan(
                         _ => (rel.clone(), "toml"),
                     };
                     let text = std::fs::read_to_string(work.join(&target)).unwrap();
-                    std::fs::write(work.join(&target), mutate(&mut rng, &text, ext)).unwrap();
+                    let mutated = mutate(&mut rng, &text, ext);
+                    if only.is_some() {
+                        eprintln!("case {case}: {target} mutated:\n{mutated}");
+                    }
+                    std::fs::write(work.join(&target), mutated).unwrap();
                     let _ = &scenario_path;
                     // The file a message should name: the mutated one.
                     let named = Path::new(&target)
@@ -460,7 +472,8 @@ fn generated_inputs_end_in_success_or_a_located_error_never_a_crash_hang_or_nan(
         .map(|(_, n)| n)
         .sum();
     eprintln!("fuzz: {total} inputs (seed {seed}); outcomes per command: {counts:#?}");
-    assert_eq!(total, cases);
+    let only = std::env::var("MVIS_FUZZ_ONLY").is_ok();
+    assert_eq!(total, if only { 1 } else { cases });
     let failures = failures.into_inner().unwrap();
     assert!(
         failures.is_empty(),
