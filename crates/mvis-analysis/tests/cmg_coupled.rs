@@ -32,6 +32,8 @@ fn symmetric_isolator(c: f64, h_z: f64) -> Isolator {
         },
         hexapod,
         struts: [StrutSpec {
+            joint_bending_stiffness_n_m_per_rad: 0.0,
+            joint_torsion_stiffness_n_m_per_rad: 0.0,
             parallel_stiffness_n_per_m: 2e4,
             law: DamperLaw::Dashpot {
                 damping_n_s_per_m: c,

@@ -174,6 +174,59 @@ fn stepped_sine_matches_linear_frf_with_a_spinning_rotor() {
     eprintln!("three_parameter with rotor: {w:?}");
 }
 
+/// Flexure joints (issue 16): the time domain takes the joints' shear and moments from the
+/// exact geometry, the linear model their energy's Hessian; the stepped sine equals the FRF
+/// within 0.1 dB and 1°, for force transmissibility (the joints' reaction on the base) and
+/// motion transmissibility (the base's own joint rotation driving the payload).
+#[test]
+fn stepped_sine_matches_linear_frf_with_flexure_joints() {
+    let joints = |mut iso: Isolator| {
+        for (i, s) in iso.struts.iter_mut().enumerate() {
+            s.joint_bending_stiffness_n_m_per_rad = 60.0 * (1.0 + 0.1 * i as f64);
+            s.joint_torsion_stiffness_n_m_per_rad = 40.0;
+        }
+        iso
+    };
+    let law = DamperLaw::ThreeParameter {
+        series_stiffness_n_per_m: 1.2e5,
+        damping_n_s_per_m: 150.0,
+    };
+    let iso = joints(generic(law));
+    // The joints matter here: the rocking modes move.
+    let bare = generic(law).linearise().unwrap().modes().unwrap();
+    let stiff = iso.linearise().unwrap().modes().unwrap();
+    assert!(
+        stiff.rigid[0].frequency_hz > 1.02 * bare.rigid[0].frequency_hz,
+        "{} vs {}",
+        stiff.rigid[0].frequency_hz,
+        bare.rigid[0].frequency_hz
+    );
+    let w = compare(
+        &iso,
+        &spec(
+            Kind::Force,
+            vec![3.0, 8.0, 20.0, 60.0],
+            vec![0, 3, 5],
+            1.0,
+            iso.payload.com_m,
+        ),
+    );
+    eprintln!("force with joints: {w:?}");
+    let mut moving = iso.clone();
+    moving.base = BaseKind::Prescribed;
+    let w = compare(
+        &moving,
+        &spec(
+            Kind::Motion,
+            vec![3.0, 8.0, 20.0],
+            vec![2, 3],
+            1e-6,
+            Vector3::new(0.05, 0.0, 0.15),
+        ),
+    );
+    eprintln!("motion with joints: {w:?}");
+}
+
 /// A flexible wheel inside the payload (`Wheel::example`, spinning at 600 rad/s): the time
 /// domain integrates the rotor on its bearings with the payload, so the stepped sine through
 /// the whirl and radial modes equals the linear model's FRF within 0.1 dB and 1°.

@@ -59,7 +59,7 @@ impl LinearModel {
     pub fn force_maps(&self, point_m: &Vector3<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
         let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
         let jt = DMatrix::from_fn(6, 6, |r, c| self.base_jacobian_origin[(c, r)]);
-        (b, jt * &self.c_tension)
+        (b, jt * &self.c_tension + &self.joint_base_reaction)
     }
 
     /// The input map (n×6) of a wrench [F; T] acting on the rotor at its centre, payload

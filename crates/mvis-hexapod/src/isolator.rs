@@ -192,10 +192,13 @@ impl Isolator {
     }
 
     /// The static stiffness about the payload COM (base fixed): Jᵀ·diag(k_static)·J, where a
-    /// strut's static stiffness is k_a (every damper law relaxes at zero frequency).
+    /// strut's static stiffness is k_a (every damper law relaxes at zero frequency), plus the
+    /// flexure joints' stiffness ([`crate::joints`]).
     pub fn static_stiffness_about_com(&self) -> Matrix6<f64> {
         let k: [f64; 6] = std::array::from_fn(|i| self.struts[i].parallel_stiffness_n_per_m);
+        let joints = self.joint_matrices(6, 6, &Vector3::zeros()).stiffness;
         self.hexapod.stiffness_matrix(&k, &self.payload.com_m)
+            + Matrix6::from_fn(|r, c| joints[(r, c)])
     }
 
     /// The shipped example design (`scenarios/default.toml`): a 24 kg CMG, its COM slightly off
@@ -221,6 +224,8 @@ impl Isolator {
             },
             hexapod,
             struts: [StrutSpec {
+                joint_bending_stiffness_n_m_per_rad: 0.0,
+                joint_torsion_stiffness_n_m_per_rad: 0.0,
                 parallel_stiffness_n_per_m: 2e4,
                 law,
             }; 6],

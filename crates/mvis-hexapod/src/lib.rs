@@ -20,6 +20,7 @@ pub mod eigen;
 pub mod frf;
 pub mod geometry;
 pub mod isolator;
+pub mod joints;
 pub mod linear;
 pub mod modes;
 pub mod output;

@@ -81,6 +81,12 @@ pub struct LinearModel {
     pub bearing_stiffness: DMatrix<f64>,
     /// Its bearing damping C_b (n_q×n_q, zero without one).
     pub bearing_damping: DMatrix<f64>,
+    /// The struts' flexure joints' stiffness K_j (n_q×n_q, on the bodies' coordinates; zero
+    /// without joints): the Hessian of their energy ([`crate::joints`]).
+    pub joint_stiffness: DMatrix<f64>,
+    /// The joints' wrench on a fixed or prescribed base about its origin, from the state
+    /// (6×n; zero without joints), added to the struts' reaction J_b0ᵀ·f.
+    pub joint_base_reaction: DMatrix<f64>,
 }
 
 /// A flexible wheel's place in the linear model.
@@ -323,6 +329,13 @@ impl Isolator {
         let gyro = &mass_inv * (&g - &bearing_damping);
         add_block(&mut a, n_q, n_q, &gyro);
         add_block(&mut a, n_q, 0, &(-(&mass_inv * &bearing_stiffness)));
+        // The flexure joints: stiffness on the bodies, a prescribed base's input, the
+        // reaction on a held base.
+        let joints = self.joint_matrices(n_q, n, &base_com);
+        add_block(&mut a, n_q, 0, &(-(&mass_inv * &joints.stiffness)));
+        if matches!(self.base, BaseKind::Prescribed) {
+            add_block(&mut b_base, n_q, 0, &(-(&mass_inv * &joints.base_input)));
+        }
         let mut b_wrench = DMatrix::zeros(n, 6);
         b_wrench
             .view_mut((n_q, 0), (n_q, 6))
@@ -332,7 +345,7 @@ impl Isolator {
             6,
             self.struts.iter().map(|s| s.parallel_stiffness_n_per_m),
         ));
-        let parallel_stiffness = &jt * ka * &j + &bearing_stiffness;
+        let parallel_stiffness = &jt * ka * &j + &bearing_stiffness + &joints.stiffness;
         Ok(LinearModel {
             a,
             b_wrench,
@@ -358,6 +371,8 @@ impl Isolator {
             gyroscopic: g,
             bearing_stiffness,
             bearing_damping,
+            joint_stiffness: joints.stiffness,
+            joint_base_reaction: joints.base_reaction,
             strut_spaces: spaces,
             wheel: self.wheel.map(|w| WheelLayout {
                 offset: n_body,
@@ -369,6 +384,73 @@ impl Isolator {
                 transverse_inertia_kg_m2: w.wheel.transverse_inertia_kg_m2,
             }),
         })
+    }
+}
+
+/// The flexure joints' matrices in the linear model's coordinates.
+pub(crate) struct JointMatrices {
+    /// n_q×n_q, on the bodies' coordinates.
+    pub(crate) stiffness: DMatrix<f64>,
+    /// n_q×6: the generalised force per unit prescribed base displacement (about the base
+    /// origin) is −base_input·q_b.
+    base_input: DMatrix<f64>,
+    /// 6×n: the joints' wrench on a held base about its origin.
+    base_reaction: DMatrix<f64>,
+}
+
+impl Isolator {
+    /// Σ Gᵀ·W·G over the struts with joints (all zero without): payload coordinates about
+    /// its COM, a free bus's about `base_com_m`, a held base's about its origin.
+    pub(crate) fn joint_matrices(
+        &self,
+        n_q: usize,
+        n: usize,
+        base_com_m: &Vector3<f64>,
+    ) -> JointMatrices {
+        let mut out = JointMatrices {
+            stiffness: DMatrix::zeros(n_q, n_q),
+            base_input: DMatrix::zeros(n_q, 6),
+            base_reaction: DMatrix::zeros(6, n),
+        };
+        let free = matches!(self.base, BaseKind::Free(_));
+        let origin = Vector3::zeros();
+        for (i, s) in self.struts.iter().enumerate() {
+            let w = crate::joints::weights(
+                s.joint_bending_stiffness_n_m_per_rad,
+                s.joint_torsion_stiffness_n_m_per_rad,
+            );
+            if w.iter().all(|k| *k == 0.0) {
+                continue;
+            }
+            let w = nalgebra::SMatrix::<f64, 7, 7>::from_diagonal(&nalgebra::SVector::from(w));
+            let (b, p) = (
+                self.hexapod.base_anchors_m[i],
+                self.hexapod.payload_anchors_m[i],
+            );
+            let (gp, gb_origin) = crate::joints::joint_maps(&b, &p, &self.payload.com_m, &origin);
+            let kpp = gp.transpose() * w * gp;
+            let kbp_origin = gb_origin.transpose() * w * gp;
+            for r in 0..6 {
+                for c in 0..6 {
+                    out.stiffness[(r, c)] += kpp[(r, c)];
+                    out.base_input[(r, c)] += kbp_origin[(c, r)];
+                    out.base_reaction[(r, c)] -= kbp_origin[(r, c)];
+                }
+            }
+            if free && n_q >= 12 {
+                let (_, gb) = crate::joints::joint_maps(&b, &p, &self.payload.com_m, base_com_m);
+                let kbp = gb.transpose() * w * gp;
+                let kbb = gb.transpose() * w * gb;
+                for r in 0..6 {
+                    for c in 0..6 {
+                        out.stiffness[(6 + r, c)] += kbp[(r, c)];
+                        out.stiffness[(c, 6 + r)] += kbp[(r, c)];
+                        out.stiffness[(6 + r, 6 + c)] += kbb[(r, c)];
+                    }
+                }
+            }
+        }
+        out
     }
 }
 

@@ -57,13 +57,19 @@ impl DamperLaw {
     }
 }
 
-/// One strut: parallel stiffness and damper law.
+/// One strut: parallel stiffness, damper law and the flexure joints at its two ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StrutSpec {
     /// k_a [N/m].
     pub parallel_stiffness_n_per_m: f64,
     /// The damper.
     pub law: DamperLaw,
+    /// Isotropic bending stiffness of each end's flexure joint [N·m/rad] (0: a ball joint).
+    pub joint_bending_stiffness_n_m_per_rad: f64,
+    /// Torsion stiffness of each end's flexure joint [N·m/rad]; the strut's spin between them
+    /// is free, so the two act in series on the bodies' relative twist about the strut (0:
+    /// free).
+    pub joint_torsion_stiffness_n_m_per_rad: f64,
 }
 
 /// The linear state-space form of a strut:
@@ -128,6 +134,20 @@ impl StrutSpec {
                 k,
                 "must be finite and non-negative",
             ));
+        }
+        for (field, v) in [
+            (
+                "joint_bending_stiffness_n_m_per_rad",
+                self.joint_bending_stiffness_n_m_per_rad,
+            ),
+            (
+                "joint_torsion_stiffness_n_m_per_rad",
+                self.joint_torsion_stiffness_n_m_per_rad,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(field, v, "must be finite and non-negative"));
+            }
         }
         match self.law {
             DamperLaw::Dashpot {

@@ -107,6 +107,8 @@ fn undamped_modes_equal_generalised_eigenvalues_of_k_and_m() {
     };
     let ks = [1.4e4, 2.0e4, 2.9e4, 1.7e4, 2.4e4, 3.3e4];
     let struts = std::array::from_fn(|i| StrutSpec {
+        joint_bending_stiffness_n_m_per_rad: 0.0,
+        joint_torsion_stiffness_n_m_per_rad: 0.0,
         parallel_stiffness_n_per_m: ks[i],
         law: DamperLaw::Dashpot {
             damping_n_s_per_m: 0.0,
@@ -156,6 +158,8 @@ fn free_base_adds_six_rigid_modes_and_conserves_momentum_structure() {
         inertia_kg_m2: Matrix3::from_diagonal(&Vector3::new(180.0, 210.0, 150.0)),
     };
     let strut = StrutSpec {
+        joint_bending_stiffness_n_m_per_rad: 0.0,
+        joint_torsion_stiffness_n_m_per_rad: 0.0,
         parallel_stiffness_n_per_m: 2e4,
         law: DamperLaw::Dashpot {
             damping_n_s_per_m: 0.0,
@@ -230,6 +234,8 @@ fn repeated_modes_of_a_cubic_hexapod_get_independent_shapes() {
         payload,
         hexapod,
         struts: std::array::from_fn(|_| StrutSpec {
+            joint_bending_stiffness_n_m_per_rad: 0.0,
+            joint_torsion_stiffness_n_m_per_rad: 0.0,
             parallel_stiffness_n_per_m: k_a,
             law: DamperLaw::Dashpot {
                 damping_n_s_per_m: 0.0,

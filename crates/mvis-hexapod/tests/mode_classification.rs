@@ -25,6 +25,8 @@ fn iso(law: DamperLaw) -> Isolator {
         },
         hexapod,
         struts: [StrutSpec {
+            joint_bending_stiffness_n_m_per_rad: 0.0,
+            joint_torsion_stiffness_n_m_per_rad: 0.0,
             parallel_stiffness_n_per_m: 2e4,
             law,
         }; 6],
@@ -107,6 +109,8 @@ fn a_strut_maps_each_linear_state_to_the_time_domain_field_of_its_name() {
     ];
     for law in laws {
         let spec = StrutSpec {
+            joint_bending_stiffness_n_m_per_rad: 0.0,
+            joint_torsion_stiffness_n_m_per_rad: 0.0,
             parallel_stiffness_n_per_m: 2e4,
             law,
         };

@@ -166,6 +166,10 @@ macro_rules! strut_table {
             pub damping_n_s_per_m: Option<f64>,
             /// Series stiffness k_b [N/m] (three_parameter).
             pub series_stiffness_n_per_m: Option<f64>,
+            /// Each end's flexure-joint bending stiffness [N·m/rad] (default 0).
+            pub joint_bending_stiffness_n_m_per_rad: Option<f64>,
+            /// Each end's flexure-joint torsion stiffness [N·m/rad] (default 0).
+            pub joint_torsion_stiffness_n_m_per_rad: Option<f64>,
             /// The fluid damper (fluid laws; in an override it replaces the whole table),
             /// with its oil temperature.
             pub damper: Option<crate::damper_table::DamperTable>,
@@ -179,6 +183,8 @@ macro_rules! strut_table {
                     stiffness_n_per_m: self.stiffness_n_per_m,
                     damping_n_s_per_m: self.damping_n_s_per_m,
                     series_stiffness_n_per_m: self.series_stiffness_n_per_m,
+                    joint_bending_stiffness_n_m_per_rad: self.joint_bending_stiffness_n_m_per_rad,
+                    joint_torsion_stiffness_n_m_per_rad: self.joint_torsion_stiffness_n_m_per_rad,
                     damper: self.damper,
                 }
             }
@@ -552,6 +558,8 @@ fn law(
     let spec = StrutSpec {
         parallel_stiffness_n_per_m: k,
         law,
+        joint_bending_stiffness_n_m_per_rad: f.joint_bending_stiffness_n_m_per_rad.unwrap_or(0.0),
+        joint_torsion_stiffness_n_m_per_rad: f.joint_torsion_stiffness_n_m_per_rad.unwrap_or(0.0),
     };
     spec.validate().map_err(|e| match e {
         mvis_hexapod::HexapodError::InvalidStrut { field: f2, reason } => {
@@ -814,6 +822,12 @@ impl IsolatorScenario {
                 series_stiffness_n_per_m: o
                     .series_stiffness_n_per_m
                     .or(base_fields.series_stiffness_n_per_m),
+                joint_bending_stiffness_n_m_per_rad: o
+                    .joint_bending_stiffness_n_m_per_rad
+                    .or(base_fields.joint_bending_stiffness_n_m_per_rad),
+                joint_torsion_stiffness_n_m_per_rad: o
+                    .joint_torsion_stiffness_n_m_per_rad
+                    .or(base_fields.joint_torsion_stiffness_n_m_per_rad),
                 damper: o.damper.or(base_fields.damper),
             };
             let name = merged.law.unwrap_or(base_law);

@@ -20,7 +20,8 @@
 //! (continuous) response is the integrator's error at ω: mvis uses it to choose the run's dt
 //! and to state the accuracy of every reported line ([`line_error_db`]).
 //!
-//! K_b and C_b are a flexible wheel's bearings (zero without one: [`crate::rotor`]). The
+//! K_b and C_b are a flexible wheel's bearings (zero without one: [`crate::rotor`]); the
+//! struts' flexure joints add their stiffness K_j to K_b and their reaction to the output. The
 //! input is a wrench at a point of the payload ([`DiscreteScheme::for_wrench`]) or on the
 //! rotor ([`DiscreteScheme::for_rotor_wrench`]).
 //!
@@ -128,8 +129,8 @@ impl DiscreteScheme {
         let mut v_rows = DMatrix::zeros(n_q, n);
         let kick = -(&p_inv * &jt) * c * h; // n_q × n
         v_rows += &kick;
-        // A wheel's bearing springs at q_n.
-        let springs = -(&p_inv * &lin.bearing_stiffness) * h;
+        // A wheel's bearing springs and the struts' flexure joints at q_n.
+        let springs = -(&p_inv * (&lin.bearing_stiffness + &lin.joint_stiffness)) * h;
         let mut block = v_rows.view_mut((0, 0), (n_q, n_q));
         block += &springs;
         let carry = &p_inv * (m + &g * (0.5 * h));
@@ -208,7 +209,8 @@ impl DiscreteScheme {
     ) -> Option<DMatrix<Complex64>> {
         let x = self.state_response(omega_rad_s)?;
         let jt = lin.base_jacobian_origin.transpose();
-        let out: DMatrix<f64> = DMatrix::from_fn(6, 6, |r, c| jt[(r, c)]) * &self.tension;
+        let out: DMatrix<f64> =
+            DMatrix::from_fn(6, 6, |r, c| jt[(r, c)]) * &self.tension + &lin.joint_base_reaction;
         Some(out.map(|v| Complex64::new(v, 0.0)) * x)
     }
 }

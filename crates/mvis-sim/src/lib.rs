@@ -35,7 +35,7 @@
 //! use nalgebra::{Matrix3, Vector3};
 //! let hexapod = CubicGeometry { cube_edge_m: 0.2, cube_center_height_m: 0.1,
 //!     base_plane_z_m: 0.0, top_plane_z_m: 0.15 }.build().unwrap();
-//! let strut = StrutSpec { parallel_stiffness_n_per_m: 2e4,
+//! let strut = StrutSpec { joint_bending_stiffness_n_m_per_rad: 0.0, joint_torsion_stiffness_n_m_per_rad: 0.0, parallel_stiffness_n_per_m: 2e4,
 //!     law: DamperLaw::Dashpot { damping_n_s_per_m: 20.0 } };
 //! let isolator = Isolator { payload: MassProperties { mass_kg: 20.0,
 //!     com_m: Vector3::new(0.0, 0.0, 0.2), inertia_kg_m2: Matrix3::from_diagonal_element(0.3) },

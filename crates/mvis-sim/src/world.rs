@@ -100,6 +100,9 @@ pub struct SimModel {
     dt_check: DtCheck,
     /// A flexible wheel's constants (`None`: the rotor, if any, is rigid in the housing).
     rotor: Option<RotorModel>,
+    /// Each strut's flexure joints (bending, torsion [N·m/rad], rest direction), `None`
+    /// without ([`mvis_hexapod::joints`]).
+    joints: [Option<(f64, f64, Vector3<f64>)>; 6],
 }
 
 impl SimModel {
@@ -159,8 +162,24 @@ impl SimModel {
             .wheel
             .as_ref()
             .map(|w| RotorModel::new(w, &isolator.payload.com_m));
+        let hex = &isolator.hexapod;
+        let joints = std::array::from_fn(|i| {
+            let s = &isolator.struts[i];
+            let (kb, kt) = (
+                s.joint_bending_stiffness_n_m_per_rad,
+                s.joint_torsion_stiffness_n_m_per_rad,
+            );
+            (kb != 0.0 || kt != 0.0).then(|| {
+                (
+                    kb,
+                    kt,
+                    (hex.payload_anchors_m[i] - hex.base_anchors_m[i]).normalize(),
+                )
+            })
+        });
         Ok(Self {
             rotor,
+            joints,
             rest_lengths_m: isolator.hexapod.rest_lengths_m(),
             isolator,
             struts,
@@ -264,6 +283,8 @@ struct StrutLines {
     payload_m: [Vector3<f64>; 6],
     base_m: [Vector3<f64>; 6],
     unit: [Vector3<f64>; 6],
+    /// The flexure joints' wrenches at these poses (zero without joints).
+    joints: [mvis_hexapod::joints::JointWrench; 6],
 }
 
 fn rapier_mass(m: &mvis_hexapod::MassProperties) -> RapierMass {
@@ -519,6 +540,22 @@ impl SimState {
             let len = l.norm();
             let s = l / len;
             (lines.payload_m[i], lines.base_m[i], lines.unit[i]) = (p, b, s);
+            if let Some((kb, kt, s0)) = &model.joints[i] {
+                let jw = mvis_hexapod::joints::joint_wrench(
+                    &s,
+                    len,
+                    s0,
+                    &pose.rotation,
+                    &base_pose.rotation,
+                    *kb,
+                    *kt,
+                );
+                lines.joints[i] = jw;
+                // The shear +f_s at the base anchor and the base joint's moment.
+                let shear = -jw.payload_force_n;
+                force += shear;
+                torque += (b - base_pose.translation.vector).cross(&shear) + jw.base_moment_n_m;
+            }
             let vp = v + w.cross(&(p - com));
             let vbp = vb + wb.cross(&(b - base_pose.translation.vector));
             let rate = s.dot(&(vp - vbp));
@@ -634,6 +671,13 @@ pub fn step(
             t_payload -= (p - com).cross(&f);
             f_base += f;
             t_base += (b - base_com).cross(&f);
+            if model.joints[i].is_some() {
+                let jw = &lines.joints[i];
+                f_payload += jw.payload_force_n;
+                t_payload += (p - com).cross(&jw.payload_force_n) + jw.payload_moment_n_m;
+                f_base -= jw.payload_force_n;
+                t_base += (b - base_com).cross(&(-jw.payload_force_n)) + jw.base_moment_n_m;
+            }
         }
         // Disturbance wrench: on the payload, or on a flexible wheel's rotor.
         let on_rotor = inputs.wrench_on_rotor && model.rotor.is_some();
@@ -760,9 +804,14 @@ pub fn step(
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     for i in 0..6 {
-        let f = lines.unit[i] * after.struts[i].tension_n;
+        let mut f = lines.unit[i] * after.struts[i].tension_n;
+        let mut m = Vector3::zeros();
+        if model.joints[i].is_some() {
+            f -= lines.joints[i].payload_force_n;
+            m = lines.joints[i].base_moment_n_m;
+        }
         force += f;
-        torque += (lines.base_m[i] - base_pose.translation.vector).cross(&f);
+        torque += (lines.base_m[i] - base_pose.translation.vector).cross(&f) + m;
     }
     let rb_inv = base_pose.rotation.inverse();
     after.base_reaction_force_n = rb_inv * force;

@@ -25,6 +25,8 @@ pub fn isolator(law: DamperLaw, k_parallel: f64) -> Isolator {
         },
         hexapod,
         struts: [StrutSpec {
+            joint_bending_stiffness_n_m_per_rad: 0.0,
+            joint_torsion_stiffness_n_m_per_rad: 0.0,
             parallel_stiffness_n_per_m: k_parallel,
             law,
         }; 6],
