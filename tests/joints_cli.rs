@@ -77,6 +77,13 @@ fn a_negative_joint_stiffness_is_refused_at_its_key() {
             "[[strut.override]]\nindex = 2\njoint_torsion_stiffness_n_m_per_rad = -1.0\n\n[base]",
             "strut.override[0].joint_torsion_stiffness_n_m_per_rad",
         ),
+        // A clamp, not a flexure (review finding: 1e30 was blamed on simulation.duration_s,
+        // 1e200 ended in the eigensolver with exit 1).
+        (
+            "joint_bending_stiffness_n_m_per_rad = 50.0",
+            "joint_bending_stiffness_n_m_per_rad = 1e30",
+            "strut.joint_bending_stiffness_n_m_per_rad",
+        ),
     ]
     .iter()
     .enumerate()
@@ -91,7 +98,7 @@ fn a_negative_joint_stiffness_is_refused_at_its_key() {
         let e = stderr(&o);
         let line = text
             .lines()
-            .position(|l| l.starts_with(key.rsplit('.').next().unwrap()) && l.contains('-'))
+            .position(|l| l.starts_with(key.rsplit('.').next().unwrap()) && to.contains(l))
             .unwrap()
             + 1;
         assert!(

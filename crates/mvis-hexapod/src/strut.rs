@@ -57,6 +57,10 @@ impl DamperLaw {
     }
 }
 
+/// The stiffest flexure joint accepted [N·m/rad] (a clamp beyond; 1e6 already puts the
+/// default design's modes at 354 Hz).
+pub const MAX_JOINT_STIFFNESS_N_M_PER_RAD: f64 = 1e6;
+
 /// One strut: parallel stiffness, damper law and the flexure joints at its two ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StrutSpec {
@@ -147,6 +151,15 @@ impl StrutSpec {
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, v, "must be finite and non-negative"));
+            }
+            if v > MAX_JOINT_STIFFNESS_N_M_PER_RAD {
+                return Err(bad(
+                    field,
+                    v,
+                    &format!(
+                        "is above {MAX_JOINT_STIFFNESS_N_M_PER_RAD:e} N·m/rad: a joint that stiff clamps the strut (its modes leave any time step and the eigensolver's range); flexures are about 0.1–1000 N·m/rad"
+                    ),
+                ));
             }
         }
         match self.law {
