@@ -449,10 +449,7 @@ pub fn cmg_analysis(
     let freqs: Vec<f64> = groups.iter().map(|g| g[0].frequency_hz).collect();
     // A slewing gimbal turns the lines' directions during the record: fit their amplitudes
     // with a linear envelope (see [`LineFit::with_modulation`]).
-    let slewing = matches!(disturbance, Disturbance::Cmg(m) if match &m.spec.gimbal_rate {
-        mvis_cmg::GimbalRate::Constant(r) => *r != 0.0,
-        mvis_cmg::GimbalRate::Profile(p) => p.iter().any(|(_, r)| *r != 0.0),
-    });
+    let slewing = matches!(disturbance, Disturbance::Cmg(m) if !m.spec.gimbal_rate.is_fixed());
     let mut fit = LineFit::with_transients(
         &freqs,
         &settings.transient_modes,

@@ -76,16 +76,10 @@ impl DamperTable {
         let reference = self.at_reference();
         // The typed values first (an error shows what the file says), then the temperature.
         reference.validate()?;
-        let oil = self.oil();
-        if let Some(o) = &oil {
+        if let Some(o) = &self.oil() {
             o.validate()?;
         }
-        let params = DamperParams {
-            kinematic_viscosity_cst: oil.map_or(reference.kinematic_viscosity_cst, |o| {
-                o.viscosity_cst(reference.kinematic_viscosity_cst)
-            }),
-            ..reference
-        };
+        let params = self.at_temperature();
         params.validate()?;
         Ok(params)
     }

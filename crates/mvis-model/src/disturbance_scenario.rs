@@ -77,7 +77,12 @@ impl DisturbanceScenario {
         match crate::kind::kind_of(path, text)? {
             crate::ScenarioKind::Isolator => {
                 let sc = crate::IsolatorScenario::from_toml_with(path, text, options)?;
-                if let Some(e) = wheel_on_moving_gimbal(path, &sc.disturbance, &sc.isolator.wheel) {
+                if let Some(e) = wheel_on_moving_gimbal(
+                    path,
+                    &sc.disturbance,
+                    &sc.isolator.wheel,
+                    "mvis disturbance",
+                ) {
                     return Err(e.located(path, text));
                 }
                 if matches!(sc.disturbance, Disturbance::None) {
@@ -171,7 +176,7 @@ impl DisturbanceScenario {
             Disturbance::Cmg(m) => crate::disturbance::resolve_wheel(path, table, m)?,
             _ => None,
         };
-        if let Some(e) = wheel_on_moving_gimbal(path, &disturbance, &wheel) {
+        if let Some(e) = wheel_on_moving_gimbal(path, &disturbance, &wheel, "mvis disturbance") {
             return Err(e);
         }
         let title = file.title.clone().unwrap_or_else(|| {
@@ -184,11 +189,14 @@ impl DisturbanceScenario {
     }
 }
 
-/// A flexible wheel's bearing axes are fixed in the housing: its gimbal must not turn.
-fn wheel_on_moving_gimbal(
+/// A flexible wheel's bearing axes are fixed in the housing, so where the time domain runs
+/// (`what`: "mvis disturbance", "mvis run's time-domain CMG run") its gimbal must not turn:
+/// the error at the gimbal's rate key, unlocated (`None` when the wheel or the gimbal allow).
+pub fn wheel_on_moving_gimbal(
     path: &Path,
     d: &Disturbance,
     wheel: &Option<mvis_hexapod::MountedWheel>,
+    what: &str,
 ) -> Option<ModelError> {
     let Disturbance::Cmg(m) = d else {
         return None;
@@ -203,6 +211,8 @@ fn wheel_on_moving_gimbal(
     Some(ModelError::invalid(
         path,
         field,
-        "mvis disturbance holds a flexible wheel's bearing axes fixed in the housing, so its gimbal must not turn (set the rate to 0, or remove [disturbance.wheel] for the rigid rotor, which may gimbal)",
+        format!(
+            "{what} holds a flexible wheel's bearing axes fixed in the housing, so its gimbal must not turn (set the rate to 0, or remove [disturbance.wheel] for the rigid rotor, which may gimbal)"
+        ),
     ))
 }

@@ -126,27 +126,17 @@ pub fn refuse_wheel_on_moving_gimbal(
     sc: &mvis_model::IsolatorScenario,
     what: &str,
 ) -> Result<(), RunError> {
-    let mvis_model::Disturbance::Cmg(m) = &sc.disturbance else {
-        return Ok(());
-    };
-    if sc.isolator.wheel.is_none() || m.spec.gimbal_rate.is_fixed() {
-        return Ok(());
+    match mvis_model::disturbance_scenario::wheel_on_moving_gimbal(
+        &sc.path,
+        &sc.disturbance,
+        &sc.isolator.wheel,
+        what,
+    ) {
+        None => Ok(()),
+        Some(e) => Err(RunError::BadInput(
+            e.located(&sc.path, &sc.source_text).into(),
+        )),
     }
-    let field = match m.spec.gimbal_rate {
-        mvis_cmg::GimbalRate::Constant(_) => "disturbance.gimbal.rate_deg_s",
-        mvis_cmg::GimbalRate::Profile(_) => "disturbance.gimbal.rate_profile",
-    };
-    Err(RunError::BadInput(
-        mvis_model::ModelError::invalid(
-            &sc.path,
-            field,
-            format!(
-                "{what} holds a flexible wheel's bearing axes fixed in the housing, so its gimbal must not turn (set the rate to 0, or remove [disturbance.wheel] for the rigid rotor, which may gimbal)"
-            ),
-        )
-        .located(&sc.path, &sc.source_text)
-        .into(),
-    ))
 }
 
 /// The files `mvis run` and `mvis transmissibility` write, by name (the `bode_*` and
