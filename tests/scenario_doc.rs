@@ -102,6 +102,7 @@ fn every_documented_table_matches_the_parser() {
             format!("[transmissibility]\n{probe}"),
         ),
         ("`[recording]`", true, format!("[recording]\n{probe}")),
+        ("`[[sensor]]`", true, format!("[[sensor]]\n{probe}")),
     ];
     for (heading, isolator, text) in cases {
         let code = code_keys(*isolator, text);

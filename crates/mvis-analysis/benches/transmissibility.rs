@@ -25,6 +25,8 @@ fn spec(points: usize) -> Spec {
         kind: Kind::Force,
         frequencies_hz: frequency_grid(1.0, 1000.0, points, true),
         inputs: (0..6).collect(),
+        outputs: (0..6).collect(),
+        sensor_outputs: Vec::new(),
         excitation_amplitude: 1.0,
         excitation: Default::default(),
         reference_point_m: Vector3::new(0.002, -0.001, 0.10),

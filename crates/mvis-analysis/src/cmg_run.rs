@@ -178,6 +178,47 @@ pub struct BandRms {
     pub lines: usize,
 }
 
+/// Spectra channels per sensor, after the [`CHANNELS`]: its acceleration a xyz [m/s²],
+/// angular rate ω xyz [rad/s] and jitter θ xyz \[rad\], then the rigid mount's nine.
+pub const SENSOR_CHANNELS: usize = 18;
+
+/// The first spectra channel of sensor `k`.
+pub fn sensor_channel(k: usize) -> usize {
+    CHANNELS + SENSOR_CHANNELS * k
+}
+
+/// A sensor's three quantities (vector amplitudes of a line, or band RMS over the axes),
+/// isolated and on the rigid mount.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorLevels {
+    /// Acceleration [m/s²].
+    pub acceleration_m_s2: f64,
+    /// Angular rate [rad/s].
+    pub angular_rate_rad_s: f64,
+    /// Jitter \[rad\].
+    pub jitter_rad: f64,
+    /// The rigid mount's acceleration [m/s²].
+    pub rigid_acceleration_m_s2: f64,
+    /// The rigid mount's angular rate [rad/s].
+    pub rigid_angular_rate_rad_s: f64,
+    /// The rigid mount's jitter \[rad\].
+    pub rigid_jitter_rad: f64,
+}
+
+/// What one sensor point read over the analysed record (world axes, DESIGN.md §11).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorResult {
+    /// The sensor.
+    pub sensor: mvis_hexapod::Sensor,
+    /// Whether the rigid-mount reference moves at all: on a fixed base it does not (the
+    /// payload welded to the ground), so there is nothing to attenuate against.
+    pub rigid_moves: bool,
+    /// Per line of the line table, (frequency \[Hz\], levels as vector amplitudes).
+    pub lines: Vec<(f64, SensorLevels)>,
+    /// Per band of [`CmgRunResult::bands`], the RMS levels (three axes).
+    pub bands: Vec<([f64; 2], SensorLevels)>,
+}
+
 /// How the lines were measured.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LineMethod {
@@ -258,6 +299,9 @@ pub struct CmgRunResult {
     pub waterfalls: Vec<crate::waterfall::Waterfall>,
     /// Why a speed ramp has no waterfall (the analysed record too short), if so.
     pub waterfall_note: Option<String>,
+    /// The sensor points' levels, in the order of [`CmgRunSettings::sensors`]; their spectra
+    /// are `spectrum` channels from [`sensor_channel`].
+    pub sensors: Vec<SensorResult>,
 }
 
 /// The rigid-mount reference: the payload hard-mounted on the base (or welded to a free
@@ -282,6 +326,11 @@ impl RigidReference {
             rotor,
             dt_s: model.dt_s(),
         }
+    }
+
+    /// What a sensor on the rigid mount reads after the step [`Self::wrench`] took.
+    fn sensor_reading(&self, s: &mvis_hexapod::Sensor) -> mvis_hexapod::SensorReading {
+        self.mount.sensor_reading(s)
     }
 
     /// (force, moment about the base origin) for the disturbance of one step.
@@ -321,6 +370,11 @@ struct FreeBusMount {
     bus: MassProperties,
     omega_rad_s: Vector3<f64>,
     dt_s: f64,
+    /// The last step's COM acceleration [m/s²] and angular acceleration [rad/s²], and the
+    /// rotation from rest (integrated ω) \[rad\]: what sensors on the welded body read.
+    acceleration_m_s2: Vector3<f64>,
+    alpha_rad_s2: Vector3<f64>,
+    theta_rad: Vector3<f64>,
 }
 
 impl RigidMount {
@@ -345,9 +399,34 @@ impl RigidMount {
                     bus: *bus,
                     omega_rad_s: Vector3::zeros(),
                     dt_s: model.dt_s(),
+                    acceleration_m_s2: Vector3::zeros(),
+                    alpha_rad_s2: Vector3::zeros(),
+                    theta_rad: Vector3::zeros(),
                 }))
             }
             _ => RigidMount::Fixed { point_m },
+        }
+    }
+
+    /// A sensor on the rigid mount: nothing moves on a fixed base; on a free bus the sensor
+    /// rides the welded body, at rest position `point_m` (the payload and base frames
+    /// coincide at rest).
+    fn sensor_reading(&self, s: &mvis_hexapod::Sensor) -> mvis_hexapod::SensorReading {
+        match self {
+            RigidMount::Fixed { .. } => mvis_hexapod::SensorReading::default(),
+            RigidMount::FreeBus(b) => {
+                let r = s.point_m - b.com_m;
+                mvis_hexapod::SensorReading {
+                    acceleration_m_s2: mvis_hexapod::sensor::point_acceleration(
+                        &b.acceleration_m_s2,
+                        &b.alpha_rad_s2,
+                        &b.omega_rad_s,
+                        &r,
+                    ),
+                    angular_rate_rad_s: b.omega_rad_s,
+                    jitter_rad: b.theta_rad,
+                }
+            }
         }
     }
 
@@ -368,6 +447,9 @@ impl RigidMount {
                     bus,
                     omega_rad_s,
                     dt_s,
+                    acceleration_m_s2,
+                    alpha_rad_s2,
+                    theta_rad,
                 } = b.as_mut();
                 let tau =
                     d.torque_n_m + (*point_m - *com_m).cross(&d.force_n) - d.momentum_rate_n_m;
@@ -380,7 +462,9 @@ impl RigidMount {
                 );
                 let alpha = *inertia_inv * applied;
                 *omega_rad_s += alpha * *dt_s;
+                *theta_rad += *omega_rad_s * *dt_s;
                 let a = d.force_n / *mass_kg;
+                (*acceleration_m_s2, *alpha_rad_s2) = (a, alpha);
                 let r = bus.com_m - *com_m;
                 let f_bus = bus.mass_kg * (a + alpha.cross(&r));
                 let t_bus = bus.inertia_kg_m2 * alpha;
@@ -404,6 +488,8 @@ pub struct CmgRunSettings {
     /// The rigid-body modes (σ = Re λ [1/s], ω_d = Im λ [rad/s]) whose start-up transient
     /// may still ring in the record: fitted out with the lines.
     pub transient_modes: Vec<(f64, f64)>,
+    /// Sensor points whose readings are analysed beside the wrench (DESIGN.md §11).
+    pub sensors: Vec<mvis_hexapod::Sensor>,
 }
 
 /// Lines at one frequency (static and dynamic imbalance both at 1×) are one spectral line.
@@ -450,16 +536,18 @@ pub fn cmg_analysis(
     // A slewing gimbal turns the lines' directions during the record: fit their amplitudes
     // with a linear envelope (see [`LineFit::with_modulation`]).
     let slewing = matches!(disturbance, Disturbance::Cmg(m) if !m.spec.gimbal_rate.is_fixed());
+    let n_channels = CHANNELS + SENSOR_CHANNELS * settings.sensors.len();
+    let payload_com_m = model.isolator().payload.com_m;
     let mut fit = LineFit::with_transients(
         &freqs,
         &settings.transient_modes,
-        CHANNELS,
+        n_channels,
         t_start,
         t_end,
         slewing,
     );
     let mut welch = Welch::new(
-        CHANNELS,
+        n_channels,
         sdt,
         record_samples,
         MAX_SPECTRUM_SEGMENT,
@@ -493,6 +581,7 @@ pub fn cmg_analysis(
     let mut transient_speed = (0.0f64, 0.0f64, 0usize); // (speed, time, strut)
     let mut steady_stroke = 0.0f64;
     let mut k = 0u64;
+    let mut values: Vec<f64> = Vec::with_capacity(n_channels);
     run_coupled(model, &mut state, disturbance, settings.steps, |out, d| {
         k += 1;
         let (fr, mr) = rigid.wrench(d);
@@ -510,9 +599,17 @@ pub fn cmg_analysis(
             let f = out.base_reaction_force_n;
             let m = out.base_reaction_torque_n_m;
             let a = out.payload_acceleration_m_s2;
-            let values = [
+            values.clear();
+            values.extend_from_slice(&[
                 f.x, f.y, f.z, m.x, m.y, m.z, fr.x, fr.y, fr.z, mr.x, mr.y, mr.z, a.x, a.y, a.z,
-            ];
+            ]);
+            for s in &settings.sensors {
+                for r in [s.read(out, &payload_com_m), rigid.sensor_reading(s)] {
+                    for v in [r.acceleration_m_s2, r.angular_rate_rad_s, r.jitter_rad] {
+                        values.extend_from_slice(v.as_slice());
+                    }
+                }
+            }
             fit.push(out.t_s, &values);
             welch.push(&values);
             if ramp.is_some() {
@@ -639,6 +736,55 @@ pub fn cmg_analysis(
             }
         })
         .collect();
+    let rigid_moves = matches!(model.isolator().base, BaseKind::Free(_));
+    let sensors = settings
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let c = sensor_channel(k);
+            let levels = |f: &dyn Fn(std::ops::Range<usize>) -> f64| SensorLevels {
+                acceleration_m_s2: f(c..c + 3),
+                angular_rate_rad_s: f(c + 3..c + 6),
+                jitter_rad: f(c + 6..c + 9),
+                rigid_acceleration_m_s2: f(c + 9..c + 12),
+                rigid_angular_rate_rad_s: f(c + 12..c + 15),
+                rigid_jitter_rad: f(c + 15..c + 18),
+            };
+            let lines = match &fitted {
+                None => Vec::new(),
+                Some(r) => (0..groups.len())
+                    .map(|li| {
+                        let amp = |chans: std::ops::Range<usize>| -> f64 {
+                            let v: Vec<Complex64> = chans.map(|ch| r.phasors[ch][li]).collect();
+                            vector_amplitude(&v)
+                        };
+                        (freqs[li], levels(&amp))
+                    })
+                    .collect(),
+            };
+            let bands = settings
+                .bands_hz
+                .iter()
+                .map(|&b| {
+                    let in_band: Vec<usize> = (0..freqs.len())
+                        .filter(|&i| freqs[i] >= b[0] && freqs[i] < b[1])
+                        .collect();
+                    let rms = |chans: std::ops::Range<usize>| -> f64 {
+                        let lp: f64 = in_band.iter().map(|&i| line_power(i, chans.clone())).sum();
+                        (lp + broadband(chans, b)).sqrt()
+                    };
+                    (b, levels(&rms))
+                })
+                .collect();
+            SensorResult {
+                sensor: s.clone(),
+                rigid_moves,
+                lines,
+                bands,
+            }
+        })
+        .collect();
     let quasi_static = fitted.as_ref().map_or_else(QuasiStatic::default, |r| {
         let v = |c: usize| Vector3::new(r.mean[c], r.mean[c + 1], r.mean[c + 2]);
         QuasiStatic {
@@ -684,6 +830,7 @@ pub fn cmg_analysis(
         }
     };
     Ok(CmgRunResult {
+        sensors,
         waterfalls,
         waterfall_note,
         sample_dt_s: sdt,

@@ -821,6 +821,23 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
                         m.frequency_hz, m.damping_ratio
                     ),
                 });
+            } else if sc.settle_s < 4.0 * tau
+                && m.frequency_hz * (sc.duration_s - sc.settle_s) < 1.0
+                && 4.0 * tau > 100.0 * sc.duration_s
+            {
+                // A mode slower than the whole record that no settle time can wait out (a free
+                // spacecraft's nutation about its rotor's momentum, which the isolator barely
+                // damps): say what it does to the results, not "settle for days".
+                let record_s = sc.duration_s - sc.settle_s;
+                warnings.push(Warning {
+                    topic: "settle",
+                    message: format!(
+                        "the {:.3} Hz mode (ζ = {:.4}, decay time {tau:.3e} s) is slower than the analysed record ({record_s} s) and far too slow to settle: its start-up transient stays in the record as a slow drift, which the line fit (mean and trend) and the spectra's detrending remove to first order; the lowest band (below about {:.2} Hz) holds what remains",
+                        m.frequency_hz,
+                        m.damping_ratio,
+                        2.0 / record_s
+                    ),
+                });
             } else if sc.settle_s < 4.0 * tau {
                 warnings.push(Warning {
                     topic: "settle",

@@ -119,6 +119,7 @@ fn check_lines_against_the_frf(
         bands_hz: plan.bands_hz.clone(),
         sample_dt_s: plan.sample_dt_s,
         transient_modes: plan.transient_modes.clone(),
+        sensors: Vec::new(),
     };
     let r = cmg_analysis(
         &model,
@@ -211,6 +212,7 @@ fn free_bus_rigid_reference_carries_the_bus_share() {
         bands_hz: Vec::new(),
         sample_dt_s: plan.sample_dt_s,
         transient_modes: plan.transient_modes.clone(),
+        sensors: Vec::new(),
     };
     let r = cmg_analysis(
         &model,

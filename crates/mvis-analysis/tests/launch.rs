@@ -21,6 +21,8 @@ fn spec(sc: &IsolatorScenario, amplitude: f64, inputs: Vec<usize>, harmonics: us
     Spec {
         excitation_amplitude: amplitude,
         inputs,
+        outputs: (0..6).collect(),
+        sensor_outputs: Vec::new(),
         harmonics,
         ..spec_from_request(&sc.isolator, req)
     }

@@ -41,6 +41,8 @@ fn spec(kind: Kind, freqs: Vec<f64>, inputs: Vec<usize>, amp: f64, point: Vector
         kind,
         frequencies_hz: freqs,
         inputs,
+        outputs: (0..6).collect(),
+        sensor_outputs: Vec::new(),
         excitation_amplitude: amp,
         excitation: Default::default(),
         reference_point_m: point,

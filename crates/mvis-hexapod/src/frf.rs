@@ -584,6 +584,21 @@ impl LinearModel {
         Frf::with_poles(&self.a, &b, None, &c, poles)
     }
 
+    /// The payload's motion at `output_point_m` (translation there and rotation, as
+    /// [`Self::motion_output_map`]) per unit wrench at `point_m`, prepared for many
+    /// frequencies: what a sensor on the payload sees of a disturbance wrench. Fixed base.
+    /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).
+    pub fn compliance_frf(
+        &self,
+        point_m: &Vector3<f64>,
+        output_point_m: &Vector3<f64>,
+        poles: Option<&[Complex64]>,
+    ) -> Frf {
+        let b = &self.b_wrench * self.wrench_at_point_to_com(point_m);
+        let c = self.motion_output_map(output_point_m);
+        Frf::with_poles(&self.a, &b, None, &c, poles)
+    }
+
     /// The motion transmissibility at `point_m` prepared for many frequencies (see
     /// [`Self::motion_transmissibility`]).
     /// `poles`: A's eigenvalues if already known ([`Frf::with_poles`]).

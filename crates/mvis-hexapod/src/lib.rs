@@ -24,6 +24,7 @@ pub mod joints;
 pub mod linear;
 pub mod modes;
 pub mod output;
+pub mod sensor;
 pub mod strut;
 pub mod wheel;
 
@@ -31,6 +32,7 @@ pub use frf::{Frf, FrfMethod};
 pub use geometry::{CubicGeometry, GeneralGeometry, Hexapod, StrutGeometry};
 pub use isolator::{BaseKind, Isolator, MassProperties, MountedWheel};
 pub use linear::{LinearModel, Mode, Modes};
+pub use sensor::{Sensor, SensorBody, SensorQuantity, SensorReading};
 pub use strut::{DamperLaw, Strut, StrutSpec, StrutState, StrutStateSpace};
 pub use wheel::{Wheel, WheelMode, WheelModeKind, Whirl};
 

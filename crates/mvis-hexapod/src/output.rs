@@ -36,8 +36,19 @@ pub struct StepOutput {
     /// acceleration the forces at the step's start gave, world [m/s²] (zero before the
     /// first step).
     pub payload_acceleration_m_s2: Vector3<f64>,
+    /// Payload angular acceleration of the step that ended here, (ω_n+1 − ω_n)/dt, world
+    /// [rad/s²] (zero before the first step).
+    pub payload_angular_acceleration_rad_s2: Vector3<f64>,
     /// Base pose.
     pub base_pose: Isometry3<f64>,
+    /// Velocity of the base origin, world [m/s] (zero on a fixed base).
+    pub base_velocity_m_s: Vector3<f64>,
+    /// Base angular velocity, world [rad/s].
+    pub base_angular_velocity_rad_s: Vector3<f64>,
+    /// Acceleration of the base origin of the step that ended here, world [m/s²].
+    pub base_acceleration_m_s2: Vector3<f64>,
+    /// Base angular acceleration of the step that ended here, world [rad/s²].
+    pub base_angular_acceleration_rad_s2: Vector3<f64>,
     /// Struts.
     pub struts: [StrutOutput; 6],
     /// Force the struts exert on the base, base frame \[N\].

@@ -265,6 +265,9 @@ pub struct IsolatorScenarioFile {
     pub transmissibility: Option<crate::transmissibility::TransmissibilityTable>,
     /// Recording options (optional).
     pub recording: Option<RecordingTable>,
+    /// Sensor points (`[[sensor]]`, optional).
+    #[serde(default)]
+    pub sensor: Vec<crate::sensor::SensorTable>,
 }
 
 /// `[recording]`: what `mvis run` records and how often.
@@ -275,7 +278,7 @@ pub struct RecordingTable {
     /// the disturbance's top line: a slower rate is raised, with a warning).
     pub rate_hz: Option<f64>,
     /// Channels to record (default all): poses, scene, struts, twist, disturbance,
-    /// base_wrench, transmissibility, spectra.
+    /// base_wrench, transmissibility, spectra, sensors.
     pub channels: Option<Vec<RecordingChannel>>,
     /// Magnification of the payload's motion relative to its base in the 3D scenes
     /// (default: auto, so that the largest predicted rotation shows as at most 0.1 rad and the
@@ -304,11 +307,13 @@ pub enum RecordingChannel {
     Transmissibility,
     /// The CMG-run spectra.
     Spectra,
+    /// The sensor points' readings (`/sensor/<name>`).
+    Sensors,
 }
 
 impl RecordingChannel {
     /// Every channel, in the documented order.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::Poses,
         Self::Scene,
         Self::Struts,
@@ -317,6 +322,7 @@ impl RecordingChannel {
         Self::BaseWrench,
         Self::Transmissibility,
         Self::Spectra,
+        Self::Sensors,
     ];
 
     /// Whether the channel holds time series (sampled at the record rate), as opposed to the
@@ -336,6 +342,7 @@ impl RecordingChannel {
             Self::BaseWrench => "base_wrench",
             Self::Transmissibility => "transmissibility",
             Self::Spectra => "spectra",
+            Self::Sensors => "sensors",
         }
     }
 }
@@ -367,6 +374,8 @@ pub struct IsolatorScenario {
     pub disturbance: crate::Disturbance,
     /// The transmissibility request, if any.
     pub transmissibility: Option<crate::transmissibility::TransmissibilityRequest>,
+    /// Sensor points (`[[sensor]]`), in the order written.
+    pub sensors: Vec<mvis_hexapod::Sensor>,
     /// Recording options.
     pub recording: RecordingTable,
     /// CMG run settle time \[s\].
@@ -848,8 +857,9 @@ impl IsolatorScenario {
         // Simulation.
         let sim = resolve_simulation(path, &file.simulation)?;
         let (duration_s, settle_s, rms_bands_hz) = (sim.duration_s, sim.settle_s, sim.rms_bands_hz);
+        let sensors = crate::sensor::resolve_sensors(path, &file.sensor, &base)?;
         let transmissibility = match &file.transmissibility {
-            Some(t) => Some(crate::transmissibility::resolve(path, t)?),
+            Some(t) => Some(crate::transmissibility::resolve(path, t, &sensors)?),
             None => None,
         };
         // The pairing of base and transmissibility kinds is explicit.
@@ -913,6 +923,14 @@ impl IsolatorScenario {
                     format!("{:?} is listed twice", c.as_str()),
                 ));
             }
+        }
+        if let Some(ch) = &recording.channels
+            && !sensors.is_empty()
+            && !ch.contains(&RecordingChannel::Sensors)
+        {
+            warnings.push(
+                "recording.channels leaves out \"sensors\": the [[sensor]] readings are in summary.json and sensors.csv but not in run.mcap (/sensor/<name>) or run.rrd; add \"sensors\" to record them".to_string(),
+            );
         }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
@@ -989,6 +1007,7 @@ impl IsolatorScenario {
             warnings,
             disturbance,
             transmissibility,
+            sensors,
             recording,
             settle_s,
             rms_bands_hz,

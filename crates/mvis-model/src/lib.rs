@@ -36,6 +36,7 @@ mod error;
 pub mod isolator_scenario;
 pub mod kind;
 pub mod locate;
+pub mod sensor;
 pub mod simulation;
 pub mod transmissibility;
 pub mod urdf;

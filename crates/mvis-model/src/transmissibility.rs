@@ -10,6 +10,8 @@
 //! points = 50
 //! spacing = "log"                        # log (default) | linear
 //! inputs = ["fx", "fy", "fz", "mx", "my", "mz"]   # default all six; x … rz for motion
+//! # outputs = ["fz", "sensor:imu:acceleration_z"] # default the six axes; a [[sensor]]'s
+//! #   acceleration_x|y|z [m/s²], angular_rate_x|y|z [rad/s] or jitter_x|y|z [rad] (base axes)
 //! excitation_amplitude = 1.0             # N or N·m (force); m or rad (motion)
 //! # excitation = "acceleration"          # motion only: amplitudes in m/s² or rad/s²
 //! # or excitation_amplitudes = [1.0, 10.0]   # an amplitude family: every method at each
@@ -20,6 +22,8 @@
 use std::path::Path;
 
 use serde::Deserialize;
+
+use mvis_hexapod::{Sensor, SensorBody, SensorQuantity};
 
 use crate::ModelError;
 
@@ -143,6 +147,8 @@ pub struct TransmissibilityTable {
     pub spacing: Option<Spacing>,
     /// Input axes by name.
     pub inputs: Option<Vec<String>>,
+    /// Outputs: axes by name, or `sensor:<name>:<quantity>` (default the six axes).
+    pub outputs: Option<Vec<String>>,
     /// Excitation amplitude per input [N, N·m, m or rad].
     pub excitation_amplitude: Option<f64>,
     /// Several amplitudes (an amplitude family), instead of `excitation_amplitude`.
@@ -179,6 +185,10 @@ pub struct TransmissibilityRequest {
     pub frequencies_given: bool,
     /// Input axes 0–5.
     pub inputs: Vec<usize>,
+    /// The output axes 0–5 kept (default all six, in order).
+    pub outputs: Vec<usize>,
+    /// The sensor outputs, in the order written: output index 6 + their position.
+    pub sensor_outputs: Vec<SensorOutput>,
     /// The first amplitude (`excitation_amplitudes[0]`).
     pub excitation_amplitude: f64,
     /// Every amplitude, ascending: each method runs at each.
@@ -201,6 +211,177 @@ pub struct TransmissibilityRequest {
     pub harmonics: usize,
 }
 
+/// A sensor's quantity along one base axis, as a transmissibility output
+/// (`sensor:<name>:<quantity>_<axis>`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorOutput {
+    /// The sensor's name.
+    pub sensor: String,
+    /// Its point, payload frame \[m\] (transmissibility outputs are payload sensors: a
+    /// transmissibility's base is fixed or prescribed).
+    pub point_m: [f64; 3],
+    /// acceleration | angular_rate | jitter.
+    pub quantity: SensorQuantity,
+    /// 0, 1, 2 for x, y, z (base axes).
+    pub axis: usize,
+}
+
+impl SensorOutput {
+    /// `sensor:<name>:<quantity>_<axis>`, as written in `outputs` and in the CSV's
+    /// `output` column.
+    pub fn label(&self) -> String {
+        format!(
+            "sensor:{}:{}_{}",
+            self.sensor,
+            self.quantity.as_str(),
+            ["x", "y", "z"][self.axis.min(2)]
+        )
+    }
+}
+
+/// The name of output `o` of a request of `kind`: an axis for o < 6, else the sensor
+/// output `o − 6`.
+pub fn output_name(kind: Kind, sensor_outputs: &[SensorOutput], o: usize) -> String {
+    match kind.axes().get(o) {
+        Some(a) => (*a).to_string(),
+        None => sensor_outputs
+            .get(o - 6)
+            .map_or_else(|| format!("output{o}"), SensorOutput::label),
+    }
+}
+
+/// The unit of output `o` per unit input (`N/N`-style, for legends and headers).
+pub fn output_unit(kind: Kind, sensor_outputs: &[SensorOutput], o: usize) -> &'static str {
+    match sensor_outputs.get(o.wrapping_sub(6)) {
+        Some(s) if o >= 6 => s.quantity.unit(),
+        _ => match (kind, o % 6 < 3) {
+            (Kind::Force, true) => "N",
+            (Kind::Force, false) => "N·m",
+            (Kind::Motion, true) => "m",
+            (Kind::Motion, false) => "rad",
+        },
+    }
+}
+
+/// Validates `[transmissibility] outputs` against the request's kind and methods and the
+/// scenario's sensors: (the axes kept, the sensor outputs).
+pub fn resolve_outputs(
+    path: &Path,
+    t: &TransmissibilityTable,
+    kind: Kind,
+    methods: &[Method],
+    sensors: &[Sensor],
+) -> Result<(Vec<usize>, Vec<SensorOutput>), ModelError> {
+    let Some(names) = &t.outputs else {
+        return Ok(((0..6).collect(), Vec::new()));
+    };
+    let axes = kind.axes();
+    if names.is_empty() {
+        return Err(invalid(
+            path,
+            "outputs",
+            format!(
+                "is empty; name at least one output ({}, or sensor:<name>:<quantity>), or leave it out for the six axes",
+                axes.join(", ")
+            ),
+        ));
+    }
+    let quantities: Vec<String> = SensorQuantity::ALL
+        .iter()
+        .flat_map(|q| ["x", "y", "z"].map(|a| format!("{}_{a}", q.as_str())))
+        .collect();
+    let (mut kept, mut sensor_outputs) = (Vec::new(), Vec::<SensorOutput>::new());
+    for (k, n) in names.iter().enumerate() {
+        let field = format!("outputs[{k}]");
+        if let Some(i) = axes.iter().position(|a| a == n) {
+            if kept.contains(&i) {
+                return Err(invalid(path, &field, format!("{n:?} is listed twice")));
+            }
+            kept.push(i);
+            continue;
+        }
+        let Some(rest) = n.strip_prefix("sensor:") else {
+            return Err(invalid(
+                path,
+                &field,
+                format!(
+                    "unknown output {n:?} for kind = \"{kind}\"; expected one of {}, or sensor:<name>:<quantity> with quantity one of {}",
+                    axes.join(", "),
+                    quantities.join(", ")
+                ),
+            ));
+        };
+        let Some((name, quantity)) = rest.split_once(':') else {
+            return Err(invalid(
+                path,
+                &field,
+                format!(
+                    "{n:?}: a sensor output is sensor:<name>:<quantity>, for example sensor:imu:acceleration_z"
+                ),
+            ));
+        };
+        let Some(sensor) = sensors.iter().find(|s| s.name == name) else {
+            let known: Vec<&str> = sensors.iter().map(|s| s.name.as_str()).collect();
+            return Err(invalid(
+                path,
+                &field,
+                if known.is_empty() {
+                    format!("{n:?}: unknown sensor {name:?}: the scenario has no [[sensor]]")
+                } else {
+                    format!(
+                        "{n:?}: unknown sensor {name:?}; the scenario's sensors are {}",
+                        known.join(", ")
+                    )
+                },
+            ));
+        };
+        let Some(qi) = quantities.iter().position(|q| q == quantity) else {
+            return Err(invalid(
+                path,
+                &field,
+                format!(
+                    "{n:?}: unknown quantity {quantity:?}; expected one of {}",
+                    quantities.join(", ")
+                ),
+            ));
+        };
+        if sensor.body != SensorBody::Payload {
+            return Err(invalid(
+                path,
+                &field,
+                format!(
+                    "{n:?}: sensor {name:?} is on the base, which a transmissibility holds fixed or prescribes: it would read nothing or the input; use a payload sensor"
+                ),
+            ));
+        }
+        if let Some(m) = methods
+            .iter()
+            .find(|m| matches!(m, Method::EquivalentLinear | Method::HarmonicBalance))
+        {
+            return Err(invalid(
+                path,
+                &field,
+                format!(
+                    "{n:?}: sensor outputs are computed by the linear and time_domain methods, and methods also has {:?}; drop it or the sensor outputs",
+                    m.as_str()
+                ),
+            ));
+        }
+        let out = SensorOutput {
+            sensor: sensor.name.clone(),
+            point_m: sensor.point_m.into(),
+            quantity: SensorQuantity::ALL[qi / 3],
+            axis: qi % 3,
+        };
+        if sensor_outputs.contains(&out) {
+            return Err(invalid(path, &field, format!("{n:?} is listed twice")));
+        }
+        sensor_outputs.push(out);
+    }
+    kept.sort_unstable();
+    Ok((kept, sensor_outputs))
+}
+
 /// The accepted excitation amplitudes, in any of their units: below, the struts' flows
 /// underflow; above, the nonlinear methods overflow (and no isolator sees such a level).
 pub const AMPLITUDE_RANGE: (f64, f64) = (1e-20, 1e9);
@@ -219,6 +400,7 @@ fn invalid(path: &Path, field: &str, reason: impl Into<String>) -> ModelError {
 pub fn resolve(
     path: &Path,
     t: &TransmissibilityTable,
+    sensors: &[Sensor],
 ) -> Result<TransmissibilityRequest, ModelError> {
     let kind = t.kind.unwrap_or(Kind::Force);
     let axes = kind.axes();
@@ -439,7 +621,10 @@ pub fn resolve(
             format!("{harmonics} must be in 1..={HARMONICS_LIMIT}"),
         ));
     }
+    let (outputs, sensor_outputs) = resolve_outputs(path, t, kind, &methods, sensors)?;
     Ok(TransmissibilityRequest {
+        outputs,
+        sensor_outputs,
         harmonics,
         kind,
         methods,
@@ -468,7 +653,9 @@ mod excitation_tests {
         let t: TransmissibilityTable =
             toml::from_str("kind = \"force\"\nexcitation = \"acceleration\"\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n")
                 .unwrap();
-        let e = resolve(Path::new("s.toml"), &t).unwrap_err().to_string();
+        let e = resolve(Path::new("s.toml"), &t, &[])
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("transmissibility.excitation") && e.contains("kind = \"motion\""),
             "{e}"
@@ -476,7 +663,7 @@ mod excitation_tests {
         let t: TransmissibilityTable =
             toml::from_str("kind = \"motion\"\nexcitation = \"acceleration\"\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n")
                 .unwrap();
-        let r = resolve(Path::new("s.toml"), &t).unwrap();
+        let r = resolve(Path::new("s.toml"), &t, &[]).unwrap();
         assert_eq!(r.excitation, Excitation::Acceleration);
         assert_eq!(r.excitation_amplitude, 1e-3);
     }
@@ -495,7 +682,7 @@ mod excitation_tests {
                 "excitation_amplitudes = {amps}\nstart_hz = 1.0\nstop_hz = 10.0\npoints = 5\n"
             ))
             .unwrap();
-            let r = resolve(Path::new("s.toml"), &t);
+            let r = resolve(Path::new("s.toml"), &t, &[]);
             assert_eq!(r.is_ok(), ok, "{amps}: {r:?}");
             if let Err(e) = r {
                 let e = e.to_string();

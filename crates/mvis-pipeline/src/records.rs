@@ -21,6 +21,7 @@ fn recorded_channel(c: mvis_model::isolator_scenario::RecordingChannel) -> mvis_
         C::BaseWrench => Channels::BASE_WRENCH,
         C::Transmissibility => Channels::TRANSMISSIBILITY,
         C::Spectra => Channels::SPECTRA,
+        C::Sensors => Channels::SENSORS,
     }
 }
 
@@ -109,6 +110,7 @@ pub(crate) fn run_meta(
         settle_s: sc.settle_s,
         duration_s: sc.duration_s,
         options,
+        sensors: sc.sensors.clone(),
     }
 }
 
@@ -162,11 +164,33 @@ pub(crate) fn spectra_record(
     };
     mvis_record::SpectraRecord {
         frequencies_hz: s.frequencies_hz.clone(),
-        groups: vec![
-            group("force", "N", vector(6..9), vector(0..3)),
-            group("moment", "N·m", vector(9..12), vector(3..6)),
-            group("acceleration", "m/s²", Vec::new(), vector(12..15)),
-        ],
+        groups: {
+            let mut g = vec![
+                group("force", "N", vector(6..9), vector(0..3)),
+                group("moment", "N·m", vector(9..12), vector(3..6)),
+                group("acceleration", "m/s²", Vec::new(), vector(12..15)),
+            ];
+            // Each sensor's acceleration and jitter (µrad), against the rigid mount where it
+            // moves.
+            for (k, sr) in r.sensors.iter().enumerate() {
+                let c = mvis_analysis::cmg_run::sensor_channel(k);
+                let rigid = |v: Vec<f64>| if sr.rigid_moves { v } else { Vec::new() };
+                let urad = |v: Vec<f64>| v.into_iter().map(|x| x * 1e6).collect::<Vec<f64>>();
+                g.push(group(
+                    &format!("sensor/{}/acceleration", sr.sensor.name),
+                    "m/s²",
+                    rigid(vector(c + 9..c + 12)),
+                    vector(c..c + 3),
+                ));
+                g.push(group(
+                    &format!("sensor/{}/jitter", sr.sensor.name),
+                    "µrad",
+                    rigid(urad(vector(c + 15..c + 18))),
+                    urad(vector(c + 6..c + 9)),
+                ));
+            }
+            g
+        },
         lines,
         waterfalls: Vec::new(),
     }
@@ -213,7 +237,7 @@ pub(crate) fn transmissibility_record(
                 method: first.method.as_str().to_string(),
                 excitation_amplitude: first.excitation_amplitude,
                 input: axes[i].to_string(),
-                output: axes[o].to_string(),
+                output: mvis_model::transmissibility::output_name(t.kind, &t.sensor_outputs, o),
                 frequency_hz: c.iter().map(|p| p.frequency_hz).collect(),
                 magnitude: c.iter().map(|p| p.value.norm()).collect(),
                 phase_deg: c.iter().map(|p| p.value.arg().to_degrees()).collect(),

@@ -100,6 +100,11 @@ pub struct RunSummary {
     pub stiffness_matrix_about_com: Vec<Vec<f64>>,
     /// The time step and its rule.
     pub dt: mvis_report::modes_report::DtJson,
+    /// Each strut as resolved (law, springs, flexure joints, oil at its temperature).
+    pub struts: Vec<mvis_report::modes_report::StrutJson>,
+    /// The sensor points (`[[sensor]]`; their results are in `cmg_run.sensors`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<mvis_report::modes_report::SensorPointJson>,
     /// The CMG run (absent without a disturbance).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cmg_run: Option<mvis_report::run_report::CmgRunJson>,
@@ -324,6 +329,8 @@ impl PreparedRun<'_> {
             modes: modes_summary.modes,
             strut_modes: modes_summary.strut_modes,
             stiffness_matrix_about_com: modes_summary.stiffness_matrix_about_com,
+            struts: modes_summary.struts,
+            sensors: modes_summary.sensors,
             dt: mvis_report::modes_report::DtJson {
                 dt_s: dt,
                 requested: sc.dt_s.is_some(),
@@ -369,6 +376,7 @@ fn cmg_part(
         bands_hz: plan.bands_hz.clone(),
         sample_dt_s: plan.sample_dt_s,
         transient_modes: plan.transient_modes.clone(),
+        sensors: sc.sensors.clone(),
     };
     let result = mvis_analysis::cmg_run::cmg_analysis(
         &model,

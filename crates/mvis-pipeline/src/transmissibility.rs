@@ -23,6 +23,8 @@ pub(crate) struct TransmissibilityOutcome {
     pub points: Vec<Point>,
     /// Kind.
     pub kind: Kind,
+    /// The sensor outputs (outputs 6 and up).
+    pub sensor_outputs: Vec<mvis_analysis::transmissibility::SensorOutput>,
     /// The summary block.
     pub summary: TransmissibilitySummary,
     /// The Bode overview as PNG.
@@ -115,9 +117,14 @@ pub(crate) fn transmissibility_part(
         &points,
         &m,
         &peaks,
+        &spec.sensor_outputs,
     );
     let png = mvis_report::transmissibility_report::write_transmissibility(
-        dir, spec.kind, &points, &sc.title,
+        dir,
+        spec.kind,
+        &points,
+        &sc.title,
+        &spec.sensor_outputs,
     )
     .map_err(|e| {
         RunError::Analysis(anyhow::Error::new(e).context(format!(
@@ -128,6 +135,7 @@ pub(crate) fn transmissibility_part(
     Ok(Some(TransmissibilityOutcome {
         points,
         kind: spec.kind,
+        sensor_outputs: spec.sensor_outputs.clone(),
         summary,
         png,
     }))
@@ -144,6 +152,8 @@ pub struct TransmissibilityOnly {
     pub title: String,
     /// The mvis version.
     pub mvis_version: &'static str,
+    /// Each strut as resolved (law, springs, flexure joints, oil at its temperature).
+    pub struts: Vec<mvis_report::modes_report::StrutJson>,
     /// The transmissibility block.
     pub transmissibility: TransmissibilitySummary,
     /// The scenario's and the response's warnings.
@@ -226,6 +236,7 @@ fn run_transmissibility(
         scenario: sc.path.display().to_string(),
         title: sc.title.clone(),
         mvis_version: MVIS_VERSION,
+        struts: mvis_report::modes_report::struts_json(sc),
         transmissibility: t.summary,
         warnings,
     };

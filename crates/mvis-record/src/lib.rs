@@ -83,11 +83,13 @@ impl Channels {
     pub const TRANSMISSIBILITY: Self = Self(64);
     /// The CMG run's spectra (Rerun).
     pub const SPECTRA: Self = Self(128);
+    /// The sensor points' readings (`/sensor/<name>`, and their plots).
+    pub const SENSORS: Self = Self(256);
     /// Everything.
-    pub const ALL: Self = Self(255);
+    pub const ALL: Self = Self(511);
 
     /// The names `[recording] channels` may give, with their bits.
-    pub const NAMES: [(&'static str, Self); 8] = [
+    pub const NAMES: [(&'static str, Self); 9] = [
         ("poses", Self::POSES),
         ("scene", Self::SCENE),
         ("struts", Self::STRUTS),
@@ -96,6 +98,7 @@ impl Channels {
         ("base_wrench", Self::BASE_WRENCH),
         ("transmissibility", Self::TRANSMISSIBILITY),
         ("spectra", Self::SPECTRA),
+        ("sensors", Self::SENSORS),
     ];
 
     /// Whether `other` is included.
@@ -186,6 +189,8 @@ pub struct RunMeta {
     /// The disturbance seed in use (harmonic and noise phases), if the disturbance has one:
     /// a `--seed` replaces the one in `scenario_text`.
     pub seed: Option<u64>,
+    /// The sensor points (`[[sensor]]`): each is recorded as `/sensor/<name>`.
+    pub sensors: Vec<mvis_hexapod::Sensor>,
 }
 
 impl Default for RunMeta {
@@ -212,6 +217,7 @@ impl Default for RunMeta {
             duration_s: 0.0,
             options: RecordingOptions::default(),
             seed: None,
+            sensors: Vec::new(),
         }
     }
 }

@@ -25,7 +25,7 @@ use mcap::{Compression, WriteOptions, Writer};
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde_json::{Value, json};
 
-use crate::messages::{Context, MESSAGES};
+use crate::messages::{Context, MESSAGES, SENSOR_MESSAGE};
 use crate::scene::ScenePose;
 use crate::{
     Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, STRUT_COLORS, SpectraRecord,
@@ -89,7 +89,7 @@ pub struct McapRecorder {
     path: PathBuf,
     tmp: PathBuf,
     writer: Option<Writer<BufWriter<File>>>,
-    channels: BTreeMap<&'static str, u16>,
+    channels: BTreeMap<String, u16>,
     seq: u32,
     meta: Option<std::sync::Arc<RunMeta>>,
     scene: Option<ScenePose>,
@@ -182,12 +182,7 @@ impl McapRecorder {
             .ok_or_else(|| io(&tmp, "already finished"))
     }
 
-    fn write_raw(
-        &mut self,
-        topic: &'static str,
-        t_ns: u64,
-        bytes: &[u8],
-    ) -> Result<(), RecordError> {
+    fn write_raw(&mut self, topic: &str, t_ns: u64, bytes: &[u8]) -> Result<(), RecordError> {
         let Some(&channel_id) = self.channels.get(topic) else {
             return Ok(());
         };
@@ -220,7 +215,7 @@ impl McapRecorder {
 
     fn add_channel(
         &mut self,
-        topic: &'static str,
+        topic: &str,
         schema_name: &str,
         schema: &str,
     ) -> Result<(), RecordError> {
@@ -233,7 +228,7 @@ impl McapRecorder {
         let cid = w
             .add_channel(sid, topic, "json", &BTreeMap::new())
             .map_err(e)?;
-        self.channels.insert(topic, cid);
+        self.channels.insert(topic.to_string(), cid);
         Ok(())
     }
 
@@ -451,6 +446,16 @@ impl Recorder for McapRecorder {
                 self.add_channel(m.topic, m.schema, &crate::messages::json_schema(m))?;
             }
         }
+        if ch.contains(SENSOR_MESSAGE.group) {
+            let schema = crate::messages::json_schema(&SENSOR_MESSAGE);
+            for s in &meta.sensors {
+                self.add_channel(
+                    &format!("{}/{}", SENSOR_MESSAGE.topic, s.name),
+                    SENSOR_MESSAGE.schema,
+                    &schema,
+                )?;
+            }
+        }
         if ch.contains(Channels::TRANSMISSIBILITY) {
             self.add_channel(
                 "/transmissibility",
@@ -505,12 +510,24 @@ impl Recorder for McapRecorder {
         }
         let ctx = Context {
             payload_com_m: meta.payload_com_m,
+            sensor: None,
         };
         let mut buf = String::with_capacity(512);
         for m in &MESSAGES {
             if self.channels.contains_key(m.topic) {
                 crate::messages::write_json(m, f, &ctx, &mut buf)?;
                 self.write_raw(m.topic, tn, buf.as_bytes())?;
+            }
+        }
+        if meta.options.channels.contains(SENSOR_MESSAGE.group) {
+            for s in &meta.sensors {
+                let ctx = Context {
+                    sensor: Some((s.body, s.point_m)),
+                    ..ctx
+                };
+                crate::messages::write_json(&SENSOR_MESSAGE, f, &ctx, &mut buf)?;
+                let topic = format!("{}/{}", SENSOR_MESSAGE.topic, s.name);
+                self.write_raw(&topic, tn, buf.as_bytes())?;
             }
         }
         Ok(())

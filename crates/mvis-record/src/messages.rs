@@ -59,7 +59,68 @@ pub struct Plot {
 pub struct Context {
     /// Payload COM (payload frame) \[m\].
     pub payload_com_m: Vector3<f64>,
+    /// The sensor [`SENSOR_MESSAGE`] is read for: its body and point (in that body's frame)
+    /// \[m\]. `None` outside sensor messages.
+    pub sensor: Option<(mvis_hexapod::SensorBody, Vector3<f64>)>,
 }
+
+impl Context {
+    /// The reading of the context's sensor at a frame (zero without one).
+    pub fn sensor_reading(&self, f: &Frame) -> mvis_hexapod::SensorReading {
+        match self.sensor {
+            Some((body, point_m)) => mvis_hexapod::Sensor {
+                name: String::new(),
+                body,
+                point_m,
+            }
+            .read(&f.out, &self.payload_com_m),
+            None => mvis_hexapod::SensorReading::default(),
+        }
+    }
+}
+
+/// One sensor point's reading (`/sensor/<name>`: the topic is this message's followed by
+/// the sensor's name), world axes (the base's at rest), DESIGN.md §11.
+pub const SENSOR_MESSAGE: Message = Message {
+    topic: "/sensor",
+    schema: "mvis.SensorReading",
+    doc: "What a sensor point reads: its linear acceleration a = a_O + α × r + ω × (ω × r), its body's angular rate, and its body's angular displacement from rest (jitter), world axes (the base's at rest).",
+    group: Channels::SENSORS,
+    frame_id: "world",
+    plot_prefix: "plots/sensor",
+    fields: &[
+        Field {
+            name: "acceleration_m_s2",
+            kind: FieldKind::Vec3,
+            doc: "linear acceleration of the point [m/s²]",
+            plot: Some(Plot {
+                title: "sensor acceleration [mm/s²]",
+                scale: 1e3,
+            }),
+            get: |f, c| FieldValue::Vec3(c.sensor_reading(f).acceleration_m_s2),
+        },
+        Field {
+            name: "angular_rate_rad_s",
+            kind: FieldKind::Vec3,
+            doc: "angular rate of its body [rad/s]",
+            plot: Some(Plot {
+                title: "sensor angular rate [µrad/s]",
+                scale: 1e6,
+            }),
+            get: |f, c| FieldValue::Vec3(c.sensor_reading(f).angular_rate_rad_s),
+        },
+        Field {
+            name: "jitter_urad",
+            kind: FieldKind::Vec3,
+            doc: "angular displacement of its body from rest, a rotation vector [µrad]",
+            plot: Some(Plot {
+                title: "sensor jitter [µrad]",
+                scale: 1.0,
+            }),
+            get: |f, c| FieldValue::Vec3(c.sensor_reading(f).jitter_rad * 1e6),
+        },
+    ],
+};
 
 /// One field.
 #[derive(Clone, Copy, Debug)]
@@ -456,7 +517,12 @@ mod tests {
                 payload_velocity_m_s: Vector3::new(1.0, 2.0, 3.0),
                 payload_angular_velocity_rad_s: Vector3::zeros(),
                 payload_acceleration_m_s2: Vector3::zeros(),
+                payload_angular_acceleration_rad_s2: Vector3::zeros(),
                 base_pose: nalgebra::Isometry3::identity(),
+                base_velocity_m_s: Vector3::zeros(),
+                base_angular_velocity_rad_s: Vector3::zeros(),
+                base_acceleration_m_s2: Vector3::zeros(),
+                base_angular_acceleration_rad_s2: Vector3::zeros(),
                 struts: Default::default(),
                 base_reaction_force_n: Vector3::zeros(),
                 base_reaction_torque_n_m: Vector3::zeros(),
@@ -465,9 +531,13 @@ mod tests {
         };
         let ctx = Context {
             payload_com_m: Vector3::zeros(),
+            sensor: Some((
+                mvis_hexapod::SensorBody::Payload,
+                Vector3::new(0.1, 0.0, 0.0),
+            )),
         };
         let mut buf = String::new();
-        for m in &MESSAGES {
+        for m in MESSAGES.iter().chain([&SENSOR_MESSAGE]) {
             let schema: Value = serde_json::from_str(&json_schema(m)).unwrap();
             write_json(m, &frame, &ctx, &mut buf).unwrap();
             let v: Value = serde_json::from_str(&buf).unwrap();

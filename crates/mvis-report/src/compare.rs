@@ -284,11 +284,21 @@ impl<R: BufRead> CsvReader<R> {
                 ["x", "y", "z", "rx", "ry", "rz"]
             };
             for (v, what) in [(c[2], "input"), (c[3], "output")] {
-                if !axes.contains(&v) {
+                // An output may be a sensor's (`sensor:<name>:<quantity>`, issue 16).
+                if !(axes.contains(&v) || what == "output" && is_sensor_output(v)) {
                     return Err(bad(
                         &self.path,
                         n,
-                        format!("{what} `{v}` is not a {} axis ({})", c[0], axes.join(" ")),
+                        format!(
+                            "{what} `{v}` is not a {} axis ({}){}",
+                            c[0],
+                            axes.join(" "),
+                            if what == "output" {
+                                " nor a sensor output (sensor:<name>:<quantity>)"
+                            } else {
+                                ""
+                            }
+                        ),
                     ));
                 }
             }
@@ -799,4 +809,15 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         && c.unsettled_count == 0
         && !(o.strict && c.extra_count > 0);
     Ok(c)
+}
+
+/// `sensor:<name>:<quantity>_<axis>`, as `[transmissibility] outputs` names a sensor output.
+fn is_sensor_output(v: &str) -> bool {
+    let Some((name, q)) = v.strip_prefix("sensor:").and_then(|r| r.split_once(':')) else {
+        return false;
+    };
+    !name.is_empty()
+        && ["acceleration", "angular_rate", "jitter"]
+            .iter()
+            .any(|k| ["x", "y", "z"].iter().any(|a| q == format!("{k}_{a}")))
 }

@@ -127,6 +127,89 @@ pub struct DtJson {
     pub eigen_method: &'static str,
 }
 
+/// One strut as resolved: its law, springs, flexure joints and oil.
+#[derive(Clone, Debug, Serialize)]
+pub struct StrutJson {
+    /// 0–5.
+    pub index: usize,
+    /// dashpot | three_parameter | fluid_linear | fluid_entrance.
+    pub law: &'static str,
+    /// k_a \[N/m\].
+    pub parallel_stiffness_n_per_m: f64,
+    /// Flexure bending stiffness at each end [N·m/rad] (0: ball joints).
+    pub joint_bending_stiffness_n_m_per_rad: f64,
+    /// Flexure torsion stiffness at each end [N·m/rad].
+    pub joint_torsion_stiffness_n_m_per_rad: f64,
+    /// A fluid strut's oil: its temperature and the viscosity in use.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub oil: Option<OilJson>,
+}
+
+/// A fluid strut's oil.
+#[derive(Clone, Debug, Serialize)]
+pub struct OilJson {
+    /// The viscosity in use, at the oil's temperature \[cSt\].
+    pub kinematic_viscosity_cst: f64,
+    /// The viscosity as written, at the reference temperature \[cSt\].
+    pub reference_kinematic_viscosity_cst: f64,
+    /// \[°C\] (absent: the damper table gives no temperature, ν as written).
+    pub temperature_c: Option<f64>,
+    /// \[°C\].
+    pub reference_temperature_c: Option<f64>,
+    /// VTC = 1 − ν(98.9 °C)/ν(37.8 °C).
+    pub viscosity_temperature_coefficient: Option<f64>,
+}
+
+/// One sensor point (`[[sensor]]`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SensorPointJson {
+    /// Its name.
+    pub name: String,
+    /// payload | base.
+    pub body: &'static str,
+    /// In that body's frame \[m\].
+    pub point_m: [f64; 3],
+}
+
+/// The struts of a scenario as resolved.
+pub fn struts_json(sc: &IsolatorScenario) -> Vec<StrutJson> {
+    sc.isolator
+        .struts
+        .iter()
+        .enumerate()
+        .map(|(index, st)| StrutJson {
+            index,
+            law: st.law.name(),
+            parallel_stiffness_n_per_m: st.parallel_stiffness_n_per_m,
+            joint_bending_stiffness_n_m_per_rad: st.joint_bending_stiffness_n_m_per_rad,
+            joint_torsion_stiffness_n_m_per_rad: st.joint_torsion_stiffness_n_m_per_rad,
+            oil: sc.damper_tables[index].as_ref().map(|t| {
+                let o = t.oil();
+                OilJson {
+                    kinematic_viscosity_cst: t.at_temperature().kinematic_viscosity_cst,
+                    reference_kinematic_viscosity_cst: t.kinematic_viscosity_cst,
+                    temperature_c: o.map(|o| o.temperature_c),
+                    reference_temperature_c: o.map(|o| o.reference_temperature_c),
+                    viscosity_temperature_coefficient: o
+                        .map(|o| o.viscosity_temperature_coefficient),
+                }
+            }),
+        })
+        .collect()
+}
+
+/// The sensor points of a scenario.
+pub fn sensors_json(sc: &IsolatorScenario) -> Vec<SensorPointJson> {
+    sc.sensors
+        .iter()
+        .map(|s| SensorPointJson {
+            name: s.name.clone(),
+            body: s.body.as_str(),
+            point_m: s.point_m.into(),
+        })
+        .collect()
+}
+
 /// The whole summary.
 #[derive(Clone, Debug, Serialize)]
 pub struct ModesSummary {
@@ -150,6 +233,11 @@ pub struct ModesSummary {
     pub payload_com_m: [f64; 3],
     /// Strut laws.
     pub strut_laws: Vec<&'static str>,
+    /// Each strut as resolved (law, springs, flexure joints, oil).
+    pub struts: Vec<StrutJson>,
+    /// The sensor points (empty without `[[sensor]]`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorPointJson>,
     /// dt check.
     pub dt: DtJson,
     /// Warnings.
@@ -176,6 +264,8 @@ pub fn modes_summary(sc: &IsolatorScenario, a: &ModesAnalysis) -> ModesSummary {
             sc.isolator.payload.com_m.z,
         ],
         strut_laws: sc.isolator.struts.iter().map(|s| s.law.name()).collect(),
+        struts: struts_json(sc),
+        sensors: sensors_json(sc),
         dt: DtJson {
             dt_s: a.dt_s,
             requested: a.dt_requested,

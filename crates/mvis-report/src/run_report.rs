@@ -147,6 +147,262 @@ pub struct CmgRunJson {
     /// Why a speed ramp has no waterfall, if it has none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub waterfall_note: Option<String>,
+    /// The sensor points (`[[sensor]]`): what reaches each, against the rigid mount.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorJson>,
+}
+
+/// A sensor's levels: vector amplitudes for a line, RMS over the three axes for a band;
+/// world axes (the base's at rest). The attenuations are 20·log10(isolated / rigid) \[dB\],
+/// null where the rigid mount does not move (a fixed base) or carries less than 1e-4 of its
+/// largest band.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensorLevelsJson {
+    /// Linear acceleration at the point [m/s²].
+    pub acceleration_m_s2: f64,
+    /// On the rigid mount [m/s²].
+    pub rigid_acceleration_m_s2: f64,
+    /// \[dB\].
+    pub acceleration_attenuation_db: Option<f64>,
+    /// Angular rate of the body [rad/s].
+    pub angular_rate_rad_s: f64,
+    /// On the rigid mount [rad/s].
+    pub rigid_angular_rate_rad_s: f64,
+    /// \[dB\].
+    pub angular_rate_attenuation_db: Option<f64>,
+    /// Jitter, the body's angular displacement \[µrad\].
+    pub jitter_urad: f64,
+    /// On the rigid mount \[µrad\].
+    pub rigid_jitter_urad: f64,
+    /// \[dB\].
+    pub jitter_attenuation_db: Option<f64>,
+}
+
+/// One line at a sensor.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensorLineJson {
+    /// \[Hz\].
+    pub frequency_hz: f64,
+    /// Vector amplitudes.
+    #[serde(flatten)]
+    pub levels: SensorLevelsJson,
+}
+
+/// One band at a sensor.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensorBandJson {
+    /// [low, high) \[Hz\].
+    pub band_hz: [f64; 2],
+    /// RMS levels.
+    #[serde(flatten)]
+    pub levels: SensorLevelsJson,
+}
+
+/// One sensor point in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SensorJson {
+    /// Its name.
+    pub name: String,
+    /// payload | base.
+    pub body: &'static str,
+    /// In that body's frame \[m\].
+    pub point_m: [f64; 3],
+    /// Whether the rigid-mount reference moves (false on a fixed base: there is no
+    /// attenuation to give).
+    pub rigid_mount_moves: bool,
+    /// Per line of the line table.
+    pub lines: Vec<SensorLineJson>,
+    /// Per RMS band.
+    pub bands: Vec<SensorBandJson>,
+}
+
+fn sensor_levels(
+    l: &mvis_analysis::cmg_run::SensorLevels,
+    floor: &mvis_analysis::cmg_run::SensorLevels,
+) -> SensorLevelsJson {
+    let att = |a: f64, b: f64, floor: f64| (b > floor).then(|| db(a, b)).flatten();
+    SensorLevelsJson {
+        acceleration_m_s2: l.acceleration_m_s2,
+        rigid_acceleration_m_s2: l.rigid_acceleration_m_s2,
+        acceleration_attenuation_db: att(
+            l.acceleration_m_s2,
+            l.rigid_acceleration_m_s2,
+            floor.rigid_acceleration_m_s2,
+        ),
+        angular_rate_rad_s: l.angular_rate_rad_s,
+        rigid_angular_rate_rad_s: l.rigid_angular_rate_rad_s,
+        angular_rate_attenuation_db: att(
+            l.angular_rate_rad_s,
+            l.rigid_angular_rate_rad_s,
+            floor.rigid_angular_rate_rad_s,
+        ),
+        jitter_urad: l.jitter_rad * 1e6,
+        rigid_jitter_urad: l.rigid_jitter_rad * 1e6,
+        jitter_attenuation_db: att(l.jitter_rad, l.rigid_jitter_rad, floor.rigid_jitter_rad),
+    }
+}
+
+/// The `sensors` block: attenuations against 1e-4 of the rigid mount's largest band (or
+/// line) of each quantity, as for the wrench.
+pub fn sensors_json(r: &CmgRunResult) -> Vec<SensorJson> {
+    use mvis_analysis::cmg_run::SensorLevels;
+    r.sensors
+        .iter()
+        .map(|s| {
+            let floor_of = |v: &mut dyn Iterator<Item = &SensorLevels>| {
+                v.fold(SensorLevels::default(), |f, l| SensorLevels {
+                    rigid_acceleration_m_s2: f
+                        .rigid_acceleration_m_s2
+                        .max(1e-4 * l.rigid_acceleration_m_s2),
+                    rigid_angular_rate_rad_s: f
+                        .rigid_angular_rate_rad_s
+                        .max(1e-4 * l.rigid_angular_rate_rad_s),
+                    rigid_jitter_rad: f.rigid_jitter_rad.max(1e-4 * l.rigid_jitter_rad),
+                    ..f
+                })
+            };
+            let line_floor = floor_of(&mut s.lines.iter().map(|(_, l)| l));
+            let band_floor = floor_of(&mut s.bands.iter().map(|(_, l)| l));
+            SensorJson {
+                name: s.sensor.name.clone(),
+                body: s.sensor.body.as_str(),
+                point_m: s.sensor.point_m.into(),
+                rigid_mount_moves: s.rigid_moves,
+                lines: s
+                    .lines
+                    .iter()
+                    .map(|(f, l)| SensorLineJson {
+                        frequency_hz: *f,
+                        levels: sensor_levels(l, &line_floor),
+                    })
+                    .collect(),
+                bands: s
+                    .bands
+                    .iter()
+                    .map(|(b, l)| SensorBandJson {
+                        band_hz: *b,
+                        levels: sensor_levels(l, &band_floor),
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+/// The `sensors.csv` header for `sensors`: per sensor its Welch amplitude spectra (flat-top
+/// window, per axis: a line reads its amplitude on that axis), isolated then on the rigid
+/// mount: `<name>_ax_m_s2 … <name>_wz_rad_s … <name>_jitter_z_urad`, then `rigid_<name>_…`.
+pub fn sensors_header(sensors: &[mvis_hexapod::Sensor]) -> String {
+    let mut h = String::from("frequency_hz");
+    for s in sensors {
+        for prefix in ["", "rigid_"] {
+            for a in [
+                "ax_m_s2",
+                "ay_m_s2",
+                "az_m_s2",
+                "wx_rad_s",
+                "wy_rad_s",
+                "wz_rad_s",
+                "jitter_x_urad",
+                "jitter_y_urad",
+                "jitter_z_urad",
+            ] {
+                let _ = write!(h, ",{prefix}{}_{a}", s.name);
+            }
+        }
+    }
+    h
+}
+
+/// Writes `sensors.csv` and `sensors.svg` (nothing without sensors).
+pub fn write_sensors(
+    dir: &Path,
+    r: &CmgRunResult,
+    f_max_hz: f64,
+    title: &str,
+) -> Result<(), ReportError> {
+    if r.sensors.is_empty() {
+        return Ok(());
+    }
+    let sensors: Vec<mvis_hexapod::Sensor> = r.sensors.iter().map(|s| s.sensor.clone()).collect();
+    let s = &r.spectrum;
+    let first = mvis_analysis::cmg_run::sensor_channel(0);
+    let last = mvis_analysis::cmg_run::sensor_channel(sensors.len());
+    if s.amplitude.len() < last {
+        return Err(ReportError::Csv {
+            path: dir.join("sensors.csv"),
+            line: 1,
+            reason: format!(
+                "the run has {} spectra, not the {last} its sensors need: not written",
+                s.amplitude.len()
+            ),
+        });
+    }
+    let mut csv = sensors_header(&sensors);
+    csv.push('\n');
+    for (k, f) in s.frequencies_hz.iter().enumerate() {
+        let _ = write!(csv, "{f}");
+        for ch in first..last {
+            // Jitter channels (the last three of each nine) in µrad.
+            let scale = if (ch - first) % 9 >= 6 { 1e6 } else { 1.0 };
+            let _ = write!(
+                csv,
+                ",{}",
+                s.amplitude[ch].get(k).copied().unwrap_or(f64::NAN) * scale
+            );
+        }
+        csv.push('\n');
+    }
+    write_atomic(&dir.join("sensors.csv"), csv.as_bytes())?;
+    let mag = |chans: std::ops::Range<usize>, scale: f64| -> Vec<(f64, f64)> {
+        (1..s.frequencies_hz.len())
+            .filter(|&k| s.frequencies_hz[k] <= f_max_hz)
+            .map(|k| {
+                let v: f64 = chans
+                    .clone()
+                    .map(|c| s.amplitude[c][k].powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                (s.frequencies_hz[k], v * scale)
+            })
+            .filter(|p| p.1 > 0.0)
+            .collect()
+    };
+    let mut charts = Vec::new();
+    for (k, sr) in r.sensors.iter().enumerate() {
+        let c = mvis_analysis::cmg_run::sensor_channel(k);
+        for (what, unit, off, scale) in [
+            ("acceleration", "|a| [m/s²]", 0, 1.0),
+            ("angular rate", "|ω| [rad/s]", 3, 1.0),
+            ("jitter", "|θ| [µrad]", 6, 1e6),
+        ] {
+            let mut series = Vec::new();
+            if sr.rigid_moves {
+                series.push(Series::solid(
+                    "rigid mount",
+                    mag(c + 9 + off..c + 12 + off, scale),
+                ));
+            }
+            series.push(Series::solid("isolated", mag(c + off..c + off + 3, scale)));
+            let mut chart = Chart::new(
+                format!(
+                    "{title}: sensor {} ({}) {what}",
+                    sr.sensor.name,
+                    sr.sensor.body.as_str()
+                ),
+                "frequency [Hz]",
+                unit,
+                series,
+            );
+            chart.log_y = true;
+            charts.push(chart);
+        }
+    }
+    write_atomic(
+        &dir.join("sensors.svg"),
+        render_svg(&charts, 1000, 300)?.as_bytes(),
+    )?;
+    Ok(())
 }
 
 fn finite(v: Option<f64>) -> Option<f64> {
@@ -267,6 +523,7 @@ pub fn cmg_json(r: &CmgRunResult, plan: &RunPlan) -> CmgRunJson {
         regime: regime_name(r.regime.steady_peak_resistance_factor_minus_one),
         waterfall: crate::waterfall_report::summary(&r.waterfalls),
         waterfall_note: r.waterfall_note.clone(),
+        sensors: sensors_json(r),
     }
 }
 
@@ -306,7 +563,8 @@ pub fn write_cmg(
     }
     for (k, f) in s.frequencies_hz.iter().enumerate() {
         let _ = write!(csv, "{f}");
-        for ch in &s.amplitude {
+        // The wrench and payload channels; the sensors' go to sensors.csv.
+        for ch in s.amplitude.iter().take(mvis_analysis::cmg_run::CHANNELS) {
             let _ = write!(csv, ",{}", ch[k]);
         }
         csv.push('\n');
@@ -385,5 +643,6 @@ pub fn write_cmg(
         &dir.join("cmg_spectrum.svg"),
         render_svg(&[force, moment, acc], 1000, 380)?.as_bytes(),
     )?;
+    write_sensors(dir, r, f_max, title)?;
     Ok(())
 }

@@ -7,7 +7,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mvis_analysis::transmissibility::{AmplitudePeak, Kind, Method, PairMetrics, Point};
+use mvis_analysis::transmissibility::{
+    AmplitudePeak, Kind, Method, PairMetrics, Point, SensorOutput,
+};
+use mvis_model::transmissibility::output_name;
 use serde::Serialize;
 
 use crate::plot::{Chart, Series, render_svg};
@@ -62,8 +65,8 @@ fn column_peaks(points: &[Point]) -> std::collections::HashMap<ColumnKey, f64> {
     peak
 }
 
-/// The CSV text.
-pub fn csv(points: &[Point]) -> String {
+/// The CSV text. `sensor_outputs` name the outputs from 6 on (`sensor:<name>:<quantity>`).
+pub fn csv(points: &[Point], sensor_outputs: &[SensorOutput]) -> String {
     let peak = column_peaks(points);
     let mut out = String::with_capacity(points.len() * 100);
     out.push_str(CSV_HEADER);
@@ -96,7 +99,7 @@ pub fn csv(points: &[Point]) -> String {
             p.kind.as_str(),
             p.method.as_str(),
             axes[p.input],
-            axes[p.output],
+            output_name(p.kind, sensor_outputs, p.output),
             p.frequency_hz,
             p.excitation_amplitude,
             numbers,
@@ -116,8 +119,8 @@ pub struct PairJson {
     pub excitation_amplitude: f64,
     /// Input axis name.
     pub input: &'static str,
-    /// Output axis name.
-    pub output: &'static str,
+    /// Output name: an axis, or `sensor:<name>:<quantity>`.
+    pub output: String,
     /// Peak |T|.
     pub peak_magnitude: f64,
     /// Peak |T| \[dB\].
@@ -294,6 +297,7 @@ pub fn summary(
     points: &[Point],
     metrics: &[PairMetrics],
     peaks: &[AmplitudePeak],
+    sensor_outputs: &[SensorOutput],
 ) -> TransmissibilitySummary {
     let axes = kind.axes();
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
@@ -508,7 +512,7 @@ pub fn summary(
                 method: m.method.as_str(),
                 excitation_amplitude: m.excitation_amplitude,
                 input: axes[m.input],
-                output: axes[m.output],
+                output: output_name(kind, sensor_outputs, m.output),
                 peak_magnitude: m.peak_magnitude,
                 peak_db: 20.0 * m.peak_magnitude.max(1e-300).log10(),
                 peak_frequency_hz: m.peak_frequency_hz,
@@ -754,6 +758,76 @@ pub fn amplitude_family_svg(
     Ok(Some(render_svg(&[peak, at], 1000, 420)?))
 }
 
+/// `bode_<kind>_sensors.svg`: the magnitude of every sensor output per unit input (one
+/// chart per sensor quantity, a curve per output and input; the first method and amplitude,
+/// as the overview).
+pub fn sensor_bode_svg(
+    kind: Kind,
+    points: &[Point],
+    title: &str,
+    sensor_outputs: &[SensorOutput],
+) -> Result<String, ReportError> {
+    let axes = kind.axes();
+    let Some(m) = points.iter().map(|p| p.method).min() else {
+        return Err(ReportError::Plot(
+            "no transmissibility points to plot".into(),
+        ));
+    };
+    let Some(&a0) = amplitudes(points).first() else {
+        return Err(ReportError::Plot(
+            "no transmissibility points to plot".into(),
+        ));
+    };
+    let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
+    inputs.sort();
+    inputs.dedup();
+    let input_unit = if kind == Kind::Force {
+        "N or N·m"
+    } else {
+        "m or rad"
+    };
+    let mut charts = Vec::new();
+    for q in mvis_hexapod::SensorQuantity::ALL {
+        let mut chart = Chart::new(
+            format!(
+                "{title}: sensor {} per unit input ({})",
+                q.as_str(),
+                m.as_str()
+            ),
+            "frequency [Hz]",
+            format!("|{}| [{} per {input_unit}]", q.as_str(), q.unit()),
+            Vec::new(),
+        );
+        chart.log_x = true;
+        chart.log_y = true;
+        for (k, s) in sensor_outputs.iter().enumerate() {
+            if s.quantity != q {
+                continue;
+            }
+            for &j in &inputs {
+                let c = curve(points, m, a0, j, 6 + k);
+                let xy: Vec<(f64, f64)> = c
+                    .iter()
+                    .map(|p| (p.frequency_hz, p.value.norm()))
+                    .filter(|p| p.1 > 0.0)
+                    .collect();
+                if !xy.is_empty() {
+                    chart
+                        .series
+                        .push(Series::solid(format!("{} → {}", axes[j], s.label()), xy));
+                }
+            }
+        }
+        if !chart.series.is_empty() {
+            charts.push(chart);
+        }
+    }
+    if charts.is_empty() {
+        return Err(ReportError::Plot("no sensor output to plot".into()));
+    }
+    render_svg(&charts, 1000, 380)
+}
+
 /// Writes `transmissibility.csv`, the Bode SVGs and `bode_<kind>.png` (the diagonal
 /// overview, for the Rerun recording and reports) into `dir`; returns the PNG bytes.
 pub fn write_transmissibility(
@@ -761,14 +835,24 @@ pub fn write_transmissibility(
     kind: Kind,
     points: &[Point],
     title: &str,
+    sensor_outputs: &[SensorOutput],
 ) -> Result<Vec<u8>, ReportError> {
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
-    write_atomic(&dir.join("transmissibility.csv"), csv(points).as_bytes())?;
+    write_atomic(
+        &dir.join("transmissibility.csv"),
+        csv(points, sensor_outputs).as_bytes(),
+    )?;
     for (name, svg) in bode_svgs(kind, points, title)? {
         write_atomic(&dir.join(name), svg.as_bytes())?;
+    }
+    if !sensor_outputs.is_empty() {
+        write_atomic(
+            &dir.join(format!("bode_{}_sensors.svg", kind.as_str())),
+            sensor_bode_svg(kind, points, title, sensor_outputs)?.as_bytes(),
+        )?;
     }
     let axes = kind.axes();
     let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
@@ -863,7 +947,7 @@ mod tests {
                 None,
             )
         };
-        let text = csv(&[good, failed]);
+        let text = csv(&[good, failed], &[]);
         let rows: Vec<&str> = text.lines().collect();
         assert!(rows[0].ends_with(",thd,settled,stable"));
         assert!(rows[1].ends_with(",true,true"), "{}", rows[1]);
@@ -871,7 +955,14 @@ mod tests {
             rows[2], "force,harmonic_balance,fx,fx,20,1,,,,false,",
             "the failed row"
         );
-        let s = summary(Kind::Force, Default::default(), &[good, failed], &[], &[]);
+        let s = summary(
+            Kind::Force,
+            Default::default(),
+            &[good, failed],
+            &[],
+            &[],
+            &[],
+        );
         assert_eq!(s.failed_points.len(), 1);
         assert_eq!(s.failed_points[0].frequency_hz, 20.0);
         assert_eq!(
@@ -884,13 +975,16 @@ mod tests {
         let new = dir.path().join("new.csv");
         std::fs::write(
             &golden,
-            csv(&[
-                good,
-                Point {
-                    frequency_hz: 20.0,
-                    ..good
-                },
-            ]),
+            csv(
+                &[
+                    good,
+                    Point {
+                        frequency_hz: 20.0,
+                        ..good
+                    },
+                ],
+                &[],
+            ),
         )
         .unwrap();
         std::fs::write(&new, &text).unwrap();
@@ -903,11 +997,15 @@ mod tests {
             stable: Some(false),
             ..good
         };
-        std::fs::write(&new, csv(&[good, unstable])).unwrap();
+        std::fs::write(&new, csv(&[good, unstable], &[])).unwrap();
         let c = crate::compare::compare(&golden, &new, &Default::default()).unwrap();
         assert_eq!(c.unsettled_count, 1);
         assert!(!c.pass);
-        std::fs::write(&new, csv(&[good, unstable]).replace(",false\n", ",maybe\n")).unwrap();
+        std::fs::write(
+            &new,
+            csv(&[good, unstable], &[]).replace(",false\n", ",maybe\n"),
+        )
+        .unwrap();
         let e = crate::compare::compare(&golden, &new, &Default::default()).unwrap_err();
         assert!(e.to_string().contains("stable `maybe`"), "{e}");
     }

@@ -175,11 +175,12 @@ pub(crate) fn layout(
         .with_visible(false);
     let mut tabs = Vec::new();
     // Time-series tabs, by message group.
-    let groups: [(&str, &[&str]); 4] = [
+    let groups: [(&str, &[&str]); 5] = [
         ("struts", &["plots/struts"]),
         ("payload", &["plots/payload"]),
         ("disturbance", &["plots/disturbance"]),
         ("base wrench", &["plots/base_wrench"]),
+        ("sensors", &["plots/sensor"]),
     ];
     for (name, prefixes) in groups {
         let mut views = Vec::new();
@@ -196,7 +197,7 @@ pub(crate) fn layout(
             let contents = format!("+ {origin}/**");
             views.push(w.view(
                 "TimeSeries",
-                p.title,
+                &p.title,
                 &origin,
                 &[&contents],
                 vec![("PlotLegend", &legend), ("ScalarAxis", &axis)],

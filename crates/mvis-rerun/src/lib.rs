@@ -41,7 +41,12 @@
 //!     payload_velocity_m_s: Vector3::zeros(),
 //!     payload_angular_velocity_rad_s: Vector3::zeros(),
 //!     payload_acceleration_m_s2: Vector3::zeros(),
+//!     payload_angular_acceleration_rad_s2: Vector3::zeros(),
 //!     base_pose: Isometry3::identity(),
+//!     base_velocity_m_s: Vector3::zeros(),
+//!     base_angular_velocity_rad_s: Vector3::zeros(),
+//!     base_acceleration_m_s2: Vector3::zeros(),
+//!     base_angular_acceleration_rad_s2: Vector3::zeros(),
 //!     struts: Default::default(),
 //!     base_reaction_force_n: Vector3::zeros(),
 //!     base_reaction_torque_n_m: Vector3::zeros(),
@@ -60,7 +65,7 @@ pub mod plot2d;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mvis_record::messages::{Context, FieldKind, MESSAGES, series_names};
+use mvis_record::messages::{Context, FieldKind, MESSAGES, SENSOR_MESSAGE, series_names};
 use mvis_record::scene::ScenePose;
 use mvis_record::{
     Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, STRUT_COLORS, SpectraRecord,
@@ -105,10 +110,13 @@ struct PlotField {
     /// `plots/<message>/<field>`.
     entity: String,
     /// The view title.
-    title: &'static str,
-    /// Message index and field index in [`MESSAGES`].
+    title: String,
+    /// Message index and field index in [`MESSAGES`] (or in [`SENSOR_MESSAGE`] for a
+    /// sensor's plot).
     message: usize,
     field: usize,
+    /// The sensor (index in [`RunMeta::sensors`]) of a sensor's plot.
+    sensor: Option<usize>,
     scale: f64,
     /// Components per frame (series in the plot: x y z, struts 0–5, or one).
     n: usize,
@@ -394,13 +402,33 @@ impl Recorder for RerunRecorder {
         }
         // The plotted fields of the recorded channel groups.
         self.plots.clear();
-        for (mi, m) in MESSAGES.iter().enumerate() {
+        // The messages, then each sensor's (`plots/sensor/<name>/<field>`).
+        let sensor_plots = meta
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (usize::MAX, &SENSOR_MESSAGE, Some((k, s.name.as_str()))));
+        for (mi, m, sensor) in MESSAGES
+            .iter()
+            .enumerate()
+            .map(|(mi, m)| (mi, m, None))
+            .chain(sensor_plots)
+        {
             if !o.channels.contains(m.group) {
                 continue;
             }
             for (fi, f) in m.fields.iter().enumerate() {
                 let Some(plot) = f.plot else { continue };
-                let entity = format!("{}/{}", m.plot_prefix, f.name);
+                let (entity, title) = match sensor {
+                    None => (
+                        format!("{}/{}", m.plot_prefix, f.name),
+                        plot.title.to_string(),
+                    ),
+                    Some((_, name)) => (
+                        format!("{}/{name}/{}", m.plot_prefix, f.name),
+                        format!("{name}: {}", plot.title),
+                    ),
+                };
                 let names = series_names(f);
                 let (labels, colors): (Vec<String>, Vec<[u8; 3]>) = names
                     .iter()
@@ -422,9 +450,10 @@ impl Recorder for RerunRecorder {
                     .map_err(|x| err(&self.tmp, x))?;
                 self.plots.push(PlotField {
                     entity,
-                    title: plot.title,
+                    title,
                     message: mi,
                     field: fi,
+                    sensor: sensor.map(|(k, _)| k),
                     scale: plot.scale,
                     n: names.len(),
                     values: Vec::new(),
@@ -452,10 +481,20 @@ impl Recorder for RerunRecorder {
         self.last_t = t;
         let ctx = Context {
             payload_com_m: meta.payload_com_m,
+            sensor: None,
         };
         let steady = t >= meta.settle_s;
         for p in &mut self.plots {
-            let m = &MESSAGES[p.message];
+            let (m, ctx) = match p.sensor.and_then(|k| meta.sensors.get(k)) {
+                Some(s) => (
+                    &SENSOR_MESSAGE,
+                    Context {
+                        sensor: Some((s.body, s.point_m)),
+                        ..ctx
+                    },
+                ),
+                None => (&MESSAGES[p.message], ctx),
+            };
             let field = &m.fields[p.field];
             let v = (field.get)(f, &ctx).components();
             for x in v {

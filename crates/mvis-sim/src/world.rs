@@ -341,7 +341,12 @@ impl SimState {
                 payload_velocity_m_s: Vector3::zeros(),
                 payload_angular_velocity_rad_s: Vector3::zeros(),
                 payload_acceleration_m_s2: Vector3::zeros(),
+                payload_angular_acceleration_rad_s2: Vector3::zeros(),
                 base_pose: Isometry3::identity(),
+                base_velocity_m_s: Vector3::zeros(),
+                base_angular_velocity_rad_s: Vector3::zeros(),
+                base_acceleration_m_s2: Vector3::zeros(),
+                base_angular_acceleration_rad_s2: Vector3::zeros(),
                 struts: [StrutOutput::default(); 6],
                 base_reaction_force_n: Vector3::zeros(),
                 base_reaction_torque_n_m: Vector3::zeros(),
@@ -582,7 +587,12 @@ impl SimState {
             payload_velocity_m_s: v,
             payload_angular_velocity_rad_s: w,
             payload_acceleration_m_s2: self.output.payload_acceleration_m_s2,
+            payload_angular_acceleration_rad_s2: self.output.payload_angular_acceleration_rad_s2,
             base_pose,
+            base_velocity_m_s: vb,
+            base_angular_velocity_rad_s: wb,
+            base_acceleration_m_s2: self.output.base_acceleration_m_s2,
+            base_angular_acceleration_rad_s2: self.output.base_angular_acceleration_rad_s2,
             struts,
             base_reaction_force_n: rb_inv * force,
             base_reaction_torque_n_m: rb_inv * torque,
@@ -756,6 +766,11 @@ pub fn step(
     let (mut after, lines) = state.measure(model, t);
     after.payload_acceleration_m_s2 =
         (after.payload_velocity_m_s - before.payload_velocity_m_s) / dt;
+    after.payload_angular_acceleration_rad_s2 =
+        (after.payload_angular_velocity_rad_s - before.payload_angular_velocity_rad_s) / dt;
+    after.base_acceleration_m_s2 = (after.base_velocity_m_s - before.base_velocity_m_s) / dt;
+    after.base_angular_acceleration_rad_s2 =
+        (after.base_angular_velocity_rad_s - before.base_angular_velocity_rad_s) / dt;
     for i in 0..6 {
         let (b, a) = (before.struts[i], after.struts[i]);
         model.struts[i].advance(

@@ -212,6 +212,17 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         };
         outln!("damper oil ({which}): {d}");
     }
+    for se in &sc.sensors {
+        outln!(
+            "sensor {}: on the {} at [{}, {}, {}] m ({} frame)",
+            se.name,
+            se.body.as_str(),
+            se.point_m.x,
+            se.point_m.y,
+            se.point_m.z,
+            se.body.as_str()
+        );
+    }
     outln!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
     let k = &analysis.stiffness_about_com;
     for r in 0..6 {

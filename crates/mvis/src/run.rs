@@ -393,6 +393,36 @@ fn print_run(summary: &RunSummary) {
                 sig(Some(b.acceleration_rms_m_s2))
             );
         }
+        for se in &c.sensors {
+            outln!(
+                "sensor {} ({} at [{}, {}, {}] m){}:",
+                se.name,
+                se.body,
+                se.point_m[0],
+                se.point_m[1],
+                se.point_m[2],
+                if se.rigid_mount_moves {
+                    ""
+                } else {
+                    "; the rigid mount does not move on a fixed base, so no attenuation"
+                }
+            );
+            let db = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |d| format!("{d:.1} dB"));
+            for b in &se.bands {
+                let l = &b.levels;
+                outln!(
+                    "  band {:>6.1}–{:<7.1} Hz: acceleration RMS {} m/s² ({}), angular rate {} rad/s ({}), jitter {} µrad ({})",
+                    b.band_hz[0],
+                    b.band_hz[1],
+                    sig(Some(l.acceleration_m_s2)),
+                    db(l.acceleration_attenuation_db),
+                    sig(Some(l.angular_rate_rad_s)),
+                    db(l.angular_rate_attenuation_db),
+                    sig(Some(l.jitter_urad)),
+                    db(l.jitter_attenuation_db)
+                );
+            }
+        }
     }
     if let Some(t) = &summary.transmissibility {
         print_transmissibility(t);

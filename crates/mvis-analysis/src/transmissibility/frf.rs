@@ -5,13 +5,65 @@ use nalgebra::DVector;
 use super::*;
 
 /// The linear FRF at every frequency, for the requested inputs and all six outputs.
+/// With sensor outputs, their FRFs follow ([`linear_sensors`]).
 pub fn linear(isolator: &Isolator, spec: &Spec) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
     let lin = model_for(isolator, spec.kind).linearise()?;
-    linear_prepared(
+    let mut out = linear_prepared(
         &prepared_frf(&lin, spec.kind, &spec.reference_point_m, None),
         spec,
-    )
+    )?;
+    if !spec.sensor_outputs.is_empty() {
+        out.extend(linear_sensors(&lin, spec, None)?);
+        sort_points(&mut out);
+    }
+    Ok(out)
+}
+
+/// The linear FRF of every sensor output (index 6 + its position in
+/// [`Spec::sensor_outputs`]) for the requested inputs: the payload's motion at the sensor's
+/// point per unit input (a wrench at the reference point, or base motion), turned into the
+/// quantity by [`sensor_value`]. `lin` is the model of the spec's kind
+/// (fixed or prescribed base).
+pub fn linear_sensors(
+    lin: &LinearModel,
+    spec: &Spec,
+    poles: Option<&[Complex64]>,
+) -> Result<Vec<Point>, TransmissibilityError> {
+    let frfs = sensor_frfs(lin, spec, poles);
+    let mut out = Vec::new();
+    for &f in &spec.frequencies_hz {
+        let w = TAU * f;
+        let at: Vec<DMatrix<Complex64>> = frfs
+            .iter()
+            .map(|(_, frf)| frf.at(w).ok_or(TransmissibilityError::Singular(f)))
+            .collect::<Result<_, _>>()?;
+        for &j in &spec.inputs {
+            for (k, s) in spec.sensor_outputs.iter().enumerate() {
+                let Some(i) = frfs.iter().position(|(p, _)| *p == s.point_m) else {
+                    continue;
+                };
+                let t = &at[i];
+                let x = [t[(0, j)], t[(1, j)], t[(2, j)]];
+                let r = [t[(3, j)], t[(4, j)], t[(5, j)]];
+                out.push(Point {
+                    kind: spec.kind,
+                    method: Method::Linear,
+                    input: j,
+                    output: 6 + k,
+                    frequency_hz: f,
+                    excitation_amplitude: spec.excitation_amplitude,
+                    value: sensor_value(s, w, &x, &r),
+                    thd: 0.0,
+                    settled: true,
+                    integrator_error_db: None,
+                    regime: None,
+                    stable: None,
+                });
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// [`linear`] from an FRF already prepared for the spec's kind and reference point (the
@@ -27,6 +79,7 @@ pub fn linear_prepared(
             .ok_or(TransmissibilityError::Singular(f))?;
         push_matrix(&mut out, spec, Method::Linear, f, &t);
     }
+    keep_outputs(&mut out, spec);
     Ok(out)
 }
 
@@ -85,6 +138,7 @@ pub fn equivalent_linear(
     spec: &Spec,
 ) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
+    no_sensor_outputs(spec, Method::EquivalentLinear)?;
     let iso = model_for(isolator, spec.kind);
     let (ctx, _) = super::harmonic_balance::Context::new(&iso, spec, 1)?;
     let m = ctx.nonlinear.len();

@@ -690,6 +690,7 @@ pub fn harmonic_balance_with(
     on_point: impl Fn() -> bool + Sync,
 ) -> Result<Vec<Point>, TransmissibilityError> {
     check(isolator, spec)?;
+    no_sensor_outputs(spec, Method::HarmonicBalance)?;
     if !(1..=MAX_HARMONICS).contains(&spec.harmonics) {
         return Err(TransmissibilityError::Invalid(format!(
             "harmonics = {} must be in 1..={MAX_HARMONICS}",

@@ -238,7 +238,12 @@ pub fn refine_linear_metrics_prepared(
     };
     let mut grid = spec.frequencies_hz.clone();
     grid.sort_by(f64::total_cmp);
-    for m in metrics.iter_mut().filter(|m| m.method == Method::Linear) {
+    // Sensor outputs (6 and up) keep their grid-read values: the prepared FRF holds the
+    // six axes only.
+    for m in metrics
+        .iter_mut()
+        .filter(|m| m.method == Method::Linear && m.output < 6)
+    {
         let (o, j) = (m.output, m.input);
         let g = |x: f64| mag(x.exp(), o, j);
         // Start from the grid's maximum (not the parabola's vertex, which can overshoot the

@@ -25,7 +25,7 @@ mod metrics;
 mod stepped_sine;
 
 pub use family::{AmplitudePeak, InputPeak, amplitude_peaks};
-pub use frf::{equivalent_linear, linear, linear_prepared};
+pub use frf::{equivalent_linear, linear, linear_prepared, linear_sensors};
 pub use harmonic_balance::{
     DEFAULT_HARMONICS, FLOQUET_STABILITY_MARGIN, FLOQUET_STEPS_PER_HALF_PERIOD, MAX_HARMONICS,
     MAX_STEP_HALVINGS, StrutEquivalent, harmonic_balance, harmonic_balance_with, refine_peak,
@@ -38,7 +38,7 @@ pub use stepped_sine::{
     STEPPED_SINE_ERROR_TARGET_DB, SteppedSineWork, stepped_sine, stepped_sine_work,
 };
 
-pub use mvis_model::transmissibility::{Kind, Method};
+pub use mvis_model::transmissibility::{Kind, Method, SensorOutput};
 
 /// What to compute.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,6 +49,12 @@ pub struct Spec {
     pub frequencies_hz: Vec<f64>,
     /// Input axes (0–5).
     pub inputs: Vec<usize>,
+    /// The output axes (0–5) reported (all six unless `[transmissibility] outputs` names
+    /// fewer); the methods compute all six and drop the others.
+    pub outputs: Vec<usize>,
+    /// Sensor outputs (payload sensors): output index 6 + position. Computed by the linear
+    /// and time-domain methods only.
+    pub sensor_outputs: Vec<SensorOutput>,
     /// Excitation amplitude per input axis [N, N·m, m or rad; m/s² or rad/s² with
     /// `excitation = Acceleration`].
     pub excitation_amplitude: f64,
@@ -186,7 +192,68 @@ fn check(isolator: &Isolator, spec: &Spec) -> Result<(), TransmissibilityError> 
     if spec.inputs.iter().any(|i| *i > 5) {
         return Err(TransmissibilityError::Invalid("input axes are 0–5".into()));
     }
+    if spec.outputs.iter().any(|o| *o > 5) {
+        return Err(TransmissibilityError::Invalid("output axes are 0–5".into()));
+    }
     Ok(())
+}
+
+/// Refuses sensor outputs for a method that does not compute them.
+fn no_sensor_outputs(spec: &Spec, method: Method) -> Result<(), TransmissibilityError> {
+    if spec.sensor_outputs.is_empty() {
+        Ok(())
+    } else {
+        Err(TransmissibilityError::Invalid(format!(
+            "sensor outputs are computed by the linear and time_domain methods, not {}",
+            method.as_str()
+        )))
+    }
+}
+
+/// Keeps the six-axis points whose output the spec reports (and every sensor output).
+fn keep_outputs(points: &mut Vec<Point>, spec: &Spec) {
+    if spec.outputs.len() < 6 {
+        points.retain(|p| p.output >= 6 || spec.outputs.contains(&p.output));
+    }
+}
+
+/// A sensor output's value from the payload's motion phasors at its point (sine
+/// convention): `translation` and `rotation` per unit input, at ω \[rad/s\]. An
+/// acceleration is (jω)²·x, an angular rate jω·θ, a jitter θ.
+pub fn sensor_value(
+    s: &SensorOutput,
+    omega_rad_s: f64,
+    translation: &[Complex64; 3],
+    rotation: &[Complex64; 3],
+) -> Complex64 {
+    let jw = Complex64::new(0.0, omega_rad_s);
+    match s.quantity {
+        mvis_hexapod::SensorQuantity::Acceleration => jw * jw * translation[s.axis],
+        mvis_hexapod::SensorQuantity::AngularRate => jw * rotation[s.axis],
+        mvis_hexapod::SensorQuantity::Jitter => rotation[s.axis],
+    }
+}
+
+/// The payload-motion FRFs at each distinct sensor point (translation at the point and
+/// rotation, per unit input of the spec's kind): one per entry of the returned points.
+pub(crate) fn sensor_frfs(
+    lin: &LinearModel,
+    spec: &Spec,
+    poles: Option<&[Complex64]>,
+) -> Vec<([f64; 3], mvis_hexapod::Frf)> {
+    let mut out: Vec<([f64; 3], mvis_hexapod::Frf)> = Vec::new();
+    for s in &spec.sensor_outputs {
+        if out.iter().any(|(p, _)| *p == s.point_m) {
+            continue;
+        }
+        let at = Vector3::from(s.point_m);
+        let frf = match spec.kind {
+            Kind::Force => lin.compliance_frf(&spec.reference_point_m, &at, poles),
+            Kind::Motion => lin.motion_frf(&at, poles),
+        };
+        out.push((s.point_m, frf));
+    }
+    out
 }
 
 /// Orders points as the linear methods give them: by frequency, then input, then output.
@@ -241,6 +308,8 @@ pub fn run_request(
             }
         }
     }
+    let spec = spec_from_request(isolator, req);
+    keep_outputs(&mut out, &spec);
     // A point without a finite value never counts as settled, whatever the method.
     for p in &mut out {
         if !p.value.is_finite() {
@@ -260,6 +329,8 @@ pub fn spec_from_request(
         kind: req.kind,
         frequencies_hz: req.frequencies_hz.clone(),
         inputs: req.inputs.clone(),
+        outputs: req.outputs.clone(),
+        sensor_outputs: req.sensor_outputs.clone(),
         excitation_amplitude: req.excitation_amplitude,
         excitation: req.excitation,
         reference_point_m: req

@@ -115,7 +115,31 @@ pub(super) fn one_sine(
     let window = spec.window_cycles.max(1) * steps_per_cycle;
     let mut last: Option<[Complex64; 6]> = None;
     let mut settled = false;
-    let mut harmonics = [[Complex64::new(0.0, 0.0); 5]; 6];
+    // The six axes, then the sensor outputs (read as a sensor does: DESIGN.md §11).
+    let n_out = 6 + spec.sensor_outputs.len();
+    let sensors: Vec<mvis_hexapod::Sensor> = spec
+        .sensor_outputs
+        .iter()
+        .map(|s| mvis_hexapod::Sensor {
+            name: s.sensor.clone(),
+            body: mvis_hexapod::SensorBody::Payload,
+            point_m: Vector3::from(s.point_m),
+        })
+        .collect();
+    // A sensor's sample time lags the step's end: the acceleration (v⁺ − v⁻)/dt is the
+    // kick of the force at the step's start (a full step), the rates of symplectic Euler
+    // are half a step behind the positions ([`mvis_hexapod::sensor`]).
+    let lag_steps: Vec<f64> = spec
+        .sensor_outputs
+        .iter()
+        .map(|s| match s.quantity {
+            mvis_hexapod::SensorQuantity::Acceleration => 1.0,
+            mvis_hexapod::SensorQuantity::AngularRate => 0.5,
+            mvis_hexapod::SensorQuantity::Jitter => 0.0,
+        })
+        .collect();
+    let mut y = vec![0.0; n_out];
+    let mut harmonics = vec![[Complex64::new(0.0, 0.0); 5]; n_out];
     let mut n = 0u64;
     // The fluid struts' (strut, law) for the regime of the measured window.
     let fluid: Vec<(usize, EntranceLaw)> = iso
@@ -131,7 +155,7 @@ pub(super) fn one_sine(
         .collect();
     let mut window_peak_speed = [0.0f64; 6];
     for _ in 0..spec.max_windows.max(2) {
-        let mut acc = [[Complex64::new(0.0, 0.0); 5]; 6];
+        let mut acc = vec![[Complex64::new(0.0, 0.0); 5]; n_out];
         window_peak_speed = [0.0; 6];
         for _ in 0..window {
             let t0 = n as f64 * dt;
@@ -166,7 +190,7 @@ pub(super) fn one_sine(
                 window_peak_speed[*i] = window_peak_speed[*i]
                     .max(out.struts[*i].flow_m3_s.abs() * law.inverse_orifice_area_per_m2);
             }
-            let y: [f64; 6] = match spec.kind {
+            let axes: [f64; 6] = match spec.kind {
                 Kind::Force => {
                     let (fo, to) = (out.base_reaction_force_n, out.base_reaction_torque_n_m);
                     [fo.x, fo.y, fo.z, to.x, to.y, to.z]
@@ -181,20 +205,30 @@ pub(super) fn one_sine(
                     [pp.x, pp.y, pp.z, r.x, r.y, r.z]
                 }
             };
+            y[..6].copy_from_slice(&axes);
+            for (k, (s, so)) in sensors.iter().zip(&spec.sensor_outputs).enumerate() {
+                y[6 + k] = so.quantity.of(&s.read(&out, &iso.payload.com_m))[so.axis];
+            }
             let phase = w * n as f64 * dt;
             for k in 0..5 {
                 let e = Complex64::from_polar(1.0, -((k + 1) as f64) * phase);
                 for o in 0..6 {
                     acc[o][k] += y[o] * e;
                 }
+                for (o, lag) in lag_steps.iter().enumerate() {
+                    let e = Complex64::from_polar(1.0, -((k + 1) as f64) * (phase - w * lag * dt));
+                    acc[6 + o][k] += y[6 + o] * e;
+                }
             }
         }
         let scale = 2.0 / window as f64;
-        for o in 0..6 {
+        for o in 0..n_out {
             for k in 0..5 {
                 acc[o][k] *= scale;
             }
         }
+        // Settled on the six axes (the sensors' quantities are in other units, and the same
+        // modes ring in both).
         let fund: [Complex64; 6] = std::array::from_fn(|o| acc[o][0]);
         harmonics = acc;
         if let Some(prev) = last {
@@ -222,7 +256,7 @@ pub(super) fn one_sine(
             (re.max(law.reynolds(u)), c.max(law.factor(u) - 1.0))
         })
     });
-    Ok((0..6)
+    Ok((0..n_out)
         .map(|o| {
             let h = &harmonics[o];
             let fund = h[0].norm();
