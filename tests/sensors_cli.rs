@@ -94,11 +94,14 @@ fn the_shipped_scenario_reports_what_reaches_each_sensor() {
         assert!(header.contains(&col), "{col} in {header:?}");
     }
     let rows: Vec<&str> = lines.collect();
+    // The Welch bins up to the top RMS band's edge (1000 Hz, above 1.3 × the 610 Hz top
+    // line), as cmg_spectra.csv has them.
     let spectra_rows = std::fs::read_to_string(out.join("cmg_spectra.csv"))
         .unwrap()
         .lines()
-        .count()
-        - 1;
+        .skip(1)
+        .filter(|l| l.split(',').next().unwrap().parse::<f64>().unwrap() <= 1000.0)
+        .count();
     assert_eq!(rows.len(), spectra_rows);
     assert!(
         rows.iter()
@@ -278,6 +281,60 @@ fn a_transmissibility_reports_sensor_outputs() {
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    // Review finding: the input column's peak mixed units (an acceleration in m/s² per N far
+    // above a jitter in rad per N), so a 20 dB jitter error above 100 Hz passed, below the
+    // floor. A sensor output is compared against its own quantity's peak.
+    let bad: String = csv
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            let c: Vec<&str> = l.split(',').collect();
+            if k > 0 && c[3] == "sensor:imu:jitter_x" && c[4].parse::<f64>().unwrap() >= 100.0 {
+                let mut c: Vec<String> = c.iter().map(|x| x.to_string()).collect();
+                c[6] = (c[6].parse::<f64>().unwrap() * 10.0).to_string();
+                c.join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n";
+    let bad_path = dir.path().join("bad.csv");
+    std::fs::write(&bad_path, bad).unwrap();
+    let o = run_mvis(
+        EXE,
+        &[
+            "compare",
+            s(&out.join("transmissibility.csv")),
+            s(&bad_path),
+        ],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "a 20 dB jitter error must fail: {}",
+        stderr(&o)
+    );
+    // A study metric on an output the base scenario does not compute is refused up front.
+    let study = dir.path().join("study.toml");
+    std::fs::write(
+        &study,
+        "[study]\nscenario = \"frf.toml\"\nkind = \"grid\"\n\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\nvalues = [300.0, 400.0]\n\n[[metric]]\nname = \"m\"\nkind = \"peak_db\"\npair = \"fx>fx\"\n",
+    )
+    .unwrap();
+    let o = run_mvis(
+        EXE,
+        &["study", s(&study), "--out", s(&dir.path().join("st"))],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("metric[0].pair")
+            && e.contains("not among the base scenario's transmissibility outputs"),
+        "{e}"
+    );
+    assert!(!dir.path().join("st").exists());
 }
 
 #[test]
@@ -338,6 +395,18 @@ fn bad_sensors_are_refused_at_their_key() {
             "sensor[1].name",
             "name = \"imu\"",
             "already the name",
+        ),
+        (
+            fixed.replace(
+                "[transmissibility]",
+                &format!(
+                    "{}[transmissibility]",
+                    sensor.replace("\"imu\"", "\"rigid_imu\"")
+                ),
+            ),
+            "sensor[0].name",
+            "name = \"rigid_imu\"",
+            "reserved",
         ),
         (
             fixed.replace(

@@ -932,8 +932,29 @@ impl IsolatorScenario {
                 "recording.channels leaves out \"sensors\": the [[sensor]] readings are in summary.json and sensors.csv but not in run.mcap (/sensor/<name>) or run.rrd; add \"sensors\" to record them".to_string(),
             );
         }
+        if let Some(ch) = &recording.channels
+            && sensors.is_empty()
+            && ch.contains(&RecordingChannel::Sensors)
+        {
+            warnings.push(
+                "recording.channels names \"sensors\", but the scenario has no [[sensor]]: nothing is recorded under it".to_string(),
+            );
+        }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
+        if !sensors.is_empty() && matches!(disturbance, crate::Disturbance::None) {
+            warnings.push(format!(
+                "[[sensor]]: there is no [disturbance], so mvis run has no time-domain run for the sensors to read (no sensors.csv, no cmg_run.sensors){}",
+                if transmissibility
+                    .as_ref()
+                    .is_some_and(|t| !t.sensor_outputs.is_empty())
+                {
+                    "; their transmissibility outputs are computed"
+                } else {
+                    "; name them in [transmissibility] outputs (sensor:<name>:<quantity>) for their FRFs"
+                }
+            ));
+        }
         if matches!(base, BaseKind::Prescribed) && !matches!(disturbance, crate::Disturbance::None)
         {
             warnings.push(

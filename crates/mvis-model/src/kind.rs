@@ -3,7 +3,7 @@
 //! | kind | its tables | also allowed |
 //! |---|---|---|
 //! | damper (`mvis damper`) | `[damper]`, `[[case]]`, `[time_domain]` | `title`, `description` |
-//! | isolator (`mvis run`, `modes`, `transmissibility`, `disturbance`, `check`) | `[payload]`, `[hexapod]`, `[strut]`, `[base]`, `[transmissibility]`, `[recording]` | `[disturbance]`, `[simulation]`, `title`, `description` |
+//! | isolator (`mvis run`, `modes`, `transmissibility`, `disturbance`, `check`) | `[payload]`, `[hexapod]`, `[strut]`, `[base]`, `[transmissibility]`, `[recording]`, `[[sensor]]` | `[disturbance]`, `[simulation]`, `title`, `description` |
 //! | disturbance (`mvis disturbance`, `check`) | `[disturbance]` (or `[simulation]`) with none of the isolator tables | `title`, `description` |
 //!
 //! A file with tables of two kinds is rejected, naming both; a table that belongs to no kind
@@ -38,13 +38,14 @@ impl ScenarioKind {
 /// Top-level tables that make a file a damper scenario.
 pub const DAMPER_TABLES: [&str; 3] = ["damper", "case", "time_domain"];
 /// Top-level tables that make a file an isolator scenario.
-pub const ISOLATOR_TABLES: [&str; 6] = [
+pub const ISOLATOR_TABLES: [&str; 7] = [
     "payload",
     "hexapod",
     "strut",
     "base",
     "transmissibility",
     "recording",
+    "sensor",
 ];
 
 /// The kind of the scenario text by the rule above. A file that is not valid TOML, or has
@@ -73,6 +74,14 @@ pub fn kind_of(path: &Path, text: &str) -> Result<ScenarioKind, ModelError> {
             path: path.to_path_buf(),
             field,
             reason: format!("{literal} is not a finite number (NaN and infinities are rejected)"),
+            location: Some(location),
+        });
+    }
+    if let Some((field, location, reason)) = crate::locate::first_wrong_shape(text) {
+        return Err(ModelError::Invalid {
+            path: path.to_path_buf(),
+            field,
+            reason,
             location: Some(location),
         });
     }

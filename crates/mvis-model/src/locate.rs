@@ -146,6 +146,85 @@ pub fn first_non_finite(text: &str) -> Option<(String, Location, String)> {
     found.map(|(start, path, literal)| (path, offset_to_location(text, start), literal))
 }
 
+/// The fixed-size array keys of the scenario schemas and their shapes (0: any length). serde
+/// reads a `[f64; 3]` from the first three elements of a longer TOML array and drops the rest
+/// silently (a review found `point_m = [1, 2, 3, 4]` and `com_m` with four values accepted),
+/// so the lengths are checked here, at the TOML boundary, for every scenario kind.
+pub const ARRAY_SHAPES: [(&str, &[usize]); 15] = [
+    ("com_m", &[3]),
+    ("point_m", &[3]),
+    ("center_m", &[3]),
+    ("spin_axis", &[3]),
+    ("axis", &[3]),
+    ("force_n", &[3]),
+    ("torque_n_m", &[3]),
+    ("box_size_m", &[3]),
+    ("reference_point_m", &[3]),
+    ("inertia_kg_m2", &[3, 3]),
+    ("base_anchors_m", &[0, 3]),
+    ("payload_anchors_m", &[0, 3]),
+    ("rms_bands_hz", &[0, 2]),
+    ("rate_profile", &[0, 2]),
+    ("band_hz", &[2]),
+];
+
+/// The first array in `text` under a key of [`ARRAY_SHAPES`] whose length is not its shape's:
+/// its field path, location and the reason.
+pub fn first_wrong_shape(text: &str) -> Option<(String, Location, String)> {
+    let root = DeTable::parse(text).ok()?;
+    let mut found: Option<(usize, String, String)> = None;
+    let mut stack: Vec<(String, &str, &DeValue<'_>)> = Vec::new();
+    for (k, v) in root.get_ref().iter() {
+        stack.push((k.get_ref().to_string(), k.get_ref(), v.get_ref()));
+    }
+    // Checks `value` (an array) against `shape`; the first wrong level's (path suffix,
+    // offset, reason).
+    fn check(
+        value: &Spanned<DeValue<'_>>,
+        shape: &[usize],
+        at: String,
+    ) -> Option<(usize, String, String)> {
+        let (Some(&n), DeValue::Array(a)) = (shape.first(), value.get_ref()) else {
+            return None;
+        };
+        if n > 0 && a.len() != n {
+            return Some((
+                value.span().start,
+                at,
+                format!("has {} elements, expected {n}", a.len()),
+            ));
+        }
+        a.iter()
+            .enumerate()
+            .find_map(|(i, v)| check(v, &shape[1..], format!("{at}[{i}]")))
+    }
+    while let Some((path, key, value)) = stack.pop() {
+        match value {
+            DeValue::Table(t) => {
+                for (k, v) in t.iter() {
+                    let (kn, vv) = (k.get_ref(), v);
+                    if let Some((_, shape)) = ARRAY_SHAPES.iter().find(|(name, _)| *name == *kn) {
+                        if let Some((start, at, reason)) = check(vv, shape, format!("{path}.{kn}"))
+                            && found.as_ref().is_none_or(|(s, _, _)| start < *s)
+                        {
+                            found = Some((start, at, reason));
+                        }
+                        continue;
+                    }
+                    stack.push((format!("{path}.{kn}"), kn, vv.get_ref()));
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    stack.push((format!("{path}[{i}]"), key, v.get_ref()));
+                }
+            }
+            _ => {}
+        }
+    }
+    found.map(|(start, path, reason)| (path, offset_to_location(text, start), reason))
+}
+
 fn find<'a, 'i>(t: &'a DeTable<'i>, key: &str) -> Option<&'a Spanned<DeValue<'i>>> {
     t.iter().find(|(k, _)| k.get_ref() == key).map(|(_, v)| v)
 }
@@ -221,6 +300,37 @@ mod tests {
         let (path, _, _) = first_non_finite("[[c]]\nz = 1e400\n").unwrap();
         assert_eq!(path, "c[0].z");
         assert_eq!(first_non_finite("a = 1.0\nb = [1e300]\n"), None);
+    }
+
+    /// Review finding: serde read `point_m = [1, 2, 3, 4]` as [1, 2, 3], silently.
+    #[test]
+    fn a_fixed_size_array_of_another_length_is_found() {
+        let ok = "[payload]\ncom_m = [0.0, 0.0, 0.1]\ninertia_kg_m2 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n[simulation]\nrms_bands_hz = [[1.0, 10.0], [10.0, 100.0], [100.0, 1000.0]]\n[[sensor]]\npoint_m = [1.0, 2.0, 3.0]\n";
+        assert_eq!(first_wrong_shape(ok), None);
+        let (path, loc, reason) = first_wrong_shape(
+            "[[sensor]]\nname = \"a\"\n[[sensor]]\npoint_m = [1.0, 2.0, 3.0, 4.0]\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (path.as_str(), loc.line, loc.column),
+            ("sensor[1].point_m", 4, 11)
+        );
+        assert_eq!(reason, "has 4 elements, expected 3");
+        let (path, _, reason) = first_wrong_shape(
+            "[payload]\ninertia_kg_m2 = [[1.0, 0.0, 0.0], [0.0, 1.0], [0.0, 0.0, 1.0]]\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (path.as_str(), reason.as_str()),
+            ("payload.inertia_kg_m2[1]", "has 2 elements, expected 3")
+        );
+        let (path, _, _) =
+            first_wrong_shape("[simulation]\nrms_bands_hz = [[1.0, 10.0, 20.0]]\n").unwrap();
+        assert_eq!(path, "simulation.rms_bands_hz[0]");
+        // The earliest in the file wins.
+        let (path, _, _) =
+            first_wrong_shape("[a]\ncom_m = [1.0]\n[b]\ncenter_m = [1.0, 2.0]\n").unwrap();
+        assert_eq!(path, "a.com_m");
     }
 
     #[test]

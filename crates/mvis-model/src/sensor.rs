@@ -67,11 +67,23 @@ pub fn resolve_sensors(
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         {
+            let shown: String = n.chars().take(80).collect();
+            let more = if n.chars().count() > 80 { "…" } else { "" };
             return Err(ModelError::invalid(
                 path,
                 at("name"),
                 format!(
-                    "{n:?}: a sensor name is 1–64 letters, digits, '_' or '-' (it names MCAP topics, CSV columns and `sensor:<name>:<quantity>` outputs)"
+                    "{shown:?}{more} ({} characters): a sensor name is 1–64 letters, digits, '_' or '-' (it names MCAP topics, CSV columns and `sensor:<name>:<quantity>` outputs)",
+                    n.chars().count()
+                ),
+            ));
+        }
+        if n.starts_with("rigid_") {
+            return Err(ModelError::invalid(
+                path,
+                at("name"),
+                format!(
+                    "{n:?}: the prefix \"rigid_\" is reserved (sensors.csv names the rigid mount's columns rigid_<name>_…, which this name would collide with)"
                 ),
             ));
         }

@@ -104,10 +104,19 @@ impl Pairs {
         format!("{} {} {}→{}", p[0], p[1], p[2], p[3])
     }
 
-    /// "kind,method,input" of a pair: its input column.
+    /// "kind,method,input" of a pair: its input column. A sensor output's column is its
+    /// quantity's at that input ("kind,method,input,sensor:<name>:<quantity>", the three
+    /// axes of one unit): the outputs of one input are in different units there, and a jitter
+    /// in rad 100 dB below an acceleration in m/s² must still be compared in dB.
     fn column(&self, id: u32) -> &str {
         let n = &self.names[id as usize];
-        &n[..n.rfind(',').unwrap_or(n.len())]
+        let cut = n.rfind(',').unwrap_or(n.len());
+        if n[cut..].starts_with(",sensor:") {
+            // Drop the axis suffix `_x|_y|_z`.
+            &n[..n.len().saturating_sub(2)]
+        } else {
+            &n[..cut]
+        }
     }
 }
 
@@ -817,6 +826,10 @@ fn is_sensor_output(v: &str) -> bool {
         return false;
     };
     !name.is_empty()
+        && name.len() <= 64
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         && ["acceleration", "angular_rate", "jitter"]
             .iter()
             .any(|k| ["x", "y", "z"].iter().any(|a| q == format!("{k}_{a}")))

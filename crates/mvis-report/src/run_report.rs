@@ -292,6 +292,7 @@ pub fn sensors_json(r: &CmgRunResult) -> Vec<SensorJson> {
 /// The `sensors.csv` header for `sensors`: per sensor its Welch amplitude spectra (flat-top
 /// window, per axis: a line reads its amplitude on that axis), isolated then on the rigid
 /// mount: `<name>_ax_m_s2 … <name>_wz_rad_s … <name>_jitter_z_urad`, then `rigid_<name>_…`.
+/// Rows run up to 1.3× the top line or the top RMS band's upper edge, whichever is higher.
 pub fn sensors_header(sensors: &[mvis_hexapod::Sensor]) -> String {
     let mut h = String::from("frequency_hz");
     for s in sensors {
@@ -340,7 +341,19 @@ pub fn write_sensors(
     }
     let mut csv = sensors_header(&sensors);
     csv.push('\n');
-    for (k, f) in s.frequencies_hz.iter().enumerate() {
+    // Up to the plots' top (1.3× the top line) or the top RMS band's edge, whichever is
+    // higher: the whole Welch range is Nyquist of the sample rate, tens of MB per sensor.
+    let f_csv_hz = r
+        .bands
+        .iter()
+        .map(|b| b.band_hz[1])
+        .fold(f_max_hz, f64::max);
+    for (k, f) in s
+        .frequencies_hz
+        .iter()
+        .enumerate()
+        .take_while(|(_, f)| **f <= f_csv_hz)
+    {
         let _ = write!(csv, "{f}");
         for ch in first..last {
             // Jitter channels (the last three of each nine) in µrad.

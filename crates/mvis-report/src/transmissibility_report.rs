@@ -42,24 +42,40 @@ pub const CONTRACT_COLUMNS: [&str; 9] = [
 /// golden file carries no round-off.
 pub const STRUCTURAL_ZERO: f64 = 1e-12;
 
-/// A column's key: method, input, amplitude and frequency (the floats by their bits).
-type ColumnKey = (u8, usize, u64, u64);
+/// A column's key: method, input, amplitude and frequency (the floats by their bits), and
+/// the output's unit group: 0 for the six axes, 1 + the first index of the same sensor and
+/// quantity for a sensor output (whose units differ from the axes' and from each other's).
+type ColumnKey = (u8, usize, u64, u64, usize);
 
-fn column_key(p: &Point) -> ColumnKey {
+fn column_key(p: &Point, sensor_outputs: &[SensorOutput]) -> ColumnKey {
+    let group = p
+        .output
+        .checked_sub(6)
+        .and_then(|k| sensor_outputs.get(k))
+        .and_then(|s| {
+            sensor_outputs
+                .iter()
+                .position(|o| o.sensor == s.sensor && o.quantity == s.quantity)
+        })
+        .map_or(0, |i| i + 1);
     (
         p.method as u8,
         p.input,
         p.excitation_amplitude.to_bits(),
         p.frequency_hz.to_bits(),
+        group,
     )
 }
 
-/// The column peaks: for each (method, input, amplitude, frequency), the largest |T| over
-/// the outputs.
-fn column_peaks(points: &[Point]) -> std::collections::HashMap<ColumnKey, f64> {
+/// The column peaks: for each (method, input, amplitude, frequency) and unit group, the
+/// largest |T| over the outputs.
+fn column_peaks(
+    points: &[Point],
+    sensor_outputs: &[SensorOutput],
+) -> std::collections::HashMap<ColumnKey, f64> {
     let mut peak = std::collections::HashMap::new();
     for p in points {
-        let e = peak.entry(column_key(p)).or_insert(0.0f64);
+        let e = peak.entry(column_key(p, sensor_outputs)).or_insert(0.0f64);
         *e = e.max(p.value.norm());
     }
     peak
@@ -67,13 +83,13 @@ fn column_peaks(points: &[Point]) -> std::collections::HashMap<ColumnKey, f64> {
 
 /// The CSV text. `sensor_outputs` name the outputs from 6 on (`sensor:<name>:<quantity>`).
 pub fn csv(points: &[Point], sensor_outputs: &[SensorOutput]) -> String {
-    let peak = column_peaks(points);
+    let peak = column_peaks(points, sensor_outputs);
     let mut out = String::with_capacity(points.len() * 100);
     out.push_str(CSV_HEADER);
     out.push('\n');
     for p in points {
         let axes = p.kind.axes();
-        let col = peak[&column_key(p)];
+        let col = peak[&column_key(p, sensor_outputs)];
         let zero = p.value.norm() < STRUCTURAL_ZERO * col;
         let numbers = if !p.value.is_finite() {
             // A failed point (settled = false): no number to read.
@@ -306,11 +322,11 @@ pub fn summary(
     let mut freqs: Vec<u64> = points.iter().map(|p| p.frequency_hz.to_bits()).collect();
     freqs.sort();
     freqs.dedup();
-    let peak = column_peaks(points);
+    let peak = column_peaks(points, sensor_outputs);
     let floor = 10f64.powf(-THD_FLOOR_DB / 20.0);
     let max_thd = points
         .iter()
-        .filter(|p| p.value.norm() >= floor * peak[&column_key(p)])
+        .filter(|p| p.value.norm() >= floor * peak[&column_key(p, sensor_outputs)])
         .map(|p| p.thd)
         .fold(0.0, f64::max);
     // Stepped-sine points that ran out of windows keep their (flagged) numbers; points
@@ -593,7 +609,14 @@ pub fn bode_svgs(
         Kind::Force => "|T_F|",
         Kind::Motion => "|T_X|",
     };
-    for &j in &inputs {
+    // The diagonal pairs computed (`[transmissibility] outputs` may leave an input's own axis
+    // out: no empty plot for it).
+    let diagonal: Vec<usize> = inputs
+        .iter()
+        .copied()
+        .filter(|&j| points.iter().any(|p| p.input == j && p.output == j))
+        .collect();
+    for &j in &diagonal {
         let mut mag = Chart::new(
             format!("{title}: {} {} → {}", kind.as_str(), axes[j], axes[j]),
             "frequency [Hz]",
@@ -634,7 +657,7 @@ pub fn bode_svgs(
         out.push((format!("amplitude_family_{}.svg", kind.as_str()), svg));
     }
     // Overview: the diagonal pairs of the first method (linear if present).
-    if let Some(&m) = methods.first() {
+    if let Some(&m) = methods.first().filter(|_| !diagonal.is_empty()) {
         let mut mag = Chart::new(
             format!(
                 "{title}: {} transmissibility, diagonal ({})",
@@ -646,7 +669,7 @@ pub fn bode_svgs(
             Vec::new(),
         );
         mag.log_x = true;
-        for &j in &inputs {
+        for &j in &diagonal {
             mag.series.push(Series::solid(
                 format!("{} → {}", axes[j], axes[j]),
                 mag_series(&curve(points, m, amplitudes(points)[0], j, j)),
@@ -881,16 +904,28 @@ pub fn write_transmissibility(
             "no transmissibility points to plot".into(),
         ));
     };
-    for &j in &inputs {
-        let c = curve(points, m, a0, j, j);
+    // The diagonal pairs; without any (outputs left them out), every pair computed.
+    let mut pairs: Vec<(usize, usize)> = inputs
+        .iter()
+        .filter(|&&j| points.iter().any(|p| p.input == j && p.output == j))
+        .map(|&j| (j, j))
+        .collect();
+    if pairs.is_empty() {
+        pairs = points.iter().map(|p| (p.input, p.output)).collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+    }
+    for &(j, o) in &pairs {
+        let c = curve(points, m, a0, j, o);
+        let label = format!("{} → {}", axes[j], output_name(kind, sensor_outputs, o));
         mag.series.push(Series::solid(
-            format!("{} → {}", axes[j], axes[j]),
+            label.clone(),
             c.iter()
                 .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
                 .collect(),
         ));
         ph.series.push(Series::solid(
-            format!("{} → {}", axes[j], axes[j]),
+            label,
             c.iter()
                 .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
                 .collect(),

@@ -1012,6 +1012,11 @@ fn parse_pair(pair: &str, req: &TransmissibilityRequest) -> Result<(usize, usize
         ));
     };
     let axis = |s: &str| axes.iter().position(|x| *x == s.trim());
+    if b.trim().starts_with("sensor:") {
+        return Err(format!(
+            "{pair:?}: study metrics read the six axes; sensor outputs (sensor:<name>:<quantity>) are not study metrics yet"
+        ));
+    }
     let (Some(i), Some(o)) = (axis(a), axis(b)) else {
         return Err(format!(
             "{pair:?}: the {} transmissibility's axes are {}",
@@ -1019,6 +1024,17 @@ fn parse_pair(pair: &str, req: &TransmissibilityRequest) -> Result<(usize, usize
             axes.join(", ")
         ));
     };
+    if !req.outputs.contains(&o) {
+        return Err(format!(
+            "the output {} is not among the base scenario's transmissibility outputs ({}): no design would have its curve",
+            axes[o],
+            req.outputs
+                .iter()
+                .map(|k| axes[*k])
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     if !req.inputs.contains(&i) {
         return Err(format!(
             "the input {} is not among the base scenario's transmissibility inputs ({})",

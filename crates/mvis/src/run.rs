@@ -395,7 +395,7 @@ fn print_run(summary: &RunSummary) {
         }
         for se in &c.sensors {
             outln!(
-                "sensor {} ({} at [{}, {}, {}] m){}:",
+                "sensor {} ({} at [{}, {}, {}] m; RMS over x y z, world axes; see cmg_run.sensors for each line){}:",
                 se.name,
                 se.body,
                 se.point_m[0],
@@ -407,7 +407,9 @@ fn print_run(summary: &RunSummary) {
                     "; the rigid mount does not move on a fixed base, so no attenuation"
                 }
             );
-            let db = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |d| format!("{d:.1} dB"));
+            let db = |v: Option<f64>| {
+                v.map_or_else(|| "-".to_string(), |d| format!("{d:+.1} dB re rigid mount"))
+            };
             for b in &se.bands {
                 let l = &b.levels;
                 outln!(
