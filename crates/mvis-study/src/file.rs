@@ -1024,26 +1024,19 @@ fn parse_pair(pair: &str, req: &TransmissibilityRequest) -> Result<(usize, usize
             axes.join(", ")
         ));
     };
+    let names = |v: &[usize]| v.iter().map(|k| axes[*k]).collect::<Vec<_>>().join(", ");
     if !req.outputs.contains(&o) {
         return Err(format!(
             "the output {} is not among the base scenario's transmissibility outputs ({}): no design would have its curve",
             axes[o],
-            req.outputs
-                .iter()
-                .map(|k| axes[*k])
-                .collect::<Vec<_>>()
-                .join(", ")
+            names(&req.outputs)
         ));
     }
     if !req.inputs.contains(&i) {
         return Err(format!(
             "the input {} is not among the base scenario's transmissibility inputs ({})",
             axes[i],
-            req.inputs
-                .iter()
-                .map(|k| axes[*k])
-                .collect::<Vec<_>>()
-                .join(", ")
+            names(&req.inputs)
         ));
     }
     Ok((i, o))
