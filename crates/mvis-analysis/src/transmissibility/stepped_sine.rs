@@ -138,7 +138,8 @@ pub(super) fn one_sine(
             mvis_hexapod::SensorQuantity::Jitter => 0.0,
         })
         .collect();
-    let mut y = vec![0.0; n_out];
+    // The sensors' readings of a step (the six axes stay in a fixed array: the hot loop).
+    let mut y_sensors = vec![0.0; spec.sensor_outputs.len()];
     let mut harmonics = vec![[Complex64::new(0.0, 0.0); 5]; n_out];
     let mut n = 0u64;
     // The fluid struts' (strut, law) for the regime of the measured window.
@@ -155,7 +156,8 @@ pub(super) fn one_sine(
         .collect();
     let mut window_peak_speed = [0.0f64; 6];
     for _ in 0..spec.max_windows.max(2) {
-        let mut acc = vec![[Complex64::new(0.0, 0.0); 5]; n_out];
+        let mut acc = [[Complex64::new(0.0, 0.0); 5]; 6];
+        let mut acc_sensors = vec![[Complex64::new(0.0, 0.0); 5]; spec.sensor_outputs.len()];
         window_peak_speed = [0.0; 6];
         for _ in 0..window {
             let t0 = n as f64 * dt;
@@ -205,32 +207,41 @@ pub(super) fn one_sine(
                     [pp.x, pp.y, pp.z, r.x, r.y, r.z]
                 }
             };
-            y[..6].copy_from_slice(&axes);
-            for (k, (s, so)) in sensors.iter().zip(&spec.sensor_outputs).enumerate() {
-                y[6 + k] = so.quantity.of(&s.read(&out, &iso.payload.com_m))[so.axis];
-            }
             let phase = w * n as f64 * dt;
             for k in 0..5 {
                 let e = Complex64::from_polar(1.0, -((k + 1) as f64) * phase);
                 for o in 0..6 {
-                    acc[o][k] += y[o] * e;
+                    acc[o][k] += axes[o] * e;
+                }
+            }
+            if !sensors.is_empty() {
+                for (v, (s, so)) in y_sensors
+                    .iter_mut()
+                    .zip(sensors.iter().zip(&spec.sensor_outputs))
+                {
+                    *v = so.quantity.of(&s.read(&out, &iso.payload.com_m))[so.axis];
                 }
                 for (o, lag) in lag_steps.iter().enumerate() {
-                    let e = Complex64::from_polar(1.0, -((k + 1) as f64) * (phase - w * lag * dt));
-                    acc[6 + o][k] += y[6 + o] * e;
+                    for k in 0..5 {
+                        let e =
+                            Complex64::from_polar(1.0, -((k + 1) as f64) * (phase - w * lag * dt));
+                        acc_sensors[o][k] += y_sensors[o] * e;
+                    }
                 }
             }
         }
         let scale = 2.0 / window as f64;
-        for o in 0..n_out {
-            for k in 0..5 {
-                acc[o][k] *= scale;
+        for h in acc.iter_mut().chain(acc_sensors.iter_mut()) {
+            for z in h.iter_mut() {
+                *z *= scale;
             }
         }
         // Settled on the six axes (the sensors' quantities are in other units, and the same
         // modes ring in both).
         let fund: [Complex64; 6] = std::array::from_fn(|o| acc[o][0]);
-        harmonics = acc;
+        harmonics.clear();
+        harmonics.extend_from_slice(&acc);
+        harmonics.extend_from_slice(&acc_sensors);
         if let Some(prev) = last {
             let big = fund
                 .iter()
