@@ -440,3 +440,43 @@ fn bad_sensors_are_refused_at_their_key() {
         assert!(!out.exists(), "{key}: nothing written");
     }
 }
+
+/// The shipped payload-isolation scenario: the camera's jitter about x per unit base rotation
+/// rx is the bench's rotation (the same number as the rx output), 1 rad/rad well below the
+/// rocking modes (1.0066 at 0.5 Hz: 1 + (0.5/6)²) and falling at the mass line's −40 dB per
+/// decade above them (measured −39.4 over 111–500 Hz).
+#[test]
+fn the_instrument_jitter_scenario_gives_the_cameras_jitter_per_unit_base_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let o = run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            s(&repo_path("scenarios/hexapod/instrument_jitter.toml")),
+            "--quiet",
+            "--no-mcap",
+            "--no-rerun",
+            "--out",
+            s(&out),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("transmissibility.csv")).unwrap();
+    let curve = |output: &str| -> Vec<(f64, f64)> {
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|c| c[1] == "linear" && c[2] == "rx" && c[3] == output)
+            .map(|c| (c[4].parse().unwrap(), c[6].parse().unwrap()))
+            .collect()
+    };
+    let jitter = curve("sensor:camera:jitter_x");
+    assert_eq!(jitter, curve("rx"));
+    assert!((jitter[0].1 - 1.0).abs() < 0.01, "{:?}", jitter[0]);
+    let (a, b) = (jitter[jitter.len() - 6], jitter[jitter.len() - 1]);
+    let slope = 20.0 * (b.1 / a.1).log10() / (b.0 / a.0).log10();
+    assert!((slope + 40.0).abs() < 2.0, "{slope} dB/decade");
+    assert!(out.join("bode_motion_sensors.svg").exists());
+}

@@ -942,18 +942,16 @@ impl IsolatorScenario {
         }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
-        if !sensors.is_empty() && matches!(disturbance, crate::Disturbance::None) {
-            warnings.push(format!(
-                "[[sensor]]: there is no [disturbance], so mvis run has no time-domain run for the sensors to read (no sensors.csv, no cmg_run.sensors){}",
-                if transmissibility
-                    .as_ref()
-                    .is_some_and(|t| !t.sensor_outputs.is_empty())
-                {
-                    "; their transmissibility outputs are computed"
-                } else {
-                    "; name them in [transmissibility] outputs (sensor:<name>:<quantity>) for their FRFs"
-                }
-            ));
+        // Sensors that nothing reads: no disturbance run, and no transmissibility output.
+        if !sensors.is_empty()
+            && matches!(disturbance, crate::Disturbance::None)
+            && transmissibility
+                .as_ref()
+                .is_none_or(|t| t.sensor_outputs.is_empty())
+        {
+            warnings.push(
+                "[[sensor]]: there is no [disturbance], so mvis run has no time-domain run for the sensors to read (no sensors.csv, no cmg_run.sensors), and no [transmissibility] outputs name them (sensor:<name>:<quantity>): they report nothing".to_string(),
+            );
         }
         if matches!(base, BaseKind::Prescribed) && !matches!(disturbance, crate::Disturbance::None)
         {
