@@ -158,18 +158,23 @@ pub fn python_with_readers(venv_root: &Path) -> PathBuf {
     if !python.exists() {
         run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
     }
-    run(Command::new(&python)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-        ])
-        .args(PY_PACKAGES));
+    run(pip_install(&python).args(PY_PACKAGES));
     std::fs::write(&marker, PY_PACKAGES.join("\n")).expect("marker");
     let _ = std::fs::remove_file(&lock_path);
     python
+}
+
+/// `python -m pip install --quiet --disable-pip-version-check`, for the caller's arguments.
+pub fn pip_install(python: &Path) -> Command {
+    let mut c = Command::new(python);
+    c.args([
+        "-m",
+        "pip",
+        "install",
+        "--quiet",
+        "--disable-pip-version-check",
+    ]);
+    c
 }
 
 /// Runs a Python script with arguments; returns (success, stdout, stderr).

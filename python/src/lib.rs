@@ -1,0 +1,327 @@
+//! `mvis._mvis`: the native half of the `mvis` Python package (see `python/mvis/__init__.py`
+//! for the API users call). It hands back what the CLI writes, serialised by the same code
+//! (`summary.json` blocks as JSON text, `transmissibility.csv` as CSV text), so that the
+//! Python results equal the CLI's files to the last digit. Every long call releases the GIL.
+//!
+//! Errors: bad input (a scenario that does not load, an unknown key, a bad override) raises
+//! `mvis.ScenarioError` with the CLI's message (file:line:column, field, reason); a failed
+//! analysis raises `mvis.AnalysisError`.
+
+use std::path::PathBuf;
+
+use mvis_analysis::transmissibility::{Method, TransmissibilityError};
+use mvis_model::IsolatorScenario;
+use mvis_model::transmissibility::AMPLITUDE_RANGE;
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+
+create_exception!(
+    _mvis,
+    ScenarioError,
+    PyException,
+    "Bad input: the scenario, a key or an argument (the message names the file, line and column, the field and the reason)."
+);
+create_exception!(
+    _mvis,
+    AnalysisError,
+    PyException,
+    "An analysis failed on valid input (a singular response, a diverged simulation)."
+);
+
+fn scenario_error(e: impl std::fmt::Display) -> PyErr {
+    ScenarioError::new_err(e.to_string())
+}
+
+/// A model error with its causes ("… cannot read: No such file or directory").
+fn model_error(e: mvis_model::ModelError) -> PyErr {
+    ScenarioError::new_err(chained(&e))
+}
+
+fn analysis_error(e: impl std::fmt::Display) -> PyErr {
+    AnalysisError::new_err(e.to_string())
+}
+
+/// A loaded, validated isolator scenario (immutable; `with_values` makes a new one).
+#[pyclass(frozen, module = "mvis._mvis")]
+struct Scenario {
+    sc: IsolatorScenario,
+}
+
+#[pymethods]
+impl Scenario {
+    /// The scenario's title.
+    #[getter]
+    fn title(&self) -> String {
+        self.sc.title.clone()
+    }
+
+    /// The scenario file.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.sc.path.clone()
+    }
+
+    /// The scenario's text (as loaded, or as `with_values` edited it).
+    #[getter]
+    fn text(&self) -> String {
+        self.sc.source_text.clone()
+    }
+
+    /// Warnings on doubtful but accepted input, as `mvis check` prints them.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.sc.warnings.clone()
+    }
+
+    /// `mvis modes`' summary.json as JSON text (modes, strut modes, stiffness matrix, dt).
+    fn modes_json(&self, py: Python<'_>) -> PyResult<String> {
+        let sc = &self.sc;
+        py.detach(|| {
+            let analysis = mvis_analysis::run_plan::analyse_scenario_modes(sc)
+                .map_err(|e| format!("{}: {e}", sc.path.display()))?;
+            let summary = mvis_report::modes_report::modes_summary(sc, &analysis);
+            serde_json::to_string(&summary).map_err(|e| e.to_string())
+        })
+        .map_err(analysis_error)
+    }
+
+    /// `transmissibility.csv` as CSV text for the scenario's `[transmissibility]`, with the
+    /// methods, the frequencies \[Hz\] and the (single) excitation amplitude optionally
+    /// replaced.
+    #[pyo3(signature = (methods=None, frequencies_hz=None, amplitude=None))]
+    fn transmissibility_csv(
+        &self,
+        py: Python<'_>,
+        methods: Option<Vec<String>>,
+        frequencies_hz: Option<Vec<f64>>,
+        amplitude: Option<f64>,
+    ) -> PyResult<String> {
+        let sc = &self.sc;
+        let path = sc.path.display().to_string();
+        let Some(base) = &sc.transmissibility else {
+            return Err(scenario_error(format!(
+                "{path}: the scenario has no [transmissibility] section"
+            )));
+        };
+        let mut req = base.clone();
+        if let Some(names) = methods {
+            let mut parsed = Vec::new();
+            for n in &names {
+                let m: Method = serde_json::from_value(serde_json::Value::String(n.clone()))
+                    .map_err(|_| {
+                        scenario_error(format!(
+                            "methods: unknown method {n:?}; expected linear, equivalent_linear, time_domain or harmonic_balance"
+                        ))
+                    })?;
+                if !req.sensor_outputs.is_empty()
+                    && matches!(m, Method::EquivalentLinear | Method::HarmonicBalance)
+                {
+                    return Err(scenario_error(format!(
+                        "methods: {n:?} does not compute the scenario's sensor outputs (linear and time_domain do)"
+                    )));
+                }
+                parsed.push(m);
+            }
+            parsed.sort();
+            parsed.dedup();
+            if parsed.is_empty() {
+                return Err(scenario_error("methods: needs at least one method"));
+            }
+            req.methods = parsed;
+        }
+        if let Some(f) = frequencies_hz {
+            if f.is_empty() || f.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(scenario_error(
+                    "frequencies_hz: frequencies must be finite and strictly positive (at least one)",
+                ));
+            }
+            let mut sorted = f.clone();
+            sorted.sort_by(f64::total_cmp);
+            if sorted.windows(2).any(|w| w[1] - w[0] <= 1e-9 * w[1]) {
+                return Err(scenario_error("frequencies_hz: each frequency once"));
+            }
+            let (lo, hi) = (sorted[0], sorted[sorted.len() - 1]);
+            req.attenuation_frequencies_hz
+                .retain(|a| *a >= lo && *a <= hi);
+            req.frequencies_hz = f;
+            req.frequencies_given = true;
+        }
+        if let Some(a) = amplitude {
+            if !(a.is_finite() && (AMPLITUDE_RANGE.0..=AMPLITUDE_RANGE.1).contains(&a)) {
+                return Err(scenario_error(format!(
+                    "amplitude: {a:e} must be finite and within {:e} to {:e}",
+                    AMPLITUDE_RANGE.0, AMPLITUDE_RANGE.1
+                )));
+            }
+            req.excitation_amplitude = a;
+            req.excitation_amplitudes = vec![a];
+        }
+        py.detach(|| {
+            mvis_analysis::transmissibility::run_request(&sc.isolator, &req, || true).map(
+                |points| mvis_report::transmissibility_report::csv(&points, &req.sensor_outputs),
+            )
+        })
+        .map_err(|e| match e {
+            TransmissibilityError::Invalid(_) | TransmissibilityError::Model(_) => {
+                scenario_error(format!("{path}: {e}"))
+            }
+            e => analysis_error(format!("{path}: {e}")),
+        })
+    }
+
+    /// A new scenario with dotted keys set (`{"strut.damper.orifice_diameter_m": 9e-4}`),
+    /// validated by the same schema as the file.
+    fn with_values(&self, py: Python<'_>, values: Vec<(String, f64)>) -> PyResult<Scenario> {
+        let sc = &self.sc;
+        py.detach(|| {
+            let v: Vec<(&str, toml::Value)> = values
+                .iter()
+                .map(|(k, x)| (k.as_str(), toml::Value::Float(*x)))
+                .collect();
+            mvis_model::edit::with_values(&sc.path, &sc.source_text, &v)
+        })
+        .map(|(_, sc)| Scenario { sc })
+        .map_err(model_error)
+    }
+}
+
+/// Loads and validates an isolator scenario (TOML), as `mvis check` does.
+#[pyfunction]
+fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
+    py.detach(|| IsolatorScenario::load(&path))
+        .map(|sc| Scenario { sc })
+        .map_err(model_error)
+}
+
+/// The errors' chain in one line ("… cannot read: No such file or directory").
+fn chained(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
+/// Runs a study file (`mvis study`): its `study.csv` as CSV text. `shard` is `"I/N"`, `out` the
+/// folder for study.csv and its plots (default: a temporary folder, removed after), `threads`
+/// the worker threads (the results do not depend on them).
+#[pyfunction]
+#[pyo3(signature = (path, shard=None, out=None, threads=None))]
+fn study_csv(
+    py: Python<'_>,
+    path: PathBuf,
+    shard: Option<String>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use mvis_study::{RunOptions, Shard, Study, StudyError};
+    let study = py.detach(|| Study::load(&path)).map_err(model_error)?;
+    let shard = shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(|e| scenario_error(format!("shard: {e}")))?;
+    if threads == Some(0) {
+        return Err(scenario_error("threads: at least 1"));
+    }
+    let temporary = out.is_none();
+    let dir = out.unwrap_or_else(|| {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        std::env::temp_dir().join(format!(
+            "mvis-study-{}-{}",
+            std::process::id(),
+            NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ))
+    });
+    let result = py.detach(|| -> Result<String, StudyError> {
+        std::fs::create_dir_all(&dir).map_err(|source| StudyError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let options = RunOptions {
+            out_dir: dir.clone(),
+            shard,
+            resume: false,
+            threads,
+        };
+        let outcome = mvis_study::run::run(&study, &options, &mvis_study::run::Silent)?;
+        std::fs::read_to_string(&outcome.csv).map_err(|source| StudyError::Io {
+            path: outcome.csv.clone(),
+            source,
+        })
+    });
+    if temporary {
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    result.map_err(|e| match e {
+        StudyError::Input(_) | StudyError::Request(_) => scenario_error(chained(&e)),
+        e => analysis_error(chained(&e)),
+    })
+}
+
+/// One harmonic case of the damper paper's fluid damper (`mvis damper` on a one-case file):
+/// the case's block of `mvis damper`'s summary.json as JSON text (closed-form linear,
+/// equivalent-linear and time-domain forces, the regime). `damper` holds the `[damper]`
+/// table's keys (piston_diameter_m, …, kinematic_viscosity_cst, temperature_c, …), the case
+/// its amplitude \[m\] and frequency \[Hz\]. Errors name the key (file `damper_case`).
+#[pyfunction]
+fn damper_case_json(
+    py: Python<'_>,
+    damper: Vec<(String, f64)>,
+    amplitude_m: f64,
+    frequency_hz: f64,
+) -> PyResult<String> {
+    use std::fmt::Write as _;
+    let mut text = String::from("title = \"damper_case\"\n[damper]\n");
+    for (k, v) in &damper {
+        if !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') || k.is_empty() {
+            return Err(scenario_error(format!(
+                "damper: {k:?} is not a [damper] key"
+            )));
+        }
+        if !v.is_finite() {
+            return Err(scenario_error(format!(
+                "damper.{k}: {v} is not a finite number"
+            )));
+        }
+        let _ = writeln!(text, "{k} = {v:?}");
+    }
+    if !(amplitude_m.is_finite() && frequency_hz.is_finite()) {
+        return Err(scenario_error(
+            "amplitude_m and frequency_hz must be finite numbers",
+        ));
+    }
+    let _ = write!(
+        text,
+        "[[case]]\nname = \"case\"\namplitude_m = {amplitude_m:?}\nfrequency_hz = {frequency_hz:?}\n"
+    );
+    let path = PathBuf::from("damper_case");
+    let scenario = mvis_model::DamperScenario::from_toml(&path, &text).map_err(model_error)?;
+    py.detach(|| {
+        let results = mvis_analysis::damper_cases::evaluate_cases(
+            &scenario.cases,
+            &scenario.time_domain,
+            |_| {},
+        )
+        .map_err(|e| analysis_error(format!("damper_case: {e}")))?;
+        let summary = mvis_report::damper_report::summary(&scenario, &results);
+        let v = serde_json::to_value(&summary).map_err(analysis_error)?;
+        Ok(v["cases"][0].to_string())
+    })
+}
+
+#[pymodule]
+fn _mvis(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("AnalysisError", m.py().get_type::<AnalysisError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<Scenario>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(study_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(damper_case_json, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,179 @@
+"""The Python package against the CLI (the same numbers to the last digit), its errors, and
+the GIL released during long calls. Run by tests/python_package.rs, which installs the
+package into a venv and sets MVIS_BIN (the built `mvis` executable) and MVIS_REPO."""
+
+import io
+import json
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import mvis
+
+REPO = Path(os.environ["MVIS_REPO"])
+MVIS = os.environ["MVIS_BIN"]
+REFERENCE = REPO / "scenarios" / "reference" / "three_parameter_cubic.toml"
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([MVIS, *args], capture_output=True, text=True, check=False)
+
+
+def read(text: str) -> pd.DataFrame:
+    return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+
+
+def test_transmissibility_equals_the_cli_file_to_the_last_digit(tmp_path):
+    out = tmp_path / "t"
+    r = cli("transmissibility", str(REFERENCE), "--quiet", "--no-mcap", "--no-rerun", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    text = (out / "transmissibility.csv").read_text()
+    sc = mvis.load(REFERENCE)
+    assert sc.transmissibility_csv() == text
+    pd.testing.assert_frame_equal(sc.transmissibility(), read(text), check_exact=True)
+    assert list(sc.transmissibility().columns[:5]) == ["kind", "method", "input", "output", "frequency_hz"]
+
+
+def test_overrides_equal_the_cli_on_the_edited_file(tmp_path):
+    text = REFERENCE.read_text()
+    edited = text.replace('methods = ["linear"]', 'methods = ["time_domain"]').replace(
+        "start_hz = 0.5\nstop_hz = 2000.0\npoints = 120\n", "frequencies_hz = [5.0, 50.0, 500.0]\n"
+    ).replace("attenuation_frequencies_hz = [100.0]", "attenuation_frequencies_hz = [100.0]\nexcitation_amplitude = 2.0")
+    assert edited != text
+    p = tmp_path / "edited.toml"
+    p.write_text(edited)
+    out = tmp_path / "t"
+    r = cli("transmissibility", str(p), "--quiet", "--no-mcap", "--no-rerun", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    got = mvis.load(REFERENCE).transmissibility(
+        methods=["time_domain"], frequencies_hz=[5.0, 50.0, 500.0], amplitude=2.0
+    )
+    pd.testing.assert_frame_equal(got, read((out / "transmissibility.csv").read_text()), check_exact=True)
+    assert set(got["method"]) == {"time_domain"}
+    assert sorted(set(got["frequency_hz"])) == [5.0, 50.0, 500.0]
+
+
+def test_modes_and_stiffness_equal_mvis_modes(tmp_path):
+    r = cli("modes", str(REFERENCE), "--json", "--quiet", "--out", str(tmp_path / "m"))
+    assert r.returncode == 0, r.stderr
+    want = json.loads(r.stdout)
+    sc = mvis.load(REFERENCE)
+    modes = sc.modes()
+    pd.testing.assert_frame_equal(modes, pd.DataFrame(want["modes"]), check_exact=True)
+    assert np.array_equal(sc.stiffness_matrix(), np.array(want["stiffness_matrix_about_com"]))
+    assert sc.stiffness_matrix().shape == (6, 6)
+    assert (modes["frequency_hz"] > 0).all()
+
+
+def test_with_values_equals_the_edited_file(tmp_path):
+    sc = mvis.load(REFERENCE).with_values({"strut.damping_n_s_per_m": 250.0})
+    p = tmp_path / "edited.toml"
+    p.write_text(REFERENCE.read_text().replace("damping_n_s_per_m = 400.0", "damping_n_s_per_m = 250.0"))
+    r = cli("modes", str(p), "--json", "--quiet", "--out", str(tmp_path / "m"))
+    assert r.returncode == 0, r.stderr
+    pd.testing.assert_frame_equal(sc.modes(), pd.DataFrame(json.loads(r.stdout)["modes"]), check_exact=True)
+    assert not sc.modes().equals(mvis.load(REFERENCE).modes())
+
+
+def test_errors_raise_with_the_cli_message(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(REFERENCE.read_text().replace("damping_n_s_per_m = 400.0", "damping_n_s_per_m = -400.0"))
+    with pytest.raises(mvis.ScenarioError) as e:
+        mvis.load(bad)
+    r = cli("check", str(bad))
+    assert r.returncode == 2
+    line = next(i for i, l in enumerate(bad.read_text().splitlines(), 1) if l.startswith("damping_n_s_per_m"))
+    assert f"bad.toml:{line}:" in str(e.value) and "strut.damping_n_s_per_m" in str(e.value)
+    assert str(e.value) in r.stderr
+    with pytest.raises(mvis.ScenarioError, match="does not exist|No such file"):
+        mvis.load(tmp_path / "missing.toml")
+    sc = mvis.load(REFERENCE)
+    with pytest.raises(mvis.ScenarioError, match="unknown method"):
+        sc.transmissibility(methods=["magic"])
+    with pytest.raises(mvis.ScenarioError, match="finite and strictly positive"):
+        sc.transmissibility(frequencies_hz=[-1.0])
+    with pytest.raises(mvis.ScenarioError):
+        sc.with_values({"strut.no_such_key": 1.0})
+    with pytest.raises(mvis.ScenarioError, match="no \\[transmissibility\\]"):
+        mvis.load(REPO / "scenarios" / "hexapod" / "sensor_points.toml").transmissibility()
+    assert issubclass(mvis.ScenarioError, Exception) and issubclass(mvis.AnalysisError, Exception)
+
+
+def test_a_long_call_releases_the_gil():
+    """While a stepped sine runs in one thread, Python code runs in another: if the call held
+    the GIL the counter could not advance until it returned."""
+    sc = mvis.load(REFERENCE)
+    done = threading.Event()
+    result = {}
+
+    def work():
+        result["df"] = sc.transmissibility(methods=["time_domain"], frequencies_hz=[0.7, 1.0, 1.5])
+        done.set()
+
+    t = threading.Thread(target=work)
+    ticks_during = 0
+    t.start()
+    while not done.is_set():
+        ticks_during += 1
+    t.join()
+    assert len(result["df"]) == 3 * 6 * 6
+    assert ticks_during > 10_000, ticks_during
+
+
+def test_a_study_equals_mvis_study(tmp_path):
+    path = REPO / "studies" / "thermal_sweep.toml"
+    out = tmp_path / "s"
+    r = cli("study", str(path), "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    text = (out / "study.csv").read_text()
+    got = mvis.study(path, threads=1)
+    pd.testing.assert_frame_equal(got, read(text), check_exact=True)
+    assert len(got) == 17 and (got["status"] == "ok").all()
+    half = mvis.study(path, shard="1/2", out=tmp_path / "shard")
+    assert list(half["design"]) == [d for d in got["design"] if d % 2 == 1]
+    assert (tmp_path / "shard" / "shard-1-of-2.csv").exists()
+    with pytest.raises(mvis.ScenarioError, match="shard"):
+        mvis.study(path, shard="3/2")
+
+
+PAPER = dict(
+    piston_diameter_m=0.025, chamber_length_m=0.050, orifice_diameter_m=0.002,
+    orifice_length_m=0.03, density_kg_m3=903.0, kinematic_viscosity_cst=700.0,
+    bulk_modulus_pa=100e6,
+)
+
+
+def test_a_damper_case_equals_mvis_damper(tmp_path):
+    """The damper paper's Table 2 first case, against `mvis damper` on the same one-case file."""
+    p = tmp_path / "case.toml"
+    p.write_text(
+        "title = \"damper_case\"\n[damper]\n"
+        + "".join(f"{k} = {v!r}\n" for k, v in PAPER.items())
+        + "[[case]]\nname = \"case\"\namplitude_m = 0.001\nfrequency_hz = 50.0\n"
+    )
+    out = tmp_path / "d"
+    r = cli("damper", str(p), "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    want = json.loads((out / "summary.json").read_text())["cases"][0]
+    got = mvis.damper_case(0.001, 50.0, **PAPER)
+    assert got == want
+    with pytest.raises(mvis.ScenarioError, match="damper.bulk_modulus_pa"):
+        mvis.damper_case(0.001, 50.0, **{**PAPER, "bulk_modulus_pa": -1.0})
+    with pytest.raises(mvis.ScenarioError, match="unknown field"):
+        mvis.damper_case(0.001, 50.0, **PAPER, no_such_key=1.0)
+
+
+def test_the_quickstart_example_runs(tmp_path):
+    r = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "quickstart.py"), str(tmp_path)],
+        capture_output=True, text=True, check=False, env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "quickstart_transmissibility.png").stat().st_size > 10_000
+    assert "lowest mode" in r.stdout
