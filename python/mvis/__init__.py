@@ -104,6 +104,13 @@ class Scenario:
         text = self.transmissibility_csv(methods, frequencies_hz, amplitude)
         return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
 
+    def run(self, out: "Optional[str | os.PathLike]" = None, mcap: bool = False) -> dict:
+        """`mvis run`: the modes, the CMG run against a rigid mount (its `cmg_run` block:
+        lines, bands, sensors), the transmissibility, as summary.json's dict. `out` keeps
+        summary.json, the CSVs and plots in that folder (default: a temporary one); `mcap`
+        also records run.mcap there (run.rrd is the CLI's). Releases the GIL while it runs."""
+        return json.loads(self._native.run_json(None if out is None else os.fspath(out), bool(mcap)))
+
     def with_values(self, values: Mapping[str, float]) -> "Scenario":
         """A new scenario with dotted keys set, e.g. `{"strut.damper.orifice_diameter_m":
         9e-4}`, validated as the file is (an unknown key raises ScenarioError)."""

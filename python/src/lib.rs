@@ -170,6 +170,35 @@ impl Scenario {
         })
     }
 
+    /// `mvis run` into `out` (default: a temporary folder, removed after): the modes, the
+    /// CMG run against a rigid mount (lines, bands, sensors), the transmissibility and
+    /// `summary.json`, returned as JSON text; `mcap` writes run.mcap there too (this build
+    /// has no Rerun recorder). The GIL is released while it runs.
+    #[pyo3(signature = (out=None, mcap=false))]
+    fn run_json(&self, py: Python<'_>, out: Option<PathBuf>, mcap: bool) -> PyResult<String> {
+        let sc = &self.sc;
+        let temporary = out.is_none();
+        let dir = out.unwrap_or_else(temporary_dir);
+        let result = py.detach(|| -> Result<String, mvis_pipeline::RunError> {
+            let options = mvis_pipeline::RunOptions {
+                sinks: mvis_pipeline::Sinks { mcap, rerun: false },
+                seed_in_title: None,
+            };
+            let prepared = mvis_pipeline::prepare_run(sc, options, &Quiet)?;
+            let _lock = mvis_pipeline::create_out_dir(&dir)?;
+            let outcome = prepared.execute(&dir, &Quiet)?;
+            serde_json::to_string(&outcome.summary)
+                .map_err(|e| mvis_pipeline::RunError::Analysis(e.into()))
+        });
+        if temporary {
+            std::fs::remove_dir_all(&dir).ok();
+        }
+        result.map_err(|e| match e {
+            mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
+            e => analysis_error(e),
+        })
+    }
+
     /// A new scenario with dotted keys set (`{"strut.damper.orifice_diameter_m": 9e-4}`),
     /// validated by the same schema as the file.
     fn with_values(&self, py: Python<'_>, values: Vec<(String, f64)>) -> PyResult<Scenario> {
@@ -184,6 +213,20 @@ impl Scenario {
         .map(|(_, sc)| Scenario { sc })
         .map_err(model_error)
     }
+}
+
+/// A run's observer that reports nothing (the summary's `warnings` hold the warnings).
+struct Quiet;
+impl mvis_pipeline::Observer for Quiet {}
+
+/// A fresh temporary folder name for a call's outputs.
+fn temporary_dir() -> PathBuf {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    std::env::temp_dir().join(format!(
+        "mvis-python-{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ))
 }
 
 /// Loads and validates an isolator scenario (TOML), as `mvis check` does.
@@ -229,14 +272,7 @@ fn study_csv(
         return Err(scenario_error("threads: at least 1"));
     }
     let temporary = out.is_none();
-    let dir = out.unwrap_or_else(|| {
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        std::env::temp_dir().join(format!(
-            "mvis-study-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-        ))
-    });
+    let dir = out.unwrap_or_else(temporary_dir);
     let result = py.detach(|| -> Result<String, StudyError> {
         std::fs::create_dir_all(&dir).map_err(|source| StudyError::Io {
             path: dir.clone(),

@@ -142,6 +142,23 @@ def test_a_study_equals_mvis_study(tmp_path):
         mvis.study(path, shard="3/2")
 
 
+def test_run_equals_mvis_run(tmp_path):
+    sc_path = REPO / "scenarios" / "hexapod" / "sensor_points.toml"
+    cli_out = tmp_path / "cli"
+    r = cli("run", str(sc_path), "--quiet", "--no-mcap", "--no-rerun", "--out", str(cli_out))
+    assert r.returncode == 0, r.stderr
+    want = json.loads((cli_out / "summary.json").read_text())
+    py_out = tmp_path / "py"
+    got = mvis.load(sc_path).run(out=py_out, mcap=True)
+    # The same numbers; only the recordings block differs (run.mcap written here).
+    for key in ["cmg_run", "modes", "strut_modes", "stiffness_matrix_about_com", "struts", "sensors", "dt"]:
+        assert got[key] == want[key], key
+    assert (py_out / "sensors.csv").read_text() == (cli_out / "sensors.csv").read_text()
+    assert (py_out / "run.mcap").stat().st_size > 0 and not (py_out / "run.rrd").exists()
+    assert got["cmg_run"]["sensors"][0]["name"] == "star_tracker"
+    assert mvis.load(sc_path).run()["cmg_run"] == want["cmg_run"]
+
+
 PAPER = dict(
     piston_diameter_m=0.025, chamber_length_m=0.050, orifice_diameter_m=0.002,
     orifice_length_m=0.03, density_kg_m3=903.0, kinematic_viscosity_cst=700.0,

@@ -9,10 +9,12 @@
 
 use std::path::{Path, PathBuf};
 
+mod out_dir;
 mod records;
 mod run;
 mod transmissibility;
 
+pub use out_dir::{OutLock, create_out_dir, make_out_dir};
 pub use run::{PreparedRun, RecordingJson, RunOptions, RunOutcome, RunSummary, prepare_run};
 pub use transmissibility::{
     PreparedTransmissibility, TransmissibilityOnly, prepare_transmissibility,

@@ -159,10 +159,16 @@ pub(crate) fn open_recorders(
         ));
     }
     if sinks.rerun {
+        #[cfg(feature = "rerun")]
         v.push(Box::new(
             mvis_rerun::RerunRecorder::create(&dir.join("run.rrd"))
                 .map_err(|e| RunError::analysis("creating run.rrd", e))?,
         ));
+        #[cfg(not(feature = "rerun"))]
+        return Err(RunError::BadInput(anyhow::anyhow!(
+            "{}: this build has no Rerun recorder (mvis-pipeline without its `rerun` feature): run.rrd cannot be written; ask for run.mcap only",
+            dir.display()
+        )));
     }
     mvis_record::BackgroundRecorders::spawn(mvis_record::Recorders(v))
         .map_err(|e| RunError::analysis("starting the recordings", e))
