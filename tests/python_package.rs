@@ -3,9 +3,9 @@
 //! (`python/tests/test_mvis.py`): the Python results equal the CLI's files to the last digit,
 //! errors map to `mvis.ScenarioError` with the CLI's file:line:column message, a long call
 //! releases the GIL, a run equals `mvis run`'s summary.json and sensors.csv, a study equals
-//! `mvis study`'s study.csv, a damper case equals `mvis
-//! damper`'s, and `examples/quickstart.py` runs. Nothing is skipped: a missing Python,
-//! pip or registry is a failure.
+//! `mvis study`'s study.csv, a damper case equals `mvis damper`'s, and
+//! `examples/quickstart.py` runs. Nothing is skipped: a missing Python, pip or registry is a
+//! failure.
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
