@@ -29,7 +29,7 @@ from . import _mvis
 from ._mvis import AnalysisError, ScenarioError
 
 __version__ = _mvis.__version__
-__all__ = ["load", "study", "damper_case", "Scenario", "ScenarioError", "AnalysisError", "__version__"]
+__all__ = ["load", "study", "damper_case", "read_transmissibility_csv", "Scenario", "ScenarioError", "AnalysisError", "__version__"]
 
 
 class Scenario:
@@ -84,6 +84,8 @@ class Scenario:
         amplitude: Optional[float] = None,
     ) -> str:
         """`transmissibility.csv` as text (see `transmissibility`)."""
+        if isinstance(methods, str):
+            methods = [methods]
         return self._native.transmissibility_csv(
             None if methods is None else [str(m) for m in methods],
             None if frequencies_hz is None else [float(f) for f in frequencies_hz],
@@ -98,11 +100,10 @@ class Scenario:
     ) -> pd.DataFrame:
         """The scenario's `[transmissibility]`, optionally with other `methods` (linear,
         equivalent_linear, time_domain, harmonic_balance), `frequencies_hz` [Hz] or one
-        excitation `amplitude` [N, N·m, m or rad]. Columns as transmissibility.csv: kind,
+        excitation `amplitude` [N, N·m, m or rad; m/s² or rad/s² with excitation = "acceleration"]. Columns as transmissibility.csv: kind,
         method, input, output, frequency_hz [Hz], excitation_amplitude, magnitude (per unit
         input), phase_deg [deg], thd, settled, stable."""
-        text = self.transmissibility_csv(methods, frequencies_hz, amplitude)
-        return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+        return read_transmissibility_csv(self.transmissibility_csv(methods, frequencies_hz, amplitude))
 
     def run(self, out: "Optional[str | os.PathLike]" = None, mcap: bool = False) -> dict:
         """`mvis run`: the modes, the CMG run against a rigid mount (its `cmg_run` block:
@@ -115,6 +116,21 @@ class Scenario:
         """A new scenario with dotted keys set, e.g. `{"strut.damper.orifice_diameter_m":
         9e-4}`, validated as the file is (an unknown key raises ScenarioError)."""
         return Scenario(self._native.with_values([(str(k), float(v)) for k, v in values.items()]))
+
+
+_TRANSMISSIBILITY_DTYPES = {
+    "kind": "string", "method": "string", "input": "string", "output": "string",
+    "frequency_hz": "float64", "excitation_amplitude": "float64", "magnitude": "float64",
+    "phase_deg": "float64", "thd": "float64", "settled": "boolean", "stable": "boolean",
+}
+
+
+def read_transmissibility_csv(text_or_path: "str | os.PathLike") -> pd.DataFrame:
+    """A transmissibility.csv (its text, or a path to one) as a DataFrame with fixed dtypes:
+    floats for the numbers (a failed point's are NaN), nullable booleans for `settled` and
+    `stable` (empty: <NA>), strings for the names."""
+    src = io.StringIO(text_or_path) if isinstance(text_or_path, str) and "\n" in text_or_path else text_or_path
+    return pd.read_csv(src, keep_default_na=False, na_values=[""], dtype=_TRANSMISSIBILITY_DTYPES)
 
 
 def load(path: "str | os.PathLike") -> Scenario:
@@ -141,7 +157,9 @@ def study(
         None if out is None else os.fspath(out),
         None if threads is None else int(threads),
     )
-    return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+    return pd.read_csv(
+        io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"}
+    )
 
 
 def damper_case(amplitude_m: float, frequency_hz: float, **damper: float) -> dict:

@@ -17,13 +17,13 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
 create_exception!(
-    _mvis,
+    mvis,
     ScenarioError,
     PyException,
     "Bad input: the scenario, a key or an argument (the message names the file, line and column, the field and the reason)."
 );
 create_exception!(
-    _mvis,
+    mvis,
     AnalysisError,
     PyException,
     "An analysis failed on valid input (a singular response, a diverged simulation)."
@@ -157,12 +157,26 @@ impl Scenario {
             req.excitation_amplitude = a;
             req.excitation_amplitudes = vec![a];
         }
-        py.detach(|| {
-            mvis_analysis::transmissibility::run_request(&sc.isolator, &req, || true).map(
-                |points| mvis_report::transmissibility_report::csv(&points, &req.sensor_outputs),
-            )
-        })
-        .map_err(|e| match e {
+        // The same work limit as the CLI's (a sweep of days is refused before it starts).
+        let mut checked = sc.clone();
+        checked.transmissibility = Some(req.clone());
+        mvis_analysis::run_plan::transmissibility_work(&checked).map_err(|e| {
+            match mvis_pipeline::RunError::from_analysis(&sc.path, e) {
+                mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
+                e => analysis_error(e),
+            }
+        })?;
+        let interrupt = std::sync::Mutex::new(None);
+        let result = py.detach(|| {
+            mvis_analysis::transmissibility::run_request(&sc.isolator, &req, || {
+                keep_going(&interrupt)
+            })
+            .map(|points| mvis_report::transmissibility_report::csv(&points, &req.sensor_outputs))
+        });
+        if let Some(e) = take(interrupt) {
+            return Err(e);
+        }
+        result.map_err(|e| match e {
             TransmissibilityError::Invalid(_) | TransmissibilityError::Model(_) => {
                 scenario_error(format!("{path}: {e}"))
             }
@@ -177,21 +191,30 @@ impl Scenario {
     #[pyo3(signature = (out=None, mcap=false))]
     fn run_json(&self, py: Python<'_>, out: Option<PathBuf>, mcap: bool) -> PyResult<String> {
         let sc = &self.sc;
+        if mcap && out.is_none() {
+            return Err(scenario_error(
+                "mcap=True needs out=: without a folder the recording would be deleted with the temporary one",
+            ));
+        }
         let temporary = out.is_none();
         let dir = out.unwrap_or_else(temporary_dir);
+        let observer = Quiet::default();
         let result = py.detach(|| -> Result<String, mvis_pipeline::RunError> {
             let options = mvis_pipeline::RunOptions {
                 sinks: mvis_pipeline::Sinks { mcap, rerun: false },
                 seed_in_title: None,
             };
-            let prepared = mvis_pipeline::prepare_run(sc, options, &Quiet)?;
+            let prepared = mvis_pipeline::prepare_run(sc, options, &observer)?;
             let _lock = mvis_pipeline::create_out_dir(&dir)?;
-            let outcome = prepared.execute(&dir, &Quiet)?;
+            let outcome = prepared.execute(&dir, &observer)?;
             serde_json::to_string(&outcome.summary)
                 .map_err(|e| mvis_pipeline::RunError::Analysis(e.into()))
         });
         if temporary {
             std::fs::remove_dir_all(&dir).ok();
+        }
+        if let Some(e) = take(observer.interrupt) {
+            return Err(e);
         }
         result.map_err(|e| match e {
             mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
@@ -211,13 +234,94 @@ impl Scenario {
             mvis_model::edit::with_values(&sc.path, &sc.source_text, &v)
         })
         .map(|(_, sc)| Scenario { sc })
-        .map_err(model_error)
+        .map_err(|e| {
+            // Its line and column are the edited text's, not the file's: name the edit.
+            let e = match e {
+                mvis_model::ModelError::Invalid {
+                    path,
+                    field,
+                    reason,
+                    ..
+                } => mvis_model::ModelError::Invalid {
+                    path,
+                    field,
+                    reason,
+                    location: None,
+                },
+                e => e,
+            };
+            let edits: Vec<String> = values.iter().map(|(k, x)| format!("{k} = {x}")).collect();
+            ScenarioError::new_err(format!(
+                "{} (with_values {})",
+                chained(&e),
+                edits.join(", ")
+            ))
+        })
     }
 }
 
-/// A run's observer that reports nothing (the summary's `warnings` hold the warnings).
-struct Quiet;
-impl mvis_pipeline::Observer for Quiet {}
+/// Whether a detached call goes on: it takes the GIL for a moment to run Python's signal
+/// handlers (Ctrl-C raises KeyboardInterrupt there), and keeps the exception to raise when
+/// the call returns.
+fn keep_going(interrupt: &std::sync::Mutex<Option<PyErr>>) -> bool {
+    let Ok(mut slot) = interrupt.lock() else {
+        return false;
+    };
+    if slot.is_some() {
+        return false;
+    }
+    match Python::attach(|py| py.check_signals()) {
+        Ok(()) => true,
+        Err(e) => {
+            *slot = Some(e);
+            false
+        }
+    }
+}
+
+fn take(interrupt: std::sync::Mutex<Option<PyErr>>) -> Option<PyErr> {
+    interrupt.into_inner().ok().flatten()
+}
+
+/// A run's observer that reports nothing (the summary's `warnings` hold the warnings) and
+/// stops on Ctrl-C: Python's signals are checked at most every 20 ms (the CMG run asks at
+/// every step, the sweeps at every point).
+struct Quiet {
+    interrupt: std::sync::Mutex<Option<PyErr>>,
+    start: std::time::Instant,
+    last_check_ms: std::sync::atomic::AtomicU64,
+}
+
+impl Default for Quiet {
+    fn default() -> Self {
+        Self {
+            interrupt: std::sync::Mutex::new(None),
+            start: std::time::Instant::now(),
+            last_check_ms: std::sync::atomic::AtomicU64::new(0),
+        }
+    }
+}
+
+impl mvis_pipeline::Observer for Quiet {
+    fn keep_going(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        let now_ms = self.start.elapsed().as_millis() as u64;
+        let last = self.last_check_ms.load(Relaxed);
+        if now_ms < last + 20
+            || self
+                .last_check_ms
+                .compare_exchange(last, now_ms, Relaxed, Relaxed)
+                .is_err()
+        {
+            return self.interrupt.lock().map(|s| s.is_none()).unwrap_or(false);
+        }
+        keep_going(&self.interrupt)
+    }
+
+    fn stopped_by(&self) -> Option<String> {
+        Some("KeyboardInterrupt".into())
+    }
+}
 
 /// A fresh temporary folder name for a call's outputs.
 fn temporary_dir() -> PathBuf {
@@ -232,6 +336,8 @@ fn temporary_dir() -> PathBuf {
 /// Loads and validates an isolator scenario (TOML), as `mvis check` does.
 #[pyfunction]
 fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
+    // Absolute, so that the scenario's relative URDF paths resolve after an os.chdir.
+    let path = std::path::absolute(&path).unwrap_or(path);
     py.detach(|| IsolatorScenario::load(&path))
         .map(|sc| Scenario { sc })
         .map_err(model_error)
@@ -268,8 +374,10 @@ fn study_csv(
         .map(Shard::parse)
         .transpose()
         .map_err(|e| scenario_error(format!("shard: {e}")))?;
-    if threads == Some(0) {
-        return Err(scenario_error("threads: at least 1"));
+    if let Some(t) = threads
+        && !(1..=256).contains(&t)
+    {
+        return Err(scenario_error(format!("threads: {t} must be in 1..=256")));
     }
     let temporary = out.is_none();
     let dir = out.unwrap_or_else(temporary_dir);
@@ -345,6 +453,11 @@ fn damper_case_json(
         )
         .map_err(|e| analysis_error(format!("damper_case: {e}")))?;
         let summary = mvis_report::damper_report::summary(&scenario, &results);
+        if let Some(field) = mvis_report::finite::first_non_finite(&summary) {
+            return Err(analysis_error(format!(
+                "damper_case: {field} is not finite: the case is outside the model's numbers (amplitude {amplitude_m} m, {frequency_hz} Hz)"
+            )));
+        }
         let v = serde_json::to_value(&summary).map_err(analysis_error)?;
         Ok(v["cases"][0].to_string())
     })

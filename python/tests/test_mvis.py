@@ -26,7 +26,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def read(text: str) -> pd.DataFrame:
-    return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""])
+    return mvis.read_transmissibility_csv(text)
 
 
 def test_transmissibility_equals_the_cli_file_to_the_last_digit(tmp_path):
@@ -133,9 +133,12 @@ def test_a_study_equals_mvis_study(tmp_path):
     assert r.returncode == 0, r.stderr
     text = (out / "study.csv").read_text()
     got = mvis.study(path, threads=1)
-    pd.testing.assert_frame_equal(got, read(text), check_exact=True)
+    want = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"})
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
     assert len(got) == 17 and (got["status"] == "ok").all()
     half = mvis.study(path, shard="1/2", out=tmp_path / "shard")
+    with pytest.raises(mvis.ScenarioError, match="threads"):
+        mvis.study(path, threads=10_000)
     assert list(half["design"]) == [d for d in got["design"] if d % 2 == 1]
     assert (tmp_path / "shard" / "shard-1-of-2.csv").exists()
     with pytest.raises(mvis.ScenarioError, match="shard"):
@@ -194,3 +197,39 @@ def test_the_quickstart_example_runs(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "quickstart_transmissibility.png").stat().st_size > 10_000
     assert "lowest mode" in r.stdout
+
+
+def test_review_findings_are_fixed(tmp_path):
+    """A sweep of days is refused as the CLI refuses it; a damper case outside the model's
+    numbers raises; with_values errors name the edit, not a line of the rewritten text; the
+    exceptions pickle (a process pool gets them back); a load survives an os.chdir; the
+    DataFrame's dtypes do not depend on the values; mcap=True needs a folder."""
+    import pickle
+
+    sc = mvis.load(REFERENCE)
+    with pytest.raises(mvis.ScenarioError, match="steps"):
+        sc.transmissibility(methods=["time_domain"], frequencies_hz=[0.001])
+    with pytest.raises(mvis.AnalysisError, match="not finite"):
+        mvis.damper_case(1e300, 50.0, **PAPER)
+    with pytest.raises(mvis.ScenarioError) as e:
+        sc.with_values({"payload.mass_kg": -1.0})
+    assert "with_values payload.mass_kg = -1" in str(e.value), str(e.value)
+    import re
+
+    assert not re.search(r"\.toml:\d", str(e.value)), str(e.value)  # no line of the rewritten text
+    err = pickle.loads(pickle.dumps(mvis.ScenarioError("x")))
+    assert isinstance(err, mvis.ScenarioError)
+    here = os.getcwd()
+    try:
+        os.chdir(REPO)
+        rel = mvis.load("scenarios/default.toml")
+        os.chdir(tmp_path)
+        rel.with_values({"strut.stiffness_n_per_m": 2.1e4})
+    finally:
+        os.chdir(here)
+    t = sc.transmissibility(methods="linear", frequencies_hz=[5, 10])
+    assert t["frequency_hz"].dtype == "float64" and t["thd"].dtype == "float64"
+    assert str(t["stable"].dtype) == "boolean" and str(t["settled"].dtype) == "boolean"
+    with pytest.raises(mvis.ScenarioError, match="out="):
+        sc.run(mcap=True)
+
