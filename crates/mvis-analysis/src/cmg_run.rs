@@ -714,17 +714,21 @@ pub fn cmg_analysis(
             })
             .sum()
     };
+    // The lines in band `b` (each counted once, in the band holding its frequency).
+    let line_freqs = &freqs;
+    let in_band = |b: [f64; 2]| {
+        (0..line_freqs.len()).filter(move |&i| line_freqs[i] >= b[0] && line_freqs[i] < b[1])
+    };
+    // The RMS of channels `chans` in band `b` (the wrench's and the sensors' alike).
+    let band_rms = |b: [f64; 2], chans: std::ops::Range<usize>| -> f64 {
+        let lp: f64 = in_band(b).map(|i| line_power(i, chans.clone())).sum();
+        (lp + broadband(chans, b)).sqrt()
+    };
     let bands = settings
         .bands_hz
         .iter()
         .map(|&b| {
-            let in_band: Vec<usize> = (0..freqs.len())
-                .filter(|&i| freqs[i] >= b[0] && freqs[i] < b[1])
-                .collect();
-            let rms = |chans: std::ops::Range<usize>| -> f64 {
-                let lp: f64 = in_band.iter().map(|&i| line_power(i, chans.clone())).sum();
-                (lp + broadband(chans, b)).sqrt()
-            };
+            let rms = |chans| band_rms(b, chans);
             BandRms {
                 band_hz: b,
                 force_n: rms(0..3),
@@ -732,7 +736,7 @@ pub fn cmg_analysis(
                 acceleration_m_s2: rms(12..15),
                 rigid_force_n: rms(6..9),
                 rigid_moment_n_m: rms(9..12),
-                lines: in_band.len(),
+                lines: in_band(b).count(),
             }
         })
         .collect();
@@ -767,14 +771,10 @@ pub fn cmg_analysis(
                 .bands_hz
                 .iter()
                 .map(|&b| {
-                    let in_band: Vec<usize> = (0..freqs.len())
-                        .filter(|&i| freqs[i] >= b[0] && freqs[i] < b[1])
-                        .collect();
-                    let rms = |chans: std::ops::Range<usize>| -> f64 {
-                        let lp: f64 = in_band.iter().map(|&i| line_power(i, chans.clone())).sum();
-                        (lp + broadband(chans, b)).sqrt()
-                    };
-                    (b, levels(&rms))
+                    (
+                        b,
+                        levels(&|chans: std::ops::Range<usize>| band_rms(b, chans)),
+                    )
                 })
                 .collect();
             SensorResult {

@@ -90,6 +90,8 @@ pub struct McapRecorder {
     tmp: PathBuf,
     writer: Option<Writer<BufWriter<File>>>,
     channels: BTreeMap<String, u16>,
+    /// The channel of each recorded sensor's `/sensor/<name>`, in `RunMeta::sensors`' order.
+    sensor_channels: Vec<u16>,
     seq: u32,
     meta: Option<std::sync::Arc<RunMeta>>,
     scene: Option<ScenePose>,
@@ -165,6 +167,7 @@ impl McapRecorder {
             tmp,
             writer: Some(writer),
             channels: BTreeMap::new(),
+            sensor_channels: Vec::new(),
             seq: 0,
             meta: None,
             scene: None,
@@ -183,9 +186,13 @@ impl McapRecorder {
     }
 
     fn write_raw(&mut self, topic: &str, t_ns: u64, bytes: &[u8]) -> Result<(), RecordError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
-            return Ok(());
-        };
+        match self.channels.get(topic) {
+            Some(&channel_id) => self.write_to(channel_id, t_ns, bytes),
+            None => Ok(()),
+        }
+    }
+
+    fn write_to(&mut self, channel_id: u16, t_ns: u64, bytes: &[u8]) -> Result<(), RecordError> {
         self.seq += 1;
         let header = MessageHeader {
             channel_id,
@@ -213,12 +220,13 @@ impl McapRecorder {
         self.w()?.write_metadata(&m).map_err(|e| io(&tmp, e))
     }
 
+    /// Adds a JSON channel with its schema; returns its id.
     fn add_channel(
         &mut self,
         topic: &str,
         schema_name: &str,
         schema: &str,
-    ) -> Result<(), RecordError> {
+    ) -> Result<u16, RecordError> {
         let tmp = self.tmp.clone();
         let e = |x| io(&tmp, x);
         let w = self.w()?;
@@ -229,7 +237,7 @@ impl McapRecorder {
             .add_channel(sid, topic, "json", &BTreeMap::new())
             .map_err(e)?;
         self.channels.insert(topic.to_string(), cid);
-        Ok(())
+        Ok(cid)
     }
 
     /// A scene entity in `world`.
@@ -449,11 +457,9 @@ impl Recorder for McapRecorder {
         if ch.contains(SENSOR_MESSAGE.group) {
             let schema = crate::messages::json_schema(&SENSOR_MESSAGE);
             for s in &meta.sensors {
-                self.add_channel(
-                    &format!("{}/{}", SENSOR_MESSAGE.topic, s.name),
-                    SENSOR_MESSAGE.schema,
-                    &schema,
-                )?;
+                let topic = format!("{}/{}", SENSOR_MESSAGE.topic, s.name);
+                let id = self.add_channel(&topic, SENSOR_MESSAGE.schema, &schema)?;
+                self.sensor_channels.push(id);
             }
         }
         if ch.contains(Channels::TRANSMISSIBILITY) {
@@ -519,16 +525,14 @@ impl Recorder for McapRecorder {
                 self.write_raw(m.topic, tn, buf.as_bytes())?;
             }
         }
-        if meta.options.channels.contains(SENSOR_MESSAGE.group) {
-            for s in &meta.sensors {
-                let ctx = Context {
-                    sensor: Some((s.body, s.point_m)),
-                    ..ctx
-                };
-                crate::messages::write_json(&SENSOR_MESSAGE, f, &ctx, &mut buf)?;
-                let topic = format!("{}/{}", SENSOR_MESSAGE.topic, s.name);
-                self.write_raw(&topic, tn, buf.as_bytes())?;
-            }
+        for k in 0..self.sensor_channels.len() {
+            let s = &meta.sensors[k];
+            let ctx = Context {
+                sensor: Some((s.body, s.point_m)),
+                ..ctx
+            };
+            crate::messages::write_json(&SENSOR_MESSAGE, f, &ctx, &mut buf)?;
+            self.write_to(self.sensor_channels[k], tn, buf.as_bytes())?;
         }
         Ok(())
     }

@@ -79,7 +79,7 @@ pub fn linear_prepared(
             .ok_or(TransmissibilityError::Singular(f))?;
         push_matrix(&mut out, spec, Method::Linear, f, &t);
     }
-    keep_outputs(&mut out, spec);
+    keep_outputs(&mut out, &spec.outputs);
     Ok(out)
 }
 

@@ -210,10 +210,10 @@ fn no_sensor_outputs(spec: &Spec, method: Method) -> Result<(), Transmissibility
     }
 }
 
-/// Keeps the six-axis points whose output the spec reports (and every sensor output).
-fn keep_outputs(points: &mut Vec<Point>, spec: &Spec) {
-    if spec.outputs.len() < 6 {
-        points.retain(|p| p.output >= 6 || spec.outputs.contains(&p.output));
+/// Keeps the six-axis points whose output is among `outputs` (and every sensor output).
+fn keep_outputs(points: &mut Vec<Point>, outputs: &[usize]) {
+    if outputs.len() < 6 {
+        points.retain(|p| p.output >= 6 || outputs.contains(&p.output));
     }
 }
 
@@ -308,8 +308,7 @@ pub fn run_request(
             }
         }
     }
-    let spec = spec_from_request(isolator, req);
-    keep_outputs(&mut out, &spec);
+    keep_outputs(&mut out, &req.outputs);
     // A point without a finite value never counts as settled, whatever the method.
     for p in &mut out {
         if !p.value.is_finite() {
