@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use mvis_test_support::{repo_path, run_mvis, stderr, stdout};
+use mvis_test_support::{assert_refused_at, repo_path, run_mvis, stderr, stdout};
 use serde_json::Value;
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
@@ -90,21 +90,11 @@ fn a_negative_joint_stiffness_is_refused_at_its_key() {
     {
         assert!(base.contains(from), "{from}");
         let text = base.replacen(from, to, 1);
-        let p = dir.path().join(format!("bad{i}.toml"));
-        std::fs::write(&p, &text).unwrap();
-        let out = dir.path().join(format!("o{i}"));
-        let o = run_mvis(EXE, &["run", s(&p), "--out", s(&out)]);
-        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
-        let e = stderr(&o);
         let line = text
             .lines()
             .position(|l| l.starts_with(key.rsplit('.').next().unwrap()) && to.contains(l))
             .unwrap()
             + 1;
-        assert!(
-            e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")),
-            "{to}: {e}"
-        );
-        assert!(!out.exists());
+        assert_refused_at(EXE, "run", dir.path(), i, &text, key, line);
     }
 }

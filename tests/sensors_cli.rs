@@ -10,7 +10,9 @@
 
 use std::path::Path;
 
-use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+use mvis_test_support::{
+    assert_refused_at, python_with_readers, repo_path, run_mvis, run_python, stderr,
+};
 use serde_json::Value;
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
@@ -419,12 +421,6 @@ fn bad_sensors_are_refused_at_their_key() {
         ),
     ];
     for (i, (text, key, line_start, reason)) in cases.iter().enumerate() {
-        let p = dir.path().join(format!("bad{i}.toml"));
-        std::fs::write(&p, text).unwrap();
-        let out = dir.path().join(format!("o{i}"));
-        let o = run_mvis(EXE, &["run", s(&p), "--out", s(&out)]);
-        assert_eq!(o.status.code(), Some(2), "{key}: {}", stderr(&o));
-        let e = stderr(&o);
         // The last line starting so (a duplicate's second entry, the outputs line).
         let line = text
             .lines()
@@ -433,11 +429,8 @@ fn bad_sensors_are_refused_at_their_key() {
             .map(|(k, _)| k + 1)
             .last()
             .unwrap();
-        assert!(
-            e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")) && e.contains(reason),
-            "{key} (line {line}): {e}"
-        );
-        assert!(!out.exists(), "{key}: nothing written");
+        let e = assert_refused_at(EXE, "run", dir.path(), i, text, key, line);
+        assert!(e.contains(reason), "{key}: {e}");
     }
 }
 

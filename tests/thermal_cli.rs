@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use mvis_test_support::{repo_path, run_mvis, stderr, stdout};
+use mvis_test_support::{assert_refused_at, repo_path, run_mvis, stderr, stdout};
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
@@ -174,18 +174,8 @@ fn impossible_temperatures_and_coefficients_are_refused_at_their_key() {
     .enumerate()
     {
         let text = default_with(from, to);
-        let p = dir.path().join(format!("bad{i}.toml"));
-        std::fs::write(&p, &text).unwrap();
-        let out = dir.path().join(format!("o{i}"));
-        let o = run_mvis(EXE, &["run", s(&p), "--out", s(&out)]);
-        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
-        let e = stderr(&o);
         let line = text.lines().position(|l| l.starts_with(to)).unwrap() + 1;
-        assert!(
-            e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")),
-            "{to}: {e}"
-        );
-        assert!(!out.exists());
+        assert_refused_at(EXE, "run", dir.path(), i, &text, key, line);
     }
     // A damper scenario's case temperature too.
     let text =

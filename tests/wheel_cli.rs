@@ -6,7 +6,7 @@
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use mvis_test_support::{repo_path, run_mvis, stderr, stdout};
+use mvis_test_support::{assert_refused_at, repo_path, run_mvis, stderr, stdout};
 use serde_json::Value;
 
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
@@ -255,25 +255,12 @@ fn impossible_wheels_are_refused_at_their_key_and_undamped_bearings_are_warned_a
     for (i, (from, to, command, key)) in cases.iter().enumerate() {
         assert!(base.contains(from), "{from}");
         let text = base.replacen(from, to, 1);
-        let p = dir.path().join(format!("bad{i}.toml"));
-        std::fs::write(&p, &text).unwrap();
-        let out = dir.path().join(format!("o{i}"));
-        let o = run_mvis(
-            EXE,
-            &[command, p.to_str().unwrap(), "--out", out.to_str().unwrap()],
-        );
-        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
-        let e = stderr(&o);
         let line = text
             .lines()
             .position(|l| l.starts_with(key.rsplit('.').next().unwrap()))
             .unwrap()
             + 1;
-        assert!(
-            e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")),
-            "{to}: {e}"
-        );
-        assert!(!out.exists(), "{to}: wrote {}", out.display());
+        assert_refused_at(EXE, command, dir.path(), i, &text, key, line);
     }
     let p = dir.path().join("undamped.toml");
     std::fs::write(

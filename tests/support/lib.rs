@@ -164,6 +164,33 @@ pub fn python_with_readers(venv_root: &Path) -> PathBuf {
     python
 }
 
+/// Writes `text` as `bad{i}.toml` in `dir`, runs `mvis <command>` on it with `--out`, and checks
+/// the refusal: exit 2, the message names `key` at `bad{i}.toml:{line}:`, and the output folder
+/// is not created. Returns the message.
+pub fn assert_refused_at(
+    exe: &str,
+    command: &str,
+    dir: &Path,
+    i: usize,
+    text: &str,
+    key: &str,
+    line: usize,
+) -> String {
+    let p = dir.join(format!("bad{i}.toml"));
+    std::fs::write(&p, text).expect("the scenario is written");
+    let out = dir.join(format!("o{i}"));
+    let path = |p: &Path| p.to_str().expect("a UTF-8 path").to_string();
+    let o = run_mvis(exe, &[command, &path(&p), "--out", &path(&out)]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{key}: {e}");
+    assert!(
+        e.contains(key) && e.contains(&format!("bad{i}.toml:{line}:")),
+        "{key} (line {line}): {e}"
+    );
+    assert!(!out.exists(), "{key}: wrote {}", out.display());
+    e
+}
+
 /// `python -m pip install --quiet --disable-pip-version-check`, for the caller's arguments.
 pub fn pip_install(python: &Path) -> Command {
     let mut c = Command::new(python);
