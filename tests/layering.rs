@@ -28,10 +28,11 @@ const LAYERS: [(&str, u8); 12] = [
 ];
 
 /// Outside crates the physics layer must not use.
-const NOT_IN_PHYSICS: [&str; 6] = [
+const NOT_IN_PHYSICS: [&str; 7] = [
     "rapier3d-f64",
     "toml",
     "mcap",
+    "foxglove",
     "rerun",
     "plotters",
     "urdf-rs",

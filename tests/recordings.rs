@@ -9,6 +9,9 @@ use std::path::Path;
 
 use mvis_test_support::{python_with_readers, repo_path, run_python, run_quiet};
 
+#[path = "support/mcap_read.rs"]
+mod mcap_read;
+
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
 /// A short recorded run: the default design, 0.5 s (recorded at 1600 Hz, 2.5× the 610 Hz
@@ -65,9 +68,9 @@ fn mcap_round_trip_with_the_rust_reader() {
         assert!(topics.values().any(|x| x == t), "{t} in {topics:?}");
     }
     for c in summary.channels.values() {
-        assert_eq!(c.message_encoding, "json");
+        assert_eq!(c.message_encoding, "protobuf");
         let s = c.schema.as_ref().expect("every channel has a schema");
-        assert_eq!(s.encoding, "jsonschema");
+        assert_eq!(s.encoding, "protobuf");
         match c.topic.as_str() {
             "/tf" => assert_eq!(s.name, "foxglove.FrameTransform"),
             "/scene" | "/scene/static" => assert_eq!(s.name, "foxglove.SceneUpdate"),
@@ -94,17 +97,16 @@ fn mcap_round_trip_with_the_rust_reader() {
     // 120 Hz scene frames (every 14th recorded frame).
     assert_eq!(count("/scene"), 800_u64.div_ceil(14));
     assert_eq!(count("/transmissibility"), 6);
-    // log_time is simulation time, monotonic per channel.
-    let mut last: BTreeMap<u16, u64> = BTreeMap::new();
+    // log_time is simulation time, monotonic per channel; each message decodes under its
+    // schema (prost-reflect) and its timestamp is its log time.
+    let mut last: BTreeMap<String, u64> = BTreeMap::new();
     let mut n = 0;
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        let prev = last.insert(m.channel.id, m.log_time).unwrap_or(0);
-        assert!(m.log_time >= prev, "{} not monotonic", m.channel.topic);
-        if m.channel.topic == "/struts" {
-            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            assert!((v["t_s"].as_f64().unwrap() * 1e9 - m.log_time as f64).abs() < 1.0);
-            assert_eq!(v["tension_n"].as_array().unwrap().len(), 6);
+    for m in mcap_read::decode_all(&bytes) {
+        let prev = last.insert(m.topic.clone(), m.log_time).unwrap_or(0);
+        assert!(m.log_time >= prev, "{} not monotonic", m.topic);
+        if m.topic == "/struts" {
+            assert_eq!(m.stamp_ns, Some(m.log_time));
+            assert_eq!(m.value["tension_n"].as_array().unwrap().len(), 6);
         }
         n += 1;
     }
@@ -121,6 +123,20 @@ fn mcap_round_trip_with_the_rust_reader() {
     assert_eq!(run_status(&bytes)["complete"], "true");
 }
 
+/// run.mcap stays compact (issue 20): protobuf, deviations from rest as `float`. The short
+/// run's 800 frames (each with /tf, /struts, /payload/motion, /payload/twist, /disturbance
+/// and /base/wrench, a scene every 14th) measured 548 802 bytes; with doubles everywhere
+/// 727 704 (+33 %). The hand-written JSON writer's default run was 1.94× the SDK's (6.77 MB
+/// against 3.49 MB). The bound has a 10 % margin, so that doubles everywhere or JSON fail it.
+#[test]
+fn the_recording_stays_compact() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    run(dir.path(), &sc);
+    let bytes = std::fs::metadata(dir.path().join("run.mcap")).unwrap().len();
+    assert!(bytes < 604_000, "run.mcap is {bytes} bytes");
+}
+
 #[test]
 fn independent_python_readers_accept_both_files() {
     let dir = tempfile::tempdir().unwrap();
@@ -130,19 +146,30 @@ fn independent_python_readers_accept_both_files() {
     let mcap_check = r#"
 import json, sys
 from mcap.reader import make_reader, NonSeekingReader
+from mcap_protobuf.decoder import DecoderFactory
 path = sys.argv[1]
 with open(path, "rb") as f:
     counts = {}
-    for schema, channel, message in NonSeekingReader(f, validate_crcs=True).iter_messages(log_time_order=False):
+    reader = NonSeekingReader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, doc in reader.iter_decoded_messages(log_time_order=False):
         counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        doc = json.loads(message.data)
+        assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
+        assert type(doc).DESCRIPTOR.full_name == schema.name, (schema.name, channel.topic)
         if channel.topic == "/tf":
-            assert schema.name == "foxglove.FrameTransform" and schema.encoding == "jsonschema"
-            assert set(doc) >= {"timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"}, doc
-            assert set(doc["timestamp"]) == {"sec", "nsec"} and set(doc["rotation"]) == {"x", "y", "z", "w"}
+            assert schema.name == "foxglove.FrameTransform"
+            assert doc.timestamp.seconds * 10**9 + doc.timestamp.nanos == message.log_time
+            assert doc.parent_frame_id == "world" and doc.child_frame_id in ("base", "payload", "payload_magnified")
+            q = doc.rotation
+            assert abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1) < 1e-12
         if channel.topic == "/scene":
             assert schema.name == "foxglove.SceneUpdate"
-            assert {"deletions", "entities"} <= set(doc)
+            assert [e.id for e in doc.entities][:2] == ["payload", "struts"]
+        if channel.topic == "/struts":
+            assert schema.name == "mvis.StrutStates" and len(doc.tension_n) == 6
+            assert doc.timestamp.seconds * 10**9 + doc.timestamp.nanos == message.log_time
+        if channel.topic == "/transmissibility":
+            assert schema.name == "mvis.TransmissibilityPoint"
+            assert doc.method == "linear" and len(doc.pairs) == 36, doc
 with open(path, "rb") as f:
     r = make_reader(f, validate_crcs=True)
     s = r.get_summary()

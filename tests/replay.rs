@@ -12,6 +12,9 @@ use mvis_test_support::{
     stderr, with_file_lock,
 };
 
+#[path = "support/mcap_read.rs"]
+mod mcap_read;
+
 const EXE: &str = env!("CARGO_BIN_EXE_mvis");
 
 /// The default design, shortened; `extra` replaces the `[recording]` channels line.
@@ -51,20 +54,9 @@ fn run(dir: &Path, scenario: &Path) -> String {
     run_quiet(EXE, scenario, dir)
 }
 
-/// Messages of one topic: (log time [s], JSON).
+/// Messages of one topic: (log time [s], the protobuf message as JSON).
 fn messages(mcap_path: &Path, topic: &str) -> Vec<(f64, serde_json::Value)> {
-    let bytes = std::fs::read(mcap_path).unwrap();
-    mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == topic)
-        .map(|m| {
-            (
-                m.log_time as f64 * 1e-9,
-                serde_json::from_slice(&m.data).unwrap(),
-            )
-        })
-        .collect()
+    mcap_read::messages(&std::fs::read(mcap_path).unwrap(), topic)
 }
 
 /// The metadata record `name` of a finalised MCAP file.
@@ -209,6 +201,16 @@ fn every_mcap_topic_decodes_in_foxglove() {
         assert!(c["messages"].as_u64().unwrap() > 0, "{c}");
         assert_eq!(c["decoded"], c["messages"], "{c}");
         assert!(c["error"].is_null(), "{c}");
+        // Protobuf throughout, under Foxglove's own schema names where Foxglove has one.
+        assert_eq!(c["schema_encoding"], "protobuf", "{c}");
+        assert_eq!(c["message_encoding"], "protobuf", "{c}");
+        let schema = c["schema"].as_str().unwrap();
+        match want {
+            "/tf" => assert_eq!(schema, "foxglove.FrameTransform"),
+            "/scene" | "/scene/static" => assert_eq!(schema, "foxglove.SceneUpdate"),
+            "/transmissibility/bode" => assert_eq!(schema, "foxglove.CompressedImage"),
+            _ => assert!(schema.starts_with("mvis."), "{c}"),
+        }
     }
     // The checker itself fails on a schema Foxglove rejects (its self-test covers the rule
     // set); here the old /transmissibility schema, written by hand, is rejected.

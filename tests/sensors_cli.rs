@@ -123,14 +123,17 @@ fn the_shipped_scenario_reports_what_reaches_each_sensor() {
     let mcap_check = r#"
 import json, sys
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 counts, schemas = {}, {}
 with open(sys.argv[1], "rb") as f:
-    for schema, channel, message in make_reader(f, validate_crcs=True).iter_messages():
+    reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, doc in reader.iter_decoded_messages():
         counts[channel.topic] = counts.get(channel.topic, 0) + 1
         if channel.topic.startswith("/sensor/"):
-            doc = json.loads(message.data)
-            assert set(doc) == {"timestamp", "t_s", "frame_id", "acceleration_m_s2", "angular_rate_rad_s", "jitter_urad"}, doc
-            assert set(doc["jitter_urad"]) == {"x", "y", "z"}
+            fields = [f.name for f in doc.DESCRIPTOR.fields]
+            assert fields == ["timestamp", "frame_id", "acceleration_m_s2", "angular_rate_rad_s", "jitter_urad"], fields
+            assert [f.name for f in doc.jitter_urad.DESCRIPTOR.fields] == ["x", "y", "z"]
+            assert doc.frame_id == "world"
             schemas[channel.topic] = schema.name
 print(json.dumps({"counts": counts, "schemas": schemas}, sort_keys=True))
 "#;

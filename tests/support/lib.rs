@@ -107,13 +107,19 @@ pub fn list_dir(dir: &Path) -> Vec<String> {
     v
 }
 
-/// The pinned versions of the independent Python readers.
-pub const PY_PACKAGES: [&str; 2] = ["mcap==1.6.0", "rerun-sdk==0.36.3"];
+/// The pinned versions of the independent Python readers: `mcap` and its protobuf decoder
+/// (`mcap-protobuf-support`, on Google's `protobuf`) for run.mcap, `rerun-sdk` for run.rrd.
+pub const PY_PACKAGES: [&str; 4] = [
+    "mcap==1.6.0",
+    "mcap-protobuf-support==0.6.0",
+    "protobuf==7.37.1",
+    "rerun-sdk==0.36.3",
+];
 
 /// A Python interpreter with the pinned readers installed: `$MVIS_PYTHON` if set (the
 /// `.ci/run` venv), else a venv created once under `venv_root` (the test's
 /// CARGO_TARGET_TMPDIR) from the package registry. Creation is serialised with a lock file so
-/// that parallel tests share one venv.
+/// that parallel tests share one venv; a venv made for other pins is brought up to these.
 pub fn python_with_readers(venv_root: &Path) -> PathBuf {
     if let Some(p) = std::env::var_os("MVIS_PYTHON") {
         return PathBuf::from(p);
@@ -121,12 +127,14 @@ pub fn python_with_readers(venv_root: &Path) -> PathBuf {
     let venv = venv_root.join("mvis-pyenv");
     let python = venv.join("bin").join("python");
     let marker = venv.join(".mvis-ready");
+    let pins = PY_PACKAGES.join("\n");
+    let ready = || std::fs::read_to_string(&marker).is_ok_and(|m| m == pins);
     std::fs::create_dir_all(venv_root).expect("venv root");
     let lock_path = venv_root.join("mvis-pyenv.lock");
     // A crude cross-process lock: create_new succeeds for exactly one process.
     let mut waited = 0;
     loop {
-        if marker.exists() {
+        if ready() {
             return python;
         }
         match std::fs::OpenOptions::new()
@@ -159,7 +167,7 @@ pub fn python_with_readers(venv_root: &Path) -> PathBuf {
         run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
     }
     run(pip_install(&python).args(PY_PACKAGES));
-    std::fs::write(&marker, PY_PACKAGES.join("\n")).expect("marker");
+    std::fs::write(&marker, &pins).expect("marker");
     let _ = std::fs::remove_file(&lock_path);
     python
 }

@@ -4,8 +4,9 @@
 //! nothing about file formats. This crate has the interface, the plain data it records
 //! (frames, transmissibility curves, spectra), the description of every recorded message
 //! ([`messages`], shared by the MCAP and Rerun sinks, so that a schema and its writer cannot
-//! drift), the 3D scene's pose ([`scene`]) and the MCAP sink ([`mcap_sink::McapRecorder`],
-//! Foxglove conventions); the Rerun sink lives in `mvis-rerun` (its dependency tree is large,
+//! drift), the 3D scene's pose ([`scene`]) and the MCAP sink ([`mcap_sink::McapRecorder`]:
+//! the Foxglove SDK's typed protobuf messages and MCAP writer, with [`proto`] describing
+//! mvis's own channels); the Rerun sink lives in `mvis-rerun` (its dependency tree is large,
 //! so the physics crates build without it). It depends on no solver: what it records is
 //! the plain data of `mvis_hexapod::output` and `mvis_cmg`.
 //!
@@ -24,6 +25,7 @@
 pub mod background;
 pub mod mcap_sink;
 pub mod messages;
+pub mod proto;
 pub mod scene;
 
 pub use background::BackgroundRecorders;

@@ -1,42 +1,53 @@
-//! The MCAP sink, with Foxglove's conventions (DESIGN.md §7): schema encoding `jsonschema`,
-//! message encoding `json`; `foxglove.FrameTransform` on `/tf`, `foxglove.SceneUpdate` on
-//! `/scene/static` (once: the fixed base, legend and strut labels) and `/scene` (at the
-//! scene rate), `foxglove.CompressedImage` on `/transmissibility/bode`; the time-series
-//! channels of [`crate::messages`] (their schemas and writers from one description);
-//! `/transmissibility` per method, amplitude and frequency. `log_time` = simulation time in
-//! ns. Metadata records: `mvis` (version, title, magnification, rates, settle
-//! time), `scenario`, `model`, `urdf`, `run_status`. zstd chunks of 1 MiB stream to disk as
-//! they fill, so memory stays flat.
+//! The MCAP sink, written with the Foxglove SDK (the `foxglove` crate's MCAP writer, on a
+//! context of its own per recording) in Foxglove's conventions (DESIGN.md §7): protobuf
+//! messages throughout. The SDK's typed messages carry Foxglove's schemas:
+//! `foxglove.FrameTransform` on `/tf`, `foxglove.SceneUpdate` on `/scene/static` (once: the
+//! fixed base, legend and strut labels) and `/scene` (at the scene rate),
+//! `foxglove.CompressedImage` on `/transmissibility/bode`. mvis's own channels have protobuf
+//! schemas generated from one description each ([`crate::proto`]): the time-series messages of
+//! [`crate::messages`] and `/transmissibility` (`mvis.TransmissibilityPoint`, per method,
+//! amplitude and frequency). `log_time` = simulation time in ns. Metadata records: `mvis`
+//! (version, title, magnification, rates, settle time), `scenario`, `model`, `urdf`,
+//! `run_status`. zstd chunks stream to disk as they fill, so memory stays flat.
 //!
 //! `/tf` holds `base` (written once when the base does not move), `payload` (the true pose,
 //! every frame) and `payload_magnified` (the pose the scene draws, [`crate::scene`], at the
 //! scene rate); the scene's entities are in `world`.
 //!
-//! Determinism: the library string is fixed and zstd runs single-threaded, so the same run
-//! gives the same bytes.
+//! Errors: the SDK logs a failed write as a warning and carries on, so the file is written
+//! through [`Latched`], which keeps the first I/O error; every frame checks it, and a failed
+//! write fails the recording.
+//!
+//! Determinism: the library string is the SDK's (fixed per build), channels enter the file in
+//! the order they are first written, sequence numbers count per channel, and zstd runs
+//! single-threaded, so the same run gives the same bytes.
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions, Writer};
+use foxglove::messages::{
+    ArrowPrimitive, Color, CompressedImage, CubePrimitive, FrameTransform, KeyValuePair,
+    LinePrimitive, Point3 as FgPoint3, Pose, Quaternion, SceneEntity, SceneUpdate, TextPrimitive,
+    Timestamp, Vector3 as FgVector3, line_primitive,
+};
+use foxglove::{
+    Channel, McapCompression, McapWriteOptions, McapWriterHandle, PartialMetadata, RawChannel,
+    Schema,
+};
 use nalgebra::{Isometry3, Point3, Vector3};
-use serde_json::{Value, json};
 
-use crate::messages::{Context, MESSAGES, SENSOR_MESSAGE};
+use crate::messages::{Context, MESSAGES, Message, SENSOR_MESSAGE};
+use crate::proto::{Encoder, FieldDesc, Kind, MessageDesc};
 use crate::scene::ScenePose;
 use crate::{
     Channels, Frame, RecordError, Recorder, RunMeta, RunStatus, STRUT_COLORS, SpectraRecord,
     TransmissibilityRecord, tension_color,
 };
 
-const FRAME_TRANSFORM_SCHEMA: &str = include_str!("../schemas/foxglove.FrameTransform.json");
-const SCENE_UPDATE_SCHEMA: &str = include_str!("../schemas/foxglove.SceneUpdate.json");
-const COMPRESSED_IMAGE_SCHEMA: &str = include_str!("../schemas/foxglove.CompressedImage.json");
-
-/// Every topic the sink may write.
+/// Every topic the sink may write (besides `/sensor/<name>`).
 pub const TOPICS: [&str; 10] = [
     "/tf",
     "/scene/static",
@@ -50,49 +61,115 @@ pub const TOPICS: [&str; 10] = [
     "/transmissibility/bode",
 ];
 
-/// The JSON schema of `/transmissibility`: every nested object names its properties (the
-/// Foxglove app's schema parser rejects an object without them).
-pub fn transmissibility_schema() -> String {
-    json!({
-        "title": "mvis.TransmissibilityPoint",
-        "description": "Every input/output pair of one method at one excitation amplitude and frequency. log_time orders the points after the run (1 ns apart); frequency_hz is the abscissa.",
-        "type": "object",
-        "properties": {
-            "kind": {"type": "string", "description": "force | motion"},
-            "method": {"type": "string", "description": "linear | equivalent_linear | time_domain | harmonic_balance"},
-            "frequency_hz": {"type": "number", "description": "frequency [Hz]"},
-            "excitation_amplitude": {"type": "number", "description": "excitation amplitude [N, N·m, m or rad]"},
-            "pairs": {
-                "type": "array",
-                "description": "the pairs at this point",
-                "items": {
-                    "type": "object",
-                    "properties": {
-                        "input": {"type": "string", "description": "input axis"},
-                        "output": {"type": "string", "description": "output axis"},
-                        "magnitude": {"type": "number", "description": "|T|"},
-                        "magnitude_db": {"type": "number", "description": "20·log10|T| [dB]"},
-                        "phase_deg": {"type": "number", "description": "phase [deg]"},
-                        "thd": {"type": "number", "description": "total harmonic distortion"}
-                    },
-                    "required": ["input", "output", "magnitude", "magnitude_db", "phase_deg", "thd"]
-                }
-            }
+/// `mvis.TransmissibilityPoint`: every input/output pair of one method at one excitation
+/// amplitude and frequency (`log_time` orders the points after the run, 1 ns apart;
+/// `frequency_hz` is the abscissa), and its `mvis.TransmissibilityPair`s.
+pub fn transmissibility_desc() -> (MessageDesc, MessageDesc) {
+    (
+        MessageDesc {
+            name: "TransmissibilityPoint",
+            fields: vec![
+                // force | motion
+                FieldDesc::one("kind", 1, Kind::String),
+                // linear | equivalent_linear | time_domain | harmonic_balance
+                FieldDesc::one("method", 2, Kind::String),
+                // [Hz]
+                FieldDesc::one("frequency_hz", 3, Kind::Double),
+                // [N, N·m, m or rad]
+                FieldDesc::one("excitation_amplitude", 4, Kind::Double),
+                FieldDesc::many("pairs", 5, Kind::Message("TransmissibilityPair")),
+            ],
         },
-        "required": ["kind", "method", "frequency_hz", "excitation_amplitude", "pairs"]
-    })
-    .to_string()
+        MessageDesc {
+            name: "TransmissibilityPair",
+            fields: vec![
+                // an input axis
+                FieldDesc::one("input", 1, Kind::String),
+                // an output axis or sensor:<name>:<quantity>
+                FieldDesc::one("output", 2, Kind::String),
+                // |T|
+                FieldDesc::one("magnitude", 3, Kind::Double),
+                // 20·log10|T| [dB]
+                FieldDesc::one("magnitude_db", 4, Kind::Double),
+                // [deg]
+                FieldDesc::one("phase_deg", 5, Kind::Double),
+                // total harmonic distortion
+                FieldDesc::one("thd", 6, Kind::Double),
+            ],
+        },
+    )
+}
+
+/// The schema of `/transmissibility` (a serialized `FileDescriptorSet`).
+pub fn transmissibility_schema() -> Result<Vec<u8>, RecordError> {
+    let (point, pair) = transmissibility_desc();
+    crate::proto::file_descriptor_set(&point, &[pair])
+}
+
+/// What the recorder writes to (a buffered file).
+pub trait Sink: Write + Seek + Send {}
+
+impl<T: Write + Seek + Send> Sink for T {}
+
+/// A writer that keeps its first I/O error, which the SDK would only log.
+pub struct Latched {
+    inner: Box<dyn Sink>,
+    error: Arc<Mutex<Option<String>>>,
+}
+
+impl Latched {
+    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r
+            && let Ok(mut g) = self.error.lock()
+            && g.is_none()
+        {
+            *g = Some(e.to_string());
+        }
+        r
+    }
+}
+
+impl Write for Latched {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.inner.write(buf);
+        self.keep(r)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.inner.flush();
+        self.keep(r)
+    }
+}
+
+impl Seek for Latched {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        let r = self.inner.seek(pos);
+        self.keep(r)
+    }
+}
+
+/// One of mvis's own time-series channels.
+struct Series {
+    message: &'static Message,
+    desc: MessageDesc,
+    channel: Arc<RawChannel>,
 }
 
 /// The MCAP recorder.
 pub struct McapRecorder {
     path: PathBuf,
     tmp: PathBuf,
-    writer: Option<Writer<BufWriter<File>>>,
-    channels: BTreeMap<String, u16>,
-    /// The channel of each recorded sensor's `/sensor/<name>`, in `RunMeta::sensors`' order.
-    sensor_channels: Vec<u16>,
-    seq: u32,
+    context: Arc<foxglove::Context>,
+    writer: Option<McapWriterHandle<Latched>>,
+    error: Arc<Mutex<Option<String>>>,
+    tf: Option<Channel<FrameTransform>>,
+    scene_channel: Option<Channel<SceneUpdate>>,
+    series: Vec<Series>,
+    /// Each recorded sensor's `/sensor/<name>`, in `RunMeta::sensors`' order.
+    sensors: Vec<Series>,
+    transmissibility_channel: Option<Arc<RawChannel>>,
+    bode: Option<Channel<CompressedImage>>,
+    encoder: Encoder,
     meta: Option<std::sync::Arc<RunMeta>>,
     scene: Option<ScenePose>,
     last_ns: u64,
@@ -112,42 +189,59 @@ fn ns(t_s: f64) -> u64 {
     (t_s * 1e9).round().max(0.0) as u64
 }
 
-fn stamp(t_s: f64) -> Value {
-    let n = ns(t_s);
-    json!({"sec": n / 1_000_000_000, "nsec": n % 1_000_000_000})
+fn stamp(t_ns: u64) -> Timestamp {
+    Timestamp::new(
+        (t_ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32,
+        (t_ns % 1_000_000_000) as u32,
+    )
 }
 
-// The scene is for display: its numbers are written with f32 precision (7 digits), which
-// halves its size; the true values are in /tf and the time-series topics at full precision.
-fn v3(v: &Vector3<f64>) -> Value {
-    json!({"x": v.x as f32, "y": v.y as f32, "z": v.z as f32})
+fn at(t_ns: u64) -> PartialMetadata {
+    PartialMetadata::with_log_time(t_ns)
 }
 
-fn pose(p: &Isometry3<f64>) -> Value {
-    let q = p.rotation;
-    json!({"position": v3(&p.translation.vector), "orientation": {"x": q.i as f32, "y": q.j as f32, "z": q.k as f32, "w": q.w as f32}})
+// The scene is for display: its numbers are rounded to f32 precision (7 digits), which
+// compresses them well; the true values are in /tf and the time-series topics.
+fn r(x: f64) -> f64 {
+    f64::from(x as f32)
 }
 
-fn color(c: [f64; 4]) -> Value {
-    json!({"r": c[0] as f32, "g": c[1] as f32, "b": c[2] as f32, "a": c[3] as f32})
-}
-
-/// Standard base64 (RFC 4648) of `data`.
-pub fn base64(data: &[u8]) -> String {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
-    for c in data.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(T[((n >> (18 - 6 * k)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
+fn v3(v: &Vector3<f64>) -> FgVector3 {
+    FgVector3 {
+        x: r(v.x),
+        y: r(v.y),
+        z: r(v.z),
     }
-    out
+}
+
+fn p3(v: &Vector3<f64>) -> FgPoint3 {
+    FgPoint3 {
+        x: r(v.x),
+        y: r(v.y),
+        z: r(v.z),
+    }
+}
+
+fn pose(p: &Isometry3<f64>) -> Pose {
+    let q = p.rotation;
+    Pose {
+        position: Some(v3(&p.translation.vector)),
+        orientation: Some(Quaternion {
+            x: r(q.i),
+            y: r(q.j),
+            z: r(q.k),
+            w: r(q.w),
+        }),
+    }
+}
+
+fn color(c: [f64; 4]) -> Color {
+    Color {
+        r: r(c[0]),
+        g: r(c[1]),
+        b: r(c[2]),
+        a: r(c[3]),
+    }
 }
 
 impl McapRecorder {
@@ -155,20 +249,38 @@ impl McapRecorder {
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("mcap.partial");
         let file = File::create(&tmp).map_err(|e| io(&tmp, e))?;
-        let writer = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
+        Self::create_on(path, Box::new(BufWriter::new(file)))
+    }
+
+    /// A recorder writing to `out`, which stands for `path`'s temporary sibling.
+    fn create_on(path: &Path, out: Box<dyn Sink>) -> Result<Self, RecordError> {
+        let tmp = path.with_extension("mcap.partial");
+        let error = Arc::new(Mutex::new(None));
+        let options = McapWriteOptions::new()
+            .compression(Some(McapCompression::Zstd))
             .compression_threads(0)
-            .library("mvis")
-            .profile("")
-            .create(BufWriter::new(file))
+            .profile("");
+        let context = foxglove::Context::new();
+        let writer = context
+            .mcap_writer_with_options(options)
+            .create(Latched {
+                inner: out,
+                error: error.clone(),
+            })
             .map_err(|e| io(&tmp, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             tmp,
+            context,
             writer: Some(writer),
-            channels: BTreeMap::new(),
-            sensor_channels: Vec::new(),
-            seq: 0,
+            error,
+            tf: None,
+            scene_channel: None,
+            series: Vec::new(),
+            sensors: Vec::new(),
+            transmissibility_channel: None,
+            bode: None,
+            encoder: Encoder::new(),
             meta: None,
             scene: None,
             last_ns: 0,
@@ -178,96 +290,99 @@ impl McapRecorder {
         })
     }
 
-    fn w(&mut self) -> Result<&mut Writer<BufWriter<File>>, RecordError> {
-        let tmp = self.tmp.clone();
-        self.writer
-            .as_mut()
-            .ok_or_else(|| io(&tmp, "already finished"))
-    }
-
-    fn write_raw(&mut self, topic: &str, t_ns: u64, bytes: &[u8]) -> Result<(), RecordError> {
-        match self.channels.get(topic) {
-            Some(&channel_id) => self.write_to(channel_id, t_ns, bytes),
-            None => Ok(()),
+    /// The first write error, if any.
+    fn check(&self) -> Result<(), RecordError> {
+        match self.error.lock() {
+            Ok(g) => match g.as_ref() {
+                Some(e) => Err(io(&self.tmp, e)),
+                None => Ok(()),
+            },
+            Err(_) => Err(io(&self.tmp, "the writer's error latch is poisoned")),
         }
     }
 
-    fn write_to(&mut self, channel_id: u16, t_ns: u64, bytes: &[u8]) -> Result<(), RecordError> {
-        self.seq += 1;
-        let header = MessageHeader {
-            channel_id,
-            sequence: self.seq,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        let tmp = self.tmp.clone();
-        self.w()?
-            .write_to_known_channel(&header, bytes)
-            .map_err(|e| io(&tmp, e))
-    }
-
-    fn write(&mut self, topic: &'static str, t_ns: u64, v: &Value) -> Result<(), RecordError> {
-        let bytes = serde_json::to_vec(v).map_err(|e| RecordError::Encode(e.to_string()))?;
-        self.write_raw(topic, t_ns, &bytes)
+    fn w(&self) -> Result<&McapWriterHandle<Latched>, RecordError> {
+        self.writer
+            .as_ref()
+            .ok_or_else(|| io(&self.tmp, "already finished"))
     }
 
     fn metadata(&mut self, name: &str, pairs: Vec<(&str, String)>) -> Result<(), RecordError> {
-        let m = Metadata {
-            name: name.into(),
-            metadata: pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
-        };
-        let tmp = self.tmp.clone();
-        self.w()?.write_metadata(&m).map_err(|e| io(&tmp, e))
+        let m: BTreeMap<String, String> =
+            pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        self.w()?
+            .write_metadata(name, m)
+            .map_err(|e| io(&self.tmp, e))?;
+        self.check()
     }
 
-    /// Adds a JSON channel with its schema; returns its id.
-    fn add_channel(
-        &mut self,
+    fn typed<T: foxglove::Encode>(&self, topic: &str) -> Channel<T> {
+        self.context.channel_builder(topic).build::<T>()
+    }
+
+    /// A protobuf channel with mvis's own schema.
+    fn raw(
+        &self,
         topic: &str,
         schema_name: &str,
-        schema: &str,
-    ) -> Result<u16, RecordError> {
-        let tmp = self.tmp.clone();
-        let e = |x| io(&tmp, x);
-        let w = self.w()?;
-        let sid = w
-            .add_schema(schema_name, "jsonschema", schema.as_bytes())
-            .map_err(e)?;
-        let cid = w
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .map_err(e)?;
-        self.channels.insert(topic.to_string(), cid);
-        Ok(cid)
+        schema: Vec<u8>,
+    ) -> Result<Arc<RawChannel>, RecordError> {
+        self.context
+            .channel_builder(topic)
+            .message_encoding("protobuf")
+            .schema(Schema::new(schema_name, "protobuf", schema))
+            .build_raw()
+            .map_err(|e| RecordError::Encode(format!("{topic}: {e}")))
     }
 
-    /// A scene entity in `world`.
-    #[allow(clippy::too_many_arguments)]
-    fn entity(
-        meta: &RunMeta,
-        t_s: f64,
-        id: &str,
-        cubes: Vec<Value>,
-        lines: Vec<Value>,
-        arrows: Vec<Value>,
-        texts: Vec<Value>,
-    ) -> Value {
-        json!({
-            "timestamp": stamp(t_s), "frame_id": "world", "id": id,
-            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": false,
-            "metadata": [{"key": "magnification", "value": format!("{}", meta.options.magnification)}],
-            "arrows": arrows, "cubes": cubes, "spheres": [], "cylinders": [], "lines": lines,
-            "triangles": [], "texts": texts, "models": []
+    fn series(&self, m: &'static Message, topic: &str) -> Result<Series, RecordError> {
+        let (desc, nested) = crate::messages::proto_desc(m);
+        let schema = crate::proto::file_descriptor_set(&desc, &nested)?;
+        Ok(Series {
+            message: m,
+            desc,
+            channel: self.raw(topic, m.schema, schema)?,
         })
     }
 
-    fn text(at: Vector3<f64>, s: String, c: [f64; 4], size: f64) -> Value {
-        json!({"pose": pose(&Isometry3::translation(at.x, at.y, at.z)), "billboard": true, "font_size": size, "scale_invariant": true, "color": color(c), "text": s})
+    /// A scene entity in `world`.
+    fn entity(meta: &RunMeta, t_ns: u64, id: &str) -> SceneEntity {
+        SceneEntity {
+            timestamp: Some(stamp(t_ns)),
+            frame_id: "world".into(),
+            id: id.into(),
+            lifetime: None,
+            frame_locked: false,
+            metadata: vec![KeyValuePair {
+                key: "magnification".into(),
+                value: format!("{}", meta.options.magnification),
+            }],
+            ..Default::default()
+        }
+    }
+
+    fn text(at: Vector3<f64>, s: String, c: [f64; 4], size: f64) -> TextPrimitive {
+        TextPrimitive {
+            pose: Some(pose(&Isometry3::translation(at.x, at.y, at.z))),
+            billboard: true,
+            font_size: size,
+            scale_invariant: true,
+            color: Some(color(c)),
+            text: s,
+        }
+    }
+
+    fn cube(b: &crate::SceneBox, at: &Isometry3<f64>, c: [f64; 4]) -> CubePrimitive {
+        CubePrimitive {
+            pose: Some(pose(at)),
+            size: Some(v3(&b.size_m)),
+            color: Some(color(c)),
+        }
     }
 
     /// `/scene/static`, written once: the base (unless it moves), the legend and the strut
     /// labels (0–5, in the plots' strut colours, a third of the way up each strut at rest).
-    fn scene_static(meta: &RunMeta) -> Value {
-        let mut entities = Vec::new();
+    fn scene_static(meta: &RunMeta) -> SceneUpdate {
         let (centre, radius) = crate::scene::extent(meta);
         let e = meta.options.magnification;
         let s = meta.tension_scale_n;
@@ -308,26 +423,30 @@ impl McapRecorder {
         let cubes = if meta.base_moves {
             Vec::new()
         } else {
-            meta.base_boxes.iter().map(|b| json!({"pose": pose(&b.pose), "size": v3(&b.size_m), "color": color([0.45, 0.47, 0.5, 1.0])})).collect()
+            meta.base_boxes
+                .iter()
+                .map(|b| Self::cube(b, &b.pose, BASE_COLOR))
+                .collect()
         };
-        entities.push(Self::entity(
-            meta,
-            0.0,
-            "static",
-            cubes,
-            Vec::new(),
-            Vec::new(),
-            texts,
-        ));
-        json!({"deletions": [], "entities": entities})
+        SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![SceneEntity {
+                cubes,
+                texts,
+                ..Self::entity(meta, 0, "static")
+            }],
+        }
     }
 
     /// `/scene` at the scene rate: the payload (magnified), the struts, the spin axis (and
     /// the base if it moves).
-    fn scene_update(meta: &RunMeta, f: &Frame, shown: &Isometry3<f64>) -> Value {
-        let t = f.out.t_s;
+    fn scene_update(meta: &RunMeta, f: &Frame, shown: &Isometry3<f64>, tn: u64) -> SceneUpdate {
         let base_pose = f.out.base_pose;
-        let payload_cubes = meta.payload_boxes.iter().map(|b| json!({"pose": pose(&(shown * b.pose)), "size": v3(&b.size_m), "color": color([0.85, 0.65, 0.2, 0.85])})).collect();
+        let payload_cubes = meta
+            .payload_boxes
+            .iter()
+            .map(|b| Self::cube(b, &(shown * b.pose), [0.85, 0.65, 0.2, 0.85]))
+            .collect();
         let mut points = Vec::with_capacity(12);
         let mut colors = Vec::with_capacity(12);
         for (i, (b, p)) in crate::scene::strut_ends(meta, &base_pose, shown)
@@ -338,15 +457,21 @@ impl McapRecorder {
                 f.out.struts[i].tension_n,
                 meta.tension_scale_n,
             ));
-            points.push(v3(b));
-            points.push(v3(p));
-            colors.push(c.clone());
+            points.push(p3(b));
+            points.push(p3(p));
+            colors.push(c);
             colors.push(c);
         }
-        let lines = vec![json!({
-            "type": 2, "pose": pose(&Isometry3::identity()), "thickness": 0.006, "scale_invariant": false,
-            "points": points, "color": color([0.6, 0.6, 0.6, 1.0]), "colors": colors, "indices": []
-        })];
+        let lines = vec![LinePrimitive {
+            r#type: line_primitive::Type::LineList as i32,
+            pose: Some(pose(&Isometry3::identity())),
+            thickness: 0.006,
+            scale_invariant: false,
+            points,
+            color: Some(color([0.6, 0.6, 0.6, 1.0])),
+            colors,
+            indices: Vec::new(),
+        }];
         let mut arrows = Vec::new();
         if let Some(c) = meta.rotor_center_m {
             let a = f.disturbance.spin_axis;
@@ -359,53 +484,69 @@ impl McapRecorder {
                     nalgebra::Translation3::from(shown.transform_point(&Point3::from(c)).coords),
                     q,
                 );
-                arrows.push(json!({"pose": pose(&at), "shaft_length": 0.15, "shaft_diameter": 0.008, "head_length": 0.04, "head_diameter": 0.02, "color": color([0.2, 0.7, 0.3, 1.0])}));
+                arrows.push(ArrowPrimitive {
+                    pose: Some(pose(&at)),
+                    shaft_length: 0.15,
+                    shaft_diameter: 0.008,
+                    head_length: 0.04,
+                    head_diameter: 0.02,
+                    color: Some(color([0.2, 0.7, 0.3, 1.0])),
+                });
             }
         }
         let mut entities = vec![
-            Self::entity(
-                meta,
-                t,
-                "payload",
-                payload_cubes,
-                Vec::new(),
+            SceneEntity {
+                cubes: payload_cubes,
                 arrows,
-                Vec::new(),
-            ),
-            Self::entity(meta, t, "struts", Vec::new(), lines, Vec::new(), Vec::new()),
+                ..Self::entity(meta, tn, "payload")
+            },
+            SceneEntity {
+                lines,
+                ..Self::entity(meta, tn, "struts")
+            },
         ];
         if meta.base_moves {
-            let cubes = meta.base_boxes.iter().map(|b| json!({"pose": pose(&(base_pose * b.pose)), "size": v3(&b.size_m), "color": color([0.45, 0.47, 0.5, 1.0])})).collect();
-            entities.push(Self::entity(
-                meta,
-                t,
-                "base",
-                cubes,
-                Vec::new(),
-                Vec::new(),
-                Vec::new(),
-            ));
+            entities.push(SceneEntity {
+                cubes: meta
+                    .base_boxes
+                    .iter()
+                    .map(|b| Self::cube(b, &(base_pose * b.pose), BASE_COLOR))
+                    .collect(),
+                ..Self::entity(meta, tn, "base")
+            });
         }
-        json!({"deletions": [], "entities": entities})
+        SceneUpdate {
+            deletions: Vec::new(),
+            entities,
+        }
     }
 
-    fn transform(&mut self, tn: u64, child: &str, p: &Isometry3<f64>) -> Result<(), RecordError> {
+    fn transform(&self, tn: u64, child: &str, p: &Isometry3<f64>) {
+        let Some(tf) = &self.tf else { return };
         let (v, q) = (p.translation.vector, p.rotation);
-        let text = format!(
-            r#"{{"timestamp":{{"sec":{},"nsec":{}}},"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":{},"y":{},"z":{}}},"rotation":{{"x":{},"y":{},"z":{},"w":{}}}}}"#,
-            tn / 1_000_000_000,
-            tn % 1_000_000_000,
-            v.x,
-            v.y,
-            v.z,
-            q.i,
-            q.j,
-            q.k,
-            q.w
+        tf.log_with_meta(
+            &FrameTransform {
+                timestamp: Some(stamp(tn)),
+                parent_frame_id: "world".into(),
+                child_frame_id: child.into(),
+                translation: Some(FgVector3 {
+                    x: v.x,
+                    y: v.y,
+                    z: v.z,
+                }),
+                rotation: Some(Quaternion {
+                    x: q.i,
+                    y: q.j,
+                    z: q.k,
+                    w: q.w,
+                }),
+            },
+            at(tn),
         );
-        self.write_raw("/tf", tn, text.as_bytes())
     }
 }
+
+const BASE_COLOR: [f64; 4] = [0.45, 0.47, 0.5, 1.0];
 
 impl Recorder for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
@@ -441,38 +582,33 @@ impl Recorder for McapRecorder {
         }
         let ch = o.channels;
         if ch.contains(Channels::POSES) {
-            self.add_channel("/tf", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)?;
+            self.tf = Some(self.typed("/tf"));
         }
         if ch.contains(Channels::SCENE) {
-            self.add_channel("/scene/static", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)?;
-            self.add_channel("/scene", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)?;
-            let v = Self::scene_static(meta);
-            self.write("/scene/static", 0, &v)?;
+            let fixed: Channel<SceneUpdate> = self.typed("/scene/static");
+            fixed.log_with_meta(&Self::scene_static(meta), at(0));
+            self.scene_channel = Some(self.typed("/scene"));
         }
         for m in &MESSAGES {
             if ch.contains(m.group) {
-                self.add_channel(m.topic, m.schema, &crate::messages::json_schema(m))?;
+                let s = self.series(m, m.topic)?;
+                self.series.push(s);
             }
         }
         if ch.contains(SENSOR_MESSAGE.group) {
-            let schema = crate::messages::json_schema(&SENSOR_MESSAGE);
             for s in &meta.sensors {
                 let topic = format!("{}/{}", SENSOR_MESSAGE.topic, s.name);
-                let id = self.add_channel(&topic, SENSOR_MESSAGE.schema, &schema)?;
-                self.sensor_channels.push(id);
+                let s = self.series(&SENSOR_MESSAGE, &topic)?;
+                self.sensors.push(s);
             }
         }
         if ch.contains(Channels::TRANSMISSIBILITY) {
-            self.add_channel(
+            self.transmissibility_channel = Some(self.raw(
                 "/transmissibility",
                 "mvis.TransmissibilityPoint",
-                &transmissibility_schema(),
-            )?;
-            self.add_channel(
-                "/transmissibility/bode",
-                "foxglove.CompressedImage",
-                COMPRESSED_IMAGE_SCHEMA,
-            )?;
+                transmissibility_schema()?,
+            )?);
+            self.bode = Some(self.typed("/transmissibility/bode"));
         }
         self.scene = Some(ScenePose::new(
             o.magnification,
@@ -481,7 +617,7 @@ impl Recorder for McapRecorder {
             o.scene_rate_hz,
         ));
         self.meta = Some(std::sync::Arc::new(meta.clone()));
-        Ok(())
+        self.check()
     }
 
     fn record(&mut self, f: &Frame) -> Result<(), RecordError> {
@@ -496,61 +632,64 @@ impl Recorder for McapRecorder {
             Some(s) => s.shown(&f.out),
             None => f.out.payload_pose,
         };
-        if self.channels.contains_key("/tf") {
+        if self.tf.is_some() {
             if meta.base_moves || !self.base_written {
-                self.transform(tn, "base", &f.out.base_pose)?;
+                self.transform(tn, "base", &f.out.base_pose);
                 self.base_written = true;
             }
-            self.transform(tn, "payload", &f.out.payload_pose)?;
+            self.transform(tn, "payload", &f.out.payload_pose);
         }
         // The shown (magnified) pose, at the scene rate.
         if t - self.last_scene_t >= 1.0 / meta.options.scene_rate_hz - 1e-12 {
             self.last_scene_t = t;
-            if self.channels.contains_key("/tf") {
-                self.transform(tn, "payload_magnified", &shown)?;
-            }
-            if self.channels.contains_key("/scene") {
-                let s = Self::scene_update(&meta, f, &shown);
-                self.write("/scene", tn, &s)?;
+            self.transform(tn, "payload_magnified", &shown);
+            if let Some(c) = &self.scene_channel {
+                c.log_with_meta(&Self::scene_update(&meta, f, &shown, tn), at(tn));
             }
         }
         let ctx = Context {
             payload_com_m: meta.payload_com_m,
             sensor: None,
         };
-        let mut buf = String::with_capacity(512);
-        for m in &MESSAGES {
-            if self.channels.contains_key(m.topic) {
-                crate::messages::write_json(m, f, &ctx, &mut buf)?;
-                self.write_raw(m.topic, tn, buf.as_bytes())?;
-            }
+        for s in &self.series {
+            crate::messages::encode(s.message, &s.desc, f, &ctx, &mut self.encoder)?;
+            s.channel.log_with_meta(self.encoder.bytes(), at(tn));
         }
-        for k in 0..self.sensor_channels.len() {
-            let s = &meta.sensors[k];
+        for (s, sensor) in self.sensors.iter().zip(&meta.sensors) {
             let ctx = Context {
-                sensor: Some((s.body, s.point_m)),
+                sensor: Some((sensor.body, sensor.point_m)),
                 ..ctx
             };
-            crate::messages::write_json(&SENSOR_MESSAGE, f, &ctx, &mut buf)?;
-            self.write_to(self.sensor_channels[k], tn, buf.as_bytes())?;
+            crate::messages::encode(s.message, &s.desc, f, &ctx, &mut self.encoder)?;
+            s.channel.log_with_meta(self.encoder.bytes(), at(tn));
         }
-        Ok(())
+        self.check()
     }
 
     fn transmissibility(&mut self, tr: &TransmissibilityRecord) -> Result<(), RecordError> {
-        if !self.channels.contains_key("/transmissibility") {
+        let Some(channel) = self.transmissibility_channel.clone() else {
             return Ok(());
-        }
+        };
         // One message per (method, amplitude, frequency) with every pair; after the run,
         // 1 ns apart.
-        let mut groups: BTreeMap<(String, u64, u64), Vec<Value>> = BTreeMap::new();
+        type Pair<'a> = (&'a str, &'a str, f64, f64, f64);
+        let mut groups: BTreeMap<(String, u64, u64), Vec<Pair>> = BTreeMap::new();
         for c in &tr.curves {
             for k in 0..c.frequency_hz.len() {
-                let m = c.magnitude[k];
                 groups
-                    .entry((c.method.clone(), c.excitation_amplitude.to_bits(), c.frequency_hz[k].to_bits()))
+                    .entry((
+                        c.method.clone(),
+                        c.excitation_amplitude.to_bits(),
+                        c.frequency_hz[k].to_bits(),
+                    ))
                     .or_default()
-                    .push(json!({"input": c.input, "output": c.output, "magnitude": m, "magnitude_db": 20.0 * m.max(1e-300).log10(), "phase_deg": c.phase_deg[k], "thd": c.thd[k]}));
+                    .push((
+                        &c.input,
+                        &c.output,
+                        c.magnitude[k],
+                        c.phase_deg[k],
+                        c.thd[k],
+                    ));
             }
         }
         let order = |m: &str| {
@@ -571,19 +710,44 @@ impl Recorder for McapRecorder {
                 .then(f64::from_bits(a.0.1).total_cmp(&f64::from_bits(b.0.1)))
                 .then(f64::from_bits(a.0.2).total_cmp(&f64::from_bits(b.0.2)))
         });
+        let (point, pair) = transmissibility_desc();
+        let pf = |name: &str| point.field(name);
+        let qf = |name: &str| pair.field(name);
         let mut t = self.last_ns;
+        let enc = &mut self.encoder;
         for ((method, amp, f), pairs) in sorted {
             t += 1;
-            let v = json!({"kind": tr.kind, "method": method, "frequency_hz": f64::from_bits(f), "excitation_amplitude": f64::from_bits(amp), "pairs": pairs});
-            self.write("/transmissibility", t, &v)?;
+            enc.clear();
+            enc.string(pf("kind")?, &tr.kind)?;
+            enc.string(pf("method")?, &method)?;
+            enc.number(pf("frequency_hz")?, f64::from_bits(f))?;
+            enc.number(pf("excitation_amplitude")?, f64::from_bits(amp))?;
+            for (input, output, m, phase, thd) in pairs {
+                enc.message(pf("pairs")?, |e| {
+                    e.string(qf("input")?, input)?;
+                    e.string(qf("output")?, output)?;
+                    e.number(qf("magnitude")?, m)?;
+                    e.number(qf("magnitude_db")?, 20.0 * m.max(1e-300).log10())?;
+                    e.number(qf("phase_deg")?, phase)?;
+                    e.number(qf("thd")?, thd)
+                })?;
+            }
+            channel.log_with_meta(enc.bytes(), at(t));
         }
-        if let Some(png) = &tr.bode_png {
+        if let (Some(png), Some(bode)) = (&tr.bode_png, &self.bode) {
             t += 1;
-            let v = json!({"timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000}, "frame_id": "bode", "data": base64(png), "format": "png"});
-            self.write("/transmissibility/bode", t, &v)?;
+            bode.log_with_meta(
+                &CompressedImage {
+                    timestamp: Some(stamp(t)),
+                    frame_id: "bode".into(),
+                    data: foxglove::bytes::Bytes::copy_from_slice(png),
+                    format: "png".into(),
+                },
+                at(t),
+            );
         }
         self.last_ns = t;
-        Ok(())
+        self.check()
     }
 
     fn spectra(&mut self, _s: &SpectraRecord) -> Result<(), RecordError> {
@@ -615,14 +779,15 @@ impl Recorder for McapRecorder {
             ],
         )?;
         let tmp = self.tmp.clone();
-        let mut w = self
+        let w = self
             .writer
             .take()
             .ok_or_else(|| io(&tmp, "already finished"))?;
-        w.finish().map_err(|e| io(&tmp, e))?;
-        let mut buf = w.into_inner();
-        std::io::Write::flush(&mut buf).map_err(|e| io(&tmp, e))?;
-        drop(buf);
+        let mut file = w.close().map_err(|e| io(&tmp, e))?;
+        let flushed = file.flush();
+        file.keep(flushed).map_err(|e| io(&tmp, e))?;
+        self.check()?;
+        drop(file);
         std::fs::rename(&self.tmp, &self.path).map_err(|e| io(&self.path, e))?;
         self.finished = Some(self.path.clone());
         Ok(vec![self.path.clone()])
@@ -630,13 +795,91 @@ impl Recorder for McapRecorder {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
+    use super::*;
+
+    /// Accepts `room` bytes, then fails every write like a full disk.
+    struct FullAfter {
+        room: usize,
+        at: u64,
+    }
+
+    impl Write for FullAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.room < buf.len() {
+                return Err(std::io::Error::other("no space left on device"));
+            }
+            self.room -= buf.len();
+            self.at += buf.len() as u64;
+            Ok(buf.len())
+        }
+
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for FullAfter {
+        fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+            match pos {
+                SeekFrom::Start(n) => self.at = n,
+                SeekFrom::Current(d) => self.at = self.at.saturating_add_signed(d),
+                SeekFrom::End(_) => {}
+            }
+            Ok(self.at)
+        }
+    }
+
+    fn frame(k: usize) -> Frame {
+        let mut out = crate::StepOutput {
+            t_s: k as f64 * 1e-3,
+            payload_pose: Isometry3::identity(),
+            payload_velocity_m_s: Vector3::zeros(),
+            payload_angular_velocity_rad_s: Vector3::zeros(),
+            payload_acceleration_m_s2: Vector3::zeros(),
+            payload_angular_acceleration_rad_s2: Vector3::zeros(),
+            base_pose: Isometry3::identity(),
+            base_velocity_m_s: Vector3::zeros(),
+            base_angular_velocity_rad_s: Vector3::zeros(),
+            base_acceleration_m_s2: Vector3::zeros(),
+            base_angular_acceleration_rad_s2: Vector3::zeros(),
+            struts: Default::default(),
+            base_reaction_force_n: Vector3::zeros(),
+            base_reaction_torque_n_m: Vector3::zeros(),
+        };
+        // Incompressible values, so that the chunks fill.
+        for (i, s) in out.struts.iter_mut().enumerate() {
+            s.tension_n = ((k * 7919 + i * 104_729) % 1_000_003) as f64 * 1.234_567e-3;
+            s.rate_m_s = ((k * 6007 + i * 15_485_863) % 999_983) as f64 * 7.654_321e-9;
+        }
+        Frame {
+            out,
+            disturbance: Default::default(),
+        }
+    }
+
+    /// Pins the SDK's silent failure: a write error inside the Foxglove SDK is only logged
+    /// (`tracing::warn!`), so a full disk would have left a truncated `run.mcap` and exit 0.
+    /// The latch turns it into the recording's error.
     #[test]
-    fn base64_matches_rfc_4648() {
-        assert_eq!(super::base64(b""), "");
-        assert_eq!(super::base64(b"f"), "Zg==");
-        assert_eq!(super::base64(b"fo"), "Zm8=");
-        assert_eq!(super::base64(b"foo"), "Zm9v");
-        assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
+    fn a_full_disk_fails_the_recording_instead_of_being_logged_and_dropped() {
+        let dir = std::env::temp_dir().join(format!("mvis-full-{}", std::process::id()));
+        let path = dir.join("run.mcap");
+        let mut r = McapRecorder::create_on(
+            &path,
+            Box::new(FullAfter {
+                room: 200_000,
+                at: 0,
+            }),
+        )
+        .unwrap();
+        let meta = RunMeta::default();
+        r.begin(&meta).unwrap();
+        let failed = (0..200_000).find_map(|k| r.record(&frame(k)).err());
+        let e = failed.expect("the write error reaches the recorder");
+        assert!(e.to_string().contains("no space left"), "{e}");
+        assert!(r.finish(&RunStatus::Complete).is_err());
+        assert!(!path.exists(), "nothing renamed into place");
     }
 }

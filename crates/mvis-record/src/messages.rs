@@ -1,13 +1,19 @@
 //! One description per recorded time-series message: its topic, schema name, frame, channel
 //! group and fields (name with unit, type, documentation, the function that reads it from a
-//! frame, and how the Rerun plots show it). The MCAP sink derives both its JSON schema and
-//! its writer from it, and the Rerun sink its plot entities and values, so a schema and the
-//! values written under it cannot drift, and both sinks honour `[recording] channels` alike.
-
-use std::fmt::Write as _;
+//! frame, its stored precision, and how the Rerun plots show it). The MCAP sink derives both
+//! its protobuf schema ([`proto_desc`], [`proto_schema`]) and its writer ([`encode`]) from it,
+//! and the Rerun sink its plot entities and values, so a schema and the values written under
+//! it cannot drift, and both sinks honour `[recording] channels` alike.
+//!
+//! Protobuf layout of every message: `timestamp` = 1 (`google.protobuf.Timestamp`, the
+//! simulation time, equal to the MCAP log time), `frame_id` = 2, then the fields in the order
+//! below from 3 up (a number is a `float` or `double`, a vector an `mvis.Vector3f` or
+//! `mvis.Vector3`, per-strut values a packed `repeated`). New fields go at the end, so that
+//! the numbers of the old ones stay.
 
 use nalgebra::Vector3;
-use serde_json::{Value, json};
+
+use crate::proto::{self, Encoder, FieldDesc, Kind, MessageDesc};
 
 use crate::scene::ScenePose;
 use crate::{Channels, Frame, RecordError};
@@ -43,6 +49,18 @@ impl FieldValue {
             Self::PerStrut(a) => a.to_vec(),
         }
     }
+}
+
+/// How a field's numbers are stored in `run.mcap`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// `float`: 7 significant digits, for a quantity that is a deviation from rest (a strut's
+    /// elongation, a tension, a velocity): its precision is relative to its own size. It
+    /// halves what the recording stores of the field.
+    F32,
+    /// `double`: for an absolute quantity whose µm motion rides on metres (a strut's length),
+    /// which `float` would blur to 0.03 µm.
+    F64,
 }
 
 /// How the Rerun plots show a field.
@@ -92,6 +110,7 @@ pub const SENSOR_MESSAGE: Message = Message {
         Field {
             name: "acceleration_m_s2",
             kind: FieldKind::Vec3,
+            precision: Precision::F32,
             doc: "linear acceleration of the point [m/s²]",
             plot: Some(Plot {
                 title: "sensor acceleration [mm/s²]",
@@ -102,6 +121,7 @@ pub const SENSOR_MESSAGE: Message = Message {
         Field {
             name: "angular_rate_rad_s",
             kind: FieldKind::Vec3,
+            precision: Precision::F32,
             doc: "angular rate of its body [rad/s]",
             plot: Some(Plot {
                 title: "sensor angular rate [µrad/s]",
@@ -112,6 +132,7 @@ pub const SENSOR_MESSAGE: Message = Message {
         Field {
             name: "jitter_urad",
             kind: FieldKind::Vec3,
+            precision: Precision::F32,
             doc: "angular displacement of its body from rest, a rotation vector [µrad]",
             plot: Some(Plot {
                 title: "sensor jitter [µrad]",
@@ -129,6 +150,8 @@ pub struct Field {
     pub name: &'static str,
     /// Type.
     pub kind: FieldKind,
+    /// Its precision in `run.mcap` (the Rerun plots and the analyses use the full `f64`).
+    pub precision: Precision,
     /// Meaning and unit.
     pub doc: &'static str,
     /// Its Rerun plot, if any.
@@ -173,6 +196,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "length_m",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F64,
                 doc: "strut length L [m]",
                 plot: None,
                 get: |f, _| per_strut(f, |s| s.length_m),
@@ -180,6 +204,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "elongation_m",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F32,
                 doc: "elongation δ = L − L0 [m]",
                 plot: Some(Plot {
                     title: "strut elongation [µm]",
@@ -190,6 +215,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "rate_m_s",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F32,
                 doc: "elongation rate dδ/dt [m/s]",
                 plot: Some(Plot {
                     title: "strut rate [mm/s]",
@@ -200,6 +226,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "tension_n",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F32,
                 doc: "tension f, positive pulling the anchors together [N]",
                 plot: Some(Plot {
                     title: "strut tension [N]",
@@ -210,6 +237,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "pressure_difference_pa",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F32,
                 doc: "fluid damper ΔP = P1 − P2 [Pa] (0 for non-fluid laws)",
                 plot: Some(Plot {
                     title: "strut ΔP [kPa]",
@@ -220,6 +248,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "flow_m3_s",
                 kind: FieldKind::PerStrut,
+                precision: Precision::F32,
                 doc: "orifice flow Q [m³/s] (0 for non-fluid laws)",
                 plot: Some(Plot {
                     title: "strut orifice flow [mm³/s]",
@@ -240,6 +269,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "displacement_m",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "COM displacement relative to the base [m]",
                 plot: Some(Plot {
                     title: "payload COM displacement [µm]",
@@ -252,6 +282,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "rotation_rad",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "rotation relative to the base, as a rotation vector [rad]",
                 plot: Some(Plot {
                     title: "payload rotation [µrad]",
@@ -274,6 +305,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "velocity_m_s",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "COM velocity [m/s]",
                 plot: None,
                 get: |f, _| FieldValue::Vec3(f.out.payload_velocity_m_s),
@@ -281,6 +313,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "angular_velocity_rad_s",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "angular velocity [rad/s]",
                 plot: Some(Plot {
                     title: "payload angular velocity [mrad/s]",
@@ -291,6 +324,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "acceleration_m_s2",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "COM acceleration [m/s²]",
                 plot: Some(Plot {
                     title: "payload COM acceleration [m/s²]",
@@ -311,6 +345,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "force_n",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "force [N]",
                 plot: Some(Plot {
                     title: "disturbance force [N]",
@@ -321,6 +356,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "torque_n_m",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "torque about the rotor centre [N·m]",
                 plot: Some(Plot {
                     title: "disturbance torque [N·m]",
@@ -331,6 +367,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "momentum_n_m_s",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "rotor angular momentum [N·m·s]",
                 plot: None,
                 get: |f, _| FieldValue::Vec3(f.disturbance.momentum_n_m_s),
@@ -338,6 +375,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "spin_rate_rpm",
                 kind: FieldKind::Number,
+                precision: Precision::F32,
                 doc: "rotor speed [rpm]",
                 plot: Some(Plot {
                     title: "rotor speed [rpm]",
@@ -350,6 +388,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "gimbal_angle_deg",
                 kind: FieldKind::Number,
+                precision: Precision::F32,
                 doc: "gimbal angle [deg]",
                 plot: Some(Plot {
                     title: "gimbal angle [deg]",
@@ -370,6 +409,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "force_n",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "force [N]",
                 plot: Some(Plot {
                     title: "base reaction force [N]",
@@ -380,6 +420,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "torque_n_m",
                 kind: FieldKind::Vec3,
+                precision: Precision::F32,
                 doc: "moment about the base origin [N·m]",
                 plot: Some(Plot {
                     title: "base reaction moment [N·m]",
@@ -391,75 +432,60 @@ pub const MESSAGES: [Message; 5] = [
     },
 ];
 
-fn number_schema(doc: &str) -> Value {
-    json!({"type": "number", "description": doc})
-}
-
-fn vec3_schema(doc: &str) -> Value {
-    json!({
-        "type": "object",
-        "description": doc,
-        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}},
-        "required": ["x", "y", "z"],
-    })
-}
-
-/// The JSON schema of a message (its `timestamp`, `t_s` and `frame_id`, then its fields).
-pub fn json_schema(m: &Message) -> String {
-    let mut props = serde_json::Map::new();
-    props.insert(
-        "timestamp".into(),
-        json!({
-            "type": "object",
-            "description": "simulation time",
-            "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}},
-            "required": ["sec", "nsec"],
-        }),
-    );
-    props.insert("t_s".into(), number_schema("simulation time [s]"));
-    props.insert(
-        "frame_id".into(),
-        json!({"type": "string", "description": "the frame the vectors are in"}),
-    );
-    let mut required = vec!["timestamp", "t_s", "frame_id"];
-    for f in m.fields {
-        let s = match f.kind {
-            FieldKind::Number => number_schema(f.doc),
-            FieldKind::Vec3 => vec3_schema(f.doc),
-            FieldKind::PerStrut => json!({
-                "type": "array",
-                "description": format!("{}, struts 0–5", f.doc),
-                "items": {"type": "number"},
-                "minItems": 6,
-                "maxItems": 6,
-            }),
+/// A message's protobuf description (`mvis.<schema name>`) and the messages it nests.
+pub fn proto_desc(m: &Message) -> (MessageDesc, Vec<MessageDesc>) {
+    let name = m.schema.strip_prefix("mvis.").unwrap_or(m.schema);
+    let mut fields = vec![
+        FieldDesc::one("timestamp", 1, Kind::Timestamp),
+        FieldDesc::one("frame_id", 2, Kind::String),
+    ];
+    let (mut f32s, mut f64s) = (false, false);
+    for (k, f) in m.fields.iter().enumerate() {
+        let number = 3 + k as u32;
+        let (scalar, vector) = match f.precision {
+            Precision::F32 => (Kind::Float, "Vector3f"),
+            Precision::F64 => (Kind::Double, "Vector3"),
         };
-        props.insert(f.name.into(), s);
-        required.push(f.name);
+        fields.push(match f.kind {
+            FieldKind::Number => FieldDesc::one(f.name, number, scalar),
+            FieldKind::PerStrut => FieldDesc::many(f.name, number, scalar),
+            FieldKind::Vec3 => {
+                f32s |= f.precision == Precision::F32;
+                f64s |= f.precision == Precision::F64;
+                FieldDesc::one(f.name, number, Kind::Message(vector))
+            }
+        });
     }
-    json!({"title": m.schema, "description": m.doc, "type": "object", "properties": props, "required": required})
-        .to_string()
+    let mut nested = Vec::new();
+    if f32s {
+        nested.push(proto::vector3f());
+    }
+    if f64s {
+        nested.push(proto::vector3());
+    }
+    (MessageDesc { name, fields }, nested)
 }
 
-/// Writes one message as JSON text into `buf`; a non-finite value is an error (the run has
-/// diverged), never a 0.
-pub fn write_json(
+/// A message's schema: the serialized `FileDescriptorSet` of [`proto_desc`].
+pub fn proto_schema(m: &Message) -> Result<Vec<u8>, RecordError> {
+    let (desc, nested) = proto_desc(m);
+    proto::file_descriptor_set(&desc, &nested)
+}
+
+/// Encodes one message by its description `desc` (from [`proto_desc`]); a non-finite value
+/// is an error (the run has diverged), never a 0.
+pub fn encode(
     m: &Message,
+    desc: &MessageDesc,
     frame: &Frame,
     ctx: &Context,
-    buf: &mut String,
+    enc: &mut Encoder,
 ) -> Result<(), RecordError> {
     let t = frame.out.t_s;
-    let ns = (t * 1e9).round().max(0.0) as u64;
-    buf.clear();
-    let _ = write!(
-        buf,
-        r#"{{"timestamp":{{"sec":{},"nsec":{}}},"t_s":{t},"frame_id":"{}""#,
-        ns / 1_000_000_000,
-        ns % 1_000_000_000,
-        m.frame_id
-    );
-    for f in m.fields {
+    enc.clear();
+    enc.timestamp(&desc.fields[0], (t * 1e9).round().max(0.0) as u64)?;
+    enc.string(&desc.fields[1], m.frame_id)?;
+    for (f, d) in m.fields.iter().zip(&desc.fields[2..]) {
         let v = (f.get)(frame, ctx);
         let comps = v.components();
         if comps.iter().any(|x| !x.is_finite()) {
@@ -469,27 +495,12 @@ pub fn write_json(
                 t_s: t,
             });
         }
-        let _ = write!(buf, r#","{}":"#, f.name);
         match v {
-            FieldValue::Number(x) => {
-                let _ = write!(buf, "{x}");
-            }
-            FieldValue::Vec3(v) => {
-                let _ = write!(buf, r#"{{"x":{},"y":{},"z":{}}}"#, v.x, v.y, v.z);
-            }
-            FieldValue::PerStrut(a) => {
-                buf.push('[');
-                for (i, x) in a.iter().enumerate() {
-                    if i > 0 {
-                        buf.push(',');
-                    }
-                    let _ = write!(buf, "{x}");
-                }
-                buf.push(']');
-            }
+            FieldValue::Number(x) => enc.number(d, x)?,
+            FieldValue::Vec3(v) => enc.vector(d, [v.x, v.y, v.z])?,
+            FieldValue::PerStrut(a) => enc.numbers(d, &a)?,
         }
     }
-    buf.push('}');
     Ok(())
 }
 
@@ -507,15 +518,16 @@ pub fn series_names(f: &Field) -> Vec<String> {
 mod tests {
     use super::*;
 
-    /// Every message's JSON is valid and has exactly the properties its schema names.
+    /// Every message decodes (prost-reflect, independent of the encoder) with exactly the
+    /// fields its schema names, at the precision the table gives.
     #[test]
     fn writer_and_schema_agree() {
         let frame = Frame {
             out: crate::StepOutput {
                 t_s: 1.25,
                 payload_pose: nalgebra::Isometry3::identity(),
-                payload_velocity_m_s: Vector3::new(1.0, 2.0, 3.0),
-                payload_angular_velocity_rad_s: Vector3::zeros(),
+                payload_velocity_m_s: Vector3::new(1.0, 2.0, 0.1),
+                payload_angular_velocity_rad_s: Vector3::new(1e-3, -2e-3, 0.5),
                 payload_acceleration_m_s2: Vector3::zeros(),
                 payload_angular_acceleration_rad_s2: Vector3::zeros(),
                 base_pose: nalgebra::Isometry3::identity(),
@@ -523,7 +535,10 @@ mod tests {
                 base_angular_velocity_rad_s: Vector3::zeros(),
                 base_acceleration_m_s2: Vector3::zeros(),
                 base_angular_acceleration_rad_s2: Vector3::zeros(),
-                struts: Default::default(),
+                struts: std::array::from_fn(|i| crate::StrutOutput {
+                    length_m: 0.2 + 1e-9 * i as f64,
+                    ..Default::default()
+                }),
                 base_reaction_force_n: Vector3::zeros(),
                 base_reaction_torque_n_m: Vector3::zeros(),
             },
@@ -536,22 +551,74 @@ mod tests {
                 Vector3::new(0.1, 0.0, 0.0),
             )),
         };
-        let mut buf = String::new();
+        let mut enc = Encoder::new();
         for m in MESSAGES.iter().chain([&SENSOR_MESSAGE]) {
-            let schema: Value = serde_json::from_str(&json_schema(m)).unwrap();
-            write_json(m, &frame, &ctx, &mut buf).unwrap();
-            let v: Value = serde_json::from_str(&buf).unwrap();
-            let want: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
-            let got: Vec<&String> = v.as_object().unwrap().keys().collect();
-            let (mut a, mut b) = (want.clone(), got.clone());
-            a.sort();
-            b.sort();
-            assert_eq!(a, b, "{}", m.topic);
-            assert_eq!(v["t_s"], 1.25);
+            let pool =
+                prost_reflect::DescriptorPool::decode(proto_schema(m).unwrap().as_slice()).unwrap();
+            let md = pool.get_message_by_name(m.schema).unwrap();
+            let (desc, _) = proto_desc(m);
+            encode(m, &desc, &frame, &ctx, &mut enc).unwrap();
+            let v = prost_reflect::DynamicMessage::decode(md.clone(), enc.bytes()).unwrap();
+            let want: Vec<String> = std::iter::once("timestamp")
+                .chain(["frame_id"])
+                .chain(m.fields.iter().map(|f| f.name))
+                .map(String::from)
+                .collect();
+            let got: Vec<String> = md.fields().map(|f| f.name().to_string()).collect();
+            assert_eq!(want, got, "{}", m.topic);
+            assert_eq!(v.unknown_fields().count(), 0, "{}", m.topic);
+            // Every value reads back, at its precision.
+            let num = |x: &prost_reflect::Value| x.as_f64().or(x.as_f32().map(f64::from)).unwrap();
+            for f in m.fields {
+                let want: Vec<f64> = (f.get)(&frame, &ctx)
+                    .components()
+                    .into_iter()
+                    .map(|x| match f.precision {
+                        Precision::F32 => f64::from(x as f32),
+                        Precision::F64 => x,
+                    })
+                    .collect();
+                let d = v.get_field_by_name(f.name).unwrap();
+                let got: Vec<f64> = match f.kind {
+                    FieldKind::Number => vec![num(&d)],
+                    FieldKind::PerStrut => d.as_list().unwrap().iter().map(num).collect(),
+                    FieldKind::Vec3 => {
+                        let xyz = d.as_message().unwrap();
+                        ["x", "y", "z"]
+                            .iter()
+                            .map(|c| num(&xyz.get_field_by_name(c).unwrap()))
+                            .collect()
+                    }
+                };
+                assert_eq!(got, want, "{}.{}", m.topic, f.name);
+            }
+            let ts = v.get_field_by_name("timestamp").unwrap();
+            let ts = ts.as_message().unwrap();
+            assert_eq!(ts.get_field_by_name("seconds").unwrap().as_i64(), Some(1));
+            assert_eq!(
+                ts.get_field_by_name("nanos").unwrap().as_i32(),
+                Some(250_000_000)
+            );
+            if m.topic == "/payload/twist" {
+                let vel = v.get_field_by_name("velocity_m_s").unwrap();
+                let z = vel.as_message().unwrap().get_field_by_name("z").unwrap();
+                assert_eq!(z.as_f32(), Some(0.1_f32), "a float");
+            }
+            if m.topic == "/struts" {
+                let l = v.get_field_by_name("length_m").unwrap();
+                let l: Vec<f64> = l
+                    .as_list()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                assert_eq!(l[5], 0.2 + 5e-9, "a double keeps nm on a 0.2 m length");
+            }
         }
         let mut bad = frame;
         bad.out.struts[3].tension_n = f64::NAN;
-        let e = write_json(&MESSAGES[0], &bad, &ctx, &mut buf).unwrap_err();
+        let (desc, _) = proto_desc(&MESSAGES[0]);
+        let e = encode(&MESSAGES[0], &desc, &bad, &ctx, &mut enc).unwrap_err();
         assert!(e.to_string().contains("tension_n"), "{e}");
     }
 }
