@@ -133,7 +133,9 @@ fn the_recording_stays_compact() {
     let dir = tempfile::tempdir().unwrap();
     let sc = short_scenario(dir.path(), "");
     run(dir.path(), &sc);
-    let bytes = std::fs::metadata(dir.path().join("run.mcap")).unwrap().len();
+    let bytes = std::fs::metadata(dir.path().join("run.mcap"))
+        .unwrap()
+        .len();
     assert!(bytes < 604_000, "run.mcap is {bytes} bytes");
 }
 
