@@ -41,6 +41,11 @@ class Scenario:
     def __repr__(self) -> str:
         return f"mvis.Scenario({self.title!r}, path={str(self.path)!r})"
 
+    def __reduce__(self):
+        # Pickled as its path and text (with_values' edits included), validated again on
+        # unpickling: a Scenario travels to a process pool or a Ray worker.
+        return (_from_text, (str(self.path), self.text))
+
     @property
     def title(self) -> str:
         """The scenario's title."""
@@ -131,6 +136,10 @@ def read_transmissibility_csv(text_or_path: "str | os.PathLike") -> pd.DataFrame
     `stable` (empty: <NA>), strings for the names."""
     src = io.StringIO(text_or_path) if isinstance(text_or_path, str) and "\n" in text_or_path else text_or_path
     return pd.read_csv(src, keep_default_na=False, na_values=[""], dtype=_TRANSMISSIBILITY_DTYPES)
+
+
+def _from_text(path: str, text: str) -> Scenario:
+    return Scenario(_mvis.from_text(path, text))
 
 
 def load(path: "str | os.PathLike") -> Scenario:

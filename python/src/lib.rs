@@ -343,6 +343,15 @@ fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
         .map_err(model_error)
 }
 
+/// Validates scenario text as if it were the file `path` (its URDF paths resolve from
+/// `path`'s folder): how a pickled `Scenario` comes back in another process.
+#[pyfunction]
+fn from_text(py: Python<'_>, path: PathBuf, text: String) -> PyResult<Scenario> {
+    py.detach(|| IsolatorScenario::from_toml(&path, &text))
+        .map(|sc| Scenario { sc })
+        .map_err(model_error)
+}
+
 /// The errors' chain in one line ("… cannot read: No such file or directory").
 fn chained(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
@@ -470,6 +479,7 @@ fn _mvis(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Scenario>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(from_text, m)?)?;
     m.add_function(wrap_pyfunction!(study_csv, m)?)?;
     m.add_function(wrap_pyfunction!(damper_case_json, m)?)?;
     Ok(())

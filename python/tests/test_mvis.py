@@ -148,7 +148,7 @@ def test_a_study_equals_mvis_study(tmp_path):
 def test_run_equals_mvis_run(tmp_path):
     sc_path = REPO / "scenarios" / "hexapod" / "sensor_points.toml"
     cli_out = tmp_path / "cli"
-    r = cli("run", str(sc_path), "--quiet", "--no-mcap", "--no-rerun", "--out", str(cli_out))
+    r = cli("run", str(sc_path), "--quiet", "--no-rerun", "--out", str(cli_out))
     assert r.returncode == 0, r.stderr
     want = json.loads((cli_out / "summary.json").read_text())
     py_out = tmp_path / "py"
@@ -157,7 +157,9 @@ def test_run_equals_mvis_run(tmp_path):
     for key in ["cmg_run", "modes", "strut_modes", "stiffness_matrix_about_com", "struts", "sensors", "dt"]:
         assert got[key] == want[key], key
     assert (py_out / "sensors.csv").read_text() == (cli_out / "sensors.csv").read_text()
-    assert (py_out / "run.mcap").stat().st_size > 0 and not (py_out / "run.rrd").exists()
+    assert not (py_out / "run.rrd").exists()
+    # The same recording, byte for byte (the Foxglove SDK's writer in both).
+    assert (py_out / "run.mcap").read_bytes() == (cli_out / "run.mcap").read_bytes()
     assert got["cmg_run"]["sensors"][0]["name"] == "star_tracker"
     assert mvis.load(sc_path).run()["cmg_run"] == want["cmg_run"]
 
@@ -233,3 +235,21 @@ def test_review_findings_are_fixed(tmp_path):
     with pytest.raises(mvis.ScenarioError, match="out="):
         sc.run(mcap=True)
 
+
+def _modes_in_child(sc):
+    return sc.modes_summary()
+
+
+def test_a_scenario_pickles_to_a_process_pool():
+    """A Scenario (with_values' edits included) travels to another process, as Ray and
+    concurrent.futures send it, and gives the same numbers there."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    sc = mvis.load(REFERENCE).with_values({"payload.mass_kg": 31.0})
+    back = pickle.loads(pickle.dumps(sc))
+    assert back.text == sc.text and back.path == sc.path and back.title == sc.title
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        got = pool.submit(_modes_in_child, sc).result()
+    assert got == sc.modes_summary()
+    assert got != mvis.load(REFERENCE).modes_summary(), "the edit travelled"
