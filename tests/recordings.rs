@@ -121,13 +121,16 @@ fn mcap_round_trip_with_the_rust_reader() {
         assert!(names.iter().any(|n| n == want), "{want} in {names:?}");
     }
     assert_eq!(run_status(&bytes)["complete"], "true");
+    // The simulated time is the last frame's, not the transmissibility points' after it.
+    assert_eq!(run_status(&bytes)["simulated_s"], "0.5");
 }
 
-/// run.mcap stays compact (issue 20): protobuf, deviations from rest as `float`. The short
-/// run's 800 frames (each with /tf, /struts, /payload/motion, /payload/twist, /disturbance
-/// and /base/wrench, a scene every 14th) measured 548 802 bytes; with doubles everywhere
-/// 727 704 (+33 %). The hand-written JSON writer's default run was 1.94× the SDK's (6.77 MB
-/// against 3.49 MB). The bound has a 10 % margin, so that doubles everywhere or JSON fail it.
+/// run.mcap stays compact (issue 20): protobuf, `float` where no steady value can build up
+/// (docs/recording.md). The short run's 800 frames (each with /tf, /struts, /payload/motion,
+/// /payload/twist, /disturbance and /base/wrench, a scene every 14th) measured 638 383 bytes;
+/// with doubles everywhere 727 704 (+14 %). The hand-written JSON writer's default run was
+/// 1.61× the SDK's (6.77 MB against 4.19 MB). The bound has a 10 % margin, so that doubles
+/// everywhere or JSON fail it.
 #[test]
 fn the_recording_stays_compact() {
     let dir = tempfile::tempdir().unwrap();
@@ -136,7 +139,7 @@ fn the_recording_stays_compact() {
     let bytes = std::fs::metadata(dir.path().join("run.mcap"))
         .unwrap()
         .len();
-    assert!(bytes < 604_000, "run.mcap is {bytes} bytes");
+    assert!(bytes < 702_000, "run.mcap is {bytes} bytes");
 }
 
 #[test]

@@ -201,7 +201,11 @@ impl Scenario {
         let observer = Quiet::default();
         let result = py.detach(|| -> Result<String, mvis_pipeline::RunError> {
             let options = mvis_pipeline::RunOptions {
-                sinks: mvis_pipeline::Sinks { mcap, rerun: false },
+                sinks: mvis_pipeline::Sinks {
+                    mcap,
+                    rerun: false,
+                    live: None,
+                },
                 seed_in_title: None,
             };
             let prepared = mvis_pipeline::prepare_run(sc, options, &observer)?;

@@ -108,12 +108,14 @@ pub fn list_dir(dir: &Path) -> Vec<String> {
 }
 
 /// The pinned versions of the independent Python readers: `mcap` and its protobuf decoder
-/// (`mcap-protobuf-support`, on Google's `protobuf`) for run.mcap, `rerun-sdk` for run.rrd.
-pub const PY_PACKAGES: [&str; 4] = [
+/// (`mcap-protobuf-support`, on Google's `protobuf`) for run.mcap, `rerun-sdk` for run.rrd,
+/// `websockets` for a Foxglove WebSocket client (`mvis run --live foxglove`).
+pub const PY_PACKAGES: [&str; 5] = [
     "mcap==1.6.0",
     "mcap-protobuf-support==0.6.0",
     "protobuf==7.37.1",
     "rerun-sdk==0.36.3",
+    "websockets==15.0.1",
 ];
 
 /// A Python interpreter with the pinned readers installed: `$MVIS_PYTHON` if set (the

@@ -27,6 +27,9 @@ pub struct Sinks {
     pub mcap: bool,
     /// run.rrd.
     pub rerun: bool,
+    /// A Foxglove WebSocket during the run at this address (port 0: any free one), serving
+    /// what run.mcap records (which it needs); the feature `live`.
+    pub live: Option<std::net::SocketAddr>,
 }
 
 impl Sinks {

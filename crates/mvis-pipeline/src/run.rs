@@ -150,13 +150,41 @@ pub struct RunOutcome {
 pub(crate) fn open_recorders(
     dir: &Path,
     sinks: Sinks,
+    observer: &dyn Observer,
 ) -> Result<mvis_record::BackgroundRecorders, RunError> {
     let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
+    if sinks.live.is_some() && !sinks.mcap {
+        return Err(RunError::BadInput(anyhow::anyhow!(
+            "the live Foxglove server serves what run.mcap records: it needs run.mcap"
+        )));
+    }
     if sinks.mcap {
-        v.push(Box::new(
-            mvis_record::mcap_sink::McapRecorder::create(&dir.join("run.mcap"))
-                .map_err(|e| RunError::analysis("creating run.mcap", e))?,
-        ));
+        #[allow(unused_mut)]
+        let mut mcap = mvis_record::mcap_sink::McapRecorder::create(&dir.join("run.mcap"))
+            .map_err(|e| RunError::analysis("creating run.mcap", e))?;
+        if let Some(addr) = sinks.live {
+            #[cfg(feature = "live")]
+            match mcap.serve_live(addr) {
+                Ok(port) => observer.note(&format!(
+                    "live: Foxglove WebSocket on ws://{}:{port} (Foxglove: Open connection → Foxglove WebSocket); it stops when the run ends",
+                    addr.ip()
+                )),
+                Err(e) => {
+                    // The address given cannot serve (taken, not this machine's): bad input.
+                    mcap.discard();
+                    return Err(RunError::BadInput(anyhow::anyhow!("{e}")));
+                }
+            }
+            #[cfg(not(feature = "live"))]
+            {
+                let _ = (addr, observer);
+                mcap.discard();
+                return Err(RunError::BadInput(anyhow::anyhow!(
+                    "this build has no live server (mvis-pipeline without its `live` feature)"
+                )));
+            }
+        }
+        v.push(Box::new(mcap));
     }
     if sinks.rerun {
         #[cfg(feature = "rerun")]
@@ -251,7 +279,7 @@ impl PreparedRun<'_> {
             meta.title = format!("{} (--seed {seed})", meta.title);
         }
         let dt = plan.dt_s;
-        let mut rec = open_recorders(dir, options.sinks)?;
+        let mut rec = open_recorders(dir, options.sinks, observer)?;
         rec.begin(&meta)
             .map_err(|e| RunError::analysis("starting the recordings", e))?;
         let mut status = mvis_record::RunStatus::Complete;

@@ -71,6 +71,7 @@ const MCAP_ONLY: RunOptions = RunOptions {
     sinks: Sinks {
         mcap: true,
         rerun: false,
+        live: None,
     },
     seed_in_title: None,
 };
@@ -171,6 +172,7 @@ fn a_stopped_sweep_records_what_stopped_it() {
     let sinks = Sinks {
         mcap: true,
         rerun: false,
+        live: None,
     };
     let prepared = mvis_pipeline::prepare_transmissibility(&sc, sinks).unwrap();
     let err = prepared.execute(dir.path(), &log).err().unwrap();

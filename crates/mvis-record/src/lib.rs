@@ -50,6 +50,14 @@ pub enum RecordError {
     /// The encoder failed.
     #[error("{0}")]
     Encode(String),
+    /// The live server could not start at the address asked for.
+    #[error("the live server cannot start on {addr}: {reason}")]
+    Live {
+        /// The address asked for.
+        addr: String,
+        /// Why not.
+        reason: String,
+    },
     /// A recorded value is not a finite number (the run diverged).
     #[error("non-finite value in {topic} {field} at t = {t_s} s: the run diverged")]
     NonFinite {

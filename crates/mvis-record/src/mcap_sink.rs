@@ -170,9 +170,15 @@ pub struct McapRecorder {
     transmissibility_channel: Option<Arc<RawChannel>>,
     bode: Option<Channel<CompressedImage>>,
     encoder: Encoder,
+    /// The live server ([`McapRecorder::serve_live`]), stopped by [`Recorder::finish`].
+    #[cfg(feature = "live")]
+    live: Option<foxglove::WebSocketServerHandle>,
     meta: Option<std::sync::Arc<RunMeta>>,
     scene: Option<ScenePose>,
+    /// The last log time written (the transmissibility points follow it, 1 ns apart).
     last_ns: u64,
+    /// The last recorded frame's time: `run_status` `simulated_s`.
+    last_frame_ns: u64,
     last_scene_t: f64,
     base_written: bool,
     finished: Option<PathBuf>,
@@ -281,13 +287,47 @@ impl McapRecorder {
             transmissibility_channel: None,
             bode: None,
             encoder: Encoder::new(),
+            #[cfg(feature = "live")]
+            live: None,
             meta: None,
             scene: None,
             last_ns: 0,
+            last_frame_ns: 0,
             last_scene_t: f64::NEG_INFINITY,
             base_written: false,
             finished: None,
         })
+    }
+
+    /// Serves the recording live, as it is written, on a Foxglove WebSocket at `addr` (the
+    /// SDK's server, on this recording's context: every message that goes into `run.mcap`
+    /// goes to the connected clients too, and the server broadcasts the simulation time).
+    /// Returns the port (`addr`'s, or the one chosen for port 0). A client that falls behind
+    /// loses messages (the server's backlog), never the file.
+    #[cfg(feature = "live")]
+    pub fn serve_live(&mut self, addr: std::net::SocketAddr) -> Result<u16, RecordError> {
+        let server = foxglove::WebSocketServer::new()
+            .name("mvis")
+            .context(&self.context)
+            .capabilities([foxglove::websocket::Capability::Time])
+            .bind(addr.ip().to_string(), addr.port())
+            .start_blocking()
+            .map_err(|e| RecordError::Live {
+                addr: addr.to_string(),
+                reason: e.to_string(),
+            })?;
+        let port = server.port();
+        self.live = Some(server);
+        Ok(port)
+    }
+
+    /// Closes the recording unfinished and removes its temporary file (a run that failed
+    /// before it began).
+    pub fn discard(mut self) {
+        if let Some(w) = self.writer.take() {
+            let _ = w.close();
+        }
+        let _ = std::fs::remove_file(&self.tmp);
     }
 
     /// The first write error, if any.
@@ -627,6 +667,11 @@ impl Recorder for McapRecorder {
         let t = f.out.t_s;
         let tn = ns(t);
         self.last_ns = tn;
+        self.last_frame_ns = tn;
+        #[cfg(feature = "live")]
+        if let Some(server) = &self.live {
+            server.broadcast_time(tn);
+        }
         // The scene pose is updated on every frame (its filter runs at the record rate).
         let shown = match self.scene.as_mut() {
             Some(s) => s.shown(&f.out),
@@ -763,7 +808,7 @@ impl Recorder for McapRecorder {
             RunStatus::Complete => ("true", String::new()),
             RunStatus::Incomplete { reason } => ("false", reason.clone()),
         };
-        let simulated = format!("{}", self.last_ns as f64 * 1e-9);
+        let simulated = format!("{}", self.last_frame_ns as f64 * 1e-9);
         let (capped, max_rot) = self
             .scene
             .as_ref()
@@ -783,7 +828,12 @@ impl Recorder for McapRecorder {
             .writer
             .take()
             .ok_or_else(|| io(&tmp, "already finished"))?;
-        let mut file = w.close().map_err(|e| io(&tmp, e))?;
+        let closed = w.close();
+        #[cfg(feature = "live")]
+        if let Some(server) = self.live.take() {
+            server.stop().wait_blocking();
+        }
+        let mut file = closed.map_err(|e| io(&tmp, e))?;
         let flushed = file.flush();
         file.keep(flushed).map_err(|e| io(&tmp, e))?;
         self.check()?;

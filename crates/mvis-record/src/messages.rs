@@ -54,12 +54,17 @@ impl FieldValue {
 /// How a field's numbers are stored in `run.mcap`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Precision {
-    /// `float`: 7 significant digits, for a quantity that is a deviation from rest (a strut's
-    /// elongation, a tension, a velocity): its precision is relative to its own size. It
+    /// `float` (7 significant digits of the value itself): only for a quantity that cannot
+    /// hold a steady value for the vibration to ride on: the damper's own rate, pressure and
+    /// flow (a damper carries no static load), and the velocities, accelerations and net
+    /// forces of free-floating bodies (a steady net force would be a steady acceleration). It
     /// halves what the recording stores of the field.
     F32,
-    /// `double`: for an absolute quantity whose µm motion rides on metres (a strut's length),
-    /// which `float` would blur to 0.03 µm.
+    /// `double`: everything that can sit on a steady value: lengths (µm motion on 0.26 m),
+    /// a strut's elongation and tension and the base moment under a gimbal slew's steady
+    /// gyroscopic torque (5.5 N with 420 Hz lines of 3e-6 N: `float` steps of 5e-7 N would
+    /// make them a staircase), tilts, angular rates, the rotor's momentum, speed and gimbal
+    /// angle.
     F64,
 }
 
@@ -121,7 +126,7 @@ pub const SENSOR_MESSAGE: Message = Message {
         Field {
             name: "angular_rate_rad_s",
             kind: FieldKind::Vec3,
-            precision: Precision::F32,
+            precision: Precision::F64,
             doc: "angular rate of its body [rad/s]",
             plot: Some(Plot {
                 title: "sensor angular rate [µrad/s]",
@@ -132,7 +137,7 @@ pub const SENSOR_MESSAGE: Message = Message {
         Field {
             name: "jitter_urad",
             kind: FieldKind::Vec3,
-            precision: Precision::F32,
+            precision: Precision::F64,
             doc: "angular displacement of its body from rest, a rotation vector [µrad]",
             plot: Some(Plot {
                 title: "sensor jitter [µrad]",
@@ -204,7 +209,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "elongation_m",
                 kind: FieldKind::PerStrut,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "elongation δ = L − L0 [m]",
                 plot: Some(Plot {
                     title: "strut elongation [µm]",
@@ -226,7 +231,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "tension_n",
                 kind: FieldKind::PerStrut,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "tension f, positive pulling the anchors together [N]",
                 plot: Some(Plot {
                     title: "strut tension [N]",
@@ -269,7 +274,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "displacement_m",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "COM displacement relative to the base [m]",
                 plot: Some(Plot {
                     title: "payload COM displacement [µm]",
@@ -282,7 +287,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "rotation_rad",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "rotation relative to the base, as a rotation vector [rad]",
                 plot: Some(Plot {
                     title: "payload rotation [µrad]",
@@ -313,7 +318,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "angular_velocity_rad_s",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "angular velocity [rad/s]",
                 plot: Some(Plot {
                     title: "payload angular velocity [mrad/s]",
@@ -356,7 +361,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "torque_n_m",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "torque about the rotor centre [N·m]",
                 plot: Some(Plot {
                     title: "disturbance torque [N·m]",
@@ -367,7 +372,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "momentum_n_m_s",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "rotor angular momentum [N·m·s]",
                 plot: None,
                 get: |f, _| FieldValue::Vec3(f.disturbance.momentum_n_m_s),
@@ -375,7 +380,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "spin_rate_rpm",
                 kind: FieldKind::Number,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "rotor speed [rpm]",
                 plot: Some(Plot {
                     title: "rotor speed [rpm]",
@@ -388,7 +393,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "gimbal_angle_deg",
                 kind: FieldKind::Number,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "gimbal angle [deg]",
                 plot: Some(Plot {
                     title: "gimbal angle [deg]",
@@ -420,7 +425,7 @@ pub const MESSAGES: [Message; 5] = [
             Field {
                 name: "torque_n_m",
                 kind: FieldKind::Vec3,
-                precision: Precision::F32,
+                precision: Precision::F64,
                 doc: "moment about the base origin [N·m]",
                 plot: Some(Plot {
                     title: "base reaction moment [N·m]",

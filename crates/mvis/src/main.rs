@@ -106,6 +106,13 @@ struct Seed {
     seed: Option<u64>,
 }
 
+/// A live viewer protocol (`mvis run --live`).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Live {
+    /// The Foxglove WebSocket protocol (the Foxglove SDK's server).
+    Foxglove,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Evaluate harmonic cases of one fluid damper: linear and equivalent-linear closed forms
@@ -130,7 +137,7 @@ enum Command {
     /// The main job: modes, the CMG (or sine) time-domain run and the transmissibility
     /// analyses of a scenario, into one folder, with a printed summary.
     #[command(
-        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json"
+        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json\n  mvis run --live foxglove                             # Foxglove: Open connection → ws://127.0.0.1:8765"
     )]
     Run {
         /// Isolator scenario TOML (default: scenarios/default.toml).
@@ -151,6 +158,13 @@ enum Command {
         /// Do not write run.rrd.
         #[arg(long)]
         no_rerun: bool,
+        /// Serve the run live while it goes: `foxglove` (a Foxglove WebSocket with every
+        /// run.mcap topic; in Foxglove: Open connection → Foxglove WebSocket).
+        #[arg(long, value_enum, conflicts_with = "no_mcap")]
+        live: Option<Live>,
+        /// The live server's address (port 0: any free port, printed).
+        #[arg(long, default_value = "127.0.0.1:8765", requires = "live")]
+        live_addr: std::net::SocketAddr,
     },
     /// Transmissibility analyses of the scenario's [transmissibility] section:
     /// transmissibility.csv, summary.json and Bode plots.
@@ -426,6 +440,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             json,
             no_mcap,
             no_rerun,
+            live,
+            live_addr,
         } => {
             set_threads(*threads)?;
             let cli = &cli.with_seed(seed.seed);
@@ -437,6 +453,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 mvis_pipeline::Sinks {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
+                    live: live.map(|Live::Foxglove| *live_addr),
                 },
             )
         }
@@ -457,6 +474,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 mvis_pipeline::Sinks {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
+                    live: None,
                 },
             )
         }

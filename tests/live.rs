@@ -1,0 +1,219 @@
+//! `mvis run --live foxglove` (issue 20): the Foxglove SDK's WebSocket server serves the run
+//! while it goes. A Foxglove WebSocket client on localhost (Python `websockets`, the protocol
+//! by hand: serverInfo, advertise, subscribe, binary message data and time frames) connects
+//! during a run, sees every run.mcap topic advertised with its protobuf schema, subscribes
+//! to `/struts` and `/tf`, and decodes what arrives with Google's protobuf from the
+//! advertised schema; the run still writes a complete run.mcap. Bad flag combinations are
+//! refused before anything runs.
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::path::Path;
+
+use mvis_test_support::{python_with_readers, repo_path, run_mvis, run_python, stderr};
+
+const EXE: &str = env!("CARGO_BIN_EXE_mvis");
+
+const CLIENT: &str = r#"
+import asyncio, base64, json, struct, sys, time
+import websockets
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+url, want = sys.argv[1], int(sys.argv[2])
+
+def message_class(schema_b64, name):
+    fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(schema_b64))
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+async def main():
+    deadline = time.time() + 60
+    while True:
+        try:
+            ws = await websockets.connect(url, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"], max_size=None)
+            break
+        except OSError:
+            if time.time() > deadline:
+                raise
+            await asyncio.sleep(0.05)
+    out = {"subprotocol": ws.subprotocol, "topics": {}, "times": 0}
+    subs, classes, counts, last = {}, {}, {}, {}
+    async with ws:
+        while True:
+            msg = await asyncio.wait_for(ws.recv(), 60)
+            if isinstance(msg, str):
+                m = json.loads(msg)
+                if m["op"] == "serverInfo":
+                    out["server"] = m["name"]
+                    out["capabilities"] = m.get("capabilities", [])
+                if m["op"] == "advertise":
+                    new = []
+                    for c in m["channels"]:
+                        out["topics"][c["topic"]] = [c["schemaName"], c["encoding"], c.get("schemaEncoding")]
+                        if c["topic"] in ("/struts", "/tf"):
+                            sid = len(subs) + 1
+                            subs[sid] = c
+                            classes[sid] = message_class(c["schema"], c["schemaName"])
+                            new.append({"id": sid, "channelId": c["id"]})
+                    if new:
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+            elif msg[0] == 2:
+                out["times"] += 1
+            elif msg[0] == 1:
+                sid, t = struct.unpack_from("<IQ", msg, 1)
+                decoded = classes[sid].FromString(msg[13:])
+                topic = subs[sid]["topic"]
+                counts[topic] = counts.get(topic, 0) + 1
+                assert decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos == t, topic
+                assert t >= last.get(topic, 0), topic
+                last[topic] = t
+                if topic == "/struts":
+                    assert len(decoded.tension_n) == 6 and len(decoded.length_m) == 6
+                    assert all(0.1 < x < 1.0 for x in decoded.length_m), list(decoded.length_m)
+                if topic == "/tf":
+                    assert decoded.parent_frame_id == "world"
+                    assert decoded.child_frame_id in ("base", "payload", "payload_magnified")
+            if len(counts) == 2 and min(counts.values()) >= want:
+                break
+    out["counts"] = counts
+    print(json.dumps(out, sort_keys=True))
+
+asyncio.run(main())
+"#;
+
+/// The default design for `duration_s` without its transmissibility (the live part is the
+/// CMG run).
+fn scenario(dir: &Path, duration_s: f64) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("duration_s = 4.0", &format!("duration_s = {duration_s}"));
+    let (head, tail) = text.split_once("[transmissibility]").unwrap();
+    let recording = tail
+        .split_once("[recording]")
+        .map(|(_, r)| format!("[recording]{r}"))
+        .unwrap_or_default();
+    let p = dir.join("live.toml");
+    std::fs::write(&p, format!("{head}{recording}")).unwrap();
+    p
+}
+
+#[test]
+fn a_foxglove_client_follows_a_run_live() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 120.0);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let out = dir.path().join("out");
+    let mut child = std::process::Command::new(EXE)
+        .args(["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--no-rerun", "--live", "foxglove", "--live-addr"])
+        .arg(format!("127.0.0.1:{port}"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (ok, text, err) = run_python(&python, CLIENT, &[&format!("ws://127.0.0.1:{port}"), "300"]);
+    // Stop the run once the client has what it needs (it stops by pid; Ctrl-C finalises).
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let status = child.wait().unwrap();
+    let mut mvis_err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut mvis_err).unwrap();
+    assert!(ok, "client: {err}\nmvis: {mvis_err}");
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(v["server"], "mvis", "{v}");
+    assert!(
+        v["capabilities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c == "time"),
+        "{v}"
+    );
+    assert!(
+        v["times"].as_u64().unwrap() >= 300,
+        "the simulation time is broadcast: {v}"
+    );
+    for t in mvis_record::mcap_sink::TOPICS {
+        let c = &v["topics"][t];
+        assert_eq!(c[1], "protobuf", "{t}: {v}");
+        assert_eq!(c[2], "protobuf", "{t}: {v}");
+    }
+    assert_eq!(v["topics"]["/tf"][0], "foxglove.FrameTransform");
+    assert_eq!(v["topics"]["/struts"][0], "mvis.StrutStates");
+    assert!(
+        mvis_err.contains(&format!("ws://127.0.0.1:{port}")),
+        "the address is printed: {mvis_err}"
+    );
+    // Interrupted (exit 130; 0 had the 120 s run ended first), the file is finalised.
+    assert!(
+        matches!(status.code(), Some(130 | 0)),
+        "{status:?}: {mvis_err}"
+    );
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    assert!(mcap::Summary::read(&bytes).unwrap().is_some());
+}
+
+#[test]
+fn live_needs_the_mcap_and_its_address_needs_live() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 2.0);
+    let out = dir.path().join("out");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    for (args, says) in [
+        (
+            vec!["--live", "foxglove", "--no-mcap"],
+            "cannot be used with '--no-mcap'",
+        ),
+        (vec!["--live-addr", "127.0.0.1:9"], "--live <LIVE>"),
+        (vec!["--live", "rerun"], "invalid value 'rerun'"),
+        (
+            vec!["--live", "foxglove", "--live-addr", "localhost"],
+            "invalid value 'localhost'",
+        ),
+    ] {
+        let mut a = vec!["run".to_string(), s(&sc), "--out".into(), s(&out)];
+        a.extend(args.iter().map(|x| x.to_string()));
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = run_mvis(EXE, &a);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(says), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?}");
+    }
+    // A port already taken: refused (exit 2) before the run starts, with no recording left.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            &s(&sc),
+            "--out",
+            &s(&out),
+            "--live",
+            "foxglove",
+            "--live-addr",
+            &addr,
+        ],
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("live server") && e.contains(&addr), "{e}");
+    let left: Vec<String> = mvis_test_support::list_dir(&out)
+        .into_iter()
+        .filter(|n| n.contains("mcap"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
