@@ -612,3 +612,117 @@ fn a_runaway_stepped_sine_blames_the_excitation_level() {
         list_dir(&out)
     );
 }
+
+/// Pins a review finding: a symlink left at `run.mcap.partial` (or `run.rrd.partial`) was
+/// followed, so the recording overwrote a file outside the output folder. The temporary
+/// files are created fresh.
+#[test]
+fn a_symlink_at_a_temporary_name_is_replaced_not_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "s.toml", &format!("{BASE}{CMG}"));
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious").unwrap();
+    for name in ["run.mcap.partial", "run.rrd.partial"] {
+        std::os::unix::fs::symlink(&victim, out.join(name)).unwrap();
+    }
+    let o = mvis(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+    for name in ["run.mcap", "run.rrd"] {
+        let m = std::fs::symlink_metadata(out.join(name)).unwrap();
+        assert!(m.file_type().is_file(), "{name} is a regular file");
+    }
+}
+
+/// Pins a review finding: `mvis run --json > summary.json` on a full disk printed "cannot
+/// write to stdout" and exited 0, leaving a script an empty file.
+#[test]
+fn a_failed_write_to_stdout_fails_the_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "s.toml", BASE);
+    let out = dir.path().join("out");
+    let o = Command::new(EXE)
+        .args(["modes", sc.to_str().unwrap(), "--json", "--out"])
+        .arg(&out)
+        .stdout(std::fs::File::create("/dev/full").unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot write to stdout"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Pins a review finding: `channels = ["transmissibility"]` without a `[transmissibility]`
+/// (or only `"spectra"`) wrote a run.mcap with no messages, without a word.
+#[test]
+fn recording_channels_that_fill_no_message_are_warned() {
+    let dir = tempfile::tempdir().unwrap();
+    let no_sweep = BASE.split("[transmissibility]").next().unwrap();
+    for (channels, says) in [
+        (
+            "[\"transmissibility\"]",
+            "names \"transmissibility\", but the scenario has no [transmissibility]",
+        ),
+        ("[\"spectra\"]", "run.mcap holds no messages"),
+    ] {
+        let sc = write(
+            dir.path(),
+            "s.toml",
+            &format!("{no_sweep}{CMG}[recording]\nchannels = {channels}\n"),
+        );
+        let o = mvis(&["check", sc.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{channels}: {}", stderr(&o));
+    }
+}
+
+/// Pins a review finding: when the disk filled while run.rrd was written, Rerun's file writer
+/// stopped, and finishing the file waited for it forever, deaf to SIGINT and SIGTERM. The
+/// flush is bounded: the run ends, exit 1, naming run.rrd.
+#[test]
+fn a_full_disk_under_the_rerun_recording_ends_the_run_instead_of_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    // The default design, 1.2 s, a 10-point linear sweep (the reviewer's case: run.rrd
+    // reaches the limit while it is written).
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml")).unwrap();
+    let text = text
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("duration_s = 4.0", "duration_s = 1.2")
+        .replace("settle_s = 1.0", "settle_s = 0.5")
+        .replace("points = 50", "points = 10")
+        .replace(
+            "methods = [\"linear\", \"time_domain\"]",
+            "methods = [\"linear\"]",
+        );
+    let sc = write(dir.path(), "s.toml", &text);
+    let out = dir.path().join("out");
+    // Files may not grow past 1500 KiB (EFBIG, with SIGXFSZ ignored).
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 1500; exec timeout --signal=KILL 150 {EXE} run {} --out {} --quiet",
+        sc.display(),
+        out.display()
+    );
+    let o = Command::new("bash").args(["-c", &script]).output().unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("run.rrd") || e.contains("too large"), "{e}");
+    let left: Vec<String> = list_dir(&out)
+        .into_iter()
+        .filter(|n| n.contains("lock"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}

@@ -105,6 +105,10 @@ pub fn run_coupled(
 /// The longest Welch segment \[samples\]: a resolution of f_s/2^16 (0.31 Hz at 20 kHz).
 pub const MAX_SPECTRUM_SEGMENT: usize = 1 << 16;
 
+/// The degree of the line fit's polynomial under a slewing gimbal
+/// ([`LineFit::with_degree`]).
+pub const SLEW_TREND_DEGREE: usize = 5;
+
 /// The analysed channels, in order: base reaction force fx fy fz \[N\] and moment mx my mz
 /// about the base origin [N·m], the rigid-mount reference's six, the payload COM
 /// acceleration ax ay az [m/s²].
@@ -538,6 +542,8 @@ pub fn cmg_analysis(
     let slewing = matches!(disturbance, Disturbance::Cmg(m) if !m.spec.gimbal_rate.is_fixed());
     let n_channels = CHANNELS + SENSOR_CHANNELS * settings.sensors.len();
     let payload_com_m = model.isolator().payload.com_m;
+    // The quasi-static moment turns with the gimbal too: a quintic takes it out, where a
+    // quadratic's remainder leaked 2 dB into the weak moment lines.
     let mut fit = LineFit::with_transients(
         &freqs,
         &settings.transient_modes,
@@ -545,7 +551,8 @@ pub fn cmg_analysis(
         t_start,
         t_end,
         slewing,
-    );
+    )
+    .with_degree(if slewing { SLEW_TREND_DEGREE } else { 2 });
     let mut welch = Welch::new(
         n_channels,
         sdt,

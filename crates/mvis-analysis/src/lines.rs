@@ -4,12 +4,16 @@
 //! channel x(t) of the analysed record is fitted, over the whole record, by
 //!
 //! ```text
-//! x(t) ≈ a + b·τ + c·τ² + Σ_k Re(c_k·e^{jω_k·(t − t_c)}),   τ = (t − t_c)/(T/2) ∈ [−1, 1],
+//! x(t) ≈ a + b·τ + c·τ² (+ d·τ³ + e·τ⁴ + f·τ⁵) + Σ_k Re(c_k·e^{jω_k·(t − t_c)}),
+//! τ = (t − t_c)/(T/2) ∈ [−1, 1],
 //! ```
 //!
 //! (t_c the record's centre, T its length): the mean, the trend and the curvature (the
 //! quasi-static gimbal torque turning with the gimbal, a slow drift) are removed by the same
-//! fit, so they leak into no line. Two
+//! fit, so they leak into no line. The CMG run fits a quintic ([`LineFit::with_degree`]): the
+//! quasi-static moment of a slewing gimbal (2 N·m on the default design) turns with the
+//! gimbal, and what a quadratic leaves of it (1e-4 N·m) leaked 2 dB into its 420 and 569 Hz
+//! moment lines (3e-7 N·m) through the record's ends. Two
 //! lines 1 Hz apart are separated exactly whenever the record is longer than about 1/Δf,
 //! where a window's main lobe would merge them. Memory is flat: the normal equations
 //! (p×p with p = 3 + 2·lines, shared by every channel) and one right-hand side per channel
@@ -23,12 +27,14 @@
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-/// Polynomial terms of the fit (1, τ, τ²).
+/// Polynomial terms of the fit by default (1, τ, τ²).
 const POLY: usize = 3;
 
 /// The streaming least-squares fit of known lines on several channels.
 #[derive(Clone, Debug)]
 pub struct LineFit {
+    /// Polynomial terms (1, τ, …, τ^(poly − 1)).
+    poly: usize,
     omegas_rad_s: Vec<f64>,
     transients: Vec<(f64, f64)>,
     t_center_s: f64,
@@ -138,6 +144,7 @@ impl LineFit {
         let per_line = if modulated { 6 } else { 2 };
         let p = POLY + per_line * frequencies_hz.len() + 2 * transients.len();
         Self {
+            poly: POLY,
             transients,
             omegas_rad_s: frequencies_hz
                 .iter()
@@ -156,6 +163,18 @@ impl LineFit {
         }
     }
 
+    /// The same fit with a polynomial of `degree` (1 to 5; the default is 2) for the slow
+    /// part of the record. Call it before the first sample.
+    pub fn with_degree(mut self, degree: usize) -> Self {
+        let poly = degree.clamp(1, 5) + 1;
+        let p = self.reg.len() - self.poly + poly;
+        self.poly = poly;
+        self.gram = DMatrix::zeros(p, p);
+        self.rhs = DMatrix::zeros(p, self.channels);
+        self.reg = DVector::zeros(p);
+        self
+    }
+
     /// The number of regressors p.
     pub fn unknowns(&self) -> usize {
         self.reg.len()
@@ -166,13 +185,15 @@ impl LineFit {
     pub fn regressors(&self, t_s: f64, out: &mut [f64]) {
         let u = t_s - self.t_center_s;
         let tau = u / self.half_span_s;
-        out[0] = 1.0;
-        out[1] = tau;
-        out[2] = tau * tau;
+        let mut power = 1.0;
+        for x in out.iter_mut().take(self.poly) {
+            *x = power;
+            power *= tau;
+        }
         let per_line = if self.modulated { 6 } else { 2 };
         for (k, w) in self.omegas_rad_s.iter().enumerate() {
             let (s, c) = (w * u).sin_cos();
-            let o = POLY + per_line * k;
+            let o = self.poly + per_line * k;
             out[o] = c;
             out[o + 1] = s;
             if self.modulated {
@@ -182,7 +203,7 @@ impl LineFit {
                 out[o + 5] = tau * tau * s;
             }
         }
-        let o = POLY + per_line * self.omegas_rad_s.len();
+        let o = self.poly + per_line * self.omegas_rad_s.len();
         for (k, (sigma, w)) in self.transients.iter().enumerate() {
             let e = (sigma * u).exp();
             let (s, c) = (w * u).sin_cos();
@@ -264,15 +285,20 @@ impl LineFit {
                     (0..lines)
                         .map(|k| {
                             let per_line = if self.modulated { 6 } else { 2 };
-                            let o = POLY + per_line * k;
+                            let o = self.poly + per_line * k;
                             Complex64::new(beta[(o, ch)], -beta[(o + 1, ch)])
                         })
                         .collect()
                 })
                 .collect(),
-            // The mean of a + b·τ + c·τ² over τ ∈ [−1, 1] is a + c/3.
+            // The mean of Σ β_k·τ^k over τ ∈ [−1, 1]: Σ over even k of β_k/(k + 1).
             mean: (0..self.channels)
-                .map(|ch| beta[(0, ch)] + beta[(2, ch)] / 3.0)
+                .map(|ch| {
+                    (0..self.poly)
+                        .step_by(2)
+                        .map(|k| beta[(k, ch)] / (k + 1) as f64)
+                        .sum()
+                })
                 .collect(),
             trend_per_s: (0..self.channels)
                 .map(|ch| beta[(1, ch)] / self.half_span_s)
@@ -311,6 +337,36 @@ pub fn vector_amplitude(c: &[Complex64]) -> f64 {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    /// Pins a review finding: under a slewing gimbal, the default design's 2 N·m
+    /// quasi-static moment turns with the gimbal (0.1 rad/s); a quadratic trend left enough
+    /// of it to move its 420 Hz moment line (3e-7 N·m) by 3 dB (7 dB with the slew's
+    /// modulation terms). The CMG run's fit (modulated, a quintic) recovers it exactly.
+    #[test]
+    fn a_turning_quasi_static_moment_leaks_into_no_weak_line() {
+        let (t0, t1, fs) = (1.0, 4.0, 1600.0);
+        let amplitude = |degree: usize| {
+            let mut fit =
+                LineFit::with_modulation(&[100.0, 420.0], 1, t0, t1, true).with_degree(degree);
+            let n = ((t1 - t0) * fs) as usize;
+            for k in 1..=n {
+                let t = t0 + k as f64 / fs;
+                let x = 2.0 * (0.1 * t + 0.3).cos()
+                    + 1e-3 * (std::f64::consts::TAU * 100.0 * t).cos()
+                    + 3e-7 * (std::f64::consts::TAU * 420.0 * t + 0.4).cos();
+                fit.push(t, &[x]);
+            }
+            fit.solve().unwrap().phasors[0][1].norm()
+        };
+        let db = |a: f64| 20.0 * (a / 3e-7).log10();
+        let cmg = db(amplitude(crate::cmg_run::SLEW_TREND_DEGREE));
+        assert!(cmg.abs() < 0.01, "{cmg} dB");
+        let quadratic = db(amplitude(2));
+        assert!(
+            quadratic.abs() > 1.0,
+            "the quadratic's leak ({quadratic} dB) is what this pins"
+        );
+    }
 
     /// Two lines 1 Hz apart (199 and 200 Hz, the default design's axial and radial lines)
     /// on a trend and a mean: the least-squares amplitudes equal the synthetic ones, where a

@@ -940,6 +940,21 @@ impl IsolatorScenario {
                 "recording.channels names \"sensors\", but the scenario has no [[sensor]]: nothing is recorded under it".to_string(),
             );
         }
+        if let Some(ch) = &recording.channels
+            && transmissibility.is_none()
+            && ch.contains(&RecordingChannel::Transmissibility)
+        {
+            warnings.push(
+                "recording.channels names \"transmissibility\", but the scenario has no [transmissibility]: nothing is recorded under it".to_string(),
+            );
+        }
+        if let Some(ch) = &recording.channels
+            && ch.iter().all(|c| *c == RecordingChannel::Spectra)
+        {
+            warnings.push(
+                "recording.channels holds only \"spectra\", which goes to run.rrd and cmg_spectra.csv: run.mcap holds no messages".to_string(),
+            );
+        }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
         // Sensors that nothing reads: no disturbance run, and no transmissibility output.

@@ -23,7 +23,6 @@
 //! single-threaded, so the same run gives the same bytes.
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -254,7 +253,13 @@ impl McapRecorder {
     /// Creates `path` (written as a temporary sibling until [`Recorder::finish`]).
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("mcap.partial");
-        let file = File::create(&tmp).map_err(|e| io(&tmp, e))?;
+        // A fresh file, never through a symlink left at the temporary name.
+        let _ = std::fs::remove_file(&tmp);
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|e| io(&tmp, e))?;
         Self::create_on(path, Box::new(BufWriter::new(file)))
     }
 
@@ -808,7 +813,16 @@ impl Recorder for McapRecorder {
             RunStatus::Complete => ("true", String::new()),
             RunStatus::Incomplete { reason } => ("false", reason.clone()),
         };
-        let simulated = format!("{}", self.last_frame_ns as f64 * 1e-9);
+        // Seconds from the integer ns, with no float noise (1.2, not 1.2000000000000002).
+        let (sec, nsec) = (
+            self.last_frame_ns / 1_000_000_000,
+            self.last_frame_ns % 1_000_000_000,
+        );
+        let simulated = if nsec == 0 {
+            sec.to_string()
+        } else {
+            format!("{sec}.{nsec:09}").trim_end_matches('0').to_string()
+        };
         let (capped, max_rot) = self
             .scene
             .as_ref()
@@ -833,6 +847,9 @@ impl Recorder for McapRecorder {
         if let Some(server) = self.live.take() {
             server.stop().wait_blocking();
         }
+        // The first I/O error is the cause (a full disk); the writer's own error after it
+        // only says that a write failed.
+        self.check()?;
         let mut file = closed.map_err(|e| io(&tmp, e))?;
         let flushed = file.flush();
         file.keep(flushed).map_err(|e| io(&tmp, e))?;

@@ -22,7 +22,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     };
     let tmp = temporary_sibling(path);
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+        // A fresh file, never through a symlink left at the temporary name.
+        let _ = std::fs::remove_file(&tmp);
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)

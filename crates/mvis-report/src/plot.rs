@@ -331,6 +331,8 @@ pub(crate) fn write_png(
 ) -> Result<Vec<u8>, ReportError> {
     register_font_once()?;
     let tmp = path.with_extension("png.partial.png");
+    // The backend creates the file itself: no symlink may be left at the temporary name.
+    let _ = std::fs::remove_file(&tmp);
     let result = (|| {
         draw(BitMapBackend::new(&tmp, size))?;
         let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {

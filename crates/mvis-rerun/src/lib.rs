@@ -86,6 +86,9 @@ const XYZ_COLORS: [[u8; 3]; 3] = [[230, 85, 80], [90, 190, 90], [80, 140, 240]];
 /// The six axes of a transmissibility matrix, for the curve colours.
 const AXIS_COLORS: [[u8; 3]; 6] = STRUT_COLORS;
 
+/// How long finishing run.rrd waits for Rerun's file writer.
+const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+
 fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError::Io {
         path: path.to_path_buf(),
@@ -156,8 +159,14 @@ impl RerunRecorder {
     /// recording, and renamed on [`Recorder::finish`]).
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("rrd.partial");
-        // Fail now, not after the run, if the folder cannot take the file.
-        std::fs::write(&tmp, b"").map_err(|e| err(&tmp, e))?;
+        // Fail now, not after the run, if the folder cannot take the file; a fresh file,
+        // never through a symlink left at the temporary name.
+        let _ = std::fs::remove_file(&tmp);
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|e| err(&tmp, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             tmp,
@@ -855,7 +864,22 @@ impl Recorder for RerunRecorder {
             let (msgs, activation) =
                 blueprint::layout(&meta, self).map_err(|x| err(&self.tmp, x))?;
             rec.send_blueprint(msgs, activation);
-            rec.flush_blocking().map_err(|x| err(&self.tmp, x))?;
+            // Bounded: when Rerun's file writer has stopped on a failed write (a full disk),
+            // an unbounded flush waits forever, deaf to SIGINT and SIGTERM.
+            if let Err(x) = rec.flush_with_timeout(FLUSH_TIMEOUT) {
+                // The stream's threads wait on the dead writer, and dropping the stream
+                // joins them: leave them (the process ends soon) rather than hang in drop.
+                if let Some(stuck) = self.rec.take() {
+                    std::mem::forget(stuck);
+                }
+                return Err(err(
+                    &self.tmp,
+                    format!(
+                        "{x} (Rerun's file writer did not finish within {} s: a failed write, a full disk?)",
+                        FLUSH_TIMEOUT.as_secs()
+                    ),
+                ));
+            }
         }
         if let Some(rec) = self.rec.take() {
             rec.disconnect();

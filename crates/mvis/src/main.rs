@@ -43,12 +43,18 @@ mod transmissibility;
 pub(crate) static STDOUT_CLOSED: std::sync::atomic::AtomicBool =
     std::sync::atomic::AtomicBool::new(false);
 
+/// Set when a write to stdout failed for another reason than a closed pipe (a full disk
+/// under `--json > summary.json`): the command then exits 1, never 0 with an empty file.
+pub(crate) static STDOUT_FAILED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
 /// A failed write to stdout: a broken pipe ends printing quietly; anything else is
-/// reported once on stderr.
+/// reported once on stderr and fails the command.
 pub(crate) fn stdout_failed(e: std::io::Error) {
     if !STDOUT_CLOSED.swap(true, std::sync::atomic::Ordering::Relaxed)
         && e.kind() != std::io::ErrorKind::BrokenPipe
     {
+        STDOUT_FAILED.store(true, std::sync::atomic::Ordering::Relaxed);
         eprintln!("error: cannot write to stdout: {e}");
     }
 }
@@ -385,6 +391,8 @@ impl From<anyhow::Error> for Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
+        // Everything went to its files, but what stdout was to carry is lost.
+        Ok(()) if STDOUT_FAILED.load(std::sync::atomic::Ordering::Relaxed) => ExitCode::from(1),
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
             eprintln!("error: {}", readable_numbers(&format!("{:#}", f.error)));
