@@ -52,7 +52,7 @@ async def main():
                     new = []
                     for c in m["channels"]:
                         out["topics"][c["topic"]] = [c["schemaName"], c["encoding"], c.get("schemaEncoding")]
-                        if c["topic"] in ("/struts", "/tf"):
+                        if c["topic"] in ("/struts", "/tf", "/scene/static"):
                             sid = len(subs) + 1
                             subs[sid] = c
                             classes[sid] = message_class(c["schema"], c["schemaName"])
@@ -66,16 +66,22 @@ async def main():
                 decoded = classes[sid].FromString(msg[13:])
                 topic = subs[sid]["topic"]
                 counts[topic] = counts.get(topic, 0) + 1
-                assert decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos == t, topic
-                assert t >= last.get(topic, 0), topic
-                last[topic] = t
+                if topic != "/scene/static":
+                    assert decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos == t, topic
                 if topic == "/struts":
+                    # (/tf is not monotonic: a fixed base's transform is sent again on subscribing)
+                    assert t >= last.get(topic, 0), topic
+                    last[topic] = t
                     assert len(decoded.tension_n) == 6 and len(decoded.length_m) == 6
                     assert all(0.1 < x < 1.0 for x in decoded.length_m), list(decoded.length_m)
                 if topic == "/tf":
                     assert decoded.parent_frame_id == "world"
                     assert decoded.child_frame_id in ("base", "payload", "payload_magnified")
-            if len(counts) == 2 and min(counts.values()) >= want:
+                    if decoded.child_frame_id == "base":
+                        out["base"] = True
+                if topic == "/scene/static":
+                    assert len(decoded.entities[0].texts) >= 8
+            if min(counts.get("/struts", 0), counts.get("/tf", 0)) >= want and counts.get("/scene/static") and out.get("base"):
                 break
     out["counts"] = counts
     print(json.dumps(out, sort_keys=True))
@@ -103,34 +109,58 @@ fn scenario(dir: &Path, duration_s: f64) -> std::path::PathBuf {
     p
 }
 
-#[test]
-fn a_foxglove_client_follows_a_run_live() {
-    let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(dir.path(), 120.0);
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
-    let out = dir.path().join("out");
+/// Starts `mvis run SCENARIO --out OUT --quiet --live foxglove --live-addr 127.0.0.1:0
+/// EXTRA…` and returns it with the URL it prints (with --quiet too: the port is the
+/// system's choice).
+#[allow(clippy::zombie_processes)] // the caller waits for the child it is handed
+fn live_run(sc: &Path, out: &Path, extra: &[&str]) -> (std::process::Child, String) {
     let mut child = std::process::Command::new(EXE)
         .args(["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .args(["--no-rerun", "--live", "foxglove", "--live-addr"])
-        .arg(format!("127.0.0.1:{port}"))
+        .args([
+            "--quiet",
+            "--live",
+            "foxglove",
+            "--live-addr",
+            "127.0.0.1:0",
+        ])
+        .args(extra)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let (ok, text, err) = run_python(&python, CLIENT, &[&format!("ws://127.0.0.1:{port}"), "300"]);
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = std::io::BufRead::read_line(&mut err, &mut line).unwrap();
+        if n == 0 {
+            let status = child.wait().unwrap();
+            panic!("mvis ended ({status:?}) without printing its live address");
+        }
+        if let Some(rest) = line.strip_prefix("live: Foxglove WebSocket on ") {
+            let url = rest.split_whitespace().next().unwrap().to_string();
+            // Keep draining stderr, so that the run never blocks on a full pipe.
+            std::thread::spawn(move || std::io::copy(&mut err, &mut std::io::sink()));
+            return (child, url);
+        }
+    }
+}
+
+#[test]
+fn a_foxglove_client_follows_a_run_live() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 120.0);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let out = dir.path().join("out");
+    let (mut child, url) = live_run(&sc, &out, &["--no-rerun"]);
+    assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
+    let (ok, text, err) = run_python(&python, CLIENT, &[&url, "300"]);
     // Stop the run once the client has what it needs (it stops by pid; Ctrl-C finalises).
     let _ = std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
     let status = child.wait().unwrap();
-    let mut mvis_err = String::new();
-    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut mvis_err).unwrap();
-    assert!(ok, "client: {err}\nmvis: {mvis_err}");
+    assert!(ok, "client: {err}");
     let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
     assert_eq!(v["server"], "mvis", "{v}");
     assert!(
@@ -145,24 +175,88 @@ fn a_foxglove_client_follows_a_run_live() {
         v["times"].as_u64().unwrap() >= 300,
         "the simulation time is broadcast: {v}"
     );
+    // Every topic of run.mcap, as protobuf; no sweep in this run, so no transmissibility
+    // topics (run.mcap has none either).
     for t in mvis_record::mcap_sink::TOPICS {
         let c = &v["topics"][t];
-        assert_eq!(c[1], "protobuf", "{t}: {v}");
-        assert_eq!(c[2], "protobuf", "{t}: {v}");
+        if t.starts_with("/transmissibility") {
+            assert!(c.is_null(), "{t}: {v}");
+        } else {
+            assert_eq!(c[1], "protobuf", "{t}: {v}");
+            assert_eq!(c[2], "protobuf", "{t}: {v}");
+        }
     }
     assert_eq!(v["topics"]["/tf"][0], "foxglove.FrameTransform");
     assert_eq!(v["topics"]["/struts"][0], "mvis.StrutStates");
-    assert!(
-        mvis_err.contains(&format!("ws://127.0.0.1:{port}")),
-        "the address is printed: {mvis_err}"
-    );
+    // Written once at the start, sent again on subscribing (pins a review finding: a live
+    // view had no base, legend or strut labels).
+    assert!(v["counts"]["/scene/static"].as_u64().unwrap() >= 1, "{v}");
+    assert_eq!(v["base"], true, "{v}");
     // Interrupted (exit 130; 0 had the 120 s run ended first), the file is finalised.
-    assert!(
-        matches!(status.code(), Some(130 | 0)),
-        "{status:?}: {mvis_err}"
-    );
+    assert!(matches!(status.code(), Some(130 | 0)), "{status:?}");
     let bytes = std::fs::read(out.join("run.mcap")).unwrap();
     assert!(mcap::Summary::read(&bytes).unwrap().is_some());
+}
+
+/// Pins a review finding: a client that stops reading (a laptop asleep) held the finished
+/// run in its shutdown until the client went away, deaf to SIGINT and SIGTERM. The server
+/// now stops without waiting for its clients.
+#[test]
+fn a_client_that_stops_reading_does_not_hold_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 15.0);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let out = dir.path().join("out");
+    let (mut child, url) = live_run(&sc, &out, &[]);
+    let stall = r#"
+import asyncio, json, sys, websockets
+async def main():
+    ws = await websockets.connect(sys.argv[1], subprotocols=["foxglove.sdk.v1"], max_size=None, max_queue=1, ping_interval=None)
+    subs, n = [], 0
+    while not subs:
+        m = await ws.recv()
+        if not isinstance(m, str):
+            continue  # a time broadcast
+        m = json.loads(m)
+        if m["op"] == "advertise":
+            subs = [{"id": i + 1, "channelId": c["id"]} for i, c in enumerate(m["channels"])]
+    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+    print("stalled", flush=True)
+    await asyncio.sleep(600)
+asyncio.run(main())
+"#;
+    let mut client = std::process::Command::new(&python)
+        .args(["-c", stall, &url])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut said = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(client.stdout.as_mut().unwrap()),
+        &mut said,
+    )
+    .unwrap();
+    assert_eq!(said.trim(), "stalled");
+    // The run (about 6 s here) must end on its own while the client never reads.
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if started.elapsed() > std::time::Duration::from_secs(60) {
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    let _ = client.kill();
+    let _ = client.wait();
+    if status.is_none() {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    let status = status.expect("the run ended with a stalled client connected");
+    assert!(status.success(), "{status:?}");
+    assert!(out.join("summary.json").exists() && out.join("run.rrd").exists());
 }
 
 #[test]

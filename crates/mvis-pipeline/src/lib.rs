@@ -52,6 +52,9 @@ pub trait Observer: Sync {
     fn warning(&self, _message: &str) {}
     /// A note before a long computation (its expected work).
     fn note(&self, _message: &str) {}
+    /// The live server is up at `url` (`ws://…`): to be shown even when notes are not (a
+    /// port chosen by the system is known only from it).
+    fn serving(&self, _url: &str) {}
     /// A loop of `total` units named `what` starts.
     fn begin(&self, _what: &str, _total: u64) {}
     /// `units` more units of the current loop are done.

@@ -165,10 +165,18 @@ pub(crate) fn open_recorders(
         if let Some(addr) = sinks.live {
             #[cfg(feature = "live")]
             match mcap.serve_live(addr) {
-                Ok(port) => observer.note(&format!(
-                    "live: Foxglove WebSocket on ws://{}:{port} (Foxglove: Open connection → Foxglove WebSocket); it stops when the run ends",
-                    addr.ip()
-                )),
+                Ok(port) => {
+                    // SocketAddr's form brackets an IPv6 address (ws://[::1]:8765).
+                    observer.serving(&format!(
+                        "ws://{}",
+                        std::net::SocketAddr::new(addr.ip(), port)
+                    ));
+                    if addr.ip().is_unspecified() {
+                        observer.warning(&format!(
+                            "the live server listens on every network interface ({addr}), with no authentication: anyone who can reach this machine can watch the run"
+                        ));
+                    }
+                }
                 Err(e) => {
                     // The address given cannot serve (taken, not this machine's): bad input.
                     mcap.discard();

@@ -147,6 +147,48 @@ impl Seek for Latched {
     }
 }
 
+/// The messages written once that a live client subscribing later would miss: the static
+/// scene (at the start) and a fixed base's transform (at the first frame). The server sends
+/// them again to each client as it subscribes.
+#[cfg(feature = "live")]
+#[derive(Default)]
+struct Replay {
+    scene_static: Mutex<Option<(Arc<Channel<SceneUpdate>>, SceneUpdate)>>,
+    base: Mutex<Option<BaseTransform>>,
+}
+
+/// A fixed base's transform: its channel, the message and its log time \[ns\].
+#[cfg(feature = "live")]
+type BaseTransform = (Arc<Channel<FrameTransform>>, FrameTransform, u64);
+
+#[cfg(feature = "live")]
+impl foxglove::websocket::ServerListener for Replay {
+    fn on_subscribe(
+        &self,
+        client: foxglove::websocket::Client,
+        channel: foxglove::websocket::ChannelView,
+    ) {
+        // Called from the client's poll loop: a queued send, no blocking.
+        match channel.topic() {
+            "/scene/static" => {
+                if let Ok(g) = self.scene_static.lock()
+                    && let Some((c, m)) = g.as_ref()
+                {
+                    c.log_with_meta_to_sink(m, at(0), client.sink_id());
+                }
+            }
+            "/tf" => {
+                if let Ok(g) = self.base.lock()
+                    && let Some((c, m, t)) = g.as_ref()
+                {
+                    c.log_with_meta_to_sink(m, at(*t), client.sink_id());
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// One of mvis's own time-series channels.
 struct Series {
     message: &'static Message,
@@ -161,7 +203,7 @@ pub struct McapRecorder {
     context: Arc<foxglove::Context>,
     writer: Option<McapWriterHandle<Latched>>,
     error: Arc<Mutex<Option<String>>>,
-    tf: Option<Channel<FrameTransform>>,
+    tf: Option<Arc<Channel<FrameTransform>>>,
     scene_channel: Option<Channel<SceneUpdate>>,
     series: Vec<Series>,
     /// Each recorded sensor's `/sensor/<name>`, in `RunMeta::sensors`' order.
@@ -172,6 +214,12 @@ pub struct McapRecorder {
     /// The live server ([`McapRecorder::serve_live`]), stopped by [`Recorder::finish`].
     #[cfg(feature = "live")]
     live: Option<foxglove::WebSocketServerHandle>,
+    /// What a live client that subscribes late is sent again.
+    #[cfg(feature = "live")]
+    replay: Arc<Replay>,
+    /// Whether the transmissibility channels are to be made (on their first points: a run
+    /// without a sweep advertises none).
+    transmissibility_wanted: bool,
     meta: Option<std::sync::Arc<RunMeta>>,
     scene: Option<ScenePose>,
     /// The last log time written (the transmissibility points follow it, 1 ns apart).
@@ -294,6 +342,9 @@ impl McapRecorder {
             encoder: Encoder::new(),
             #[cfg(feature = "live")]
             live: None,
+            #[cfg(feature = "live")]
+            replay: Arc::new(Replay::default()),
+            transmissibility_wanted: false,
             meta: None,
             scene: None,
             last_ns: 0,
@@ -315,6 +366,7 @@ impl McapRecorder {
             .name("mvis")
             .context(&self.context)
             .capabilities([foxglove::websocket::Capability::Time])
+            .listener(self.replay.clone())
             .bind(addr.ip().to_string(), addr.port())
             .start_blocking()
             .map_err(|e| RecordError::Live {
@@ -569,25 +621,30 @@ impl McapRecorder {
     fn transform(&self, tn: u64, child: &str, p: &Isometry3<f64>) {
         let Some(tf) = &self.tf else { return };
         let (v, q) = (p.translation.vector, p.rotation);
-        tf.log_with_meta(
-            &FrameTransform {
-                timestamp: Some(stamp(tn)),
-                parent_frame_id: "world".into(),
-                child_frame_id: child.into(),
-                translation: Some(FgVector3 {
-                    x: v.x,
-                    y: v.y,
-                    z: v.z,
-                }),
-                rotation: Some(Quaternion {
-                    x: q.i,
-                    y: q.j,
-                    z: q.k,
-                    w: q.w,
-                }),
-            },
-            at(tn),
-        );
+        let m = FrameTransform {
+            timestamp: Some(stamp(tn)),
+            parent_frame_id: "world".into(),
+            child_frame_id: child.into(),
+            translation: Some(FgVector3 {
+                x: v.x,
+                y: v.y,
+                z: v.z,
+            }),
+            rotation: Some(Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            }),
+        };
+        tf.log_with_meta(&m, at(tn));
+        #[cfg(feature = "live")]
+        if child == "base"
+            && !self.meta.as_ref().is_some_and(|m| m.base_moves)
+            && let Ok(mut g) = self.replay.base.lock()
+        {
+            *g = Some((tf.clone(), m, tn));
+        }
     }
 }
 
@@ -627,11 +684,16 @@ impl Recorder for McapRecorder {
         }
         let ch = o.channels;
         if ch.contains(Channels::POSES) {
-            self.tf = Some(self.typed("/tf"));
+            self.tf = Some(Arc::new(self.typed("/tf")));
         }
         if ch.contains(Channels::SCENE) {
-            let fixed: Channel<SceneUpdate> = self.typed("/scene/static");
-            fixed.log_with_meta(&Self::scene_static(meta), at(0));
+            let fixed: Arc<Channel<SceneUpdate>> = Arc::new(self.typed("/scene/static"));
+            let m = Self::scene_static(meta);
+            fixed.log_with_meta(&m, at(0));
+            #[cfg(feature = "live")]
+            if let Ok(mut g) = self.replay.scene_static.lock() {
+                *g = Some((fixed.clone(), m));
+            }
             self.scene_channel = Some(self.typed("/scene"));
         }
         for m in &MESSAGES {
@@ -647,14 +709,7 @@ impl Recorder for McapRecorder {
                 self.sensors.push(s);
             }
         }
-        if ch.contains(Channels::TRANSMISSIBILITY) {
-            self.transmissibility_channel = Some(self.raw(
-                "/transmissibility",
-                "mvis.TransmissibilityPoint",
-                transmissibility_schema()?,
-            )?);
-            self.bode = Some(self.typed("/transmissibility/bode"));
-        }
+        self.transmissibility_wanted = ch.contains(Channels::TRANSMISSIBILITY);
         self.scene = Some(ScenePose::new(
             o.magnification,
             meta.payload_com_m,
@@ -673,10 +728,6 @@ impl Recorder for McapRecorder {
         let tn = ns(t);
         self.last_ns = tn;
         self.last_frame_ns = tn;
-        #[cfg(feature = "live")]
-        if let Some(server) = &self.live {
-            server.broadcast_time(tn);
-        }
         // The scene pose is updated on every frame (its filter runs at the record rate).
         let shown = match self.scene.as_mut() {
             Some(s) => s.shown(&f.out),
@@ -713,10 +764,23 @@ impl Recorder for McapRecorder {
             crate::messages::encode(s.message, &s.desc, f, &ctx, &mut self.encoder)?;
             s.channel.log_with_meta(self.encoder.bytes(), at(tn));
         }
+        // The clock after the frame's messages: a panel never sees a time ahead of its data.
+        #[cfg(feature = "live")]
+        if let Some(server) = &self.live {
+            server.broadcast_time(tn);
+        }
         self.check()
     }
 
     fn transmissibility(&mut self, tr: &TransmissibilityRecord) -> Result<(), RecordError> {
+        if self.transmissibility_wanted && self.transmissibility_channel.is_none() {
+            self.transmissibility_channel = Some(self.raw(
+                "/transmissibility",
+                "mvis.TransmissibilityPoint",
+                transmissibility_schema()?,
+            )?);
+            self.bode = Some(self.typed("/transmissibility/bode"));
+        }
         let Some(channel) = self.transmissibility_channel.clone() else {
             return Ok(());
         };
@@ -843,9 +907,12 @@ impl Recorder for McapRecorder {
             .take()
             .ok_or_else(|| io(&tmp, "already finished"))?;
         let closed = w.close();
+        // Stopped without waiting for the clients: one that stopped reading (a laptop
+        // asleep) would hold the run, deaf to signals, until it went away. Dropping the
+        // shutdown handle aborts their tasks.
         #[cfg(feature = "live")]
         if let Some(server) = self.live.take() {
-            server.stop().wait_blocking();
+            drop(server.stop());
         }
         // The first I/O error is the cause (a full disk); the writer's own error after it
         // only says that a write failed.

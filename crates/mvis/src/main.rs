@@ -168,7 +168,8 @@ enum Command {
         /// run.mcap topic; in Foxglove: Open connection → Foxglove WebSocket).
         #[arg(long, value_enum, conflicts_with = "no_mcap")]
         live: Option<Live>,
-        /// The live server's address (port 0: any free port, printed).
+        /// The live server's IP address and port (port 0: any free port; the address is
+        /// printed, also with --quiet).
         #[arg(long, default_value = "127.0.0.1:8765", requires = "live")]
         live_addr: std::net::SocketAddr,
     },

@@ -75,6 +75,12 @@ impl Observer for Terminal<'_> {
             eprintln!("note: {message}");
         }
     }
+    fn serving(&self, url: &str) {
+        // Even with --quiet: with port 0 this is the only place the port is said.
+        eprintln!(
+            "live: Foxglove WebSocket on {url} (Foxglove: Open connection → Foxglove WebSocket); it stops when the run ends"
+        );
+    }
     fn begin(&self, what: &str, total: u64) {
         *self.bar() = Some(progress(self.cli, total, what));
     }
