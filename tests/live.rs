@@ -171,8 +171,10 @@ fn a_foxglove_client_follows_a_run_live() {
             .any(|c| c == "time"),
         "{v}"
     );
+    // About one per frame (the client stops reading once it has its 300 messages, and each
+    // frame's time follows the frame's messages).
     assert!(
-        v["times"].as_u64().unwrap() >= 300,
+        v["times"].as_u64().unwrap() >= 250,
         "the simulation time is broadcast: {v}"
     );
     // Every topic of run.mcap, as protobuf; no sweep in this run, so no transmissibility
