@@ -56,3 +56,28 @@ pub struct StepOutput {
     /// Moment the struts exert on the base about the base origin, base frame [N·m].
     pub base_reaction_torque_n_m: Vector3<f64>,
 }
+
+impl Default for StepOutput {
+    /// At rest at t = 0: identity poses; every velocity, acceleration, force and strut
+    /// output zero (a simulation's state before its first step, and the base of test frames:
+    /// `StepOutput { t_s, ..Default::default() }`).
+    fn default() -> Self {
+        let z = Vector3::zeros();
+        Self {
+            t_s: 0.0,
+            payload_pose: Isometry3::identity(),
+            payload_velocity_m_s: z,
+            payload_angular_velocity_rad_s: z,
+            payload_acceleration_m_s2: z,
+            payload_angular_acceleration_rad_s2: z,
+            base_pose: Isometry3::identity(),
+            base_velocity_m_s: z,
+            base_angular_velocity_rad_s: z,
+            base_acceleration_m_s2: z,
+            base_angular_acceleration_rad_s2: z,
+            struts: [StrutOutput::default(); 6],
+            base_reaction_force_n: z,
+            base_reaction_torque_n_m: z,
+        }
+    }
+}

@@ -47,22 +47,9 @@ fn motion(t: f64) -> Motion {
 
 fn output_at(t: f64, com: &Vector3<f64>, body: SensorBody) -> StepOutput {
     let (c, a, rot, w, al) = motion(t);
-    let z = Vector3::zeros();
     let mut out = StepOutput {
         t_s: t,
-        payload_pose: Isometry3::identity(),
-        payload_velocity_m_s: z,
-        payload_angular_velocity_rad_s: z,
-        payload_acceleration_m_s2: z,
-        payload_angular_acceleration_rad_s2: z,
-        base_pose: Isometry3::identity(),
-        base_velocity_m_s: z,
-        base_angular_velocity_rad_s: z,
-        base_acceleration_m_s2: z,
-        base_angular_acceleration_rad_s2: z,
-        struts: Default::default(),
-        base_reaction_force_n: z,
-        base_reaction_torque_n_m: z,
+        ..Default::default()
     };
     match body {
         SensorBody::Payload => {

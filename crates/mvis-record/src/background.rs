@@ -190,7 +190,6 @@ fn work(
 mod tests {
     use super::*;
     use crate::StepOutput;
-    use nalgebra::Vector3;
 
     /// Logs the calls it gets; fails on the frame numbered `fail_at`.
     struct Log {
@@ -252,19 +251,7 @@ mod tests {
     fn output(t_s: f64) -> StepOutput {
         StepOutput {
             t_s,
-            payload_pose: nalgebra::Isometry3::identity(),
-            payload_velocity_m_s: Vector3::zeros(),
-            payload_angular_velocity_rad_s: Vector3::zeros(),
-            payload_acceleration_m_s2: Vector3::zeros(),
-            payload_angular_acceleration_rad_s2: Vector3::zeros(),
-            base_pose: nalgebra::Isometry3::identity(),
-            base_velocity_m_s: Vector3::zeros(),
-            base_angular_velocity_rad_s: Vector3::zeros(),
-            base_acceleration_m_s2: Vector3::zeros(),
-            base_angular_acceleration_rad_s2: Vector3::zeros(),
-            struts: Default::default(),
-            base_reaction_force_n: Vector3::zeros(),
-            base_reaction_torque_n_m: Vector3::zeros(),
+            ..Default::default()
         }
     }
 

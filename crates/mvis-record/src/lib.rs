@@ -36,6 +36,18 @@ use std::path::PathBuf;
 use mvis_cmg::DisturbanceSample;
 use nalgebra::{Isometry3, Vector3};
 
+/// Creates `path` as a new, empty file (a sink's temporary `.partial`): whatever was left at
+/// that name is removed first, and the file is opened with `create_new`, so that a symlink
+/// left there is never followed to a file outside the output folder.
+pub fn create_fresh(path: &std::path::Path) -> std::io::Result<std::fs::File> {
+    // Nothing there, a folder there or no permission: create_new below reports what matters.
+    let _ = std::fs::remove_file(path);
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+}
+
 /// Errors of the recorders.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {

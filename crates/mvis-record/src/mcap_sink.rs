@@ -301,13 +301,7 @@ impl McapRecorder {
     /// Creates `path` (written as a temporary sibling until [`Recorder::finish`]).
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("mcap.partial");
-        // A fresh file, never through a symlink left at the temporary name.
-        let _ = std::fs::remove_file(&tmp);
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-            .map_err(|e| io(&tmp, e))?;
+        let file = crate::create_fresh(&tmp).map_err(|e| io(&tmp, e))?;
         Self::create_on(path, Box::new(BufWriter::new(file)))
     }
 
@@ -968,19 +962,7 @@ mod tests {
     fn frame(k: usize) -> Frame {
         let mut out = crate::StepOutput {
             t_s: k as f64 * 1e-3,
-            payload_pose: Isometry3::identity(),
-            payload_velocity_m_s: Vector3::zeros(),
-            payload_angular_velocity_rad_s: Vector3::zeros(),
-            payload_acceleration_m_s2: Vector3::zeros(),
-            payload_angular_acceleration_rad_s2: Vector3::zeros(),
-            base_pose: Isometry3::identity(),
-            base_velocity_m_s: Vector3::zeros(),
-            base_angular_velocity_rad_s: Vector3::zeros(),
-            base_acceleration_m_s2: Vector3::zeros(),
-            base_angular_acceleration_rad_s2: Vector3::zeros(),
-            struts: Default::default(),
-            base_reaction_force_n: Vector3::zeros(),
-            base_reaction_torque_n_m: Vector3::zeros(),
+            ..Default::default()
         };
         // Incompressible values, so that the chunks fill.
         for (i, s) in out.struts.iter_mut().enumerate() {

@@ -530,22 +530,13 @@ mod tests {
         let frame = Frame {
             out: crate::StepOutput {
                 t_s: 1.25,
-                payload_pose: nalgebra::Isometry3::identity(),
                 payload_velocity_m_s: Vector3::new(1.0, 2.0, 0.1),
                 payload_angular_velocity_rad_s: Vector3::new(1e-3, -2e-3, 0.5),
-                payload_acceleration_m_s2: Vector3::zeros(),
-                payload_angular_acceleration_rad_s2: Vector3::zeros(),
-                base_pose: nalgebra::Isometry3::identity(),
-                base_velocity_m_s: Vector3::zeros(),
-                base_angular_velocity_rad_s: Vector3::zeros(),
-                base_acceleration_m_s2: Vector3::zeros(),
-                base_angular_acceleration_rad_s2: Vector3::zeros(),
                 struts: std::array::from_fn(|i| crate::StrutOutput {
                     length_m: 0.2 + 1e-9 * i as f64,
                     ..Default::default()
                 }),
-                base_reaction_force_n: Vector3::zeros(),
-                base_reaction_torque_n_m: Vector3::zeros(),
+                ..Default::default()
             },
             disturbance: Default::default(),
         };

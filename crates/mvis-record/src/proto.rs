@@ -91,15 +91,25 @@ impl MessageDesc {
     }
 }
 
+/// The fields of `mvis.Vector3f`.
+const VECTOR3F: [FieldDesc; 3] = [
+    FieldDesc::one("x", 1, Kind::Float),
+    FieldDesc::one("y", 2, Kind::Float),
+    FieldDesc::one("z", 3, Kind::Float),
+];
+
+/// The fields of `mvis.Vector3`.
+const VECTOR3: [FieldDesc; 3] = [
+    FieldDesc::one("x", 1, Kind::Double),
+    FieldDesc::one("y", 2, Kind::Double),
+    FieldDesc::one("z", 3, Kind::Double),
+];
+
 /// `mvis.Vector3f`: a vector of `float`s.
 pub fn vector3f() -> MessageDesc {
     MessageDesc {
         name: "Vector3f",
-        fields: vec![
-            FieldDesc::one("x", 1, Kind::Float),
-            FieldDesc::one("y", 2, Kind::Float),
-            FieldDesc::one("z", 3, Kind::Float),
-        ],
+        fields: VECTOR3F.to_vec(),
     }
 }
 
@@ -107,11 +117,7 @@ pub fn vector3f() -> MessageDesc {
 pub fn vector3() -> MessageDesc {
     MessageDesc {
         name: "Vector3",
-        fields: vec![
-            FieldDesc::one("x", 1, Kind::Double),
-            FieldDesc::one("y", 2, Kind::Double),
-            FieldDesc::one("z", 3, Kind::Double),
-        ],
+        fields: VECTOR3.to_vec(),
     }
 }
 
@@ -212,6 +218,11 @@ pub struct Encoder {
     buf: Vec<u8>,
 }
 
+/// The length of `v` as a varint [bytes].
+fn varint_len(v: u64) -> usize {
+    (64 - (v | 1).leading_zeros() as usize).div_ceil(7)
+}
+
 fn varint(buf: &mut Vec<u8>, mut v: u64) {
     while v >= 0x80 {
         buf.push((v as u8) | 0x80);
@@ -295,21 +306,23 @@ impl Encoder {
         Ok(())
     }
 
-    /// A time in ns, as a `google.protobuf.Timestamp`.
+    /// A time in ns, as a `google.protobuf.Timestamp`. Written in place (no buffer of its
+    /// own: every message of every frame has one).
     pub fn timestamp(&mut self, f: &FieldDesc, t_ns: u64) -> Result<(), RecordError> {
         if f.kind != Kind::Timestamp || f.repeated {
             return Err(mismatch(f, "a timestamp"));
         }
-        let mut inner = Vec::with_capacity(12);
         let (sec, nsec) = (t_ns / 1_000_000_000, t_ns % 1_000_000_000);
-        // Field 1 (seconds) and field 2 (nanos), wire type 0 (varint).
-        varint(&mut inner, 1 << 3);
-        varint(&mut inner, sec);
-        varint(&mut inner, 2 << 3);
-        varint(&mut inner, nsec);
+        // Field 1 (seconds) and field 2 (nanos), wire type 0 (varint): one key byte each.
         self.key(f, 2);
-        varint(&mut self.buf, inner.len() as u64);
-        self.buf.extend_from_slice(&inner);
+        varint(
+            &mut self.buf,
+            (2 + varint_len(sec) + varint_len(nsec)) as u64,
+        );
+        varint(&mut self.buf, 1 << 3);
+        varint(&mut self.buf, sec);
+        varint(&mut self.buf, 2 << 3);
+        varint(&mut self.buf, nsec);
         Ok(())
     }
 
@@ -331,18 +344,24 @@ impl Encoder {
     }
 
     /// A vector, as a nested `mvis.Vector3f` or `mvis.Vector3` (by the field's message).
+    /// Written in place, its length known from its three fields.
     pub fn vector(&mut self, f: &FieldDesc, v: [f64; 3]) -> Result<(), RecordError> {
-        let xyz = match f.kind {
-            Kind::Message("Vector3f") => vector3f(),
-            Kind::Message("Vector3") => vector3(),
+        let (xyz, width) = match f.kind {
+            Kind::Message("Vector3f") => (&VECTOR3F, 4),
+            Kind::Message("Vector3") => (&VECTOR3, 8),
             _ => return Err(mismatch(f, "a vector")),
         };
-        self.message(f, |e| {
-            for (c, x) in xyz.fields.iter().zip(v) {
-                e.number(c, x)?;
-            }
-            Ok(())
-        })
+        let wire = if width == 8 { 1 } else { 5 };
+        let len: usize = xyz
+            .iter()
+            .map(|c| varint_len((u64::from(c.number) << 3) | wire) + width)
+            .sum();
+        self.key(f, 2);
+        varint(&mut self.buf, len as u64);
+        for (c, x) in xyz.iter().zip(v) {
+            self.number(c, x)?;
+        }
+        Ok(())
     }
 }
 

@@ -217,20 +217,9 @@ mod tests {
 
     fn out(pose: Isometry3<f64>, base: Isometry3<f64>) -> StepOutput {
         StepOutput {
-            t_s: 0.0,
             payload_pose: pose,
-            payload_velocity_m_s: Vector3::zeros(),
-            payload_angular_velocity_rad_s: Vector3::zeros(),
-            payload_acceleration_m_s2: Vector3::zeros(),
-            payload_angular_acceleration_rad_s2: Vector3::zeros(),
             base_pose: base,
-            base_velocity_m_s: Vector3::zeros(),
-            base_angular_velocity_rad_s: Vector3::zeros(),
-            base_acceleration_m_s2: Vector3::zeros(),
-            base_angular_acceleration_rad_s2: Vector3::zeros(),
-            struts: Default::default(),
-            base_reaction_force_n: Vector3::zeros(),
-            base_reaction_torque_n_m: Vector3::zeros(),
+            ..Default::default()
         }
     }
 

@@ -27,7 +27,6 @@
 //! ```
 //! use mvis_record::{Frame, Recorder, RunMeta, RunStatus};
 //! use mvis_rerun::RerunRecorder;
-//! use nalgebra::{Isometry3, Vector3};
 //!
 //! let dir = std::env::temp_dir().join(format!("mvis-rerun-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir).unwrap();
@@ -37,19 +36,7 @@
 //! // One frame at rest, as a simulation would hand it over at each record instant.
 //! let out = mvis_record::StepOutput {
 //!     t_s: 1e-3,
-//!     payload_pose: Isometry3::identity(),
-//!     payload_velocity_m_s: Vector3::zeros(),
-//!     payload_angular_velocity_rad_s: Vector3::zeros(),
-//!     payload_acceleration_m_s2: Vector3::zeros(),
-//!     payload_angular_acceleration_rad_s2: Vector3::zeros(),
-//!     base_pose: Isometry3::identity(),
-//!     base_velocity_m_s: Vector3::zeros(),
-//!     base_angular_velocity_rad_s: Vector3::zeros(),
-//!     base_acceleration_m_s2: Vector3::zeros(),
-//!     base_angular_acceleration_rad_s2: Vector3::zeros(),
-//!     struts: Default::default(),
-//!     base_reaction_force_n: Vector3::zeros(),
-//!     base_reaction_torque_n_m: Vector3::zeros(),
+//!     ..Default::default()
 //! };
 //! rec.record(&Frame { out, disturbance: Default::default() })?;
 //! // Until `finish` the file is `run.rrd.partial`; then it is complete and renamed.
@@ -159,14 +146,8 @@ impl RerunRecorder {
     /// recording, and renamed on [`Recorder::finish`]).
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let tmp = path.with_extension("rrd.partial");
-        // Fail now, not after the run, if the folder cannot take the file; a fresh file,
-        // never through a symlink left at the temporary name.
-        let _ = std::fs::remove_file(&tmp);
-        std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-            .map_err(|e| err(&tmp, e))?;
+        // Fail now, not after the run, if the folder cannot take the file.
+        mvis_record::create_fresh(&tmp).map_err(|e| err(&tmp, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             tmp,
