@@ -135,7 +135,15 @@ def read_transmissibility_csv(text_or_path: "str | os.PathLike") -> pd.DataFrame
     floats for the numbers (a failed point's are NaN), nullable booleans for `settled` and
     `stable` (empty: <NA>), strings for the names."""
     src = io.StringIO(text_or_path) if isinstance(text_or_path, str) and "\n" in text_or_path else text_or_path
-    return pd.read_csv(src, keep_default_na=False, na_values=[""], dtype=_TRANSMISSIBILITY_DTYPES)
+    # round_trip: pandas' default float parser is not correctly rounded (2.7524625874895015
+    # read one ulp off), and the numbers are the CSV's to the last digit.
+    return pd.read_csv(
+        src,
+        keep_default_na=False,
+        na_values=[""],
+        dtype=_TRANSMISSIBILITY_DTYPES,
+        float_precision="round_trip",
+    )
 
 
 def _from_text(path: str, text: str) -> Scenario:
@@ -167,7 +175,11 @@ def study(
         None if threads is None else int(threads),
     )
     return pd.read_csv(
-        io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"}
+        io.StringIO(text),
+        keep_default_na=False,
+        na_values=[""],
+        dtype={"error": "string"},
+        float_precision="round_trip",
     )
 
 

@@ -40,6 +40,37 @@ def test_transmissibility_equals_the_cli_file_to_the_last_digit(tmp_path):
     assert list(sc.transmissibility().columns[:5]) == ["kind", "method", "input", "output", "frequency_hz"]
 
 
+def assert_numbers_are_the_csv_digits(df: pd.DataFrame, text: str) -> int:
+    """Every float column of `df` equals Python's exact float() of the CSV's cells, bit for
+    bit (NaN for an empty cell); returns the number of cells checked."""
+    lines = text.splitlines()
+    header = lines[0].split(",")
+    rows = [line.split(",") for line in lines[1:]]
+    checked = 0
+    for col in df.columns:
+        if df[col].dtype != np.float64:
+            continue
+        k = header.index(col)
+        want = np.array([float(row[k]) if row[k] else np.nan for row in rows])
+        got = df[col].to_numpy(dtype=float)
+        bad = [(w, g) for w, g in zip(want, got) if not (w == g or (np.isnan(w) and np.isnan(g)))]
+        assert not bad, (col, len(bad), bad[:3])
+        checked += len(want)
+    return checked
+
+
+def test_dataframe_numbers_are_the_csv_digits_to_the_last_bit(tmp_path):
+    """Pins a parse error: pandas' default float parser is not correctly rounded, so the
+    DataFrame was one ulp off the CSV's digits (684 frequencies here), and a comparison
+    through the same reader on both sides could not see it."""
+    out = tmp_path / "t"
+    r = cli("transmissibility", str(REFERENCE), "--quiet", "--no-mcap", "--no-rerun", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    text = (out / "transmissibility.csv").read_text()
+    df = mvis.load(REFERENCE).transmissibility()
+    assert assert_numbers_are_the_csv_digits(df, text) == 5 * len(df) > 0
+
+
 def test_overrides_equal_the_cli_on_the_edited_file(tmp_path):
     text = REFERENCE.read_text()
     edited = text.replace('methods = ["linear"]', 'methods = ["time_domain"]').replace(
@@ -133,8 +164,11 @@ def test_a_study_equals_mvis_study(tmp_path):
     assert r.returncode == 0, r.stderr
     text = (out / "study.csv").read_text()
     got = mvis.study(path, threads=1)
-    want = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"})
+    want = pd.read_csv(
+        io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"}, float_precision="round_trip"
+    )
     pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert assert_numbers_are_the_csv_digits(got, text) > 0
     assert len(got) == 17 and (got["status"] == "ok").all()
     half = mvis.study(path, shard="1/2", out=tmp_path / "shard")
     with pytest.raises(mvis.ScenarioError, match="threads"):
