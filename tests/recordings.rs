@@ -125,10 +125,136 @@ fn mcap_round_trip_with_the_rust_reader() {
     assert_eq!(run_status(&bytes)["simulated_s"], "0.5");
 }
 
+/// Harmonic balance's Floquet verdict reaches `/transmissibility` (the replay showed an
+/// unstable periodic solution like any other point): `stable` is `true` on the default
+/// design's harmonic-balance pairs (its struts are passive, every solution stable) and
+/// empty on the linear method's, as in transmissibility.csv.
+#[test]
+fn the_transmissibility_topic_carries_harmonic_balances_stability() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    let text = std::fs::read_to_string(&sc).unwrap().replace(
+        "methods = [\"linear\"]",
+        "methods = [\"linear\", \"harmonic_balance\"]",
+    );
+    assert!(text.contains("harmonic_balance"));
+    std::fs::write(&sc, text).unwrap();
+    run(dir.path(), &sc);
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let mut stable: BTreeMap<(String, String), usize> = BTreeMap::new();
+    for m in mcap_read::decode_all(&bytes) {
+        if m.topic != "/transmissibility" {
+            continue;
+        }
+        let method = m.value["method"].as_str().unwrap().to_string();
+        for p in m.value["pairs"].as_array().unwrap() {
+            let s = p["stable"].as_str().unwrap().to_string();
+            *stable.entry((method.clone(), s)).or_default() += 1;
+        }
+    }
+    let key = |m: &str, s: &str| (m.to_string(), s.to_string());
+    assert_eq!(
+        stable,
+        BTreeMap::from([
+            (key("harmonic_balance", "true"), 6 * 6 * 6),
+            (key("linear", ""), 6 * 6 * 6),
+        ]),
+        "six frequencies × six inputs × six outputs per method"
+    );
+}
+
+/// Pins a mismatch: `/transmissibility` held the raw values where transmissibility.csv
+/// writes structural zeros (entries below 1e-12 of their column's peak: cross-coupling the
+/// launch hexapod's symmetry cancels) as exactly 0, so half the launch scenario's pairs
+/// differed from the CSV (|T| 4e-13 at phase 113°, THD 0.08 on 1e-20, −400 dB). Every pair
+/// now equals its CSV row: magnitude, phase, THD and `stable` bit for bit, −∞ dB at a zero.
+#[test]
+fn the_transmissibility_topic_holds_the_csv_numbers_structural_zeros_included() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = mvis_test_support::run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            "scenarios/launch/force_sine.toml",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--no-rerun",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", mvis_test_support::stderr(&o));
+    let csv = std::fs::read_to_string(dir.path().join("transmissibility.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    type Key = (String, String, String, u64, u64);
+    let mut rows: BTreeMap<Key, Vec<String>> = BTreeMap::new();
+    for line in lines {
+        let c: Vec<String> = line.split(',').map(str::to_string).collect();
+        let num = |name: &str| c[col(name)].parse::<f64>().unwrap().to_bits();
+        let key = (
+            c[col("method")].clone(),
+            c[col("input")].clone(),
+            c[col("output")].clone(),
+            num("frequency_hz"),
+            num("excitation_amplitude"),
+        );
+        assert!(rows.insert(key, c).is_none());
+    }
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let (mut pairs, mut zeros) = (0, 0);
+    for m in mcap_read::decode_all(&bytes) {
+        if m.topic != "/transmissibility" {
+            continue;
+        }
+        let v = &m.value;
+        let f = v["frequency_hz"].as_f64().unwrap().to_bits();
+        let a = v["excitation_amplitude"].as_f64().unwrap().to_bits();
+        for p in v["pairs"].as_array().unwrap() {
+            let s = |k: &str| p[k].as_str().unwrap().to_string();
+            let key = (
+                v["method"].as_str().unwrap().to_string(),
+                s("input"),
+                s("output"),
+                f,
+                a,
+            );
+            let row = rows
+                .remove(&key)
+                .unwrap_or_else(|| panic!("{key:?} not in the CSV"));
+            for name in ["magnitude", "phase_deg", "thd"] {
+                let want: f64 = row[col(name)].parse().unwrap();
+                assert_eq!(
+                    p[name].as_f64().unwrap().to_bits(),
+                    want.to_bits(),
+                    "{key:?} {name}"
+                );
+            }
+            assert_eq!(s("stable"), row[col("stable")], "{key:?}");
+            if p["magnitude"].as_f64() == Some(0.0) {
+                zeros += 1;
+                assert_eq!(p["magnitude_db"], "-Infinity", "{key:?}");
+            }
+            pairs += 1;
+        }
+    }
+    assert!(rows.is_empty(), "{} CSV rows not recorded", rows.len());
+    assert_eq!(
+        pairs,
+        3 * 3 * 3 * 6 * 50,
+        "methods × levels × inputs × outputs × points"
+    );
+    assert!(
+        zeros > 1000,
+        "the launch hexapod's structural zeros: {zeros}"
+    );
+}
+
 /// run.mcap stays compact (issue 20): protobuf, `float` where no steady value can build up
 /// (docs/recording.md). The short run's 800 frames (each with /tf, /struts, /payload/motion,
-/// /payload/twist, /disturbance and /base/wrench, a scene every 14th) measured 638 383 bytes;
-/// with doubles everywhere 727 704 (+14 %). The hand-written JSON writer's default run was
+/// /payload/twist, /disturbance and /base/wrench, a scene every 14th) measured 638 383 bytes,
+/// 625 091 since the Bode image is deflated at the best level; with doubles everywhere
+/// 727 704 (+14 %). The hand-written JSON writer's default run was
 /// 1.61× the SDK's (6.77 MB against 4.19 MB). The bound has a 10 % margin, so that doubles
 /// everywhere or JSON fail it.
 #[test]

@@ -785,3 +785,55 @@ fn a_speed_ramp_puts_its_waterfalls_in_the_recording_and_the_blueprint() {
         );
     }
 }
+
+/// Harmonic balance's unstable periodic solutions are ringed in run.rrd's transmissibility
+/// views (they were drawn on the curve like any other point), read back with Rerun's own
+/// reader: a ring entity on the magnitude and phase plots of the curve that has one, none
+/// on the others. The record is synthetic: the shipped passive struts give no unstable
+/// solution.
+#[test]
+fn unstable_harmonic_balance_points_are_ringed_in_the_rerun_views() {
+    use mvis_record::{Curve, Recorder, RunMeta, RunStatus, TransmissibilityRecord};
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("run.rrd");
+    let mut rec = mvis_rerun::RerunRecorder::create(&rrd).unwrap();
+    rec.begin(&RunMeta::default()).unwrap();
+    let curve = |method: &str, output: &str, stable: Vec<Option<bool>>| Curve {
+        method: method.into(),
+        excitation_amplitude: 1.0,
+        input: "fx".into(),
+        output: output.into(),
+        frequency_hz: vec![10.0, 20.0, 40.0],
+        magnitude: vec![2.0, 3.0, 0.5],
+        phase_deg: vec![-10.0, -90.0, -170.0],
+        thd: vec![0.0; 3],
+        stable,
+    };
+    rec.transmissibility(&TransmissibilityRecord {
+        kind: "force".into(),
+        curves: vec![
+            curve("linear", "fx", vec![None; 3]),
+            curve(
+                "harmonic_balance",
+                "fx",
+                vec![Some(true), Some(false), Some(true)],
+            ),
+            curve("harmonic_balance", "fy", vec![Some(true); 3]),
+        ],
+        bode_png: None,
+    })
+    .unwrap();
+    rec.finish(&RunStatus::Complete).unwrap();
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let rings: Vec<String> = rrd_paths(&python, &rrd)
+        .into_iter()
+        .filter(|p| p.ends_with("/unstable"))
+        .collect();
+    assert_eq!(
+        rings,
+        [
+            "/transmissibility/harmonic_balance/magnitude_db/fx_to_fx/unstable",
+            "/transmissibility/harmonic_balance/phase_deg/fx_to_fx/unstable",
+        ]
+    );
+}

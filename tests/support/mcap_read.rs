@@ -73,14 +73,17 @@ pub fn decode_all(bytes: &[u8]) -> Vec<Decoded> {
                 let n = t.get_field_by_name("nanos")?.as_i32()?;
                 Some(s as u64 * 1_000_000_000 + n as u64)
             });
-            let mut out = serde_json::Serializer::new(Vec::new());
-            msg.serialize_with_options(&mut out, &options).unwrap();
+            // Straight to a Value: through JSON text, serde_json's parser (no
+            // `float_roundtrip`) read some doubles one ulp off.
+            let value = msg
+                .serialize_with_options(serde_json::value::Serializer, &options)
+                .unwrap();
             Decoded {
                 topic: m.channel.topic.clone(),
                 schema: schema.name.clone(),
                 log_time: m.log_time,
                 stamp_ns,
-                value: serde_json::from_slice(&out.into_inner()).unwrap(),
+                value,
             }
         })
         .collect()

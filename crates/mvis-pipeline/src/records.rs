@@ -215,33 +215,39 @@ pub(crate) fn transmissibility_record(
         .collect();
     keys.sort_unstable();
     keys.dedup();
+    // The numbers transmissibility.csv holds: a structural zero is exactly 0 (its phase and
+    // THD are round-off, which the recordings showed as numbers), a failed point none.
+    let written =
+        mvis_report::transmissibility_report::written_numbers(&t.points, &t.sensor_outputs);
     let curves = keys
         .into_iter()
         .filter_map(|(m, a, i, o)| {
-            let mut c: Vec<&Point> = t
+            let mut c: Vec<(&Point, (f64, f64, f64))> = t
                 .points
                 .iter()
-                .filter(|p| {
+                .zip(&written)
+                .filter(|(p, _)| {
                     p.method as u8 == m
                         && p.excitation_amplitude.to_bits() == a
                         && p.input == i
                         && p.output == o
                 })
-                // A failed harmonic-balance point has no value: it is left out of the
-                // recorded curve (summary.json and the CSV list it).
-                .filter(|p| p.value.is_finite())
+                // A failed point has no value: it is left out of the recorded curve
+                // (summary.json and the CSV list it).
+                .filter_map(|(p, n)| n.map(|n| (p, n)))
                 .collect();
-            c.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
-            let first = c.first()?;
+            c.sort_by(|x, y| x.0.frequency_hz.total_cmp(&y.0.frequency_hz));
+            let first = c.first()?.0;
             Some(mvis_record::Curve {
                 method: first.method.as_str().to_string(),
                 excitation_amplitude: first.excitation_amplitude,
                 input: axes[i].to_string(),
                 output: mvis_model::transmissibility::output_name(t.kind, &t.sensor_outputs, o),
-                frequency_hz: c.iter().map(|p| p.frequency_hz).collect(),
-                magnitude: c.iter().map(|p| p.value.norm()).collect(),
-                phase_deg: c.iter().map(|p| p.value.arg().to_degrees()).collect(),
-                thd: c.iter().map(|p| p.thd).collect(),
+                frequency_hz: c.iter().map(|(p, _)| p.frequency_hz).collect(),
+                magnitude: c.iter().map(|(_, n)| n.0).collect(),
+                phase_deg: c.iter().map(|(_, n)| n.1).collect(),
+                thd: c.iter().map(|(_, n)| n.2).collect(),
+                stable: c.iter().map(|(p, _)| p.stable).collect(),
             })
         })
         .collect();

@@ -272,6 +272,10 @@ pub struct Curve {
     pub phase_deg: Vec<f64>,
     /// THD (0 for the linear methods).
     pub thd: Vec<f64>,
+    /// Harmonic balance: whether each point's periodic solution is stable (its Floquet
+    /// multipliers); `None` for the methods that do not tell. An unstable point is a steady
+    /// response that a run does not settle on: the viewers mark it.
+    pub stable: Vec<Option<bool>>,
 }
 
 /// The transmissibility results of a run.

@@ -94,6 +94,8 @@ pub fn transmissibility_desc() -> (MessageDesc, MessageDesc) {
                 FieldDesc::one("phase_deg", 5, Kind::Double),
                 // total harmonic distortion
                 FieldDesc::one("thd", 6, Kind::Double),
+                // harmonic balance: true | false (Floquet); absent for the other methods
+                FieldDesc::one("stable", 7, Kind::String),
             ],
         },
     )
@@ -780,7 +782,7 @@ impl Recorder for McapRecorder {
         };
         // One message per (method, amplitude, frequency) with every pair; after the run,
         // 1 ns apart.
-        type Pair<'a> = (&'a str, &'a str, f64, f64, f64);
+        type Pair<'a> = (&'a str, &'a str, f64, f64, f64, Option<bool>);
         let mut groups: BTreeMap<(String, u64, u64), Vec<Pair>> = BTreeMap::new();
         for c in &tr.curves {
             for k in 0..c.frequency_hz.len() {
@@ -797,6 +799,7 @@ impl Recorder for McapRecorder {
                         c.magnitude[k],
                         c.phase_deg[k],
                         c.thd[k],
+                        c.stable.get(k).copied().flatten(),
                     ));
             }
         }
@@ -830,14 +833,26 @@ impl Recorder for McapRecorder {
             enc.string(pf("method")?, &method)?;
             enc.number(pf("frequency_hz")?, f64::from_bits(f))?;
             enc.number(pf("excitation_amplitude")?, f64::from_bits(amp))?;
-            for (input, output, m, phase, thd) in pairs {
+            for (input, output, m, phase, thd, stable) in pairs {
                 enc.message(pf("pairs")?, |e| {
                     e.string(qf("input")?, input)?;
                     e.string(qf("output")?, output)?;
                     e.number(qf("magnitude")?, m)?;
-                    e.number(qf("magnitude_db")?, 20.0 * m.max(1e-300).log10())?;
+                    // A structural zero (exactly 0, as in transmissibility.csv) is −∞ dB.
+                    let db = if m > 0.0 {
+                        20.0 * m.log10()
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                    e.number(qf("magnitude_db")?, db)?;
                     e.number(qf("phase_deg")?, phase)?;
-                    e.number(qf("thd")?, thd)
+                    e.number(qf("thd")?, thd)?;
+                    // As transmissibility.csv's `stable` column: absent (empty) when the
+                    // method does not tell.
+                    match stable {
+                        Some(s) => e.string(qf("stable")?, if s { "true" } else { "false" }),
+                        None => Ok(()),
+                    }
                 })?;
             }
             channel.log_with_meta(enc.bytes(), at(t));
@@ -997,5 +1012,89 @@ mod tests {
         assert!(e.to_string().contains("no space left"), "{e}");
         assert!(r.finish(&RunStatus::Complete).is_err());
         assert!(!path.exists(), "nothing renamed into place");
+    }
+
+    /// Harmonic balance's stability verdict reaches `/transmissibility` (an unstable
+    /// periodic solution showed in the replay like any other point): `stable` is `true` or
+    /// `false` on its pairs and absent for a method that does not tell. Decoded with
+    /// prost-reflect under the recorded schema.
+    #[test]
+    fn the_transmissibility_points_carry_the_stability_verdict() {
+        use prost_reflect::{DescriptorPool, DynamicMessage, Value};
+        let dir = std::env::temp_dir().join(format!("mvis-stable-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.mcap");
+        let mut r = McapRecorder::create(&path).unwrap();
+        r.begin(&RunMeta::default()).unwrap();
+        r.record(&frame(1)).unwrap();
+        let curve = |method: &str, stable: Vec<Option<bool>>| crate::Curve {
+            method: method.into(),
+            excitation_amplitude: 1.0,
+            input: "fx".into(),
+            output: "fx".into(),
+            frequency_hz: vec![10.0, 20.0],
+            magnitude: vec![2.0, 0.5],
+            phase_deg: vec![-10.0, -170.0],
+            thd: vec![0.0, 0.0],
+            stable,
+        };
+        r.transmissibility(&TransmissibilityRecord {
+            kind: "force".into(),
+            curves: vec![
+                curve("linear", vec![None, None]),
+                curve("harmonic_balance", vec![Some(true), Some(false)]),
+            ],
+            bode_png: None,
+        })
+        .unwrap();
+        r.finish(&RunStatus::Complete).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let pool = DescriptorPool::decode(transmissibility_schema().unwrap().as_slice()).unwrap();
+        let desc = pool
+            .get_message_by_name("mvis.TransmissibilityPoint")
+            .unwrap();
+        let mut seen = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic != "/transmissibility" {
+                continue;
+            }
+            let point = DynamicMessage::decode(desc.clone(), m.data.as_ref()).unwrap();
+            let method = point
+                .get_field_by_name("method")
+                .unwrap()
+                .as_str()
+                .unwrap()
+                .to_string();
+            let f = point
+                .get_field_by_name("frequency_hz")
+                .unwrap()
+                .as_f64()
+                .unwrap();
+            let pairs = point.get_field_by_name("pairs").unwrap();
+            let Value::List(pairs) = pairs.as_ref() else {
+                panic!()
+            };
+            let pair = pairs[0].as_message().unwrap();
+            let stable = pair.has_field_by_name("stable").then(|| {
+                pair.get_field_by_name("stable")
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .to_string()
+            });
+            seen.push((method, f, stable));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        let s = |x: &str| Some(x.to_string());
+        assert_eq!(
+            seen,
+            [
+                ("linear".to_string(), 10.0, None),
+                ("linear".to_string(), 20.0, None),
+                ("harmonic_balance".to_string(), 10.0, s("true")),
+                ("harmonic_balance".to_string(), 20.0, s("false")),
+            ]
+        );
     }
 }

@@ -26,6 +26,9 @@ pub enum Style {
     Dashed,
     /// Circle markers, no line (expected spectral lines, sampled points).
     Markers,
+    /// Black crosses, no line, outside the palette's rotation (points flagged on a curve,
+    /// such as harmonic balance's unstable solutions: the other curves keep their colours).
+    Crosses,
 }
 
 /// One curve.
@@ -62,6 +65,14 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Markers,
+        }
+    }
+    /// A series of flagged points (black crosses).
+    pub fn crosses(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            style: Style::Crosses,
         }
     }
 }
@@ -190,8 +201,15 @@ macro_rules! draw_into {
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|e| e.to_string())?;
-        for (i, s) in chart.series.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+        // Crosses take no palette slot: flagging a point does not recolour the next curves.
+        let mut slot = 0;
+        for s in &chart.series {
+            let color = if s.style == Style::Crosses {
+                BLACK
+            } else {
+                slot += 1;
+                PALETTE[(slot - 1) % PALETTE.len()]
+            };
             let style = color.stroke_width(2);
             let pts = s.points.iter().copied().filter(|(x, y)| {
                 x.is_finite()
@@ -220,6 +238,12 @@ macro_rules! draw_into {
                         .map_err(|e| e.to_string())?
                         .label(s.label.clone())
                         .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.stroke_width(2)));
+                }
+                Style::Crosses => {
+                    ctx.draw_series(pts.map(|p| Cross::new(p, 5, color.stroke_width(2))))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| Cross::new((x + 9, y), 5, color.stroke_width(2)));
                 }
             }
         }
@@ -322,35 +346,39 @@ pub fn render_png(
     })
 }
 
-/// Draws a `size` bitmap with `draw` into a PNG file at `path` (a temporary sibling, renamed
-/// once complete, removed on failure) and returns its bytes.
+/// Draws a `size` bitmap with `draw` and writes it as a PNG file at `path` (atomically:
+/// a temporary sibling, renamed once complete, removed on failure); returns its bytes.
+///
+/// The PNG is deflated at the `png` crate's `High` level (zlib's best, adaptive filters):
+/// the Bode overview shrinks from 166 kB (plotters' own encoder, at its fast level) to 83 kB,
+/// pixel for pixel the same, and it is written three times (the file, `run.mcap`,
+/// `run.rrd`).
 pub(crate) fn write_png(
     path: &std::path::Path,
     size: (u32, u32),
     draw: impl FnOnce(BitMapBackend<'_>) -> Result<(), ReportError>,
 ) -> Result<Vec<u8>, ReportError> {
     register_font_once()?;
-    let tmp = path.with_extension("png.partial.png");
-    // The backend creates the file itself: no symlink may be left at the temporary name.
-    let _ = std::fs::remove_file(&tmp);
-    let result = (|| {
-        draw(BitMapBackend::new(&tmp, size))?;
-        let bytes = std::fs::read(&tmp).map_err(|source| ReportError::Io {
-            path: tmp.clone(),
-            source,
-        })?;
-        std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Ok(bytes)
-    })();
-    if result.is_err() {
-        // Never leave the half-written image behind (a blocked target name used to leave
-        // `bode_force.png.partial.png`).
-        let _removed = std::fs::remove_file(&tmp);
-    }
-    result
+    let (w, h) = size;
+    let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+    draw(BitMapBackend::with_buffer(&mut rgb, size))?;
+    let bytes = encode_png(&rgb, w, h)?;
+    crate::atomic::write_atomic(path, &bytes)?;
+    Ok(bytes)
+}
+
+/// An 8-bit RGB image (`rgb`, `w` × `h`, rows top to bottom) as PNG bytes.
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, ReportError> {
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::High);
+    let e = |e: png::EncodingError| ReportError::Plot(format!("PNG encoding: {e}"));
+    let mut writer = enc.write_header().map_err(e)?;
+    writer.write_image_data(rgb).map_err(e)?;
+    writer.finish().map_err(e)?;
+    Ok(bytes)
 }
 
 #[cfg(test)]

@@ -81,28 +81,42 @@ fn column_peaks(
     peak
 }
 
+/// The numbers each point is written with (transmissibility.csv and the recordings alike):
+/// `None` for a failed point (no value), exactly (0, 0, 0) for a structural zero (below
+/// [`STRUCTURAL_ZERO`] of its column's peak: its phase and THD are round-off), else
+/// (|T|, phase \[deg\], THD).
+pub fn written_numbers(
+    points: &[Point],
+    sensor_outputs: &[SensorOutput],
+) -> Vec<Option<(f64, f64, f64)>> {
+    let peak = column_peaks(points, sensor_outputs);
+    points
+        .iter()
+        .map(|p| {
+            let col = peak[&column_key(p, sensor_outputs)];
+            if !p.value.is_finite() {
+                None
+            } else if p.value.norm() < STRUCTURAL_ZERO * col {
+                Some((0.0, 0.0, 0.0))
+            } else {
+                Some((p.value.norm(), p.value.arg().to_degrees(), p.thd))
+            }
+        })
+        .collect()
+}
+
 /// The CSV text. `sensor_outputs` name the outputs from 6 on (`sensor:<name>:<quantity>`).
 pub fn csv(points: &[Point], sensor_outputs: &[SensorOutput]) -> String {
-    let peak = column_peaks(points, sensor_outputs);
+    let written = written_numbers(points, sensor_outputs);
     let mut out = String::with_capacity(points.len() * 100);
     out.push_str(CSV_HEADER);
     out.push('\n');
-    for p in points {
+    for (p, numbers) in points.iter().zip(&written) {
         let axes = p.kind.axes();
-        let col = peak[&column_key(p, sensor_outputs)];
-        let zero = p.value.norm() < STRUCTURAL_ZERO * col;
-        let numbers = if !p.value.is_finite() {
+        let numbers = match numbers {
             // A failed point (settled = false): no number to read.
-            ",,".to_string()
-        } else if zero {
-            "0,0,0".to_string()
-        } else {
-            format!(
-                "{},{},{}",
-                p.value.norm(),
-                p.value.arg().to_degrees(),
-                p.thd
-            )
+            None => ",,".to_string(),
+            Some((m, phase, thd)) => format!("{m},{phase},{thd}"),
         };
         let stable = match p.stable {
             Some(true) => "true",
@@ -645,7 +659,21 @@ pub fn bode_svgs(
                     m.as_str().to_string()
                 };
                 mag.series.push(style(m, label.clone(), mag_series(&c)));
-                ph.series.push(style(m, label, phase_series(&c)));
+                ph.series.push(style(m, label.clone(), phase_series(&c)));
+                // Harmonic balance's unstable periodic solutions, marked on the curve: a run
+                // does not settle on them.
+                let unstable: Vec<&Point> = c
+                    .iter()
+                    .copied()
+                    .filter(|p| p.stable == Some(false))
+                    .collect();
+                if !unstable.is_empty() {
+                    let label = format!("{label}: unstable (Floquet)");
+                    mag.series
+                        .push(Series::crosses(label.clone(), mag_series(&unstable)));
+                    ph.series
+                        .push(Series::crosses(label, phase_series(&unstable)));
+                }
             }
         }
         out.push((
@@ -1043,5 +1071,60 @@ mod tests {
         .unwrap();
         let e = crate::compare::compare(&golden, &new, &Default::default()).unwrap_err();
         assert!(e.to_string().contains("stable `maybe`"), "{e}");
+    }
+
+    /// Harmonic balance's unstable periodic solutions are marked on the Bode figure (they
+    /// were drawn on the solid curve like any other point), and only those.
+    #[test]
+    fn bode_figures_mark_unstable_harmonic_balance_points() {
+        let pts: Vec<Point> = (0..5)
+            .map(|k| Point {
+                frequency_hz: 10.0 + k as f64,
+                ..point(
+                    Method::HarmonicBalance,
+                    Complex64::new(1.0 + k as f64, 0.0),
+                    true,
+                    Some(k != 2 && k != 3),
+                )
+            })
+            .collect();
+        let figure = |pts: &[Point]| {
+            bode_svgs(Kind::Force, pts, "t")
+                .unwrap()
+                .into_iter()
+                .find(|(n, _)| n == "bode_force_fx.svg")
+                .unwrap()
+                .1
+        };
+        let svg = figure(&pts);
+        assert_eq!(
+            svg.matches("harmonic_balance: unstable (Floquet)").count(),
+            2,
+            "the legend of the magnitude and phase charts"
+        );
+        let stable: Vec<Point> = pts
+            .iter()
+            .map(|p| Point {
+                stable: Some(true),
+                ..*p
+            })
+            .collect();
+        assert!(!figure(&stable).contains("unstable"));
+        // The crosses are black and take no palette slot: the curves keep their colours
+        // (as markers they took the next colour, and every later curve changed colour).
+        let strokes = |svg: &str| -> std::collections::BTreeSet<String> {
+            svg.split("stroke=\"")
+                .skip(1)
+                .filter_map(|t| t.split('"').next())
+                .map(str::to_string)
+                .collect()
+        };
+        let (with, without) = (strokes(&svg), strokes(&figure(&stable)));
+        let added: Vec<&String> = with.difference(&without).collect();
+        assert!(
+            added.iter().all(|c| c.eq_ignore_ascii_case("#000000")),
+            "{added:?}"
+        );
+        assert_eq!(svg.matches("<circle").count(), 0, "crosses, not circles");
     }
 }

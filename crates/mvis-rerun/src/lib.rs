@@ -72,6 +72,9 @@ const BLOCK: usize = 2048;
 const XYZ_COLORS: [[u8; 3]; 3] = [[230, 85, 80], [90, 190, 90], [80, 140, 240]];
 /// The six axes of a transmissibility matrix, for the curve colours.
 const AXIS_COLORS: [[u8; 3]; 6] = STRUT_COLORS;
+/// The rings on harmonic balance's unstable periodic solutions (yellow: no curve's colour,
+/// and not the settle marker's white).
+const UNSTABLE_COLOR: [u8; 3] = [255, 215, 0];
 
 /// How long finishing run.rrd waits for Rerun's file writer.
 const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
@@ -364,7 +367,7 @@ impl Recorder for RerunRecorder {
         rec.log_static(
             "info/key",
             &TextDocument::from_markdown(
-                "Struts 0 blue · 1 orange · 2 green · 3 red · 4 purple · 5 cyan; x red · y green · z blue; white line: settle time (ranges: after it).",
+                "Struts 0 blue · 1 orange · 2 green · 3 red · 4 purple · 5 cyan; x red · y green · z blue; white line: settle time (ranges: after it); yellow rings on a transmissibility curve: harmonic balance's unstable periodic solutions (Floquet), which a run does not settle on.",
             ),
         )
         .map_err(|x| err(&self.tmp, x))?;
@@ -605,16 +608,48 @@ impl Recorder for RerunRecorder {
                     &label,
                 )
                 .map_err(|x| err(&self.tmp, x))?;
+                // A structural zero (|T| exactly 0) has no phase to draw.
+                let phase: Vec<f64> = c
+                    .phase_deg
+                    .iter()
+                    .zip(&c.magnitude)
+                    .map(|(p, m)| if *m > 0.0 { *p } else { f64::NAN })
+                    .collect();
                 plot2d::log_curve(
                     rec,
                     &format!("{base}/phase_deg/{pair}{suffix}"),
                     &phase_axes,
                     &c.frequency_hz,
-                    &c.phase_deg,
+                    &phase,
                     color,
                     &label,
                 )
                 .map_err(|x| err(&self.tmp, x))?;
+                // Harmonic balance's unstable periodic solutions, ringed: a run does not
+                // settle on them.
+                let unstable: Vec<usize> = (0..c.frequency_hz.len())
+                    .filter(|&k| c.stable.get(k).copied().flatten() == Some(false))
+                    .collect();
+                if !unstable.is_empty() {
+                    let label = format!("{label}: unstable (Floquet)");
+                    let pick = |v: &[f64]| -> Vec<f64> { unstable.iter().map(|&k| v[k]).collect() };
+                    let f = pick(&c.frequency_hz);
+                    for (plot, axes, v) in [
+                        ("magnitude_db", &mag_axes, pick(&db(c))),
+                        ("phase_deg", &phase_axes, pick(&c.phase_deg)),
+                    ] {
+                        plot2d::log_rings(
+                            rec,
+                            &format!("{base}/{plot}/{pair}{suffix}/unstable"),
+                            axes,
+                            &f,
+                            &v,
+                            UNSTABLE_COLOR,
+                            &label,
+                        )
+                        .map_err(|x| err(&self.tmp, x))?;
+                    }
+                }
             }
             // The legend of the diagonal pairs, at the top right.
             let mut at = Vec::new();

@@ -173,6 +173,45 @@ pub fn log_curve(
     )
 }
 
+/// Logs a ring around each point (frequency, value) at `entity`, labelled `label` (a point
+/// that is not finite, or at no positive frequency, is left out): hollow, so that the curve
+/// under it stays visible.
+pub fn log_rings(
+    rec: &RecordingStream,
+    entity: &str,
+    axes: &Axes,
+    f_hz: &[f64],
+    value: &[f64],
+    color: [u8; 3],
+    label: &str,
+) -> RecordingStreamResult<()> {
+    const RADIUS: f32 = 6.0;
+    const SIDES: usize = 16;
+    let rings: Vec<Vec<[f32; 2]>> = f_hz
+        .iter()
+        .zip(value)
+        .filter(|(f, v)| **f > 0.0 && f.is_finite() && v.is_finite())
+        .map(|(f, v)| {
+            let [x, y] = axes.xy(*f, *v);
+            (0..=SIDES)
+                .map(|k| {
+                    let a = std::f32::consts::TAU * k as f32 / SIDES as f32;
+                    [x + RADIUS * a.cos(), y + RADIUS * a.sin()]
+                })
+                .collect()
+        })
+        .collect();
+    let n = rings.len();
+    rec.log_static(
+        entity,
+        &LineStrips2D::new(rings)
+            .with_colors(vec![[color[0], color[1], color[2], 255]; n])
+            .with_radii([1.0f32])
+            .with_labels(vec![label.to_string(); n])
+            .with_show_labels(false),
+    )
+}
+
 /// Logs vertical marks at the frequencies with their labels (the expected lines).
 pub fn log_marks(
     rec: &RecordingStream,
