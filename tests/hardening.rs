@@ -726,3 +726,100 @@ fn a_full_disk_under_the_rerun_recording_ends_the_run_instead_of_hanging() {
         .collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// Pins two leftovers of killed runs: a `.summary.json.partial-<pid>` (half-written when
+/// `mvis campbell` was killed) and a recording's `run.mcap.partial` (after a full disk) were
+/// never removed, the second keeping the disk full for every later run. The next run into
+/// the folder removes the temporaries of dead processes and leaves a live one's (a study's
+/// shards share a folder).
+#[test]
+fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "s.toml", BASE);
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let dead = (900_000..u32::MAX)
+        .find(|p| !Path::new(&format!("/proc/{p}")).exists())
+        .unwrap();
+    let live = std::process::id();
+    for name in [
+        format!(".summary.json.partial-{dead}"),
+        format!(".bode_force.png.partial-{dead}"),
+        format!(".shard-1-of-2.csv.partial-{live}"),
+        "run.mcap.partial".to_string(),
+        "run.rrd.partial".to_string(),
+        "notes.partial-1".to_string(),
+    ] {
+        std::fs::write(out.join(name), b"left").unwrap();
+    }
+    let o = mvis(&[
+        "transmissibility",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--no-mcap",
+        "--no-rerun",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let left: Vec<String> = list_dir(&out)
+        .into_iter()
+        .filter(|n| n.contains("partial"))
+        .collect();
+    assert_eq!(
+        left,
+        [
+            format!(".shard-1-of-2.csv.partial-{live}"),
+            "notes.partial-1".to_string()
+        ],
+        "a live process's temporary and a user's file stay"
+    );
+}
+
+/// Pins mixed results: `mvis campbell` and `mvis disturbance` did not remove their previous
+/// outputs, so a run that failed at a figure left its new CSV beside the old summary.json
+/// (`"speeds": 3` over a 5-speed campbell.csv), and nothing told them apart. The previous
+/// run's files go first, and summary.json comes last.
+#[test]
+fn a_failed_campbell_or_disturbance_run_leaves_no_previous_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let wheel = repo_path("scenarios/wheel/flexible_wheel.toml");
+    let hr16 = repo_path("scenarios/disturbance/hr16_wheel.toml");
+    for (args, blocker) in [
+        (
+            vec!["campbell", wheel.to_str().unwrap(), "--points", "3"],
+            "campbell.png",
+        ),
+        (
+            vec!["disturbance", hr16.to_str().unwrap()],
+            "disturbance_time.svg",
+        ),
+    ] {
+        let out = dir.path().join(args[0]);
+        let out_s = out.to_str().unwrap().to_string();
+        let run = |extra: &[&str]| {
+            let mut a: Vec<&str> = args.clone();
+            a.extend(["--out", &out_s, "--quiet"]);
+            a.extend(extra);
+            mvis(&a)
+        };
+        let o = run(&[]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(out.join("summary.json").exists());
+        std::fs::remove_file(out.join(blocker)).unwrap();
+        std::fs::create_dir(out.join(blocker)).unwrap();
+        let o = run(&[]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains(blocker), "{}", stderr(&o));
+        assert!(
+            !out.join("summary.json").exists(),
+            "{}: the previous run's summary.json stayed beside the new files",
+            args[0]
+        );
+        let left: Vec<String> = list_dir(&out)
+            .into_iter()
+            .filter(|n| n.contains("partial") || n.contains("lock"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
+}

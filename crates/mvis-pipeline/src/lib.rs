@@ -14,7 +14,9 @@ mod records;
 mod run;
 mod transmissibility;
 
-pub use out_dir::{OutLock, create_out_dir, make_out_dir};
+pub use out_dir::{
+    OutLock, create_out_dir, make_out_dir, remove_dead_temporaries, remove_previous_outputs,
+};
 pub use run::{PreparedRun, RecordingJson, RunOptions, RunOutcome, RunSummary, prepare_run};
 pub use transmissibility::{
     PreparedTransmissibility, TransmissibilityOnly, prepare_transmissibility,
@@ -166,29 +168,13 @@ const RUN_OUTPUTS: [&str; 7] = [
 /// `cmg_spectra.csv`, `cmg_spectrum.svg`, `transmissibility.csv`, `waterfall.csv` and the
 /// `bode_*`, `amplitude_family_*` and `waterfall_*` plots.
 pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
-    let entries = std::fs::read_dir(dir).map_err(|e| {
-        RunError::Analysis(
-            anyhow::Error::new(e)
-                .context(format!("{}: cannot list the output folder", dir.display())),
-        )
-    })?;
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let ours = RUN_OUTPUTS.contains(&name.as_str())
+    out_dir::remove_previous_outputs(dir, |name| {
+        RUN_OUTPUTS.contains(&name)
             || ((name.starts_with("bode_")
                 || name.starts_with("amplitude_family_")
                 || name.starts_with("waterfall_"))
-                && (name.ends_with(".svg") || name.ends_with(".png")));
-        if ours && e.file_type().is_ok_and(|t| t.is_file()) {
-            std::fs::remove_file(e.path()).map_err(|err| {
-                RunError::Analysis(anyhow::Error::new(err).context(format!(
-                    "{}: cannot remove the previous run's file",
-                    e.path().display()
-                )))
-            })?;
-        }
-    }
-    Ok(())
+                && (name.ends_with(".svg") || name.ends_with(".png")))
+    })
 }
 
 /// Writes `value` as pretty JSON to `path`, atomically, after checking that every number is

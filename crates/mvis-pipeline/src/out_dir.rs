@@ -5,10 +5,71 @@ use std::path::{Path, PathBuf};
 
 use crate::RunError;
 
-/// Creates the output folder and takes its lock (held until the lock is dropped).
+/// Creates the output folder and takes its lock (held until the lock is dropped), then
+/// removes the temporary files that runs killed before they could clean up left there
+/// ([`remove_dead_temporaries`]).
 pub fn create_out_dir(dir: &Path) -> Result<OutLock, RunError> {
     make_out_dir(dir)?;
-    OutLock::take(dir)
+    let lock = OutLock::take(dir)?;
+    remove_dead_temporaries(dir);
+    Ok(lock)
+}
+
+/// Removes what killed runs left in `dir` (a half-written `.summary.json.partial-<pid>`, a
+/// recording's `run.mcap.partial` that filled the disk): every `.<name>.partial-<pid>` whose
+/// process is gone, and the recordings' `run.mcap.partial` and `run.rrd.partial`, which only
+/// the holder of the folder's lock writes. Best effort: what cannot be removed stays (it is
+/// named as partial, and the next run tries again). The temporaries of live processes are
+/// left alone. Liveness is this machine's (`/proc`), as for the lock: the studies, whose
+/// shards may share a folder across a cluster's nodes, take their own locks and do not call
+/// this.
+pub fn remove_dead_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let dead = match name.rsplit_once(".partial-") {
+            Some((stem, pid)) if stem.starts_with('.') => pid
+                .parse::<u32>()
+                .is_ok_and(|pid| pid != me && !process_alive(pid)),
+            _ => name == "run.mcap.partial" || name == "run.rrd.partial",
+        };
+        if dead && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Whether process `pid` exists (assumed so where there is no /proc to tell).
+fn process_alive(pid: u32) -> bool {
+    !Path::new("/proc").is_dir() || Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Removes the previous run's outputs from `dir`: its regular files that `ours` names. A
+/// new run removes those of its own names before writing, so that a failed or interrupted
+/// run never leaves another run's results beside its own (a new campbell.csv beside the
+/// old summary.json). Only those names are touched.
+pub fn remove_previous_outputs(dir: &Path, ours: impl Fn(&str) -> bool) -> Result<(), RunError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        RunError::Analysis(
+            anyhow::Error::new(e)
+                .context(format!("{}: cannot list the output folder", dir.display())),
+        )
+    })?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if ours(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(e.path()).map_err(|err| {
+                RunError::Analysis(anyhow::Error::new(err).context(format!(
+                    "{}: cannot remove the previous run's file",
+                    e.path().display()
+                )))
+            })?;
+        }
+    }
+    Ok(())
 }
 
 /// Creates the output folder (bad input if it cannot be).
@@ -62,10 +123,7 @@ impl OutLock {
                         .ok()
                         .and_then(|t| t.trim().parse::<u32>().ok());
                     let alive = match holder {
-                        Some(pid) => {
-                            !Path::new("/proc").is_dir()
-                                || Path::new(&format!("/proc/{pid}")).exists()
-                        }
+                        Some(pid) => process_alive(pid),
                         // Being written this very moment by a starting process.
                         None => true,
                     };

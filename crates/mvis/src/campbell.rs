@@ -11,6 +11,16 @@ use mvis_analysis::campbell::{
 use crate::{Cli, Failure, create_out_dir, load_options, out_dir_for, progress, write_json};
 
 /// The speed range and grid of `mvis campbell`.
+/// The files `mvis campbell` writes (`summary.json` last: a folder without it holds an
+/// unfinished run's).
+const CAMPBELL_OUTPUTS: [&str; 5] = [
+    "campbell.csv",
+    "campbell.svg",
+    "campbell_lines.csv",
+    "campbell.png",
+    "summary.json",
+];
+
 pub(crate) struct SpeedRange {
     pub(crate) from_rpm: Option<f64>,
     pub(crate) to_rpm: Option<f64>,
@@ -112,9 +122,10 @@ pub(crate) fn campbell(
         mvis_report::campbell_report::svg(&sc.title, &diagram).context("plotting campbell.svg")?;
     let dir = out_dir_for("campbell", scenario, out);
     let _out_lock = create_out_dir(&dir)?;
+    mvis_pipeline::remove_previous_outputs(&dir, |name| CAMPBELL_OUTPUTS.contains(&name))?;
+    // The error names the file already ("<path>: cannot write: <reason>").
     let write = |name: &str, bytes: &[u8]| {
-        mvis_report::write_atomic(&dir.join(name), bytes)
-            .with_context(|| format!("writing {}", dir.join(name).display()))
+        mvis_report::write_atomic(&dir.join(name), bytes).map_err(Failure::analysis)
     };
     write(
         "campbell.csv",

@@ -24,6 +24,19 @@ pub(crate) fn disturbance(
     bar.finish_and_clear();
     let dir = out_dir_for("disturbance", scenario, out);
     let _out_lock = create_out_dir(&dir)?;
+    // The previous run's outputs go first (`summary.json` is written last: a folder
+    // without it holds an unfinished run's).
+    mvis_pipeline::remove_previous_outputs(&dir, |name| {
+        matches!(
+            name,
+            "disturbance.csv"
+                | "spectrum.csv"
+                | "disturbance_spectrum.svg"
+                | "disturbance_time.svg"
+                | "summary.json"
+                | "waterfall.csv"
+        ) || (name.starts_with("waterfall_") && name.ends_with(".png"))
+    })?;
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
