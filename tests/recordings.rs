@@ -516,3 +516,136 @@ fn an_interrupt_during_the_transmissibility_sweep_stops_it_and_finalises_the_fil
     assert_eq!(status["complete"], "false");
     assert!(status["reason"].contains("interrupted"));
 }
+
+fn kill(signal: &str, pid: u32) {
+    let s = std::process::Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(s.success(), "kill {signal} {pid}");
+}
+
+/// Pins a dropped signal: Ctrl-C while the outputs were being written (after the last sweep
+/// point) let them finish and exited 0, so a shell loop under Ctrl-C went on to its next run.
+/// The outputs still finish, complete, and the exit is 130 with a note that says so. The
+/// run is caught in its output phase (transmissibility.csv written, summary.json not yet)
+/// with SIGSTOP, signalled, and continued.
+#[test]
+fn a_signal_while_the_outputs_are_written_lets_them_finish_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    // A linear sweep of 4000 points: its figures take a while to draw.
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("points = 6", "points = 4000");
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.path().join("out");
+    for attempt in 0.. {
+        assert!(attempt < 5, "the output phase was never caught");
+        let _ = std::fs::remove_dir_all(&out);
+        let child = std::process::Command::new(EXE)
+            .args(["transmissibility", sc.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .args(["--quiet", "--no-rerun"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        while !out.join("transmissibility.csv").exists() {
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        kill("-STOP", child.id());
+        let caught = !out.join("summary.json").exists();
+        if caught {
+            kill("-INT", child.id());
+        }
+        kill("-CONT", child.id());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        if !caught {
+            assert!(o.status.success(), "{err}");
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(130), "{err}");
+        assert!(
+            err.contains("the outputs had been written and are complete; stopped by SIGINT"),
+            "{err}"
+        );
+        assert!(out.join("summary.json").exists());
+        let status = run_status(&std::fs::read(out.join("run.mcap")).unwrap());
+        assert_eq!(status["complete"], "true");
+        break;
+    }
+}
+
+/// A second signal stops at once (a way out when finishing hangs), with the second
+/// signal's code (130 or 143); the next run into the folder removes what that left (the lock and the
+/// recording's `.partial`). Both signals are queued while the run is stopped (SIGSTOP), so
+/// that the second arrives before the first can be acted on.
+#[test]
+fn a_second_signal_stops_at_once_and_the_next_run_cleans_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_scenario(dir.path(), "");
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("duration_s = 0.5", "duration_s = 30.0");
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.path().join("out");
+    let args = |out: &Path| {
+        vec![
+            "run".to_string(),
+            sc.to_str().unwrap().to_string(),
+            "--out".to_string(),
+            out.to_str().unwrap().to_string(),
+            "--quiet".to_string(),
+            "--no-rerun".to_string(),
+        ]
+    };
+    let child = std::process::Command::new(EXE)
+        .args(args(&out))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    while !out.join("run.mcap.partial").exists() {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    kill("-STOP", child.id());
+    kill("-INT", child.id());
+    kill("-TERM", child.id());
+    kill("-CONT", child.id());
+    let o = child.wait_with_output().unwrap();
+    // The second signal's code: the two may be handled on different threads, in either
+    // order.
+    assert!(
+        matches!(o.status.code(), Some(130 | 143)),
+        "{:?} {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.join(".mvis.lock").exists(),
+        "stopped at once: no clean-up"
+    );
+    assert!(out.join("run.mcap.partial").exists());
+    assert!(!out.join("run.mcap").exists());
+    // The next run takes over the lock and removes the partial recording.
+    let short = short_scenario(dir.path(), "");
+    let o = mvis_test_support::run_mvis(
+        EXE,
+        &[
+            "run",
+            short.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--no-rerun",
+            "--no-mcap",
+        ],
+    );
+    assert!(o.status.success(), "{}", mvis_test_support::stderr(&o));
+    let left: Vec<String> = mvis_test_support::list_dir(&out)
+        .into_iter()
+        .filter(|n| n.contains("partial") || n.contains("lock") || n.starts_with("run."))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}

@@ -67,7 +67,7 @@ const DEFAULT_DAMPER_SCENARIO: &str = "scenarios/paper/table4.toml";
     name = "mvis",
     version,
     about = "Satellite micro-vibration isolation: fluid-damper struts, hexapods, CMG disturbances",
-    after_help = "Examples:\n  mvis run                                     # the default CMG isolator → out/run/default\n  mvis check scenarios/default.toml            # validate, print the resolved model\n  mvis init my_design && mvis run my_design/scenario.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis damper scenarios/paper/table5_case1_diameter.toml   # the damper paper's Fig. 27\n\nExit codes: 0 ok, 1 failed analysis or regression, 2 bad input, 130 interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM (a scheduler's time limit): recordings finalised, marked incomplete."
+    after_help = "Examples:\n  mvis run                                     # the default CMG isolator → out/run/default\n  mvis check scenarios/default.toml            # validate, print the resolved model\n  mvis init my_design && mvis run my_design/scenario.toml\n  mvis modes scenarios/hexapod/cmg_urdf_fluid.toml --json\n  mvis disturbance scenarios/disturbance/hr16_wheel.toml\n  mvis transmissibility scenarios/reference/fluid_linear_cubic.toml --out new\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis damper scenarios/paper/table5_case1_diameter.toml   # the damper paper's Fig. 27\n\nExit codes: 0 ok, 1 failed analysis or regression, 2 bad input, 130 interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM (a scheduler's time limit): recordings finalised, marked incomplete; a second signal stops at once."
 )]
 pub(crate) struct Cli {
     /// Print nothing but errors (and --json output).
@@ -394,6 +394,14 @@ fn main() -> ExitCode {
     match run(&cli) {
         // Everything went to its files, but what stdout was to carry is lost.
         Ok(()) if STDOUT_FAILED.load(std::sync::atomic::Ordering::Relaxed) => ExitCode::from(1),
+        // A signal that came once the work was done (while the outputs were written): they
+        // are complete, but the caller asked to stop (a shell loop under Ctrl-C goes on after
+        // an exit 0).
+        Ok(()) if run::stop_signal() != 0 => {
+            let f = Failure::interrupted("the outputs had been written and are complete");
+            eprintln!("note: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
             eprintln!("error: {}", readable_numbers(&format!("{:#}", f.error)));

@@ -17,13 +17,34 @@ static STOP_SIGNAL: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::Atomic
 
 /// Installs the SIGINT and SIGTERM handlers once; a handler that cannot be installed is
 /// reported (the run goes on, but that signal then kills it without finalising).
+///
+/// The first signal asks the run to stop where it can (between points, frames or designs)
+/// and finalise its files. A second one stops the process at once, with 130 (SIGINT) or 143
+/// (SIGTERM): a way out when finishing hangs (a filesystem that does not answer). What it
+/// leaves (`.partial` files, the folder's lock) the next run into the folder removes.
 pub(crate) fn install_signal_handlers() {
     static ONCE: std::sync::Once = std::sync::Once::new();
+    static SIGNALLED: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
+        std::sync::LazyLock::new(|| std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)));
     ONCE.call_once(|| {
-        for (name, signal) in [
-            ("SIGINT", signal_hook::consts::SIGINT),
-            ("SIGTERM", signal_hook::consts::SIGTERM),
+        for (name, signal, code) in [
+            ("SIGINT", signal_hook::consts::SIGINT, 130),
+            ("SIGTERM", signal_hook::consts::SIGTERM, 143),
         ] {
+            // Registered first, so that it sees the flag as the previous signal left it.
+            let second = signal_hook::flag::register_conditional_shutdown(
+                signal,
+                code,
+                std::sync::Arc::clone(&SIGNALLED),
+            )
+            .and_then(|_| {
+                signal_hook::flag::register(signal, std::sync::Arc::clone(&SIGNALLED))
+            });
+            if let Err(e) = second {
+                eprintln!(
+                    "warning: cannot install the second-{name} handler ({e}): a second {name} will not stop mvis at once"
+                );
+            }
             let flag = std::sync::Arc::clone(&STOP_SIGNAL);
             if let Err(e) = signal_hook::flag::register_usize(signal, flag, signal as usize) {
                 eprintln!(
