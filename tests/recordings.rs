@@ -517,6 +517,24 @@ fn an_interrupt_during_the_transmissibility_sweep_stops_it_and_finalises_the_fil
     assert!(status["reason"].contains("interrupted"));
 }
 
+/// Waits until `path` exists; fails if process `pid` ends first or after 120 s.
+fn wait_for(path: &Path, pid: u32) {
+    let start = std::time::Instant::now();
+    while !path.exists() {
+        assert!(
+            Path::new(&format!("/proc/{pid}")).exists(),
+            "mvis ended before {} appeared",
+            path.display()
+        );
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(120),
+            "no {} after 120 s",
+            path.display()
+        );
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+}
+
 fn kill(signal: &str, pid: u32) {
     let s = std::process::Command::new("kill")
         .args([signal, &pid.to_string()])
@@ -550,9 +568,7 @@ fn a_signal_while_the_outputs_are_written_lets_them_finish_and_exits_130() {
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
-        while !out.join("transmissibility.csv").exists() {
-            std::thread::sleep(std::time::Duration::from_micros(200));
-        }
+        wait_for(&out.join("transmissibility.csv"), child.id());
         kill("-STOP", child.id());
         let caught = !out.join("summary.json").exists();
         if caught {
@@ -605,9 +621,7 @@ fn a_second_signal_stops_at_once_and_the_next_run_cleans_up() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    while !out.join("run.mcap.partial").exists() {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for(&out.join("run.mcap.partial"), child.id());
     std::thread::sleep(std::time::Duration::from_millis(300));
     kill("-STOP", child.id());
     kill("-INT", child.id());

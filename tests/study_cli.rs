@@ -248,7 +248,7 @@ fn merge_names_the_missing_designs_and_exits_1() {
 }
 
 #[test]
-fn ctrl_c_keeps_every_finished_row_and_resume_completes_the_same_bytes() {
+fn ctrl_c_twice_keeps_every_finished_row_and_resume_completes_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     // 3000 linear designs (a few seconds): interrupted after a moment.
     let bench = repo_path("crates/mvis-study/benches");
@@ -299,14 +299,20 @@ fn ctrl_c_keeps_every_finished_row_and_resume_completes_the_same_bytes() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    let _ = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
+    // Two signals, queued while the study is stopped so that both arrive at once: a study
+    // does not stop at once on the second (run and transmissibility do), so the finished
+    // rows are still kept. The exit is the last signal's (the two may be handled on
+    // different threads, in either order).
+    for signal in ["-STOP", "-INT", "-TERM", "-CONT"] {
+        let _ = std::process::Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status();
+    }
     let o = child.wait_with_output().unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "{}",
+    assert!(
+        matches!(o.status.code(), Some(130 | 143)),
+        "{:?} {}",
+        o.status,
         String::from_utf8_lossy(&o.stderr)
     );
     let kept = std::fs::read_to_string(&csv).unwrap();

@@ -19,10 +19,12 @@ static STOP_SIGNAL: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::Atomic
 /// reported (the run goes on, but that signal then kills it without finalising).
 ///
 /// The first signal asks the run to stop where it can (between points, frames or designs)
-/// and finalise its files. A second one stops the process at once, with 130 (SIGINT) or 143
-/// (SIGTERM): a way out when finishing hangs (a filesystem that does not answer). What it
-/// leaves (`.partial` files, the folder's lock) the next run into the folder removes.
-pub(crate) fn install_signal_handlers() {
+/// and finalise its files. With `second_stops`, a second one stops the process at once, with
+/// 130 (SIGINT) or 143 (SIGTERM): a way out when finishing hangs (a filesystem that does not
+/// answer). What it leaves (`.partial` files, the folder's lock) the next run into the folder
+/// removes. A study passes `false`: its finished rows are written when the designs in
+/// progress end, and a second Ctrl-C would lose them.
+pub(crate) fn install_signal_handlers(second_stops: bool) {
     static ONCE: std::sync::Once = std::sync::Once::new();
     static SIGNALLED: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
         std::sync::LazyLock::new(|| std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)));
@@ -32,14 +34,19 @@ pub(crate) fn install_signal_handlers() {
             ("SIGTERM", signal_hook::consts::SIGTERM, 143),
         ] {
             // Registered first, so that it sees the flag as the previous signal left it.
-            let second = signal_hook::flag::register_conditional_shutdown(
+            let second = if !second_stops {
+                Ok(())
+            } else {
+                signal_hook::flag::register_conditional_shutdown(
                 signal,
                 code,
                 std::sync::Arc::clone(&SIGNALLED),
             )
             .and_then(|_| {
                 signal_hook::flag::register(signal, std::sync::Arc::clone(&SIGNALLED))
-            });
+            })
+            .map(|_| ())
+            };
             if let Err(e) = second {
                 eprintln!(
                     "warning: cannot install the second-{name} handler ({e}): a second {name} will not stop mvis at once"
@@ -163,7 +170,7 @@ pub fn run(
     json: bool,
     sinks: Sinks,
 ) -> Result<(), Failure> {
-    install_signal_handlers();
+    install_signal_handlers(true);
     let path: PathBuf = scenario
         .map(Path::to_path_buf)
         .unwrap_or_else(|| crate::default_scenario(DEFAULT_RUN_SCENARIO));

@@ -158,7 +158,7 @@ fn progress(cli: &Cli) -> ProgressBar {
 }
 
 fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
-    crate::run::install_signal_handlers();
+    crate::run::install_signal_handlers(false);
     let study = Study::load(path)?;
     let shard = args
         .shard

@@ -16,7 +16,7 @@ pub fn transmissibility(
     json: bool,
     sinks: Sinks,
 ) -> Result<(), Failure> {
-    install_signal_handlers();
+    install_signal_handlers(true);
     let sc = IsolatorScenario::load(scenario)?;
     let prepared = mvis_pipeline::prepare_transmissibility(&sc, sinks)?;
     let dir = out_dir_for("transmissibility", scenario, out);
