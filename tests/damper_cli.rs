@@ -175,7 +175,7 @@ fn every_paper_scenario_runs_and_writes_its_figures() {
             }
         }
         // Nothing half-written left behind.
-        assert!(!files.iter().any(|f| f.contains(".partial")), "{files:?}");
+        assert!(!files.iter().any(|f| f.contains("partial")), "{files:?}");
     }
 }
 

@@ -727,11 +727,11 @@ fn a_full_disk_under_the_rerun_recording_ends_the_run_instead_of_hanging() {
     assert!(left.is_empty(), "{left:?}");
 }
 
-/// Pins two leftovers of killed runs: a `.summary.json.partial-<pid>` (half-written when
+/// Pins two leftovers of killed runs: a `.summary.json.mvis-partial-<pid>` (half-written when
 /// `mvis campbell` was killed) and a recording's `run.mcap.partial` (after a full disk) were
 /// never removed, the second keeping the disk full for every later run. The next run into
-/// the folder removes the temporaries of dead processes and leaves a live one's (a study's
-/// shards share a folder).
+/// the folder removes mvis's temporaries of dead processes, and leaves a live process's, a
+/// study's (its shards may live on another node) and a user's look-alike files.
 #[test]
 fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
     let dir = tempfile::tempdir().unwrap();
@@ -742,14 +742,19 @@ fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
         .find(|p| !Path::new(&format!("/proc/{p}")).exists())
         .unwrap();
     let live = std::process::id();
-    for name in [
-        format!(".summary.json.partial-{dead}"),
-        format!(".bode_force.png.partial-{dead}"),
-        format!(".shard-1-of-2.csv.partial-{live}"),
+    let kept = [
+        format!(".bode_force_fx.svg.mvis-partial-{live}"),
+        format!(".bashrc.partial-{dead}"),
+        format!(".shard-1-of-2.csv.mvis-partial-{dead}"),
+        format!(".study.csv.mvis-partial-{dead}"),
+        "notes.partial-1".to_string(),
+    ];
+    for name in kept.iter().cloned().chain([
+        format!(".summary.json.mvis-partial-{dead}"),
+        format!(".bode_force.png.mvis-partial-{dead}"),
         "run.mcap.partial".to_string(),
         "run.rrd.partial".to_string(),
-        "notes.partial-1".to_string(),
-    ] {
+    ]) {
         std::fs::write(out.join(name), b"left").unwrap();
     }
     let o = mvis(&[
@@ -766,14 +771,37 @@ fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
         .into_iter()
         .filter(|n| n.contains("partial"))
         .collect();
-    assert_eq!(
-        left,
-        [
-            format!(".shard-1-of-2.csv.partial-{live}"),
-            "notes.partial-1".to_string()
-        ],
-        "a live process's temporary and a user's file stay"
+    let mut kept = kept.to_vec();
+    kept.sort();
+    assert_eq!(left, kept);
+}
+
+/// Pins a folder blocked for good: a lock left by an earlier process that had this
+/// process's pid (a run stopped by a second signal, in a container whose runs get the same
+/// pids) was taken for a live writer ("another mvis process (pid <its own>)"), and so were
+/// that process's temporaries.
+#[test]
+fn a_lock_left_by_an_earlier_process_of_the_same_pid_is_taken_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "s.toml", BASE);
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // The shell writes its pid into the lock and a temporary, then becomes mvis (exec keeps
+    // the pid).
+    let script = format!(
+        "echo $$ > {o}/.mvis.lock && echo x > {o}/.summary.json.mvis-partial-$$ && exec {exe} transmissibility {sc} --out {o} --quiet --no-mcap --no-rerun",
+        o = out.display(),
+        exe = EXE,
+        sc = sc.display()
     );
+    let o = Command::new("sh").args(["-c", &script]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let left: Vec<String> = list_dir(&out)
+        .into_iter()
+        .filter(|n| n.contains("partial") || n.contains("lock"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    assert!(out.join("summary.json").exists());
 }
 
 /// Pins mixed results: `mvis campbell` and `mvis disturbance` did not remove their previous

@@ -280,7 +280,7 @@ fn ctrl_c_twice_keeps_every_finished_row_and_resume_completes_the_same_bytes() {
                 .find(|e| {
                     e.file_name()
                         .to_string_lossy()
-                        .starts_with(".study.csv.partial")
+                        .starts_with(".study.csv.mvis-partial")
                 })
                 .map(|e| e.path())
         });

@@ -15,14 +15,15 @@ pub fn create_out_dir(dir: &Path) -> Result<OutLock, RunError> {
     Ok(lock)
 }
 
-/// Removes what killed runs left in `dir` (a half-written `.summary.json.partial-<pid>`, a
-/// recording's `run.mcap.partial` that filled the disk): every `.<name>.partial-<pid>` whose
-/// process is gone, and the recordings' `run.mcap.partial` and `run.rrd.partial`, which only
-/// the holder of the folder's lock writes. Best effort: what cannot be removed stays (it is
-/// named as partial, and the next run tries again). The temporaries of live processes are
-/// left alone. Liveness is this machine's (`/proc`), as for the lock: the studies, whose
-/// shards may share a folder across a cluster's nodes, take their own locks and do not call
-/// this.
+/// Removes what killed runs left in `dir` (a half-written `.summary.json.mvis-partial-<pid>`,
+/// a recording's `run.mcap.partial` that filled the disk): every mvis temporary
+/// `.<name>.mvis-partial-<pid>` whose process is gone or is this one (an earlier process of
+/// the same pid: the caller holds the folder's lock, so no thread of this one writes here),
+/// and the recordings' `run.mcap.partial` and `run.rrd.partial`, which only the holder of the
+/// lock writes. Best effort: what cannot be removed stays (it is named as partial, and the
+/// next run tries again). Left alone: the temporaries of live processes, and a study's
+/// (`study*`, `shard-*`: its shards may share a folder across a cluster's nodes, where this
+/// machine's `/proc` cannot tell whether they live; the studies take their own locks).
 pub fn remove_dead_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
@@ -30,11 +31,18 @@ pub fn remove_dead_temporaries(dir: &Path) {
     let me = std::process::id();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let dead = match name.rsplit_once(".partial-") {
-            Some((stem, pid)) if stem.starts_with('.') => pid
-                .parse::<u32>()
-                .is_ok_and(|pid| pid != me && !process_alive(pid)),
-            _ => name == "run.mcap.partial" || name == "run.rrd.partial",
+        let dead = match name.rsplit_once(".mvis-partial-") {
+            Some((stem, pid)) => {
+                let target = stem.strip_prefix('.').unwrap_or("");
+                !target.is_empty()
+                    && !target.starts_with("study")
+                    && !target.starts_with("shard-")
+                    && pid.bytes().all(|b| b.is_ascii_digit())
+                    && pid
+                        .parse::<u32>()
+                        .is_ok_and(|pid| pid == me || !process_alive(pid))
+            }
+            None => name == "run.mcap.partial" || name == "run.rrd.partial",
         };
         if dead && e.file_type().is_ok_and(|t| t.is_file()) {
             let _ = std::fs::remove_file(e.path());
@@ -116,6 +124,7 @@ impl OutLock {
                             path.display()
                         )))
                     })?;
+                    held().insert(path.clone());
                     return Ok(Self { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -123,6 +132,10 @@ impl OutLock {
                         .ok()
                         .and_then(|t| t.trim().parse::<u32>().ok());
                     let alive = match holder {
+                        // This process's pid: held by another of its threads (the Python
+                        // package), or left by an earlier process that had the same pid (a
+                        // container's runs often do), which is stale.
+                        Some(pid) if pid == me => held().contains(&path),
                         Some(pid) => process_alive(pid),
                         // Being written this very moment by a starting process.
                         None => true,
@@ -160,8 +173,19 @@ impl OutLock {
     }
 }
 
+/// The locks this process holds (by path), to tell a lock of its own pid held by another of
+/// its threads from one an earlier process of the same pid left.
+fn held() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<PathBuf>> {
+    static HELD: std::sync::Mutex<std::collections::BTreeSet<PathBuf>> =
+        std::sync::Mutex::new(std::collections::BTreeSet::new());
+    // A poisoned registry is still a set of paths.
+    HELD.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 impl Drop for OutLock {
     fn drop(&mut self) {
+        held().remove(&self.path);
         // Best effort: a lock that cannot be removed is stale once this process exits, and
         // the next writer takes it over.
         if std::fs::remove_file(&self.path).is_err() {

@@ -41,14 +41,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
 }
 
 /// The temporary file [`write_atomic`] writes before renaming it over `path`:
-/// `.<name>.partial-<pid>` in the same folder (also used by writers that stream a file and
+/// `.<name>.mvis-partial-<pid>` in the same folder (so that no user file is taken for one
+/// that a killed run left; also used by writers that stream a file and
 /// rename it at the end).
 pub fn temporary_sibling(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+    path.with_file_name(format!(".{name}.mvis-partial-{}", std::process::id()))
 }
 
 /// The first CSV cell that holds NaN or an infinity ("column x, line n"), if any.

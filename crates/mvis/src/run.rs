@@ -139,7 +139,16 @@ impl Observer for Terminal<'_> {
         eprintln!("error: {message}");
     }
     fn keep_going(&self) -> bool {
-        stop_signal() == 0
+        let going = stop_signal() == 0;
+        if !going && !self.cli.quiet {
+            static SAID: std::sync::Once = std::sync::Once::new();
+            SAID.call_once(|| {
+                eprintln!(
+                    "note: stopping at the next point or frame and finalising the files; a second signal stops at once (the next run into the folder removes what that leaves)"
+                );
+            });
+        }
+        going
     }
     fn stopped_by(&self) -> Option<String> {
         match stop_signal() {
