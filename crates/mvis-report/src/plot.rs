@@ -349,10 +349,11 @@ pub fn render_png(
 /// Draws a `size` bitmap with `draw` and writes it as a PNG file at `path` (atomically:
 /// a temporary sibling, renamed once complete, removed on failure); returns its bytes.
 ///
-/// The PNG is deflated at the `png` crate's `High` level (zlib's best, adaptive filters):
-/// the Bode overview shrinks from 166 kB (plotters' own encoder, at its fast level) to 83 kB,
-/// pixel for pixel the same, and it is written three times (the file, `run.mcap`,
-/// `run.rrd`).
+/// The PNG is deflated at the `png` crate's `Balanced` level (zlib's default, adaptive
+/// filters): the Bode overview shrinks from 166 kB (plotters' own encoder, at its fast level)
+/// to about 84 kB, pixel for pixel the same, and it is written three times (the file,
+/// `run.mcap`, `run.rrd`). zlib's best level saves another 4 % for seven times the time
+/// (0.14 s against 0.02 s on that image).
 pub(crate) fn write_png(
     path: &std::path::Path,
     size: (u32, u32),
@@ -373,7 +374,7 @@ fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, ReportError> {
     let mut enc = png::Encoder::new(&mut bytes, w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::High);
+    enc.set_compression(png::Compression::Balanced);
     let e = |e: png::EncodingError| ReportError::Plot(format!("PNG encoding: {e}"));
     let mut writer = enc.write_header().map_err(e)?;
     writer.write_image_data(rgb).map_err(e)?;
