@@ -253,9 +253,9 @@ fn the_transmissibility_topic_holds_the_csv_numbers_structural_zeros_included() 
 /// run.mcap stays compact (issue 20): protobuf, `float` where no steady value can build up
 /// (docs/recording.md). The short run's 800 frames (each with /tf, /struts, /payload/motion,
 /// /payload/twist, /disturbance and /base/wrench, a scene every 14th) measured 638 383 bytes,
-/// 625 091 since the Bode image is deflated at the best level; with doubles everywhere
-/// 727 704 (+14 %). The hand-written JSON writer's default run was
-/// 1.61× the SDK's (6.77 MB against 4.19 MB). The bound has a 10 % margin, so that doubles
+/// 625 199 since the Bode image is deflated by the png crate (zlib's default level); with
+/// doubles everywhere 727 704 (+14 %). The hand-written JSON writer's default run was 1.62×
+/// the SDK's (6.77 MB against 4.18 MB). The bound has a 10 % margin, so that doubles
 /// everywhere or JSON fail it.
 #[test]
 fn the_recording_stays_compact() {
