@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use mvis_report::process_alive;
+
 use crate::RunError;
 
 /// Creates the output folder and takes its lock (held until the lock is dropped), then
@@ -31,16 +33,11 @@ pub fn remove_dead_temporaries(dir: &Path) {
     let me = std::process::id();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let dead = match name.rsplit_once(".mvis-partial-") {
-            Some((stem, pid)) => {
-                let target = stem.strip_prefix('.').unwrap_or("");
-                !target.is_empty()
-                    && !target.starts_with("study")
+        let dead = match mvis_report::temporary_of(&name) {
+            Some((target, pid)) => {
+                !target.starts_with("study")
                     && !target.starts_with("shard-")
-                    && pid.bytes().all(|b| b.is_ascii_digit())
-                    && pid
-                        .parse::<u32>()
-                        .is_ok_and(|pid| pid == me || !process_alive(pid))
+                    && (pid == me || !process_alive(pid))
             }
             None => name == "run.mcap.partial" || name == "run.rrd.partial",
         };
@@ -48,11 +45,6 @@ pub fn remove_dead_temporaries(dir: &Path) {
             let _ = std::fs::remove_file(e.path());
         }
     }
-}
-
-/// Whether process `pid` exists (assumed so where there is no /proc to tell).
-fn process_alive(pid: u32) -> bool {
-    !Path::new("/proc").is_dir() || Path::new(&format!("/proc/{pid}")).exists()
 }
 
 /// Removes the previous run's outputs from `dir`: its regular files that `ours` names. A

@@ -278,6 +278,16 @@ pub struct Curve {
     pub stable: Vec<Option<bool>>,
 }
 
+/// |T| in dB: 20·log10|T|, −∞ for a structural zero (exactly 0, as transmissibility.csv
+/// writes it).
+pub fn magnitude_db(magnitude: f64) -> f64 {
+    if magnitude > 0.0 {
+        20.0 * magnitude.log10()
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
 /// The transmissibility results of a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TransmissibilityRecord {

@@ -838,13 +838,7 @@ impl Recorder for McapRecorder {
                     e.string(qf("input")?, input)?;
                     e.string(qf("output")?, output)?;
                     e.number(qf("magnitude")?, m)?;
-                    // A structural zero (exactly 0, as in transmissibility.csv) is −∞ dB.
-                    let db = if m > 0.0 {
-                        20.0 * m.log10()
-                    } else {
-                        f64::NEG_INFINITY
-                    };
-                    e.number(qf("magnitude_db")?, db)?;
+                    e.number(qf("magnitude_db")?, crate::magnitude_db(m))?;
                     e.number(qf("phase_deg")?, phase)?;
                     e.number(qf("thd")?, thd)?;
                     // As transmissibility.csv's `stable` column: absent (empty) when the

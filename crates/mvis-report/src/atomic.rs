@@ -52,6 +52,25 @@ pub fn temporary_sibling(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.mvis-partial-{}", std::process::id()))
 }
 
+/// The file a [`temporary_sibling`] named `name` stands for, and the pid of the process that
+/// made it: `.summary.json.mvis-partial-123` is `("summary.json", 123)`; `None` for any
+/// other name.
+pub fn temporary_of(name: &str) -> Option<(&str, u32)> {
+    let (stem, pid) = name.rsplit_once(".mvis-partial-")?;
+    let target = stem.strip_prefix('.').filter(|t| !t.is_empty())?;
+    // Digits only: `parse` would also take `+5`.
+    if !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    Some((target, pid.parse().ok()?))
+}
+
+/// Whether process `pid` exists on this machine (assumed so where there is no `/proc` to
+/// tell).
+pub fn process_alive(pid: u32) -> bool {
+    !Path::new("/proc").is_dir() || Path::new(&format!("/proc/{pid}")).exists()
+}
+
 /// The first CSV cell that holds NaN or an infinity ("column x, line n"), if any.
 pub(crate) fn non_finite_csv_cell(bytes: &[u8]) -> Option<String> {
     let text = std::str::from_utf8(bytes).ok()?;

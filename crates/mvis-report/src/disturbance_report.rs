@@ -164,7 +164,22 @@ pub const DISTURBANCE_COLUMNS: [&str; 12] = [
     "gimbal_angle_deg",
 ];
 
-/// Writes all outputs; returns the files written.
+/// Whether `name` is one of the files [`write_disturbance_outputs`] writes (the caller
+/// removes a previous run's first, so that none stays beside a run that writes fewer: a
+/// waterfall beside a run without one).
+pub fn is_output(name: &str) -> bool {
+    matches!(
+        name,
+        "disturbance.csv"
+            | "spectrum.csv"
+            | "disturbance_spectrum.svg"
+            | "disturbance_time.svg"
+            | "summary.json"
+    ) || crate::waterfall_report::is_output(name)
+}
+
+/// Writes all outputs (the caller has removed the previous run's: [`is_output`]); returns
+/// the files written.
 pub fn write_disturbance_outputs(
     out_dir: &Path,
     sc: &DisturbanceScenario,
@@ -296,10 +311,6 @@ pub fn write_disturbance_outputs(
         "disturbance_time.svg",
         render_svg(&[force_t, torque_t], 1000, 380)?.as_bytes(),
     )?;
-    // A previous run's waterfall never stays beside a run that has none.
-    if run.waterfalls.is_empty() {
-        crate::waterfall_report::remove_stale(out_dir)?;
-    }
     let waterfalls = match &sc.disturbance {
         Disturbance::Cmg(model) => crate::waterfall_report::write_waterfalls(
             out_dir,

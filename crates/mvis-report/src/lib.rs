@@ -22,7 +22,7 @@ pub mod run_report;
 pub mod transmissibility_report;
 pub mod waterfall_report;
 
-pub use atomic::{json_checked, temporary_sibling, write_atomic};
+pub use atomic::{json_checked, process_alive, temporary_of, temporary_sibling, write_atomic};
 
 use std::path::PathBuf;
 

@@ -207,8 +207,9 @@ macro_rules! draw_into {
             let color = if s.style == Style::Crosses {
                 BLACK
             } else {
+                let c = PALETTE[slot % PALETTE.len()];
                 slot += 1;
-                PALETTE[(slot - 1) % PALETTE.len()]
+                c
             };
             let style = color.stroke_width(2);
             let pts = s.points.iter().copied().filter(|(x, y)| {

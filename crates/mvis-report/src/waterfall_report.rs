@@ -92,24 +92,10 @@ pub fn csv(waterfalls: &[Waterfall]) -> String {
     s
 }
 
-/// Removes `waterfall.csv` and `waterfall_*.png` from `dir` (a previous run's, before a run
-/// that writes none).
-pub fn remove_stale(dir: &Path) -> Result<(), ReportError> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(()); // no folder yet: nothing stale
-    };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let ours =
-            name == "waterfall.csv" || (name.starts_with("waterfall_") && name.ends_with(".png"));
-        if ours && e.file_type().is_ok_and(|t| t.is_file()) {
-            std::fs::remove_file(e.path()).map_err(|source| ReportError::Io {
-                path: e.path(),
-                source,
-            })?;
-        }
-    }
-    Ok(())
+/// Whether `name` is one of the files [`write_waterfalls`] writes: `waterfall.csv` and
+/// `waterfall_<channel>.png`.
+pub fn is_output(name: &str) -> bool {
+    name == "waterfall.csv" || (name.starts_with("waterfall_") && name.ends_with(".png"))
 }
 
 /// What [`write_waterfalls`] wrote.

@@ -550,13 +550,7 @@ impl Recorder for RerunRecorder {
             let db = |c: &mvis_record::Curve| -> Vec<f64> {
                 c.magnitude
                     .iter()
-                    .map(|m| {
-                        if *m > 0.0 {
-                            20.0 * m.log10()
-                        } else {
-                            f64::NEG_INFINITY
-                        }
-                    })
+                    .map(|m| mvis_record::magnitude_db(*m))
                     .collect()
             };
             let diag: Vec<_> = curves.iter().filter(|c| c.input == c.output).collect();

@@ -162,6 +162,17 @@ pub fn log_curve(
         }
     }
     strips.retain(|s| !s.is_empty());
+    log_strips(rec, entity, strips, color, label)
+}
+
+/// Logs line strips at `entity`, each `color` and labelled `label` (shown on hover).
+fn log_strips(
+    rec: &RecordingStream,
+    entity: &str,
+    strips: Vec<Vec<[f32; 2]>>,
+    color: [u8; 3],
+    label: &str,
+) -> RecordingStreamResult<()> {
     let n = strips.len();
     rec.log_static(
         entity,
@@ -201,15 +212,7 @@ pub fn log_rings(
                 .collect()
         })
         .collect();
-    let n = rings.len();
-    rec.log_static(
-        entity,
-        &LineStrips2D::new(rings)
-            .with_colors(vec![[color[0], color[1], color[2], 255]; n])
-            .with_radii([1.0f32])
-            .with_labels(vec![label.to_string(); n])
-            .with_show_labels(false),
-    )
+    log_strips(rec, entity, rings, color, label)
 }
 
 /// Logs vertical marks at the frequencies with their labels (the expected lines).

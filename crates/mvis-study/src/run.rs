@@ -144,20 +144,17 @@ impl Staged {
         let tmp = mvis_report::temporary_sibling(path);
         // A run killed outright (SIGKILL) leaves its temporary behind: remove those whose
         // process is gone (best effort; they hold nothing the CSV needs).
-        let tmp_name = tmp
+        let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let prefix = tmp_name
-            .strip_suffix(&std::process::id().to_string())
-            .unwrap_or(&tmp_name);
         if let Some(dir) = path.parent()
             && let Ok(entries) = std::fs::read_dir(dir)
         {
             for e in entries.flatten() {
                 let f = e.file_name().to_string_lossy().into_owned();
-                if let Some(pid) = f.strip_prefix(prefix)
-                    && !Path::new(&format!("/proc/{pid}")).exists()
+                if mvis_report::temporary_of(&f)
+                    .is_some_and(|(target, pid)| target == name && !mvis_report::process_alive(pid))
                 {
                     let _ = std::fs::remove_file(e.path());
                 }

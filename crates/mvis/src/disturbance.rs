@@ -26,17 +26,7 @@ pub(crate) fn disturbance(
     let _out_lock = create_out_dir(&dir)?;
     // The previous run's outputs go first (`summary.json` is written last: a folder
     // without it holds an unfinished run's).
-    mvis_pipeline::remove_previous_outputs(&dir, |name| {
-        matches!(
-            name,
-            "disturbance.csv"
-                | "spectrum.csv"
-                | "disturbance_spectrum.svg"
-                | "disturbance_time.svg"
-                | "summary.json"
-                | "waterfall.csv"
-        ) || (name.starts_with("waterfall_") && name.ends_with(".png"))
-    })?;
+    mvis_pipeline::remove_previous_outputs(&dir, mvis_report::disturbance_report::is_output)?;
     mvis_report::disturbance_report::write_disturbance_outputs(&dir, &sc, &run)
         .with_context(|| format!("writing outputs into {}", dir.display()))?;
     let summary = mvis_report::disturbance_report::summary(&sc, &run);
