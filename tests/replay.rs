@@ -837,3 +837,99 @@ fn unstable_harmonic_balance_points_are_ringed_in_the_rerun_views() {
         ]
     );
 }
+
+/// Pins a review finding: `mvis transmissibility`'s recordings, which hold no time series,
+/// stated a run's facts with default values (`record_rate_hz` 1000, `magnification` 1,
+/// `settle_s` 1, `tension_scale_n` 1, `simulated_s` 0), and run.rrd opened on four tabs of
+/// sixteen empty time-series plots, a sim_time event log and a "payload ×1 vs base" scene.
+#[test]
+fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 0.3, "");
+    let (t, r) = (dir.path().join("t"), dir.path().join("r"));
+    let o = run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            sc.to_str().unwrap(),
+            "--out",
+            t.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    run(&r, &sc);
+    let md = mcap_metadata(&t.join("run.mcap"), "mvis");
+    assert_eq!(md["command"], "transmissibility");
+    for k in [
+        "magnification",
+        "record_rate_hz",
+        "scene_rate_hz",
+        "scene_lowpass_hz",
+        "settle_s",
+        "tension_scale_n",
+        "seed",
+    ] {
+        assert_eq!(md[k], "none", "{k}: {md:?}");
+    }
+    assert_eq!(
+        mcap_metadata(&t.join("run.mcap"), "run_status")["simulated_s"],
+        "none"
+    );
+    // The run's recording of the same scenario states them.
+    let run_md = mcap_metadata(&r.join("run.mcap"), "mvis");
+    assert_eq!(run_md["command"], "run");
+    assert_eq!(run_md["record_rate_hz"].parse::<f64>().unwrap(), 1600.0);
+    assert_eq!(run_md["settle_s"], "0.2");
+    assert_eq!(run_md["seed"], "1");
+    assert_eq!(
+        mcap_metadata(&r.join("run.mcap"), "run_status")["simulated_s"],
+        "0.3"
+    );
+    // run.rrd: the transmissibility views, the Bode image, the isolator at rest, the run
+    // info; no time series, no timeline events.
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let it = inspect_rrd(&python, &t.join("run.rrd"));
+    let names: Vec<(&str, &str)> = it["views"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| (v["class"].as_str().unwrap(), v["name"].as_str().unwrap()))
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|(c, _)| *c != "TimeSeries" && *c != "TextLog"),
+        "{names:?}"
+    );
+    assert!(
+        names.contains(&("3D", "the isolator at rest (no time series)")),
+        "{names:?}"
+    );
+    assert_eq!(
+        names.iter().filter(|(c, _)| *c == "2D").count(),
+        3,
+        "|T|, phase and the Bode image: {names:?}"
+    );
+    let paths: Vec<&str> = it["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert!(
+        paths
+            .iter()
+            .all(|p| !p.starts_with("/plots") && !p.starts_with("/events")),
+        "{paths:?}"
+    );
+    // The run's has them.
+    let ir = inspect_rrd(&python, &r.join("run.rrd"));
+    let rnames: Vec<&str> = ir["views"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["class"].as_str().unwrap())
+        .collect();
+    assert!(rnames.contains(&"TimeSeries") && rnames.contains(&"TextLog"));
+}

@@ -92,6 +92,11 @@ pub(crate) fn run_meta(
             .collect(),
         model_json: model.to_string(),
         mvis_version: version.to_string(),
+        command: if plan.is_some() {
+            mvis_record::RecordingCommand::Run
+        } else {
+            mvis_record::RecordingCommand::Transmissibility
+        },
         base_anchors_m: iso.hexapod.base_anchors_m,
         payload_anchors_m: iso.hexapod.payload_anchors_m,
         payload_com_m: iso.payload.com_m,

@@ -168,6 +168,33 @@ pub struct SceneBox {
     pub pose: Isometry3<f64>,
 }
 
+/// The mvis command that writes a recording, and so what it holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RecordingCommand {
+    /// `mvis run`: the time series at the record rate, the 3D scene, then the
+    /// transmissibility results.
+    Run,
+    /// `mvis transmissibility`: the transmissibility results and the isolator at rest, no
+    /// time series.
+    Transmissibility,
+}
+
+impl RecordingCommand {
+    /// The command's name, as typed (`run`, `transmissibility`): the metadata's `command`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Run => "run",
+            Self::Transmissibility => "transmissibility",
+        }
+    }
+
+    /// Whether the recording holds time series (and so a record rate, a settle time, a
+    /// magnified scene).
+    pub fn has_time_series(self) -> bool {
+        self == Self::Run
+    }
+}
+
 /// What a recording is about (written once at the start).
 #[derive(Clone, Debug)]
 pub struct RunMeta {
@@ -185,6 +212,11 @@ pub struct RunMeta {
     pub model_json: String,
     /// mvis version.
     pub mvis_version: String,
+    /// The mvis command that writes the recording: `run` (time series, the 3D motion, then
+    /// the transmissibility results) or `transmissibility` (the transmissibility results
+    /// only: the rates, the magnification, the settle time and the tension scale then
+    /// describe nothing recorded, and the recordings say `none` for them).
+    pub command: RecordingCommand,
     /// Base anchors (base frame) \[m\].
     pub base_anchors_m: [Vector3<f64>; 6],
     /// Payload anchors (payload frame) \[m\].
@@ -227,6 +259,7 @@ impl Default for RunMeta {
             urdf_files: Vec::new(),
             model_json: "{}".into(),
             mvis_version: env!("CARGO_PKG_VERSION").into(),
+            command: RecordingCommand::Run,
             base_anchors_m: [Vector3::zeros(); 6],
             payload_anchors_m: [Vector3::zeros(); 6],
             payload_com_m: Vector3::zeros(),

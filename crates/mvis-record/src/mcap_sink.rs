@@ -481,25 +481,35 @@ impl McapRecorder {
         let s = meta.tension_scale_n;
         let below = centre - Vector3::new(0.0, 0.0, 1.1 * radius);
         let white = [1.0, 1.0, 1.0, 1.0];
-        let mut texts = vec![
-            Self::text(
+        let mut texts = if !meta.command.has_time_series() {
+            vec![Self::text(
                 below,
-                format!(
-                    "payload motion relative to the base, below {:.0} Hz, magnified ×{e}",
-                    meta.options.scene_rate_hz / 5.0
-                ),
+                "transmissibility results only: no motion is recorded (`mvis run` records it)"
+                    .to_string(),
                 white,
                 14.0,
-            ),
-            Self::text(
-                below - Vector3::new(0.0, 0.0, 0.12 * radius),
-                format!(
-                    "strut colour: blue −{s:.3} N (compression) · grey 0 · red +{s:.3} N (tension)"
+            )]
+        } else {
+            vec![
+                Self::text(
+                    below,
+                    format!(
+                        "payload motion relative to the base, below {:.0} Hz, magnified ×{e}",
+                        meta.options.scene_rate_hz / 5.0
+                    ),
+                    white,
+                    14.0,
                 ),
-                white,
-                12.0,
-            ),
-        ];
+                Self::text(
+                    below - Vector3::new(0.0, 0.0, 0.12 * radius),
+                    format!(
+                        "strut colour: blue −{s:.3} N (compression) · grey 0 · red +{s:.3} N (tension)"
+                    ),
+                    white,
+                    12.0,
+                ),
+            ]
+        };
         for (i, sc) in STRUT_COLORS.iter().enumerate() {
             texts.push(Self::text(
                 crate::scene::strut_label_position(meta, i),
@@ -649,20 +659,32 @@ const BASE_COLOR: [f64; 4] = [0.45, 0.47, 0.5, 1.0];
 impl Recorder for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {
         let o = meta.options;
+        // What describes the time series is `none` in a recording that has none
+        // (`mvis transmissibility`): a reader never takes a default for a fact.
+        let series = meta.command.has_time_series();
+        let of_series = |v: f64| {
+            if series {
+                v.to_string()
+            } else {
+                "none".to_string()
+            }
+        };
         self.metadata(
             "mvis",
             vec![
                 ("version", meta.mvis_version.clone()),
                 ("title", meta.title.clone()),
-                ("magnification", o.magnification.to_string()),
-                ("record_rate_hz", o.rate_hz.to_string()),
-                ("scene_rate_hz", o.scene_rate_hz.to_string()),
-                ("scene_lowpass_hz", (o.scene_rate_hz / 5.0).to_string()),
-                ("settle_s", meta.settle_s.to_string()),
-                ("tension_scale_n", meta.tension_scale_n.to_string()),
+                ("command", meta.command.name().to_string()),
+                ("magnification", of_series(o.magnification)),
+                ("record_rate_hz", of_series(o.rate_hz)),
+                ("scene_rate_hz", of_series(o.scene_rate_hz)),
+                ("scene_lowpass_hz", of_series(o.scene_rate_hz / 5.0)),
+                ("settle_s", of_series(meta.settle_s)),
+                ("tension_scale_n", of_series(meta.tension_scale_n)),
                 (
                     "seed",
                     meta.seed
+                        .filter(|_| series)
                         .map_or_else(|| "none".to_string(), |s| s.to_string()),
                 ),
             ],
@@ -885,7 +907,13 @@ impl Recorder for McapRecorder {
             self.last_frame_ns / 1_000_000_000,
             self.last_frame_ns % 1_000_000_000,
         );
-        let simulated = if nsec == 0 {
+        let series = self
+            .meta
+            .as_ref()
+            .is_none_or(|m| m.command.has_time_series());
+        let simulated = if !series {
+            "none".to_string()
+        } else if nsec == 0 {
             sec.to_string()
         } else {
             format!("{sec}.{nsec:09}").trim_end_matches('0').to_string()

@@ -303,25 +303,34 @@ pub(crate) fn layout(
         &["+ /info"],
         Vec::new(),
     )?;
-    let events = w.view(
-        "TextLog",
-        "events (start, settle, end)",
-        "/events",
-        &["+ /events"],
-        Vec::new(),
-    )?;
-    let scenario = w.view(
+    let series = meta.command.has_time_series();
+    let mut run_info = vec![info];
+    if series {
+        run_info.push(w.view(
+            "TextLog",
+            "events (start, settle, end)",
+            "/events",
+            &["+ /events"],
+            Vec::new(),
+        )?);
+    }
+    run_info.push(w.view(
         "TextDocument",
         "scenario",
         "/info/scenario",
         &["+ /info/scenario"],
         Vec::new(),
-    )?;
+    )?);
+    let run_info_shares: &[f32] = if series {
+        &[2.0, 1.0, 2.0]
+    } else {
+        &[2.0, 2.0]
+    };
     tabs.push(w.container(
         ContainerKind::Vertical,
         "run info",
-        &[info, events, scenario],
-        Some(&[2.0, 1.0, 2.0]),
+        &run_info,
+        Some(run_info_shares),
         None,
     )?);
     let tabs = w.container(ContainerKind::Tabs, "plots", &tabs, None, Some(0))?;
@@ -341,11 +350,15 @@ pub(crate) fn layout(
         ))
         .with_eye_up(rerun::components::Vector3D::from([0.0f32, 0.0, 1.0]));
     let o = meta.options;
-    let scene_title = format!(
-        "payload ×{} vs base, < {:.0} Hz",
-        o.magnification,
-        o.scene_rate_hz / 5.0
-    );
+    let scene_title = if series {
+        format!(
+            "payload ×{} vs base, < {:.0} Hz",
+            o.magnification,
+            o.scene_rate_hz / 5.0
+        )
+    } else {
+        "the isolator at rest (no time series)".to_string()
+    };
     let mut root_children = Vec::new();
     if o.channels.contains(mvis_record::Channels::SCENE) {
         root_children.push(w.view(

@@ -242,6 +242,10 @@ impl RerunRecorder {
                 .with_radii([(0.015 * radius) as f32])
                 .with_show_labels(true),
         )?;
+        if !meta.command.has_time_series() {
+            // No tensions are shown: no colour bar.
+            return Ok(());
+        }
         // The tension colour bar, beside the isolator.
         let centre = mvis_record::scene::extent(meta).0;
         let s = meta.tension_scale_n;
@@ -325,42 +329,63 @@ impl Recorder for RerunRecorder {
             .save(&self.tmp)
             .map_err(|e| err(&self.tmp, e))?;
         rec.set_log_time_enabled(false);
-        let props = AnyValues::default()
+        // A recording without time series (`mvis transmissibility`) has no rates, settle
+        // time or magnification to state, and no empty plots or run timeline to show.
+        let series = meta.command.has_time_series();
+        let mut props = AnyValues::default()
             .with_component::<rerun::components::Text>("scenario", [meta.scenario_path.clone()])
             .with_component::<rerun::components::Text>("mvis_version", [meta.mvis_version.clone()])
-            .with_component::<rerun::components::Scalar>("magnification", [o.magnification])
-            .with_component::<rerun::components::Scalar>("record_rate_hz", [o.rate_hz])
-            .with_component::<rerun::components::Scalar>("scene_rate_hz", [o.scene_rate_hz])
-            .with_component::<rerun::components::Scalar>(
-                "scene_lowpass_hz",
-                [o.scene_rate_hz / 5.0],
-            )
-            .with_component::<rerun::components::Scalar>("settle_s", [meta.settle_s])
-            .with_component::<rerun::components::Scalar>("tension_scale_n", [meta.tension_scale_n])
-            .with_component::<rerun::components::Text>(
-                "seed",
-                [meta
-                    .seed
-                    .map_or_else(|| "none".to_string(), |s| s.to_string())],
-            );
+            .with_component::<rerun::components::Text>("command", [meta.command.name()]);
+        if series {
+            props = props
+                .with_component::<rerun::components::Scalar>("magnification", [o.magnification])
+                .with_component::<rerun::components::Scalar>("record_rate_hz", [o.rate_hz])
+                .with_component::<rerun::components::Scalar>("scene_rate_hz", [o.scene_rate_hz])
+                .with_component::<rerun::components::Scalar>(
+                    "scene_lowpass_hz",
+                    [o.scene_rate_hz / 5.0],
+                )
+                .with_component::<rerun::components::Scalar>("settle_s", [meta.settle_s])
+                .with_component::<rerun::components::Scalar>(
+                    "tension_scale_n",
+                    [meta.tension_scale_n],
+                )
+                .with_component::<rerun::components::Text>(
+                    "seed",
+                    [meta
+                        .seed
+                        .map_or_else(|| "none".to_string(), |s| s.to_string())],
+                );
+        }
         rec.send_property("mvis", &props)
             .map_err(|e| err(&self.tmp, e))?;
         self.rec = Some(rec);
         let e = o.magnification;
-        let info = format!(
-            "# {}\n\n\
+        let info = if !series {
+            format!(
+                "# {}\n\n\
+                 **Transmissibility results only** (`mvis transmissibility`): no time series; `mvis run` records the motion.\n\n\
+                 **3D view**: the isolator at rest. Struts are labelled 0–5 in the strut colours.\n\n\
+                 **Tabs**: |T| and phase of the diagonal pairs per method against frequency (log), the Bode image.\n\n\
+                 Scenario `{}`  \nmvis {}",
+                meta.title, meta.scenario_path, meta.mvis_version,
+            )
+        } else {
+            format!(
+                "# {}\n\n\
              **3D view**: the payload's motion *relative to its base*, below {:.0} Hz (the quasi-static tilt and the rigid-body modes), **magnified ×{e}** about its COM; the base at its true pose. \
              Struts are coloured by tension (blue −{s} N compression, grey 0, red +{s} N tension); labels 0–5 have the strut colours of the plots. The green arrow is the CMG spin axis, in the payload's frame.\n\n\
              **Plots**: the true values at {} Hz (µm, µrad, kPa, … as the titles say); their ranges are those after the settle time ({} s, the vertical marker), when the start-up transient has decayed.\n\n\
              Scenario `{}`  \nmvis {}",
-            meta.title,
-            o.scene_rate_hz / 5.0,
-            o.rate_hz,
-            meta.settle_s,
-            meta.scenario_path,
-            meta.mvis_version,
-            s = rerun_number(meta.tension_scale_n),
-        );
+                meta.title,
+                o.scene_rate_hz / 5.0,
+                o.rate_hz,
+                meta.settle_s,
+                meta.scenario_path,
+                meta.mvis_version,
+                s = rerun_number(meta.tension_scale_n),
+            )
+        };
         let rec = self.rec()?;
         rec.log_static("info", &TextDocument::from_markdown(info))
             .map_err(|x| err(&self.tmp, x))?;
@@ -376,10 +401,12 @@ impl Recorder for RerunRecorder {
             &TextDocument::new(meta.scenario_text.clone()),
         )
         .map_err(|x| err(&self.tmp, x))?;
-        rec.set_duration_secs("sim_time", 0.0);
-        rec.log("events", &TextLog::new("start of the run"))
-            .map_err(|x| err(&self.tmp, x))?;
-        if meta.settle_s > 0.0 && meta.settle_s < meta.duration_s {
+        if series {
+            rec.set_duration_secs("sim_time", 0.0);
+            rec.log("events", &TextLog::new("start of the run"))
+                .map_err(|x| err(&self.tmp, x))?;
+        }
+        if series && meta.settle_s > 0.0 && meta.settle_s < meta.duration_s {
             rec.set_duration_secs("sim_time", meta.settle_s);
             rec.log(
                 "events",
@@ -407,7 +434,7 @@ impl Recorder for RerunRecorder {
             .map(|(mi, m)| (mi, m, None))
             .chain(sensor_plots)
         {
-            if !o.channels.contains(m.group) {
+            if !series || !o.channels.contains(m.group) {
                 continue;
             }
             for (fi, f) in m.fields.iter().enumerate() {
@@ -843,15 +870,24 @@ impl Recorder for RerunRecorder {
                     .map_err(|x| err(&self.tmp, x))?;
                 }
             }
-            let text = match status {
-                RunStatus::Complete => format!("complete: {} frames", self.frames),
-                RunStatus::Incomplete { reason } => {
+            let series = meta.command.has_time_series();
+            let text = match (status, series) {
+                (RunStatus::Complete, true) => format!("complete: {} frames", self.frames),
+                (RunStatus::Incomplete { reason }, true) => {
                     format!("INCOMPLETE ({reason}): {} frames recorded", self.frames)
                 }
+                (RunStatus::Complete, false) => {
+                    "complete: transmissibility results, no time series".to_string()
+                }
+                (RunStatus::Incomplete { reason }, false) => {
+                    format!("INCOMPLETE ({reason}): transmissibility results, no time series")
+                }
             };
-            rec.set_duration_secs("sim_time", self.last_t);
-            rec.log("events", &TextLog::new(format!("end of the run: {text}")))
-                .map_err(|x| err(&self.tmp, x))?;
+            if series {
+                rec.set_duration_secs("sim_time", self.last_t);
+                rec.log("events", &TextLog::new(format!("end of the run: {text}")))
+                    .map_err(|x| err(&self.tmp, x))?;
+            }
             rec.log_static("run_status", &TextDocument::new(text))
                 .map_err(|x| err(&self.tmp, x))?;
             let (capped, max_rot) = self
