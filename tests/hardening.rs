@@ -357,14 +357,21 @@ fn a_second_writer_into_one_output_folder_is_refused_and_a_stale_lock_taken_over
     let sc = write(dir.path(), "s.toml", BASE);
     let out = dir.path().join("out");
     std::fs::create_dir_all(&out).unwrap();
-    // A live writer: this test process.
+    let transmissibility = || {
+        mvis(&[
+            "transmissibility",
+            sc.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+    };
+    // A live writer: this test process, holding the lock (the operating system's lock on
+    // the file; its pid is in it for the message).
     std::fs::write(out.join(".mvis.lock"), format!("{}\n", std::process::id())).unwrap();
-    let o = mvis(&[
-        "transmissibility",
-        sc.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let held = std::fs::File::open(out.join(".mvis.lock")).unwrap();
+    held.try_lock().unwrap();
+    let o = transmissibility();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -372,18 +379,16 @@ fn a_second_writer_into_one_output_folder_is_refused_and_a_stale_lock_taken_over
         "{err}"
     );
     assert!(!out.join("transmissibility.csv").exists());
-    // A writer that is gone (no such pid).
-    std::fs::write(out.join(".mvis.lock"), "4000000000\n").unwrap();
-    let o = mvis(&[
-        "transmissibility",
-        sc.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(out.join("summary.json").exists());
-    assert!(!out.join(".mvis.lock").exists(), "lock released");
+    // A writer that is gone (it released the lock, and its pid is no process's): taken over,
+    // and so is an empty lock file, as a full disk leaves one.
+    drop(held);
+    for content in ["4000000000\n", ""] {
+        std::fs::write(out.join(".mvis.lock"), content).unwrap();
+        let o = transmissibility();
+        assert!(o.status.success(), "{content:?}: {}", stderr(&o));
+        assert!(out.join("summary.json").exists());
+        assert!(!out.join(".mvis.lock").exists(), "lock released");
+    }
 }
 
 /// Pins a leftover: a blocked output name left `bode_force.png.partial.png` behind.

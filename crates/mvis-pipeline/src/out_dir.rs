@@ -82,11 +82,18 @@ pub fn make_out_dir(dir: &Path) -> Result<(), RunError> {
     })
 }
 
-/// The lock on an output folder: a file `.mvis.lock` holding the writer's pid, created
-/// exclusively, so that two runs into one `--out` never interleave their files. A lock left by
-/// a process that no longer exists (killed with SIGKILL) is taken over.
+/// The lock on an output folder, so that two runs into one `--out` never interleave their
+/// files: the operating system's exclusive lock on a file `.mvis.lock` (`flock`), held as
+/// long as the lock's file is open, and so released however its process ends (SIGKILL
+/// included). The file holds the writer's pid, for the message of a refused second writer;
+/// what it holds never decides anything, so an empty or foreign file (a full disk, a crash
+/// during the write) blocks nothing, and two writers that find a released lock at once
+/// cannot both take it (the pid rule this replaces removed a lock it judged stale, which
+/// could be a racing writer's fresh one).
 pub struct OutLock {
     path: PathBuf,
+    /// The open lock file: the lock lives as long as it.
+    _file: std::fs::File,
 }
 
 impl OutLock {
@@ -101,62 +108,55 @@ impl OutLock {
     /// of a study, each writing shard-I-of-N.*).
     pub fn take_named(dir: &Path, name: &str) -> Result<Self, RunError> {
         let path = dir.join(name);
-        let me = std::process::id();
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new()
+        let failed = |what: &str, e: std::io::Error| {
+            RunError::BadInput(anyhow::Error::new(e).context(format!("{}: {what}", path.display())))
+        };
+        for _ in 0..16 {
+            let file = std::fs::OpenOptions::new()
+                .read(true)
                 .write(true)
-                .create_new(true)
+                .create(true)
+                .truncate(false)
                 .open(&path)
-            {
-                Ok(mut f) => {
-                    use std::io::Write;
-                    writeln!(f, "{me}").map_err(|e| {
-                        RunError::BadInput(anyhow::Error::new(e).context(format!(
-                            "{}: cannot write the output folder's lock",
-                            path.display()
-                        )))
-                    })?;
-                    held().insert(path.clone());
-                    return Ok(Self { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                .map_err(|e| failed("cannot create the output folder's lock", e))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
                     let holder = std::fs::read_to_string(&path)
                         .ok()
                         .and_then(|t| t.trim().parse::<u32>().ok());
-                    let alive = match holder {
-                        // This process's pid: held by another of its threads (the Python
-                        // package), or left by an earlier process that had the same pid (a
-                        // container's runs often do), which is stale.
-                        Some(pid) if pid == me => held().contains(&path),
-                        Some(pid) => process_alive(pid),
-                        // Being written this very moment by a starting process.
-                        None => true,
-                    };
-                    if alive {
-                        return Err(RunError::BadInput(anyhow::anyhow!(
-                            "{}: another mvis process{} is writing into this output folder (lock {}); wait for it to finish or choose another --out",
-                            dir.display(),
-                            holder.map(|p| format!(" (pid {p})")).unwrap_or_default(),
-                            path.display()
-                        )));
-                    }
-                    // Stale: its writer is gone.
-                    if let Err(e) = std::fs::remove_file(&path)
-                        && e.kind() != std::io::ErrorKind::NotFound
-                    {
-                        return Err(RunError::BadInput(anyhow::Error::new(e).context(format!(
-                            "{}: cannot remove a stale lock",
-                            path.display()
-                        ))));
-                    }
-                }
-                Err(e) => {
-                    return Err(RunError::BadInput(anyhow::Error::new(e).context(format!(
-                        "{}: cannot create the output folder's lock",
+                    return Err(RunError::BadInput(anyhow::anyhow!(
+                        "{}: another mvis process{} is writing into this output folder (lock {}); wait for it to finish or choose another --out",
+                        dir.display(),
+                        holder.map(|p| format!(" (pid {p})")).unwrap_or_default(),
                         path.display()
-                    ))));
+                    )));
+                }
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(failed(
+                        "cannot lock the output folder's lock file (a filesystem without file locks?)",
+                        e,
+                    ));
                 }
             }
+            // A writer that finished removed its lock's file before releasing it: if the
+            // name now leads elsewhere (or nowhere), this lock guards nothing; try again.
+            if !names_file(&path, &file) {
+                continue;
+            }
+            let mut lock = Self {
+                path: path.clone(),
+                _file: file,
+            };
+            use std::io::Write;
+            let me = std::process::id();
+            let written = lock
+                ._file
+                .set_len(0)
+                .and_then(|()| writeln!(lock._file, "{me}"));
+            // On an error the lock is dropped: its file is removed.
+            written.map_err(|e| failed("cannot write the output folder's lock", e))?;
+            return Ok(lock);
         }
         Err(RunError::BadInput(anyhow::anyhow!(
             "{}: another mvis process keeps taking this output folder's lock; choose another --out",
@@ -165,26 +165,106 @@ impl OutLock {
     }
 }
 
-/// The locks this process holds (by path), to tell a lock of its own pid held by another of
-/// its threads from one an earlier process of the same pid left.
-fn held() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<PathBuf>> {
-    static HELD: std::sync::Mutex<std::collections::BTreeSet<PathBuf>> =
-        std::sync::Mutex::new(std::collections::BTreeSet::new());
-    // A poisoned registry is still a set of paths.
-    HELD.lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
+/// Whether `path` names the open `file` (the same device and inode).
+fn names_file(path: &Path, file: &std::fs::File) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(path), file.metadata()) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = file;
+        path.exists()
+    }
 }
 
 impl Drop for OutLock {
     fn drop(&mut self) {
-        held().remove(&self.path);
-        // Best effort: a lock that cannot be removed is stale once this process exits, and
-        // the next writer takes it over.
+        // The file goes first, the lock with it after: a writer that opened it meanwhile
+        // finds its name gone and takes a fresh one. Best effort: a file that cannot be
+        // removed is unlocked all the same, and the next writer takes it.
         if std::fs::remove_file(&self.path).is_err() {
             eprintln!(
                 "note: could not remove the output lock {}",
                 self.path.display()
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    /// Pins a review finding: a lock that a full disk left empty (created, its pid never
+    /// written) was taken for a starting writer's, so every later run into the folder was
+    /// refused, the disk freed or not; and so was any foreign file of its name.
+    #[test]
+    fn an_empty_or_foreign_lock_file_blocks_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        for content in ["", "not a pid\n", "4000000000\n"] {
+            std::fs::write(dir.path().join(".mvis.lock"), content).unwrap();
+            let lock = OutLock::take(dir.path()).unwrap();
+            let text = std::fs::read_to_string(dir.path().join(".mvis.lock")).unwrap();
+            assert_eq!(text, format!("{}\n", std::process::id()), "{content:?}");
+            drop(lock);
+            assert!(!dir.path().join(".mvis.lock").exists());
+        }
+    }
+
+    /// A held lock refuses a second writer, in this process too (the Python package's
+    /// threads), naming the holder's pid; released, it is free again.
+    #[test]
+    fn a_held_lock_refuses_a_second_writer_until_released() {
+        let dir = tempfile::tempdir().unwrap();
+        let lock = OutLock::take(dir.path()).unwrap();
+        let err = OutLock::take(dir.path()).err().unwrap().to_string();
+        assert!(
+            err.contains("another mvis process")
+                && err.contains(&format!("(pid {})", std::process::id())),
+            "{err}"
+        );
+        // Another name in the same folder (a study's shard) is another lock.
+        let shard = OutLock::take_named(dir.path(), ".mvis-shard-1-of-2.lock").unwrap();
+        drop(lock);
+        drop(OutLock::take(dir.path()).unwrap());
+        drop(shard);
+    }
+
+    /// Pins the pid rule's race: writers that found a stale lock at once each removed it,
+    /// and a slow one removed the fresh lock of a fast one, so both wrote into the folder.
+    /// Here threads race for one folder's lock, again and again, over a stale lock file:
+    /// never two holders at once.
+    #[test]
+    fn racing_writers_never_hold_one_folder_at_once() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join(".mvis.lock"), "4000000000\n").unwrap();
+        let holders = AtomicUsize::new(0);
+        let taken = AtomicUsize::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..4 {
+                s.spawn(|| {
+                    for _ in 0..20_000 {
+                        if let Ok(lock) = OutLock::take(dir.path()) {
+                            let now = holders.fetch_add(1, Ordering::SeqCst) + 1;
+                            assert_eq!(now, 1, "two writers hold the folder");
+                            taken.fetch_add(1, Ordering::SeqCst);
+                            std::thread::yield_now();
+                            holders.fetch_sub(1, Ordering::SeqCst);
+                            drop(lock);
+                        }
+                    }
+                });
+            }
+        });
+        assert!(taken.load(Ordering::SeqCst) > 0);
+        assert!(!dir.path().join(".mvis.lock").exists());
     }
 }
