@@ -158,3 +158,49 @@ fn the_run_and_the_test_builds_resolve_the_same_features() {
         .collect();
     assert!(differ.is_empty(), "{differ:#?}");
 }
+
+/// The `.rs` files under `dir`, recursively.
+fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// Pins a CI failure: the build cache is shared between clones (`.ci/run`), and cargo reuses
+/// a test binary built in another clone of the same sources, with that clone's manifest
+/// folder compiled in (the `env!` of `CARGO_MANIFEST_DIR`). Once that clone was deleted, seven tests of
+/// mvis-analysis, mvis-model and mvis-study could not find their scenarios. Tests and benches
+/// take the folder that cargo gives them when they run; the compile-time one is only a
+/// fallback for a binary started by hand.
+#[test]
+fn tests_find_the_repository_at_run_time() {
+    let mut files = Vec::new();
+    rust_files(&repo_path("crates"), &mut files);
+    rust_files(&repo_path("tests"), &mut files);
+    let compile_time = concat!("env!(\"", "CARGO_MANIFEST_DIR", "\")");
+    let run_time = concat!("var_os(\"", "CARGO_MANIFEST_DIR", "\")");
+    let mut bad = Vec::new();
+    for f in files {
+        // The binary's own lookup of the repository's examples, guarded by `exists()`.
+        if f.ends_with("crates/mvis/src/main.rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (at, _) in text.match_indices(compile_time) {
+            let before = &text[at.saturating_sub(120)..at];
+            if !before.contains(run_time) {
+                let line = text[..at].lines().count();
+                bad.push(format!("{}:{line}", f.display()));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "compile-time CARGO_MANIFEST_DIR in: {bad:?}"
+    );
+}

@@ -57,10 +57,14 @@ fn bench(c: &mut Criterion) {
         b.iter(|| harmonic_balance(&iso, &s).unwrap())
     });
     // The launch hexapod at its top force level (c − 1 ≈ 0.25 at the resonance).
-    let launch = mvis_model::IsolatorScenario::load(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/launch/force_sine.toml"
-    )))
+    let launch = mvis_model::IsolatorScenario::load(
+        &std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(
+                || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+                std::path::PathBuf::from,
+            )
+            .join("../../scenarios/launch/force_sine.toml"),
+    )
     .unwrap();
     let req = launch.transmissibility.as_ref().unwrap();
     let s = Spec {

@@ -4,7 +4,6 @@
 //! forms of the same isolator.
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use std::path::Path;
 use std::sync::OnceLock;
 
 use mvis_analysis::transmissibility::*;
@@ -12,8 +11,14 @@ use mvis_model::IsolatorScenario;
 use num_complex::Complex64;
 
 fn load(name: &str) -> IsolatorScenario {
-    let path = format!("{}/../../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
-    IsolatorScenario::load(Path::new(&path)).unwrap()
+    let path = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
+        .join("../../scenarios")
+        .join(name);
+    IsolatorScenario::load(&path).unwrap()
 }
 
 fn spec(sc: &IsolatorScenario, amplitude: f64, inputs: Vec<usize>, harmonics: usize) -> Spec {

@@ -241,7 +241,12 @@ mod tests {
     use super::*;
 
     fn default_scenario() -> (std::path::PathBuf, String) {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/default.toml");
+        let path = std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(
+                || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+                std::path::PathBuf::from,
+            )
+            .join("../../scenarios/default.toml");
         let text = std::fs::read_to_string(&path).unwrap();
         (path, text)
     }

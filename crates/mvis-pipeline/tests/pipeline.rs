@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -12,7 +12,12 @@ use mvis_pipeline::{Observer, RunError, RunOptions, Sinks};
 
 /// The default scenario, shortened (0.5 s, linear transmissibility at 8 points).
 fn scenario(extra_drop: &str) -> IsolatorScenario {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let repo = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
+        .join("../..");
     let path = repo.join("scenarios/default.toml");
     let text = std::fs::read_to_string(&path)
         .unwrap()

@@ -3,7 +3,6 @@
 //! two cores; and one design alone. Rows go to a temporary folder.
 #![allow(missing_docs, clippy::unwrap_used)]
 
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -11,7 +10,12 @@ use mvis_study::run::Silent;
 use mvis_study::{RunOptions, Study};
 
 fn bench(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/linear_1000.toml");
+    let path = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
+        .join("benches/linear_1000.toml");
     let study = Study::load(&path).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut g = c.benchmark_group("study");

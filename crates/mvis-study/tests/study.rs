@@ -475,7 +475,11 @@ fn normal_cdf(z: f64) -> f64 {
 #[test]
 fn the_optimiser_finds_the_three_parameter_isolators_optimal_damping_of_a_dense_scan() {
     let dir = tempfile::tempdir().unwrap();
-    let base = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let base = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
         .join("../../scenarios/reference/three_parameter_cubic.toml");
     std::fs::copy(&base, dir.path().join("three.toml")).unwrap();
     let head = r#"[study]
@@ -548,7 +552,11 @@ pair = "fz>fz"
 #[test]
 fn a_constraint_moves_the_optimum_to_its_boundary() {
     let dir = tempfile::tempdir().unwrap();
-    let base = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let base = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
         .join("../../scenarios/reference/three_parameter_cubic.toml");
     std::fs::copy(&base, dir.path().join("three.toml")).unwrap();
     let study_text = |max: f64| {

@@ -882,11 +882,13 @@ mod tests {
 
     /// The launch scenario's isolator (fixed base, force kind) and a spec for it.
     fn launch(f: f64) -> (Isolator, Spec) {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scenarios/launch/force_sine.toml"
-        );
-        let sc = mvis_model::IsolatorScenario::load(std::path::Path::new(path)).unwrap();
+        let path = std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(
+                || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+                std::path::PathBuf::from,
+            )
+            .join("../../scenarios/launch/force_sine.toml");
+        let sc = mvis_model::IsolatorScenario::load(&path).unwrap();
         let req = sc.transmissibility.as_ref().unwrap();
         let spec = Spec {
             frequencies_hz: vec![f],
