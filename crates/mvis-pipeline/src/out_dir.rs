@@ -92,6 +92,8 @@ pub fn make_out_dir(dir: &Path) -> Result<(), RunError> {
 /// could be a racing writer's fresh one).
 pub struct OutLock {
     path: PathBuf,
+    /// The folder's real path and the lock's name: this process's registry of its locks.
+    key: PathBuf,
     /// The open lock file: the lock lives as long as it.
     _file: std::fs::File,
 }
@@ -111,26 +113,54 @@ impl OutLock {
         let failed = |what: &str, e: std::io::Error| {
             RunError::BadInput(anyhow::Error::new(e).context(format!("{}: {what}", path.display())))
         };
+        let busy = |holder: Option<u32>| {
+            RunError::BadInput(anyhow::anyhow!(
+                "{}: another mvis process{} is writing into this output folder (lock {}); wait for it to finish or choose another --out",
+                dir.display(),
+                holder.map(|p| format!(" (pid {p})")).unwrap_or_default(),
+                path.display()
+            ))
+        };
+        // This process's own locks, by the folder's real path: where the operating system's
+        // lock does not tell threads apart (NFS emulates flock with POSIX locks, which are
+        // per process), another thread's lock is seen here.
+        let key = std::fs::canonicalize(dir).map_or_else(|_| path.clone(), |d| d.join(name));
+        if held().contains(&key) {
+            return Err(busy(Some(std::process::id())));
+        }
         for _ in 0..16 {
-            let file = std::fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(|e| failed("cannot create the output folder's lock", e))?;
+            let mut options = std::fs::OpenOptions::new();
+            options.read(true).write(true).create(true).truncate(false);
+            // Never through a link: a symlink at the lock's name would have the pid written
+            // into (and a dangling one create) a file outside the folder.
+            #[cfg(unix)]
+            std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NOFOLLOW);
+            let file = options.open(&path).map_err(|e| {
+                if std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink()) {
+                    RunError::BadInput(anyhow::anyhow!(
+                        "{}: is a symbolic link; the output folder's lock must be a regular file: remove it",
+                        path.display()
+                    ))
+                } else {
+                    failed("cannot create the output folder's lock", e)
+                }
+            })?;
+            if !is_own_regular_file(&file) {
+                return Err(RunError::BadInput(anyhow::anyhow!(
+                    "{}: is not a regular file of its own (a FIFO, a device or a hard link to another file); the output folder's lock must be: remove it",
+                    path.display()
+                )));
+            }
             match file.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
+                    // The pid is the holder's once it has written it; until then the file
+                    // may still hold a dead writer's (or nothing).
                     let holder = std::fs::read_to_string(&path)
                         .ok()
-                        .and_then(|t| t.trim().parse::<u32>().ok());
-                    return Err(RunError::BadInput(anyhow::anyhow!(
-                        "{}: another mvis process{} is writing into this output folder (lock {}); wait for it to finish or choose another --out",
-                        dir.display(),
-                        holder.map(|p| format!(" (pid {p})")).unwrap_or_default(),
-                        path.display()
-                    )));
+                        .and_then(|t| t.trim().parse::<u32>().ok())
+                        .filter(|&p| process_alive(p));
+                    return Err(busy(holder));
                 }
                 Err(std::fs::TryLockError::Error(e)) => {
                     return Err(failed(
@@ -146,8 +176,10 @@ impl OutLock {
             }
             let mut lock = Self {
                 path: path.clone(),
+                key: key.clone(),
                 _file: file,
             };
+            held().insert(key);
             use std::io::Write;
             let me = std::process::id();
             let written = lock
@@ -163,6 +195,27 @@ impl OutLock {
             dir.display()
         )))
     }
+}
+
+/// Whether `file` is a regular file with no other name (not a FIFO or a device, not a hard
+/// link to a file elsewhere, whose content the pid would replace).
+fn is_own_regular_file(file: &std::fs::File) -> bool {
+    file.metadata().is_ok_and(|m| {
+        #[cfg(unix)]
+        let single = std::os::unix::fs::MetadataExt::nlink(&m) == 1;
+        #[cfg(not(unix))]
+        let single = true;
+        m.is_file() && single
+    })
+}
+
+/// The locks this process holds (by the folder's real path).
+fn held() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<PathBuf>> {
+    static HELD: std::sync::Mutex<std::collections::BTreeSet<PathBuf>> =
+        std::sync::Mutex::new(std::collections::BTreeSet::new());
+    // A poisoned registry is still a set of paths.
+    HELD.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// Whether `path` names the open `file` (the same device and inode).
@@ -193,6 +246,7 @@ impl Drop for OutLock {
                 self.path.display()
             );
         }
+        held().remove(&self.key);
     }
 }
 
@@ -201,6 +255,8 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
+    #[cfg(unix)]
+    use std::os::unix::fs::FileTypeExt;
 
     /// Pins a review finding: a lock that a full disk left empty (created, its pid never
     /// written) was taken for a starting writer's, so every later run into the folder was
@@ -216,6 +272,62 @@ mod tests {
             drop(lock);
             assert!(!dir.path().join(".mvis.lock").exists());
         }
+    }
+
+    /// Pins a review finding: the lock's open followed a symlink at its name (a file of
+    /// another user's, outside the folder, was truncated to the pid, and a dangling link
+    /// created its target), wrote into a hard link's other file, and removed a FIFO it did
+    /// not create. Each is refused, named, and left as it was.
+    #[cfg(unix)]
+    #[test]
+    fn a_link_or_fifo_at_the_locks_name_is_refused_and_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let lock = dir.path().join(".mvis.lock");
+        let outside = dir.path().join("outside");
+        std::fs::write(&outside, "precious\n").unwrap();
+        let check = |what: &str, expect: &str| {
+            let err = OutLock::take(dir.path()).err().unwrap().to_string();
+            assert!(
+                err.contains(expect) && err.contains(".mvis.lock"),
+                "{what}: {err}"
+            );
+            assert_eq!(
+                std::fs::read_to_string(&outside).unwrap(),
+                "precious\n",
+                "{what}"
+            );
+        };
+        std::os::unix::fs::symlink(&outside, &lock).unwrap();
+        check("symlink", "symbolic link");
+        assert!(
+            std::fs::symlink_metadata(&lock)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        std::fs::remove_file(&lock).unwrap();
+        let target = dir.path().join("never-created");
+        std::os::unix::fs::symlink(&target, &lock).unwrap();
+        check("dangling symlink", "symbolic link");
+        assert!(!target.exists());
+        std::fs::remove_file(&lock).unwrap();
+        std::fs::hard_link(&outside, &lock).unwrap();
+        check("hard link", "not a regular file of its own");
+        std::fs::remove_file(&lock).unwrap();
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&lock)
+                .status()
+                .unwrap()
+                .success()
+        );
+        check("fifo", "not a regular file of its own");
+        assert!(
+            std::fs::symlink_metadata(&lock)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
     }
 
     /// A held lock refuses a second writer, in this process too (the Python package's
