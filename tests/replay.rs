@@ -415,7 +415,7 @@ fn recording_channels_are_honoured_in_both_files() {
     assert!(
         plots
             .iter()
-            .any(|p| p.starts_with("/plots/payload/displacement_m")),
+            .any(|p| p.starts_with("/plots/payload/displacement_um")),
         "{plots:?}"
     );
     assert!(
@@ -838,10 +838,12 @@ fn unstable_harmonic_balance_points_are_ringed_in_the_rerun_views() {
     );
 }
 
-/// Pins a review finding: `mvis transmissibility`'s recordings, which hold no time series,
+/// Pins review findings: `mvis transmissibility`'s recordings, which hold no time series,
 /// stated a run's facts with default values (`record_rate_hz` 1000, `magnification` 1,
 /// `settle_s` 1, `tension_scale_n` 1, `simulated_s` 0), and run.rrd opened on four tabs of
-/// sixteen empty time-series plots, a sim_time event log and a "payload ×1 vs base" scene.
+/// sixteen empty time-series plots, a sim_time event log and a "payload ×1 vs base" scene;
+/// so did `mvis run` without a disturbance, and both commands into one folder gave one
+/// recording id.
 #[test]
 fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
     let dir = tempfile::tempdir().unwrap();
@@ -932,4 +934,62 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
         .map(|v| v["class"].as_str().unwrap())
         .collect();
     assert!(rnames.contains(&"TimeSeries") && rnames.contains(&"TextLog"));
+    // Both commands into one folder are two recordings (they had one id, and Rerun merged
+    // them when opened together).
+    let run_id = ir["recordings"][0].as_str().unwrap().to_string();
+    let o = run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            sc.to_str().unwrap(),
+            "--out",
+            r.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tr = inspect_rrd(&python, &r.join("run.rrd"));
+    assert_ne!(tr["recordings"][0].as_str().unwrap(), run_id);
+    // `mvis run` of a scenario without a disturbance simulates no time series either: it
+    // stated the defaults too (record rate 1000 Hz, magnification 1, tension scale 1e-9 N).
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let (a, b) = (
+        text.find("[disturbance]").unwrap(),
+        text.find("[simulation]").unwrap(),
+    );
+    let quiet = dir.path().join("quiet.toml");
+    std::fs::write(
+        &quiet,
+        format!(
+            "{}[disturbance]\nkind = \"none\"\n\n{}",
+            &text[..a],
+            &text[b..]
+        ),
+    )
+    .unwrap();
+    let q = dir.path().join("q");
+    run(&q, &quiet);
+    let md = mcap_metadata(&q.join("run.mcap"), "mvis");
+    assert_eq!(md["command"], "run");
+    assert_eq!(md["record_rate_hz"], "none");
+    assert_eq!(md["magnification"], "none");
+    assert_eq!(
+        mcap_metadata(&q.join("run.mcap"), "run_status")["max_shown_rotation_rad"],
+        "none"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(q.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["recording"]["time_series"], false);
+    assert!(summary["recording"]["rate_hz"].is_null());
+    assert!(summary["recording"]["tension_scale_n"].is_null());
+    let iq = inspect_rrd(&python, &q.join("run.rrd"));
+    assert!(
+        iq["views"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v["class"] != "TimeSeries" && v["class"] != "TextLog"),
+        "{}",
+        iq["views"]
+    );
 }

@@ -27,9 +27,23 @@ fn default_run_meets_its_design_targets_and_is_thread_count_independent() {
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["command"], "run");
     assert_eq!(v["modes"].as_array().unwrap().len(), 6);
+    // A force excitation is said to be one (it read `displacement`, the motion key's default).
+    assert_eq!(v["transmissibility"]["excitation"], "force");
+    // The recordings hold time series, at the rate the plan chose.
+    assert_eq!(v["recording"]["time_series"], true);
+    assert_eq!(v["recording"]["rate_hz"].as_f64(), Some(1600.0));
     // CMG run: the 100 Hz spin line is attenuated by ≥ 20 dB against a rigid mount, and the
     // run is in the micro-vibration regime.
     let c = &v["cmg_run"];
+    // The step's rule gives the count it makes (it said 40 per period for 41.97).
+    assert!(
+        c["dt_rule"]
+            .as_str()
+            .unwrap()
+            .contains("41.97 steps per period of the top line"),
+        "{}",
+        c["dt_rule"]
+    );
     assert!(c["regime"].as_str().unwrap().starts_with("micro-vibration"));
     // `mvis check` states the dt this run uses.
     let check = run_mvis(EXE, &["check", "scenarios/default.toml"]);

@@ -150,7 +150,7 @@ print(json.dumps({"counts": counts, "schemas": schemas}, sort_keys=True))
     let rrd_check = r#"
 import sys, rerun as rr
 paths = set(str(p) for p in rr.experimental.RrdReader(sys.argv[1]).store().schema().entity_paths())
-for want in ["/plots/sensor/star_tracker/jitter_urad", "/plots/sensor/cmg_housing/acceleration_m_s2"]:
+for want in ["/plots/sensor/star_tracker/jitter_urad", "/plots/sensor/cmg_housing/acceleration_mm_s2"]:
     assert want in paths, (want, sorted(p for p in paths if "sensor" in p))
 assert any(p.startswith("/spectra/sensor/star_tracker/jitter") for p in paths), sorted(paths)
 "#;

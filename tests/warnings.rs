@@ -156,3 +156,56 @@ fn a_run_whose_response_leaves_the_laminar_small_stroke_range_is_warned_about() 
         "{w:?}"
     );
 }
+
+/// Pins a review finding: `mvis transmissibility` with `[recording] channels` leaving out
+/// "transmissibility" wrote recordings holding none of its results, without a word.
+#[test]
+fn a_transmissibility_run_whose_channels_leave_out_its_results_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("points = 50", "points = 4")
+        .replace(
+            "methods = [\"linear\", \"time_domain\"]",
+            "methods = [\"linear\"]",
+        );
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("channels = "))
+        .unwrap()
+        .to_string();
+    let needle = "leaves out \"transmissibility\"";
+    for (channels, warned) in [
+        ("channels = [\"poses\", \"scene\"]", true),
+        ("channels = [\"scene\", \"transmissibility\"]", false),
+    ] {
+        let scenario = dir.path().join("s.toml");
+        std::fs::write(&scenario, text.replace(&line, channels)).unwrap();
+        let out = dir.path().join("out");
+        let o = run_mvis(
+            EXE,
+            &[
+                "transmissibility",
+                scenario.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(
+            stderr(&o).contains(needle),
+            warned,
+            "{channels}: {}",
+            stderr(&o)
+        );
+        assert_eq!(
+            summary_warnings(&out).iter().any(|w| w.contains(needle)),
+            warned,
+            "{channels}"
+        );
+    }
+}

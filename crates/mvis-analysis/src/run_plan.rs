@@ -581,7 +581,7 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         record_rate_hz = raised;
     }
     // The step.
-    let (mut dt, rule) = match sc.dt_s {
+    let (mut dt, mut rule) = match sc.dt_s {
         Some(dt) => (dt, "simulation.dt_s".to_string()),
         None => {
             let mut dt = limit.recommended_dt_s;
@@ -651,7 +651,20 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     // Snap so that the record interval is a whole number of steps.
     let interval = 1.0 / record_rate_hz;
     if sc.dt_s.is_none() && interval > dt {
-        dt = interval / (interval / dt).ceil();
+        let snapped = interval / (interval / dt).ceil();
+        if snapped < dt * (1.0 - 1e-9) {
+            // Say what the step gives now: "40 steps per period" read as the count.
+            let per_period = if f_top > 0.0 {
+                format!(
+                    ": {:.2} steps per period of the top line",
+                    1.0 / (snapped * f_top)
+                )
+            } else {
+                String::new()
+            };
+            rule = format!("{rule}, made a whole number of steps per record interval{per_period}");
+        }
+        dt = snapped;
     }
     let steps_f = (sc.duration_s / dt).round();
     if !(steps_f <= MAX_STEPS) {

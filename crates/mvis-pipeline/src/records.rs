@@ -72,8 +72,14 @@ pub(crate) fn run_meta(
     // The same scenario, seed and output folder give the same id (the outputs are
     // deterministic); any difference gives another.
     let dir_abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    // The command too: `run` and `transmissibility` into one folder are two recordings.
     let id_source = format!(
-        "{}\n{}\n{:?}\n{}\n{}",
+        "{}\n{}\n{}\n{:?}\n{}\n{}",
+        if plan.is_some() {
+            "run"
+        } else {
+            "transmissibility"
+        },
         dir_abs.display(),
         sc.path.display(),
         plan.and_then(|p| p.seed),
@@ -97,6 +103,8 @@ pub(crate) fn run_meta(
         } else {
             mvis_record::RecordingCommand::Transmissibility
         },
+        // The run simulates (and records) a time series only with a disturbance.
+        time_series: plan.is_some() && !matches!(sc.disturbance, Disturbance::None),
         base_anchors_m: iso.hexapod.base_anchors_m,
         payload_anchors_m: iso.hexapod.payload_anchors_m,
         payload_com_m: iso.payload.com_m,

@@ -120,20 +120,23 @@ pub struct RunSummary {
 /// `summary.json` `recording`: how the recordings were made.
 #[derive(Serialize)]
 pub struct RecordingJson {
+    /// Whether the recordings hold time series (a run with a disturbance). Without, the
+    /// rates, the magnification and the tension scale are null: nothing was recorded at them.
+    pub time_series: bool,
     /// Record rate of the time series \[Hz\].
-    pub rate_hz: f64,
+    pub rate_hz: Option<f64>,
     /// Why this rate.
     pub rate_rule: String,
     /// Magnification of the payload's motion relative to its base in the 3D scenes.
-    pub magnification: f64,
+    pub magnification: Option<f64>,
     /// Whether it was automatic (else `[recording] exaggeration`).
     pub magnification_auto: bool,
     /// 3D scene rate \[Hz\].
-    pub scene_rate_hz: f64,
+    pub scene_rate_hz: Option<f64>,
     /// The 3D scene shows the motion below this \[Hz\].
-    pub scene_lowpass_hz: f64,
+    pub scene_lowpass_hz: Option<f64>,
     /// Tension of full strut colour \[N\].
-    pub tension_scale_n: f64,
+    pub tension_scale_n: Option<f64>,
     /// Channel groups recorded.
     pub channels: Vec<&'static str>,
     /// The files written.
@@ -344,14 +347,20 @@ impl PreparedRun<'_> {
         }
         let files = close_recorders(observer, &mut rec, &status)?;
         let o = meta.options;
+        let series = meta.time_series;
         let recording = RecordingJson {
-            rate_hz: o.rate_hz,
-            rate_rule: plan.record_rule.clone(),
-            magnification: o.magnification,
+            time_series: series,
+            rate_hz: series.then_some(o.rate_hz),
+            rate_rule: if series {
+                plan.record_rule.clone()
+            } else {
+                "no time series: the scenario has no disturbance".to_string()
+            },
+            magnification: series.then_some(o.magnification),
             magnification_auto: sc.recording.exaggeration.is_none(),
-            scene_rate_hz: o.scene_rate_hz,
-            scene_lowpass_hz: o.scene_rate_hz / 5.0,
-            tension_scale_n: meta.tension_scale_n,
+            scene_rate_hz: series.then_some(o.scene_rate_hz),
+            scene_lowpass_hz: series.then_some(o.scene_rate_hz / 5.0),
+            tension_scale_n: series.then_some(meta.tension_scale_n),
             channels: mvis_record::Channels::NAMES
                 .iter()
                 .filter(|(_, c)| o.channels.contains(*c))

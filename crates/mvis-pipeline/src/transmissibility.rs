@@ -9,6 +9,7 @@ use mvis_analysis::transmissibility::{
     spec_from_request,
 };
 use mvis_model::IsolatorScenario;
+use mvis_model::isolator_scenario::RecordingChannel;
 use mvis_record::Recorder as _;
 use mvis_report::transmissibility_report::TransmissibilitySummary;
 use serde::Serialize;
@@ -67,7 +68,7 @@ pub(crate) fn transmissibility_part(
     })
     .map_err(|e| match e {
         TransmissibilityError::Interrupted => RunError::Interrupted(
-            "interrupted during the transmissibility sweep; the recordings hold what was simulated"
+            "interrupted during the transmissibility sweep: no transmissibility results (the recordings are finalised, marked incomplete)"
                 .into(),
         ),
         // The sweep chooses its own stable dt, so a stepped sine that runs away was driven
@@ -227,6 +228,17 @@ fn run_transmissibility(
     }
     close_recorders(observer, &mut rec, &mvis_record::RunStatus::Complete)?;
     let mut warnings = sc.warnings.clone();
+    if sinks.any()
+        && sc
+            .recording
+            .channels
+            .as_ref()
+            .is_some_and(|c| !c.contains(&RecordingChannel::Transmissibility))
+    {
+        warnings.push(
+            "recording.channels leaves out \"transmissibility\": this command's run.mcap and run.rrd hold none of its results (the isolator at rest only); add it, or run with --no-mcap --no-rerun".to_string(),
+        );
+    }
     warnings.extend(t.summary.warnings.iter().cloned());
     for w in &warnings {
         observer.warning(w);

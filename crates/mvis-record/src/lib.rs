@@ -171,11 +171,10 @@ pub struct SceneBox {
 /// The mvis command that writes a recording, and so what it holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RecordingCommand {
-    /// `mvis run`: the time series at the record rate, the 3D scene, then the
-    /// transmissibility results.
+    /// `mvis run`: the time series at the record rate (with a disturbance), the 3D scene,
+    /// then the transmissibility results.
     Run,
-    /// `mvis transmissibility`: the transmissibility results and the isolator at rest, no
-    /// time series.
+    /// `mvis transmissibility`: the transmissibility results and the isolator at rest.
     Transmissibility,
 }
 
@@ -186,12 +185,6 @@ impl RecordingCommand {
             Self::Run => "run",
             Self::Transmissibility => "transmissibility",
         }
-    }
-
-    /// Whether the recording holds time series (and so a record rate, a settle time, a
-    /// magnified scene).
-    pub fn has_time_series(self) -> bool {
-        self == Self::Run
     }
 }
 
@@ -212,11 +205,13 @@ pub struct RunMeta {
     pub model_json: String,
     /// mvis version.
     pub mvis_version: String,
-    /// The mvis command that writes the recording: `run` (time series, the 3D motion, then
-    /// the transmissibility results) or `transmissibility` (the transmissibility results
-    /// only: the rates, the magnification, the settle time and the tension scale then
-    /// describe nothing recorded, and the recordings say `none` for them).
+    /// The mvis command that writes the recording (`run`, `transmissibility`).
     pub command: RecordingCommand,
+    /// Whether the recording holds time series: `mvis run` of a scenario with a
+    /// disturbance. Without (`mvis transmissibility`, or a run with no disturbance) the
+    /// rates, the magnification, the settle time, the tension scale and the seed describe
+    /// nothing recorded: the recordings say `none` for them, and show no empty plots.
+    pub time_series: bool,
     /// Base anchors (base frame) \[m\].
     pub base_anchors_m: [Vector3<f64>; 6],
     /// Payload anchors (payload frame) \[m\].
@@ -260,6 +255,7 @@ impl Default for RunMeta {
             model_json: "{}".into(),
             mvis_version: env!("CARGO_PKG_VERSION").into(),
             command: RecordingCommand::Run,
+            time_series: true,
             base_anchors_m: [Vector3::zeros(); 6],
             payload_anchors_m: [Vector3::zeros(); 6],
             payload_com_m: Vector3::zeros(),

@@ -481,11 +481,10 @@ impl McapRecorder {
         let s = meta.tension_scale_n;
         let below = centre - Vector3::new(0.0, 0.0, 1.1 * radius);
         let white = [1.0, 1.0, 1.0, 1.0];
-        let mut texts = if !meta.command.has_time_series() {
+        let mut texts = if !meta.time_series {
             vec![Self::text(
                 below,
-                "transmissibility results only: no motion is recorded (`mvis run` records it)"
-                    .to_string(),
+                "transmissibility results only: no motion is recorded".to_string(),
                 white,
                 14.0,
             )]
@@ -661,7 +660,7 @@ impl Recorder for McapRecorder {
         let o = meta.options;
         // What describes the time series is `none` in a recording that has none
         // (`mvis transmissibility`): a reader never takes a default for a fact.
-        let series = meta.command.has_time_series();
+        let series = meta.time_series;
         let of_series = |v: f64| {
             if series {
                 v.to_string()
@@ -907,10 +906,7 @@ impl Recorder for McapRecorder {
             self.last_frame_ns / 1_000_000_000,
             self.last_frame_ns % 1_000_000_000,
         );
-        let series = self
-            .meta
-            .as_ref()
-            .is_none_or(|m| m.command.has_time_series());
+        let series = self.meta.as_ref().is_none_or(|m| m.time_series);
         let simulated = if !series {
             "none".to_string()
         } else if nsec == 0 {
@@ -918,18 +914,19 @@ impl Recorder for McapRecorder {
         } else {
             format!("{sec}.{nsec:09}").trim_end_matches('0').to_string()
         };
-        let (capped, max_rot) = self
-            .scene
-            .as_ref()
-            .map_or((0, 0.0), |s| (s.capped, s.max_shown_rotation_rad));
+        let (capped, max_rot) = match &self.scene {
+            _ if !series => ("none".to_string(), "none".to_string()),
+            Some(s) => (s.capped.to_string(), s.max_shown_rotation_rad.to_string()),
+            None => ("0".to_string(), "0".to_string()),
+        };
         self.metadata(
             "run_status",
             vec![
                 ("complete", complete.into()),
                 ("reason", reason),
                 ("simulated_s", simulated),
-                ("max_shown_rotation_rad", max_rot.to_string()),
-                ("capped_scene_frames", capped.to_string()),
+                ("max_shown_rotation_rad", max_rot),
+                ("capped_scene_frames", capped),
             ],
         )?;
         let tmp = self.tmp.clone();

@@ -75,6 +75,10 @@ pub struct Plot {
     pub title: &'static str,
     /// Display value = field value × scale (µm from m, kPa from Pa, …).
     pub scale: f64,
+    /// The plot's entity name in run.rrd, with the unit of the values it holds (the display
+    /// unit: `elongation_um` for `elongation_m` × 1e6), so that a reader of the file is not
+    /// told metres for micrometres.
+    pub entity: &'static str,
 }
 
 /// What a reader needs besides the frame.
@@ -120,6 +124,7 @@ pub const SENSOR_MESSAGE: Message = Message {
             plot: Some(Plot {
                 title: "sensor acceleration [mm/s²]",
                 scale: 1e3,
+                entity: "acceleration_mm_s2",
             }),
             get: |f, c| FieldValue::Vec3(c.sensor_reading(f).acceleration_m_s2),
         },
@@ -131,6 +136,7 @@ pub const SENSOR_MESSAGE: Message = Message {
             plot: Some(Plot {
                 title: "sensor angular rate [µrad/s]",
                 scale: 1e6,
+                entity: "angular_rate_urad_s",
             }),
             get: |f, c| FieldValue::Vec3(c.sensor_reading(f).angular_rate_rad_s),
         },
@@ -142,6 +148,7 @@ pub const SENSOR_MESSAGE: Message = Message {
             plot: Some(Plot {
                 title: "sensor jitter [µrad]",
                 scale: 1.0,
+                entity: "jitter_urad",
             }),
             get: |f, c| FieldValue::Vec3(c.sensor_reading(f).jitter_rad * 1e6),
         },
@@ -214,6 +221,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "strut elongation [µm]",
                     scale: 1e6,
+                    entity: "elongation_um",
                 }),
                 get: |f, _| per_strut(f, |s| s.elongation_m),
             },
@@ -225,6 +233,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "strut rate [mm/s]",
                     scale: 1e3,
+                    entity: "rate_mm_s",
                 }),
                 get: |f, _| per_strut(f, |s| s.rate_m_s),
             },
@@ -236,6 +245,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "strut tension [N]",
                     scale: 1.0,
+                    entity: "tension_n",
                 }),
                 get: |f, _| per_strut(f, |s| s.tension_n),
             },
@@ -247,6 +257,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "strut ΔP [kPa]",
                     scale: 1e-3,
+                    entity: "pressure_difference_kpa",
                 }),
                 get: |f, _| per_strut(f, |s| s.pressure_difference_pa),
             },
@@ -258,6 +269,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "strut orifice flow [mm³/s]",
                     scale: 1e9,
+                    entity: "flow_mm3_s",
                 }),
                 get: |f, _| per_strut(f, |s| s.flow_m3_s),
             },
@@ -279,6 +291,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "payload COM displacement [µm]",
                     scale: 1e6,
+                    entity: "displacement_um",
                 }),
                 get: |f, c| {
                     FieldValue::Vec3(ScenePose::relative_motion(&f.out, &c.payload_com_m).0)
@@ -292,6 +305,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "payload rotation [µrad]",
                     scale: 1e6,
+                    entity: "rotation_urad",
                 }),
                 get: |f, c| {
                     FieldValue::Vec3(ScenePose::relative_motion(&f.out, &c.payload_com_m).1)
@@ -323,6 +337,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "payload angular velocity [mrad/s]",
                     scale: 1e3,
+                    entity: "angular_velocity_mrad_s",
                 }),
                 get: |f, _| FieldValue::Vec3(f.out.payload_angular_velocity_rad_s),
             },
@@ -334,6 +349,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "payload COM acceleration [m/s²]",
                     scale: 1.0,
+                    entity: "acceleration_m_s2",
                 }),
                 get: |f, _| FieldValue::Vec3(f.out.payload_acceleration_m_s2),
             },
@@ -355,6 +371,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "disturbance force [N]",
                     scale: 1.0,
+                    entity: "force_n",
                 }),
                 get: |f, _| FieldValue::Vec3(f.disturbance.force_n),
             },
@@ -366,6 +383,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "disturbance torque [N·m]",
                     scale: 1.0,
+                    entity: "torque_n_m",
                 }),
                 get: |f, _| FieldValue::Vec3(f.disturbance.torque_n_m),
             },
@@ -385,6 +403,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "rotor speed [rpm]",
                     scale: 1.0,
+                    entity: "spin_rate_rpm",
                 }),
                 get: |f, _| {
                     FieldValue::Number(f.disturbance.spin_rate_rad_s * 60.0 / std::f64::consts::TAU)
@@ -398,6 +417,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "gimbal angle [deg]",
                     scale: 1.0,
+                    entity: "gimbal_angle_deg",
                 }),
                 get: |f, _| FieldValue::Number(f.disturbance.gimbal_angle_rad.to_degrees()),
             },
@@ -419,6 +439,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "base reaction force [N]",
                     scale: 1.0,
+                    entity: "force_n",
                 }),
                 get: |f, _| FieldValue::Vec3(f.out.base_reaction_force_n),
             },
@@ -430,6 +451,7 @@ pub const MESSAGES: [Message; 5] = [
                 plot: Some(Plot {
                     title: "base reaction moment [N·m]",
                     scale: 1.0,
+                    entity: "torque_n_m",
                 }),
                 get: |f, _| FieldValue::Vec3(f.out.base_reaction_torque_n_m),
             },
@@ -616,5 +638,67 @@ mod tests {
         let (desc, _) = proto_desc(&MESSAGES[0]);
         let e = encode(&MESSAGES[0], &desc, &bad, &ctx, &mut enc).unwrap_err();
         assert!(e.to_string().contains("tension_n"), "{e}");
+    }
+
+    /// Pins a review finding: run.rrd's plots were named by the message fields' SI units
+    /// (`plots/struts/elongation_m`) but hold the display values (µm), so a script reading
+    /// the file took micrometres for metres. Each plot's entity names the unit of its values:
+    /// the field's unit over the scale, and the title's unit.
+    #[test]
+    fn rrd_plot_entities_name_the_unit_of_the_values_they_hold() {
+        // [SI factor] of each unit suffix, and its spelling in titles.
+        let units: [(&str, f64, &str); 19] = [
+            ("m", 1.0, "m"),
+            ("um", 1e-6, "µm"),
+            ("m_s", 1.0, "m/s"),
+            ("mm_s", 1e-3, "mm/s"),
+            ("pa", 1.0, "Pa"),
+            ("kpa", 1e3, "kPa"),
+            ("m3_s", 1.0, "m³/s"),
+            ("mm3_s", 1e-9, "mm³/s"),
+            ("rad", 1.0, "rad"),
+            ("urad", 1e-6, "µrad"),
+            ("rad_s", 1.0, "rad/s"),
+            ("mrad_s", 1e-3, "mrad/s"),
+            ("urad_s", 1e-6, "µrad/s"),
+            ("m_s2", 1.0, "m/s²"),
+            ("mm_s2", 1e-3, "mm/s²"),
+            ("n", 1.0, "N"),
+            ("n_m", 1.0, "N·m"),
+            ("rpm", 1.0, "rpm"),
+            ("deg", 1.0, "deg"),
+        ];
+        // The longest unit suffix of a name.
+        let unit_of = |name: &str| {
+            units
+                .iter()
+                .filter(|(u, _, _)| name.ends_with(&format!("_{u}")))
+                .max_by_key(|(u, _, _)| u.len())
+                .copied()
+                .unwrap_or_else(|| panic!("{name}: no unit suffix"))
+        };
+        let mut n = 0;
+        for m in MESSAGES.iter().chain([&SENSOR_MESSAGE]) {
+            for f in m.fields {
+                let Some(p) = f.plot else { continue };
+                let (_, field_si, _) = unit_of(f.name);
+                let (_, entity_si, title_unit) = unit_of(p.entity);
+                assert!(
+                    (field_si / (p.scale * entity_si) - 1.0).abs() < 1e-12,
+                    "{}: × {} is not {}",
+                    f.name,
+                    p.scale,
+                    p.entity
+                );
+                assert!(
+                    p.title.ends_with(&format!("[{title_unit}]")),
+                    "{}: {}",
+                    p.entity,
+                    p.title
+                );
+                n += 1;
+            }
+        }
+        assert_eq!(n, 18);
     }
 }

@@ -283,8 +283,8 @@ pub struct TransmissibilitySummary {
     pub methods: Vec<&'static str>,
     /// Number of frequencies.
     pub frequencies: usize,
-    /// What the amplitudes are: `displacement` (N, N·m for force; m, rad for motion) or
-    /// `acceleration` (m/s², rad/s², motion only).
+    /// What the amplitudes are: `force` (N, N·m: force transmissibility), `displacement`
+    /// (m, rad) or `acceleration` (m/s², rad/s²; motion transmissibility).
     pub excitation: &'static str,
     /// Excitation amplitude (the first of `excitation_amplitudes`; null without points).
     pub excitation_amplitude: Option<f64>,
@@ -514,7 +514,12 @@ pub fn summary(
         kind: kind.as_str(),
         methods: methods.iter().map(|m| m.as_str()).collect(),
         frequencies: freqs.len(),
-        excitation: excitation.as_str(),
+        // `excitation` is a motion key: a force excitation's amplitudes are forces (it read
+        // `displacement`, the key's default).
+        excitation: match kind {
+            Kind::Force => "force",
+            Kind::Motion => excitation.as_str(),
+        },
         excitation_amplitude: points
             .iter()
             .map(|p| p.excitation_amplitude)

@@ -228,13 +228,17 @@ pub(crate) fn layout(
     // Spectra.
     if !r.spectra_groups.is_empty() {
         let mut views = Vec::new();
-        for g in &r.spectra_groups {
+        for (g, rigid) in &r.spectra_groups {
             let key = g.split(' ').next().unwrap_or(g);
             let origin = format!("/spectra/{key}");
             let contents = format!("+ {origin}/**");
             views.push(w.view(
                 "2D",
-                &format!("spectrum of the {g}: rigid mount and isolated, expected lines marked"),
+                &if *rigid {
+                    format!("spectrum of the {g}: rigid mount and isolated, expected lines marked")
+                } else {
+                    format!("spectrum of the {g}: isolated, expected lines marked")
+                },
                 &origin,
                 &[&contents],
                 Vec::new(),
@@ -303,7 +307,7 @@ pub(crate) fn layout(
         &["+ /info"],
         Vec::new(),
     )?;
-    let series = meta.command.has_time_series();
+    let series = meta.time_series;
     let mut run_info = vec![info];
     if series {
         run_info.push(w.view(

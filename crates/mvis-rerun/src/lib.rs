@@ -7,8 +7,8 @@
 //!   struts coloured by tension with a colour bar and labels 0–5 in the plots' strut colours,
 //!   and the CMG spin axis as an arrow in the payload's frame (it turns with the payload);
 //! - `plots/…`: every plotted field of [`mvis_record::messages::MESSAGES`] (true values, in
-//!   the display units of the view titles: µm, µrad, kPa, …) as named series on a `sim_time`
-//!   duration timeline, sent in blocks with `send_columns`, with a marker at the settle time;
+//!   the display units of the view titles: µm, µrad, kPa, …, which the entity names say:
+//!   `plots/struts/elongation_um`) as named series on a `sim_time` duration timeline, sent in blocks with `send_columns`, with a marker at the settle time;
 //! - `transmissibility/…` and `spectra/…`: |T| in dB, phase and the CMG-run spectra as static
 //!   2D curves on a log-frequency axis ([`plot2d`]), so that they show on any timeline; the
 //!   Bode image;
@@ -100,7 +100,7 @@ fn rgba(c: [f64; 4]) -> [u8; 4] {
 
 /// One plotted field: its series entities and buffered values (display units).
 struct PlotField {
-    /// `plots/<message>/<field>`.
+    /// `plots/<message>/<field in its display unit>`.
     entity: String,
     /// The view title.
     title: String,
@@ -138,7 +138,7 @@ pub struct RerunRecorder {
     /// The diagonal pairs (`x_to_x`, …) the transmissibility views show.
     diag_pairs: Vec<String>,
     has_bode: bool,
-    spectra_groups: Vec<String>,
+    spectra_groups: Vec<(String, bool)>,
     /// The channels of the waterfall images logged (`/waterfall/<channel>`).
     waterfalls: Vec<String>,
     finished: Option<PathBuf>,
@@ -242,7 +242,7 @@ impl RerunRecorder {
                 .with_radii([(0.015 * radius) as f32])
                 .with_show_labels(true),
         )?;
-        if !meta.command.has_time_series() {
+        if !meta.time_series {
             // No tensions are shown: no colour bar.
             return Ok(());
         }
@@ -331,7 +331,7 @@ impl Recorder for RerunRecorder {
         rec.set_log_time_enabled(false);
         // A recording without time series (`mvis transmissibility`) has no rates, settle
         // time or magnification to state, and no empty plots or run timeline to show.
-        let series = meta.command.has_time_series();
+        let series = meta.time_series;
         let mut props = AnyValues::default()
             .with_component::<rerun::components::Text>("scenario", [meta.scenario_path.clone()])
             .with_component::<rerun::components::Text>("mvis_version", [meta.mvis_version.clone()])
@@ -364,11 +364,19 @@ impl Recorder for RerunRecorder {
         let info = if !series {
             format!(
                 "# {}\n\n\
-                 **Transmissibility results only** (`mvis transmissibility`): no time series; `mvis run` records the motion.\n\n\
+                 **Transmissibility results only** ({}): no time series.\n\n\
                  **3D view**: the isolator at rest. Struts are labelled 0–5 in the strut colours.\n\n\
                  **Tabs**: |T| and phase of the diagonal pairs per method against frequency (log), the Bode image.\n\n\
                  Scenario `{}`  \nmvis {}",
-                meta.title, meta.scenario_path, meta.mvis_version,
+                meta.title,
+                match meta.command {
+                    mvis_record::RecordingCommand::Transmissibility =>
+                        "`mvis transmissibility`; `mvis run` records the motion",
+                    mvis_record::RecordingCommand::Run =>
+                        "the scenario has no disturbance, so `mvis run` simulates no motion",
+                },
+                meta.scenario_path,
+                meta.mvis_version,
             )
         } else {
             format!(
@@ -389,13 +397,16 @@ impl Recorder for RerunRecorder {
         let rec = self.rec()?;
         rec.log_static("info", &TextDocument::from_markdown(info))
             .map_err(|x| err(&self.tmp, x))?;
-        rec.log_static(
-            "info/key",
-            &TextDocument::from_markdown(
-                "Struts 0 blue · 1 orange · 2 green · 3 red · 4 purple · 5 cyan; x red · y green · z blue; white line: settle time (ranges: after it); yellow rings on a transmissibility curve: harmonic balance's unstable periodic solutions (Floquet), which a run does not settle on.",
-            ),
-        )
-        .map_err(|x| err(&self.tmp, x))?;
+        // The plots' colour key (shown in the time-series tabs only).
+        if series {
+            rec.log_static(
+                "info/key",
+                &TextDocument::from_markdown(
+                    "Struts 0 blue · 1 orange · 2 green · 3 red · 4 purple · 5 cyan; x red · y green · z blue; white line: settle time (ranges: after it); yellow rings on a transmissibility curve: harmonic balance's unstable periodic solutions (Floquet), which a run does not settle on.",
+                ),
+            )
+            .map_err(|x| err(&self.tmp, x))?;
+        }
         rec.log_static(
             "info/scenario",
             &TextDocument::new(meta.scenario_text.clone()),
@@ -441,11 +452,11 @@ impl Recorder for RerunRecorder {
                 let Some(plot) = f.plot else { continue };
                 let (entity, title) = match sensor {
                     None => (
-                        format!("{}/{}", m.plot_prefix, f.name),
+                        format!("{}/{}", m.plot_prefix, plot.entity),
                         plot.title.to_string(),
                     ),
                     Some((_, name)) => (
-                        format!("{}/{name}/{}", m.plot_prefix, f.name),
+                        format!("{}/{name}/{}", m.plot_prefix, plot.entity),
                         format!("{name}: {}", plot.title),
                     ),
                 };
@@ -810,21 +821,31 @@ impl Recorder for RerunRecorder {
                 .map_err(|x| err(&self.tmp, x))?;
             // The legend at the plot's lower right, clear of the line labels above it.
             let [x1, y1] = axes.xy(axes.f_hz[1], axes.value[0]);
+            // A group without a rigid-mount spectrum (the payload's acceleration: a rigid
+            // mount holds it still) has no rigid entry.
+            let mut entries = vec![([x1 + 30.0, y1 - 20.0], "isolated", [255u8, 150, 40, 255])];
+            if !g.rigid.is_empty() {
+                entries.insert(
+                    0,
+                    ([x1 + 30.0, y1 - 40.0], "rigid mount", [150, 150, 150, 255]),
+                );
+            }
             rec.log_static(
                 format!("{base}/legend"),
-                &rerun::Points2D::new([[x1 + 30.0, y1 - 40.0], [x1 + 30.0, y1 - 20.0]])
-                    .with_labels(["rigid mount".to_string(), "isolated".to_string()])
-                    .with_colors([[150u8, 150, 150, 255], [255, 150, 40, 255]])
+                &rerun::Points2D::new(entries.iter().map(|e| e.0))
+                    .with_labels(entries.iter().map(|e| e.1.to_string()))
+                    .with_colors(entries.iter().map(|e| e.2))
                     .with_radii([4.0f32])
                     .with_show_labels(true),
             )
             .map_err(|x| err(&self.tmp, x))?;
         }
-        self.spectra_groups.extend(
-            s.groups
-                .iter()
-                .map(|g| format!("{} [dB re 1 {}]", g.name, g.unit)),
-        );
+        self.spectra_groups.extend(s.groups.iter().map(|g| {
+            (
+                format!("{} [dB re 1 {}]", g.name, g.unit),
+                !g.rigid.is_empty(),
+            )
+        }));
         Ok(())
     }
 
@@ -870,7 +891,7 @@ impl Recorder for RerunRecorder {
                     .map_err(|x| err(&self.tmp, x))?;
                 }
             }
-            let series = meta.command.has_time_series();
+            let series = meta.time_series;
             let text = match (status, series) {
                 (RunStatus::Complete, true) => format!("complete: {} frames", self.frames),
                 (RunStatus::Incomplete { reason }, true) => {
@@ -894,19 +915,22 @@ impl Recorder for RerunRecorder {
                 .scene
                 .as_ref()
                 .map_or((0, 0.0), |s| (s.capped, s.max_shown_rotation_rad));
-            rec.send_property(
-                "scene",
-                &AnyValues::default()
-                    .with_component::<rerun::components::Scalar>(
-                        "max_shown_rotation_rad",
-                        [max_rot],
-                    )
-                    .with_component::<rerun::components::Scalar>(
-                        "capped_scene_frames",
-                        [capped as f64],
-                    ),
-            )
-            .map_err(|x| err(&self.tmp, x))?;
+            // Without time series no scene was magnified: nothing to state.
+            if series {
+                rec.send_property(
+                    "scene",
+                    &AnyValues::default()
+                        .with_component::<rerun::components::Scalar>(
+                            "max_shown_rotation_rad",
+                            [max_rot],
+                        )
+                        .with_component::<rerun::components::Scalar>(
+                            "capped_scene_frames",
+                            [capped as f64],
+                        ),
+                )
+                .map_err(|x| err(&self.tmp, x))?;
+            }
             let (msgs, activation) =
                 blueprint::layout(&meta, self).map_err(|x| err(&self.tmp, x))?;
             rec.send_blueprint(msgs, activation);
