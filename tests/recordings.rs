@@ -210,6 +210,8 @@ fn the_transmissibility_topic_holds_the_csv_numbers_structural_zeros_included() 
         let v = &m.value;
         let f = v["frequency_hz"].as_f64().unwrap().to_bits();
         let a = v["excitation_amplitude"].as_f64().unwrap().to_bits();
+        // What the amplitudes are (N and N·m here): nothing in the file said so.
+        assert_eq!(v["excitation"], "force");
         for p in v["pairs"].as_array().unwrap() {
             let s = |k: &str| p[k].as_str().unwrap().to_string();
             let key = (

@@ -811,6 +811,7 @@ fn unstable_harmonic_balance_points_are_ringed_in_the_rerun_views() {
     };
     rec.transmissibility(&TransmissibilityRecord {
         kind: "force".into(),
+        excitation: "force".into(),
         curves: vec![
             curve("linear", "fx", vec![None; 3]),
             curve(
@@ -982,6 +983,7 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
     assert_eq!(summary["recording"]["time_series"], false);
     assert!(summary["recording"]["rate_hz"].is_null());
     assert!(summary["recording"]["tension_scale_n"].is_null());
+    assert!(summary["recording"]["magnification_auto"].is_null());
     let iq = inspect_rrd(&python, &q.join("run.rrd"));
     assert!(
         iq["views"]

@@ -266,6 +266,7 @@ pub(crate) fn transmissibility_record(
         .collect();
     mvis_record::TransmissibilityRecord {
         kind: t.kind.as_str().to_string(),
+        excitation: t.summary.excitation.to_string(),
         curves,
         bode_png: Some(t.png.clone()),
     }

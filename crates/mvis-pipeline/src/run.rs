@@ -129,8 +129,8 @@ pub struct RecordingJson {
     pub rate_rule: String,
     /// Magnification of the payload's motion relative to its base in the 3D scenes.
     pub magnification: Option<f64>,
-    /// Whether it was automatic (else `[recording] exaggeration`).
-    pub magnification_auto: bool,
+    /// Whether it was automatic (else `[recording] exaggeration`); null without time series.
+    pub magnification_auto: Option<bool>,
     /// 3D scene rate \[Hz\].
     pub scene_rate_hz: Option<f64>,
     /// The 3D scene shows the motion below this \[Hz\].
@@ -357,7 +357,7 @@ impl PreparedRun<'_> {
                 "no time series: the scenario has no disturbance".to_string()
             },
             magnification: series.then_some(o.magnification),
-            magnification_auto: sc.recording.exaggeration.is_none(),
+            magnification_auto: series.then_some(sc.recording.exaggeration.is_none()),
             scene_rate_hz: series.then_some(o.scene_rate_hz),
             scene_lowpass_hz: series.then_some(o.scene_rate_hz / 5.0),
             tension_scale_n: series.then_some(meta.tension_scale_n),

@@ -276,6 +276,7 @@ mod tests {
         }
         bg.transmissibility(&TransmissibilityRecord {
             kind: "force".into(),
+            excitation: "force".into(),
             curves: Vec::new(),
             bode_png: Some(vec![1, 2, 3]),
         })

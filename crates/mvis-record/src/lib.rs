@@ -322,6 +322,9 @@ pub fn magnitude_db(magnitude: f64) -> f64 {
 pub struct TransmissibilityRecord {
     /// force | motion.
     pub kind: String,
+    /// What the excitation amplitudes are: `force` (N, N·m), `displacement` (m, rad) or
+    /// `acceleration` (m/s², rad/s²), as summary.json's `excitation`.
+    pub excitation: String,
     /// The curves.
     pub curves: Vec<Curve>,
     /// The Bode overview as PNG.

@@ -74,9 +74,11 @@ pub fn transmissibility_desc() -> (MessageDesc, MessageDesc) {
                 FieldDesc::one("method", 2, Kind::String),
                 // [Hz]
                 FieldDesc::one("frequency_hz", 3, Kind::Double),
-                // [N, N·m, m or rad]
+                // [N, N·m, m, rad, m/s² or rad/s²: as `excitation`]
                 FieldDesc::one("excitation_amplitude", 4, Kind::Double),
                 FieldDesc::many("pairs", 5, Kind::Message("TransmissibilityPair")),
+                // force | displacement | acceleration: what the amplitudes are
+                FieldDesc::one("excitation", 6, Kind::String),
             ],
         },
         MessageDesc {
@@ -854,6 +856,7 @@ impl Recorder for McapRecorder {
             enc.string(pf("method")?, &method)?;
             enc.number(pf("frequency_hz")?, f64::from_bits(f))?;
             enc.number(pf("excitation_amplitude")?, f64::from_bits(amp))?;
+            enc.string(pf("excitation")?, &tr.excitation)?;
             for (input, output, m, phase, thd, stable) in pairs {
                 enc.message(pf("pairs")?, |e| {
                     e.string(qf("input")?, input)?;
@@ -1059,6 +1062,7 @@ mod tests {
         };
         r.transmissibility(&TransmissibilityRecord {
             kind: "force".into(),
+            excitation: "force".into(),
             curves: vec![
                 curve("linear", vec![None, None]),
                 curve("harmonic_balance", vec![Some(true), Some(false)]),

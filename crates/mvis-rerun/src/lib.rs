@@ -626,7 +626,13 @@ impl Recorder for RerunRecorder {
                     color = color.map(|x| (u16::from(x) * 2 / 3) as u8);
                 }
                 let label = if amps.len() > 1 {
-                    format!("{}→{} at {}", c.input, c.output, c.excitation_amplitude)
+                    format!(
+                        "{}→{} at {} {}",
+                        c.input,
+                        c.output,
+                        c.excitation_amplitude,
+                        amplitude_unit(&tr.excitation, &c.input)
+                    )
                 } else {
                     format!("{}→{}", c.input, c.output)
                 };
@@ -962,6 +968,21 @@ impl Recorder for RerunRecorder {
 }
 
 /// The index of an axis name (`x`, `y`, `z`, `rx`, `ry`, `rz`, or any other) for colours.
+/// The unit of an excitation amplitude: `excitation` (force | displacement | acceleration)
+/// on the input axis `input` (a rotation: rx, ry, rz; a moment: mx, my, mz).
+fn amplitude_unit(excitation: &str, input: &str) -> &'static str {
+    let angular = input.starts_with('r') || input.starts_with('m');
+    match (excitation, angular) {
+        ("force", false) => "N",
+        ("force", true) => "N·m",
+        ("displacement", false) => "m",
+        ("displacement", true) => "rad",
+        ("acceleration", false) => "m/s²",
+        ("acceleration", true) => "rad/s²",
+        _ => "",
+    }
+}
+
 fn tr_axis_index(name: &str) -> usize {
     let motion = ["x", "y", "z", "rx", "ry", "rz"]
         .iter()

@@ -375,7 +375,7 @@ fn print_run(summary: &RunSummary) {
             (Some(note), _) => outln!("no line table: {note}"),
             (None, res) => {
                 outln!(
-                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes; predicted integrator error ≤ {} dB",
+                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes (the semi-major axis of the ellipse the vector traces); predicted integrator error ≤ {} dB",
                     c.line_record_s.unwrap_or(0.0),
                     sig(res),
                     sig(c.predicted_max_line_error_db)
@@ -387,8 +387,8 @@ fn print_run(summary: &RunSummary) {
                     "F rigid [N]",
                     "F isol [N]",
                     "F [dB]",
-                    "M rigid",
-                    "M isol",
+                    "M rigid [N·m]",
+                    "M isol [N·m]",
                     "M [dB]"
                 );
                 for l in &c.lines {
