@@ -156,6 +156,24 @@ assert any(p.startswith("/spectra/sensor/star_tracker/jitter") for p in paths), 
 "#;
     let (ok, _, err) = run_python(&python, rrd_check, &[s(&out.join("run.rrd"))]);
     assert!(ok, "rerun RrdReader: {err}");
+    // Pins a review finding: a later run into the folder, of a scenario without sensors,
+    // left sensors.csv and sensors.svg beside its summary (they were not among a run's
+    // outputs to clear).
+    assert!(out.join("sensors.csv").exists() && out.join("sensors.svg").exists());
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            s(&repo_path("scenarios/reference/fluid_linear_cubic.toml")),
+            "--out",
+            s(&out),
+            "--no-mcap",
+            "--no-rerun",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("sensors.csv").exists() && !out.join("sensors.svg").exists());
 }
 
 /// Nothing but the struts acts on a free bus, so an accelerometer at its COM reads the

@@ -217,6 +217,19 @@ fn merge_names_the_missing_designs_and_exits_1() {
         stderr(&o)
     );
     assert!(!out.join("study.csv").exists());
+    // Not while a whole study writes the folder (it held .mvis.lock; merge took none and
+    // wrote study.csv, study.json and the plots beside it).
+    {
+        let held = std::fs::File::create(out.join(".mvis.lock")).unwrap();
+        held.try_lock().unwrap();
+        let o = run_mvis(EXE, &["study", "merge", s(&out)]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("another mvis process"),
+            "{}",
+            stderr(&o)
+        );
+    }
     let o = run_mvis(
         EXE,
         &["study", s(&study), "--shard", "1/3", "--out", s(&out), "-q"],

@@ -157,11 +157,8 @@ fn a_run_whose_response_leaves_the_laminar_small_stroke_range_is_warned_about() 
     );
 }
 
-/// Pins a review finding: `mvis transmissibility` with `[recording] channels` leaving out
-/// "transmissibility" wrote recordings holding none of its results, without a word.
-#[test]
-fn a_transmissibility_run_whose_channels_leave_out_its_results_is_warned_about() {
-    let dir = tempfile::tempdir().unwrap();
+/// The default design with 4 linear points (and no disturbance if `quiet`).
+fn short_default(quiet: bool) -> String {
     let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
         .unwrap()
         .replace(
@@ -173,23 +170,37 @@ fn a_transmissibility_run_whose_channels_leave_out_its_results_is_warned_about()
             "methods = [\"linear\", \"time_domain\"]",
             "methods = [\"linear\"]",
         );
+    if !quiet {
+        return text;
+    }
+    let (a, b) = (
+        text.find("[disturbance]").unwrap(),
+        text.find("[simulation]").unwrap(),
+    );
+    format!(
+        "{}[disturbance]\nkind = \"none\"\n\n{}",
+        &text[..a],
+        &text[b..]
+    )
+}
+
+/// `mvis <command>` of `text` with each `[recording] channels` line of `cases`: whether the
+/// warning holding `needle` is printed and in summary.json.
+fn warned_with_channels(command: &str, text: &str, needle: &str, cases: &[(&str, bool)]) {
+    let dir = tempfile::tempdir().unwrap();
     let line = text
         .lines()
         .find(|l| l.starts_with("channels = "))
         .unwrap()
         .to_string();
-    let needle = "leaves out \"transmissibility\"";
-    for (channels, warned) in [
-        ("channels = [\"poses\", \"scene\"]", true),
-        ("channels = [\"scene\", \"transmissibility\"]", false),
-    ] {
+    for &(channels, warned) in cases {
         let scenario = dir.path().join("s.toml");
         std::fs::write(&scenario, text.replace(&line, channels)).unwrap();
         let out = dir.path().join("out");
         let o = run_mvis(
             EXE,
             &[
-                "transmissibility",
+                command,
                 scenario.to_str().unwrap(),
                 "--out",
                 out.to_str().unwrap(),
@@ -208,4 +219,35 @@ fn a_transmissibility_run_whose_channels_leave_out_its_results_is_warned_about()
             "{channels}"
         );
     }
+}
+
+/// Pins a review finding: `mvis transmissibility` with `[recording] channels` leaving out
+/// "transmissibility" wrote recordings holding none of its results, without a word.
+#[test]
+fn a_transmissibility_run_whose_channels_leave_out_its_results_is_warned_about() {
+    warned_with_channels(
+        "transmissibility",
+        &short_default(false),
+        "leaves out \"transmissibility\"",
+        &[
+            ("channels = [\"poses\", \"scene\"]", true),
+            ("channels = [\"scene\", \"transmissibility\"]", false),
+        ],
+    );
+}
+
+/// Pins a review finding: `mvis run` of a scenario without a disturbance, whose channels
+/// leave out the transmissibility, wrote recordings holding nothing but the static scene,
+/// without a word.
+#[test]
+fn a_run_whose_recordings_would_hold_only_the_static_scene_is_warned_about() {
+    warned_with_channels(
+        "run",
+        &short_default(true),
+        "hold the static scene only",
+        &[
+            ("channels = [\"struts\", \"twist\"]", true),
+            ("channels = [\"struts\", \"transmissibility\"]", false),
+        ],
+    );
 }

@@ -394,29 +394,46 @@ fn study_csv(
     }
     let temporary = out.is_none();
     let dir = out.unwrap_or_else(temporary_dir);
-    let result = py.detach(|| -> Result<String, StudyError> {
-        std::fs::create_dir_all(&dir).map_err(|source| StudyError::Io {
-            path: dir.clone(),
-            source,
+    // The folder's lock, as the CLI's study takes it (a shard's own name for a shard): a
+    // second study into the folder overwrote this one's study.csv as it ran.
+    enum Failed {
+        Study(StudyError),
+        Lock(mvis_pipeline::RunError),
+    }
+    let result = py.detach(|| -> Result<String, Failed> {
+        std::fs::create_dir_all(&dir).map_err(|source| {
+            Failed::Study(StudyError::Io {
+                path: dir.clone(),
+                source,
+            })
         })?;
-        let options = RunOptions {
-            out_dir: dir.clone(),
-            shard,
-            resume: false,
-            threads,
+        let _lock = mvis_pipeline::OutLock::take_named(&dir, &Shard::lock_name(shard.as_ref()))
+            .map_err(Failed::Lock)?;
+        let run = || -> Result<String, StudyError> {
+            let options = RunOptions {
+                out_dir: dir.clone(),
+                shard,
+                resume: false,
+                threads,
+            };
+            let outcome = mvis_study::run::run(&study, &options, &mvis_study::run::Silent)?;
+            std::fs::read_to_string(&outcome.csv).map_err(|source| StudyError::Io {
+                path: outcome.csv.clone(),
+                source,
+            })
         };
-        let outcome = mvis_study::run::run(&study, &options, &mvis_study::run::Silent)?;
-        std::fs::read_to_string(&outcome.csv).map_err(|source| StudyError::Io {
-            path: outcome.csv.clone(),
-            source,
-        })
+        run().map_err(Failed::Study)
     });
     if temporary {
         std::fs::remove_dir_all(&dir).ok();
     }
     result.map_err(|e| match e {
-        StudyError::Input(_) | StudyError::Request(_) => scenario_error(chained(&e)),
-        e => analysis_error(chained(&e)),
+        Failed::Study(e @ (StudyError::Input(_) | StudyError::Request(_))) => {
+            scenario_error(chained(&e))
+        }
+        Failed::Study(e) => analysis_error(chained(&e)),
+        Failed::Lock(mvis_pipeline::RunError::BadInput(e)) => scenario_error(format!("{e:#}")),
+        Failed::Lock(e) => analysis_error(format!("{e:#}")),
     })
 }
 

@@ -177,6 +177,17 @@ def test_a_study_equals_mvis_study(tmp_path):
     assert (tmp_path / "shard" / "shard-1-of-2.csv").exists()
     with pytest.raises(mvis.ScenarioError, match="shard"):
         mvis.study(path, shard="3/2")
+    # The folder's lock, as the CLI takes it: a study writing it (another process holding
+    # .mvis.lock) is not overwritten (mvis.study took no lock).
+    import fcntl
+
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    with open(busy / ".mvis.lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(mvis.ScenarioError, match="another mvis process"):
+            mvis.study(path, out=busy, threads=1)
+    assert not (busy / "study.csv").exists()
 
 
 def test_run_equals_mvis_run(tmp_path):

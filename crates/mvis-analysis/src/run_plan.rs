@@ -234,8 +234,8 @@ pub struct RunPlan {
     pub bands_hz: Vec<[f64; 2]>,
     /// The predicted integrator error of each line at `dt_s`.
     pub line_accuracy: Vec<LineAccuracy>,
-    /// The colour scale of strut tensions in the 3D scenes: the predicted largest |tension|
-    /// (quasi-static and lines, with the start-up overshoot) \[N\].
+    /// The colour scale of strut tensions in the 3D scenes: the predicted largest steady
+    /// |tension| (quasi-static and lines; the start-up overshoot saturates it) \[N\].
     pub tension_scale_n: f64,
     /// The predicted largest motion of the payload relative to its base (for the 3D scene's
     /// magnification).
@@ -654,10 +654,15 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         let snapped = interval / (interval / dt).ceil();
         if snapped < dt * (1.0 - 1e-9) {
             // Say what the step gives now: "40 steps per period" read as the count.
-            let per_period = if f_top > 0.0 {
+            let per_period = if rule.starts_with("40 steps per period") && f_top > 0.0 {
                 format!(
                     ": {:.2} steps per period of the top line",
                     1.0 / (snapped * f_top)
+                )
+            } else if rule.starts_with("200 steps per period") {
+                format!(
+                    ": {:.2} steps per period of that pole",
+                    200.0 * limit.recommended_dt_s / snapped
                 )
             } else {
                 String::new()

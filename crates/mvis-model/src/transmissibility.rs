@@ -125,6 +125,16 @@ impl Excitation {
             Excitation::Acceleration => "acceleration",
         }
     }
+
+    /// What the amplitudes of a `kind` sweep are, as summary.json, run.mcap and `mvis check`
+    /// say it: `force` for a force sweep (N, N·m: `excitation` is a motion key), else
+    /// `displacement` or `acceleration`.
+    pub fn name_for(self, kind: Kind) -> &'static str {
+        match kind {
+            Kind::Force => "force",
+            Kind::Motion => self.as_str(),
+        }
+    }
 }
 
 /// `[transmissibility]` as written.

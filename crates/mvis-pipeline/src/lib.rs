@@ -154,8 +154,10 @@ pub fn refuse_wheel_on_moving_gimbal(
 /// so that an interrupted run, a run without recordings or a scenario without
 /// transmissibility never leaves stale results of another run beside its own. Only these
 /// names are touched.
-const RUN_OUTPUTS: [&str; 7] = [
+const RUN_OUTPUTS: [&str; 9] = [
     "summary.json",
+    "sensors.csv",
+    "sensors.svg",
     "waterfall.csv",
     "run.mcap",
     "run.rrd",
@@ -165,7 +167,8 @@ const RUN_OUTPUTS: [&str; 7] = [
 ];
 
 /// Removes the previous run's outputs from `dir`: `summary.json`, `run.mcap`, `run.rrd`,
-/// `cmg_spectra.csv`, `cmg_spectrum.svg`, `transmissibility.csv`, `waterfall.csv` and the
+/// `cmg_spectra.csv`, `cmg_spectrum.svg`, `sensors.csv`, `sensors.svg`,
+/// `transmissibility.csv`, `waterfall.csv` and the
 /// `bode_*`, `amplitude_family_*` and `waterfall_*` plots.
 pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<(), RunError> {
     out_dir::remove_previous_outputs(dir, |name| {

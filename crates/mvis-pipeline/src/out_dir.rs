@@ -92,8 +92,8 @@ pub fn make_out_dir(dir: &Path) -> Result<(), RunError> {
 /// could be a racing writer's fresh one).
 pub struct OutLock {
     path: PathBuf,
-    /// The folder's real path and the lock's name: this process's registry of its locks.
-    key: PathBuf,
+    /// The folder and the lock's name ([`folder_key`]): this process's registry of its locks.
+    key: String,
     /// The open lock file: the lock lives as long as it.
     _file: std::fs::File,
 }
@@ -121,20 +121,36 @@ impl OutLock {
                 path.display()
             ))
         };
-        // This process's own locks, by the folder's real path: where the operating system's
-        // lock does not tell threads apart (NFS emulates flock with POSIX locks, which are
-        // per process), another thread's lock is seen here.
-        let key = std::fs::canonicalize(dir).map_or_else(|_| path.clone(), |d| d.join(name));
+        // This process's own locks, by the folder itself (its device and inode: a folder
+        // moved away and made again is another): where the operating system's lock does not
+        // tell threads apart (NFS emulates flock with POSIX locks, which are per process),
+        // another thread's lock is seen here.
+        let key = folder_key(dir, name);
         if held().contains(&key) {
             return Err(busy(Some(std::process::id())));
         }
+        let not_own = || {
+            RunError::BadInput(anyhow::anyhow!(
+                "{}: is not a regular file of its own (a FIFO, a device or a hard link to another file); the output folder's lock must be: remove it",
+                path.display()
+            ))
+        };
         for _ in 0..16 {
+            // Not even opened if it is not a regular file (a device's open may act).
+            if std::fs::symlink_metadata(&path)
+                .is_ok_and(|m| !m.file_type().is_file() && !m.file_type().is_symlink())
+            {
+                return Err(not_own());
+            }
             let mut options = std::fs::OpenOptions::new();
             options.read(true).write(true).create(true).truncate(false);
             // Never through a link: a symlink at the lock's name would have the pid written
             // into (and a dangling one create) a file outside the folder.
             #[cfg(unix)]
-            std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NOFOLLOW);
+            std::os::unix::fs::OpenOptionsExt::custom_flags(
+                &mut options,
+                libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_NOCTTY,
+            );
             let file = options.open(&path).map_err(|e| {
                 if std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink()) {
                     RunError::BadInput(anyhow::anyhow!(
@@ -145,11 +161,11 @@ impl OutLock {
                     failed("cannot create the output folder's lock", e)
                 }
             })?;
-            if !is_own_regular_file(&file) {
-                return Err(RunError::BadInput(anyhow::anyhow!(
-                    "{}: is not a regular file of its own (a FIFO, a device or a hard link to another file); the output folder's lock must be: remove it",
-                    path.display()
-                )));
+            match links(&file) {
+                // Opened as its writer removed it, at the end of its run: try again.
+                Some(0) => continue,
+                Some(1) => {}
+                _ => return Err(not_own()),
             }
             match file.try_lock() {
                 Ok(()) => {}
@@ -186,8 +202,14 @@ impl OutLock {
                 ._file
                 .set_len(0)
                 .and_then(|()| writeln!(lock._file, "{me}"));
-            // On an error the lock is dropped: its file is removed.
-            written.map_err(|e| failed("cannot write the output folder's lock", e))?;
+            // On an error the lock is dropped: its file is removed. A full disk is not bad
+            // input (exit 1, as for the other files).
+            written.map_err(|e| {
+                RunError::Analysis(anyhow::Error::new(e).context(format!(
+                    "{}: cannot write the output folder's lock",
+                    path.display()
+                )))
+            })?;
             return Ok(lock);
         }
         Err(RunError::BadInput(anyhow::anyhow!(
@@ -197,21 +219,35 @@ impl OutLock {
     }
 }
 
-/// Whether `file` is a regular file with no other name (not a FIFO or a device, not a hard
-/// link to a file elsewhere, whose content the pid would replace).
-fn is_own_regular_file(file: &std::fs::File) -> bool {
-    file.metadata().is_ok_and(|m| {
-        #[cfg(unix)]
-        let single = std::os::unix::fs::MetadataExt::nlink(&m) == 1;
-        #[cfg(not(unix))]
-        let single = true;
-        m.is_file() && single
-    })
+/// The names of `file` if it is a regular file (one: its own; more: a hard link to a file
+/// elsewhere, whose content the pid would replace; none: removed since it was opened), or
+/// `None` for anything else (a FIFO, a device).
+fn links(file: &std::fs::File) -> Option<u64> {
+    let m = file.metadata().ok().filter(std::fs::Metadata::is_file)?;
+    #[cfg(unix)]
+    return Some(std::os::unix::fs::MetadataExt::nlink(&m));
+    #[cfg(not(unix))]
+    Some(1)
 }
 
-/// The locks this process holds (by the folder's real path).
-fn held() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<PathBuf>> {
-    static HELD: std::sync::Mutex<std::collections::BTreeSet<PathBuf>> =
+/// The key of the lock `name` in the folder `dir` in this process's registry: the folder's
+/// device and inode (its real path where there are none).
+fn folder_key(dir: &Path, name: &str) -> String {
+    #[cfg(unix)]
+    if let Ok(m) = std::fs::metadata(dir) {
+        use std::os::unix::fs::MetadataExt;
+        return format!("{}:{}/{name}", m.dev(), m.ino());
+    }
+    std::fs::canonicalize(dir)
+        .unwrap_or_else(|_| dir.to_path_buf())
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// The locks this process holds (by [`folder_key`]).
+fn held() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<String>> {
+    static HELD: std::sync::Mutex<std::collections::BTreeSet<String>> =
         std::sync::Mutex::new(std::collections::BTreeSet::new());
     // A poisoned registry is still a set of paths.
     HELD.lock()
@@ -238,9 +274,11 @@ fn names_file(path: &Path, file: &std::fs::File) -> bool {
 impl Drop for OutLock {
     fn drop(&mut self) {
         // The file goes first, the lock with it after: a writer that opened it meanwhile
-        // finds its name gone and takes a fresh one. Best effort: a file that cannot be
-        // removed is unlocked all the same, and the next writer takes it.
-        if std::fs::remove_file(&self.path).is_err() {
+        // finds its name gone and takes a fresh one. Only if the name is still this lock's
+        // file: a folder moved or removed during the run may hold another writer's lock
+        // now. Best effort: a file that cannot be removed is unlocked all the same, and the
+        // next writer takes it.
+        if names_file(&self.path, &self._file) && std::fs::remove_file(&self.path).is_err() {
             eprintln!(
                 "note: could not remove the output lock {}",
                 self.path.display()
@@ -347,6 +385,32 @@ mod tests {
         drop(lock);
         drop(OutLock::take(dir.path()).unwrap());
         drop(shard);
+    }
+
+    /// Pins a review finding: a run whose folder was moved away (or removed and made again)
+    /// while it ran removed, as it ended, the lock of the run now writing the new folder, and
+    /// a third run then took that folder from under it.
+    #[test]
+    fn a_lock_removes_only_its_own_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let (out, moved) = (dir.path().join("out"), dir.path().join("out.old"));
+        std::fs::create_dir(&out).unwrap();
+        let first = OutLock::take(&out).unwrap();
+        std::fs::rename(&out, &moved).unwrap();
+        std::fs::create_dir(&out).unwrap();
+        let second = OutLock::take(&out).unwrap();
+        drop(first);
+        assert!(
+            out.join(".mvis.lock").exists(),
+            "the second run's lock stays"
+        );
+        assert!(OutLock::take(&out).is_err(), "and holds the folder");
+        assert!(
+            moved.join(".mvis.lock").exists(),
+            "the first's moved file is left"
+        );
+        drop(second);
+        assert!(!out.join(".mvis.lock").exists());
     }
 
     /// Pins the pid rule's race: writers that found a stale lock at once each removed it,

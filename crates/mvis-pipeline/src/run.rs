@@ -56,10 +56,20 @@ pub fn prepare_run<'a>(
         .map_err(|e| RunError::from_analysis(&sc.path, e))?;
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
+    let runs = !matches!(sc.disturbance, Disturbance::None);
+    let records_results = sc.transmissibility.is_some()
+        && sc.recording.channels.as_ref().is_none_or(|c| {
+            c.contains(&mvis_model::isolator_scenario::RecordingChannel::Transmissibility)
+        });
+    if options.sinks.any() && !runs && !records_results {
+        warnings.push(
+            "the scenario has no [disturbance] (no time series) and no transmissibility results reach the recordings (no [transmissibility], or [recording] channels leaves it out): run.mcap and run.rrd hold the static scene only; use --no-mcap --no-rerun".to_string(),
+        );
+    }
     for w in &warnings {
         observer.warning(w);
     }
-    if let Some(n) = work_note("the CMG run", Some(plan.steps as f64), 1) {
+    if runs && let Some(n) = work_note("the CMG run", Some(plan.steps as f64), 1) {
         observer.note(&n);
     }
     if options.sinks.any()

@@ -236,7 +236,7 @@ fn run_transmissibility(
             .is_some_and(|c| !c.contains(&RecordingChannel::Transmissibility))
     {
         warnings.push(
-            "recording.channels leaves out \"transmissibility\": this command's run.mcap and run.rrd hold none of its results (the isolator at rest only); add it, or run with --no-mcap --no-rerun".to_string(),
+            "recording.channels leaves out \"transmissibility\": this command's run.mcap and run.rrd hold none of its results; add it, or run with --no-mcap --no-rerun".to_string(),
         );
     }
     warnings.extend(t.summary.warnings.iter().cloned());

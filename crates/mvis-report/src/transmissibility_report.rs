@@ -516,10 +516,7 @@ pub fn summary(
         frequencies: freqs.len(),
         // `excitation` is a motion key: a force excitation's amplitudes are forces (it read
         // `displacement`, the key's default).
-        excitation: match kind {
-            Kind::Force => "force",
-            Kind::Motion => excitation.as_str(),
-        },
+        excitation: excitation.name_for(kind),
         excitation_amplitude: points
             .iter()
             .map(|p| p.excitation_amplitude)

@@ -364,9 +364,9 @@ impl Recorder for RerunRecorder {
         let info = if !series {
             format!(
                 "# {}\n\n\
-                 **Transmissibility results only** ({}): no time series.\n\n\
-                 **3D view**: the isolator at rest. Struts are labelled 0–5 in the strut colours.\n\n\
-                 **Tabs**: |T| and phase of the diagonal pairs per method against frequency (log), the Bode image.\n\n\
+                 **No time series** ({}).\n\n\
+                 **3D view**: the base and the payload at rest; the labels 0–5 mark the struts.\n\n\
+                 **Tabs**: the transmissibility results the scenario asks for (`[transmissibility]`): |T| and phase of the diagonal pairs per method against frequency (log), the Bode image.\n\n\
                  Scenario `{}`  \nmvis {}",
                 meta.title,
                 match meta.command {
@@ -903,11 +903,16 @@ impl Recorder for RerunRecorder {
                 (RunStatus::Incomplete { reason }, true) => {
                     format!("INCOMPLETE ({reason}): {} frames recorded", self.frames)
                 }
-                (RunStatus::Complete, false) => {
-                    "complete: transmissibility results, no time series".to_string()
-                }
+                (RunStatus::Complete, false) => format!(
+                    "complete: no time series; {}",
+                    if self.has_transmissibility.is_empty() {
+                        "no transmissibility results"
+                    } else {
+                        "the transmissibility results"
+                    }
+                ),
                 (RunStatus::Incomplete { reason }, false) => {
-                    format!("INCOMPLETE ({reason}): transmissibility results, no time series")
+                    format!("INCOMPLETE ({reason}): no time series")
                 }
             };
             if series {

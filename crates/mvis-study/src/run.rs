@@ -33,6 +33,16 @@ pub struct Shard {
 }
 
 impl Shard {
+    /// The output folder's lock a study takes (every front end the same): a shard's own,
+    /// `.mvis-shard-I-of-N.lock` (shards share the folder but not files), else the
+    /// folder's `.mvis.lock`.
+    pub fn lock_name(shard: Option<&Self>) -> String {
+        match shard {
+            Some(s) => format!(".mvis-shard-{}-of-{}.lock", s.index, s.count),
+            None => ".mvis.lock".to_string(),
+        }
+    }
+
     /// Parses `I/N` (0 ≤ I < N).
     pub fn parse(s: &str) -> Result<Self, StudyError> {
         let bad = || {

@@ -270,7 +270,12 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             w.spin_rate_rad_s * 60.0 / std::f64::consts::TAU
         );
     }
+    let runs = !matches!(sc.disturbance, Disturbance::None);
     match plan.max_line_error_db() {
+        // Without a disturbance `mvis run` simulates no time series: no dt to use.
+        _ if !runs => outln!(
+            "    mvis run simulates no time series (no [disturbance]): the transmissibility only"
+        ),
         Some(e) => outln!(
             "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",
             plan.dt_rule,
@@ -281,13 +286,16 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             plan.dt_rule
         ),
     }
-    outln!(
-        "work: the CMG run is {}",
-        mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
-    );
+    if runs {
+        outln!(
+            "work: the CMG run is {}",
+            mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
+        );
+    }
     if let Some(w) = sweep_work {
         outln!(
-            "      the time_domain sweep is {} (at most {:.2e} steps if no point settles before max_windows)",
+            "{}the time_domain sweep is {} (at most {:.2e} steps if no point settles before max_windows)",
+            if runs { "      " } else { "work: " },
             mvis_analysis::run_plan::describe_work(w.expected_steps, rayon::current_num_threads()),
             w.worst_steps
         );
@@ -363,7 +371,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                     .map(|a| a.to_string())
                     .collect::<Vec<_>>()
                     .join(", "),
-                t.excitation.as_str()
+                t.excitation.name_for(t.kind)
             );
         }
     }

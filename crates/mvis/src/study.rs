@@ -174,13 +174,7 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
     let dir = out_dir_for("study", path, args.out.as_deref());
     crate::make_out_dir(&dir)?;
     // Shards share the folder but not files: each takes a lock of its own.
-    let _lock = match shard {
-        Some(s) => crate::OutLock::take_named(
-            &dir,
-            &format!(".mvis-shard-{}-of-{}.lock", s.index, s.count),
-        )?,
-        None => crate::OutLock::take_named(&dir, ".mvis.lock")?,
-    };
+    let _lock = crate::OutLock::take_named(&dir, &Shard::lock_name(shard.as_ref()))?;
     if study.objective.is_some() && args.threads.threads.is_some_and(|t| t > 1) && !cli.quiet {
         eprintln!(
             "note: an optimize study evaluates one design at a time: --threads does not apply"
@@ -362,6 +356,8 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
 }
 
 fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
+    // It writes study.csv, study.json and the plots: not while a whole study writes them.
+    let _lock = crate::OutLock::take_named(dir, ".mvis.lock")?;
     // The study the shards ran, loaded and checked before anything is written.
     let first = mvis_study::merge::records(dir).map_err(failure)?.remove(0);
     let study = Study::load(&first.study)?;
