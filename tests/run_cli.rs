@@ -49,6 +49,21 @@ fn default_run_meets_its_design_targets_and_is_thread_count_independent() {
     let check = run_mvis(EXE, &["check", "scenarios/default.toml"]);
     let said = format!("mvis run uses {:.3e} s", c["dt_s"].as_f64().unwrap());
     assert!(stdout(&check).contains(&said), "{said}: {}", stdout(&check));
+    // … and the record rate it gives (check named the snap to the record interval only).
+    assert!(
+        stdout(&check).contains("it records at 1600.0 Hz, every 16 steps"),
+        "{}",
+        stdout(&check)
+    );
+    // summary.json's dt block describes the run's step (it paired it with the modal
+    // check's 200 steps per period of the recommended step).
+    let d = &v["dt"];
+    let per_period =
+        1.0 / (d["dt_s"].as_f64().unwrap() * d["highest_frequency_hz"].as_f64().unwrap());
+    assert!(
+        (d["steps_per_period"].as_f64().unwrap() / per_period - 1.0).abs() < 1e-12,
+        "{d}"
+    );
     assert!(c["peak_resistance_factor_minus_one"].as_f64().unwrap() < 0.01);
     let spin = c["lines"]
         .as_array()

@@ -392,9 +392,16 @@ impl PreparedRun<'_> {
             stiffness_matrix_about_com: modes_summary.stiffness_matrix_about_com,
             struts: modes_summary.struts,
             sensors: modes_summary.sensors,
+            // The run's step, and what it gives (the block had the modal check's 200 steps
+            // per period of the recommended dt beside the run's own dt).
             dt: mvis_report::modes_report::DtJson {
                 dt_s: dt,
                 requested: sc.dt_s.is_some(),
+                steps_per_period: if modes_summary.dt.highest_frequency_hz > 0.0 {
+                    1.0 / (dt * modes_summary.dt.highest_frequency_hz)
+                } else {
+                    modes_summary.dt.steps_per_period
+                },
                 ..modes_summary.dt
             },
             cmg_run: cmg

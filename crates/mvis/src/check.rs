@@ -288,6 +288,12 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     }
     if runs {
         outln!(
+            "    it records at {:.1} Hz, every {} steps ({})",
+            plan.record_rate_hz,
+            plan.record_stride,
+            plan.record_rule
+        );
+        outln!(
             "work: the CMG run is {}",
             mvis_analysis::run_plan::describe_work(plan.steps as f64, 1)
         );

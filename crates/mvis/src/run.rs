@@ -375,7 +375,7 @@ fn print_run(summary: &RunSummary) {
             (Some(note), _) => outln!("no line table: {note}"),
             (None, res) => {
                 outln!(
-                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes (the semi-major axis of the ellipse the vector traces); predicted integrator error ≤ {} dB",
+                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes (the semi-major axis of the ellipse the vector traces), moments about the base origin; predicted integrator error ≤ {} dB",
                     c.line_record_s.unwrap_or(0.0),
                     sig(res),
                     sig(c.predicted_max_line_error_db)
