@@ -436,7 +436,8 @@ fn generated_inputs_end_in_success_or_a_located_error_never_a_crash_hang_or_nan(
                         continue;
                     }
                     let w = &v["expected_work"];
-                    let steps = w["cmg_run_steps"].as_f64().unwrap_or(f64::INFINITY)
+                    // null: no disturbance, no CMG run.
+                    let steps = w["cmg_run_steps"].as_f64().unwrap_or(0.0)
                         + w["time_domain_sweep_steps"].as_f64().unwrap_or(0.0);
                     let o = mvis(&["modes", &rel, "--out", &out_s, "--quiet"], &work);
                     record("modes", &o, Some(&out));

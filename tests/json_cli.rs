@@ -22,6 +22,15 @@ fn check_json_describes_each_kind_of_scenario() {
     assert_eq!(v["modes"].as_array().unwrap().len(), 6);
     let dt = v["run_dt_s"].as_f64().unwrap();
     assert!(dt > 0.0 && dt <= v["dt"]["recommended_dt_s"].as_f64().unwrap());
+    // Without a disturbance `mvis run` simulates no time series: no run step, rule or work
+    // (it stated a 2.5e-4 s step and 4000 steps for nothing).
+    let v = json(&["check", "scenarios/launch/force_sine.toml", "--json"], 0);
+    assert!(
+        v["run_dt_s"].is_null() && v["run_dt_rule"].is_null(),
+        "{}",
+        v["run_dt_s"]
+    );
+    assert!(v["expected_work"]["cmg_run_steps"].is_null());
     let v = json(&["check", "scenarios/paper/table4.toml", "--json"], 0);
     assert_eq!(v["kind"], "damper");
     assert_eq!(v["cases"].as_array().unwrap().len(), 3);

@@ -984,6 +984,11 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
     assert!(summary["recording"]["rate_hz"].is_null());
     assert!(summary["recording"]["tension_scale_n"].is_null());
     assert!(summary["recording"]["magnification_auto"].is_null());
+    // The groups recorded are those that got content (it listed all nine).
+    assert_eq!(
+        summary["recording"]["channels"],
+        serde_json::json!(["scene", "transmissibility"])
+    );
     let iq = inspect_rrd(&python, &q.join("run.rrd"));
     assert!(
         iq["views"]

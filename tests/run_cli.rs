@@ -40,7 +40,7 @@ fn default_run_meets_its_design_targets_and_is_thread_count_independent() {
         c["dt_rule"]
             .as_str()
             .unwrap()
-            .contains("41.97 steps per period of the top line"),
+            .contains("40 steps per period of the top line (610.0 Hz), made a whole number of steps per record interval: now 41.97"),
         "{}",
         c["dt_rule"]
     );

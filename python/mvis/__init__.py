@@ -115,7 +115,11 @@ class Scenario:
         lines, bands, sensors), the transmissibility, as summary.json's dict. `out` keeps
         summary.json, the CSVs and plots in that folder (default: a temporary one); `mcap`
         also records run.mcap there (run.rrd is the CLI's). Releases the GIL while it runs."""
-        return json.loads(self._native.run_json(None if out is None else os.fspath(out), bool(mcap)))
+        # Absolute now, as load() makes the scenario path: a chdir while it runs (another
+        # thread) must not part the outputs from the folder's lock.
+        return json.loads(
+            self._native.run_json(None if out is None else os.path.abspath(os.fspath(out)), bool(mcap))
+        )
 
     def with_values(self, values: Mapping[str, float]) -> "Scenario":
         """A new scenario with dotted keys set, e.g. `{"strut.damper.orifice_diameter_m":
@@ -165,13 +169,15 @@ def study(
     """Runs a study file (a grid, Monte Carlo, Latin hypercube or optimize study over any
     scenario key, as `mvis study`): its study.csv as a DataFrame (columns: design, status,
     error, the parameters by key, the metrics by name; units in the names). `shard` = "I/N"
-    runs the designs with design % N == I; `out` keeps study.csv and its plots in that folder
-    (default: a temporary one); `threads` sets the workers (the rows do not depend on it).
-    Releases the GIL while it runs."""
+    runs the designs with design % N == I; `out` keeps study.csv (a shard's
+    shard-I-of-N.csv) in that folder (default: a temporary one), under the folder's lock as
+    `mvis study` takes it; study.json, the plots and the shard records `mvis study merge`
+    reads are written by the CLI only. `threads` sets the workers (the rows do not depend on
+    it). Releases the GIL while it runs."""
     text = _mvis.study_csv(
         os.fspath(path),
         shard,
-        None if out is None else os.fspath(out),
+        None if out is None else os.path.abspath(os.fspath(out)),
         None if threads is None else int(threads),
     )
     return pd.read_csv(

@@ -655,15 +655,9 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         if snapped < dt * (1.0 - 1e-9) {
             // Say what the step gives now: "40 steps per period" read as the count.
             let per_period = if rule.starts_with("40 steps per period") && f_top > 0.0 {
-                format!(
-                    ": {:.2} steps per period of the top line",
-                    1.0 / (snapped * f_top)
-                )
+                format!(": now {:.2}", 1.0 / (snapped * f_top))
             } else if rule.starts_with("200 steps per period") {
-                format!(
-                    ": {:.2} steps per period of that pole",
-                    200.0 * limit.recommended_dt_s / snapped
-                )
+                format!(": now {:.2}", 200.0 * limit.recommended_dt_s / snapped)
             } else {
                 String::new()
             };

@@ -105,6 +105,10 @@ pub(crate) fn run_meta(
         },
         // The run simulates (and records) a time series only with a disturbance.
         time_series: plan.is_some() && !matches!(sc.disturbance, Disturbance::None),
+        transmissibility: sc.transmissibility.is_some()
+            && options
+                .channels
+                .contains(mvis_record::Channels::TRANSMISSIBILITY),
         base_anchors_m: iso.hexapod.base_anchors_m,
         payload_anchors_m: iso.hexapod.payload_anchors_m,
         payload_com_m: iso.payload.com_m,

@@ -371,9 +371,15 @@ impl PreparedRun<'_> {
             scene_rate_hz: series.then_some(o.scene_rate_hz),
             scene_lowpass_hz: series.then_some(o.scene_rate_hz / 5.0),
             tension_scale_n: series.then_some(meta.tension_scale_n),
+            // Without time series only the static scene and the transmissibility are recorded.
             channels: mvis_record::Channels::NAMES
                 .iter()
                 .filter(|(_, c)| o.channels.contains(*c))
+                .filter(|(_, c)| {
+                    series
+                        || *c == mvis_record::Channels::SCENE
+                        || (*c == mvis_record::Channels::TRANSMISSIBILITY && meta.transmissibility)
+                })
                 .map(|(n, _)| *n)
                 .collect(),
             files: files

@@ -212,6 +212,9 @@ pub struct RunMeta {
     /// rates, the magnification, the settle time, the tension scale and the seed describe
     /// nothing recorded: the recordings say `none` for them, and show no empty plots.
     pub time_series: bool,
+    /// Whether transmissibility results are to come (the scenario has `[transmissibility]`
+    /// and the channels hold it).
+    pub transmissibility: bool,
     /// Base anchors (base frame) \[m\].
     pub base_anchors_m: [Vector3<f64>; 6],
     /// Payload anchors (payload frame) \[m\].
@@ -256,6 +259,7 @@ impl Default for RunMeta {
             mvis_version: env!("CARGO_PKG_VERSION").into(),
             command: RecordingCommand::Run,
             time_series: true,
+            transmissibility: true,
             base_anchors_m: [Vector3::zeros(); 6],
             payload_anchors_m: [Vector3::zeros(); 6],
             payload_com_m: Vector3::zeros(),

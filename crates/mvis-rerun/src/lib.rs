@@ -366,14 +366,19 @@ impl Recorder for RerunRecorder {
                 "# {}\n\n\
                  **No time series** ({}).\n\n\
                  **3D view**: the base and the payload at rest; the labels 0–5 mark the struts.\n\n\
-                 **Tabs**: the transmissibility results the scenario asks for (`[transmissibility]`): |T| and phase of the diagonal pairs per method against frequency (log), the Bode image.\n\n\
+                 {}\n\n\
                  Scenario `{}`  \nmvis {}",
                 meta.title,
                 match meta.command {
                     mvis_record::RecordingCommand::Transmissibility =>
-                        "`mvis transmissibility`; `mvis run` records the motion",
+                        "`mvis transmissibility`; `mvis run` records the motion of a scenario with a `[disturbance]`",
                     mvis_record::RecordingCommand::Run =>
                         "the scenario has no disturbance, so `mvis run` simulates no motion",
+                },
+                if meta.transmissibility {
+                    "**Tabs**: the transmissibility results: |T| and phase of the diagonal pairs per method against frequency (log), the Bode image."
+                } else {
+                    "**No transmissibility results**: the scenario has no `[transmissibility]`, or `[recording] channels` leaves it out."
                 },
                 meta.scenario_path,
                 meta.mvis_version,

@@ -118,20 +118,25 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     if json {
         let summary = mvis_report::modes_report::modes_summary(&sc, analysis);
         let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;
+        // Without a disturbance `mvis run` simulates no time series: no step, rule or work.
+        let runs = !matches!(sc.disturbance, Disturbance::None);
         if let Some(o) = v.as_object_mut() {
             o.insert("command".into(), "check".into());
             o.insert("kind".into(), "isolator".into());
-            o.insert("run_dt_s".into(), run_dt.into());
+            o.insert("run_dt_s".into(), runs.then_some(run_dt).into());
             o.insert(
                 "expected_work".into(),
                 serde_json::json!({
-                    "cmg_run_steps": plan.steps,
+                    "cmg_run_steps": runs.then_some(plan.steps),
                     "time_domain_sweep_steps": sweep_work.map(|w| w.expected_steps),
                     "time_domain_sweep_worst_steps": sweep_work.map(|w| w.worst_steps),
                     "seconds_per_step_estimate": mvis_analysis::run_plan::SECONDS_PER_STEP,
                 }),
             );
-            o.insert("run_dt_rule".into(), plan.dt_rule.clone().into());
+            o.insert(
+                "run_dt_rule".into(),
+                runs.then(|| plan.dt_rule.clone()).into(),
+            );
             o.insert(
                 "warnings".into(),
                 serde_json::to_value(&warnings).context("serialising")?,
@@ -274,7 +279,12 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     match plan.max_line_error_db() {
         // Without a disturbance `mvis run` simulates no time series: no dt to use.
         _ if !runs => outln!(
-            "    mvis run simulates no time series (no [disturbance]): the transmissibility only"
+            "    mvis run simulates no time series (no [disturbance]): {}",
+            if sc.transmissibility.is_some() {
+                "the modes and the transmissibility only"
+            } else {
+                "the modes only (no [transmissibility] either)"
+            }
         ),
         Some(e) => outln!(
             "    mvis run uses {run_dt:.3e} s ({}); predicted integrator error on the lines ≤ {} dB",

@@ -356,10 +356,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
 }
 
 fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
+    // The study the shards ran, loaded and checked before anything is written (a missing
+    // folder is named as such, not as a lock that cannot be created).
+    let first = mvis_study::merge::records(dir).map_err(failure)?.remove(0);
     // It writes study.csv, study.json and the plots: not while a whole study writes them.
     let _lock = crate::OutLock::take_named(dir, ".mvis.lock")?;
-    // The study the shards ran, loaded and checked before anything is written.
-    let first = mvis_study::merge::records(dir).map_err(failure)?.remove(0);
     let study = Study::load(&first.study)?;
     if study.fingerprint != first.fingerprint {
         return Err(Failure::bad_input(anyhow::anyhow!(
