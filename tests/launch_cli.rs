@@ -136,7 +136,7 @@ fn the_launch_family_reports_each_level_with_its_struts_and_stability() {
     let text = stdout(&o);
     assert!(text.contains("amplitude family"), "{text}");
     assert!(
-        text.contains("regime (harmonic_balance at amplitude 40 N)"),
+        text.contains("regime (harmonic_balance at amplitude 40 N|N·m)"),
         "{text}"
     );
 }

@@ -164,14 +164,14 @@ fn an_acceleration_amplitude_family_prints_each_level_with_its_unit() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
-    assert!(out.contains("amp. [m/s²]"), "{out}");
+    assert!(out.contains("amp. [m/s²|rad/s²]"), "{out}");
     assert!(
         out.lines()
             .any(|l| l.trim_start().starts_with("20 ") && l.contains("equivalent_linear")),
         "{out}"
     );
     assert!(
-        out.contains("regime (equivalent_linear at amplitude 20 m/s²)"),
+        out.contains("regime (equivalent_linear at amplitude 20 m/s²|rad/s²)"),
         "{out}"
     );
     let summary: serde_json::Value =

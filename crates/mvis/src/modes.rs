@@ -126,17 +126,23 @@ pub(crate) fn modes(
             let r: Vec<String> = row.iter().map(|v| format!("{v:>11.4e}")).collect();
             outln!("  {}", r.join(" "));
         }
+        // The recommended step is named once (it read "1.421e-4 s (recommended) gives …;
+        // recommended 1.421e-4 s"); `mvis run` may take a smaller one (`mvis check` says).
+        let recommended = if summary.dt.requested {
+            format!("; recommended {:.3e} s", summary.dt.recommended_dt_s)
+        } else {
+            String::new()
+        };
         outln!(
-            "\ndt: {:.3e} s{} gives {:.0} steps per period of {} (the fastest rigid-body-coupled pole); recommended {:.3e} s",
+            "\ndt: {:.3e} s{} gives {:.0} steps per period of {} (the fastest rigid-body-coupled pole){recommended}; `mvis check` gives the step `mvis run` takes",
             summary.dt.dt_s,
             if summary.dt.requested {
-                ""
+                " (simulation.dt_s)"
             } else {
                 " (recommended)"
             },
             summary.dt.steps_per_period,
             analysis.dt.limiting_pole(),
-            summary.dt.recommended_dt_s
         );
         outln!("wrote {}", dir.join("summary.json").display());
     }

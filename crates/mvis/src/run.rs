@@ -212,14 +212,17 @@ pub(crate) fn print_transmissibility(
     );
     // An amplitude family gets an amplitude column (in the unit the levels are given in).
     let family = s.excitation_amplitudes.len() > 1;
+    // Forces and moments (rotations) alike: the header said N on the moment rows.
     let unit = match (s.kind, s.excitation) {
-        ("force", _) => "N",
-        (_, "acceleration") => "m/s²",
-        _ => "m",
+        ("force", _) => "N|N·m",
+        (_, "acceleration") => "m/s²|rad/s²",
+        _ => "m|rad",
     };
+    let amp_header = format!("amp. [{unit}]");
+    let w = amp_header.chars().count().max(12);
     let amplitude = |a: f64| {
         if family {
-            format!("{:>12}", format!("{a}"))
+            format!("{:>w$}", format!("{a}"))
         } else {
             String::new()
         }
@@ -227,7 +230,7 @@ pub(crate) fn print_transmissibility(
     outln!(
         "{}{:>18} {:>7} {:>10} {:>11} {:>11} {:>18} {:>12}",
         if family {
-            format!("{:>12}", format!("amp. [{unit}]"))
+            format!("{amp_header:>w$}")
         } else {
             String::new()
         },
@@ -284,8 +287,8 @@ pub(crate) fn print_transmissibility(
             "\namplitude family (peak of the diagonal pairs; struts at the peak, by harmonic balance)"
         );
         outln!(
-            "{:>12} {:>17} {:>6} {:>10} {:>9} {:>11} {:>17} {:>17}",
-            format!("amp. [{unit}]"),
+            "{:>w$} {:>17} {:>6} {:>10} {:>9} {:>11} {:>17} {:>17}",
+            amp_header,
             "method",
             "input",
             "peak [dB]",
@@ -305,7 +308,7 @@ pub(crate) fn print_transmissibility(
                     _ => "-".into(),
                 };
                 outln!(
-                    "{:>12} {:>17} {:>6} {:>10.2} {:>9.2} {:>11} {:>17} {:>17}",
+                    "{:>w$} {:>17} {:>6} {:>10.2} {:>9.2} {:>11} {:>17} {:>17}",
                     format!("{}", a.excitation_amplitude),
                     a.method,
                     i.input,
