@@ -42,6 +42,15 @@ fn analysis_error(e: impl std::fmt::Display) -> PyErr {
     AnalysisError::new_err(e.to_string())
 }
 
+/// A pipeline error as the exception it is: bad input is a `ScenarioError`, anything else an
+/// `AnalysisError` (the CLI's exit 2 and 1).
+fn run_error(e: mvis_pipeline::RunError) -> PyErr {
+    match e {
+        mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
+        e => analysis_error(e),
+    }
+}
+
 /// A loaded, validated isolator scenario (immutable; `with_values` makes a new one).
 #[pyclass(frozen, module = "mvis._mvis")]
 struct Scenario {
@@ -160,12 +169,8 @@ impl Scenario {
         // The same work limit as the CLI's (a sweep of days is refused before it starts).
         let mut checked = sc.clone();
         checked.transmissibility = Some(req.clone());
-        mvis_analysis::run_plan::transmissibility_work(&checked).map_err(|e| {
-            match mvis_pipeline::RunError::from_analysis(&sc.path, e) {
-                mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
-                e => analysis_error(e),
-            }
-        })?;
+        mvis_analysis::run_plan::transmissibility_work(&checked)
+            .map_err(|e| run_error(mvis_pipeline::RunError::from_analysis(&sc.path, e)))?;
         let interrupt = std::sync::Mutex::new(None);
         let result = py.detach(|| {
             mvis_analysis::transmissibility::run_request(&sc.isolator, &req, || {
@@ -220,10 +225,7 @@ impl Scenario {
         if let Some(e) = take(observer.interrupt) {
             return Err(e);
         }
-        result.map_err(|e| match e {
-            mvis_pipeline::RunError::BadInput(e) => scenario_error(format!("{e:#}")),
-            e => analysis_error(e),
-        })
+        result.map_err(run_error)
     }
 
     /// A new scenario with dotted keys set (`{"strut.damper.orifice_diameter_m": 9e-4}`),
@@ -409,20 +411,20 @@ fn study_csv(
         })?;
         let _lock = mvis_pipeline::OutLock::take_named(&dir, &Shard::lock_name(shard.as_ref()))
             .map_err(Failed::Lock)?;
-        let run = || -> Result<String, StudyError> {
-            let options = RunOptions {
-                out_dir: dir.clone(),
-                shard,
-                resume: false,
-                threads,
-            };
-            let outcome = mvis_study::run::run(&study, &options, &mvis_study::run::Silent)?;
-            std::fs::read_to_string(&outcome.csv).map_err(|source| StudyError::Io {
+        let options = RunOptions {
+            out_dir: dir.clone(),
+            shard,
+            resume: false,
+            threads,
+        };
+        let outcome = mvis_study::run::run(&study, &options, &mvis_study::run::Silent)
+            .map_err(Failed::Study)?;
+        std::fs::read_to_string(&outcome.csv).map_err(|source| {
+            Failed::Study(StudyError::Io {
                 path: outcome.csv.clone(),
                 source,
             })
-        };
-        run().map_err(Failed::Study)
+        })
     });
     if temporary {
         std::fs::remove_dir_all(&dir).ok();
@@ -432,8 +434,7 @@ fn study_csv(
             scenario_error(chained(&e))
         }
         Failed::Study(e) => analysis_error(chained(&e)),
-        Failed::Lock(mvis_pipeline::RunError::BadInput(e)) => scenario_error(format!("{e:#}")),
-        Failed::Lock(e) => analysis_error(format!("{e:#}")),
+        Failed::Lock(e) => run_error(e),
     })
 }
 

@@ -581,17 +581,21 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         record_rate_hz = raised;
     }
     // The step.
-    let (mut dt, mut rule) = match sc.dt_s {
-        Some(dt) => (dt, "simulation.dt_s".to_string()),
+    // The step, why, and the period its rule counts steps per (none for a given or halved
+    // step).
+    let (mut dt, mut rule, rule_period_s) = match sc.dt_s {
+        Some(dt) => (dt, "simulation.dt_s".to_string(), None),
         None => {
             let mut dt = limit.recommended_dt_s;
             let mut rule = format!(
                 "200 steps per period of {}{limit_where}",
                 limit.limiting_pole()
             );
+            let mut period_s = Some(200.0 * dt);
             if f_top > 0.0 && 1.0 / (40.0 * f_top) < dt {
                 dt = 1.0 / (40.0 * f_top);
                 rule = format!("40 steps per period of {top_what} ({f_top:.1} Hz)");
+                period_s = Some(1.0 / f_top);
             }
             if !line_table_lines.is_empty() {
                 for _ in 0..6 {
@@ -604,9 +608,10 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
                     rule = format!(
                         "halved until every line's predicted integrator error ≤ {LINE_ERROR_TARGET_DB} dB"
                     );
+                    period_s = None;
                 }
             }
-            (dt, rule)
+            (dt, rule, period_s)
         }
     };
     // An explicit dt must sample every line: one above Nyquist would alias into the history
@@ -654,13 +659,9 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
         let snapped = interval / (interval / dt).ceil();
         if snapped < dt * (1.0 - 1e-9) {
             // Say what the step gives now: "40 steps per period" read as the count.
-            let per_period = if rule.starts_with("40 steps per period") && f_top > 0.0 {
-                format!(": now {:.2}", 1.0 / (snapped * f_top))
-            } else if rule.starts_with("200 steps per period") {
-                format!(": now {:.2}", 200.0 * limit.recommended_dt_s / snapped)
-            } else {
-                String::new()
-            };
+            let per_period = rule_period_s
+                .map(|p| format!(": now {:.2}", p / snapped))
+                .unwrap_or_default();
             rule = format!("{rule}, made a whole number of steps per record interval{per_period}");
         }
         dt = snapped;

@@ -580,6 +580,22 @@ fn law(
 }
 
 impl IsolatorScenario {
+    /// Whether `mvis run` simulates (and records) a time series: only with a disturbance.
+    pub fn has_time_series(&self) -> bool {
+        !matches!(self.disturbance, crate::Disturbance::None)
+    }
+
+    /// Whether transmissibility results reach the recordings: the scenario has
+    /// `[transmissibility]` and `[recording] channels` (all, if not given) holds it.
+    pub fn records_transmissibility(&self) -> bool {
+        self.transmissibility.is_some()
+            && self
+                .recording
+                .channels
+                .as_ref()
+                .is_none_or(|c| c.contains(&RecordingChannel::Transmissibility))
+    }
+
     /// Reads and validates a scenario file (and the URDF files it names).
     pub fn load(path: &Path) -> Result<Self, ModelError> {
         Self::load_with(path, &crate::LoadOptions::default())

@@ -72,14 +72,15 @@ pub(crate) fn run_meta(
     // The same scenario, seed and output folder give the same id (the outputs are
     // deterministic); any difference gives another.
     let dir_abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let command = if plan.is_some() {
+        mvis_record::RecordingCommand::Run
+    } else {
+        mvis_record::RecordingCommand::Transmissibility
+    };
     // The command too: `run` and `transmissibility` into one folder are two recordings.
     let id_source = format!(
         "{}\n{}\n{}\n{:?}\n{}\n{}",
-        if plan.is_some() {
-            "run"
-        } else {
-            "transmissibility"
-        },
+        command.name(),
         dir_abs.display(),
         sc.path.display(),
         plan.and_then(|p| p.seed),
@@ -98,17 +99,9 @@ pub(crate) fn run_meta(
             .collect(),
         model_json: model.to_string(),
         mvis_version: version.to_string(),
-        command: if plan.is_some() {
-            mvis_record::RecordingCommand::Run
-        } else {
-            mvis_record::RecordingCommand::Transmissibility
-        },
-        // The run simulates (and records) a time series only with a disturbance.
-        time_series: plan.is_some() && !matches!(sc.disturbance, Disturbance::None),
-        transmissibility: sc.transmissibility.is_some()
-            && options
-                .channels
-                .contains(mvis_record::Channels::TRANSMISSIBILITY),
+        command,
+        time_series: plan.is_some() && sc.has_time_series(),
+        transmissibility: sc.records_transmissibility(),
         base_anchors_m: iso.hexapod.base_anchors_m,
         payload_anchors_m: iso.hexapod.payload_anchors_m,
         payload_com_m: iso.payload.com_m,

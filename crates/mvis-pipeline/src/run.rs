@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use mvis_analysis::run_plan::RunPlan;
-use mvis_model::{Disturbance, IsolatorScenario};
+use mvis_model::IsolatorScenario;
 use mvis_record::Recorder as _;
 use serde::Serialize;
 
@@ -45,7 +45,7 @@ pub fn prepare_run<'a>(
     options: RunOptions,
     observer: &dyn Observer,
 ) -> Result<PreparedRun<'a>, RunError> {
-    if !matches!(sc.disturbance, Disturbance::None) {
+    if sc.has_time_series() {
         crate::refuse_wheel_on_moving_gimbal(sc, "mvis run's time-domain CMG run")?;
     }
     let plan =
@@ -56,12 +56,8 @@ pub fn prepare_run<'a>(
         .map_err(|e| RunError::from_analysis(&sc.path, e))?;
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
-    let runs = !matches!(sc.disturbance, Disturbance::None);
-    let records_results = sc.transmissibility.is_some()
-        && sc.recording.channels.as_ref().is_none_or(|c| {
-            c.contains(&mvis_model::isolator_scenario::RecordingChannel::Transmissibility)
-        });
-    if options.sinks.any() && !runs && !records_results {
+    let runs = sc.has_time_series();
+    if options.sinks.any() && !runs && !sc.records_transmissibility() {
         warnings.push(
             "the scenario has no [disturbance] (no time series) and no transmissibility results reach the recordings (no [transmissibility], or [recording] channels leaves it out): run.mcap and run.rrd hold the static scene only; use --no-mcap --no-rerun".to_string(),
         );
@@ -304,7 +300,7 @@ impl PreparedRun<'_> {
         rec.begin(&meta)
             .map_err(|e| RunError::analysis("starting the recordings", e))?;
         let mut status = mvis_record::RunStatus::Complete;
-        let cmg = if matches!(sc.disturbance, Disturbance::None) {
+        let cmg = if !sc.has_time_series() {
             None
         } else {
             let (r, incomplete) = match cmg_part(sc, &plan, dir, &mut rec, observer, &mut warnings)

@@ -9,7 +9,6 @@ use mvis_analysis::transmissibility::{
     spec_from_request,
 };
 use mvis_model::IsolatorScenario;
-use mvis_model::isolator_scenario::RecordingChannel;
 use mvis_record::Recorder as _;
 use mvis_report::transmissibility_report::TransmissibilitySummary;
 use serde::Serialize;
@@ -228,13 +227,7 @@ fn run_transmissibility(
     }
     close_recorders(observer, &mut rec, &mvis_record::RunStatus::Complete)?;
     let mut warnings = sc.warnings.clone();
-    if sinks.any()
-        && sc
-            .recording
-            .channels
-            .as_ref()
-            .is_some_and(|c| !c.contains(&RecordingChannel::Transmissibility))
-    {
+    if sinks.any() && !sc.records_transmissibility() {
         warnings.push(
             "recording.channels leaves out \"transmissibility\": this command's run.mcap and run.rrd hold none of its results; add it, or run with --no-mcap --no-rerun".to_string(),
         );

@@ -311,6 +311,20 @@ pub struct Curve {
     pub stable: Vec<Option<bool>>,
 }
 
+/// The unit of an excitation amplitude: `excitation` (force | displacement | acceleration,
+/// as summary.json's) on a linear input axis, or an `angular` one (a moment or a rotation).
+pub fn amplitude_unit(excitation: &str, angular: bool) -> &'static str {
+    match (excitation, angular) {
+        ("force", false) => "N",
+        ("force", true) => "N·m",
+        ("displacement", false) => "m",
+        ("displacement", true) => "rad",
+        ("acceleration", false) => "m/s²",
+        ("acceleration", true) => "rad/s²",
+        _ => "",
+    }
+}
+
 /// |T| in dB: 20·log10|T|, −∞ for a structural zero (exactly 0, as transmissibility.csv
 /// writes it).
 pub fn magnitude_db(magnitude: f64) -> f64 {

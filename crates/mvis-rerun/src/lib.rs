@@ -636,7 +636,11 @@ impl Recorder for RerunRecorder {
                         c.input,
                         c.output,
                         c.excitation_amplitude,
-                        amplitude_unit(&tr.excitation, &c.input)
+                        // A rotation (rx, ry, rz) or a moment (mx, my, mz) input.
+                        mvis_record::amplitude_unit(
+                            &tr.excitation,
+                            c.input.starts_with('r') || c.input.starts_with('m')
+                        )
                     )
                 } else {
                     format!("{}→{}", c.input, c.output)
@@ -978,21 +982,6 @@ impl Recorder for RerunRecorder {
 }
 
 /// The index of an axis name (`x`, `y`, `z`, `rx`, `ry`, `rz`, or any other) for colours.
-/// The unit of an excitation amplitude: `excitation` (force | displacement | acceleration)
-/// on the input axis `input` (a rotation: rx, ry, rz; a moment: mx, my, mz).
-fn amplitude_unit(excitation: &str, input: &str) -> &'static str {
-    let angular = input.starts_with('r') || input.starts_with('m');
-    match (excitation, angular) {
-        ("force", false) => "N",
-        ("force", true) => "N·m",
-        ("displacement", false) => "m",
-        ("displacement", true) => "rad",
-        ("acceleration", false) => "m/s²",
-        ("acceleration", true) => "rad/s²",
-        _ => "",
-    }
-}
-
 fn tr_axis_index(name: &str) -> usize {
     let motion = ["x", "y", "z", "rx", "ry", "rz"]
         .iter()

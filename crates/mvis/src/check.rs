@@ -105,6 +105,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
         .map_err(|e| Failure::from_analysis(path, e))?;
     let analysis = &plan.modes;
     let run_dt = plan.dt_s;
+    // Without a disturbance `mvis run` simulates no time series: no step, rule or work.
+    let runs = sc.has_time_series();
     let mut warnings = sc.warnings.clone();
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
     if let Err(mvis_pipeline::RunError::BadInput(e)) =
@@ -118,8 +120,6 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     if json {
         let summary = mvis_report::modes_report::modes_summary(&sc, analysis);
         let mut v = serde_json::to_value(&summary).context("serialising the resolved model")?;
-        // Without a disturbance `mvis run` simulates no time series: no step, rule or work.
-        let runs = !matches!(sc.disturbance, Disturbance::None);
         if let Some(o) = v.as_object_mut() {
             o.insert("command".into(), "check".into());
             o.insert("kind".into(), "isolator".into());
@@ -275,9 +275,7 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             w.spin_rate_rad_s * 60.0 / std::f64::consts::TAU
         );
     }
-    let runs = !matches!(sc.disturbance, Disturbance::None);
     match plan.max_line_error_db() {
-        // Without a disturbance `mvis run` simulates no time series: no dt to use.
         _ if !runs => outln!(
             "    mvis run simulates no time series (no [disturbance]): {}",
             if sc.transmissibility.is_some() {

@@ -213,11 +213,11 @@ pub(crate) fn print_transmissibility(
     // An amplitude family gets an amplitude column (in the unit the levels are given in).
     let family = s.excitation_amplitudes.len() > 1;
     // Forces and moments (rotations) alike: the header said N on the moment rows.
-    let unit = match (s.kind, s.excitation) {
-        ("force", _) => "N|N·m",
-        (_, "acceleration") => "m/s²|rad/s²",
-        _ => "m|rad",
-    };
+    let unit = format!(
+        "{}|{}",
+        mvis_record::amplitude_unit(s.excitation, false),
+        mvis_record::amplitude_unit(s.excitation, true)
+    );
     let amp_header = format!("amp. [{unit}]");
     let w = amp_header.chars().count().max(12);
     let amplitude = |a: f64| {

@@ -360,7 +360,7 @@ fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
     // folder is named as such, not as a lock that cannot be created).
     let first = mvis_study::merge::records(dir).map_err(failure)?.remove(0);
     // It writes study.csv, study.json and the plots: not while a whole study writes them.
-    let _lock = crate::OutLock::take_named(dir, ".mvis.lock")?;
+    let _lock = crate::OutLock::take(dir)?;
     let study = Study::load(&first.study)?;
     if study.fingerprint != first.fingerprint {
         return Err(Failure::bad_input(anyhow::anyhow!(
