@@ -879,6 +879,59 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
         mcap_metadata(&t.join("run.mcap"), "run_status")["simulated_s"],
         "none"
     );
+    // Its Foxglove scene is the isolator at rest (it drew the base and the labels only: no
+    // `/scene` frame draws the payload and the struts without time series), and says so.
+    let (text, cubes, strut_points) = static_scene(&t.join("run.mcap"));
+    assert_eq!(
+        text,
+        "the isolator at rest: transmissibility results only, no motion is recorded"
+    );
+    let run_static = static_scene(&r.join("run.mcap"));
+    let run_scene = &messages(&r.join("run.mcap"), "/scene")[0].1;
+    let run_payload = run_scene["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["id"] == "payload")
+        .unwrap()["cubes"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(cubes.len(), run_static.1.len() + run_payload.len());
+    // The payload at rest sits where the run's first (magnified µm) frame draws it: within
+    // 1 mm.
+    for (rest, first) in cubes[run_static.1.len()..].iter().zip(&run_payload) {
+        for k in ["x", "y", "z"] {
+            let (a, b) = (
+                rest["pose"]["position"][k].as_f64().unwrap(),
+                first["pose"]["position"][k].as_f64().unwrap(),
+            );
+            assert!(
+                (a - b).abs() < 1e-3,
+                "{k}: at rest {a} m, first frame {b} m"
+            );
+        }
+        assert_eq!(rest["size"], first["size"]);
+    }
+    assert_eq!(strut_points.len(), 12, "six struts, two ends each");
+    let run_struts = run_scene["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["id"] == "struts")
+        .unwrap()["lines"][0]["points"]
+        .as_array()
+        .unwrap()
+        .clone();
+    for (rest, first) in strut_points.iter().zip(&run_struts) {
+        for k in ["x", "y", "z"] {
+            let (a, b) = (rest[k].as_f64().unwrap(), first[k].as_f64().unwrap());
+            assert!(
+                (a - b).abs() < 1e-3,
+                "strut end {k}: at rest {a} m, first frame {b} m"
+            );
+        }
+    }
     // The run's recording of the same scenario states them.
     let run_md = mcap_metadata(&r.join("run.mcap"), "mvis");
     assert_eq!(run_md["command"], "run");
@@ -999,4 +1052,41 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
         "{}",
         iq["views"]
     );
+    assert_eq!(
+        static_scene(&q.join("run.mcap")).0,
+        "the isolator at rest: transmissibility results only, no motion is recorded"
+    );
+    // Without [transmissibility] either, the scene does not claim transmissibility results
+    // (it said "transmissibility results only").
+    let quiet_text = std::fs::read_to_string(&quiet).unwrap();
+    let (a, b) = (
+        quiet_text.find("[transmissibility]").unwrap(),
+        quiet_text.find("[recording]").unwrap(),
+    );
+    let bare = dir.path().join("bare.toml");
+    std::fs::write(&bare, format!("{}{}", &quiet_text[..a], &quiet_text[b..])).unwrap();
+    let n = dir.path().join("n");
+    run(&n, &bare);
+    assert_eq!(
+        static_scene(&n.join("run.mcap")).0,
+        "the isolator at rest: no motion and no transmissibility results are recorded"
+    );
+}
+
+/// A run.mcap's `/scene/static`: its first text, its cubes and its strut lines' points.
+fn static_scene(mcap_path: &Path) -> (String, Vec<serde_json::Value>, Vec<serde_json::Value>) {
+    let statics = messages(mcap_path, "/scene/static");
+    assert_eq!(statics.len(), 1);
+    let e = &statics[0].1["entities"][0];
+    let points = e["lines"]
+        .as_array()
+        .unwrap()
+        .first()
+        .map(|l| l["points"].as_array().unwrap().clone())
+        .unwrap_or_default();
+    (
+        e["texts"][0]["text"].as_str().unwrap().to_string(),
+        e["cubes"].as_array().unwrap().clone(),
+        points,
+    )
 }

@@ -251,3 +251,54 @@ fn a_run_whose_recordings_would_hold_only_the_static_scene_is_warned_about() {
         ],
     );
 }
+
+/// Pins a review finding: `--seed` given for a disturbance that draws nothing from it (none,
+/// or a sine) was accepted without a word, by `mvis run` and by `mvis disturbance`; a CMG's
+/// is not warned about.
+#[test]
+fn a_seed_that_changes_nothing_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let needle = "--seed 5 has no effect";
+    let quiet = dir.path().join("quiet.toml");
+    std::fs::write(&quiet, short_default(true)).unwrap();
+    let sine = dir.path().join("sine.toml");
+    std::fs::write(
+        &sine,
+        "title = \"sine\"\n[disturbance]\nkind = \"sine\"\nforce_n = [1.0, 0.0, 0.0]\nfrequency_hz = 10.0\n[simulation]\ndt_s = 1e-3\nduration_s = 0.5\n",
+    )
+    .unwrap();
+    let cmg = repo_path("scenarios/disturbance/hr16_wheel.toml");
+    for (command, scenario, warned) in [
+        ("run", quiet.as_path(), true),
+        ("disturbance", sine.as_path(), true),
+        ("disturbance", cmg.as_path(), false),
+    ] {
+        let out = dir.path().join(format!("out-{command}-{warned}"));
+        let o = run_mvis(
+            EXE,
+            &[
+                command,
+                scenario.to_str().unwrap(),
+                "--seed",
+                "5",
+                "--out",
+                out.to_str().unwrap(),
+                "--no-rerun",
+            ]
+            .into_iter()
+            .filter(|a| command == "run" || *a != "--no-rerun")
+            .collect::<Vec<_>>(),
+        );
+        assert_eq!(o.status.code(), Some(0), "{command}: {}", stderr(&o));
+        assert_eq!(
+            stderr(&o).contains(needle),
+            warned,
+            "{command} {}: {}",
+            scenario.display(),
+            stderr(&o)
+        );
+        if command == "run" {
+            assert!(summary_warnings(&out).iter().any(|w| w.contains(needle)));
+        }
+    }
+}

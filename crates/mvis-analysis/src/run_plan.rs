@@ -688,7 +688,14 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let steps = steps_f as u64;
     // The largest whole stride that keeps the rate (a rate faster than 1/dt records every step).
     let record_stride = ((1.0 / (record_rate_hz * dt) + 1e-9).floor() as u64).max(1);
-    let record_rate_hz = 1.0 / (record_stride as f64 * dt);
+    // The step was snapped so that the interval is whole steps: the rate is then the one
+    // asked for, up to the round-off of 1/(stride·dt) (1700.0000000000002 for 1700).
+    let stride_rate_hz = 1.0 / (record_stride as f64 * dt);
+    let record_rate_hz = if (stride_rate_hz - record_rate_hz).abs() <= 1e-9 * record_rate_hz {
+        record_rate_hz
+    } else {
+        stride_rate_hz
+    };
     if let Some(r) = requested_rate
         && r > record_rate_hz * (1.0 + 1e-9)
         && record_stride == 1

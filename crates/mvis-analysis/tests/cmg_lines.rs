@@ -227,3 +227,41 @@ fn free_bus_rigid_reference_carries_the_bus_share() {
     let got: f64 = r.lines[0].rigid_force_n;
     assert!((got / want - 1.0).abs() < 1e-6, "rigid {got} vs {want}");
 }
+
+/// Pins a review finding: `[recording] rate_hz = 1700` was planned, stated in summary.json
+/// and in run.mcap as 1700.0000000000002 Hz (1/(stride·dt) of the snapped step); the rate is
+/// the one asked for whenever the stride keeps it, and the stride's own where it cannot.
+#[test]
+fn a_record_rate_the_stride_keeps_is_stated_as_given() {
+    let line = "channels = [";
+    for (rate, want) in [(1700.0, 1700.0), (1600.0, 1600.0), (3000.0, 3000.0)] {
+        let sc = load(
+            "scenarios/default.toml",
+            "",
+            &[(line, &format!("rate_hz = {rate}\n{line}"))],
+        );
+        let plan = plan_run(&sc).unwrap();
+        assert_eq!(plan.record_rate_hz, want, "rate_hz = {rate}");
+        let stride_rate = 1.0 / (plan.record_stride as f64 * plan.dt_s);
+        assert!(
+            (stride_rate - want).abs() <= 1e-9 * want,
+            "{rate}: the stride gives {stride_rate} Hz"
+        );
+    }
+    // An explicit step that no stride fits: the stride's rate (every 3rd step of 1e-4 s).
+    let sc = load(
+        "scenarios/default.toml",
+        "",
+        &[
+            (line, &format!("rate_hz = 3000.0\n{line}")),
+            ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
+        ],
+    );
+    let plan = plan_run(&sc).unwrap();
+    assert_eq!(plan.record_stride, 3);
+    assert!(
+        (plan.record_rate_hz - 1.0 / 3e-4).abs() < 1e-9,
+        "{}",
+        plan.record_rate_hz
+    );
+}

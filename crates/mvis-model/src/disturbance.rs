@@ -318,6 +318,22 @@ pub fn resolve(
     }
 }
 
+/// The warning for a seed given as a load option (`--seed`) to a disturbance that draws
+/// nothing from it: only a CMG's harmonic and noise phases come from the seed, so a sine or
+/// no disturbance would run exactly as without it.
+pub fn unused_seed(d: &Disturbance, seed: Option<u64>) -> Option<String> {
+    let kind = match d {
+        Disturbance::Cmg(_) => return None,
+        Disturbance::Sine { .. } => "the disturbance is a sine (disturbance.kind = \"sine\")",
+        Disturbance::None => "there is no disturbance (no [disturbance], or kind = \"none\")",
+    };
+    seed.map(|s| {
+        format!(
+            "--seed {s} has no effect: {kind}, and only a CMG's harmonic and noise phases are drawn from the seed"
+        )
+    })
+}
+
 /// The flexible wheel of `[disturbance.wheel]` on the built CMG `model`: its rotor centre,
 /// its spin axis, speed and J_s at t = 0 (`None` without the table).
 pub fn resolve_wheel(

@@ -973,6 +973,7 @@ impl IsolatorScenario {
         }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
+        warnings.extend(crate::disturbance::unused_seed(&disturbance, options.seed));
         // Sensors that nothing reads: no disturbance run, and no transmissibility output.
         if !sensors.is_empty()
             && matches!(disturbance, crate::Disturbance::None)

@@ -486,7 +486,12 @@ impl McapRecorder {
         let mut texts = if !meta.time_series {
             vec![Self::text(
                 below,
-                "transmissibility results only: no motion is recorded".to_string(),
+                if meta.transmissibility {
+                    "the isolator at rest: transmissibility results only, no motion is recorded"
+                } else {
+                    "the isolator at rest: no motion and no transmissibility results are recorded"
+                }
+                .to_string(),
                 white,
                 14.0,
             )]
@@ -524,7 +529,7 @@ impl McapRecorder {
                 16.0,
             ));
         }
-        let cubes = if meta.base_moves {
+        let mut cubes: Vec<CubePrimitive> = if meta.base_moves {
             Vec::new()
         } else {
             meta.base_boxes
@@ -532,10 +537,37 @@ impl McapRecorder {
                 .map(|b| Self::cube(b, &b.pose, BASE_COLOR))
                 .collect()
         };
+        // Without time series no `/scene` frame draws the payload and the struts: they are
+        // drawn here, at rest (the struts grey: no tension is recorded).
+        let mut lines = Vec::new();
+        if !meta.time_series {
+            cubes.extend(
+                meta.payload_boxes
+                    .iter()
+                    .map(|b| Self::cube(b, &b.pose, PAYLOAD_COLOR)),
+            );
+            let rest = Isometry3::identity();
+            let mut points = Vec::with_capacity(12);
+            for (b, p) in crate::scene::strut_ends(meta, &rest, &rest) {
+                points.push(p3(&b));
+                points.push(p3(&p));
+            }
+            lines.push(LinePrimitive {
+                r#type: line_primitive::Type::LineList as i32,
+                pose: Some(pose(&rest)),
+                thickness: 0.006,
+                scale_invariant: false,
+                points,
+                color: Some(color([0.6, 0.6, 0.6, 1.0])),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            });
+        }
         SceneUpdate {
             deletions: Vec::new(),
             entities: vec![SceneEntity {
                 cubes,
+                lines,
                 texts,
                 ..Self::entity(meta, 0, "static")
             }],
@@ -549,7 +581,7 @@ impl McapRecorder {
         let payload_cubes = meta
             .payload_boxes
             .iter()
-            .map(|b| Self::cube(b, &(shown * b.pose), [0.85, 0.65, 0.2, 0.85]))
+            .map(|b| Self::cube(b, &(shown * b.pose), PAYLOAD_COLOR))
             .collect();
         let mut points = Vec::with_capacity(12);
         let mut colors = Vec::with_capacity(12);
@@ -656,6 +688,7 @@ impl McapRecorder {
 }
 
 const BASE_COLOR: [f64; 4] = [0.45, 0.47, 0.5, 1.0];
+const PAYLOAD_COLOR: [f64; 4] = [0.85, 0.65, 0.2, 0.85];
 
 impl Recorder for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), RecordError> {

@@ -14,6 +14,12 @@ pub(crate) fn disturbance(
 ) -> Result<(), Failure> {
     let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
     mvis_analysis::disturbance::check_disturbance(&sc)?;
+    if let (Some(w), false) = (
+        mvis_model::disturbance::unused_seed(&sc.disturbance, cli.seed),
+        cli.quiet,
+    ) {
+        eprintln!("warning: {}: {w}", scenario.display());
+    }
     let bar = progress(cli, 1, "evaluating disturbance");
     let run = mvis_analysis::disturbance::evaluate_disturbance(
         &sc.disturbance,
