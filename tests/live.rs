@@ -66,6 +66,7 @@ async def main():
                 decoded = classes[sid].FromString(msg[13:])
                 topic = subs[sid]["topic"]
                 counts[topic] = counts.get(topic, 0) + 1
+                out.setdefault("first", {}).setdefault(topic, t)
                 if topic != "/scene/static":
                     assert decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos == t, topic
                 if topic == "/struts":
@@ -261,6 +262,70 @@ asyncio.run(main())
     assert!(out.join("summary.json").exists() && out.join("run.rrd").exists());
 }
 
+/// `--live-wait`: a short run (2 s simulated, about a second of wall time) waits for its
+/// client, which connects 3 s after the server is up and sees the run from its first
+/// recorded frame; without the wait such a run was over before a client could connect.
+/// Ctrl-C during the wait stops the run before it starts: exit 130, run.mcap finalised
+/// incomplete with the reason, no summary.json.
+#[test]
+fn a_run_that_waits_for_its_client_is_seen_from_its_first_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 2.0);
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let out = dir.path().join("out");
+    let (mut child, url) = live_run(&sc, &out, &["--no-rerun", "--live-wait"]);
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run did not wait for its client"
+    );
+    assert!(!out.join("summary.json").exists());
+    let (ok, text, err) = run_python(&python, CLIENT, &[&url, "100"]);
+    let status = child.wait().unwrap();
+    assert!(ok, "client: {err}");
+    assert!(status.success(), "{status:?}");
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    let first_struts = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .find(|m| m.channel.topic == "/struts")
+        .unwrap()
+        .log_time;
+    assert_eq!(v["first"]["/struts"], first_struts, "{v}");
+    assert!(out.join("summary.json").exists());
+
+    // Interrupted while it waits.
+    let out = dir.path().join("stopped");
+    let (mut child, _) = live_run(&sc, &out, &["--no-rerun", "--live-wait"]);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{status:?}");
+    assert!(!out.join("summary.json").exists());
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let idx = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "run_status")
+        .unwrap();
+    let run_status = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    assert_eq!(run_status["complete"], "false");
+    assert!(
+        run_status["reason"].contains("while waiting for a live client"),
+        "{run_status:?}"
+    );
+    assert!(
+        !mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .any(|m| m.unwrap().channel.topic == "/struts"),
+        "nothing simulated"
+    );
+}
+
 #[test]
 fn live_needs_the_mcap_and_its_address_needs_live() {
     let dir = tempfile::tempdir().unwrap();
@@ -273,6 +338,7 @@ fn live_needs_the_mcap_and_its_address_needs_live() {
             "cannot be used with '--no-mcap'",
         ),
         (vec!["--live-addr", "127.0.0.1:9"], "--live <LIVE>"),
+        (vec!["--live-wait"], "--live <LIVE>"),
         (vec!["--live", "rerun"], "invalid value 'rerun'"),
         (
             vec!["--live", "foxglove", "--live-addr", "localhost"],

@@ -210,6 +210,7 @@ impl Scenario {
                     mcap,
                     rerun: false,
                     live: None,
+                    live_wait: false,
                 },
                 seed_in_title: None,
             };

@@ -32,6 +32,10 @@ pub struct Sinks {
     /// A Foxglove WebSocket during the run at this address (port 0: any free one), serving
     /// what run.mcap records (which it needs); the feature `live`.
     pub live: Option<std::net::SocketAddr>,
+    /// With `live`: the run waits, once the recordings have begun, until a client subscribes
+    /// (then half a second more, for the client's other panels to subscribe), so that the
+    /// client sees it from its first step.
+    pub live_wait: bool,
 }
 
 impl Sinks {
@@ -57,6 +61,9 @@ pub trait Observer: Sync {
     /// The live server is up at `url` (`ws://…`): to be shown even when notes are not (a
     /// port chosen by the system is known only from it).
     fn serving(&self, _url: &str) {}
+    /// The run waits for a live client to subscribe (`Sinks::live_wait`); called once, when
+    /// the wait begins.
+    fn waiting_for_client(&self) {}
     /// A loop of `total` units named `what` starts.
     fn begin(&self, _what: &str, _total: u64) {}
     /// `units` more units of the current loop are done.

@@ -155,13 +155,19 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
-/// Opens the recorders on a worker thread (formatting and compression overlap the run).
+/// Whether a live client has subscribed yet (`Sinks::live_wait`).
+pub(crate) type Subscribed = Box<dyn Fn() -> bool>;
+
+/// Opens the recorders on a worker thread (formatting and compression overlap the run), and
+/// with `sinks.live_wait` says whether a live client has subscribed.
 pub(crate) fn open_recorders(
     dir: &Path,
     sinks: Sinks,
     observer: &dyn Observer,
-) -> Result<mvis_record::BackgroundRecorders, RunError> {
+) -> Result<(mvis_record::BackgroundRecorders, Option<Subscribed>), RunError> {
     let mut v: Vec<Box<dyn mvis_record::Recorder>> = Vec::new();
+    #[allow(unused_mut)]
+    let mut subscribed: Option<Subscribed> = None;
     if sinks.live.is_some() && !sinks.mcap {
         return Err(RunError::BadInput(anyhow::anyhow!(
             "the live Foxglove server serves what run.mcap records: it needs run.mcap"
@@ -184,6 +190,10 @@ pub(crate) fn open_recorders(
                         observer.warning(&format!(
                             "the live server listens on every network interface ({addr}), with no authentication: anyone who can reach this machine can watch the run"
                         ));
+                    }
+                    if sinks.live_wait {
+                        let clients = mcap.live_clients();
+                        subscribed = Some(Box::new(move || clients.subscribed()));
                     }
                 }
                 Err(e) => {
@@ -215,8 +225,39 @@ pub(crate) fn open_recorders(
             dir.display()
         )));
     }
-    mvis_record::BackgroundRecorders::spawn(mvis_record::Recorders(v))
-        .map_err(|e| RunError::analysis("starting the recordings", e))
+    let rec = mvis_record::BackgroundRecorders::spawn(mvis_record::Recorders(v))
+        .map_err(|e| RunError::analysis("starting the recordings", e))?;
+    Ok((rec, subscribed))
+}
+
+/// Waits until a live client has subscribed, then half a second more (the client's other
+/// panels subscribe as the topics are advertised), polling the observer for an interrupt:
+/// an interrupted wait ends the recordings incomplete, before anything is simulated.
+fn wait_for_client(
+    subscribed: &Subscribed,
+    observer: &dyn Observer,
+    rec: &mut mvis_record::BackgroundRecorders,
+) -> Result<(), RunError> {
+    observer.waiting_for_client();
+    let poll = std::time::Duration::from_millis(20);
+    let mut grace = None;
+    loop {
+        if !observer.keep_going() {
+            return Err(abort(
+                observer,
+                rec,
+                RunError::Interrupted(
+                    "interrupted while waiting for a live client, before the run started".into(),
+                ),
+            ));
+        }
+        match grace {
+            None if subscribed() => grace = Some(std::time::Instant::now()),
+            Some(t) if t.elapsed() >= std::time::Duration::from_millis(500) => return Ok(()),
+            _ => {}
+        }
+        std::thread::sleep(poll);
+    }
 }
 
 /// Finalises the recorders and tells the observer.
@@ -296,9 +337,12 @@ impl PreparedRun<'_> {
             meta.title = format!("{} (--seed {seed})", meta.title);
         }
         let dt = plan.dt_s;
-        let mut rec = open_recorders(dir, options.sinks, observer)?;
+        let (mut rec, subscribed) = open_recorders(dir, options.sinks, observer)?;
         rec.begin(&meta)
             .map_err(|e| RunError::analysis("starting the recordings", e))?;
+        if let Some(subscribed) = &subscribed {
+            wait_for_client(subscribed, observer, &mut rec)?;
+        }
         let mut status = mvis_record::RunStatus::Complete;
         let cmg = if !sc.has_time_series() {
             None

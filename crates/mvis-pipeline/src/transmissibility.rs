@@ -204,7 +204,7 @@ fn run_transmissibility(
     observer: &dyn Observer,
 ) -> Result<TransmissibilityOnly, RunError> {
     remove_stale_outputs(dir)?;
-    let mut rec = open_recorders(dir, sinks, observer)?;
+    let (mut rec, _) = open_recorders(dir, sinks, observer)?;
     rec.begin(&run_meta(sc, None, dir))
         .map_err(|e| RunError::analysis("starting the recordings", e))?;
     let t = match transmissibility_part(sc, dir, observer) {

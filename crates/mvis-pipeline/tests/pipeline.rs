@@ -77,6 +77,7 @@ const MCAP_ONLY: RunOptions = RunOptions {
         mcap: true,
         rerun: false,
         live: None,
+        live_wait: false,
     },
     seed_in_title: None,
 };
@@ -178,6 +179,7 @@ fn a_stopped_sweep_records_what_stopped_it() {
         mcap: true,
         rerun: false,
         live: None,
+        live_wait: false,
     };
     let prepared = mvis_pipeline::prepare_transmissibility(&sc, sinks).unwrap();
     let err = prepared.execute(dir.path(), &log).err().unwrap();

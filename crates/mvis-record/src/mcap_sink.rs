@@ -159,6 +159,23 @@ impl Seek for Latched {
 struct Replay {
     scene_static: Mutex<Option<(Arc<Channel<SceneUpdate>>, SceneUpdate)>>,
     base: Mutex<Option<BaseTransform>>,
+    /// Whether a client has subscribed to any topic yet ([`LiveClients`]).
+    subscribed: std::sync::atomic::AtomicBool,
+}
+
+/// Whether a live client is watching: a handle on the server's subscriptions that outlives
+/// the recorder's move to its worker thread ([`McapRecorder::live_clients`]).
+#[cfg(feature = "live")]
+#[derive(Clone)]
+pub struct LiveClients(Arc<Replay>);
+
+#[cfg(feature = "live")]
+impl LiveClients {
+    /// Whether some client has subscribed to a topic (Foxglove subscribes to what its
+    /// panels show as the topics are advertised).
+    pub fn subscribed(&self) -> bool {
+        self.0.subscribed.load(std::sync::atomic::Ordering::Acquire)
+    }
 }
 
 /// A fixed base's transform: its channel, the message and its log time \[ns\].
@@ -172,6 +189,8 @@ impl foxglove::websocket::ServerListener for Replay {
         client: foxglove::websocket::Client,
         channel: foxglove::websocket::ChannelView,
     ) {
+        self.subscribed
+            .store(true, std::sync::atomic::Ordering::Release);
         // Called from the client's poll loop: a queued send, no blocking.
         match channel.topic() {
             "/scene/static" => {
@@ -374,6 +393,12 @@ impl McapRecorder {
         let port = server.port();
         self.live = Some(server);
         Ok(port)
+    }
+
+    /// The live server's subscriptions, to wait for a client before the run starts.
+    #[cfg(feature = "live")]
+    pub fn live_clients(&self) -> LiveClients {
+        LiveClients(self.replay.clone())
     }
 
     /// Closes the recording unfinished and removes its temporary file (a run that failed

@@ -143,7 +143,7 @@ enum Command {
     /// The main job: modes, the CMG (or sine) time-domain run and the transmissibility
     /// analyses of a scenario, into one folder, with a printed summary.
     #[command(
-        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json\n  mvis run --live foxglove                             # Foxglove: Open connection → ws://127.0.0.1:8765"
+        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json\n  mvis run --live foxglove                             # Foxglove: Open connection → ws://127.0.0.1:8765\n  mvis run --live foxglove --live-wait                 # starts once Foxglove has connected"
     )]
     Run {
         /// Isolator scenario TOML (default: scenarios/default.toml).
@@ -172,6 +172,11 @@ enum Command {
         /// printed, also with --quiet).
         #[arg(long, default_value = "127.0.0.1:8765", requires = "live")]
         live_addr: std::net::SocketAddr,
+        /// Wait for a live client before the run starts (until it subscribes to a topic,
+        /// then half a second for its other panels), so that it sees the run from its first
+        /// step. Ctrl-C stops the wait.
+        #[arg(long, requires = "live")]
+        live_wait: bool,
     },
     /// Transmissibility analyses of the scenario's [transmissibility] section:
     /// transmissibility.csv, summary.json and Bode plots.
@@ -459,6 +464,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             no_rerun,
             live,
             live_addr,
+            live_wait,
         } => {
             set_threads(*threads)?;
             let cli = &cli.with_seed(seed.seed);
@@ -471,6 +477,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
                     live: live.map(|Live::Foxglove| *live_addr),
+                    live_wait: *live_wait,
                 },
             )
         }
@@ -492,6 +499,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     mcap: !no_mcap,
                     rerun: !no_rerun,
                     live: None,
+                    live_wait: false,
                 },
             )
         }

@@ -109,6 +109,10 @@ impl Observer for Terminal<'_> {
             "live: Foxglove WebSocket on {url} (Foxglove: Open connection → Foxglove WebSocket); it stops when the run ends"
         );
     }
+    fn waiting_for_client(&self) {
+        // Even with --quiet: the run does nothing until a client comes, and says why.
+        eprintln!("live: waiting for a client to subscribe before the run starts (Ctrl-C to stop)");
+    }
     fn begin(&self, what: &str, total: u64) {
         *self.bar() = Some(progress(self.cli, total, what));
     }
