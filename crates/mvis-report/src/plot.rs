@@ -40,15 +40,27 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Drawing style.
     pub style: Style,
+    /// The palette slot of its colour: `None` takes the next free one (crosses take none,
+    /// they are black); `Some(k)` the k-th, taking none (curves of one quantity by several
+    /// methods share its colour and differ in style).
+    pub colour_slot: Option<usize>,
 }
 
 impl Series {
+    /// The series in the palette's slot `k` ([`Series::colour_slot`]).
+    pub fn in_slot(self, k: usize) -> Self {
+        Self {
+            colour_slot: Some(k),
+            ..self
+        }
+    }
     /// A solid series.
     pub fn solid(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Self {
             label: label.into(),
             points,
             style: Style::Solid,
+            colour_slot: None,
         }
     }
     /// A dashed series.
@@ -57,6 +69,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Dashed,
+            colour_slot: None,
         }
     }
     /// A marker series.
@@ -65,6 +78,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Markers,
+            colour_slot: None,
         }
     }
     /// A series of flagged points (black crosses).
@@ -73,6 +87,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Crosses,
+            colour_slot: None,
         }
     }
 }
@@ -206,6 +221,8 @@ macro_rules! draw_into {
         for s in &chart.series {
             let color = if s.style == Style::Crosses {
                 BLACK
+            } else if let Some(k) = s.colour_slot {
+                PALETTE[k % PALETTE.len()]
             } else {
                 let c = PALETTE[slot % PALETTE.len()];
                 slot += 1;

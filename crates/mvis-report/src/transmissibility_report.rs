@@ -587,6 +587,96 @@ fn amplitudes(points: &[Point]) -> Vec<f64> {
     a
 }
 
+/// A method's curve style: linear solid, equivalent linear dashed, time domain markers,
+/// harmonic balance solid.
+fn method_series(m: Method, label: String, pts: Vec<(f64, f64)>) -> Series {
+    match m {
+        Method::Linear => Series::solid(label, pts),
+        Method::EquivalentLinear => Series::dashed(label, pts),
+        Method::TimeDomain => Series::markers(label, pts),
+        Method::HarmonicBalance => Series::solid(label, pts),
+    }
+}
+
+/// The overview's magnitude and phase charts of `pairs` (input, output): a colour per pair
+/// and a style per method ([`method_series`]), every method computed (it drew the first
+/// method only), the nonlinear ones at the first amplitude of a family; harmonic balance's
+/// unstable solutions marked with crosses; failed points (no value) left out.
+fn overview(
+    kind: Kind,
+    points: &[Point],
+    title: &str,
+    pairs: &[(usize, usize)],
+    pair_label: impl Fn(usize, usize) -> String,
+) -> [Chart; 2] {
+    let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
+    methods.sort();
+    methods.dedup();
+    let amps = amplitudes(points);
+    let a0 = amps.first().copied().unwrap_or(0.0);
+    let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
+    let family = amps.len() > 1 && methods.iter().any(|&m| m != Method::Linear);
+    let unit = match kind {
+        Kind::Force => "|T_F|",
+        Kind::Motion => "|T_X|",
+    };
+    let mut mag = Chart::new(
+        format!(
+            "{title}: {} transmissibility ({}{})",
+            kind.as_str(),
+            names.join(", "),
+            if family {
+                format!("; nonlinear at {a0}")
+            } else {
+                String::new()
+            }
+        ),
+        "frequency [Hz]",
+        format!("{unit} [dB]"),
+        Vec::new(),
+    );
+    let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
+    mag.log_x = true;
+    ph.log_x = true;
+    let db = |p: &&Point| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10());
+    let deg = |p: &&Point| (p.frequency_hz, p.value.arg().to_degrees());
+    for (k, &(j, o)) in pairs.iter().enumerate() {
+        for &m in &methods {
+            let c: Vec<&Point> = curve(points, m, a0, j, o)
+                .into_iter()
+                .filter(|p| p.value.is_finite())
+                .collect();
+            if c.is_empty() {
+                continue;
+            }
+            let label = if methods.len() > 1 {
+                format!("{} {}", pair_label(j, o), m.as_str())
+            } else {
+                pair_label(j, o)
+            };
+            mag.series
+                .push(method_series(m, label.clone(), c.iter().map(db).collect()).in_slot(k));
+            ph.series
+                .push(method_series(m, label.clone(), c.iter().map(deg).collect()).in_slot(k));
+            let unstable: Vec<&Point> = c
+                .iter()
+                .copied()
+                .filter(|p| p.stable == Some(false))
+                .collect();
+            if !unstable.is_empty() {
+                let label = format!("{label}: unstable (Floquet)");
+                mag.series.push(Series::crosses(
+                    label.clone(),
+                    unstable.iter().map(db).collect(),
+                ));
+                ph.series
+                    .push(Series::crosses(label, unstable.iter().map(deg).collect()));
+            }
+        }
+    }
+    [mag, ph]
+}
+
 /// Bode charts (magnitude in dB and phase in degrees over log frequency) of the diagonal
 /// pairs: one figure per input axis with every method, plus an overview of all diagonal
 /// pairs. Returns (file name, SVG).
@@ -613,12 +703,6 @@ pub fn bode_svgs(
             .filter(|p| p.value.is_finite())
             .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
             .collect::<Vec<_>>()
-    };
-    let style = |m: Method, label: String, pts: Vec<(f64, f64)>| match m {
-        Method::Linear => Series::solid(label, pts),
-        Method::EquivalentLinear => Series::dashed(label, pts),
-        Method::TimeDomain => Series::markers(label, pts),
-        Method::HarmonicBalance => Series::solid(label, pts),
     };
     let mut out = Vec::new();
     let unit = match kind {
@@ -660,8 +744,10 @@ pub fn bode_svgs(
                 } else {
                     m.as_str().to_string()
                 };
-                mag.series.push(style(m, label.clone(), mag_series(&c)));
-                ph.series.push(style(m, label.clone(), phase_series(&c)));
+                mag.series
+                    .push(method_series(m, label.clone(), mag_series(&c)));
+                ph.series
+                    .push(method_series(m, label.clone(), phase_series(&c)));
                 // Harmonic balance's unstable periodic solutions, marked on the curve: a run
                 // does not settle on them.
                 let unstable: Vec<&Point> = c
@@ -686,25 +772,12 @@ pub fn bode_svgs(
     if let Some(svg) = amplitude_family_svg(kind, points, title)? {
         out.push((format!("amplitude_family_{}.svg", kind.as_str()), svg));
     }
-    // Overview: the diagonal pairs of the first method (linear if present).
-    if let Some(&m) = methods.first().filter(|_| !diagonal.is_empty()) {
-        let mut mag = Chart::new(
-            format!(
-                "{title}: {} transmissibility, diagonal ({})",
-                kind.as_str(),
-                m.as_str()
-            ),
-            "frequency [Hz]",
-            format!("{unit} [dB]"),
-            Vec::new(),
-        );
-        mag.log_x = true;
-        for &j in &diagonal {
-            mag.series.push(Series::solid(
-                format!("{} → {}", axes[j], axes[j]),
-                mag_series(&curve(points, m, amplitudes(points)[0], j, j)),
-            ));
-        }
+    // Overview: the diagonal pairs (magnitude).
+    if !diagonal.is_empty() {
+        let pairs: Vec<(usize, usize)> = diagonal.iter().map(|&j| (j, j)).collect();
+        let [mag, _] = overview(kind, points, title, &pairs, |j, o| {
+            format!("{} → {}", axes[j], axes[o])
+        });
         out.push((
             format!("bode_{}.svg", kind.as_str()),
             render_svg(&[mag], 1000, 520)?,
@@ -911,29 +984,11 @@ pub fn write_transmissibility(
     let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
     inputs.sort();
     inputs.dedup();
-    let m = points
-        .iter()
-        .map(|p| p.method)
-        .min()
-        .unwrap_or(Method::Linear);
-    let mut mag = Chart::new(
-        format!(
-            "{title}: {} transmissibility ({})",
-            kind.as_str(),
-            m.as_str()
-        ),
-        "frequency [Hz]",
-        "|T| [dB]",
-        Vec::new(),
-    );
-    let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
-    mag.log_x = true;
-    ph.log_x = true;
-    let Some(&a0) = amplitudes(points).first() else {
+    if points.is_empty() {
         return Err(ReportError::Plot(
             "no transmissibility points to plot".into(),
         ));
-    };
+    }
     // The diagonal pairs; without any (outputs left them out), every pair computed.
     let mut pairs: Vec<(usize, usize)> = inputs
         .iter()
@@ -945,22 +1000,9 @@ pub fn write_transmissibility(
         pairs.sort_unstable();
         pairs.dedup();
     }
-    for &(j, o) in &pairs {
-        let c = curve(points, m, a0, j, o);
-        let label = format!("{} → {}", axes[j], output_name(kind, sensor_outputs, o));
-        mag.series.push(Series::solid(
-            label.clone(),
-            c.iter()
-                .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
-                .collect(),
-        ));
-        ph.series.push(Series::solid(
-            label,
-            c.iter()
-                .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
-                .collect(),
-        ));
-    }
+    let [mag, ph] = overview(kind, points, title, &pairs, |j, o| {
+        format!("{} → {}", axes[j], output_name(kind, sensor_outputs, o))
+    });
     crate::plot::render_png(
         &[mag, ph],
         1000,
@@ -973,6 +1015,7 @@ pub fn write_transmissibility(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::plot::Style;
     use num_complex::Complex64;
 
     fn point(method: Method, value: Complex64, settled: bool, stable: Option<bool>) -> Point {
@@ -1128,5 +1171,64 @@ mod tests {
             "{added:?}"
         );
         assert_eq!(svg.matches("<circle").count(), 0, "crosses, not circles");
+    }
+
+    /// Pins a review finding: the overview (bode_force.svg, and bode_force.png, the image
+    /// run.mcap's `/transmissibility/bode` and run.rrd show) drew the first method only, so a
+    /// run's time-domain points were in no image a viewer shows. Each pair now has every
+    /// method, in the pair's colour, a style per method.
+    #[test]
+    fn the_overview_draws_every_method_in_its_pairs_colour() {
+        let mut pts = Vec::new();
+        for (input, v) in [(0, 1.0), (2, 2.0)] {
+            for (method, scale) in [(Method::Linear, 1.0), (Method::TimeDomain, 1.01)] {
+                for k in 0..4 {
+                    pts.push(Point {
+                        input,
+                        output: input,
+                        frequency_hz: 10.0 + k as f64,
+                        ..point(method, Complex64::new(v * scale, 0.0), true, None)
+                    });
+                }
+            }
+        }
+        let [mag, ph] = overview(Kind::Force, &pts, "t", &[(0, 0), (2, 2)], |j, o| {
+            format!("{j}{o}")
+        });
+        let got: Vec<(String, Style, Option<usize>)> = mag
+            .series
+            .iter()
+            .map(|s| (s.label.clone(), s.style, s.colour_slot))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("00 linear".to_string(), Style::Solid, Some(0)),
+                ("00 time_domain".to_string(), Style::Markers, Some(0)),
+                ("22 linear".to_string(), Style::Solid, Some(1)),
+                ("22 time_domain".to_string(), Style::Markers, Some(1)),
+            ]
+        );
+        assert_eq!(ph.series.len(), 4);
+        // The values: the time-domain curve of fz is 20·log10(2.02) dB.
+        assert!((mag.series[3].points[0].1 - 20.0 * 2.02f64.log10()).abs() < 1e-12);
+        assert!(mag.title.contains("(linear, time_domain)"), "{}", mag.title);
+        let svg = bode_svgs(Kind::Force, &pts, "t")
+            .unwrap()
+            .into_iter()
+            .find(|(n, _)| n == "bode_force.svg")
+            .unwrap()
+            .1;
+        for label in [
+            "fx → fx time_domain",
+            "fz → fz linear",
+            "fz → fz time_domain",
+        ] {
+            assert!(svg.contains(label), "{label}");
+        }
+        // A failed point (no value) is left out, not drawn at 1e-300.
+        pts[0].value = Complex64::new(f64::NAN, f64::NAN);
+        let [mag, _] = overview(Kind::Force, &pts, "t", &[(0, 0)], |j, o| format!("{j}{o}"));
+        assert_eq!(mag.series[0].points.len(), 3);
     }
 }
