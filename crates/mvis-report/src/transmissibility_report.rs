@@ -587,6 +587,20 @@ fn amplitudes(points: &[Point]) -> Vec<f64> {
     a
 }
 
+/// An empty Bode figure: the magnitude chart (`title`, |T| in dB) over the phase chart,
+/// both over log frequency.
+fn bode_charts(kind: Kind, title: String) -> [Chart; 2] {
+    let unit = match kind {
+        Kind::Force => "|T_F|",
+        Kind::Motion => "|T_X|",
+    };
+    let mut mag = Chart::new(title, "frequency [Hz]", format!("{unit} [dB]"), Vec::new());
+    let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
+    mag.log_x = true;
+    ph.log_x = true;
+    [mag, ph]
+}
+
 /// A method's curve style: linear solid, equivalent linear dashed, time domain markers,
 /// harmonic balance solid.
 fn method_series(m: Method, label: String, pts: Vec<(f64, f64)>) -> Series {
@@ -616,11 +630,8 @@ fn overview(
     let a0 = amps.first().copied().unwrap_or(0.0);
     let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
     let family = amps.len() > 1 && methods.iter().any(|&m| m != Method::Linear);
-    let unit = match kind {
-        Kind::Force => "|T_F|",
-        Kind::Motion => "|T_X|",
-    };
-    let mut mag = Chart::new(
+    let [mut mag, mut ph] = bode_charts(
+        kind,
         format!(
             "{title}: {} transmissibility ({}{})",
             kind.as_str(),
@@ -631,13 +642,7 @@ fn overview(
                 String::new()
             }
         ),
-        "frequency [Hz]",
-        format!("{unit} [dB]"),
-        Vec::new(),
     );
-    let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
-    mag.log_x = true;
-    ph.log_x = true;
     let db = |p: &&Point| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10());
     let deg = |p: &&Point| (p.frequency_hz, p.value.arg().to_degrees());
     for (k, &(j, o)) in pairs.iter().enumerate() {
@@ -705,10 +710,6 @@ pub fn bode_svgs(
             .collect::<Vec<_>>()
     };
     let mut out = Vec::new();
-    let unit = match kind {
-        Kind::Force => "|T_F|",
-        Kind::Motion => "|T_X|",
-    };
     // The diagonal pairs computed (`[transmissibility] outputs` may leave an input's own axis
     // out: no empty plot for it).
     let diagonal: Vec<usize> = inputs
@@ -717,15 +718,10 @@ pub fn bode_svgs(
         .filter(|&j| points.iter().any(|p| p.input == j && p.output == j))
         .collect();
     for &j in &diagonal {
-        let mut mag = Chart::new(
+        let [mut mag, mut ph] = bode_charts(
+            kind,
             format!("{title}: {} {} → {}", kind.as_str(), axes[j], axes[j]),
-            "frequency [Hz]",
-            format!("{unit} [dB]"),
-            Vec::new(),
         );
-        let mut ph = Chart::new("phase", "frequency [Hz]", "phase [deg]", Vec::new());
-        mag.log_x = true;
-        ph.log_x = true;
         let amps = amplitudes(points);
         for &m in &methods {
             // The linear FRF does not depend on the amplitude: one curve.
