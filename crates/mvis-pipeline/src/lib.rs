@@ -43,6 +43,17 @@ impl Sinks {
     pub fn any(self) -> bool {
         self.mcap || self.rerun
     }
+
+    /// The recordings written, for messages: "run.mcap and run.rrd", "run.mcap", "run.rrd"
+    /// (the Python package writes run.mcap only).
+    pub fn names(self) -> &'static str {
+        match (self.mcap, self.rerun) {
+            (true, true) => "run.mcap and run.rrd",
+            (true, false) => "run.mcap",
+            (false, true) => "run.rrd",
+            (false, false) => "no recordings",
+        }
+    }
 }
 
 /// What a run tells its front end while it goes. Every method has a silent default.

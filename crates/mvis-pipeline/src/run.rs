@@ -58,9 +58,11 @@ pub fn prepare_run<'a>(
     warnings.extend(plan.warnings.iter().map(|w| w.message.clone()));
     let runs = sc.has_time_series();
     if options.sinks.any() && !runs && !sc.records_transmissibility() {
-        warnings.push(
-            "the scenario has no [disturbance] (no time series) and no transmissibility results reach the recordings (no [transmissibility], or [recording] channels leaves it out): run.mcap and run.rrd hold the static scene only; use --no-mcap --no-rerun".to_string(),
-        );
+        warnings.push(format!(
+            "the scenario has no [disturbance] (no time series) and no transmissibility results reach the recordings (no [transmissibility], or [recording] channels leaves it out): {} hold{} the static scene only; write no recordings (the CLI's --no-mcap --no-rerun, Python's run(mcap=False))",
+            options.sinks.names(),
+            if options.sinks.mcap && options.sinks.rerun { "" } else { "s" }
+        ));
     }
     for w in &warnings {
         observer.warning(w);
