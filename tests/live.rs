@@ -326,6 +326,87 @@ fn a_run_that_waits_for_its_client_is_seen_from_its_first_frame() {
     );
 }
 
+/// Pins two review findings. A `--live-wait` run whose recordings advertise nothing before
+/// the run (here `[recording] channels = ["transmissibility"]`: its topics appear only once
+/// the sweep has points) waited for ever, no client being able to subscribe; it now starts
+/// two seconds after a client connects. And the transmissibility results, sent in a burst
+/// on topics advertised only then, reached a client that subscribed as they were advertised
+/// in 0 to 81 of 100 messages; they are now sent again to each client as it subscribes.
+#[test]
+fn late_transmissibility_topics_reach_a_live_client_and_do_not_hold_the_wait() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/",
+            &format!("\"{}/", repo_path("models").display()),
+        )
+        .replace("duration_s = 4.0", "duration_s = 1.5")
+        .replace("settle_s = 1.0", "settle_s = 0.5")
+        .replace("points = 50", "points = 20")
+        .replace(
+            "methods = [\"linear\", \"time_domain\"]",
+            "methods = [\"linear\"]",
+        );
+    let channels = text
+        .lines()
+        .find(|l| l.starts_with("channels = "))
+        .unwrap()
+        .to_string();
+    let sc = dir.path().join("late.toml");
+    std::fs::write(
+        &sc,
+        text.replace(&channels, "channels = [\"transmissibility\"]"),
+    )
+    .unwrap();
+    let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
+    let out = dir.path().join("out");
+    let (mut child, url) = live_run(&sc, &out, &["--no-rerun", "--live-wait"]);
+    let client = r#"
+import asyncio, json, struct, sys, websockets
+async def main():
+    ws = await websockets.connect(sys.argv[1], subprotocols=["foxglove.sdk.v1"], max_size=None)
+    topics, counts, frequencies = {}, {}, set()
+    try:
+        while True:
+            m = await asyncio.wait_for(ws.recv(), 120)
+            if isinstance(m, str):
+                m = json.loads(m)
+                if m["op"] == "advertise":
+                    subs = []
+                    for c in m["channels"]:
+                        topics[len(topics) + 1] = c["topic"]
+                        subs.append({"id": len(topics), "channelId": c["id"]})
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            elif m[0] == 1:
+                sid, t = struct.unpack_from("<IQ", m, 1)
+                topic = topics[sid]
+                counts[topic] = counts.get(topic, 0) + 1
+                if topic == "/transmissibility":
+                    frequencies.add(t)
+    except websockets.ConnectionClosed:
+        pass
+    print(json.dumps({"counts": counts, "distinct": len(frequencies)}))
+asyncio.run(main())
+"#;
+    let (ok, text, err) = run_python(&python, client, &[&url]);
+    let status = child.wait().unwrap();
+    assert!(ok, "client: {err}");
+    assert!(status.success(), "{status:?}");
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    // 20 frequencies of one method, each a message (rarely one twice: a point sent in the
+    // microseconds between the subscription and its replay).
+    assert_eq!(v["distinct"], 20, "{v}");
+    assert!(
+        v["counts"]["/transmissibility"].as_u64().unwrap() >= 20,
+        "{v}"
+    );
+    assert!(
+        v["counts"]["/transmissibility/bode"].as_u64().unwrap() >= 1,
+        "{v}"
+    );
+}
+
 #[test]
 fn live_needs_the_mcap_and_its_address_needs_live() {
     let dir = tempfile::tempdir().unwrap();

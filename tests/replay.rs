@@ -1073,6 +1073,38 @@ fn a_transmissibility_recording_states_no_run_facts_and_opens_on_its_results() {
     );
 }
 
+/// Pins a review finding: without time series, a base that moves (prescribed, or a free
+/// bus) was drawn by no message (the `/scene` frames draw a moving base, and there are
+/// none): the struts hung from nothing. The static scene draws it at rest.
+#[test]
+fn a_moving_base_without_time_series_is_drawn_at_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let o = run_mvis(
+        EXE,
+        &[
+            "transmissibility",
+            repo_path("scenarios/launch/sine_qualification.toml")
+                .to_str()
+                .unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rerun",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, cubes, struts) = static_scene(&out.join("run.mcap"));
+    let colour = |c: &serde_json::Value, k: &str| c["color"][k].as_f64().unwrap();
+    let base = cubes
+        .iter()
+        .filter(|c| (colour(c, "r") - 0.45).abs() < 1e-6 && (colour(c, "g") - 0.47).abs() < 1e-6)
+        .count();
+    assert!(base >= 1, "no base box: {cubes:?}");
+    assert!(cubes.len() > base, "and the payload");
+    assert_eq!(struts.len(), 12);
+}
+
 /// A run.mcap's `/scene/static`: its first text, its cubes and its strut lines' points.
 fn static_scene(mcap_path: &Path) -> (String, Vec<serde_json::Value>, Vec<serde_json::Value>) {
     let statics = messages(mcap_path, "/scene/static");

@@ -157,8 +157,8 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
-/// Whether a live client has subscribed yet (`Sinks::live_wait`).
-pub(crate) type Subscribed = Box<dyn Fn() -> bool>;
+/// Whether a live client has (connected, subscribed) yet (`Sinks::live_wait`).
+pub(crate) type Subscribed = Box<dyn Fn() -> (bool, bool)>;
 
 /// Opens the recorders on a worker thread (formatting and compression overlap the run), and
 /// with `sinks.live_wait` says whether a live client has subscribed.
@@ -195,7 +195,9 @@ pub(crate) fn open_recorders(
                     }
                     if sinks.live_wait {
                         let clients = mcap.live_clients();
-                        subscribed = Some(Box::new(move || clients.subscribed()));
+                        subscribed = Some(Box::new(move || {
+                            (clients.connected(), clients.subscribed())
+                        }));
                     }
                 }
                 Err(e) => {
@@ -233,8 +235,11 @@ pub(crate) fn open_recorders(
 }
 
 /// Waits until a live client has subscribed, then half a second more (the client's other
-/// panels subscribe as the topics are advertised), polling the observer for an interrupt:
-/// an interrupted wait ends the recordings incomplete, before anything is simulated.
+/// panels subscribe as the topics are advertised), or until one has been connected for two
+/// seconds without subscribing (nothing it shows is advertised before the run: a run that
+/// records only the transmissibility waited for ever), polling the observer for an
+/// interrupt: an interrupted wait ends the recordings incomplete, before anything is
+/// simulated.
 fn wait_for_client(
     subscribed: &Subscribed,
     observer: &dyn Observer,
@@ -242,7 +247,7 @@ fn wait_for_client(
 ) -> Result<(), RunError> {
     observer.waiting_for_client();
     let poll = std::time::Duration::from_millis(20);
-    let mut grace = None;
+    let (mut grace, mut connected_at) = (None, None);
     loop {
         if !observer.keep_going() {
             return Err(abort(
@@ -253,10 +258,18 @@ fn wait_for_client(
                 ),
             ));
         }
-        match grace {
-            None if subscribed() => grace = Some(std::time::Instant::now()),
-            Some(t) if t.elapsed() >= std::time::Duration::from_millis(500) => return Ok(()),
-            _ => {}
+        let (connected, subscribed) = subscribed();
+        if connected && connected_at.is_none() {
+            connected_at = Some(std::time::Instant::now());
+        }
+        if subscribed && grace.is_none() {
+            grace = Some(std::time::Instant::now());
+        }
+        let after = |t: Option<std::time::Instant>, ms| {
+            t.is_some_and(|t| t.elapsed() >= std::time::Duration::from_millis(ms))
+        };
+        if after(grace, 500) || (grace.is_none() && after(connected_at, 2000)) {
+            return Ok(());
         }
         std::thread::sleep(poll);
     }

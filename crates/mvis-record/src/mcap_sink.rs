@@ -161,6 +161,19 @@ struct Replay {
     base: Mutex<Option<BaseTransform>>,
     /// Whether a client has subscribed to any topic yet ([`LiveClients`]).
     subscribed: std::sync::atomic::AtomicBool,
+    /// Whether a client has connected yet ([`LiveClients`]).
+    connected: std::sync::atomic::AtomicBool,
+    /// The transmissibility results as sent (a burst after the run, on topics advertised only
+    /// then: a client subscribing a few ms later missed them all), sent again to each client
+    /// as it subscribes to their topic.
+    results: Mutex<Vec<LiveResult>>,
+}
+
+/// A transmissibility message kept for late subscribers, with its log time \[ns\].
+#[cfg(feature = "live")]
+enum LiveResult {
+    Point(Arc<RawChannel>, Vec<u8>, u64),
+    Bode(Arc<Channel<CompressedImage>>, Box<CompressedImage>, u64),
 }
 
 /// Whether a live client is watching: a handle on the server's subscriptions that outlives
@@ -176,6 +189,11 @@ impl LiveClients {
     pub fn subscribed(&self) -> bool {
         self.0.subscribed.load(std::sync::atomic::Ordering::Acquire)
     }
+
+    /// Whether some client has connected.
+    pub fn connected(&self) -> bool {
+        self.0.connected.load(std::sync::atomic::Ordering::Acquire)
+    }
 }
 
 /// A fixed base's transform: its channel, the message and its log time \[ns\].
@@ -184,6 +202,11 @@ type BaseTransform = (Arc<Channel<FrameTransform>>, FrameTransform, u64);
 
 #[cfg(feature = "live")]
 impl foxglove::websocket::ServerListener for Replay {
+    fn on_client_connect(&self) {
+        self.connected
+            .store(true, std::sync::atomic::Ordering::Release);
+    }
+
     fn on_subscribe(
         &self,
         client: foxglove::websocket::Client,
@@ -205,6 +228,23 @@ impl foxglove::websocket::ServerListener for Replay {
                     && let Some((c, m, t)) = g.as_ref()
                 {
                     c.log_with_meta_to_sink(m, at(*t), client.sink_id());
+                }
+            }
+            // The subscription takes effect just before this call: a result sent in between
+            // reaches the client twice (a window of microseconds; never none).
+            topic @ ("/transmissibility" | "/transmissibility/bode") => {
+                if let Ok(g) = self.results.lock() {
+                    for r in g.iter() {
+                        match r {
+                            LiveResult::Point(c, bytes, t) if topic == "/transmissibility" => {
+                                c.log_with_meta_to_sink(bytes, at(*t), client.sink_id());
+                            }
+                            LiveResult::Bode(c, m, t) if topic == "/transmissibility/bode" => {
+                                c.log_with_meta_to_sink(m, at(*t), client.sink_id());
+                            }
+                            _ => {}
+                        }
+                    }
                 }
             }
             _ => {}
@@ -232,7 +272,7 @@ pub struct McapRecorder {
     /// Each recorded sensor's `/sensor/<name>`, in `RunMeta::sensors`' order.
     sensors: Vec<Series>,
     transmissibility_channel: Option<Arc<RawChannel>>,
-    bode: Option<Channel<CompressedImage>>,
+    bode: Option<Arc<Channel<CompressedImage>>>,
     encoder: Encoder,
     /// The live server ([`McapRecorder::serve_live`]), stopped by [`Recorder::finish`].
     #[cfg(feature = "live")]
@@ -500,7 +540,7 @@ impl McapRecorder {
         }
     }
 
-    /// `/scene/static`, written once: the base (unless it moves), the legend and the strut
+    /// `/scene/static`, written once: the base (unless it moves in `/scene`), the legend and the strut
     /// labels (0–5, in the plots' strut colours, a third of the way up each strut at rest).
     fn scene_static(meta: &RunMeta) -> SceneUpdate {
         let (centre, radius) = crate::scene::extent(meta);
@@ -554,7 +594,8 @@ impl McapRecorder {
                 16.0,
             ));
         }
-        let mut cubes: Vec<CubePrimitive> = if meta.base_moves {
+        // A moving base is drawn by the `/scene` frames; without them, at rest here.
+        let mut cubes: Vec<CubePrimitive> = if meta.base_moves && meta.time_series {
             Vec::new()
         } else {
             meta.base_boxes
@@ -856,7 +897,7 @@ impl Recorder for McapRecorder {
                 "mvis.TransmissibilityPoint",
                 transmissibility_schema()?,
             )?);
-            self.bode = Some(self.typed("/transmissibility/bode"));
+            self.bode = Some(Arc::new(self.typed("/transmissibility/bode")));
         }
         let Some(channel) = self.transmissibility_channel.clone() else {
             return Ok(());
@@ -931,19 +972,37 @@ impl Recorder for McapRecorder {
                     }
                 })?;
             }
+            // Logged and kept under one lock, message by message, so that a client
+            // subscribing meanwhile is sent each either live or again, not neither.
+            #[cfg(feature = "live")]
+            let mut kept = self
+                .live
+                .as_ref()
+                .and_then(|_| self.replay.results.lock().ok());
             channel.log_with_meta(enc.bytes(), at(t));
+            #[cfg(feature = "live")]
+            if let Some(k) = kept.as_mut() {
+                k.push(LiveResult::Point(channel.clone(), enc.bytes().to_vec(), t));
+            }
         }
         if let (Some(png), Some(bode)) = (&tr.bode_png, &self.bode) {
             t += 1;
-            bode.log_with_meta(
-                &CompressedImage {
-                    timestamp: Some(stamp(t)),
-                    frame_id: "bode".into(),
-                    data: foxglove::bytes::Bytes::copy_from_slice(png),
-                    format: "png".into(),
-                },
-                at(t),
-            );
+            let image = CompressedImage {
+                timestamp: Some(stamp(t)),
+                frame_id: "bode".into(),
+                data: foxglove::bytes::Bytes::copy_from_slice(png),
+                format: "png".into(),
+            };
+            #[cfg(feature = "live")]
+            let mut kept = self
+                .live
+                .as_ref()
+                .and_then(|_| self.replay.results.lock().ok());
+            bode.log_with_meta(&image, at(t));
+            #[cfg(feature = "live")]
+            if let Some(k) = kept.as_mut() {
+                k.push(LiveResult::Bode(bode.clone(), Box::new(image), t));
+            }
         }
         self.last_ns = t;
         self.check()

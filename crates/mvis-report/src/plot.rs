@@ -26,6 +26,9 @@ pub enum Style {
     Dashed,
     /// Circle markers, no line (expected spectral lines, sampled points).
     Markers,
+    /// Square markers, no line (harmonic balance's periodic solutions, told apart from the
+    /// linear curve they lie on).
+    Squares,
     /// Black crosses, no line, outside the palette's rotation (points flagged on a curve,
     /// such as harmonic balance's unstable solutions: the other curves keep their colours).
     Crosses,
@@ -40,17 +43,34 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Drawing style.
     pub style: Style,
-    /// The palette slot of its colour: `None` takes the next free one (crosses take none,
-    /// they are black); `Some(k)` the k-th, taking none (curves of one quantity by several
-    /// methods share its colour and differ in style).
-    pub colour_slot: Option<usize>,
+    /// Its colour.
+    pub colour: Colour,
+}
+
+/// A series' colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Colour {
+    /// The palette's next free slot (crosses take none: they are black).
+    Next,
+    /// The palette's k-th slot, taking none (curves of one quantity by several methods share
+    /// its colour and differ in style).
+    Slot(usize),
+    /// Grey, taking no slot (a legend key of a style).
+    Grey,
 }
 
 impl Series {
-    /// The series in the palette's slot `k` ([`Series::colour_slot`]).
+    /// The series in the palette's slot `k` ([`Colour::Slot`]).
     pub fn in_slot(self, k: usize) -> Self {
         Self {
-            colour_slot: Some(k),
+            colour: Colour::Slot(k),
+            ..self
+        }
+    }
+    /// The series in grey ([`Colour::Grey`]).
+    pub fn grey(self) -> Self {
+        Self {
+            colour: Colour::Grey,
             ..self
         }
     }
@@ -60,7 +80,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Solid,
-            colour_slot: None,
+            colour: Colour::Next,
         }
     }
     /// A dashed series.
@@ -69,7 +89,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Dashed,
-            colour_slot: None,
+            colour: Colour::Next,
         }
     }
     /// A marker series.
@@ -78,7 +98,16 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Markers,
-            colour_slot: None,
+            colour: Colour::Next,
+        }
+    }
+    /// A series of square markers.
+    pub fn squares(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            style: Style::Squares,
+            colour: Colour::Next,
         }
     }
     /// A series of flagged points (black crosses).
@@ -87,7 +116,7 @@ impl Series {
             label: label.into(),
             points,
             style: Style::Crosses,
-            colour_slot: None,
+            colour: Colour::Next,
         }
     }
 }
@@ -219,14 +248,15 @@ macro_rules! draw_into {
         // Crosses take no palette slot: flagging a point does not recolour the next curves.
         let mut slot = 0;
         for s in &chart.series {
-            let color = if s.style == Style::Crosses {
-                BLACK
-            } else if let Some(k) = s.colour_slot {
-                PALETTE[k % PALETTE.len()]
-            } else {
-                let c = PALETTE[slot % PALETTE.len()];
-                slot += 1;
-                c
+            let color = match s.colour {
+                _ if s.style == Style::Crosses => BLACK,
+                Colour::Slot(k) => PALETTE[k % PALETTE.len()],
+                Colour::Grey => RGBColor(90, 90, 90),
+                Colour::Next => {
+                    let c = PALETTE[slot % PALETTE.len()];
+                    slot += 1;
+                    c
+                }
             };
             let style = color.stroke_width(2);
             let pts = s.points.iter().copied().filter(|(x, y)| {
@@ -238,30 +268,61 @@ macro_rules! draw_into {
             let legend = move |(x, y): (i32, i32)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             };
+            // A series without a label has no legend entry (curves a key explains).
+            let labelled = !s.label.is_empty();
             match s.style {
                 Style::Solid => {
-                    ctx.draw_series(LineSeries::new(pts, style))
-                        .map_err(|e| e.to_string())?
-                        .label(s.label.clone())
-                        .legend(legend);
+                    let anno = ctx
+                        .draw_series(LineSeries::new(pts, style))
+                        .map_err(|e| e.to_string())?;
+                    if labelled {
+                        anno.label(s.label.clone()).legend(legend);
+                    }
                 }
                 Style::Dashed => {
-                    ctx.draw_series(DashedLineSeries::new(pts, 6, 4, style))
-                        .map_err(|e| e.to_string())?
-                        .label(s.label.clone())
-                        .legend(legend);
+                    // Its legend entry dashed too (it was a solid swatch, like a solid curve's).
+                    let anno = ctx
+                        .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                        .map_err(|e| e.to_string())?;
+                    if labelled {
+                        anno.label(s.label.clone()).legend(move |(x, y)| {
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (6, 0)], color.stroke_width(2))
+                                + PathElement::new(vec![(11, 0), (18, 0)], color.stroke_width(2))
+                        });
+                    }
+                }
+                Style::Squares => {
+                    let anno = ctx
+                        .draw_series(pts.map(|p| {
+                            EmptyElement::at(p)
+                                + Rectangle::new([(-4, -4), (4, 4)], color.stroke_width(2))
+                        }))
+                        .map_err(|e| e.to_string())?;
+                    if labelled {
+                        anno.label(s.label.clone()).legend(move |(x, y)| {
+                            Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], color.stroke_width(2))
+                        });
+                    }
                 }
                 Style::Markers => {
-                    ctx.draw_series(pts.map(|p| Circle::new(p, 4, color.stroke_width(2))))
-                        .map_err(|e| e.to_string())?
-                        .label(s.label.clone())
-                        .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.stroke_width(2)));
+                    let anno = ctx
+                        .draw_series(pts.map(|p| Circle::new(p, 4, color.stroke_width(2))))
+                        .map_err(|e| e.to_string())?;
+                    if labelled {
+                        anno.label(s.label.clone()).legend(move |(x, y)| {
+                            Circle::new((x + 9, y), 4, color.stroke_width(2))
+                        });
+                    }
                 }
                 Style::Crosses => {
-                    ctx.draw_series(pts.map(|p| Cross::new(p, 5, color.stroke_width(2))))
-                        .map_err(|e| e.to_string())?
-                        .label(s.label.clone())
-                        .legend(move |(x, y)| Cross::new((x + 9, y), 5, color.stroke_width(2)));
+                    let anno = ctx
+                        .draw_series(pts.map(|p| Cross::new(p, 5, color.stroke_width(2))))
+                        .map_err(|e| e.to_string())?;
+                    if labelled {
+                        anno.label(s.label.clone())
+                            .legend(move |(x, y)| Cross::new((x + 9, y), 5, color.stroke_width(2)));
+                    }
                 }
             }
         }

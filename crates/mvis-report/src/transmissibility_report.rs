@@ -601,14 +601,15 @@ fn bode_charts(kind: Kind, title: String) -> [Chart; 2] {
     [mag, ph]
 }
 
-/// A method's curve style: linear solid, equivalent linear dashed, time domain markers,
-/// harmonic balance solid.
+/// A method's curve style: linear solid, equivalent linear dashed, time domain circles,
+/// harmonic balance squares (it was solid, like the linear curve it lies on away from the
+/// resonance).
 fn method_series(m: Method, label: String, pts: Vec<(f64, f64)>) -> Series {
     match m {
         Method::Linear => Series::solid(label, pts),
         Method::EquivalentLinear => Series::dashed(label, pts),
         Method::TimeDomain => Series::markers(label, pts),
-        Method::HarmonicBalance => Series::solid(label, pts),
+        Method::HarmonicBalance => Series::squares(label, pts),
     }
 }
 
@@ -621,6 +622,7 @@ fn overview(
     points: &[Point],
     title: &str,
     pairs: &[(usize, usize)],
+    sensor_outputs: &[SensorOutput],
     pair_label: impl Fn(usize, usize) -> String,
 ) -> [Chart; 2] {
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
@@ -628,58 +630,97 @@ fn overview(
     methods.dedup();
     let amps = amplitudes(points);
     let a0 = amps.first().copied().unwrap_or(0.0);
-    let names: Vec<&str> = methods.iter().map(|m| m.as_str()).collect();
-    let family = amps.len() > 1 && methods.iter().any(|&m| m != Method::Linear);
-    let [mut mag, mut ph] = bode_charts(
-        kind,
-        format!(
-            "{title}: {} transmissibility ({}{})",
-            kind.as_str(),
-            names.join(", "),
-            if family {
-                format!("; nonlinear at {a0}")
-            } else {
-                String::new()
-            }
-        ),
-    );
+    let family = amps.len() > 1;
+    let [mut mag, mut ph] =
+        bode_charts(kind, format!("{title}: {} transmissibility", kind.as_str()));
+    if !sensor_outputs.is_empty() {
+        mag.y_label = "|T| [dB]".to_string();
+    }
+    // Structural zeros are written as exactly 0 (−∞ dB): not drawn (they were, at round-off
+    // level, −270 dB).
+    let zeros: std::collections::HashSet<*const Point> = points
+        .iter()
+        .zip(written_numbers(points, sensor_outputs))
+        .filter(|(_, w)| matches!(w, Some((m, _, _)) if *m == 0.0))
+        .map(|(p, _)| p as *const Point)
+        .collect();
     let db = |p: &&Point| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10());
     let deg = |p: &&Point| (p.frequency_hz, p.value.arg().to_degrees());
+    // With several methods the legend is a key: a line per pair in its colour, a grey entry
+    // per method in its style (a pair × method legend had 18 entries over the curves).
+    let keyed = methods.len() > 1;
+    let mut flagged = false;
     for (k, &(j, o)) in pairs.iter().enumerate() {
+        if keyed {
+            for chart in [&mut mag, &mut ph] {
+                chart
+                    .series
+                    .push(Series::solid(pair_label(j, o), Vec::new()).in_slot(k));
+            }
+        }
         for &m in &methods {
             let c: Vec<&Point> = curve(points, m, a0, j, o)
                 .into_iter()
-                .filter(|p| p.value.is_finite())
+                .filter(|p| p.value.is_finite() && !zeros.contains(&(*p as *const Point)))
                 .collect();
             if c.is_empty() {
                 continue;
             }
-            let label = if methods.len() > 1 {
-                format!("{} {}", pair_label(j, o), m.as_str())
+            let label = if keyed {
+                String::new()
             } else {
                 pair_label(j, o)
             };
             mag.series
                 .push(method_series(m, label.clone(), c.iter().map(db).collect()).in_slot(k));
             ph.series
-                .push(method_series(m, label.clone(), c.iter().map(deg).collect()).in_slot(k));
+                .push(method_series(m, label, c.iter().map(deg).collect()).in_slot(k));
             let unstable: Vec<&Point> = c
                 .iter()
                 .copied()
                 .filter(|p| p.stable == Some(false))
                 .collect();
             if !unstable.is_empty() {
-                let label = format!("{label}: unstable (Floquet)");
                 mag.series.push(Series::crosses(
-                    label.clone(),
+                    String::new(),
                     unstable.iter().map(db).collect(),
                 ));
-                ph.series
-                    .push(Series::crosses(label, unstable.iter().map(deg).collect()));
+                ph.series.push(Series::crosses(
+                    String::new(),
+                    unstable.iter().map(deg).collect(),
+                ));
+                flagged = true;
             }
         }
     }
+    for chart in [&mut mag, &mut ph] {
+        if keyed {
+            for &m in &methods {
+                let label = if family && m != Method::Linear {
+                    format!("{} at {a0} {}", m.as_str(), family_unit(kind))
+                } else {
+                    m.as_str().to_string()
+                };
+                chart
+                    .series
+                    .push(method_series(m, label, Vec::new()).grey());
+            }
+        }
+        if flagged {
+            chart
+                .series
+                .push(Series::crosses("unstable (Floquet)", Vec::new()));
+        }
+    }
     [mag, ph]
+}
+
+/// The unit of an amplitude family's amplitudes.
+fn family_unit(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Force => "N or N·m",
+        Kind::Motion => "m, rad, or m/s², rad/s² (acceleration levels)",
+    }
 }
 
 /// Bode charts (magnitude in dB and phase in degrees over log frequency) of the diagonal
@@ -771,7 +812,7 @@ pub fn bode_svgs(
     // Overview: the diagonal pairs (magnitude).
     if !diagonal.is_empty() {
         let pairs: Vec<(usize, usize)> = diagonal.iter().map(|&j| (j, j)).collect();
-        let [mag, _] = overview(kind, points, title, &pairs, |j, o| {
+        let [mag, _] = overview(kind, points, title, &pairs, &[], |j, o| {
             format!("{} → {}", axes[j], axes[o])
         });
         out.push((
@@ -796,10 +837,7 @@ pub fn amplitude_family_svg(
         return Ok(None);
     }
     let axes = kind.axes();
-    let unit = match kind {
-        Kind::Force => "N or N·m",
-        Kind::Motion => "m, rad, or m/s², rad/s² (acceleration levels)",
-    };
+    let unit = family_unit(kind);
     let mut inputs: Vec<usize> = points.iter().map(|p| p.input).collect();
     inputs.sort();
     inputs.dedup();
@@ -996,7 +1034,7 @@ pub fn write_transmissibility(
         pairs.sort_unstable();
         pairs.dedup();
     }
-    let [mag, ph] = overview(kind, points, title, &pairs, |j, o| {
+    let [mag, ph] = overview(kind, points, title, &pairs, sensor_outputs, |j, o| {
         format!("{} → {}", axes[j], output_name(kind, sensor_outputs, o))
     });
     crate::plot::render_png(
@@ -1011,7 +1049,7 @@ pub fn write_transmissibility(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::plot::Style;
+    use crate::plot::{Colour, Style};
     use num_complex::Complex64;
 
     fn point(method: Method, value: Complex64, settled: bool, stable: Option<bool>) -> Point {
@@ -1188,43 +1226,72 @@ mod tests {
                 }
             }
         }
-        let [mag, ph] = overview(Kind::Force, &pts, "t", &[(0, 0), (2, 2)], |j, o| {
+        let [mag, ph] = overview(Kind::Force, &pts, "t", &[(0, 0), (2, 2)], &[], |j, o| {
             format!("{j}{o}")
         });
-        let got: Vec<(String, Style, Option<usize>)> = mag
+        let got: Vec<(String, Style, Colour, usize)> = mag
             .series
             .iter()
-            .map(|s| (s.label.clone(), s.style, s.colour_slot))
+            .map(|s| (s.label.clone(), s.style, s.colour, s.points.len()))
             .collect();
+        // The curves unlabelled in their pair's colour, a style per method; the legend a key:
+        // a line per pair in its colour, a grey entry per method in its style.
         assert_eq!(
             got,
             [
-                ("00 linear".to_string(), Style::Solid, Some(0)),
-                ("00 time_domain".to_string(), Style::Markers, Some(0)),
-                ("22 linear".to_string(), Style::Solid, Some(1)),
-                ("22 time_domain".to_string(), Style::Markers, Some(1)),
+                ("00".to_string(), Style::Solid, Colour::Slot(0), 0),
+                (String::new(), Style::Solid, Colour::Slot(0), 4),
+                (String::new(), Style::Markers, Colour::Slot(0), 4),
+                ("22".to_string(), Style::Solid, Colour::Slot(1), 0),
+                (String::new(), Style::Solid, Colour::Slot(1), 4),
+                (String::new(), Style::Markers, Colour::Slot(1), 4),
+                ("linear".to_string(), Style::Solid, Colour::Grey, 0),
+                ("time_domain".to_string(), Style::Markers, Colour::Grey, 0),
             ]
         );
-        assert_eq!(ph.series.len(), 4);
+        assert_eq!(ph.series.len(), 8);
         // The values: the time-domain curve of fz is 20·log10(2.02) dB.
-        assert!((mag.series[3].points[0].1 - 20.0 * 2.02f64.log10()).abs() < 1e-12);
-        assert!(mag.title.contains("(linear, time_domain)"), "{}", mag.title);
+        assert!((mag.series[5].points[0].1 - 20.0 * 2.02f64.log10()).abs() < 1e-12);
         let svg = bode_svgs(Kind::Force, &pts, "t")
             .unwrap()
             .into_iter()
             .find(|(n, _)| n == "bode_force.svg")
             .unwrap()
             .1;
-        for label in [
-            "fx → fx time_domain",
-            "fz → fz linear",
-            "fz → fz time_domain",
-        ] {
+        for label in ["fx → fx", "fz → fz", "linear", "time_domain"] {
             assert!(svg.contains(label), "{label}");
         }
+        // One method: the curves are labelled with their pairs, no key.
+        let linear: Vec<Point> = pts
+            .iter()
+            .filter(|p| p.method == Method::Linear)
+            .copied()
+            .collect();
+        let [mag, _] = overview(Kind::Force, &linear, "t", &[(0, 0)], &[], |j, o| {
+            format!("{j}{o}")
+        });
+        assert_eq!(mag.series.len(), 1);
+        assert_eq!(mag.series[0].label, "00");
+        // A structural zero (below 1e-12 of its column's peak, written as 0) is not drawn.
+        let mut with_zero = linear.clone();
+        with_zero.push(Point {
+            output: 1,
+            value: Complex64::new(1e-15, 0.0),
+            ..linear[0]
+        });
+        let [mag, _] = overview(Kind::Force, &with_zero, "t", &[(0, 1)], &[], |j, o| {
+            format!("{j}{o}")
+        });
+        assert!(
+            mag.series.iter().all(|s| s.points.is_empty()),
+            "{:?}",
+            mag.series
+        );
         // A failed point (no value) is left out, not drawn at 1e-300.
         pts[0].value = Complex64::new(f64::NAN, f64::NAN);
-        let [mag, _] = overview(Kind::Force, &pts, "t", &[(0, 0)], |j, o| format!("{j}{o}"));
-        assert_eq!(mag.series[0].points.len(), 3);
+        let [mag, _] = overview(Kind::Force, &pts, "t", &[(0, 0)], &[], |j, o| {
+            format!("{j}{o}")
+        });
+        assert_eq!(mag.series[1].points.len(), 3);
     }
 }
