@@ -808,6 +808,7 @@ fn unstable_harmonic_balance_points_are_ringed_in_the_rerun_views() {
         phase_deg: vec![-10.0, -90.0, -170.0],
         thd: vec![0.0; 3],
         stable,
+        settled: Vec::new(),
     };
     rec.transmissibility(&TransmissibilityRecord {
         kind: "force".into(),

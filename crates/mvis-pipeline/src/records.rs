@@ -258,6 +258,7 @@ pub(crate) fn transmissibility_record(
                 phase_deg: c.iter().map(|(_, n)| n.1).collect(),
                 thd: c.iter().map(|(_, n)| n.2).collect(),
                 stable: c.iter().map(|(p, _)| p.stable).collect(),
+                settled: c.iter().map(|(p, _)| p.settled).collect(),
             })
         })
         .collect();

@@ -309,6 +309,10 @@ pub struct Curve {
     /// multipliers); `None` for the methods that do not tell. An unstable point is a steady
     /// response that a run does not settle on: the viewers mark it.
     pub stable: Vec<Option<bool>>,
+    /// Whether each point settled (`false`: a stepped sine that did not settle within its
+    /// windows, its last estimate kept, as transmissibility.csv's `settled`). The viewers
+    /// mark it. Empty: all settled.
+    pub settled: Vec<bool>,
 }
 
 /// The unit of an excitation amplitude: `excitation` (force | displacement | acceleration,

@@ -98,6 +98,9 @@ pub fn transmissibility_desc() -> (MessageDesc, MessageDesc) {
                 FieldDesc::one("thd", 6, Kind::Double),
                 // harmonic balance: true | false (Floquet); absent for the other methods
                 FieldDesc::one("stable", 7, Kind::String),
+                // true | false: false for a stepped sine that did not settle (its last
+                // estimate), as transmissibility.csv's `settled`
+                FieldDesc::one("settled", 8, Kind::String),
             ],
         },
     )
@@ -904,7 +907,7 @@ impl Recorder for McapRecorder {
         };
         // One message per (method, amplitude, frequency) with every pair; after the run,
         // 1 ns apart.
-        type Pair<'a> = (&'a str, &'a str, f64, f64, f64, Option<bool>);
+        type Pair<'a> = (&'a str, &'a str, f64, f64, f64, Option<bool>, bool);
         let mut groups: BTreeMap<(String, u64, u64), Vec<Pair>> = BTreeMap::new();
         for c in &tr.curves {
             for k in 0..c.frequency_hz.len() {
@@ -922,6 +925,7 @@ impl Recorder for McapRecorder {
                         c.phase_deg[k],
                         c.thd[k],
                         c.stable.get(k).copied().flatten(),
+                        c.settled.get(k).copied().unwrap_or(true),
                     ));
             }
         }
@@ -956,7 +960,7 @@ impl Recorder for McapRecorder {
             enc.number(pf("frequency_hz")?, f64::from_bits(f))?;
             enc.number(pf("excitation_amplitude")?, f64::from_bits(amp))?;
             enc.string(pf("excitation")?, &tr.excitation)?;
-            for (input, output, m, phase, thd, stable) in pairs {
+            for (input, output, m, phase, thd, stable, settled) in pairs {
                 enc.message(pf("pairs")?, |e| {
                     e.string(qf("input")?, input)?;
                     e.string(qf("output")?, output)?;
@@ -966,10 +970,10 @@ impl Recorder for McapRecorder {
                     e.number(qf("thd")?, thd)?;
                     // As transmissibility.csv's `stable` column: absent (empty) when the
                     // method does not tell.
-                    match stable {
-                        Some(s) => e.string(qf("stable")?, if s { "true" } else { "false" }),
-                        None => Ok(()),
+                    if let Some(s) = stable {
+                        e.string(qf("stable")?, if s { "true" } else { "false" })?;
                     }
+                    e.string(qf("settled")?, if settled { "true" } else { "false" })
                 })?;
             }
             // Logged and kept under one lock, message by message, so that a client
@@ -1155,8 +1159,10 @@ mod tests {
 
     /// Harmonic balance's stability verdict reaches `/transmissibility` (an unstable
     /// periodic solution showed in the replay like any other point): `stable` is `true` or
-    /// `false` on its pairs and absent for a method that does not tell. Decoded with
-    /// prost-reflect under the recorded schema.
+    /// `false` on its pairs and absent for a method that does not tell. So does whether a
+    /// point settled (a stepped sine that did not settle showed as any other point, though
+    /// transmissibility.csv says `settled = false`). Decoded with prost-reflect under the
+    /// recorded schema.
     #[test]
     fn the_transmissibility_points_carry_the_stability_verdict() {
         use prost_reflect::{DescriptorPool, DynamicMessage, Value};
@@ -1176,12 +1182,18 @@ mod tests {
             phase_deg: vec![-10.0, -170.0],
             thd: vec![0.0, 0.0],
             stable,
+            settled: if method == "time_domain" {
+                vec![true, false]
+            } else {
+                Vec::new()
+            },
         };
         r.transmissibility(&TransmissibilityRecord {
             kind: "force".into(),
             excitation: "force".into(),
             curves: vec![
                 curve("linear", vec![None, None]),
+                curve("time_domain", vec![None, None]),
                 curve("harmonic_balance", vec![Some(true), Some(false)]),
             ],
             bode_png: None,
@@ -1223,17 +1235,35 @@ mod tests {
                     .unwrap()
                     .to_string()
             });
-            seen.push((method, f, stable));
+            let settled = pair
+                .get_field_by_name("settled")
+                .unwrap()
+                .as_str()
+                .unwrap()
+                .to_string();
+            seen.push((method, f, stable, settled));
         }
         std::fs::remove_dir_all(&dir).unwrap();
         let s = |x: &str| Some(x.to_string());
         assert_eq!(
             seen,
             [
-                ("linear".to_string(), 10.0, None),
-                ("linear".to_string(), 20.0, None),
-                ("harmonic_balance".to_string(), 10.0, s("true")),
-                ("harmonic_balance".to_string(), 20.0, s("false")),
+                ("linear".to_string(), 10.0, None, "true".to_string()),
+                ("linear".to_string(), 20.0, None, "true".to_string()),
+                ("time_domain".to_string(), 10.0, None, "true".to_string()),
+                ("time_domain".to_string(), 20.0, None, "false".to_string()),
+                (
+                    "harmonic_balance".to_string(),
+                    10.0,
+                    s("true"),
+                    "true".to_string()
+                ),
+                (
+                    "harmonic_balance".to_string(),
+                    20.0,
+                    s("false"),
+                    "true".to_string()
+                ),
             ]
         );
     }

@@ -649,7 +649,7 @@ fn overview(
     // With several methods the legend is a key: a line per pair in its colour, a grey entry
     // per method in its style (a pair × method legend had 18 entries over the curves).
     let keyed = methods.len() > 1;
-    let mut flagged = false;
+    let (mut flagged, mut not_settled) = (false, false);
     for (k, &(j, o)) in pairs.iter().enumerate() {
         if keyed {
             for chart in [&mut mag, &mut ph] {
@@ -675,21 +675,31 @@ fn overview(
                 .push(method_series(m, label.clone(), c.iter().map(db).collect()).in_slot(k));
             ph.series
                 .push(method_series(m, label, c.iter().map(deg).collect()).in_slot(k));
-            let unstable: Vec<&Point> = c
-                .iter()
-                .copied()
-                .filter(|p| p.stable == Some(false))
-                .collect();
-            if !unstable.is_empty() {
-                mag.series.push(Series::crosses(
-                    String::new(),
-                    unstable.iter().map(db).collect(),
-                ));
-                ph.series.push(Series::crosses(
-                    String::new(),
-                    unstable.iter().map(deg).collect(),
-                ));
-                flagged = true;
+            // Marked points, unlabelled (the key names them): harmonic balance's unstable
+            // solutions and the stepped sine's points that did not settle.
+            let unstable = |p: &&Point| p.stable == Some(false);
+            let unsettled = |p: &&Point| !p.settled;
+            for (marked, seen) in [
+                (
+                    c.iter().copied().filter(unstable).collect::<Vec<_>>(),
+                    &mut flagged,
+                ),
+                (
+                    c.iter().copied().filter(unsettled).collect(),
+                    &mut not_settled,
+                ),
+            ] {
+                if !marked.is_empty() {
+                    mag.series.push(Series::crosses(
+                        String::new(),
+                        marked.iter().map(db).collect(),
+                    ));
+                    ph.series.push(Series::crosses(
+                        String::new(),
+                        marked.iter().map(deg).collect(),
+                    ));
+                    *seen = true;
+                }
             }
         }
     }
@@ -711,9 +721,16 @@ fn overview(
                 .series
                 .push(Series::crosses("unstable (Floquet)", Vec::new()));
         }
+        if not_settled {
+            chart.series.push(Series::crosses(UNSETTLED, Vec::new()));
+        }
     }
     [mag, ph]
 }
+
+/// The mark of a stepped sine's point that did not settle (transmissibility.csv's
+/// `settled = false`: its last estimate is kept).
+const UNSETTLED: &str = "did not settle (last estimate)";
 
 /// The unit of an amplitude family's amplitudes.
 fn family_unit(kind: Kind) -> &'static str {
@@ -785,19 +802,25 @@ pub fn bode_svgs(
                     .push(method_series(m, label.clone(), mag_series(&c)));
                 ph.series
                     .push(method_series(m, label.clone(), phase_series(&c)));
-                // Harmonic balance's unstable periodic solutions, marked on the curve: a run
-                // does not settle on them.
-                let unstable: Vec<&Point> = c
-                    .iter()
-                    .copied()
-                    .filter(|p| p.stable == Some(false))
-                    .collect();
-                if !unstable.is_empty() {
-                    let label = format!("{label}: unstable (Floquet)");
-                    mag.series
-                        .push(Series::crosses(label.clone(), mag_series(&unstable)));
-                    ph.series
-                        .push(Series::crosses(label, phase_series(&unstable)));
+                // Harmonic balance's unstable periodic solutions, marked on the curve (a run
+                // does not settle on them), and a stepped sine's points that did not settle
+                // (their last estimate).
+                let unstable = |p: &&Point| p.stable == Some(false);
+                let unsettled = |p: &&Point| !p.settled && p.value.is_finite();
+                for (marked, what) in [
+                    (
+                        c.iter().copied().filter(unstable).collect::<Vec<_>>(),
+                        "unstable (Floquet)",
+                    ),
+                    (c.iter().copied().filter(unsettled).collect(), UNSETTLED),
+                ] {
+                    if !marked.is_empty() {
+                        let label = format!("{label}: {what}");
+                        mag.series
+                            .push(Series::crosses(label.clone(), mag_series(&marked)));
+                        ph.series
+                            .push(Series::crosses(label, phase_series(&marked)));
+                    }
                 }
             }
         }
@@ -1205,6 +1228,52 @@ mod tests {
             "{added:?}"
         );
         assert_eq!(svg.matches("<circle").count(), 0, "crosses, not circles");
+    }
+
+    /// Pins a review finding: a stepped sine's points that did not settle (their last
+    /// estimate, `settled = false` in the CSV) were drawn as any other point. The figures
+    /// mark them, and say so in the legend.
+    #[test]
+    fn points_that_did_not_settle_are_marked() {
+        let pts: Vec<Point> = (0..4)
+            .map(|k| Point {
+                frequency_hz: 10.0 + k as f64,
+                ..point(Method::TimeDomain, Complex64::new(1.0, 0.0), k != 1, None)
+            })
+            .collect();
+        let [mag, _] = overview(Kind::Force, &pts, "t", &[(0, 0)], &[], |j, o| {
+            format!("{j}{o}")
+        });
+        let crosses: Vec<&Series> = mag
+            .series
+            .iter()
+            .filter(|s| s.style == Style::Crosses)
+            .collect();
+        assert_eq!(crosses.len(), 2, "the marks and their key: {crosses:?}");
+        assert_eq!(crosses[0].points, [(11.0, 0.0)]);
+        assert_eq!(crosses[1].label, UNSETTLED);
+        let svg = bode_svgs(Kind::Force, &pts, "t")
+            .unwrap()
+            .into_iter()
+            .find(|(n, _)| n == "bode_force_fx.svg")
+            .unwrap()
+            .1;
+        assert_eq!(
+            svg.matches(UNSETTLED).count(),
+            2,
+            "magnitude and phase legends"
+        );
+        let settled: Vec<Point> = pts
+            .iter()
+            .map(|p| Point {
+                settled: true,
+                ..*p
+            })
+            .collect();
+        let [mag, _] = overview(Kind::Force, &settled, "t", &[(0, 0)], &[], |j, o| {
+            format!("{j}{o}")
+        });
+        assert!(mag.series.iter().all(|s| s.style != Style::Crosses));
     }
 
     /// Pins a review finding: the overview (bode_force.svg, and bode_force.png, the image

@@ -76,6 +76,9 @@ const AXIS_COLORS: [[u8; 3]; 6] = STRUT_COLORS;
 /// and not the settle marker's white).
 const UNSTABLE_COLOR: [u8; 3] = [255, 215, 0];
 
+/// The rings around a stepped sine's points that did not settle (their last estimate).
+const UNSETTLED_COLOR: [u8; 3] = [200, 200, 200];
+
 /// How long finishing run.rrd waits for Rerun's file writer.
 const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
 
@@ -673,13 +676,24 @@ impl Recorder for RerunRecorder {
                 )
                 .map_err(|x| err(&self.tmp, x))?;
                 // Harmonic balance's unstable periodic solutions, ringed: a run does not
-                // settle on them.
-                let unstable: Vec<usize> = (0..c.frequency_hz.len())
+                // settle on them; and the stepped sine's points that did not settle (their
+                // last estimate), ringed in grey.
+                let n = c.frequency_hz.len();
+                let unstable: Vec<usize> = (0..n)
                     .filter(|&k| c.stable.get(k).copied().flatten() == Some(false))
                     .collect();
-                if !unstable.is_empty() {
-                    let label = format!("{label}: unstable (Floquet)");
-                    let pick = |v: &[f64]| -> Vec<f64> { unstable.iter().map(|&k| v[k]).collect() };
+                let unsettled: Vec<usize> = (0..n)
+                    .filter(|&k| c.settled.get(k) == Some(&false))
+                    .collect();
+                for (marked, what, entity, ring) in [
+                    (&unstable, "unstable (Floquet)", "unstable", UNSTABLE_COLOR),
+                    (&unsettled, "did not settle", "unsettled", UNSETTLED_COLOR),
+                ] {
+                    if marked.is_empty() {
+                        continue;
+                    }
+                    let label = format!("{label}: {what}");
+                    let pick = |v: &[f64]| -> Vec<f64> { marked.iter().map(|&k| v[k]).collect() };
                     let f = pick(&c.frequency_hz);
                     for (plot, axes, v) in [
                         ("magnitude_db", &mag_axes, pick(&db(c))),
@@ -687,11 +701,11 @@ impl Recorder for RerunRecorder {
                     ] {
                         plot2d::log_rings(
                             rec,
-                            &format!("{base}/{plot}/{pair}{suffix}/unstable"),
+                            &format!("{base}/{plot}/{pair}{suffix}/{entity}"),
                             axes,
                             &f,
                             &v,
-                            UNSTABLE_COLOR,
+                            ring,
                             &label,
                         )
                         .map_err(|x| err(&self.tmp, x))?;
