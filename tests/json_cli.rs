@@ -22,6 +22,14 @@ fn check_json_describes_each_kind_of_scenario() {
     assert_eq!(v["modes"].as_array().unwrap().len(), 6);
     let dt = v["run_dt_s"].as_f64().unwrap();
     assert!(dt > 0.0 && dt <= v["dt"]["recommended_dt_s"].as_f64().unwrap());
+    // The record rate and stride the text states (the JSON had neither): the default
+    // records every 16th step of 3.906e-5 s, at 1600 Hz.
+    assert_eq!(v["record_rate_hz"], 1600.0);
+    let stride = v["record_stride"].as_u64().unwrap();
+    assert!(
+        (1.0 / (stride as f64 * dt) - 1600.0).abs() < 1e-9,
+        "{stride}"
+    );
     // Without a disturbance `mvis run` simulates no time series: no run step, rule or work
     // (it stated a 2.5e-4 s step and 4000 steps for nothing).
     let v = json(&["check", "scenarios/launch/force_sine.toml", "--json"], 0);
@@ -31,6 +39,7 @@ fn check_json_describes_each_kind_of_scenario() {
         v["run_dt_s"]
     );
     assert!(v["expected_work"]["cmg_run_steps"].is_null());
+    assert!(v["record_rate_hz"].is_null() && v["record_stride"].is_null());
     let v = json(&["check", "scenarios/paper/table4.toml", "--json"], 0);
     assert_eq!(v["kind"], "damper");
     assert_eq!(v["cases"].as_array().unwrap().len(), 3);

@@ -179,3 +179,26 @@ fn an_acceleration_amplitude_family_prints_each_level_with_its_unit() {
             .unwrap();
     assert_eq!(summary["transmissibility"]["excitation"], "acceleration");
 }
+
+/// Pins a review finding: the starter scenario `mvis init` writes failed its own check
+/// (`settle_s = 0.5 s` against four decay times, 5.5 s, of its 0.97 Hz rocking mode): the
+/// first thing a newcomer runs warned about the template.
+#[test]
+fn the_starter_scenario_passes_its_own_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("starter");
+    let o = run_mvis(EXE, &["init", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_mvis(
+        EXE,
+        &["check", d.join("scenario.toml").to_str().unwrap(), "--json"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["warnings"], serde_json::json!([]), "{}", v["warnings"]);
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("warning"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -267,6 +267,30 @@ fn a_seed_that_changes_nothing_is_warned_about() {
         "title = \"sine\"\n[disturbance]\nkind = \"sine\"\nforce_n = [1.0, 0.0, 0.0]\nfrequency_hz = 10.0\n[simulation]\ndt_s = 1e-3\nduration_s = 0.5\n",
     )
     .unwrap();
+    // A seed written in the file for no disturbance: warned about too, by its key.
+    let seeded = dir.path().join("seeded.toml");
+    std::fs::write(
+        &seeded,
+        short_default(true).replace("kind = \"none\"\n", "kind = \"none\"\nseed = 4\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("seeded-out");
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            seeded.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rerun",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("disturbance.seed = 4 has no effect"),
+        "{}",
+        stderr(&o)
+    );
     let cmg = repo_path("scenarios/disturbance/hr16_wheel.toml");
     for (command, scenario, warned) in [
         ("run", quiet.as_path(), true),

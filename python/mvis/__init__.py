@@ -73,8 +73,10 @@ class Scenario:
     def modes(self) -> pd.DataFrame:
         """The rigid-body modes by frequency, one row each: `frequency_hz` [Hz] (undamped,
         |λ|/2π), `damping_ratio` [-], `damped_frequency_hz` [Hz], `eigenvalue_re_per_s`
-        [1/s], `eigenvalue_im_rad_s` [rad/s], `shape` (payload x y z [m], rx ry rz [rad],
-        largest entry 1), and the other columns of summary.json's `modes`."""
+        [1/s], `eigenvalue_im_rad_s` [rad/s], `shape` (payload x y z [m], rx ry rz [rad]:
+        the real part of the complex shape, scaled so that its largest entry is 1; a
+        gyroscopic whirl's shape is complex, and `shape_magnitude` and `shape_phase_deg` give
+        it), and the other columns of summary.json's `modes`."""
         return pd.DataFrame(self.modes_summary()["modes"])
 
     def stiffness_matrix(self) -> np.ndarray:

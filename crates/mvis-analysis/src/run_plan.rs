@@ -691,11 +691,22 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     // The step was snapped so that the interval is whole steps: the rate is then the one
     // asked for, up to the round-off of 1/(stride·dt) (1700.0000000000002 for 1700).
     let stride_rate_hz = 1.0 / (record_stride as f64 * dt);
-    let record_rate_hz = if (stride_rate_hz - record_rate_hz).abs() <= 1e-9 * record_rate_hz {
-        record_rate_hz
-    } else {
-        stride_rate_hz
-    };
+    let kept = (stride_rate_hz - record_rate_hz).abs() <= 1e-9 * record_rate_hz;
+    // An explicit step that no whole stride fits records at the stride's rate: said (it was
+    // only in mvis check's text and the summary's numbers).
+    if let Some(r) = requested_rate
+        && !kept
+        && record_stride > 1
+        && (r - record_rate_hz).abs() <= 1e-9 * r
+    {
+        warnings.push(Warning {
+            topic: "recording",
+            message: format!(
+                "recording.rate_hz = {r} Hz is not a whole number of steps of simulation.dt_s = {dt:.3e} s: one step in {record_stride} is recorded ({stride_rate_hz:.1} Hz); give a rate_hz of 1/(n·dt_s), or leave dt_s out"
+            ),
+        });
+    }
+    let record_rate_hz = if kept { record_rate_hz } else { stride_rate_hz };
     if let Some(r) = requested_rate
         && r > record_rate_hz * (1.0 + 1e-9)
         && record_stride == 1

@@ -264,4 +264,29 @@ fn a_record_rate_the_stride_keeps_is_stated_as_given() {
         "{}",
         plan.record_rate_hz
     );
+    // and says so (it was only in mvis check's text and the summary's numbers).
+    assert!(
+        plan.warnings
+            .iter()
+            .any(|w| w.message.contains("one step in 3 is recorded (3333.3 Hz)")),
+        "{:?}",
+        plan.warnings.iter().map(|w| &w.message).collect::<Vec<_>>()
+    );
+    // A rate the step fits is not warned about.
+    let sc = load(
+        "scenarios/default.toml",
+        "",
+        &[
+            (line, &format!("rate_hz = 2000.0\n{line}")),
+            ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
+        ],
+    );
+    let plan = plan_run(&sc).unwrap();
+    assert_eq!(plan.record_rate_hz, 2000.0);
+    assert!(
+        !plan
+            .warnings
+            .iter()
+            .any(|w| w.message.contains("whole number of steps"))
+    );
 }

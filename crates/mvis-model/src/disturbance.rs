@@ -318,18 +318,23 @@ pub fn resolve(
     }
 }
 
-/// The warning for a seed given as a load option (`--seed`) to a disturbance that draws
-/// nothing from it: only a CMG's harmonic and noise phases come from the seed, so a sine or
-/// no disturbance would run exactly as without it.
-pub fn unused_seed(d: &Disturbance, seed: Option<u64>) -> Option<String> {
+/// Whether a disturbance draws anything from a seed: only a CMG's harmonic and noise phases
+/// come from it, so a sine or no disturbance runs exactly as without one.
+pub fn uses_seed(d: &Disturbance) -> bool {
+    matches!(d, Disturbance::Cmg(_))
+}
+
+/// The warning for a seed given to a disturbance that draws nothing from it; `given` says
+/// how it was given (`--seed 5`, `disturbance.seed = 4`).
+pub fn unused_seed(d: &Disturbance, given: Option<String>) -> Option<String> {
     let kind = match d {
         Disturbance::Cmg(_) => return None,
         Disturbance::Sine { .. } => "the disturbance is a sine (disturbance.kind = \"sine\")",
         Disturbance::None => "there is no disturbance (no [disturbance], or kind = \"none\")",
     };
-    seed.map(|s| {
+    given.map(|g| {
         format!(
-            "--seed {s} has no effect: {kind}, and only a CMG's harmonic and noise phases are drawn from the seed"
+            "{g} has no effect: {kind}, and only a CMG's harmonic and noise phases are drawn from the seed"
         )
     })
 }

@@ -89,7 +89,7 @@ impl DisturbanceScenario {
                     return Err(ModelError::invalid(
                         path,
                         "disturbance",
-                        "the scenario has no disturbance (add a [disturbance] section)",
+                        "the scenario has no disturbance (no [disturbance] section, or kind = \"none\"): give it a CMG or a sine",
                     )
                     .located(path, text));
                 }

@@ -973,7 +973,14 @@ impl IsolatorScenario {
         }
         let disturbance =
             crate::disturbance::resolve(path, &file.disturbance, payload.com_m, options.seed)?;
-        warnings.extend(crate::disturbance::unused_seed(&disturbance, options.seed));
+        warnings.extend(crate::disturbance::unused_seed(
+            &disturbance,
+            options.seed.map(|s| format!("--seed {s}")).or_else(|| {
+                file.disturbance
+                    .seed
+                    .map(|s| format!("disturbance.seed = {s}"))
+            }),
+        ));
         // Sensors that nothing reads: no disturbance run, and no transmissibility output.
         if !sensors.is_empty()
             && matches!(disturbance, crate::Disturbance::None)

@@ -348,7 +348,11 @@ impl PreparedRun<'_> {
         remove_stale_outputs(dir)?;
         let modes_summary = mvis_report::modes_report::modes_summary(sc, &plan.modes);
         let mut meta = run_meta(sc, Some(&plan), dir);
-        if let Some(seed) = options.seed_in_title {
+        // Named only where it acts (a sine's or no disturbance's run is the same whatever
+        // the seed: the title said "(--seed 7)" beside `seed none`).
+        if let Some(seed) = options.seed_in_title
+            && mvis_model::disturbance::uses_seed(&sc.disturbance)
+        {
             meta.title = format!("{} (--seed {seed})", meta.title);
         }
         let dt = plan.dt_s;

@@ -804,7 +804,9 @@ impl Recorder for McapRecorder {
             self.metadata("urdf", vec![("path", p.clone()), ("text", t.clone())])?;
         }
         let ch = o.channels;
-        if ch.contains(Channels::POSES) {
+        // Without time series only the static scene and the transmissibility are written:
+        // no channel is made for the rest (a live server advertised topics that never came).
+        if ch.contains(Channels::POSES) && series {
             self.tf = Some(Arc::new(self.typed("/tf")));
         }
         if ch.contains(Channels::SCENE) {
@@ -815,15 +817,17 @@ impl Recorder for McapRecorder {
             if let Ok(mut g) = self.replay.scene_static.lock() {
                 *g = Some((fixed.clone(), m));
             }
-            self.scene_channel = Some(self.typed("/scene"));
+            if series {
+                self.scene_channel = Some(self.typed("/scene"));
+            }
         }
-        for m in &MESSAGES {
+        for m in MESSAGES.iter().filter(|_| series) {
             if ch.contains(m.group) {
                 let s = self.series(m, m.topic)?;
                 self.series.push(s);
             }
         }
-        if ch.contains(SENSOR_MESSAGE.group) {
+        if ch.contains(SENSOR_MESSAGE.group) && series {
             for s in &meta.sensors {
                 let topic = format!("{}/{}", SENSOR_MESSAGE.topic, s.name);
                 let s = self.series(&SENSOR_MESSAGE, &topic)?;

@@ -137,6 +137,15 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
                 "run_dt_rule".into(),
                 runs.then(|| plan.dt_rule.clone()).into(),
             );
+            // What the text states of the recording (null without time series).
+            o.insert(
+                "record_rate_hz".into(),
+                runs.then_some(plan.record_rate_hz).into(),
+            );
+            o.insert(
+                "record_stride".into(),
+                runs.then_some(plan.record_stride).into(),
+            );
             o.insert(
                 "warnings".into(),
                 serde_json::to_value(&warnings).context("serialising")?,

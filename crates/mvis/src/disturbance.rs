@@ -15,7 +15,10 @@ pub(crate) fn disturbance(
     let sc = mvis_model::DisturbanceScenario::load_with(scenario, &load_options(cli))?;
     mvis_analysis::disturbance::check_disturbance(&sc)?;
     if let (Some(w), false) = (
-        mvis_model::disturbance::unused_seed(&sc.disturbance, cli.seed),
+        mvis_model::disturbance::unused_seed(
+            &sc.disturbance,
+            cli.seed.map(|s| format!("--seed {s}")),
+        ),
         cli.quiet,
     ) {
         eprintln!("warning: {}: {w}", scenario.display());
