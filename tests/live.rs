@@ -326,12 +326,13 @@ fn a_run_that_waits_for_its_client_is_seen_from_its_first_frame() {
     );
 }
 
-/// Pins two review findings. A `--live-wait` run whose recordings advertise nothing before
-/// the run (here `[recording] channels = ["transmissibility"]`: its topics appear only once
-/// the sweep has points) waited for ever, no client being able to subscribe; it now starts
-/// two seconds after a client connects. And the transmissibility results, sent in a burst
-/// on topics advertised only then, reached a client that subscribed as they were advertised
-/// in 0 to 81 of 100 messages; they are now sent again to each client as it subscribes.
+/// Pins three review findings. The transmissibility results come in a burst after the CMG
+/// run, on topics that were advertised only then: a client subscribing 0.1 s after an
+/// advertisement (Foxglove's panels take at least that) got none of them, and a fast one
+/// was refused as subscribing to an unknown channel; they are now advertised from the start,
+/// sent again to a client subscribing late, and the server stays up a second for what is
+/// queued. And a `--live-wait` run whose client never subscribes starts once the client has
+/// been connected two seconds (a run whose channels advertised nothing waited for ever).
 #[test]
 fn late_transmissibility_topics_reach_a_live_client_and_do_not_hold_the_wait() {
     let dir = tempfile::tempdir().unwrap();
@@ -348,31 +349,24 @@ fn late_transmissibility_topics_reach_a_live_client_and_do_not_hold_the_wait() {
             "methods = [\"linear\", \"time_domain\"]",
             "methods = [\"linear\"]",
         );
-    let channels = text
-        .lines()
-        .find(|l| l.starts_with("channels = "))
-        .unwrap()
-        .to_string();
     let sc = dir.path().join("late.toml");
-    std::fs::write(
-        &sc,
-        text.replace(&channels, "channels = [\"transmissibility\"]"),
-    )
-    .unwrap();
+    std::fs::write(&sc, text).unwrap();
     let python = python_with_readers(Path::new(env!("CARGO_TARGET_TMPDIR")));
-    let out = dir.path().join("out");
-    let (mut child, url) = live_run(&sc, &out, &["--no-rerun", "--live-wait"]);
     let client = r#"
 import asyncio, json, struct, sys, websockets
+subscribe = sys.argv[2] == "subscribe"
 async def main():
     ws = await websockets.connect(sys.argv[1], subprotocols=["foxglove.sdk.v1"], max_size=None)
-    topics, counts, frequencies = {}, {}, set()
+    topics, counts, frequencies, errors = {}, {}, set(), []
     try:
         while True:
             m = await asyncio.wait_for(ws.recv(), 120)
             if isinstance(m, str):
                 m = json.loads(m)
-                if m["op"] == "advertise":
+                if m["op"] == "status" and m.get("level", 0) >= 2:
+                    errors.append(m["message"])
+                if m["op"] == "advertise" and subscribe:
+                    await asyncio.sleep(0.1)
                     subs = []
                     for c in m["channels"]:
                         topics[len(topics) + 1] = c["topic"]
@@ -386,25 +380,38 @@ async def main():
                     frequencies.add(t)
     except websockets.ConnectionClosed:
         pass
-    print(json.dumps({"counts": counts, "distinct": len(frequencies)}))
+    print(json.dumps({"counts": counts, "distinct": len(frequencies), "errors": errors}))
 asyncio.run(main())
 "#;
-    let (ok, text, err) = run_python(&python, client, &[&url]);
-    let status = child.wait().unwrap();
-    assert!(ok, "client: {err}");
-    assert!(status.success(), "{status:?}");
-    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
-    // 20 frequencies of one method, each a message (rarely one twice: a point sent in the
-    // microseconds between the subscription and its replay).
-    assert_eq!(v["distinct"], 20, "{v}");
-    assert!(
-        v["counts"]["/transmissibility"].as_u64().unwrap() >= 20,
-        "{v}"
-    );
-    assert!(
-        v["counts"]["/transmissibility/bode"].as_u64().unwrap() >= 1,
-        "{v}"
-    );
+    for (run, mode) in [("sub", "subscribe"), ("idle", "idle")] {
+        let out = dir.path().join(run);
+        let (mut child, url) = live_run(&sc, &out, &["--no-rerun", "--live-wait"]);
+        let started = std::time::Instant::now();
+        let (ok, text, err) = run_python(&python, client, &[&url, mode]);
+        let status = child.wait().unwrap();
+        assert!(ok, "client: {err}");
+        assert!(status.success(), "{status:?}");
+        let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+        assert_eq!(v["errors"], serde_json::json!([]), "{v}");
+        if mode == "subscribe" {
+            // 20 frequencies of one method, each a message (rarely one twice: a point sent
+            // in the microseconds between a subscription and its replay).
+            assert_eq!(v["distinct"], 20, "{v}");
+            assert!(
+                v["counts"]["/transmissibility"].as_u64().unwrap() >= 20,
+                "{v}"
+            );
+            assert!(
+                v["counts"]["/transmissibility/bode"].as_u64().unwrap() >= 1,
+                "{v}"
+            );
+            assert!(v["counts"]["/struts"].as_u64().unwrap() > 0, "{v}");
+        } else {
+            // Never subscribing, it still let the run start (and saw nothing).
+            assert!(started.elapsed() >= std::time::Duration::from_secs(2));
+            assert!(v["counts"].as_object().unwrap().is_empty(), "{v}");
+        }
+    }
 }
 
 #[test]

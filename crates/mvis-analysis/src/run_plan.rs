@@ -694,15 +694,20 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     let kept = (stride_rate_hz - record_rate_hz).abs() <= 1e-9 * record_rate_hz;
     // An explicit step that no whole stride fits records at the stride's rate: said (it was
     // only in mvis check's text and the summary's numbers).
+    // It records faster than asked (a rate above the step rate is warned about below).
     if let Some(r) = requested_rate
         && !kept
-        && record_stride > 1
-        && (r - record_rate_hz).abs() <= 1e-9 * r
+        && stride_rate_hz > record_rate_hz
     {
+        let asked = if (r - record_rate_hz).abs() <= 1e-9 * r {
+            format!("recording.rate_hz = {r} Hz")
+        } else {
+            format!("the record rate {record_rate_hz} Hz (raised from recording.rate_hz = {r} Hz)")
+        };
         warnings.push(Warning {
             topic: "recording",
             message: format!(
-                "recording.rate_hz = {r} Hz is not a whole number of steps of simulation.dt_s = {dt:.3e} s: one step in {record_stride} is recorded ({stride_rate_hz:.1} Hz); give a rate_hz of 1/(n·dt_s), or leave dt_s out"
+                "{asked} is not a whole number of steps of simulation.dt_s = {dt:.3e} s: one step in {record_stride} is recorded ({stride_rate_hz:.1} Hz); give a rate_hz of 1/(n·dt_s), or leave dt_s out"
             ),
         });
     }

@@ -272,6 +272,32 @@ fn a_record_rate_the_stride_keeps_is_stated_as_given() {
         "{:?}",
         plan.warnings.iter().map(|w| &w.message).collect::<Vec<_>>()
     );
+    // Every step (stride 1) of a slower rate, and a raised rate, are said too.
+    for (rate, says) in [
+        (
+            7000.0,
+            "recording.rate_hz = 7000 Hz is not a whole number of steps",
+        ),
+        (
+            1000.0,
+            "the record rate 1600 Hz (raised from recording.rate_hz = 1000 Hz) is not a whole number of steps",
+        ),
+    ] {
+        let sc = load(
+            "scenarios/default.toml",
+            "",
+            &[
+                (line, &format!("rate_hz = {rate:.1}\n{line}")),
+                ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
+            ],
+        );
+        let plan = plan_run(&sc).unwrap();
+        assert!(
+            plan.warnings.iter().any(|w| w.message.contains(says)),
+            "{rate}: {:?}",
+            plan.warnings.iter().map(|w| &w.message).collect::<Vec<_>>()
+        );
+    }
     // A rate the step fits is not warned about.
     let sc = load(
         "scenarios/default.toml",

@@ -259,7 +259,11 @@ fn wait_for_client(
             ));
         }
         let (connected, subscribed) = subscribed();
-        if connected && connected_at.is_none() {
+        // The two seconds count while a client stays connected (one that came and went
+        // started the run for nobody).
+        if !connected {
+            connected_at = None;
+        } else if connected_at.is_none() {
             connected_at = Some(std::time::Instant::now());
         }
         if subscribed && grace.is_none() {

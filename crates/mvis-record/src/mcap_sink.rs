@@ -164,8 +164,8 @@ struct Replay {
     base: Mutex<Option<BaseTransform>>,
     /// Whether a client has subscribed to any topic yet ([`LiveClients`]).
     subscribed: std::sync::atomic::AtomicBool,
-    /// Whether a client has connected yet ([`LiveClients`]).
-    connected: std::sync::atomic::AtomicBool,
+    /// How many clients are connected ([`LiveClients`]).
+    connected: std::sync::atomic::AtomicUsize,
     /// The transmissibility results as sent (a burst after the run, on topics advertised only
     /// then: a client subscribing a few ms later missed them all), sent again to each client
     /// as it subscribes to their topic.
@@ -193,9 +193,9 @@ impl LiveClients {
         self.0.subscribed.load(std::sync::atomic::Ordering::Acquire)
     }
 
-    /// Whether some client has connected.
+    /// Whether some client is connected now.
     pub fn connected(&self) -> bool {
-        self.0.connected.load(std::sync::atomic::Ordering::Acquire)
+        self.0.connected.load(std::sync::atomic::Ordering::Acquire) > 0
     }
 }
 
@@ -207,7 +207,16 @@ type BaseTransform = (Arc<Channel<FrameTransform>>, FrameTransform, u64);
 impl foxglove::websocket::ServerListener for Replay {
     fn on_client_connect(&self) {
         self.connected
-            .store(true, std::sync::atomic::Ordering::Release);
+            .fetch_add(1, std::sync::atomic::Ordering::AcqRel);
+    }
+
+    fn on_client_disconnect(&self) {
+        // Saturating: a disconnect is never counted before its connect, but stay safe.
+        let _ = self.connected.fetch_update(
+            std::sync::atomic::Ordering::AcqRel,
+            std::sync::atomic::Ordering::Acquire,
+            |n| Some(n.saturating_sub(1)),
+        );
     }
 
     fn on_subscribe(
@@ -436,6 +445,19 @@ impl McapRecorder {
         let port = server.port();
         self.live = Some(server);
         Ok(port)
+    }
+
+    /// `/transmissibility` and `/transmissibility/bode`, made once (when wanted).
+    fn transmissibility_channels(&mut self) -> Result<(), RecordError> {
+        if self.transmissibility_wanted && self.transmissibility_channel.is_none() {
+            self.transmissibility_channel = Some(self.raw(
+                "/transmissibility",
+                "mvis.TransmissibilityPoint",
+                transmissibility_schema()?,
+            )?);
+            self.bode = Some(Arc::new(self.typed("/transmissibility/bode")));
+        }
+        Ok(())
     }
 
     /// The live server's subscriptions, to wait for a client before the run starts.
@@ -835,6 +857,13 @@ impl Recorder for McapRecorder {
             }
         }
         self.transmissibility_wanted = ch.contains(Channels::TRANSMISSIBILITY);
+        // Made (and advertised to live clients) now when the results will come, so that a
+        // client subscribes before their burst: made at the burst, a fast subscribe could
+        // be refused as an unknown channel and the results were lost. The file gets a
+        // channel record at its first message only, as before.
+        if meta.transmissibility {
+            self.transmissibility_channels()?;
+        }
         self.scene = Some(ScenePose::new(
             o.magnification,
             meta.payload_com_m,
@@ -898,14 +927,7 @@ impl Recorder for McapRecorder {
     }
 
     fn transmissibility(&mut self, tr: &TransmissibilityRecord) -> Result<(), RecordError> {
-        if self.transmissibility_wanted && self.transmissibility_channel.is_none() {
-            self.transmissibility_channel = Some(self.raw(
-                "/transmissibility",
-                "mvis.TransmissibilityPoint",
-                transmissibility_schema()?,
-            )?);
-            self.bode = Some(Arc::new(self.typed("/transmissibility/bode")));
-        }
+        self.transmissibility_channels()?;
         let Some(channel) = self.transmissibility_channel.clone() else {
             return Ok(());
         };
@@ -1068,6 +1090,12 @@ impl Recorder for McapRecorder {
         // shutdown handle aborts their tasks.
         #[cfg(feature = "live")]
         if let Some(server) = self.live.take() {
+            // What is queued for connected clients (the last frames, the transmissibility
+            // burst) is lost when the server stops: it stays up a second for them first,
+            // no longer (a client that stopped reading does not hold the run).
+            if server.client_count() > 0 {
+                std::thread::sleep(std::time::Duration::from_secs(1));
+            }
             drop(server.stop());
         }
         // The first I/O error is the cause (a full disk); the writer's own error after it

@@ -143,7 +143,7 @@ enum Command {
     /// The main job: modes, the CMG (or sine) time-domain run and the transmissibility
     /// analyses of a scenario, into one folder, with a printed summary.
     #[command(
-        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/cmg_free_bus.toml --seed 7 --json > summary.json\n  mvis run --live foxglove                             # Foxglove: Open connection → ws://127.0.0.1:8765\n  mvis run --live foxglove --live-wait                 # starts once Foxglove has connected"
+        after_help = "Examples:\n  mvis run                                             # the default design → out/run/default\n  mvis run my_design/scenario.toml --out results --no-rerun\n  mvis run scenarios/hexapod/sensor_points.toml --seed 7 --json > summary.json\n  mvis run --live foxglove                             # Foxglove: Open connection → ws://127.0.0.1:8765\n  mvis run --live foxglove --live-wait                 # starts once Foxglove has connected"
     )]
     Run {
         /// Isolator scenario TOML (default: scenarios/default.toml).
