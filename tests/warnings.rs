@@ -291,6 +291,37 @@ fn a_seed_that_changes_nothing_is_warned_about() {
         "{}",
         stderr(&o)
     );
+    // A sine's run is not called a CMG run on the console ("CMG run: …; seed -").
+    let sine_run = dir.path().join("sine_run.toml");
+    std::fs::write(
+        &sine_run,
+        short_default(true)
+            .replace(
+                "kind = \"none\"\n",
+                "kind = \"sine\"\nforce_n = [0.1, 0.0, 0.0]\nfrequency_hz = 20.0\n",
+            )
+            .replace("duration_s = 4.0", "duration_s = 1.5"),
+    )
+    .unwrap();
+    let out = dir.path().join("sine-run-out");
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            sine_run.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rerun",
+            "--no-mcap",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let console = String::from_utf8_lossy(&o.stdout);
+    assert!(console.contains("\nsine disturbance run: "), "{console}");
+    assert!(
+        !console.contains("CMG run") && !console.contains("seed -"),
+        "{console}"
+    );
     let cmg = repo_path("scenarios/disturbance/hr16_wheel.toml");
     for (command, scenario, warned) in [
         ("run", quiet.as_path(), true),

@@ -864,7 +864,8 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
                 // A mode slower than the whole record that no settle time can wait out (a free
                 // spacecraft's nutation about its rotor's momentum, which the isolator barely
                 // damps): say what it does to the results, not "settle for days".
-                let record_s = sc.duration_s - sc.settle_s;
+                // To 12 digits: 0.2, not 0.19999999999999998.
+                let record_s = ((sc.duration_s - sc.settle_s) * 1e12).round() / 1e12;
                 warnings.push(Warning {
                     topic: "settle",
                     message: format!(

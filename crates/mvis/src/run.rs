@@ -366,12 +366,19 @@ fn print_run(summary: &RunSummary) {
         );
     }
     if let Some(c) = &summary.cmg_run {
+        // summary.json calls it `cmg_run` whatever the disturbance; the console says which
+        // (a sine's run was "CMG run: …; seed -").
         outln!(
-            "\nCMG run: {} steps at dt = {:.3e} s ({}); seed {}; regime: {} (steady peak orifice Re {:.3}, c − 1 = {:.2e}; start-up transient Re {:.3} at {:.3} s)",
+            "\n{}: {} steps at dt = {:.3e} s ({}){}; regime: {} (steady peak orifice Re {:.3}, c − 1 = {:.2e}; start-up transient Re {:.3} at {:.3} s)",
+            if c.seed.is_some() {
+                "CMG run"
+            } else {
+                "sine disturbance run"
+            },
             c.steps,
             c.dt_s,
             c.dt_rule,
-            c.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+            c.seed.map(|s| format!("; seed {s}")).unwrap_or_default(),
             c.regime,
             c.peak_orifice_reynolds,
             c.peak_resistance_factor_minus_one,
