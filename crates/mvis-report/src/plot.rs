@@ -344,7 +344,12 @@ fn draw_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     chart: &Chart,
 ) -> Result<(), String> {
-    let ((x0, x1), (y0, y1)) = bounds(&chart.series, chart.log_x, chart.log_y);
+    let ((mut x0, x1), (y0, y1)) = bounds(&chart.series, chart.log_x, chart.log_y);
+    // A log axis starts at a decade: plotters labels from the first decade inside the range,
+    // so a sweep from 2 Hz had no frequency labels below 10 Hz.
+    if chart.log_x && x0 > 0.0 && x0.is_finite() {
+        x0 = 10f64.powf((x0.log10() + 1e-9).floor());
+    }
     // Log axes have no zero tick: no span rule there.
     let (xs, ys) = (
         if chart.log_x { 0.0 } else { x1 - x0 },
@@ -635,4 +640,42 @@ pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
     }))
     .map_err(|x| e(&x))?;
     Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// The tick labels of a chart's SVG (the text elements' contents).
+    fn labels(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+            .map(|(l, _)| l.trim().to_string())
+            .collect()
+    }
+
+    /// Pins a review finding: a log frequency axis from 2 Hz had no label below 10 Hz
+    /// (plotters labels from the first decade inside the range); it now starts at a decade.
+    #[test]
+    fn a_log_axis_starts_at_a_labelled_decade() {
+        let mut c = Chart::new(
+            "t",
+            "frequency [Hz]",
+            "y",
+            vec![Series::solid(
+                "s",
+                vec![(2.0, 20.0), (50.0, 25.0), (100.0, 30.0)],
+            )],
+        );
+        c.log_x = true;
+        let svg = render_svg(&[c], 600, 300).unwrap();
+        let l = labels(&svg);
+        assert!(l.iter().any(|x| x == "1"), "{l:?}");
+        assert!(
+            l.iter().any(|x| x == "10") && l.iter().any(|x| x == "100"),
+            "{l:?}"
+        );
+    }
 }
