@@ -692,9 +692,9 @@ pub fn plan_run(sc: &IsolatorScenario) -> Result<RunPlan, AnalysisError> {
     // asked for, up to the round-off of 1/(stride·dt) (1700.0000000000002 for 1700).
     let stride_rate_hz = 1.0 / (record_stride as f64 * dt);
     let kept = (stride_rate_hz - record_rate_hz).abs() <= 1e-9 * record_rate_hz;
-    // An explicit step that no whole stride fits records at the stride's rate: said (it was
-    // only in mvis check's text and the summary's numbers).
-    // It records faster than asked (a rate above the step rate is warned about below).
+    // An explicit step that no whole stride fits records faster than asked, at the stride's
+    // rate: said (it was only in mvis check's text and the summary's numbers). A rate above
+    // the step rate is warned about below.
     if let Some(r) = requested_rate
         && !kept
         && stride_rate_hz > record_rate_hz

@@ -234,13 +234,21 @@ fn free_bus_rigid_reference_carries_the_bus_share() {
 #[test]
 fn a_record_rate_the_stride_keeps_is_stated_as_given() {
     let line = "channels = [";
+    // The default design at `rate_hz`, with an explicit `dt_s` or not.
+    let plan = |rate: f64, dt_s: Option<f64>| {
+        let rate_line = format!("rate_hz = {rate:?}\n{line}");
+        let dt_line = dt_s.map(|dt| format!("settle_s = 1.0\ndt_s = {dt:e}"));
+        let mut edits = vec![(line, rate_line.as_str())];
+        if let Some(d) = &dt_line {
+            edits.push(("settle_s = 1.0", d.as_str()));
+        }
+        plan_run(&load("scenarios/default.toml", "", &edits)).unwrap()
+    };
+    let messages = |p: &mvis_analysis::run_plan::RunPlan| -> Vec<String> {
+        p.warnings.iter().map(|w| w.message.clone()).collect()
+    };
     for (rate, want) in [(1700.0, 1700.0), (1600.0, 1600.0), (3000.0, 3000.0)] {
-        let sc = load(
-            "scenarios/default.toml",
-            "",
-            &[(line, &format!("rate_hz = {rate}\n{line}"))],
-        );
-        let plan = plan_run(&sc).unwrap();
+        let plan = plan(rate, None);
         assert_eq!(plan.record_rate_hz, want, "rate_hz = {rate}");
         let stride_rate = 1.0 / (plan.record_stride as f64 * plan.dt_s);
         assert!(
@@ -249,28 +257,20 @@ fn a_record_rate_the_stride_keeps_is_stated_as_given() {
         );
     }
     // An explicit step that no stride fits: the stride's rate (every 3rd step of 1e-4 s).
-    let sc = load(
-        "scenarios/default.toml",
-        "",
-        &[
-            (line, &format!("rate_hz = 3000.0\n{line}")),
-            ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
-        ],
-    );
-    let plan = plan_run(&sc).unwrap();
-    assert_eq!(plan.record_stride, 3);
+    let p = plan(3000.0, Some(1e-4));
+    assert_eq!(p.record_stride, 3);
     assert!(
-        (plan.record_rate_hz - 1.0 / 3e-4).abs() < 1e-9,
+        (p.record_rate_hz - 1.0 / 3e-4).abs() < 1e-9,
         "{}",
-        plan.record_rate_hz
+        p.record_rate_hz
     );
     // and says so (it was only in mvis check's text and the summary's numbers).
     assert!(
-        plan.warnings
+        messages(&p)
             .iter()
-            .any(|w| w.message.contains("one step in 3 is recorded (3333.3 Hz)")),
+            .any(|m| m.contains("one step in 3 is recorded (3333.3 Hz)")),
         "{:?}",
-        plan.warnings.iter().map(|w| &w.message).collect::<Vec<_>>()
+        messages(&p)
     );
     // Every step (stride 1) of a slower rate, and a raised rate, are said too.
     for (rate, says) in [
@@ -283,36 +283,19 @@ fn a_record_rate_the_stride_keeps_is_stated_as_given() {
             "the record rate 1600 Hz (raised from recording.rate_hz = 1000 Hz) is not a whole number of steps",
         ),
     ] {
-        let sc = load(
-            "scenarios/default.toml",
-            "",
-            &[
-                (line, &format!("rate_hz = {rate:.1}\n{line}")),
-                ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
-            ],
-        );
-        let plan = plan_run(&sc).unwrap();
+        let p = plan(rate, Some(1e-4));
         assert!(
-            plan.warnings.iter().any(|w| w.message.contains(says)),
+            messages(&p).iter().any(|m| m.contains(says)),
             "{rate}: {:?}",
-            plan.warnings.iter().map(|w| &w.message).collect::<Vec<_>>()
+            messages(&p)
         );
     }
     // A rate the step fits is not warned about.
-    let sc = load(
-        "scenarios/default.toml",
-        "",
-        &[
-            (line, &format!("rate_hz = 2000.0\n{line}")),
-            ("settle_s = 1.0", "settle_s = 1.0\ndt_s = 1e-4"),
-        ],
-    );
-    let plan = plan_run(&sc).unwrap();
-    assert_eq!(plan.record_rate_hz, 2000.0);
+    let p = plan(2000.0, Some(1e-4));
+    assert_eq!(p.record_rate_hz, 2000.0);
     assert!(
-        !plan
-            .warnings
+        !messages(&p)
             .iter()
-            .any(|w| w.message.contains("whole number of steps"))
+            .any(|m| m.contains("whole number of steps"))
     );
 }

@@ -166,9 +166,9 @@ struct Replay {
     subscribed: std::sync::atomic::AtomicBool,
     /// How many clients are connected ([`LiveClients`]).
     connected: std::sync::atomic::AtomicUsize,
-    /// The transmissibility results as sent (a burst after the run, on topics advertised only
-    /// then: a client subscribing a few ms later missed them all), sent again to each client
-    /// as it subscribes to their topic.
+    /// The transmissibility results as sent (a burst after the CMG run, which a client that
+    /// subscribes later would miss), sent again to each client as it subscribes to their
+    /// topic.
     results: Mutex<Vec<LiveResult>>,
 }
 
@@ -565,6 +565,21 @@ impl McapRecorder {
         }
     }
 
+    /// The six struts as one line list in `world` (two points each, base end first), each
+    /// in its colour of `colors` (two per strut), or grey without them (at rest).
+    fn strut_lines(points: Vec<FgPoint3>, colors: Vec<Color>) -> LinePrimitive {
+        LinePrimitive {
+            r#type: line_primitive::Type::LineList as i32,
+            pose: Some(pose(&Isometry3::identity())),
+            thickness: 0.006,
+            scale_invariant: false,
+            points,
+            color: Some(color([0.6, 0.6, 0.6, 1.0])),
+            colors,
+            indices: Vec::new(),
+        }
+    }
+
     /// `/scene/static`, written once: the base (unless it moves in `/scene`), the legend and the strut
     /// labels (0–5, in the plots' strut colours, a third of the way up each strut at rest).
     fn scene_static(meta: &RunMeta) -> SceneUpdate {
@@ -643,16 +658,7 @@ impl McapRecorder {
                 points.push(p3(&b));
                 points.push(p3(&p));
             }
-            lines.push(LinePrimitive {
-                r#type: line_primitive::Type::LineList as i32,
-                pose: Some(pose(&rest)),
-                thickness: 0.006,
-                scale_invariant: false,
-                points,
-                color: Some(color([0.6, 0.6, 0.6, 1.0])),
-                colors: Vec::new(),
-                indices: Vec::new(),
-            });
+            lines.push(Self::strut_lines(points, Vec::new()));
         }
         SceneUpdate {
             deletions: Vec::new(),
@@ -689,16 +695,7 @@ impl McapRecorder {
             colors.push(c);
             colors.push(c);
         }
-        let lines = vec![LinePrimitive {
-            r#type: line_primitive::Type::LineList as i32,
-            pose: Some(pose(&Isometry3::identity())),
-            thickness: 0.006,
-            scale_invariant: false,
-            points,
-            color: Some(color([0.6, 0.6, 0.6, 1.0])),
-            colors,
-            indices: Vec::new(),
-        }];
+        let lines = vec![Self::strut_lines(points, colors)];
         let mut arrows = Vec::new();
         if let Some(c) = meta.rotor_center_m {
             let a = f.disturbance.spin_axis;

@@ -644,12 +644,11 @@ fn overview(
         .filter(|(_, w)| matches!(w, Some((m, _, _)) if *m == 0.0))
         .map(|(p, _)| p as *const Point)
         .collect();
-    let db = |p: &&Point| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10());
-    let deg = |p: &&Point| (p.frequency_hz, p.value.arg().to_degrees());
     // With several methods the legend is a key: a line per pair in its colour, a grey entry
     // per method in its style (a pair × method legend had 18 entries over the curves).
     let keyed = methods.len() > 1;
-    let (mut flagged, mut not_settled) = (false, false);
+    // Which kinds of mark ([`marks`]) the figure shows, for the key.
+    let mut marked_any = [false; 2];
     for (k, &(j, o)) in pairs.iter().enumerate() {
         if keyed {
             for chart in [&mut mag, &mut ph] {
@@ -672,33 +671,17 @@ fn overview(
                 pair_label(j, o)
             };
             mag.series
-                .push(method_series(m, label.clone(), c.iter().map(db).collect()).in_slot(k));
+                .push(method_series(m, label.clone(), magnitude_db_points(&c)).in_slot(k));
             ph.series
-                .push(method_series(m, label, c.iter().map(deg).collect()).in_slot(k));
-            // Marked points, unlabelled (the key names them): harmonic balance's unstable
-            // solutions and the stepped sine's points that did not settle.
-            let unstable = |p: &&Point| p.stable == Some(false);
-            let unsettled = |p: &&Point| !p.settled;
-            for (marked, seen) in [
-                (
-                    c.iter().copied().filter(unstable).collect::<Vec<_>>(),
-                    &mut flagged,
-                ),
-                (
-                    c.iter().copied().filter(unsettled).collect(),
-                    &mut not_settled,
-                ),
-            ] {
+                .push(method_series(m, label, phase_deg_points(&c)).in_slot(k));
+            // Marked points, unlabelled: the key names them.
+            for (i, (_, marked)) in marks(&c).into_iter().enumerate() {
                 if !marked.is_empty() {
-                    mag.series.push(Series::crosses(
-                        String::new(),
-                        marked.iter().map(db).collect(),
-                    ));
-                    ph.series.push(Series::crosses(
-                        String::new(),
-                        marked.iter().map(deg).collect(),
-                    ));
-                    *seen = true;
+                    mag.series
+                        .push(Series::crosses(String::new(), magnitude_db_points(&marked)));
+                    ph.series
+                        .push(Series::crosses(String::new(), phase_deg_points(&marked)));
+                    marked_any[i] = true;
                 }
             }
         }
@@ -716,21 +699,60 @@ fn overview(
                     .push(method_series(m, label, Vec::new()).grey());
             }
         }
-        if flagged {
-            chart
-                .series
-                .push(Series::crosses("unstable (Floquet)", Vec::new()));
-        }
-        if not_settled {
-            chart.series.push(Series::crosses(UNSETTLED, Vec::new()));
+        for (what, shown) in [UNSTABLE, UNSETTLED].into_iter().zip(marked_any) {
+            if shown {
+                chart.series.push(Series::crosses(what, Vec::new()));
+            }
         }
     }
     [mag, ph]
 }
 
+/// The mark of harmonic balance's unstable periodic solution (a Floquet multiplier outside
+/// the unit circle: a run does not settle on it).
+const UNSTABLE: &str = "unstable (Floquet)";
+
 /// The mark of a stepped sine's point that did not settle (transmissibility.csv's
 /// `settled = false`: its last estimate is kept).
 const UNSETTLED: &str = "did not settle (last estimate)";
+
+/// The points of a curve the Bode figures mark with crosses, with what the mark says:
+/// [`UNSTABLE`] solutions, and [`UNSETTLED`] points that have a value (a failed point has
+/// none, and is not drawn).
+fn marks<'a>(c: &[&'a Point]) -> [(&'static str, Vec<&'a Point>); 2] {
+    [
+        (
+            UNSTABLE,
+            c.iter()
+                .copied()
+                .filter(|p| p.stable == Some(false))
+                .collect(),
+        ),
+        (
+            UNSETTLED,
+            c.iter()
+                .copied()
+                .filter(|p| !p.settled && p.value.is_finite())
+                .collect(),
+        ),
+    ]
+}
+
+/// A curve's (frequency \[Hz\], 20·log10|T| \[dB\]) points; failed points (no value) left out.
+fn magnitude_db_points(c: &[&Point]) -> Vec<(f64, f64)> {
+    c.iter()
+        .filter(|p| p.value.is_finite())
+        .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
+        .collect()
+}
+
+/// A curve's (frequency \[Hz\], phase \[deg\]) points; failed points (no value) left out.
+fn phase_deg_points(c: &[&Point]) -> Vec<(f64, f64)> {
+    c.iter()
+        .filter(|p| p.value.is_finite())
+        .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
+        .collect()
+}
 
 /// The unit of an amplitude family's amplitudes.
 fn family_unit(kind: Kind) -> &'static str {
@@ -755,18 +777,6 @@ pub fn bode_svgs(
     let mut methods: Vec<Method> = points.iter().map(|p| p.method).collect();
     methods.sort();
     methods.dedup();
-    let mag_series = |c: &[&Point]| {
-        c.iter()
-            .filter(|p| p.value.is_finite())
-            .map(|p| (p.frequency_hz, 20.0 * p.value.norm().max(1e-300).log10()))
-            .collect::<Vec<_>>()
-    };
-    let phase_series = |c: &[&Point]| {
-        c.iter()
-            .filter(|p| p.value.is_finite())
-            .map(|p| (p.frequency_hz, p.value.arg().to_degrees()))
-            .collect::<Vec<_>>()
-    };
     let mut out = Vec::new();
     // The diagonal pairs computed (`[transmissibility] outputs` may leave an input's own axis
     // out: no empty plot for it).
@@ -799,27 +809,16 @@ pub fn bode_svgs(
                     m.as_str().to_string()
                 };
                 mag.series
-                    .push(method_series(m, label.clone(), mag_series(&c)));
+                    .push(method_series(m, label.clone(), magnitude_db_points(&c)));
                 ph.series
-                    .push(method_series(m, label.clone(), phase_series(&c)));
-                // Harmonic balance's unstable periodic solutions, marked on the curve (a run
-                // does not settle on them), and a stepped sine's points that did not settle
-                // (their last estimate).
-                let unstable = |p: &&Point| p.stable == Some(false);
-                let unsettled = |p: &&Point| !p.settled && p.value.is_finite();
-                for (marked, what) in [
-                    (
-                        c.iter().copied().filter(unstable).collect::<Vec<_>>(),
-                        "unstable (Floquet)",
-                    ),
-                    (c.iter().copied().filter(unsettled).collect(), UNSETTLED),
-                ] {
+                    .push(method_series(m, label.clone(), phase_deg_points(&c)));
+                for (what, marked) in marks(&c) {
                     if !marked.is_empty() {
                         let label = format!("{label}: {what}");
                         mag.series
-                            .push(Series::crosses(label.clone(), mag_series(&marked)));
+                            .push(Series::crosses(label.clone(), magnitude_db_points(&marked)));
                         ph.series
-                            .push(Series::crosses(label, phase_series(&marked)));
+                            .push(Series::crosses(label, phase_deg_points(&marked)));
                     }
                 }
             }
