@@ -9,10 +9,19 @@ use crate::RunError;
 
 /// Creates the output folder and takes its lock (held until the lock is dropped), then
 /// removes the temporary files that runs killed before they could clean up left there
-/// ([`remove_dead_temporaries`]).
+/// ([`remove_dead_temporaries`]). A folder this call made is removed again when the lock is
+/// dropped with nothing written into it (a run refused after it began, such as a live
+/// server whose port is taken, left an empty `--out` folder behind).
 pub fn create_out_dir(dir: &Path) -> Result<OutLock, RunError> {
+    // The topmost folder of `dir` that is not there yet, if any.
+    let first_made = dir
+        .ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && std::fs::symlink_metadata(a).is_err())
+        .last()
+        .map(Path::to_path_buf);
     make_out_dir(dir)?;
-    let lock = OutLock::take(dir)?;
+    let mut lock = OutLock::take(dir)?;
+    lock.made = first_made.map(|top| (dir.to_path_buf(), top));
     remove_dead_temporaries(dir);
     Ok(lock)
 }
@@ -96,6 +105,9 @@ pub struct OutLock {
     key: String,
     /// The open lock file: the lock lives as long as it.
     _file: std::fs::File,
+    /// The output folder and the topmost of its folders that [`create_out_dir`] made: those
+    /// left empty are removed with the lock.
+    made: Option<(PathBuf, PathBuf)>,
 }
 
 impl OutLock {
@@ -194,6 +206,7 @@ impl OutLock {
                 path: path.clone(),
                 key: key.clone(),
                 _file: file,
+                made: None,
             };
             held().insert(key);
             use std::io::Write;
@@ -285,6 +298,15 @@ impl Drop for OutLock {
             );
         }
         held().remove(&self.key);
+        // The folders this run made, if it wrote nothing into them: `remove_dir` removes
+        // only an empty folder, so whatever anyone wrote stays.
+        if let Some((dir, top)) = &self.made {
+            for d in dir.ancestors() {
+                if std::fs::remove_dir(d).is_err() || d == top.as_path() {
+                    break;
+                }
+            }
+        }
     }
 }
 
@@ -295,6 +317,36 @@ mod tests {
     use super::*;
     #[cfg(unix)]
     use std::os::unix::fs::FileTypeExt;
+
+    /// Pins a review finding: a run refused after its folder was made (a live server whose
+    /// port was taken) left the empty `--out` folder, and its parents, behind. A folder that
+    /// was there stays, and so does one written into.
+    #[test]
+    fn a_folder_made_for_nothing_is_removed_with_the_lock() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("a/b/out");
+        drop(create_out_dir(&dir).unwrap());
+        assert!(
+            !root.path().join("a").exists(),
+            "the folders made are removed"
+        );
+
+        let lock = create_out_dir(&dir).unwrap();
+        std::fs::write(dir.join("summary.json"), "{}").unwrap();
+        drop(lock);
+        assert!(dir.join("summary.json").is_file(), "a written folder stays");
+        assert!(!dir.join(".mvis.lock").exists());
+
+        let there = root.path().join("there");
+        std::fs::create_dir(&there).unwrap();
+        drop(create_out_dir(&there).unwrap());
+        assert!(there.is_dir(), "a folder that was there stays");
+
+        // Only the folders made: the parent that was there stays, emptied or not.
+        let inner = there.join("new");
+        drop(create_out_dir(&inner).unwrap());
+        assert!(!inner.exists() && there.is_dir());
+    }
 
     /// Pins a review finding: a lock that a full disk left empty (created, its pid never
     /// written) was taken for a starting writer's, so every later run into the folder was
