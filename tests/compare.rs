@@ -391,6 +391,158 @@ fn amplitude_thd_and_extra_rows_are_checked() {
     assert!(stdout(&o).contains("kinds differ"), "{}", stdout(&o));
 }
 
+/// Pins two review findings. A file compared with itself reported Δ THD = 4.7e-7 (the golden
+/// THD was kept in single precision), so identical files did not give zero. And THD was
+/// compared down to the 80 dB floor, where a stepped sine's THD is its fit's noise over a
+/// tiny fundamental: THD changes of cross-couplings 75 dB down headed the report, ahead of
+/// the design's own change. THD is now compared within `--thd-floor-db` (40 dB, the rule of
+/// summary.json's `max_thd`) of the column's peak.
+#[test]
+fn a_file_compared_with_itself_gives_zero_and_deep_thd_is_not_compared() {
+    let golden = repo_path("tests/golden/default.csv");
+    // The time-domain diagonal rows alone, whose THD is not 0 and is compared (the 100 rows
+    // the report keeps would otherwise be linear ones).
+    let text = std::fs::read_to_string(&golden).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let td = dir.path().join("time_domain.csv");
+    let rows: Vec<&str> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, l)| {
+            let c: Vec<&str> = l.split(',').collect();
+            *i == 0 || (c[1] == "time_domain" && c[2] == c[3])
+        })
+        .map(|(_, l)| l)
+        .collect();
+    std::fs::write(&td, rows.join("\n") + "\n").unwrap();
+    let (code, v, e) = json(&td, &td, &[]);
+    assert_eq!(code, Some(0), "{e}");
+    let worst = v["worst"].as_array().unwrap();
+    let with_thd = worst
+        .iter()
+        .filter(|w| w["compared"] == "db" && w["golden_db"].as_f64().unwrap() > -40.0)
+        .count();
+    assert_eq!(with_thd, 100, "rows with THD compared");
+    for w in worst {
+        assert_eq!(w["significance"].as_f64(), Some(0.0), "{w}");
+        assert_eq!(w["delta_thd"].as_f64(), Some(0.0), "{w}");
+        assert_eq!(w["delta_db"].as_f64(), Some(0.0), "{w}");
+    }
+    // Column peaks (kind, method, input, amplitude), then THD + 0.5 on the rows between 40
+    // and 80 dB below theirs.
+    let col = |c: &[&str]| format!("{},{},{},{}", c[0], c[1], c[2], c[5]);
+    let mut peak = std::collections::HashMap::<String, f64>::new();
+    for l in text.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        let m: f64 = c[6].parse().unwrap();
+        let e = peak.entry(col(&c)).or_insert(0.0);
+        *e = e.max(m);
+    }
+    let p = dir.path().join("deep_thd.csv");
+    let mut changed = 0;
+    rewrite(&golden, &p, |_, c| {
+        let m: f64 = c[6].parse().unwrap();
+        let r = m / peak[&col(&c.iter().map(String::as_str).collect::<Vec<_>>())];
+        if c[1] == "time_domain" && r < 1e-2 && r > 1e-4 {
+            c[8] = format!("{}", c[8].parse::<f64>().unwrap() + 0.5);
+            changed += 1;
+        }
+    });
+    assert!(changed > 20, "{changed} deep rows");
+    let (code, v, e) = json(&golden, &p, &[]);
+    assert_eq!(code, Some(0), "{e}{}", v["worst"][0]);
+    // Every such row, of either method (the linear rows' THD is 0 on both sides).
+    let skipped = v["thd_skipped"].as_u64().unwrap();
+    assert!(skipped >= changed, "{skipped} skipped, {changed} changed");
+    assert_eq!(v["thd_floor_db"].as_f64(), Some(40.0));
+    // Down to 80 dB they are compared again, and fail.
+    let (code, v, _) = json(&golden, &p, &["--thd-floor-db", "80"]);
+    assert_eq!(code, Some(1));
+    assert_eq!(v["failures"].as_u64(), Some(changed), "{}", v["failures"]);
+    assert_eq!(v["thd_skipped"].as_u64(), Some(0));
+}
+
+/// Pins a review finding: a golden holding harmonic balance's unstable branch (`stable =
+/// false`) or a failed point (no numbers) could never pass, not even against itself: every
+/// such row of the new file failed as "unsettled". A row now fails when its status differs
+/// from the golden's (either way), and is compared on its numbers when it is the same.
+#[test]
+fn a_golden_with_unstable_or_failed_points_passes_against_itself() {
+    let golden = repo_path("tests/golden/default.csv");
+    let dir = tempfile::tempdir().unwrap();
+    // A `stable` column; line 11 unstable, line 21 failed (no numbers).
+    let with_status = |name: &str, unstable: &[usize], failed: &[usize]| {
+        let text = std::fs::read_to_string(&golden).unwrap();
+        let mut out = String::new();
+        for (i, l) in text.lines().enumerate() {
+            let line = i + 1;
+            if i == 0 {
+                out.push_str(&format!("{l},stable\n"));
+                continue;
+            }
+            let mut c: Vec<String> = l.split(',').map(str::to_string).collect();
+            if failed.contains(&line) {
+                for k in 6..9 {
+                    c[k].clear();
+                }
+                c[9] = "false".into();
+                c.push(String::new());
+            } else {
+                c.push((!unstable.contains(&line)).to_string());
+            }
+            out.push_str(&c.join(","));
+            out.push('\n');
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, out).unwrap();
+        p
+    };
+    let plain = with_status("plain.csv", &[], &[]);
+    let marked = with_status("marked.csv", &[11], &[21]);
+    let (code, v, e) = json(&marked, &marked, &[]);
+    assert_eq!(code, Some(0), "{e}{}", v["unsettled"]);
+    assert_eq!(v["status_changed"], 0);
+    assert_eq!(v["unsettled_count"], 0);
+    // Stable where the golden was unstable, numbers where it had none: both fail.
+    let (code, v, _) = json(&marked, &plain, &[]);
+    assert_eq!(code, Some(1));
+    assert_eq!(v["status_changed"], 2);
+    assert_eq!(v["failures"], 2);
+    let worst = v["worst"].as_array().unwrap();
+    let by_line = |n: u64| {
+        worst
+            .iter()
+            .find(|w| w["golden_line"].as_u64() == Some(n))
+            .unwrap()
+    };
+    assert_eq!(by_line(11)["compared"], "status");
+    assert_eq!(by_line(11)["golden_status"], "unstable");
+    assert_eq!(by_line(11)["new_status"], "settled");
+    assert_eq!(by_line(21)["golden_status"], "failed (no numbers)");
+    assert_eq!(by_line(21)["golden_db"], Value::Null);
+    assert_eq!(by_line(21)["delta_db"], Value::Null);
+    // The other way: the new file's unstable and failed rows are named as such.
+    let (code, v, _) = json(&plain, &marked, &[]);
+    assert_eq!(code, Some(1));
+    assert_eq!(v["unsettled_count"], 2);
+    let listed = v["unsettled"].to_string();
+    assert!(
+        listed.contains("(line 11): unstable, settled in the golden")
+            && listed.contains("(line 21): failed (no numbers), settled in the golden"),
+        "{listed}"
+    );
+    let o = run_mvis(
+        EXE,
+        &["compare", plain.to_str().unwrap(), marked.to_str().unwrap()],
+    );
+    let table = stdout(&o);
+    assert!(
+        table.contains("(golden settled, new unstable)")
+            && table.contains("(golden settled, new failed (no numbers))"),
+        "{table}"
+    );
+}
+
 /// Excel's byte-order mark is accepted, CR-only line endings are named, spaces around text
 /// fields are trimmed.
 #[test]

@@ -30,6 +30,10 @@ pub struct CompareOptions {
     pub tolerance_thd: f64,
     /// Rows this far below their input column's peak are compared in absolute terms \[dB\].
     pub floor_db: f64,
+    /// Rows more than this below their input column's peak have their THD left out \[dB\]:
+    /// the summaries' rule ([`crate::transmissibility_report::THD_FLOOR_DB`]), where a
+    /// stepped sine's THD divides its fit's noise by a tiny fundamental.
+    pub thd_floor_db: f64,
     /// Relative tolerance for matching frequencies and amplitudes.
     pub match_tolerance: f64,
     /// Whether rows of the new file that the golden lacks fail the comparison.
@@ -45,6 +49,7 @@ impl Default for CompareOptions {
             tolerance_deg: 1.0,
             tolerance_thd: 0.01,
             floor_db: 80.0,
+            thd_floor_db: crate::transmissibility_report::THD_FLOOR_DB,
             match_tolerance: 1e-9,
             strict: false,
             keep_worst: 100,
@@ -68,12 +73,13 @@ struct Row {
     frequency_hz: f64,
     magnitude: f64,
     phase_deg: f64,
-    /// THD, single precision (compared against tolerances of 1e-3 and more).
-    thd: f32,
+    /// THD (double: a file compared with itself gives Δ THD = 0, where a single-precision
+    /// copy gave its rounding, 5e-7).
+    thd: f64,
     line: u32,
-    /// The peak |T| of the row's input column (same kind, method, input, amplitude), single
-    /// precision: it only sets the floor.
-    peak: f32,
+    /// The peak |T| of the row's input column (same kind, method, input, amplitude).
+    peak: f64,
+    status: Status,
 }
 
 /// The (kind, method, input, output) names, interned by their "kind,method,input,output"
@@ -142,6 +148,30 @@ fn bad(path: &Path, line: usize, reason: impl Into<String>) -> ReportError {
     }
 }
 
+/// What a row's numbers are: a steady response, or not (`settled` and `stable` columns).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Status {
+    /// A steady response (or a file without the columns).
+    Settled,
+    /// A stepped sine's last estimate (`settled = false`, with numbers).
+    Unsettled,
+    /// An unstable periodic solution of harmonic balance (`stable = false`, with numbers).
+    Unstable,
+    /// No numbers (harmonic balance without convergence: empty magnitude, phase and THD).
+    Failed,
+}
+
+impl Status {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Settled => "settled",
+            Self::Unsettled => "did not settle",
+            Self::Unstable => "unstable",
+            Self::Failed => "failed (no numbers)",
+        }
+    }
+}
+
 /// The numbers of one data row (its key is the reader's `key`).
 #[derive(Clone, Copy)]
 struct Fields {
@@ -150,8 +180,8 @@ struct Fields {
     magnitude: f64,
     phase_deg: f64,
     thd: f64,
-    /// The `settled` column (true where the file has none).
-    settled: bool,
+    /// The `settled` and `stable` columns.
+    status: Status,
 }
 
 impl CsvReader<std::io::BufReader<std::fs::File>> {
@@ -360,13 +390,22 @@ impl<R: BufRead> CsvReader<R> {
                 ));
             }
             let value = |s: &str, what: &str| if failed { Ok(0.0) } else { num(s, what) };
+            let status = if failed {
+                Status::Failed
+            } else if stable_cell == "false" {
+                Status::Unstable
+            } else if settled {
+                Status::Settled
+            } else {
+                Status::Unsettled
+            };
             let f = Fields {
                 frequency_hz: num(c[4], "frequency_hz")?,
                 amplitude: num(c[5], "excitation_amplitude")?,
                 magnitude: value(c[6], "magnitude")?,
                 phase_deg: value(c[7], "phase_deg")?,
                 thd: value(c[8], "thd")?,
-                settled,
+                status,
             };
             if f.thd < 0.0 {
                 return Err(bad(path, n, "thd must not be negative"));
@@ -405,18 +444,27 @@ pub struct Deviation {
     pub frequency_hz: f64,
     /// Excitation amplitude.
     pub excitation_amplitude: f64,
-    /// Golden |T| \[dB\].
-    pub golden_db: f64,
-    /// New |T| \[dB\].
-    pub new_db: f64,
-    /// New − golden \[dB\] (rows compared in dB).
-    pub delta_db: f64,
+    /// Golden |T| \[dB\] (−999 for a structural zero; none for a failed point, which has no
+    /// numbers).
+    pub golden_db: Option<f64>,
+    /// New |T| \[dB\] (as `golden_db`).
+    pub new_db: Option<f64>,
+    /// New − golden \[dB\] (none where a side has no numbers or is a structural zero).
+    pub delta_db: Option<f64>,
     /// New − golden phase, wrapped to ±180 \[deg\] (0 where phase is not compared).
     pub delta_deg: f64,
     /// New − golden THD.
     pub delta_thd: f64,
-    /// `db` (above the floor) or `absolute` (below it: |Δ|T|| against the floor).
+    /// `db` (above the floor), `absolute` (below it: |Δ|T|| against the floor), `status`
+    /// (the row's status changed: a failure, its numbers not compared) or `failed` (no
+    /// numbers in either file, as in the golden: not a deviation).
     pub compared: &'static str,
+    /// The golden row's status: `settled`, `did not settle` (a stepped sine's last
+    /// estimate), `unstable` (harmonic balance's unstable periodic solution) or `failed (no
+    /// numbers)`.
+    pub golden_status: &'static str,
+    /// The new row's status.
+    pub new_status: &'static str,
     /// Deviation over tolerance (> 1 fails).
     pub significance: f64,
     /// Line in the golden file.
@@ -436,6 +484,12 @@ pub struct Comparison {
     pub compared_absolute: usize,
     /// Rows whose phase and THD were not compared (below the floor).
     pub phase_skipped: usize,
+    /// Rows compared in dB whose THD was not compared (more than `thd_floor_db` below their
+    /// column's peak).
+    pub thd_skipped: usize,
+    /// Rows whose status (settled, did not settle, unstable, failed) differs from the
+    /// golden's: each a failure.
+    pub status_changed: usize,
     /// Rows beyond tolerance.
     pub failures: usize,
     /// How many golden rows the new file lacks.
@@ -451,8 +505,10 @@ pub struct Comparison {
     /// Set when the two files hold different kinds (force against motion).
     pub kinds_differ: Option<String>,
     /// How many rows of the new file did not settle (`settled` false, or `stable` false: an
-    /// unstable periodic solution): their numbers are
-    /// not a steady response, so the comparison fails on them.
+    /// unstable periodic solution, or no numbers) where the golden's did, or where the
+    /// golden has no row: their numbers are not a steady response, so the comparison fails
+    /// on them. A row as unsettled (or unstable, or failed) as the golden's is compared on
+    /// its numbers (a golden may hold a jump's unstable branch).
     pub unsettled_count: usize,
     /// The first unsettled rows.
     pub unsettled: Vec<String>,
@@ -488,9 +544,10 @@ impl Golden {
                 frequency_hz: f.frequency_hz,
                 magnitude: f.magnitude,
                 phase_deg: f.phase_deg,
-                thd: f.thd as f32,
+                thd: f.thd,
                 line: line as u32,
                 peak: 0.0,
+                status: f.status,
             });
         }
         if rows.is_empty() {
@@ -541,7 +598,7 @@ impl Golden {
             *e = e.max(row.magnitude);
         }
         for row in &mut rows {
-            row.peak = peak[&(pairs.column(row.pair).to_string(), row.amplitude.to_bits())] as f32;
+            row.peak = peak[&(pairs.column(row.pair).to_string(), row.amplitude.to_bits())];
         }
         let n = rows.len();
         Ok((
@@ -609,6 +666,7 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
     let (mut g, _) = Golden::read(golden, rel)?; // its pair table learns the new file's names
     let mut r = CsvReader::open(new)?;
     let floor = 10f64.powf(-o.floor_db / 20.0);
+    let thd_floor = 10f64.powf(-o.thd_floor_db / 20.0);
     let mut matched: Vec<u32> = vec![0; g.rows.len()]; // new-file line of the match
     let mut heap: BinaryHeap<Ranked> = BinaryHeap::new();
     let mut c = Comparison {
@@ -616,6 +674,8 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         compared_db: 0,
         compared_absolute: 0,
         phase_skipped: 0,
+        thd_skipped: 0,
+        status_changed: 0,
         failures: 0,
         missing_count: 0,
         missing: Vec::new(),
@@ -637,18 +697,26 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
             new_kinds.insert(kind.to_string(), 0);
         }
         let pair = g.pairs.id(&r.key);
-        if !f.settled {
+        let gi = g.find(pair, f.amplitude, f.frequency_hz, rel);
+        let golden_status = gi.map(|gi| g.rows[gi].status);
+        if f.status != Status::Settled && golden_status.is_none_or(|s| s == Status::Settled) {
             c.unsettled_count += 1;
             if c.unsettled.len() < o.keep_worst {
                 c.unsettled.push(format!(
-                    "{} at {} Hz, amplitude {} (line {line})",
+                    "{} at {} Hz, amplitude {} (line {line}): {}{}",
                     g.pairs.label(pair),
                     f.frequency_hz,
-                    f.amplitude
+                    f.amplitude,
+                    f.status.name(),
+                    if golden_status.is_some() {
+                        ", settled in the golden"
+                    } else {
+                        ""
+                    }
                 ));
             }
         }
-        let Some(gi) = g.find(pair, f.amplitude, f.frequency_hz, rel) else {
+        let Some(gi) = gi else {
             let k = (pair, f.amplitude.to_bits(), f.frequency_hz.to_bits());
             if !extra_seen.insert(k) {
                 return Err(bad(
@@ -688,32 +756,47 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         }
         matched[gi] = line as u32;
         let gr = g.rows[gi];
-        let peak = f64::from(gr.peak);
+        let peak = gr.peak;
         let floor_abs = floor * peak;
         c.compared += 1;
-        let (significance, compared, delta_db, delta_deg, delta_thd) =
-            if gr.magnitude >= floor_abs && gr.magnitude > 0.0 {
-                c.compared_db += 1;
-                let d_db = db(f.magnitude) - db(gr.magnitude);
-                let d_deg = (f.phase_deg - gr.phase_deg + 180.0).rem_euclid(360.0) - 180.0;
-                let d_thd = f.thd - f64::from(gr.thd);
-                let s = (d_db.abs() / o.tolerance_db)
-                    .max(d_deg.abs() / o.tolerance_deg)
-                    .max(d_thd.abs() / o.tolerance_thd);
-                (s, "db", d_db, d_deg, d_thd)
+        let has_numbers = |s: Status| s != Status::Failed;
+        let (significance, compared, delta_db, delta_deg, delta_thd) = if f.status != gr.status {
+            c.status_changed += 1;
+            let d_db = if has_numbers(f.status) && has_numbers(gr.status) {
+                db(f.magnitude) - db(gr.magnitude)
             } else {
-                c.compared_absolute += 1;
-                c.phase_skipped += 1;
-                let d = (f.magnitude - gr.magnitude).abs();
-                let s = if floor_abs > 0.0 {
-                    d / floor_abs
-                } else if d > 0.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                };
-                (s, "absolute", db(f.magnitude) - db(gr.magnitude), 0.0, 0.0)
+                f64::NAN
             };
+            (f64::INFINITY, "status", d_db, 0.0, 0.0)
+        } else if f.status == Status::Failed {
+            (0.0, "failed", f64::NAN, 0.0, 0.0)
+        } else if gr.magnitude >= floor_abs && gr.magnitude > 0.0 {
+            c.compared_db += 1;
+            let d_db = db(f.magnitude) - db(gr.magnitude);
+            let d_deg = (f.phase_deg - gr.phase_deg + 180.0).rem_euclid(360.0) - 180.0;
+            let d_thd = if gr.magnitude >= thd_floor * peak {
+                f.thd - gr.thd
+            } else {
+                c.thd_skipped += 1;
+                0.0
+            };
+            let s = (d_db.abs() / o.tolerance_db)
+                .max(d_deg.abs() / o.tolerance_deg)
+                .max(d_thd.abs() / o.tolerance_thd);
+            (s, "db", d_db, d_deg, d_thd)
+        } else {
+            c.compared_absolute += 1;
+            c.phase_skipped += 1;
+            let d = (f.magnitude - gr.magnitude).abs();
+            let s = if floor_abs > 0.0 {
+                d / floor_abs
+            } else if d > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            (s, "absolute", db(f.magnitude) - db(gr.magnitude), 0.0, 0.0)
+        };
         let significance = if significance.is_nan() {
             f64::INFINITY
         } else {
@@ -726,12 +809,14 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
             pair: g.pairs.label(pair),
             frequency_hz: gr.frequency_hz,
             excitation_amplitude: gr.amplitude,
-            golden_db: db(gr.magnitude).max(-999.0),
-            new_db: db(f.magnitude).max(-999.0),
-            delta_db: if delta_db.is_finite() { delta_db } else { 0.0 },
+            golden_db: (gr.status != Status::Failed).then(|| db(gr.magnitude).max(-999.0)),
+            new_db: (f.status != Status::Failed).then(|| db(f.magnitude).max(-999.0)),
+            delta_db: delta_db.is_finite().then_some(delta_db),
             delta_deg,
             delta_thd,
             compared,
+            golden_status: gr.status.name(),
+            new_status: f.status.name(),
             significance,
             golden_line: gr.line as usize,
             new_line: line,

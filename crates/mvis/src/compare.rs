@@ -15,6 +15,8 @@ pub struct CompareFlags {
     pub tolerance_thd: f64,
     /// \[dB\].
     pub floor_db: f64,
+    /// \[dB\].
+    pub thd_floor_db: f64,
     /// Relative.
     pub frequency_tolerance: f64,
     /// Fail on extra rows.
@@ -43,6 +45,7 @@ pub fn compare(
     check_range("tolerance-deg", f.tolerance_deg, 0.0, 180.0, true)?;
     check_range("tolerance-thd", f.tolerance_thd, 0.0, 10.0, true)?;
     check_range("floor-db", f.floor_db, 0.0, 400.0, true)?;
+    check_range("thd-floor-db", f.thd_floor_db, 0.0, 400.0, true)?;
     check_range(
         "frequency-tolerance",
         f.frequency_tolerance,
@@ -55,6 +58,7 @@ pub fn compare(
         tolerance_deg: f.tolerance_deg,
         tolerance_thd: f.tolerance_thd,
         floor_db: f.floor_db,
+        thd_floor_db: f.thd_floor_db,
         match_tolerance: f.frequency_tolerance,
         strict: f.strict,
         keep_worst: 100,
@@ -64,9 +68,10 @@ pub fn compare(
         let v = serde_json::json!({
             "command": "compare", "golden": golden.display().to_string(), "new": new.display().to_string(),
             "tolerance_db": f.tolerance_db, "tolerance_deg": f.tolerance_deg, "tolerance_thd": f.tolerance_thd,
-            "floor_db": f.floor_db, "frequency_tolerance": f.frequency_tolerance, "strict": f.strict,
+            "floor_db": f.floor_db, "thd_floor_db": f.thd_floor_db, "frequency_tolerance": f.frequency_tolerance, "strict": f.strict,
             "pass": c.pass, "compared": c.compared, "compared_db": c.compared_db,
             "compared_absolute": c.compared_absolute, "phase_skipped": c.phase_skipped,
+            "thd_skipped": c.thd_skipped, "status_changed": c.status_changed,
             "failures": c.failures, "missing_count": c.missing_count, "missing": c.missing,
             "extra_count": c.extra_count, "extra": c.extra, "kinds_differ": c.kinds_differ,
             "unsettled_count": c.unsettled_count, "unsettled": c.unsettled,
@@ -75,7 +80,7 @@ pub fn compare(
         crate::print_json(&v)?;
     } else if !cli.quiet || !c.pass {
         outln!(
-            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}), {} in absolute terms below the {} dB floor (phase and THD skipped)",
+            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}; THD of {} rows more than {} dB below their column's peak skipped), {} in absolute terms below the {} dB floor (phase and THD skipped)",
             c.compared,
             new.display(),
             golden.display(),
@@ -83,6 +88,8 @@ pub fn compare(
             sig(Some(f.tolerance_db)),
             sig(Some(f.tolerance_deg)),
             sig(Some(f.tolerance_thd)),
+            c.thd_skipped,
+            sig(Some(f.thd_floor_db)),
             c.compared_absolute,
             sig(Some(f.floor_db))
         );
@@ -109,23 +116,29 @@ pub fn compare(
                 "Δ/tol"
             );
         }
+        let dbs = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
         for d in shown {
             let flag = if d.significance > 1.0 { "  FAIL" } else { "" };
             outln!(
-                "{:<38} {:>11.4} {:>9} {:>10.3} {:>10.3} {:>9.4} {:>8.3} {:>8.4} {:>9}{flag}{}",
+                "{:<38} {:>11.4} {:>9} {:>10} {:>10} {:>9} {:>8.3} {:>8.4} {:>9}{flag}{}",
                 d.pair,
                 d.frequency_hz,
                 sig(Some(d.excitation_amplitude)),
-                d.golden_db,
-                d.new_db,
-                d.delta_db,
+                dbs(d.golden_db),
+                dbs(d.new_db),
+                d.delta_db
+                    .map_or_else(|| "-".to_string(), |v| format!("{v:.4}")),
                 d.delta_deg,
                 d.delta_thd,
-                sig(Some(d.significance)),
-                if d.compared == "absolute" {
-                    " (absolute, below floor)"
+                if d.significance.is_infinite() {
+                    "inf".to_string()
                 } else {
-                    ""
+                    sig(Some(d.significance))
+                },
+                match d.compared {
+                    "absolute" => " (absolute, below floor)".to_string(),
+                    "status" => format!(" (golden {}, new {})", d.golden_status, d.new_status),
+                    _ => String::new(),
                 }
             );
         }
@@ -148,7 +161,7 @@ pub fn compare(
             );
         }
         for u in c.unsettled.iter().take(10) {
-            outln!("unsettled in new (not a steady response): {u}");
+            outln!("not a steady response in new: {u}");
         }
         if c.unsettled_count > 10 {
             outln!("… and {} more unsettled rows", c.unsettled_count - 10);

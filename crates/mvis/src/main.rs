@@ -206,11 +206,14 @@ enum Command {
     ///
     /// Rows match on kind, method, input, output, excitation amplitude and frequency (the
     /// last two within a relative tolerance). A row within --floor-db of its input column's
-    /// peak is compared in dB, with its phase and THD; a row below it in absolute terms
-    /// (|ΔT| ≤ 10^(−floor/20)·peak), without phase or THD.
+    /// peak is compared in dB, with its phase, and with its THD if it is within
+    /// --thd-floor-db of that peak; a row below --floor-db in absolute terms
+    /// (|ΔT| ≤ 10^(−floor/20)·peak), without phase or THD. A row that is no steady response
+    /// (a stepped sine that did not settle, an unstable or failed harmonic-balance point)
+    /// passes only where the golden's row is the same.
     #[command(
         allow_negative_numbers = true,
-        after_help = "Examples:\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis compare reference.csv new/transmissibility.csv --tolerance-db 0.05 --tolerance-deg 0.5 --strict\n\nExit codes: 0 pass, 1 regression (beyond tolerance, missing rows, kinds differ, extra rows with --strict), 2 bad input (unreadable or malformed files, non-finite values, duplicate rows, bad tolerances)."
+        after_help = "Examples:\n  mvis compare tests/golden/fluid_linear_cubic.csv new/transmissibility.csv\n  mvis compare reference.csv new/transmissibility.csv --tolerance-db 0.05 --tolerance-deg 0.5 --strict\n\nExit codes: 0 pass, 1 regression (beyond tolerance, missing rows, a row whose status differs from the golden's: settled, did not settle, unstable or failed, kinds differ, extra rows with --strict), 2 bad input (unreadable or malformed files, non-finite values, duplicate rows, bad tolerances)."
     )]
     Compare {
         /// The golden (reference) transmissibility.csv.
@@ -230,6 +233,11 @@ enum Command {
         /// terms [dB], in (0, 400].
         #[arg(long, default_value_t = 80.0)]
         floor_db: f64,
+        /// Rows more than this below their input column's peak have their THD left out
+        /// [dB], in (0, 400]: there a stepped sine's THD is its fit's noise over a tiny
+        /// fundamental (summary.json's `max_thd` uses the same 40 dB rule).
+        #[arg(long, default_value_t = 40.0)]
+        thd_floor_db: f64,
         /// Relative tolerance for matching frequencies and amplitudes, in [0, 1e-3].
         #[arg(long, default_value_t = 1e-9)]
         frequency_tolerance: f64,
@@ -510,6 +518,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             tolerance_deg,
             tolerance_thd,
             floor_db,
+            thd_floor_db,
             frequency_tolerance,
             strict,
             json,
@@ -522,6 +531,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 tolerance_deg: *tolerance_deg,
                 tolerance_thd: *tolerance_thd,
                 floor_db: *floor_db,
+                thd_floor_db: *thd_floor_db,
                 frequency_tolerance: *frequency_tolerance,
                 strict: *strict,
             },
