@@ -121,7 +121,36 @@ fn bad_disturbance_input_is_rejected_clearly() {
             "[disturbanse]\nkind = \"none\"\n",
             vec!["disturbanse", "unknown field"],
         ),
+        // Pins review findings: a value of a harmonics_csv was blamed on the scenario's
+        // disturbance.harmonic entry, without the table's line; a coefficient that overflows
+        // wrote the CSVs and figures, then failed on summary.json.
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\nharmonics_csv = \"h.csv\"\n",
+            vec![
+                "h.csv",
+                "line 3",
+                "harmonic `-2` must be a finite number > 0",
+            ],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[[disturbance.harmonic]]\nharmonic = 2.0\ncoefficient = 1e300\nkind = \"radial_force\"\n",
+            vec!["disturbance", "overflow", "harmonic radial_force line"],
+        ),
+        // Pins a review finding: broadband noise above Nyquist was written as an aliased
+        // spectrum (`mvis run` refused the same band).
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[disturbance.broadband]\nforce_psd_n2_per_hz = 1e-6\nband_hz = [10.0, 6000.0]\n[simulation]\ndt_s = 1e-4\n",
+            vec![
+                "disturbance.broadband.band_hz",
+                "Nyquist frequency 5000.0 Hz",
+            ],
+        ),
     ];
+    std::fs::write(
+        dir.path().join("h.csv"),
+        "harmonic,coefficient,kind\n2.0,1e-6,radial_force\n-2,1e-6,radial_force\n",
+    )
+    .unwrap();
     for (i, (text, needles)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
         std::fs::write(&p, text).unwrap();
@@ -137,11 +166,19 @@ fn bad_disturbance_input_is_rejected_clearly() {
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
         assert!(
-            err.contains(&format!("bad{i}.toml")),
+            !dir.path().join("o").join("disturbance.csv").exists(),
+            "case {i} wrote outputs"
+        );
+        assert!(
+            // (or the table it reads, which holds the bad value)
+            err.contains(&format!("bad{i}.toml")) || err.contains("h.csv: harmonic table"),
             "case {i} names the file: {err}"
         );
         for n in needles {
             assert!(err.contains(n), "case {i} lacks {n:?}: {err}");
         }
+        // `mvis check` refuses what `mvis disturbance` refuses.
+        let o = run_mvis(EXE, &["check", p.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "check, case {i}: {}", stdout(&o));
     }
 }

@@ -208,7 +208,7 @@ pub const MAX_BEARING_SUBSTEPS: f64 = 5e7;
 
 /// What `mvis disturbance` refuses before it evaluates anything, as bad input located at the
 /// key: a line at or above the Nyquist frequency of `simulation.dt_s` (it would alias, and
-/// its least-squares amplitude is undefined), and a flexible wheel whose bearings need more
+/// its least-squares amplitude is undefined), broadband noise reaching it, and a flexible wheel whose bearings need more
 /// than [`MAX_BEARING_SUBSTEPS`] rotor substeps.
 pub fn check_disturbance(
     sc: &mvis_model::DisturbanceScenario,
@@ -226,6 +226,47 @@ pub fn check_disturbance(
                 sc.dt_s,
                 1.0 / sc.dt_s,
                 1.0 / (10.0 * top_line_hz)
+            ),
+        ));
+    }
+    // Lines whose amplitudes overflow (a coefficient of 1e300 N/Hz²): the history, spectrum
+    // and RMS would be ±inf (the CSVs and figures were written, then summary.json refused).
+    let lines = crate::run_plan::lines_at_top_speed(&sc.disturbance);
+    let power: f64 = lines.iter().map(|l| l.amplitude * l.amplitude).sum();
+    if !power.is_finite() {
+        let worst = lines
+            .iter()
+            .max_by(|a, b| a.amplitude.total_cmp(&b.amplitude))
+            .map(|l| {
+                format!(
+                    "the {} {} line at {:.1} Hz is {:e}",
+                    l.source,
+                    l.kind.as_str(),
+                    l.frequency_hz,
+                    l.amplitude
+                )
+            })
+            .unwrap_or_default();
+        return Err(locate(
+            "disturbance",
+            format!(
+                "the lines' amplitudes at the top speed overflow ({worst} N or N·m): their sum of squares is not a finite number; check the harmonic coefficients and imbalances"
+            ),
+        ));
+    }
+    // Broadband noise above Nyquist folds into the band below it, as `mvis run` refuses
+    // (the spectrum of a 10–6000 Hz band at 10 kHz read √2 too high over 4–5 kHz).
+    if let Disturbance::Cmg(m) = &sc.disturbance
+        && let Some(b) = &m.spec.broadband
+        && b.band_hz.1 >= nyquist_hz
+    {
+        return Err(locate(
+            "disturbance.broadband.band_hz",
+            format!(
+                "reaches {} Hz, at or above the Nyquist frequency {nyquist_hz:.1} Hz of simulation.dt_s = {} s: the noise above it would alias into the spectrum; lower the band's upper edge or give dt_s ≤ {:.3e} s",
+                b.band_hz.1,
+                sc.dt_s,
+                0.5 / b.band_hz.1 * 0.8
             ),
         ));
     }

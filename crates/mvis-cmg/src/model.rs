@@ -746,6 +746,20 @@ pub fn parse_harmonics_csv(text: &str) -> Result<Vec<Harmonic>, CmgError> {
         };
         let harmonic = num(cols[0], "harmonic")?;
         let coefficient = num(cols[1], "coefficient")?;
+        // Checked here, where the line is known (the model's check named the scenario's
+        // disturbance.harmonic entry for a value of this file).
+        if !(harmonic.is_finite() && harmonic > 0.0) {
+            return Err(CmgError::Csv {
+                line: n + 1,
+                reason: format!("harmonic `{}` must be a finite number > 0", cols[0]),
+            });
+        }
+        if !(coefficient.is_finite() && coefficient >= 0.0) {
+            return Err(CmgError::Csv {
+                line: n + 1,
+                reason: format!("coefficient `{}` must be a finite number ≥ 0", cols[1]),
+            });
+        }
         let kind = HarmonicKind::parse(cols[2]).ok_or_else(|| CmgError::Csv {
             line: n + 1,
             reason: format!(

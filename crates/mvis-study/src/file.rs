@@ -842,12 +842,25 @@ fn parameter_domain(
                             return a;
                         }
                         let u = k as f64 / (n - 1) as f64;
+                        // Ends near the largest float overflowed the weighted forms (−1.7e308
+                        // to 1.7e308 gave −inf and inf, rows the study's own table could not
+                        // read back): those take forms that stay finite.
                         if log {
-                            a * (b / a).powf(u)
+                            let x = a * (b / a).powf(u);
+                            if x.is_finite() {
+                                x
+                            } else {
+                                (a.ln() * (1.0 - u) + b.ln() * u).exp()
+                            }
                         } else {
                             // Weighted ends: 0.0007…0.0013 in 7 points gives 0.0008, not
                             // 0.0007999999999999999.
-                            (a * (n - 1 - k) as f64 + b * k as f64) / (n - 1) as f64
+                            let x = (a * (n - 1 - k) as f64 + b * k as f64) / (n - 1) as f64;
+                            if x.is_finite() {
+                                x
+                            } else {
+                                a * (1.0 - u) + b * u
+                            }
                         }
                     })
                     .collect(),
@@ -875,6 +888,16 @@ fn parameter_domain(
         let (lo, hi) = (given("low", low)?, given("high", high)?);
         if !(lo < hi) {
             return Err((at("low"), format!("low ({lo}) must be below high ({hi})")));
+        }
+        // A value in the box is low + u·(high − low) (or low·(high/low)^u): both must stay
+        // finite, or draws would be ±inf.
+        if !(hi - lo).is_finite() || (lo > 0.0 && !(hi / lo).is_finite()) {
+            return Err((
+                at("low"),
+                format!(
+                    "the box [{lo:e}, {hi:e}] is wider than the largest float: its draws would overflow"
+                ),
+            ));
         }
         Ok((lo, hi))
     };
@@ -978,6 +1001,14 @@ fn parameter_domain(
                     if !(std > 0.0) {
                         return Err((at("std"), format!("{std} must be > 0")));
                     }
+                    if !(mean.abs() + MAX_DRAWN_Z * std).is_finite() {
+                        return Err((
+                            at("std"),
+                            format!(
+                                "{std:e}: draws reach mean ± {MAX_DRAWN_Z}·std, beyond the largest float"
+                            ),
+                        ));
+                    }
                     Ok(Domain::Normal { mean, std })
                 }
                 DistributionName::Lognormal => {
@@ -995,12 +1026,25 @@ fn parameter_domain(
                     if !(sigma > 0.0) {
                         return Err((at("sigma"), format!("{sigma} must be > 0")));
                     }
+                    if !(median * (MAX_DRAWN_Z * sigma).exp()).is_finite() {
+                        return Err((
+                            at("sigma"),
+                            format!(
+                                "{sigma}: draws reach median·exp({MAX_DRAWN_Z}·sigma), beyond the largest float (sigma is the standard deviation of ln x: 0.1 is about ±10 %)"
+                            ),
+                        ));
+                    }
                     Ok(Domain::Lognormal { median, sigma })
                 }
             }
         }
     }
 }
+
+/// The largest standard normal value a study draws, with margin (Box–Muller from 53-bit
+/// uniforms reaches 8.7, the Latin hypercube's quantile of a million strata about 9.8):
+/// a normal or lognormal parameter must stay finite out to it.
+const MAX_DRAWN_Z: f64 = 10.0;
 
 /// Parses `input>output` against the request's kind and inputs.
 fn parse_pair(pair: &str, req: &TransmissibilityRequest) -> Result<(usize, usize), String> {

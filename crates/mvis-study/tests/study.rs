@@ -677,6 +677,64 @@ fn bad_study_input_is_named_before_any_design_runs() {
     );
 }
 
+/// Pins a review finding: a grid from −1.7e308 to 1.7e308 gave −inf and inf (the weighted
+/// ends overflowed), and a lognormal of sigma = 800 drew inf: study.csv then held cells its
+/// own reader refused, so the study died on its own table (exit 2, no study.json). Grid
+/// values stay finite; draws that could overflow are refused before any design runs.
+#[test]
+fn draws_that_would_overflow_are_refused_and_extreme_grid_ends_stay_finite() {
+    let dir = tempfile::tempdir().unwrap();
+    dashpot_scenario(dir.path());
+    let metric = "[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n";
+    let grid = write_study(
+        dir.path(),
+        "grid.toml",
+        &format!(
+            "[study]\nscenario = \"dashpot.toml\"\nkind = \"grid\"\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\nstart = -1.7e308\nstop = 1.7e308\npoints = 3\n[[parameter]]\nkey = \"strut.stiffness_n_per_m\"\nstart = 1e-300\nstop = 1e300\npoints = 3\nspacing = \"log\"\n{metric}"
+        ),
+    );
+    let study = Study::load(&grid).unwrap();
+    let values = |k: usize| match &study.parameters[k].domain {
+        mvis_study::file::Domain::Values(v) => v.clone(),
+        d => panic!("{d:?}"),
+    };
+    assert_eq!(values(0), [-1.7e308, 0.0, 1.7e308]);
+    let log = values(1);
+    assert!(log.iter().all(|v| v.is_finite()), "{log:?}");
+    assert!((log[1] - 1.0).abs() < 1e-9, "{log:?}");
+    let cases = [
+        (
+            "distribution = \"lognormal\"\nmedian = 1000.0\nsigma = 800.0",
+            "parameter[0].sigma",
+            "beyond the largest float",
+        ),
+        (
+            "distribution = \"normal\"\nmean = 0.0\nstd = 1e308",
+            "parameter[0].std",
+            "beyond the largest float",
+        ),
+        (
+            "distribution = \"uniform\"\nlow = -1.7e308\nhigh = 1.7e308",
+            "parameter[0].low",
+            "wider than the largest float",
+        ),
+    ];
+    for (param, field, reason) in cases {
+        let path = write_study(
+            dir.path(),
+            "mc_bad.toml",
+            &format!(
+                "[study]\nscenario = \"dashpot.toml\"\nkind = \"monte_carlo\"\nsamples = 4\nseed = 1\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\n{param}\n{metric}"
+            ),
+        );
+        let e = Study::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("mc_bad.toml:") && e.contains(field) && e.contains(reason),
+            "{e}"
+        );
+    }
+}
+
 #[test]
 fn resume_and_merge_refuse_rows_of_another_study_or_a_corrupted_row() {
     let dir = tempfile::tempdir().unwrap();

@@ -23,6 +23,8 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
     let kind = kind_of_file(path)?;
     if kind == ScenarioKind::Disturbance {
         let sc = mvis_model::DisturbanceScenario::load(path)?;
+        // What `mvis disturbance` refuses, check refuses (it said "valid" to an aliasing band).
+        mvis_analysis::disturbance::check_disturbance(&sc)?;
         let lines = mvis_analysis::run_plan::lines_at_top_speed(&sc.disturbance);
         if json {
             return print_json(&serde_json::json!({
