@@ -188,6 +188,8 @@ pub struct TransmissibilityRequest {
     pub kind: Kind,
     /// Methods, in the order linear, equivalent_linear, time_domain, harmonic_balance.
     pub methods: Vec<Method>,
+    /// The first method as written in `methods` (a study's metrics come from it).
+    pub first_method: Method,
     /// Frequencies \[Hz\].
     pub frequencies_hz: Vec<f64>,
     /// Where the grid came from: `frequencies_hz` as given (true) or generated from
@@ -418,6 +420,7 @@ pub fn resolve(
     if methods.is_empty() {
         return Err(invalid(path, "methods", "needs at least one method"));
     }
+    let first_method = methods[0];
     methods.sort();
     methods.dedup();
     let frequencies_hz = match (&t.frequencies_hz, t.start_hz, t.stop_hz, t.points) {
@@ -638,6 +641,7 @@ pub fn resolve(
         harmonics,
         kind,
         methods,
+        first_method,
         frequencies_given: t.frequencies_hz.is_some(),
         frequencies_hz,
         inputs,

@@ -511,7 +511,9 @@ fn resolve(path: &Path, f: &StudyFile) -> Result<Study, ModelError> {
     let needs_request = f.metric.iter().any(|m| m.kind.needs_pair());
     let request = match (&base.transmissibility, needs_request) {
         (Some(r), true) => Some(TransmissibilityRequest {
-            methods: vec![r.methods[0]],
+            // The first method as the file lists it (`methods` is in running order: a study
+            // of ["harmonic_balance", "linear"] took linear's metrics).
+            methods: vec![r.first_method],
             excitation_amplitudes: vec![r.excitation_amplitude],
             ..r.clone()
         }),

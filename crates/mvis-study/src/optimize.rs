@@ -27,6 +27,9 @@ use crate::table::{ExistingRows, Format, Row};
 /// The objective a failed design is given.
 pub const FAILED_OBJECTIVE: f64 = 1e12;
 
+/// How near a bound (in the box's unit width) a best parameter is said to sit on it.
+const AT_BOUND: f64 = 1e-3;
+
 /// One evaluation of the history.
 #[derive(Clone, Debug, Serialize)]
 pub struct Evaluation {
@@ -51,6 +54,10 @@ pub struct Optimum {
     pub metrics: BTreeMap<String, f64>,
     /// How COBYLA ended (`XtolReached`, `MaxEvalReached`, …).
     pub termination: String,
+    /// The best design's parameters that sit on their box's bound (within 1e-3 of its width,
+    /// in ln x for a log box), as `key = value (lower|upper bound)`: the optimum may lie
+    /// beyond the box.
+    pub at_bounds: Vec<String>,
     /// Every evaluation, in order.
     pub history: Vec<Evaluation>,
 }
@@ -257,7 +264,10 @@ pub fn run(
         outcome
     };
     let sign = if objective.maximize { -1.0 } else { 1.0 };
+    // COBYLA's evaluations of the objective (a point it asks for again is no new design).
+    let calls = std::cell::Cell::new(0u64);
     let f = |x: &[f64], _: &mut ()| -> f64 {
+        calls.set(calls.get() + 1);
         match metrics_at(x) {
             Ok(m) => sign * m[objective.metric],
             Err(_) => FAILED_OBJECTIVE,
@@ -303,10 +313,18 @@ pub fn run(
             ..Default::default()
         }),
     );
+    let distinct = state.borrow().next;
+    let repeats = calls.get().saturating_sub(distinct);
     let termination = match result {
         Ok((cobyla::SuccessStatus::XtolReached, _, _)) => {
             "converged: the step fell below 1e-4 of each box".to_string()
         }
+        // The optimiser counts every point it asks for; one asked for again is evaluated once
+        // (15 allowed gave 13 designs, and the stop read as if all 15 had run).
+        Ok((cobyla::SuccessStatus::MaxEvalReached, _, _)) if repeats > 0 => format!(
+            "max_evaluations reached: {} evaluations by the optimiser, {distinct} distinct designs ({repeats} points asked for again)",
+            calls.get()
+        ),
         Ok((cobyla::SuccessStatus::MaxEvalReached, _, _)) => "max_evaluations reached".to_string(),
         Ok((status, _, _)) => format!("{status:?}"),
         Err((status, _, _)) => format!("COBYLA failed: {status:?}"),
@@ -334,6 +352,30 @@ pub fn run(
         ),
         None => (BTreeMap::new(), BTreeMap::new()),
     };
+    let at_bounds = match best.and_then(|d| s.rows.iter().find(|r| r.0 == d)) {
+        Some((_, v, _)) => study
+            .parameters
+            .iter()
+            .zip(v)
+            .zip(&boxes)
+            .filter_map(|((p, &x), &(lo, hi, log))| {
+                let u = if log {
+                    (x / lo).ln() / (hi / lo).ln()
+                } else {
+                    (x - lo) / (hi - lo)
+                };
+                let side = if u <= AT_BOUND {
+                    "lower"
+                } else if u >= 1.0 - AT_BOUND {
+                    "upper"
+                } else {
+                    return None;
+                };
+                Some(format!("{} = {x} ({side} bound)", p.key))
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     let (ok, failed, resumed, evaluated, stopped) =
         (s.ok, s.failed, s.resumed, s.evaluated, s.stopped);
     let total = s.next;
@@ -353,6 +395,7 @@ pub fn run(
             parameters,
             metrics,
             termination,
+            at_bounds,
             history: s.history,
         }),
     })

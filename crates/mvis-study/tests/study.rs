@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use mvis_model::transmissibility::Method;
 use mvis_study::run::Silent;
 use mvis_study::{Observer, RunOptions, Shard, Study, StudyError};
 use nalgebra::{DMatrix, SymmetricEigen, Vector3};
@@ -616,6 +617,55 @@ max = {max:?}
         "the optimum should sit on the constraint: {att} vs {bound}"
     );
     assert!(best.metrics["peak_z_db"] > free_best.metrics["peak_z_db"]);
+    assert!(best.at_bounds.is_empty(), "{:?}", best.at_bounds);
+    assert!(free_best.at_bounds.is_empty(), "{:?}", free_best.at_bounds);
+    // Pins a review finding: an optimum on its box's bound was reported as any other. A box
+    // below the free optimum's damping puts the best design on its upper bound, said so.
+    let c_free = free_best.parameters["strut.damping_n_s_per_m"];
+    let low_box = study_text(100.0)
+        .replace("low = 20.0", &format!("low = {:?}", c_free / 4.0))
+        .replace("high = 2000.0", &format!("high = {:?}", c_free / 2.0));
+    let path = write_study(dir.path(), "low_box.toml", &low_box);
+    let o = run_into(
+        &Study::load(&path).unwrap(),
+        &dir.path().join("low_box"),
+        None,
+        1,
+        false,
+        &Silent,
+    );
+    let best = o.optimum.unwrap();
+    assert_eq!(best.at_bounds.len(), 1, "{:?}", best.at_bounds);
+    assert!(
+        best.at_bounds[0].starts_with("strut.damping_n_s_per_m = ")
+            && best.at_bounds[0].ends_with("(upper bound)"),
+        "{:?}",
+        best.at_bounds
+    );
+    // Pins a review finding: a stop at max_evaluations = 15 after 13 designs (the
+    // optimiser asked for two points again) read as if 15 had run.
+    let infeasible = study_text(-300.0).replace("max_evaluations = 80", "max_evaluations = 15");
+    let path = write_study(dir.path(), "infeasible.toml", &infeasible);
+    let o = run_into(
+        &Study::load(&path).unwrap(),
+        &dir.path().join("infeasible"),
+        None,
+        1,
+        false,
+        &Silent,
+    );
+    let best = o.optimum.unwrap();
+    assert!(best.best_design.is_none());
+    let distinct = o.ok + o.failed;
+    assert!(distinct < 15, "{distinct}");
+    assert!(
+        best.termination.contains("15 evaluations by the optimiser")
+            && best
+                .termination
+                .contains(&format!("{distinct} distinct designs ({} points", 15 - distinct)),
+        "{}",
+        best.termination
+    );
 }
 
 #[test]
@@ -675,6 +725,34 @@ fn bad_study_input_is_named_before_any_design_runs() {
             && e.contains("not among the base scenario's transmissibility inputs (fx)"),
         "{e}"
     );
+}
+
+/// Pins a review finding: docs/study.md says the metrics come from the base scenario's first
+/// method, but `methods` is kept in running order, so ["harmonic_balance", "linear"] took
+/// the linear metrics (16.20 dB where harmonic balance gives 15.68).
+#[test]
+fn the_metrics_come_from_the_first_method_as_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dashpot_scenario(dir.path());
+    let metric = "[[metric]]\nname = \"p\"\nkind = \"peak_db\"\npair = \"fz>fz\"\n";
+    let study_text = format!(
+        "[study]\nscenario = \"dashpot.toml\"\nkind = \"grid\"\n[[parameter]]\nkey = \"strut.damping_n_s_per_m\"\nvalues = [60.0]\n{metric}"
+    );
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    for (methods, first) in [
+        ("[\"time_domain\", \"linear\"]", Method::TimeDomain),
+        ("[\"linear\", \"time_domain\"]", Method::Linear),
+        ("[\"equivalent_linear\", \"linear\"]", Method::EquivalentLinear),
+    ] {
+        std::fs::write(
+            &scenario,
+            text.replace("methods = [\"linear\"]", &format!("methods = {methods}")),
+        )
+        .unwrap();
+        let path = write_study(dir.path(), "first.toml", &study_text);
+        let study = Study::load(&path).unwrap();
+        assert_eq!(study.request.unwrap().methods, [first], "{methods}");
+    }
 }
 
 /// Pins a review finding: a grid from −1.7e308 to 1.7e308 gave −inf and inf (the weighted

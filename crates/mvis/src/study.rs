@@ -307,8 +307,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
             match opt.best_design {
                 Some(d) => {
                     outln!("best feasible design: {d} ({})", opt.termination);
-                    for (k, v) in &opt.parameters {
-                        outln!("  {k} = {v}");
+                    // In the file's order (the map is by key).
+                    for p in &study.parameters {
+                        if let Some(v) = opt.parameters.get(&p.key) {
+                            outln!("  {} = {v}", p.key);
+                        }
                     }
                     for (k, v) in &opt.metrics {
                         outln!("  {k} = {v}");
@@ -318,6 +321,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
                     "no evaluated design meets the constraints ({})",
                     opt.termination
                 ),
+            }
+            for b in &opt.at_bounds {
+                outln!(
+                    "note: {b}: the best design sits on its box, and the optimum may lie beyond it; widen the parameter's low/high"
+                );
             }
         }
         outln!("wrote {}", dir.display());
