@@ -123,10 +123,12 @@ class Scenario:
             self._native.run_json(None if out is None else os.path.abspath(os.fspath(out)), bool(mcap))
         )
 
-    def with_values(self, values: Mapping[str, float]) -> "Scenario":
+    def with_values(self, values: "Mapping[str, float | int | str | bool]") -> "Scenario":
         """A new scenario with dotted keys set, e.g. `{"strut.damper.orifice_diameter_m":
-        9e-4}`, validated as the file is (an unknown key raises ScenarioError)."""
-        return Scenario(self._native.with_values([(str(k), float(v)) for k, v in values.items()]))
+        9e-4}` or `{"strut.law": "dashpot"}`, validated as the file is (an unknown key, or a
+        value of the wrong type, raises ScenarioError naming the key). A value is a number
+        (an integral one for an integer key), a string or a bool."""
+        return Scenario(self._native.with_values([(str(k), v) for k, v in values.items()]))
 
 
 _TRANSMISSIBILITY_DTYPES = {
@@ -169,8 +171,9 @@ def study(
     threads: Optional[int] = None,
 ) -> pd.DataFrame:
     """Runs a study file (a grid, Monte Carlo, Latin hypercube or optimize study over any
-    scenario key, as `mvis study`): its study.csv as a DataFrame (columns: design, status,
-    error, the parameters by key, the metrics by name; units in the names). `shard` = "I/N"
+    scenario key, as `mvis study`): its study.csv as a DataFrame (columns in the file's
+    order: design, the parameters by key, the metrics by name, status, error; units in the
+    names). `shard` = "I/N"
     runs the designs with design % N == I; `out` keeps study.csv (a shard's
     shard-I-of-N.csv) in that folder (default: a temporary one), under the folder's lock as
     `mvis study` takes it; study.json, the plots and the shard records `mvis study merge`

@@ -229,14 +229,38 @@ impl Scenario {
         result.map_err(run_error)
     }
 
-    /// A new scenario with dotted keys set (`{"strut.damper.orifice_diameter_m": 9e-4}`),
-    /// validated by the same schema as the file.
-    fn with_values(&self, py: Python<'_>, values: Vec<(String, f64)>) -> PyResult<Scenario> {
+    /// A new scenario with dotted keys set (`{"strut.damper.orifice_diameter_m": 9e-4}`,
+    /// `{"strut.law": "dashpot"}`), validated by the same schema as the file: a value is a
+    /// number, a string or a bool.
+    fn with_values(
+        &self,
+        py: Python<'_>,
+        values: Vec<(String, Bound<'_, PyAny>)>,
+    ) -> PyResult<Scenario> {
         let sc = &self.sc;
+        // A bool first (Python's bool is an int), then a number, then a string.
+        let values: Vec<(String, toml::Value)> = values
+            .into_iter()
+            .map(|(k, v)| {
+                let value = if let Ok(b) = v.cast::<pyo3::types::PyBool>() {
+                    toml::Value::Boolean(b.is_true())
+                } else if v.cast::<pyo3::types::PyString>().is_ok() {
+                    toml::Value::String(v.extract::<String>()?)
+                } else if let Ok(x) = v.extract::<f64>() {
+                    toml::Value::Float(x)
+                } else {
+                    return Err(ScenarioError::new_err(format!(
+                        "with_values: {k}: {} is not a number, a string or a bool",
+                        v.get_type().name()?
+                    )));
+                };
+                Ok((k, value))
+            })
+            .collect::<PyResult<_>>()?;
         py.detach(|| {
             let v: Vec<(&str, toml::Value)> = values
                 .iter()
-                .map(|(k, x)| (k.as_str(), toml::Value::Float(*x)))
+                .map(|(k, x)| (k.as_str(), x.clone()))
                 .collect();
             mvis_model::edit::with_values(&sc.path, &sc.source_text, &v)
         })

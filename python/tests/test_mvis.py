@@ -112,6 +112,18 @@ def test_with_values_equals_the_edited_file(tmp_path):
     assert not sc.modes().equals(mvis.load(REFERENCE).modes())
 
 
+def test_with_values_takes_strings_and_names_the_key_of_a_bad_value():
+    """Pins a review finding: with_values called float() on every value, so a string key
+    ({"strut.law": "dashpot"}) raised a bare ValueError naming no key."""
+    sc = mvis.load(REFERENCE)
+    assert sc.with_values({"title": "renamed"}).title == "renamed"
+    with pytest.raises(mvis.ScenarioError, match="with_values: strut.damping_n_s_per_m: list"):
+        sc.with_values({"strut.damping_n_s_per_m": [1.0]})
+    with pytest.raises(mvis.ScenarioError, match="strut.damping_n_s_per_m") as e:
+        sc.with_values({"strut.damping_n_s_per_m": "fast"})
+    assert "with_values strut.damping_n_s_per_m = " in str(e.value), str(e.value)
+
+
 def test_errors_raise_with_the_cli_message(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(REFERENCE.read_text().replace("damping_n_s_per_m = 400.0", "damping_n_s_per_m = -400.0"))
@@ -170,6 +182,9 @@ def test_a_study_equals_mvis_study(tmp_path):
     pd.testing.assert_frame_equal(got, want, check_exact=True)
     assert assert_numbers_are_the_csv_digits(got, text) > 0
     assert len(got) == 17 and (got["status"] == "ok").all()
+    # The docstring's order (it listed status and error second and third).
+    assert list(got.columns)[0] == "design" and list(got.columns)[-2:] == ["status", "error"]
+    assert list(got.columns)[1] == "strut.damper.temperature_c"
     half = mvis.study(path, shard="1/2", out=tmp_path / "shard")
     with pytest.raises(mvis.ScenarioError, match="threads"):
         mvis.study(path, threads=10_000)
