@@ -67,6 +67,73 @@ fn hr16_lines_are_measured_at_their_expected_amplitudes() {
     assert_eq!(csv.lines().count(), 1 + 20_000);
 }
 
+/// Pins a review finding: lines sharing a frequency and kind (an h = 1 harmonic beside the
+/// static imbalance, a table's repeated row) each showed the fit's combined amplitude as
+/// their "measured" one (1.886 N against the imbalance's 1.895 N, 1.52e-2 against a repeated
+/// row's 1.0e-2), reading as errors. Such lines now carry the expected amplitude of them
+/// all together (the phasor sum with their phases), which the measurement matches.
+#[test]
+fn coincident_lines_are_measured_together_and_said_so() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("h.csv"),
+        "harmonic,coefficient,kind\n1,1e-6,radial_force\n2.0,1e-6,radial_force\n2.0,1e-6,radial_force\n3.0,1e-6,axial_force\n",
+    )
+    .unwrap();
+    let sc = dir.path().join("coincident.toml");
+    std::fs::write(
+        &sc,
+        "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\nseed = 3\nharmonics_csv = \"h.csv\"\n[simulation]\ndt_s = 1e-4\nduration_s = 1.0\n",
+    )
+    .unwrap();
+    let v = run(sc.to_str().unwrap(), &dir.path().join("o"));
+    let lines = v["lines"].as_array().unwrap();
+    let at = |f: f64, kind: &str| -> Vec<&Value> {
+        lines
+            .iter()
+            .filter(|l| (l["frequency_hz"].as_f64().unwrap() - f).abs() < 1e-6 && l["kind"] == kind)
+            .collect()
+    };
+    let fundamental = at(100.0, "radial_force");
+    let second = at(200.0, "radial_force");
+    assert_eq!((fundamental.len(), second.len()), (2, 2), "{lines:?}");
+    for l in fundamental.iter().chain(&second) {
+        assert_eq!(l["coincident_lines"], 2, "{l}");
+        let (c, m) = (
+            l["combined_amplitude"].as_f64().unwrap(),
+            l["measured_amplitude"].as_f64().unwrap(),
+        );
+        assert!((m / c - 1.0).abs() < 5e-3, "{l}");
+    }
+    // Two equal rows at one frequency: their phases differ (seeded), so together they are
+    // not twice one, and not one.
+    let one = second[0]["amplitude"].as_f64().unwrap();
+    let together = second[0]["combined_amplitude"].as_f64().unwrap();
+    assert!(
+        together > 0.05 * one && together < 1.999 * one,
+        "{together} vs {one}"
+    );
+    // A line of its own has no combined amplitude.
+    let axial = at(300.0, "axial_force");
+    assert_eq!(axial[0]["coincident_lines"], 1);
+    assert!(axial[0].get("combined_amplitude").is_none());
+    // The console says it.
+    let o = run_mvis(
+        EXE,
+        &[
+            "disturbance",
+            sc.to_str().unwrap(),
+            "--out",
+            dir.path().join("o2").to_str().unwrap(),
+        ],
+    );
+    assert!(
+        stdout(&o).contains("(2 radial_force lines at this frequency, measured together:"),
+        "{}",
+        stdout(&o)
+    );
+}
+
 #[test]
 fn same_scenario_same_bytes() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());

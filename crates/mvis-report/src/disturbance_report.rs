@@ -24,8 +24,18 @@ pub struct LineJson {
     /// convention as `mvis run`).
     pub amplitude: f64,
     /// The vector amplitude measured by least squares on the known frequencies over the
-    /// whole record [N or N·m].
+    /// whole record [N or N·m]: of every line of this kind at this frequency together (a
+    /// fit cannot tell coincident lines apart).
     pub measured_amplitude: f64,
+    /// Where other lines of this kind share the frequency (an h = 1 harmonic beside the
+    /// static imbalance, a table's repeated row): the expected vector amplitude of them all
+    /// together, the phasor sum with their phases [N or N·m], which `measured_amplitude`
+    /// measures; absent for a line of its own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub combined_amplitude: Option<f64>,
+    /// How many lines share this one's frequency and kind, itself included (1 for a line
+    /// of its own).
+    pub coincident_lines: usize,
     /// h_i (1 for imbalance terms).
     pub harmonic: f64,
     /// static_imbalance | dynamic_imbalance | harmonic | sine_force | sine_torque.
@@ -128,13 +138,38 @@ pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSum
         lines: run
             .lines
             .iter()
-            .map(|(l, m)| LineJson {
-                frequency_hz: l.frequency_hz,
-                kind: l.kind.as_str(),
-                amplitude: l.amplitude,
-                measured_amplitude: *m,
-                harmonic: l.harmonic,
-                source: l.source,
+            .map(|(l, m)| {
+                let sine = |s: &str| s.starts_with("sine_");
+                let same: Vec<&mvis_cmg::Line> = run
+                    .lines
+                    .iter()
+                    .map(|(o, _)| o)
+                    .filter(|o| {
+                        o.kind == l.kind
+                            && sine(o.source) == sine(l.source)
+                            && (o.frequency_hz - l.frequency_hz).abs()
+                                <= 1e-9 * l.frequency_hz.abs().max(1.0)
+                    })
+                    .collect();
+                let combined = (same.len() > 1).then(|| {
+                    let (re, im) = same.iter().fold((0.0, 0.0), |(re, im), o| {
+                        (
+                            re + o.amplitude * o.phase_rad.cos(),
+                            im + o.amplitude * o.phase_rad.sin(),
+                        )
+                    });
+                    re.hypot(im)
+                });
+                LineJson {
+                    frequency_hz: l.frequency_hz,
+                    kind: l.kind.as_str(),
+                    amplitude: l.amplitude,
+                    measured_amplitude: *m,
+                    combined_amplitude: combined,
+                    coincident_lines: same.len(),
+                    harmonic: l.harmonic,
+                    source: l.source,
+                }
             })
             .collect(),
         line_table_note: run.line_table_note.clone(),

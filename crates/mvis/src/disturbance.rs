@@ -91,12 +91,20 @@ pub(crate) fn disturbance(
         }
         for l in &summary.lines {
             outln!(
-                "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}",
+                "{:>12.3} {:>14} {:>18} {:>14.5e} {:>14.5e}{}",
                 l.frequency_hz,
                 l.kind,
                 l.source,
                 l.amplitude,
-                l.measured_amplitude
+                l.measured_amplitude,
+                match l.combined_amplitude {
+                    // A fit measures coincident lines together: say so, with what to expect.
+                    Some(c) => format!(
+                        "  ({} {} lines at this frequency, measured together: {c:.5e} expected with their phases)",
+                        l.coincident_lines, l.kind
+                    ),
+                    None => String::new(),
+                }
             );
         }
         outln!(
