@@ -166,6 +166,73 @@ fn review_findings_meaningless_but_finite_inputs_are_rejected() {
     );
 }
 
+/// Pins review findings: struts that hold the payload in no useful sense were accepted. A
+/// cube edge of 1e-6 m put the struts on three lines (modes at 0.000 Hz, which a study read as
+/// a mode frequency); zero stiffness and damping passed `check`, and `mvis modes` then failed
+/// on its own summary.json ("dt.steps_per_period is not finite"); a cube edge of 1e-300 m
+/// gave "internal: found 0 equator edges".
+#[test]
+fn struts_that_leave_the_payload_free_are_rejected_at_their_key() {
+    let tiny = with(BASE, "cube_edge_m = 0.25", "cube_edge_m = 1e-6");
+    for cmd in ["check", "modes", "transmissibility"] {
+        rejected_at(
+            cmd,
+            &tiny,
+            "hexapod.cube_edge_m: 1e-6 m is 6.667e-6 times the cut planes' separation 0.15 m",
+        );
+    }
+    // Struts that nearly meet in a point without a cube (a general hexapod whose payload
+    // anchors are one point's neighbours): the payload's rotations are held by nothing.
+    let general = |spread: f64| {
+        let base: Vec<String> = (0..6)
+            .map(|i| {
+                let t = std::f64::consts::TAU * (i as f64 + 0.5 * (i % 2) as f64) / 6.0;
+                format!("[{:.6}, {:.6}, 0.02]", 0.15 * t.cos(), 0.15 * t.sin())
+            })
+            .collect();
+        let top: Vec<String> = (0..6)
+            .map(|i| {
+                let t = std::f64::consts::TAU * (i as f64 + 0.5) / 6.0;
+                format!("[{:e}, {:e}, 0.17]", spread * t.cos(), spread * t.sin())
+            })
+            .collect();
+        with(
+            BASE,
+            "geometry = \"cubic\"\ncube_edge_m = 0.25\ncube_center_height_m = 0.10\nbase_plane_z_m = 0.02\ntop_plane_z_m = 0.17",
+            &format!(
+                "geometry = \"explicit\"\nbase_anchors_m = [{}]\npayload_anchors_m = [{}]",
+                base.join(", "),
+                top.join(", ")
+            ),
+        )
+    };
+    rejected_at(
+        "check",
+        &general(1e-7),
+        "hexapod: the struts leave the payload (nearly) free",
+    );
+    let free = with(
+        BASE,
+        "stiffness_n_per_m = 2.0e4\ndamping_n_s_per_m = 10.0",
+        "stiffness_n_per_m = 0.0\ndamping_n_s_per_m = 0.0",
+    );
+    for cmd in ["check", "modes"] {
+        rejected_at(
+            cmd,
+            &free,
+            "strut.stiffness_n_per_m: the struts leave the payload",
+        );
+    }
+    for edge in ["1e-300", "1e300"] {
+        let err = rejected_at(
+            "check",
+            &with(BASE, "cube_edge_m = 0.25", &format!("cube_edge_m = {edge}")),
+            "hexapod.cube_edge_m",
+        );
+        assert!(!err.contains("internal"), "{err}");
+    }
+}
+
 /// Pins a bug: an orifice 1000× too small made `modes` list growing modes (ζ = −0.94) and
 /// `transmissibility` exit 0; the bulk modulus 1e-9 Pa the same.
 #[test]

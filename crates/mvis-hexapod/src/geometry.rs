@@ -123,6 +123,9 @@ impl GeneralGeometry {
     }
 }
 
+/// The range of a cubic hexapod's cube edge, in units of its cut planes' separation.
+pub const CUBE_EDGE_RATIO: (f64, f64) = (1e-2, 1e2);
+
 impl CubicGeometry {
     /// The anchors.
     pub fn build(&self) -> Result<Hexapod, HexapodError> {
@@ -146,14 +149,34 @@ impl CubicGeometry {
             });
         }
         let a = self.cube_edge_m;
+        // The struts are the cube's edges extended to the cut planes: a cube far smaller or
+        // larger than the planes' separation puts them through one point (1e-6 m: modes at
+        // 0.000 Hz) or makes them parallel, and its numbers under- or overflow (1e-300 m gave
+        // struts of length NaN).
+        let gap = self.top_plane_z_m - self.base_plane_z_m;
+        let ratio = a / gap;
+        if !(CUBE_EDGE_RATIO.0..=CUBE_EDGE_RATIO.1).contains(&ratio) {
+            return Err(HexapodError::InvalidGeometry {
+                field: "cube_edge_m",
+                reason: format!(
+                    "{a:e} m is {ratio:.3e} times the cut planes' separation {} m (top_plane_z_m − base_plane_z_m); it must be {:e} to {:e} times it, or the struts nearly meet in a point or run parallel",
+                    format!("{gap:.9}")
+                        .trim_end_matches('0')
+                        .trim_end_matches('.'),
+                    CUBE_EDGE_RATIO.0,
+                    CUBE_EDGE_RATIO.1
+                ),
+            });
+        }
         let c = Vector3::new(0.0, 0.0, self.cube_center_height_m);
         // Rotation taking the cube diagonal (1,1,1)/√3 to +z.
         let diag = Unit::new_normalize(Vector3::new(1.0, 1.0, 1.0));
         let rot =
             Rotation3::rotation_between(&diag, &Vector3::z()).unwrap_or_else(Rotation3::identity);
-        // Corners relative to the cube centre (the edge test below must not lose a tiny
-        // cube's edges in the round-off of a large centre height), then placed.
-        let corner = |sx: f64, sy: f64, sz: f64| rot * Vector3::new(sx, sy, sz) * (0.5 * a);
+        // Corners of the unit cube about the cube centre (the edge test below must not lose
+        // a tiny cube's edges in the round-off of a large centre height, nor an extreme one's
+        // in under- or overflow: 1e-300 m found no edges), scaled when placed.
+        let corner = |sx: f64, sy: f64, sz: f64| rot * Vector3::new(sx, sy, sz) * 0.5;
         // Lower ring: the corners adjacent to (−,−,−); upper ring: adjacent to (+,+,+).
         let lower = [
             corner(1.0, -1.0, -1.0),
@@ -169,8 +192,8 @@ impl CubicGeometry {
         let mut edges = Vec::with_capacity(6);
         for lo in &lower {
             for up in &upper {
-                if ((up - lo).norm() - a).abs() < 1e-9 * a {
-                    edges.push((c + lo, c + up));
+                if ((up - lo).norm() - 1.0).abs() < 1e-9 {
+                    edges.push((c + lo * a, c + up * a));
                 }
             }
         }

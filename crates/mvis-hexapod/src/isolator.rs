@@ -201,6 +201,31 @@ impl Isolator {
             + Matrix6::from_fn(|r, c| joints[(r, c)])
     }
 
+    /// The payload's undamped natural frequencies on the struts' static stiffness (base
+    /// fixed, no rotor momentum), ascending \[Hz\]: √eig(M⁻¹K)/2π, with K
+    /// [`Self::static_stiffness_about_com`] and M the payload's mass matrix. A negative
+    /// eigenvalue (a statically unstable payload) reads as a negative frequency.
+    pub fn static_natural_frequencies_hz(&self) -> [f64; 6] {
+        let m = self.payload.mass_matrix();
+        let k = self.static_stiffness_about_com();
+        let nan = [f64::NAN; 6];
+        let Some(l) = m.cholesky().map(|c| c.l()) else {
+            return nan;
+        };
+        let Some(l_inv) = l.try_inverse() else {
+            return nan;
+        };
+        let a = l_inv * k * l_inv.transpose();
+        let a = (a + a.transpose()) * 0.5;
+        let mut f: Vec<f64> = a
+            .symmetric_eigenvalues()
+            .iter()
+            .map(|&w2| w2.signum() * w2.abs().sqrt() / std::f64::consts::TAU)
+            .collect();
+        f.sort_by(f64::total_cmp);
+        std::array::from_fn(|i| f[i])
+    }
+
     /// The shipped example design (`scenarios/default.toml`): a 24 kg CMG, its COM slightly off
     /// axis at the cube centre, on the 0.25 m cubic hexapod cut at z = 0.02 and 0.17 m, six
     /// struts of `law` with k_a = 2e4 N/m, on a held base, rotor at rest. The one fixture the

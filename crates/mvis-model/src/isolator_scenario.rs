@@ -11,6 +11,12 @@ use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
 use crate::ModelError;
+
+/// The lowest natural frequency of the payload on the struts' static stiffness may be no
+/// less than this fraction of the highest (a stiffness ratio of 1e-12): below it the payload
+/// is held in no useful sense (modes print as 0.000 Hz) and the numbers are round-off (a COM
+/// 30 m above a 0.2 m hexapod, 1.4e-5, is a unit slip that is warned about, not refused).
+pub const MIN_STATIC_FREQUENCY_RATIO: f64 = 1e-6;
 use crate::urdf::{UrdfModel, VisualBox};
 
 /// `[payload]` (and the mass part of `[base]`): a URDF link or inline mass properties.
@@ -1043,6 +1049,33 @@ impl IsolatorScenario {
             }
             e => ctx.invalid("strut", e.to_string()),
         })?;
+        // The struts must hold the payload: a design with no strut stiffness, or struts that
+        // coincide in pairs (a cube edge of 1e-6 m), passed with modes at 0.000 Hz (a study
+        // read 0 as a mode frequency; `mvis modes` failed on summary.json).
+        let f = isolator.static_natural_frequencies_hz();
+        let (f_min, f_max) = (f[0], f[5]);
+        if !(f_max > 0.0 && f_min >= MIN_STATIC_FREQUENCY_RATIO * f_max) {
+            let no_stiffness = isolator
+                .struts
+                .iter()
+                .all(|s| s.parallel_stiffness_n_per_m == 0.0);
+            let field = if no_stiffness {
+                "strut.stiffness_n_per_m"
+            } else {
+                "hexapod"
+            };
+            return Err(ctx.invalid(
+                field,
+                format!(
+                    "the struts leave the payload (nearly) free: its natural frequencies on their static stiffness run from {f_min:.3e} to {f_max:.3e} Hz, a ratio below {MIN_STATIC_FREQUENCY_RATIO:e} ({}); mvis needs struts that hold all six degrees of freedom",
+                    if no_stiffness {
+                        "no strut has a static stiffness: every damper law relaxes at zero frequency, so k_a holds the payload"
+                    } else {
+                        "struts that coincide or nearly meet in a point, or a geometry that leaves a degree of freedom unheld"
+                    }
+                ),
+            ));
+        }
         let title = file.title.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
