@@ -132,6 +132,27 @@ fn an_output_folder_that_is_a_file_is_bad_input() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.matches("os error").count(), 1, "{err}");
+    // Pins review findings: `mvis init` into a file named --out, which init has not; and a
+    // folder at DIR/scenario.toml failed as a write (exit 1), not as bad input.
+    let o = run_mvis(EXE, &["init", f]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is a file, not a folder") && !err.contains("--out"),
+        "{err}"
+    );
+    let init_dir = dir.path().join("init");
+    std::fs::create_dir_all(init_dir.join("scenario.toml")).unwrap();
+    for force in [false, true] {
+        let mut args = vec!["init", init_dir.to_str().unwrap()];
+        if force {
+            args.push("--force");
+        }
+        let o = run_mvis(EXE, &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("is not a regular file"), "{err}");
+    }
 }
 
 /// Pins a bug: `mvis check` rejected the shipped disturbance-only scenarios (it read them as

@@ -97,12 +97,23 @@ impl OilTemperature {
         let factor = self.viscosity_factor();
         if !(factor.is_finite() && (MIN_VISCOSITY_FACTOR..=MAX_VISCOSITY_FACTOR).contains(&factor))
         {
+            // The key of the temperature that runs away: the reference, where it alone is
+            // outside what oils see (a reference just above absolute zero was blamed on
+            // temperature_c = 25).
+            let plausible =
+                |t: f64| (PLAUSIBLE_TEMPERATURE_C.0..=PLAUSIBLE_TEMPERATURE_C.1).contains(&t);
+            let (field, value) =
+                if plausible(self.temperature_c) && !plausible(self.reference_temperature_c) {
+                    ("reference_temperature_c", self.reference_temperature_c)
+                } else {
+                    ("temperature_c", self.temperature_c)
+                };
             return Err(DamperError::InvalidParameter {
-                field: "temperature_c",
-                value: self.temperature_c,
+                field,
+                value,
                 reason: format!(
-                    "gives ν(T) = {factor:.3e} × its value at reference_temperature_c = {} °C, beyond the {MIN_VISCOSITY_FACTOR:e}–{MAX_VISCOSITY_FACTOR:e} that Andrade's law may be extrapolated to (silicone oils are used between about −60 and +150 °C)",
-                    self.reference_temperature_c
+                    "gives ν(T) = {factor:.3e} × its value at reference_temperature_c = {} °C (at temperature_c = {} °C), beyond the {MIN_VISCOSITY_FACTOR:e}–{MAX_VISCOSITY_FACTOR:e} that Andrade's law may be extrapolated to (silicone oils are used between about −60 and +150 °C)",
+                    self.reference_temperature_c, self.temperature_c
                 ),
             });
         }
@@ -228,6 +239,16 @@ mod tests {
                 },
                 "reference_temperature_c",
             ),
+            // Pins a review finding: a reference just above absolute zero was blamed on
+            // temperature_c (25 °C); and the reverse stays temperature_c's.
+            (
+                OilTemperature {
+                    reference_temperature_c: -273.149999,
+                    ..OilTemperature::default()
+                },
+                "reference_temperature_c",
+            ),
+            (at(-273.149999), "temperature_c"),
             (
                 OilTemperature {
                     viscosity_temperature_coefficient: 1.0,

@@ -11,8 +11,22 @@ pub const STARTER: &str = include_str!("starter.toml");
 
 pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     let dir = dir.unwrap_or(Path::new("."));
+    // Named as init's own (the output folder's message names --out, which init has not).
+    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: is a file, not a folder: give mvis init a folder to write scenario.toml into",
+            dir.display()
+        )));
+    }
     let _out_lock = crate::create_out_dir(dir)?;
     let path = dir.join("scenario.toml");
+    // A folder (or anything not a file) at the name is bad input, not a failed write.
+    if std::fs::symlink_metadata(&path).is_ok_and(|m| !m.is_file()) {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: is not a regular file, so mvis init cannot write the starter there (--force replaces a file only)",
+            path.display()
+        )));
+    }
     if path.exists() && !force {
         return Err(Failure::bad_input(anyhow::anyhow!(
             "{} exists; use --force to overwrite it",
