@@ -396,7 +396,7 @@ fn amplitude_thd_and_extra_rows_are_checked() {
 /// compared down to the 80 dB floor, where a stepped sine's THD is its fit's noise over a
 /// tiny fundamental: THD changes of cross-couplings 75 dB down headed the report, ahead of
 /// the design's own change. THD is now compared within `--thd-floor-db` (40 dB, the rule of
-/// summary.json's `max_thd`) of the column's peak.
+/// summary.json's `max_thd`) of the input's largest output at the row's frequency.
 #[test]
 fn a_file_compared_with_itself_gives_zero_and_deep_thd_is_not_compared() {
     let golden = repo_path("tests/golden/default.csv");
@@ -428,22 +428,27 @@ fn a_file_compared_with_itself_gives_zero_and_deep_thd_is_not_compared() {
         assert_eq!(w["delta_thd"].as_f64(), Some(0.0), "{w}");
         assert_eq!(w["delta_db"].as_f64(), Some(0.0), "{w}");
     }
-    // Column peaks (kind, method, input, amplitude), then THD + 0.5 on the rows between 40
-    // and 80 dB below theirs.
+    // Column peaks (kind, method, input, amplitude; the magnitude floor's) and the largest
+    // output at each frequency (the THD floor's), then THD + 0.5 on the rows more than
+    // 40 dB below the latter and less than 80 dB below the former.
     let col = |c: &[&str]| format!("{},{},{},{}", c[0], c[1], c[2], c[5]);
+    let here = |c: &[&str]| format!("{},{}", col(c), c[4]);
     let mut peak = std::collections::HashMap::<String, f64>::new();
     for l in text.lines().skip(1) {
         let c: Vec<&str> = l.split(',').collect();
         let m: f64 = c[6].parse().unwrap();
-        let e = peak.entry(col(&c)).or_insert(0.0);
-        *e = e.max(m);
+        for k in [col(&c), here(&c)] {
+            let e = peak.entry(k).or_insert(0.0);
+            *e = e.max(m);
+        }
     }
     let p = dir.path().join("deep_thd.csv");
     let mut changed = 0;
     rewrite(&golden, &p, |_, c| {
         let m: f64 = c[6].parse().unwrap();
-        let r = m / peak[&col(&c.iter().map(String::as_str).collect::<Vec<_>>())];
-        if c[1] == "time_domain" && r < 1e-2 && r > 1e-4 {
+        let c_ref: Vec<&str> = c.iter().map(String::as_str).collect();
+        let (r_col, r_here) = (m / peak[&col(&c_ref)], m / peak[&here(&c_ref)]);
+        if c[1] == "time_domain" && r_here < 1e-2 && r_col > 1e-4 {
             c[8] = format!("{}", c[8].parse::<f64>().unwrap() + 0.5);
             changed += 1;
         }

@@ -235,16 +235,37 @@ fn cmg_line_table_against_the_disturbance_definition() {
         let e = peak.entry((r[2].clone(), r[4].clone())).or_insert(0.0f64);
         *e = e.max(r[6].parse::<f64>().unwrap());
     }
-    let want = rows
+    let at = rows
         .iter()
         .filter(|r| r[6].parse::<f64>().unwrap() >= 1e-2 * peak[&(r[2].clone(), r[4].clone())])
-        .map(|r| r[8].parse::<f64>().unwrap())
-        .fold(0.0, f64::max);
+        .max_by(|a, b| {
+            a[8].parse::<f64>()
+                .unwrap()
+                .total_cmp(&b[8].parse::<f64>().unwrap())
+        })
+        .unwrap();
+    let want: f64 = at[8].parse().unwrap();
     assert!(
         (num(&t["max_thd"]) - want).abs() <= 1e-12 * want,
         "{} vs {want}",
         t["max_thd"]
     );
+    // And where it is (a user read 18 % in a linear regime, not knowing whose it was).
+    let w = &t["max_thd_at"];
+    assert_eq!(
+        (
+            w["method"].as_str(),
+            w["input"].as_str(),
+            w["output"].as_str()
+        ),
+        (
+            Some("time_domain"),
+            Some(at[2].as_str()),
+            Some(at[3].as_str())
+        ),
+        "{w}"
+    );
+    assert_eq!(num(&w["frequency_hz"]), at[4].parse::<f64>().unwrap());
     assert!(want < 1.0, "{want}");
     let regime = v["transmissibility"]["regime"].as_array().unwrap();
     assert!(

@@ -30,8 +30,8 @@ pub struct CompareOptions {
     pub tolerance_thd: f64,
     /// Rows this far below their input column's peak are compared in absolute terms \[dB\].
     pub floor_db: f64,
-    /// Rows more than this below their input column's peak have their THD left out \[dB\]:
-    /// the summaries' rule ([`crate::transmissibility_report::THD_FLOOR_DB`]), where a
+    /// Rows more than this below the largest output of their input column at their
+    /// frequency have their THD left out \[dB\]: the summaries' rule ([`crate::transmissibility_report::THD_FLOOR_DB`]), where a
     /// stepped sine's THD divides its fit's noise by a tiny fundamental.
     pub thd_floor_db: f64,
     /// Relative tolerance for matching frequencies and amplitudes.
@@ -79,6 +79,9 @@ struct Row {
     line: u32,
     /// The peak |T| of the row's input column (same kind, method, input, amplitude).
     peak: f64,
+    /// The largest |T| of the column at the row's frequency (the THD floor's reference, as
+    /// summary.json's `max_thd` takes it).
+    peak_here: f64,
     status: Status,
 }
 
@@ -484,8 +487,8 @@ pub struct Comparison {
     pub compared_absolute: usize,
     /// Rows whose phase and THD were not compared (below the floor).
     pub phase_skipped: usize,
-    /// Rows compared in dB whose THD was not compared (more than `thd_floor_db` below their
-    /// column's peak).
+    /// Rows compared in dB whose THD was not compared (more than `thd_floor_db` below the
+    /// largest output of their input column at their frequency).
     pub thd_skipped: usize,
     /// Rows whose status (settled, did not settle, unstable, failed) differs from the
     /// golden's: each a failure.
@@ -547,6 +550,7 @@ impl Golden {
                 thd: f.thd,
                 line: line as u32,
                 peak: 0.0,
+                peak_here: 0.0,
                 status: f.status,
             });
         }
@@ -597,7 +601,23 @@ impl Golden {
                 .or_insert(0.0);
             *e = e.max(row.magnitude);
         }
+        let mut here: HashMap<(String, u64, u64), f64> = HashMap::new();
+        for row in &rows {
+            let e = here
+                .entry((
+                    pairs.column(row.pair).to_string(),
+                    row.amplitude.to_bits(),
+                    row.frequency_hz.to_bits(),
+                ))
+                .or_insert(0.0);
+            *e = e.max(row.magnitude);
+        }
         for row in &mut rows {
+            row.peak_here = here[&(
+                pairs.column(row.pair).to_string(),
+                row.amplitude.to_bits(),
+                row.frequency_hz.to_bits(),
+            )];
             row.peak = peak[&(pairs.column(row.pair).to_string(), row.amplitude.to_bits())];
         }
         let n = rows.len();
@@ -774,7 +794,7 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
             c.compared_db += 1;
             let d_db = db(f.magnitude) - db(gr.magnitude);
             let d_deg = (f.phase_deg - gr.phase_deg + 180.0).rem_euclid(360.0) - 180.0;
-            let d_thd = if gr.magnitude >= thd_floor * peak {
+            let d_thd = if gr.magnitude >= thd_floor * gr.peak_here {
                 f.thd - gr.thd
             } else {
                 c.thd_skipped += 1;

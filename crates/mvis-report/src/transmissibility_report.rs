@@ -193,6 +193,21 @@ pub struct FailedJson {
     pub frequency_hz: f64,
 }
 
+/// Where the largest THD is, in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ThdAtJson {
+    /// The method.
+    pub method: &'static str,
+    /// Input axis name.
+    pub input: &'static str,
+    /// Output name (an axis, or `sensor:<name>:<quantity>`).
+    pub output: String,
+    /// \[Hz\].
+    pub frequency_hz: f64,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+}
+
 /// One level of an amplitude family in `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct AmplitudeJson {
@@ -303,6 +318,9 @@ pub struct TransmissibilitySummary {
     pub max_thd: f64,
     /// The floor below the column peak under which THD is left out of `max_thd` \[dB\].
     pub thd_floor_db: f64,
+    /// Where `max_thd` is (none when it is 0: no nonlinear method, or no distortion).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_thd_at: Option<ThdAtJson>,
     /// The largest predicted integrator error of a stepped-sine point \[dB\].
     pub max_integrator_error_db: Option<f64>,
     /// The fluid struts' regime per nonlinear method and amplitude.
@@ -338,11 +356,21 @@ pub fn summary(
     freqs.dedup();
     let peak = column_peaks(points, sensor_outputs);
     let floor = 10f64.powf(-THD_FLOOR_DB / 20.0);
-    let max_thd = points
+    // The largest, and where it is (a user read an 18 % THD in a linear regime without
+    // knowing it was a 40 dB-down cross-coupling's).
+    let thd_max = points
         .iter()
         .filter(|p| p.value.norm() >= floor * peak[&column_key(p, sensor_outputs)])
-        .map(|p| p.thd)
-        .fold(0.0, f64::max);
+        .filter(|p| p.thd > 0.0)
+        .max_by(|a, b| a.thd.total_cmp(&b.thd));
+    let max_thd = thd_max.map_or(0.0, |p| p.thd);
+    let max_thd_at = thd_max.map(|p| ThdAtJson {
+        method: p.method.as_str(),
+        input: kind.axes()[p.input],
+        output: output_name(kind, sensor_outputs, p.output),
+        frequency_hz: p.frequency_hz,
+        excitation_amplitude: p.excitation_amplitude,
+    });
     // Stepped-sine points that ran out of windows keep their (flagged) numbers; points
     // without a finite value are failed points, listed below.
     let unsettled = points
@@ -532,6 +560,7 @@ pub fn summary(
         unstable_points: unstable,
         max_thd,
         thd_floor_db: THD_FLOOR_DB,
+        max_thd_at,
         max_integrator_error_db: points
             .iter()
             .filter_map(|p| p.integrator_error_db)

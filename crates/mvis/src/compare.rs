@@ -80,7 +80,7 @@ pub fn compare(
         crate::print_json(&v)?;
     } else if !cli.quiet || !c.pass {
         outln!(
-            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}; THD of {} rows more than {} dB below their column's peak skipped), {} in absolute terms below the {} dB floor (phase and THD skipped)",
+            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}; THD of {} rows more than {} dB below their input's largest output at their frequency skipped), {} in absolute terms below the {} dB floor (phase and THD skipped)",
             c.compared,
             new.display(),
             golden.display(),

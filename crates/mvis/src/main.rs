@@ -207,7 +207,7 @@ enum Command {
     /// Rows match on kind, method, input, output, excitation amplitude and frequency (the
     /// last two within a relative tolerance). A row within --floor-db of its input column's
     /// peak is compared in dB, with its phase, and with its THD if it is within
-    /// --thd-floor-db of that peak; a row below --floor-db in absolute terms
+    /// --thd-floor-db of its input's largest output at that frequency; a row below --floor-db in absolute terms
     /// (|ΔT| ≤ 10^(−floor/20)·peak), without phase or THD. A row that is no steady response
     /// (a stepped sine that did not settle, an unstable or failed harmonic-balance point)
     /// passes only where the golden's row is the same.
@@ -233,7 +233,8 @@ enum Command {
         /// terms [dB], in (0, 400].
         #[arg(long, default_value_t = 80.0)]
         floor_db: f64,
-        /// Rows more than this below their input column's peak have their THD left out
+        /// Rows more than this below their input's largest output at their frequency have
+        /// their THD left out
         /// [dB], in (0, 400]: there a stepped sine's THD is its fit's noise over a tiny
         /// fundamental (summary.json's `max_thd` uses the same 40 dB rule).
         #[arg(long, default_value_t = 40.0)]
