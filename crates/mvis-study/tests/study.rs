@@ -660,9 +660,10 @@ max = {max:?}
     assert!(distinct < 15, "{distinct}");
     assert!(
         best.termination.contains("15 evaluations by the optimiser")
-            && best
-                .termination
-                .contains(&format!("{distinct} distinct designs ({} points", 15 - distinct)),
+            && best.termination.contains(&format!(
+                "{distinct} distinct designs ({} points",
+                15 - distinct
+            )),
         "{}",
         best.termination
     );
@@ -742,7 +743,10 @@ fn the_metrics_come_from_the_first_method_as_written() {
     for (methods, first) in [
         ("[\"time_domain\", \"linear\"]", Method::TimeDomain),
         ("[\"linear\", \"time_domain\"]", Method::Linear),
-        ("[\"equivalent_linear\", \"linear\"]", Method::EquivalentLinear),
+        (
+            "[\"equivalent_linear\", \"linear\"]",
+            Method::EquivalentLinear,
+        ),
     ] {
         std::fs::write(
             &scenario,
