@@ -117,6 +117,19 @@ fn fluid_struts_report_their_internal_modes_separately() {
     );
 }
 
+/// Pins a review finding: the dt line said "200 steps per period of the 35.2 Hz mode", and
+/// the six rigid-body modes stop at 28.1 Hz: the limiting pole is a strut mode (ζ = 0.9995),
+/// said so now.
+#[test]
+fn a_strut_mode_that_limits_the_step_is_named_as_one() {
+    let o = run_mvis(EXE, &["check", "scenarios/default.toml"]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        text.contains("200 steps per period of the 35.2 Hz strut mode with ζ = 0.9995"),
+        "{text}"
+    );
+}
+
 #[test]
 fn error_corpus_gives_clear_messages() {
     let cases: &[(&str, &[&str])] = &[

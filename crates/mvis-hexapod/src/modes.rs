@@ -37,6 +37,9 @@ pub struct DtCheck {
     /// The time constant 1/|λ| \[s\] when the limiting pole is real (an overdamped motion,
     /// which has no period), `None` when it oscillates.
     pub real_pole_time_constant_s: Option<f64>,
+    /// Where the limiting pole is listed: `Some(ζ)` for a strut internal mode (of the
+    /// `strut` list, not the six rigid-body modes), `None` for a rigid-body mode.
+    pub strut_mode_damping_ratio: Option<f64>,
 }
 
 impl DtCheck {
@@ -45,7 +48,15 @@ impl DtCheck {
     pub fn limiting_pole(&self) -> String {
         match self.real_pole_time_constant_s {
             Some(tau) => format!("the real pole with time constant {tau:.3e} s"),
-            None => format!("the {:.1} Hz mode", self.highest_frequency_hz),
+            // A strut mode said as such: "the 35.2 Hz mode" named no mode of the rigid-body
+            // list (it is a strut mode with ζ = 0.9995).
+            None => match self.strut_mode_damping_ratio {
+                Some(z) => format!(
+                    "the {:.1} Hz strut mode with ζ = {z:.4}",
+                    self.highest_frequency_hz
+                ),
+                None => format!("the {:.1} Hz mode", self.highest_frequency_hz),
+            },
         }
     }
 }
@@ -361,6 +372,9 @@ impl LinearModel {
             Some(m) => (m.eigenvalue.norm(), m.time_constant_s()),
             None => (0.0, None),
         };
+        let strut_mode_damping_ratio = limiting
+            .filter(|m| modes.strut.iter().any(|s| std::ptr::eq(s, *m)))
+            .map(|m| m.damping_ratio);
         let f = w / std::f64::consts::TAU;
         DtCheck {
             highest_frequency_hz: f,
@@ -375,6 +389,7 @@ impl LinearModel {
                 1e-3
             },
             real_pole_time_constant_s: tau,
+            strut_mode_damping_ratio,
         }
     }
 
