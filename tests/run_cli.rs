@@ -180,6 +180,47 @@ fn an_acceleration_amplitude_family_prints_each_level_with_its_unit() {
     assert_eq!(summary["transmissibility"]["excitation"], "acceleration");
 }
 
+/// Pins review findings on `mvis run`'s console: the modes table gave f_n and ζ only (mode 1,
+/// the rotor's precession, read as one more 3.4 Hz mode; `mvis modes` has the shapes), the
+/// regime printed the default's orifice Re 1.8e-3 as "0.000", and the line table's dB
+/// columns did not say what they divide.
+#[test]
+fn the_run_console_says_what_each_mode_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_path("scenarios/default.toml")).unwrap();
+    let head = text.split("[transmissibility]").next().unwrap();
+    let text = head
+        .replace("duration_s = 4.0", "duration_s = 1.5")
+        .replace("models/", &format!("{}/", repo_path("models").display()))
+        .replace("../", "");
+    let sc = dir.path().join("short.toml");
+    std::fs::write(&sc, &text).unwrap();
+    let o = run_mvis(
+        EXE,
+        &[
+            "run",
+            sc.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+            "--no-mcap",
+            "--no-rerun",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let mode = |n: usize| {
+        out.lines()
+            .find(|l| l.trim_start().starts_with(&format!("{n} ")))
+            .unwrap_or_default()
+            .to_string()
+    };
+    assert!(mode(1).ends_with("rx ry (whirl)"), "{out}");
+    assert!(mode(3).ends_with(" z"), "{out}");
+    assert!(mode(6).ends_with(" rz"), "{out}");
+    assert!(!out.contains("orifice Re 0.000,"), "{out}");
+    assert!(out.contains("20·log10(isolated/rigid)"), "{out}");
+}
+
 /// Pins a review finding: the starter scenario `mvis init` writes failed its own check
 /// (`settle_s = 0.5 s` against four decay times, 5.5 s, of its 0.97 Hz rocking mode): the
 /// first thing a newcomer runs warned about the template.

@@ -353,23 +353,56 @@ pub(crate) fn sig(v: Option<f64>) -> String {
     }
 }
 
+/// What a mode mostly moves: the payload coordinates within half of its largest (of x y z
+/// rx ry rz), and "whirl" where two rotations of near-equal size move 90° apart (a rotor's
+/// gyroscopic coupling). `mvis modes` prints the whole shape.
+fn mode_motion(m: &mvis_report::modes_report::ModeJson) -> String {
+    const NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+    let top = m
+        .shape_magnitude
+        .iter()
+        .take(6)
+        .copied()
+        .fold(0.0, f64::max);
+    let main: Vec<usize> = (0..m.shape_magnitude.len().min(6))
+        .filter(|&k| m.shape_magnitude[k] >= 0.5 * top)
+        .collect();
+    let mut text = main.iter().map(|&k| NAMES[k]).collect::<Vec<_>>().join(" ");
+    let quadrature = |a: usize, b: usize| {
+        let d = (m.shape_phase_deg[a] - m.shape_phase_deg[b]).rem_euclid(180.0);
+        (d - 90.0).abs() < 20.0
+    };
+    let rotations: Vec<usize> = main.iter().copied().filter(|&k| k >= 3).collect();
+    if rotations.len() == 2 && quadrature(rotations[0], rotations[1]) {
+        text.push_str(" (whirl)");
+    }
+    text
+}
+
 fn print_run(summary: &RunSummary) {
     outln!("{}", summary.title);
     outln!("\nrigid-body modes");
-    outln!("{:>3} {:>10} {:>8}", "#", "f_n [Hz]", "zeta");
+    outln!(
+        "{:>3} {:>10} {:>8}   {}",
+        "#",
+        "f_n [Hz]",
+        "zeta",
+        "mostly (payload axes; mvis modes gives the shapes)"
+    );
     for (i, m) in summary.modes.iter().enumerate() {
         outln!(
-            "{:>3} {:>10.3} {:>8.4}",
+            "{:>3} {:>10.3} {:>8.4}   {}",
             i + 1,
             m.frequency_hz,
-            m.damping_ratio
+            m.damping_ratio,
+            mode_motion(m)
         );
     }
     if let Some(c) = &summary.cmg_run {
         // summary.json calls it `cmg_run` whatever the disturbance; the console says which
         // (a sine's run was "CMG run: …; seed -").
         outln!(
-            "\n{}: {} steps at dt = {:.3e} s ({}){}; regime: {} (steady peak orifice Re {:.3}, c − 1 = {:.2e}; start-up transient Re {:.3} at {:.3} s)",
+            "\n{}: {} steps at dt = {:.3e} s ({}){}; regime: {} (steady peak orifice Re {}, c − 1 = {:.2e}; start-up transient Re {} at {:.3} s)",
             if c.seed.is_some() {
                 "CMG run"
             } else {
@@ -380,16 +413,17 @@ fn print_run(summary: &RunSummary) {
             c.dt_rule,
             c.seed.map(|s| format!("; seed {s}")).unwrap_or_default(),
             c.regime,
-            c.peak_orifice_reynolds,
+            // Four significant digits (".3" printed the default's 1.6e-4 as 0.000).
+            sig(Some(c.peak_orifice_reynolds)),
             c.peak_resistance_factor_minus_one,
-            c.transient_peak_orifice_reynolds,
+            sig(Some(c.transient_peak_orifice_reynolds)),
             c.transient_peak_time_s
         );
         match (&c.line_table_note, c.line_resolution_hz) {
             (Some(note), _) => outln!("no line table: {note}"),
             (None, res) => {
                 outln!(
-                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes (the semi-major axis of the ellipse the vector traces), moments about the base origin; predicted integrator error ≤ {} dB",
+                    "lines by least squares over {:.2} s after settle (resolution {} Hz); amplitudes are vector amplitudes (the semi-major axis of the ellipse the vector traces), moments about the base origin; F [dB] and M [dB] = 20·log10(isolated/rigid), negative where the isolator attenuates; predicted integrator error ≤ {} dB",
                     c.line_record_s.unwrap_or(0.0),
                     sig(res),
                     sig(c.predicted_max_line_error_db)
