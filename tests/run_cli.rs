@@ -219,6 +219,13 @@ fn the_run_console_says_what_each_mode_moves() {
     assert!(mode(6).ends_with(" rz"), "{out}");
     assert!(!out.contains("orifice Re 0.000,"), "{out}");
     assert!(out.contains("20·log10(isolated/rigid)"), "{out}");
+    // The spectrum figure says what its curves and markers are (a marker √2 below its curve's
+    // peak read as an error).
+    let svg = std::fs::read_to_string(dir.path().join("o/cmg_spectrum.svg")).unwrap();
+    assert!(
+        svg.contains("(RSS of the axes)") && svg.contains("(vector amplitude"),
+        "cmg_spectrum.svg"
+    );
 }
 
 /// Pins a review finding: the starter scenario `mvis init` writes failed its own check

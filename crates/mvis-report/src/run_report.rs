@@ -624,32 +624,47 @@ pub fn write_cmg(
     let mut force = Chart::new(
         format!("{title}: force at the base"),
         "frequency [Hz]",
-        "|F| [N]",
+        // The curves are the root sum of squares of the axes' amplitude spectra, the markers
+        // vector amplitudes (the ellipse's semi-major axis): a rotating vector of amplitude A
+        // reads √2·A on the curve. Both said, since a marker below its peak read as an error.
+        "√(|Fx|²+|Fy|²+|Fz|²) [N]",
         vec![
-            Series::solid("rigid mount", mag(6..9)),
-            Series::solid("isolated", mag(0..3)),
-            Series::markers("lines, rigid (vector amplitude)", lines_marked(true, true)),
-            Series::markers("lines, isolated", lines_marked(false, true)),
+            Series::solid("rigid mount (RSS of the axes)", mag(6..9)),
+            Series::solid("isolated (RSS of the axes)", mag(0..3)),
+            Series::markers(
+                "lines, rigid (vector amplitude: √2 below the RSS of a rotating one)",
+                lines_marked(true, true),
+            ),
+            Series::markers(
+                "lines, isolated (vector amplitude)",
+                lines_marked(false, true),
+            ),
         ],
     );
     force.log_y = true;
     let mut moment = Chart::new(
         format!("{title}: moment at the base origin"),
         "frequency [Hz]",
-        "|M| [N·m]",
+        "√(|Mx|²+|My|²+|Mz|²) [N·m]",
         vec![
-            Series::solid("rigid mount", mag(9..12)),
-            Series::solid("isolated", mag(3..6)),
-            Series::markers("lines, rigid (vector amplitude)", lines_marked(true, false)),
-            Series::markers("lines, isolated", lines_marked(false, false)),
+            Series::solid("rigid mount (RSS of the axes)", mag(9..12)),
+            Series::solid("isolated (RSS of the axes)", mag(3..6)),
+            Series::markers(
+                "lines, rigid (vector amplitude: √2 below the RSS of a rotating one)",
+                lines_marked(true, false),
+            ),
+            Series::markers(
+                "lines, isolated (vector amplitude)",
+                lines_marked(false, false),
+            ),
         ],
     );
     moment.log_y = true;
     let mut acc = Chart::new(
         format!("{title}: payload acceleration"),
         "frequency [Hz]",
-        "|a| [m/s²]",
-        vec![Series::solid("payload COM", mag(12..15))],
+        "√(|ax|²+|ay|²+|az|²) [m/s²]",
+        vec![Series::solid("payload COM (RSS of the axes)", mag(12..15))],
     );
     acc.log_y = true;
     write_atomic(
