@@ -33,6 +33,59 @@ fn model_error(e: ModelError) -> String {
     })
 }
 
+/// The scenario warnings (an oil temperature outside what oils see, a unit slip) that the
+/// study's parameters reach at the ends of their ranges and the base scenario does not have:
+/// each parameter at its extremes (a list's least and largest value, a box's bounds, mean
+/// ± 3 std, median·e^(±3σ)), the others at their typical values. A design's row records only
+/// its metrics or its error, so without this a study of 2000 °C oil was all `ok` rows.
+pub fn range_warnings(study: &Study) -> Vec<String> {
+    use crate::file::Domain;
+    let typical: Vec<f64> = study
+        .parameters
+        .iter()
+        .map(|p| p.domain.typical())
+        .collect();
+    let warnings_at = |values: &[f64]| -> Option<Vec<String>> {
+        let edits: Vec<(&str, toml::Value)> = study
+            .parameters
+            .iter()
+            .zip(values)
+            .map(|(p, v)| (p.key.as_str(), toml::Value::Float(*v)))
+            .collect();
+        mvis_model::edit::with_values(&study.scenario_path, &study.scenario_text, &edits)
+            .ok()
+            .map(|(_, sc)| sc.warnings)
+    };
+    let base = warnings_at(&typical).unwrap_or_default();
+    let mut out: Vec<String> = Vec::new();
+    for (k, p) in study.parameters.iter().enumerate() {
+        let ends = match &p.domain {
+            Domain::Values(v) => [
+                v.iter().copied().fold(f64::INFINITY, f64::min),
+                v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ],
+            Domain::Uniform { low, high, .. } | Domain::Bounds { low, high, .. } => [*low, *high],
+            Domain::Normal { mean, std } => [mean - 3.0 * std, mean + 3.0 * std],
+            Domain::Lognormal { median, sigma } => {
+                [median * (-3.0 * sigma).exp(), median * (3.0 * sigma).exp()]
+            }
+        };
+        for x in ends {
+            let mut values = typical.clone();
+            values[k] = x;
+            for w in warnings_at(&values).unwrap_or_default() {
+                if !base.contains(&w) {
+                    let line = format!("at {} = {x}: {w}", p.key);
+                    if !out.contains(&line) {
+                        out.push(line);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The metric values of the design with `values` (in the order of `study.metrics`), or why
 /// it failed. `keep_going` is polled by a stepped sine between frequencies.
 pub fn evaluate(

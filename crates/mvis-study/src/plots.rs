@@ -232,6 +232,9 @@ pub struct Summary<'a> {
     /// Per metric over the ok designs: count, mean, std (n − 1), min, 5th, 50th and 95th
     /// percentiles (linear interpolation between order statistics) and max.
     pub statistics: BTreeMap<String, Statistics>,
+    /// The scenario warnings the parameters reach at the ends of their ranges
+    /// ([`crate::evaluate::range_warnings`]): the rows of such designs are `ok`.
+    pub warnings: Vec<String>,
     /// The files written.
     pub files: Vec<String>,
 }
@@ -415,6 +418,7 @@ pub fn summary<'a>(
         optimum: outcome.optimum.as_ref(),
         best,
         statistics: statistics(study, &outcome.csv)?,
+        warnings: crate::evaluate::range_warnings(study),
         files: files
             .iter()
             .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))

@@ -728,6 +728,44 @@ fn bad_study_input_is_named_before_any_design_runs() {
     );
 }
 
+/// Pins a review finding: a study's designs dropped their scenario's warnings, so oil at
+/// 2000 °C was a column of `ok` rows (`mvis check` warns "outside −60–150 °C"). The warnings
+/// the parameters reach at the ends of their ranges are now in study.json and on stderr.
+#[test]
+fn warnings_the_parameters_reach_are_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/default.toml")
+        .canonicalize()
+        .unwrap();
+    let text = |values: &str| {
+        format!(
+            "[study]\nscenario = {:?}\nkind = \"grid\"\n[[parameter]]\nkey = \"strut.damper.temperature_c\"\nvalues = {values}\n[[metric]]\nname = \"f1\"\nkind = \"mode_hz\"\nindex = 1\n",
+            base.display().to_string()
+        )
+    };
+    let hot = Study::load(&write_study(
+        dir.path(),
+        "hot.toml",
+        &text("[25.0, 2000.0]"),
+    ))
+    .unwrap();
+    let w = mvis_study::evaluate::range_warnings(&hot);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].starts_with("at strut.damper.temperature_c = 2000: ")
+            && w[0].contains("outside -60–150 °C"),
+        "{w:?}"
+    );
+    let mild = Study::load(&write_study(dir.path(), "mild.toml", &text("[0.0, 60.0]"))).unwrap();
+    assert!(mvis_study::evaluate::range_warnings(&mild).is_empty());
+    // In study.json.
+    let out = dir.path().join("hot");
+    let o = run_into(&hot, &out, None, 1, false, &Silent);
+    let summary = mvis_study::plots::summary(&hot, &o, &[]).unwrap();
+    assert_eq!(summary.warnings, w);
+}
+
 /// Pins a review finding: docs/study.md says the metrics come from the base scenario's first
 /// method, but `methods` is kept in running order, so ["harmonic_balance", "linear"] took
 /// the linear metrics (16.20 dB where harmonic balance gives 15.68).

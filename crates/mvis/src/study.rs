@@ -181,6 +181,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
         );
     }
     if !cli.quiet {
+        // What the scenario warns about at the ends of the parameters' ranges (each design's
+        // row is `ok` all the same; study.json keeps these too).
+        for w in mvis_study::evaluate::range_warnings(&study) {
+            eprintln!("warning: {}: {w}", path.display());
+        }
         eprintln!(
             "{}: {}{} {}{}{}",
             path.display(),
