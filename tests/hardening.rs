@@ -223,6 +223,13 @@ fn struts_that_leave_the_payload_free_are_rejected_at_their_key() {
             "strut.stiffness_n_per_m: the struts leave the payload",
         );
     }
+    // A payload far too light for its struts: its modes in round-off (a negative one), the
+    // geometry was blamed.
+    rejected_at(
+        "check",
+        &with(BASE, "mass_kg = 24.0", "mass_kg = 1e-300"),
+        "payload.mass_kg: the struts leave the payload (nearly) free",
+    );
     for edge in ["1e-300", "1e300"] {
         let err = rejected_at(
             "check",

@@ -1059,8 +1059,13 @@ impl IsolatorScenario {
                 .struts
                 .iter()
                 .all(|s| s.parallel_stiffness_n_per_m == 0.0);
+            // A payload far too light for its struts (1e-300 kg) puts its modes beyond any
+            // isolator's and the eigenvalues in round-off: blame the mass, not the geometry.
+            let too_light = f_max > 1e6 || f_min.is_nan() || f_min < 0.0;
             let field = if no_stiffness {
                 "strut.stiffness_n_per_m"
+            } else if too_light {
+                "payload.mass_kg"
             } else {
                 "hexapod"
             };
@@ -1070,6 +1075,8 @@ impl IsolatorScenario {
                     "the struts leave the payload (nearly) free: its natural frequencies on their static stiffness run from {f_min:.3e} to {f_max:.3e} Hz, a ratio below {MIN_STATIC_FREQUENCY_RATIO:e} ({}); mvis needs struts that hold all six degrees of freedom",
                     if no_stiffness {
                         "no strut has a static stiffness: every damper law relaxes at zero frequency, so k_a holds the payload"
+                    } else if too_light {
+                        "a payload mass or inertia far too small for the struts' stiffness, so that its modes are beyond any isolator's and in round-off: a unit slip?"
                     } else {
                         "struts that coincide or nearly meet in a point, or a geometry that leaves a degree of freedom unheld"
                     }
