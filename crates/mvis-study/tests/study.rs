@@ -734,7 +734,11 @@ fn bad_study_input_is_named_before_any_design_runs() {
 #[test]
 fn warnings_the_parameters_reach_are_kept() {
     let dir = tempfile::tempdir().unwrap();
-    let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let base = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
         .join("../../scenarios/default.toml")
         .canonicalize()
         .unwrap();
