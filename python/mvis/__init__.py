@@ -20,6 +20,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import warnings
 from typing import Iterable, Mapping, Optional
 
 import numpy as np
@@ -178,20 +179,27 @@ def study(
     shard-I-of-N.csv) in that folder (default: a temporary one), under the folder's lock as
     `mvis study` takes it; study.json, the plots and the shard records `mvis study merge`
     reads are written by the CLI only. `threads` sets the workers (the rows do not depend on
-    it). Releases the GIL while it runs."""
-    text = _mvis.study_csv(
+    it). Releases the GIL while it runs. What the scenario warns about with a parameter at an
+    end of its range (oil outside −60–150 °C, say; each design's row is `ok` all the same) is
+    raised as a UserWarning and kept in the DataFrame's `attrs["warnings"]`, as study.json's
+    `warnings`."""
+    text, range_warnings = _mvis.study_csv(
         os.fspath(path),
         shard,
         None if out is None else os.path.abspath(os.fspath(out)),
         None if threads is None else int(threads),
     )
-    return pd.read_csv(
+    df = pd.read_csv(
         io.StringIO(text),
         keep_default_na=False,
         na_values=[""],
         dtype={"error": "string"},
         float_precision="round_trip",
     )
+    for w in range_warnings:
+        warnings.warn(f"{os.fspath(path)}: {w}", UserWarning, stacklevel=2)
+    df.attrs["warnings"] = list(range_warnings)
+    return df
 
 
 def damper_case(amplitude_m: float, frequency_hz: float, **damper: float) -> dict:

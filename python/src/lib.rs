@@ -406,9 +406,12 @@ fn study_csv(
     shard: Option<String>,
     out: Option<PathBuf>,
     threads: Option<usize>,
-) -> PyResult<String> {
+) -> PyResult<(String, Vec<String>)> {
     use mvis_study::{RunOptions, Shard, Study, StudyError};
     let study = py.detach(|| Study::load(&path)).map_err(model_error)?;
+    // What the scenario warns about at the ends of the parameters' ranges (the CLI prints
+    // these and keeps them in study.json).
+    let warnings = py.detach(|| mvis_study::evaluate::range_warnings(&study));
     let shard = shard
         .as_deref()
         .map(Shard::parse)
@@ -454,7 +457,7 @@ fn study_csv(
     if temporary {
         std::fs::remove_dir_all(&dir).ok();
     }
-    result.map_err(|e| match e {
+    result.map(|text| (text, warnings)).map_err(|e| match e {
         Failed::Study(e @ (StudyError::Input(_) | StudyError::Request(_))) => {
             scenario_error(chained(&e))
         }

@@ -124,6 +124,22 @@ def test_with_values_takes_strings_and_names_the_key_of_a_bad_value():
     assert "with_values strut.damping_n_s_per_m = " in str(e.value), str(e.value)
 
 
+def test_a_study_warns_of_what_its_parameters_reach(tmp_path):
+    """Pins a review finding: a study's designs dropped their scenario's warnings (oil at
+    2000 °C was a column of ok rows); they are raised, and kept in attrs, as study.json has
+    them."""
+    study = tmp_path / "hot.toml"
+    study.write_text(
+        "[study]\n"
+        f"scenario = {json.dumps(str(REPO / 'scenarios' / 'default.toml'))}\n"
+        'kind = "grid"\n[[parameter]]\nkey = "strut.damper.temperature_c"\nvalues = [25.0, 2000.0]\n'
+        '[[metric]]\nname = "f1"\nkind = "mode_hz"\nindex = 1\n'
+    )
+    with pytest.warns(UserWarning, match="at strut.damper.temperature_c = 2000: .*outside"):
+        df = mvis.study(study)
+    assert len(df.attrs["warnings"]) == 1 and (df["status"] == "ok").all()
+
+
 def test_errors_raise_with_the_cli_message(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(REFERENCE.read_text().replace("damping_n_s_per_m = 400.0", "damping_n_s_per_m = -400.0"))
