@@ -106,6 +106,18 @@ fn a_viscosity_change_is_reported_on_the_physical_pairs() {
         assert!(w["golden_db"].as_f64().unwrap() > -40.0, "{w}");
         assert!(w["significance"].as_f64().unwrap() > 1.0, "{w}");
     }
+    // Pins a review finding: the worst rows were all cross-couplings far below the response
+    // (ranked by deviation over tolerance), and the design's own change was in no table.
+    // Each diagonal pair's largest change and its peaks are reported apart.
+    let diagonal = v["diagonal"].as_array().unwrap();
+    assert_eq!(diagonal.len(), 6, "{diagonal:?}");
+    for d in diagonal {
+        let pair = d["pair"].as_str().unwrap();
+        let (i, o) = pair.rsplit(' ').next().unwrap().split_once('→').unwrap();
+        assert_eq!(i, o, "{d}");
+        assert!(d["delta_db"].as_f64().unwrap().abs() > 1e-3, "{d}");
+        assert!(d["golden_peak_db"].as_f64().unwrap() > -40.0, "{d}");
+    }
     let n = |k: &str| v[k].as_u64().unwrap();
     assert_eq!(n("compared"), n("compared_db") + n("compared_absolute"));
     assert_eq!(n("phase_skipped"), n("compared_absolute"));
@@ -423,6 +435,10 @@ fn a_file_compared_with_itself_gives_zero_and_deep_thd_is_not_compared() {
         .filter(|w| w["compared"] == "db" && w["golden_db"].as_f64().unwrap() > -40.0)
         .count();
     assert_eq!(with_thd, 100, "rows with THD compared");
+    for d in v["diagonal"].as_array().unwrap() {
+        assert_eq!(d["delta_db"].as_f64(), Some(0.0), "{d}");
+        assert_eq!(d["golden_peak_db"], d["new_peak_db"], "{d}");
+    }
     for w in worst {
         assert_eq!(w["significance"].as_f64(), Some(0.0), "{w}");
         assert_eq!(w["delta_thd"].as_f64(), Some(0.0), "{w}");

@@ -196,6 +196,11 @@ def study(
         dtype={"error": "string"},
         float_precision="round_trip",
     )
+    # The parameters and metrics are floats (study.csv writes 25.0 as `25`, which pandas
+    # read as int64).
+    for c in df.columns:
+        if c not in ("design", "status", "error"):
+            df[c] = df[c].astype("float64")
     for w in range_warnings:
         warnings.warn(f"{os.fspath(path)}: {w}", UserWarning, stacklevel=2)
     df.attrs["warnings"] = list(range_warnings)

@@ -122,6 +122,8 @@ def test_with_values_takes_strings_and_names_the_key_of_a_bad_value():
     with pytest.raises(mvis.ScenarioError, match="strut.damping_n_s_per_m") as e:
         sc.with_values({"strut.damping_n_s_per_m": "fast"})
     assert "with_values strut.damping_n_s_per_m = " in str(e.value), str(e.value)
+    # The parser's line was the rewritten text's, not the file's: no line is named.
+    assert "line " not in str(e.value) and "invalid type" in str(e.value), str(e.value)
 
 
 def test_a_study_warns_of_what_its_parameters_reach(tmp_path):
@@ -138,6 +140,8 @@ def test_a_study_warns_of_what_its_parameters_reach(tmp_path):
     with pytest.warns(UserWarning, match="at strut.damper.temperature_c = 2000: .*outside"):
         df = mvis.study(study)
     assert len(df.attrs["warnings"]) == 1 and (df["status"] == "ok").all()
+    # 25.0 and 2000.0 are written `25` and `2000`: still floats, as the file gives them.
+    assert df["strut.damper.temperature_c"].dtype == np.float64
 
 
 def test_errors_raise_with_the_cli_message(tmp_path):
@@ -195,6 +199,9 @@ def test_a_study_equals_mvis_study(tmp_path):
     want = pd.read_csv(
         io.StringIO(text), keep_default_na=False, na_values=[""], dtype={"error": "string"}, float_precision="round_trip"
     )
+    # The parameters and metrics as floats (the CSV writes 25.0 as `25`), the same values.
+    numbers = [c for c in want.columns if c not in ("design", "status", "error")]
+    want[numbers] = want[numbers].astype("float64")
     pd.testing.assert_frame_equal(got, want, check_exact=True)
     assert assert_numbers_are_the_csv_digits(got, text) > 0
     assert len(got) == 17 and (got["status"] == "ok").all()

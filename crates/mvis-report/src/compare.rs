@@ -476,6 +476,23 @@ pub struct Deviation {
     pub new_line: usize,
 }
 
+/// The largest change of one diagonal pair (input = output), in dB.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PairChange {
+    /// kind, method, input→output.
+    pub pair: String,
+    /// Excitation amplitude.
+    pub excitation_amplitude: f64,
+    /// The largest |new − golden| over the pair's rows compared in dB, with its sign \[dB\].
+    pub delta_db: f64,
+    /// Where \[Hz\].
+    pub frequency_hz: f64,
+    /// The golden's peak |T| of the pair \[dB\].
+    pub golden_peak_db: f64,
+    /// The new file's peak |T| of the pair, over the rows matched \[dB\].
+    pub new_peak_db: f64,
+}
+
 /// The comparison.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Comparison {
@@ -505,6 +522,10 @@ pub struct Comparison {
     pub extra: Vec<String>,
     /// The worst rows, most significant first.
     pub worst: Vec<Deviation>,
+    /// Each diagonal pair's largest change and peaks, in the golden's order: the design's own
+    /// response, which the worst rows (ranked by deviation over tolerance, so often
+    /// cross-couplings far below it) may not show.
+    pub diagonal: Vec<PairChange>,
     /// Set when the two files hold different kinds (force against motion).
     pub kinds_differ: Option<String>,
     /// How many rows of the new file did not settle (`settled` false, or `stable` false: an
@@ -702,6 +723,7 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         extra_count: 0,
         extra: Vec::new(),
         worst: Vec::new(),
+        diagonal: Vec::new(),
         kinds_differ: None,
         unsettled_count: 0,
         unsettled: Vec::new(),
@@ -710,6 +732,8 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
     let mut new_kinds: BTreeMap<String, usize> = BTreeMap::new();
     let mut extra_seen: HashSet<(u32, u64, u64)> = HashSet::new();
     let mut any_row = false;
+    // Per diagonal (pair, amplitude): the largest |Δ dB| with its frequency, and both peaks.
+    let mut diagonal: BTreeMap<(u32, u64), (f64, f64, f64, f64)> = BTreeMap::new();
     while let Some((line, f)) = r.next_row()? {
         any_row = true;
         let kind = r.key.split(',').next().unwrap_or("");
@@ -822,6 +846,20 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
         } else {
             significance
         };
+        let parts = g.pairs.parts(pair);
+        if parts[2] == parts[3] && f.status != Status::Failed && gr.status != Status::Failed {
+            let e = diagonal.entry((pair, gr.amplitude.to_bits())).or_insert((
+                0.0,
+                gr.frequency_hz,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ));
+            if compared == "db" && delta_db.is_finite() && delta_db.abs() > e.0.abs() {
+                (e.0, e.1) = (delta_db, gr.frequency_hz);
+            }
+            e.2 = e.2.max(db(gr.magnitude));
+            e.3 = e.3.max(db(f.magnitude));
+        }
         if significance > 1.0 {
             c.failures += 1;
         }
@@ -858,6 +896,17 @@ pub fn compare(golden: &Path, new: &Path, o: &CompareOptions) -> Result<Comparis
             "the file has a header but no data rows",
         ));
     }
+    c.diagonal = diagonal
+        .into_iter()
+        .map(|((pair, amp), (d, f, gp, np))| PairChange {
+            pair: g.pairs.label(pair),
+            excitation_amplitude: f64::from_bits(amp),
+            delta_db: d,
+            frequency_hz: f,
+            golden_peak_db: gp.max(-999.0),
+            new_peak_db: np.max(-999.0),
+        })
+        .collect();
     let missing: Vec<usize> = (0..g.rows.len()).filter(|&gi| matched[gi] == 0).collect();
     c.missing_count = missing.len();
     if !missing.is_empty() {

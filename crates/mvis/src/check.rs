@@ -239,7 +239,12 @@ pub fn check(cli: &Cli, path: &Path, json: bool) -> Result<(), Failure> {
             se.body.as_str()
         );
     }
-    outln!("\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad]");
+    // The modes are not √(k/m) of this matrix: a fluid or three-parameter strut's damper
+    // branch (K0 in series with c0) stiffens it at frequency (a newcomer's hand check of
+    // 6.50 Hz against the printed 7.06 Hz).
+    outln!(
+        "\nstatic stiffness about the COM [N/m | N/rad | N·m/m | N·m/rad] (the struts' k_a and the joints: every damper relaxes at zero frequency; the modes below add each damper's branch)"
+    );
     let k = &analysis.stiffness_about_com;
     for r in 0..6 {
         let row: Vec<String> = (0..6).map(|c| format!("{:>11.4e}", k[(r, c)])).collect();

@@ -75,7 +75,7 @@ pub fn compare(
             "failures": c.failures, "missing_count": c.missing_count, "missing": c.missing,
             "extra_count": c.extra_count, "extra": c.extra, "kinds_differ": c.kinds_differ,
             "unsettled_count": c.unsettled_count, "unsettled": c.unsettled,
-            "worst": c.worst,
+            "worst": c.worst, "diagonal": c.diagonal,
         });
         crate::print_json(&v)?;
     } else if !cli.quiet || !c.pass {
@@ -142,6 +142,21 @@ pub fn compare(
                 }
             );
         }
+        // The design's own response: each diagonal pair's largest change and its peak.
+        if c.diagonal.iter().any(|d| d.delta_db != 0.0) {
+            outln!("diagonal pairs: largest change in dB, and the peak |T| golden → new [dB]");
+            for d in &c.diagonal {
+                outln!(
+                    "  {:<36} amp {:>9}  Δ {:+8.4} dB at {:>10.4} Hz   peak {:8.3} → {:8.3}",
+                    d.pair,
+                    sig(Some(d.excitation_amplitude)),
+                    d.delta_db,
+                    d.frequency_hz,
+                    d.golden_peak_db,
+                    d.new_peak_db
+                );
+            }
+        }
         for m in c.missing.iter().take(10) {
             outln!("missing in new: {m}");
         }
@@ -167,10 +182,15 @@ pub fn compare(
             outln!("… and {} more unsettled rows", c.unsettled_count - 10);
         }
         outln!(
-            "{}: {} of {} rows beyond tolerance, {} missing, {} extra",
+            "{}: {} of {} rows beyond tolerance{}, {} missing, {} extra",
             if c.pass { "ok" } else { "FAILED" },
             c.failures,
             c.compared,
+            if c.status_changed > 0 {
+                format!(" ({} of them a changed status)", c.status_changed)
+            } else {
+                String::new()
+            },
             c.missing_count,
             c.extra_count
         );
