@@ -3,7 +3,7 @@
 //!
 //! The transmissibility metrics are those `mvis transmissibility` reports in its summary for
 //! the same design: the base scenario's `[transmissibility]` request with its first method and
-//! first amplitude ([`mvis_analysis::transmissibility::metrics`]), refined on the exact FRF for
+//! smallest amplitude ([`mvis_analysis::transmissibility::metrics`]), refined on the exact FRF for
 //! the linear method ([`mvis_analysis::transmissibility::refine_linear_metrics`]: the peak by
 //! golden-section search, the corner by bisection, |T| at `frequency_hz` exactly); the other
 //! methods read their grid (`attenuation_db` log-interpolated between grid points). `mode_hz`
@@ -126,7 +126,10 @@ pub fn evaluate(
                 .iter()
                 .filter_map(|m| m.frequency_hz)
                 .collect();
-            let method = req.methods[0];
+            // The first method as the file lists it (the design's request is re-resolved from
+            // the edited text, its `methods` in running order: ["equivalent_linear", "linear"]
+            // still took linear's numbers under an equivalent_linear label).
+            let method = req.first_method;
             let fail = |e: mvis_analysis::transmissibility::TransmissibilityError| {
                 one_line(format!("transmissibility ({}): {e}", method.as_str()))
             };

@@ -11,7 +11,7 @@
 //! parameters' boxes, one evaluation per design.
 //!
 //! Assumptions and limits: the base scenario must be an isolator scenario; every metric reads
-//! the base scenario's `[transmissibility]` request (its first method and first amplitude)
+//! the base scenario's `[transmissibility]` request (its first method as listed and its smallest amplitude)
 //! or the linearised modes; design i's draws depend only on (seed, i) (and, for a Latin
 //! hypercube, on the study's strata permutation, itself a function of the seed).
 

@@ -799,6 +799,43 @@ fn the_metrics_come_from_the_first_method_as_written() {
         let study = Study::load(&path).unwrap();
         assert_eq!(study.request.unwrap().methods, [first], "{methods}");
     }
+    // And the numbers are that method's (a second review found them linear's under an
+    // equivalent_linear label: each design's request is re-resolved in running order). At
+    // 5000 N on fluid struts the equivalent-linear peak differs from the linear one.
+    let base = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        )
+        .join("../../scenarios/reference/fluid_entrance_cubic.toml");
+    let fluid = std::fs::read_to_string(base)
+        .unwrap()
+        .replace("points = 120", "points = 30");
+    let peak = |methods: &str| {
+        std::fs::write(
+            dir.path().join("fluid.toml"),
+            fluid.replace(
+                "methods = [\"linear\", \"equivalent_linear\"]",
+                &format!("methods = {methods}"),
+            ),
+        )
+        .unwrap();
+        let path = write_study(
+            dir.path(),
+            "fluid_study.toml",
+            &format!(
+                "[study]\nscenario = \"fluid.toml\"\nkind = \"grid\"\n[[parameter]]\nkey = \"transmissibility.excitation_amplitude\"\nvalues = [5000.0]\n{metric}"
+            ),
+        );
+        let out = dir.path().join(format!("o{}", methods.len()));
+        run_into(&Study::load(&path).unwrap(), &out, None, 1, false, &Silent);
+        rows(&out.join("study.csv"))[0]["p"].parse::<f64>().unwrap()
+    };
+    let eq_first = peak("[\"equivalent_linear\", \"linear\"]");
+    let eq_only = peak("[\"equivalent_linear\"]");
+    let linear = peak("[\"linear\"]");
+    assert_eq!(eq_first, eq_only);
+    assert!((eq_first - linear).abs() > 1e-3, "{eq_first} vs {linear}");
 }
 
 /// Pins a review finding: a grid from −1.7e308 to 1.7e308 gave −inf and inf (the weighted
