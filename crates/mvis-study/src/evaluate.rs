@@ -34,46 +34,42 @@ fn model_error(e: ModelError) -> String {
 }
 
 /// The scenario warnings (an oil temperature outside what oils see, a unit slip) that the
-/// study's parameters reach at the ends of their ranges and the base scenario does not have:
-/// each parameter at its extremes (a list's least and largest value, a box's bounds, mean
-/// ± 3 std, median·e^(±3σ)), the others at their typical values. A design's row records only
-/// its metrics or its error, so without this a study of 2000 °C oil was all `ok` rows.
+/// study's parameters reach and the base scenario does not have: each parameter set alone
+/// on the base scenario to each value of its list (its least and largest of more than 256)
+/// or to the ends of its range (a box's bounds, mean ± 3 std, median·e^(±3σ)). A design's
+/// row records only its metrics or its error, so without this a study of 2000 °C oil was all
+/// `ok` rows. A value the scenario refuses is skipped here (its designs fail, with the
+/// reason in their rows).
 pub fn range_warnings(study: &Study) -> Vec<String> {
     use crate::file::Domain;
-    let typical: Vec<f64> = study
-        .parameters
-        .iter()
-        .map(|p| p.domain.typical())
-        .collect();
-    let warnings_at = |values: &[f64]| -> Option<Vec<String>> {
-        let edits: Vec<(&str, toml::Value)> = study
-            .parameters
-            .iter()
-            .zip(values)
-            .map(|(p, v)| (p.key.as_str(), toml::Value::Float(*v)))
+    let warnings_with = |edit: Option<(&str, f64)>| -> Option<Vec<String>> {
+        let edits: Vec<(&str, toml::Value)> = edit
+            .map(|(k, v)| (k, toml::Value::Float(v)))
+            .into_iter()
             .collect();
         mvis_model::edit::with_values(&study.scenario_path, &study.scenario_text, &edits)
             .ok()
             .map(|(_, sc)| sc.warnings)
     };
-    let base = warnings_at(&typical).unwrap_or_default();
+    let base = warnings_with(None).unwrap_or_default();
     let mut out: Vec<String> = Vec::new();
-    for (k, p) in study.parameters.iter().enumerate() {
-        let ends = match &p.domain {
-            Domain::Values(v) => [
+    for p in &study.parameters {
+        let values: Vec<f64> = match &p.domain {
+            Domain::Values(v) if v.len() <= 256 => v.clone(),
+            Domain::Values(v) => vec![
                 v.iter().copied().fold(f64::INFINITY, f64::min),
                 v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             ],
-            Domain::Uniform { low, high, .. } | Domain::Bounds { low, high, .. } => [*low, *high],
-            Domain::Normal { mean, std } => [mean - 3.0 * std, mean + 3.0 * std],
+            Domain::Uniform { low, high, .. } | Domain::Bounds { low, high, .. } => {
+                vec![*low, *high]
+            }
+            Domain::Normal { mean, std } => vec![mean - 3.0 * std, mean + 3.0 * std],
             Domain::Lognormal { median, sigma } => {
-                [median * (-3.0 * sigma).exp(), median * (3.0 * sigma).exp()]
+                vec![median * (-3.0 * sigma).exp(), median * (3.0 * sigma).exp()]
             }
         };
-        for x in ends {
-            let mut values = typical.clone();
-            values[k] = x;
-            for w in warnings_at(&values).unwrap_or_default() {
+        for x in values {
+            for w in warnings_with(Some((p.key.as_str(), x))).unwrap_or_default() {
                 if !base.contains(&w) {
                     let line = format!("at {} = {x}: {w}", p.key);
                     if !out.contains(&line) {

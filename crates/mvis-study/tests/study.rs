@@ -763,6 +763,21 @@ fn warnings_the_parameters_reach_are_kept() {
     );
     let mild = Study::load(&write_study(dir.path(), "mild.toml", &text("[0.0, 60.0]"))).unwrap();
     assert!(mvis_study::evaluate::range_warnings(&mild).is_empty());
+    // A second review: the warnings hung on the list's first value (a refused one dropped
+    // them all), and a value inside the list was not checked. −300 °C is refused (its design
+    // fails, with the reason in its row); −100 °C is warned about.
+    let cold = Study::load(&write_study(
+        dir.path(),
+        "cold.toml",
+        &text("[-300.0, -100.0, 25.0]"),
+    ))
+    .unwrap();
+    let cw = mvis_study::evaluate::range_warnings(&cold);
+    assert_eq!(cw.len(), 1, "{cw:?}");
+    assert!(
+        cw[0].starts_with("at strut.damper.temperature_c = -100: "),
+        "{cw:?}"
+    );
     // In study.json.
     let out = dir.path().join("hot");
     let o = run_into(&hot, &out, None, 1, false, &Silent);
