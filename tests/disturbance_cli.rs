@@ -201,7 +201,23 @@ fn bad_disturbance_input_is_rejected_clearly() {
         ),
         (
             "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[[disturbance.harmonic]]\nharmonic = 2.0\ncoefficient = 1e300\nkind = \"radial_force\"\n",
-            vec!["disturbance", "overflow", "harmonic radial_force line"],
+            vec![
+                "disturbance.harmonic",
+                "1.000e304 N or N·m at the top speed",
+            ],
+        ),
+        // A second review: 1e150 (a 1e154 N line) still squared finitely and overflowed the
+        // fit after the CSVs were written; broadband noise of 1e300 N²/Hz was not bounded.
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[[disturbance.harmonic]]\nharmonic = 2.0\ncoefficient = 1e150\nkind = \"radial_force\"\n",
+            vec!["disturbance.harmonic", "beyond the 1e6 of any wheel"],
+        ),
+        (
+            "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[disturbance.broadband]\nforce_psd_n2_per_hz = 1e300\nband_hz = [10.0, 100.0]\n",
+            vec![
+                "disturbance.broadband.force_psd_n2_per_hz",
+                "beyond the 1e6 of any wheel",
+            ],
         ),
         // Pins a review finding: broadband noise above Nyquist was written as an aliased
         // spectrum (`mvis run` refused the same band).

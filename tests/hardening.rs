@@ -228,8 +228,26 @@ fn struts_that_leave_the_payload_free_are_rejected_at_their_key() {
     rejected_at(
         "check",
         &with(BASE, "mass_kg = 24.0", "mass_kg = 1e-300"),
-        "payload.mass_kg: the struts leave the payload (nearly) free",
+        "payload: the struts leave the payload (nearly) free",
     );
+    // A second review: a flat cubic hexapod (cube 250 times its planes' separation, short
+    // struts) is a valid design and was refused by an upper bound of 1e2.
+    let flat = with(
+        &with(BASE, "base_plane_z_m = 0.02", "base_plane_z_m = 0.0995"),
+        "top_plane_z_m = 0.17",
+        "top_plane_z_m = 0.1005",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let o = mvis(&[
+        "check",
+        write(dir.path(), "flat.toml", &flat).to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // One strut without stiffness (an override) is blamed on the struts, naming it.
+    let one = format!(
+        "{BASE}[[strut.override]]\nindex = 0\nlaw = \"dashpot\"\nstiffness_n_per_m = 0.0\ndamping_n_s_per_m = 10.0\n"
+    );
+    rejected_at("check", &one, "strut(s) [0] have no static stiffness");
     for edge in ["1e-300", "1e300"] {
         let err = rejected_at(
             "check",

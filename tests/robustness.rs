@@ -138,7 +138,15 @@ fn an_output_folder_that_is_a_file_is_bad_input() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("is a file, not a folder") && !err.contains("--out"),
+        err.contains("is not a folder") && !err.contains("--out"),
+        "{err}"
+    );
+    // A second review: a folder under that file still named --out.
+    let o = run_mvis(EXE, &["init", &format!("{f}/sub")]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("afile: is not a folder") && !err.contains("--out"),
         "{err}"
     );
     let init_dir = dir.path().join("init");

@@ -246,6 +246,20 @@ impl Scenario {
                     toml::Value::Boolean(b.is_true())
                 } else if v.cast::<pyo3::types::PyString>().is_ok() {
                     toml::Value::String(v.extract::<String>()?)
+                } else if v.cast::<pyo3::types::PyInt>().is_ok() {
+                    // An int beyond 2^53 (a seed) would be rounded as a float: it stays an
+                    // integer; a smaller one goes as a float, which a float key takes and an
+                    // integer key gets back as an integer.
+                    match v.extract::<i64>() {
+                        Ok(i) if i.unsigned_abs() > 1 << 53 => toml::Value::Integer(i),
+                        Ok(i) => toml::Value::Float(i as f64),
+                        Err(_) => {
+                            return Err(ScenarioError::new_err(format!(
+                                "with_values: {k}: {} does not fit a 64-bit integer",
+                                v.str()?
+                            )));
+                        }
+                    }
                 } else if let Ok(x) = v.extract::<f64>() {
                     toml::Value::Float(x)
                 } else {

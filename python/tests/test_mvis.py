@@ -122,6 +122,12 @@ def test_with_values_takes_strings_and_names_the_key_of_a_bad_value():
     with pytest.raises(mvis.ScenarioError, match="strut.damping_n_s_per_m") as e:
         sc.with_values({"strut.damping_n_s_per_m": "fast"})
     assert "with_values strut.damping_n_s_per_m = " in str(e.value), str(e.value)
+    # A second review: an int beyond 2^53 went through a float (2**60 became
+    # 1152921504606847000.0, refused by an integer key).
+    seeded = mvis.load(REPO / "scenarios" / "hexapod" / "sensor_points.toml")
+    assert seeded.with_values({"disturbance.seed": 2**60}).title == seeded.title
+    with pytest.raises(mvis.ScenarioError, match="does not fit a 64-bit integer"):
+        seeded.with_values({"disturbance.seed": 10**400})
     # The parser's line was the rewritten text's, not the file's: no line is named.
     assert "line " not in str(e.value) and "invalid type" in str(e.value), str(e.value)
 

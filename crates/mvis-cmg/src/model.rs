@@ -29,6 +29,11 @@ use crate::rng::SplitMix64;
 /// The fastest rotor speed mvis accepts \[rpm\] (ten times the fastest flywheels).
 pub const MAX_SPEED_RPM: f64 = 1e6;
 
+/// The largest line amplitude (and broadband RMS) at the top speed a wheel may have [N or
+/// N·m]: far beyond any wheel's (a large CMG's imbalance is tens of N), so that a unit slip
+/// is caught and the history, its spectra and fits stay far from overflow.
+pub const MAX_LINE_AMPLITUDE: f64 = 1e6;
+
 /// The fastest gimbal rate mvis accepts \[rad/s\] (a hundred times a fast CMG's gimbal).
 pub const MAX_GIMBAL_RATE_RAD_S: f64 = 100.0;
 
@@ -464,7 +469,7 @@ impl CmgSpec {
             };
             grouped[k].push((h.harmonic, h.coefficient, *alpha));
         }
-        Ok(CmgModel {
+        let model = CmgModel {
             spec: self.clone(),
             a0,
             e1_0: e1,
@@ -474,7 +479,50 @@ impl CmgSpec {
             grouped,
             phases,
             broadband,
-        })
+        };
+        // Lines and noise beyond any wheel's: a harmonic coefficient of 1e150 made a 1e154 N
+        // line that passed check, then overflowed the run (diverged) or `mvis disturbance`'s
+        // fit after its CSVs were written.
+        let top = self.spin.max_rad_s();
+        if let Some(l) = model
+            .lines_at(top)
+            .into_iter()
+            .find(|l| !(l.amplitude <= MAX_LINE_AMPLITUDE))
+        {
+            let field = match l.source {
+                "static_imbalance" => "imbalance.static_kg_m",
+                "dynamic_imbalance" => "imbalance.dynamic_kg_m2",
+                _ => "harmonic",
+            };
+            return bad(
+                field,
+                format!(
+                    "the {} {} line (h = {}) is {:.3e} N or N·m at the top speed, beyond the {MAX_LINE_AMPLITUDE:e} of any wheel (a unit slip?)",
+                    l.source,
+                    l.kind.as_str(),
+                    l.harmonic,
+                    l.amplitude
+                ),
+            );
+        }
+        if let Some(b) = &self.broadband {
+            let band = b.band_hz.1 - b.band_hz.0;
+            for (f, psd) in [
+                ("broadband.force_psd_n2_per_hz", b.force_psd_n2_per_hz),
+                ("broadband.torque_psd_n2m2_per_hz", b.torque_psd_n2m2_per_hz),
+            ] {
+                let rms = (psd * band).sqrt();
+                if !(rms <= MAX_LINE_AMPLITUDE) {
+                    return bad(
+                        f,
+                        format!(
+                            "{psd:e} over the {band} Hz band is an RMS of {rms:.3e} N or N·m, beyond the {MAX_LINE_AMPLITUDE:e} of any wheel (a unit slip?)"
+                        ),
+                    );
+                }
+            }
+        }
+        Ok(model)
     }
 }
 

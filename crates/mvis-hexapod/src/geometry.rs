@@ -124,7 +124,9 @@ impl GeneralGeometry {
 }
 
 /// The range of a cubic hexapod's cube edge, in units of its cut planes' separation.
-pub const CUBE_EDGE_RATIO: (f64, f64) = (1e-2, 1e2);
+/// Below it the struts nearly meet in a point; the top only keeps the numbers in range (a cube
+/// 250 times its planes' separation, short flexure struts, is a valid design).
+pub const CUBE_EDGE_RATIO: (f64, f64) = (1e-2, 1e6);
 
 impl CubicGeometry {
     /// The anchors.
@@ -149,17 +151,17 @@ impl CubicGeometry {
             });
         }
         let a = self.cube_edge_m;
-        // The struts are the cube's edges extended to the cut planes: a cube far smaller or
-        // larger than the planes' separation puts them through one point (1e-6 m: modes at
-        // 0.000 Hz) or makes them parallel, and its numbers under- or overflow (1e-300 m gave
-        // struts of length NaN).
+        // The struts are the cube's edges extended to the cut planes: a cube far smaller than
+        // the planes' separation puts them through one point (1e-6 m: modes at 0.000 Hz);
+        // far larger (short struts near the cube's equator) is valid, until the numbers under-
+        // or overflow (1e-300 m gave struts of length NaN, 1e300 m of length 0).
         let gap = self.top_plane_z_m - self.base_plane_z_m;
         let ratio = a / gap;
         if !(CUBE_EDGE_RATIO.0..=CUBE_EDGE_RATIO.1).contains(&ratio) {
             return Err(HexapodError::InvalidGeometry {
                 field: "cube_edge_m",
                 reason: format!(
-                    "{a:e} m is {ratio:.3e} times the cut planes' separation {} m (top_plane_z_m − base_plane_z_m); it must be {:e} to {:e} times it, or the struts nearly meet in a point or run parallel",
+                    "{a:e} m is {ratio:.3e} times the cut planes' separation {} m (top_plane_z_m − base_plane_z_m); it must be {:e} to {:e} times it (below, the struts nearly meet in a point; above, the numbers leave double precision)",
                     format!("{gap:.9}")
                         .trim_end_matches('0')
                         .trim_end_matches('.'),

@@ -1055,31 +1055,42 @@ impl IsolatorScenario {
         let f = isolator.static_natural_frequencies_hz();
         let (f_min, f_max) = (f[0], f[5]);
         if !(f_max > 0.0 && f_min >= MIN_STATIC_FREQUENCY_RATIO * f_max) {
-            let no_stiffness = isolator
-                .struts
-                .iter()
-                .all(|s| s.parallel_stiffness_n_per_m == 0.0);
-            // A payload far too light for its struts (1e-300 kg) puts its modes beyond any
-            // isolator's and the eigenvalues in round-off: blame the mass, not the geometry.
+            // Which key to blame: the struts without a static stiffness (all six: the base
+            // strut's, unless overrides set them), a payload far too light or too small in
+            // inertia for its struts (1e-300 kg: modes beyond any isolator's and in
+            // round-off), else the geometry.
+            let unheld: Vec<usize> = (0..6)
+                .filter(|&i| isolator.struts[i].parallel_stiffness_n_per_m == 0.0)
+                .collect();
+            let overrides = text.contains("strut.override");
             let too_light = f_max > 1e6 || f_min.is_nan() || f_min < 0.0;
-            let field = if no_stiffness {
-                "strut.stiffness_n_per_m"
+            let (field, why) = if unheld.len() == 6 && !overrides {
+                (
+                    "strut.stiffness_n_per_m",
+                    "no strut has a static stiffness: every damper law relaxes at zero frequency, so k_a holds the payload".to_string(),
+                )
+            } else if !unheld.is_empty() {
+                (
+                    "strut",
+                    format!(
+                        "strut(s) {unheld:?} have no static stiffness (k_a = 0, here or in their [[strut.override]]): every damper law relaxes at zero frequency, so k_a holds the payload"
+                    ),
+                )
             } else if too_light {
-                "payload.mass_kg"
+                (
+                    "payload",
+                    "a payload mass or inertia far too small for the struts' stiffness, so that its modes are beyond any isolator's and in round-off: a unit slip?".to_string(),
+                )
             } else {
-                "hexapod"
+                (
+                    "hexapod",
+                    "struts that coincide or nearly meet in a point, or a geometry that leaves a degree of freedom unheld".to_string(),
+                )
             };
             return Err(ctx.invalid(
                 field,
                 format!(
-                    "the struts leave the payload (nearly) free: its natural frequencies on their static stiffness run from {f_min:.3e} to {f_max:.3e} Hz, a ratio below {MIN_STATIC_FREQUENCY_RATIO:e} ({}); mvis needs struts that hold all six degrees of freedom",
-                    if no_stiffness {
-                        "no strut has a static stiffness: every damper law relaxes at zero frequency, so k_a holds the payload"
-                    } else if too_light {
-                        "a payload mass or inertia far too small for the struts' stiffness, so that its modes are beyond any isolator's and in round-off: a unit slip?"
-                    } else {
-                        "struts that coincide or nearly meet in a point, or a geometry that leaves a degree of freedom unheld"
-                    }
+                    "the struts leave the payload (nearly) free: its natural frequencies on their static stiffness run from {f_min:.3e} to {f_max:.3e} Hz, a ratio below {MIN_STATIC_FREQUENCY_RATIO:e} ({why}); mvis needs struts that hold all six degrees of freedom"
                 ),
             ));
         }

@@ -12,10 +12,15 @@ pub const STARTER: &str = include_str!("starter.toml");
 pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     let dir = dir.unwrap_or(Path::new("."));
     // Named as init's own (the output folder's message names --out, which init has not).
-    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+    // The folder, or the first of its parents that exists (`afile/sub` under a file).
+    if let Some(blocker) = dir
+        .ancestors()
+        .find(|a| !a.as_os_str().is_empty() && std::fs::metadata(a).is_ok())
+        .filter(|a| std::fs::metadata(a).is_ok_and(|m| !m.is_dir()))
+    {
         return Err(Failure::bad_input(anyhow::anyhow!(
-            "{}: is a file, not a folder: give mvis init a folder to write scenario.toml into",
-            dir.display()
+            "{}: is not a folder: give mvis init a folder to write scenario.toml into",
+            blocker.display()
         )));
     }
     let _out_lock = crate::create_out_dir(dir)?;
