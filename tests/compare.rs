@@ -558,7 +558,8 @@ fn a_golden_with_unstable_or_failed_points_passes_against_itself() {
     );
     let table = stdout(&o);
     assert!(
-        table.contains("(golden settled, new unstable)")
+        table.contains("2 by their status (2 changed, 0 failed in both)")
+            && table.contains("(golden settled, new unstable)")
             && table.contains("(golden settled, new failed (no numbers))"),
         "{table}"
     );

@@ -80,7 +80,7 @@ pub fn compare(
         crate::print_json(&v)?;
     } else if !cli.quiet || !c.pass {
         outln!(
-            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}; THD of {} rows more than {} dB below their input's largest output at their frequency skipped), {} in absolute terms below the {} dB floor (phase and THD skipped)",
+            "compared {} rows of {} against {}: {} in dB (tolerance {} dB, {}°, THD {}; THD of {} rows more than {} dB below their input's largest output at their frequency skipped), {} in absolute terms below the {} dB floor (phase and THD skipped){}",
             c.compared,
             new.display(),
             golden.display(),
@@ -91,7 +91,16 @@ pub fn compare(
             c.thd_skipped,
             sig(Some(f.thd_floor_db)),
             c.compared_absolute,
-            sig(Some(f.floor_db))
+            sig(Some(f.floor_db)),
+            // The rest: a changed status (a failure), or failed in both (no numbers).
+            match c.compared - c.compared_db - c.compared_absolute {
+                0 => String::new(),
+                n => format!(
+                    ", {n} by their status ({} changed, {} failed in both)",
+                    c.status_changed,
+                    n - c.status_changed
+                ),
+            }
         );
         if let Some(k) = &c.kinds_differ {
             outln!("{k}");
