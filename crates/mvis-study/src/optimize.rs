@@ -56,8 +56,11 @@ pub struct Optimum {
     pub termination: String,
     /// The best design's parameters that sit on their box's bound (within 1e-3 of its width,
     /// in ln x for a log box), as `key = value (lower|upper bound)`: the optimum may lie
-    /// beyond the box.
+    /// beyond the box. Without a feasible design, the nearest one's.
     pub at_bounds: Vec<String>,
+    /// Without a feasible design: the one nearest to feasibility (the least summed violation
+    /// of the constraints, in their metrics' units).
+    pub nearest_infeasible_design: Option<u64>,
     /// Every evaluation, in order.
     pub history: Vec<Evaluation>,
 }
@@ -352,7 +355,34 @@ pub fn run(
         ),
         None => (BTreeMap::new(), BTreeMap::new()),
     };
-    let at_bounds = match best.and_then(|d| s.rows.iter().find(|r| r.0 == d)) {
+    // Without a feasible design, the one nearest to feasibility (the least summed violation
+    // of the constraints, in their metrics' units): where the search ended up, and whether a
+    // bound held it there (an infeasible study said nothing of the box).
+    let nearest = if best.is_none() {
+        s.rows
+            .iter()
+            .map(|(d, _, m)| {
+                let v: f64 = study
+                    .constraints
+                    .iter()
+                    .map(|c| {
+                        let x = m[c.metric];
+                        c.max.map_or(0.0, |hi| (x - hi).max(0.0))
+                            + c.min.map_or(0.0, |lo| (lo - x).max(0.0))
+                    })
+                    .sum();
+                (*d, v)
+            })
+            .filter(|(_, v)| v.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .map(|(d, _)| d)
+    } else {
+        None
+    };
+    let at_bounds = match best
+        .or(nearest)
+        .and_then(|d| s.rows.iter().find(|r| r.0 == d))
+    {
         Some((_, v, _)) => study
             .parameters
             .iter()
@@ -396,6 +426,7 @@ pub fn run(
             metrics,
             termination,
             at_bounds,
+            nearest_infeasible_design: nearest,
             history: s.history,
         }),
     })

@@ -656,6 +656,7 @@ max = {max:?}
     );
     let best = o.optimum.unwrap();
     assert!(best.best_design.is_none());
+    assert!(best.nearest_infeasible_design.is_some());
     let distinct = o.ok + o.failed;
     assert!(distinct < 15, "{distinct}");
     assert!(
@@ -666,6 +667,26 @@ max = {max:?}
             )),
         "{}",
         best.termination
+    );
+    // A second review: an infeasible study said nothing of the box. att_100 falls with the
+    // damping here, so with evaluations enough the search ends on the box's lower bound,
+    // and the design nearest to feasibility is said to sit there.
+    let path = write_study(dir.path(), "infeasible80.toml", &study_text(-300.0));
+    let o = run_into(
+        &Study::load(&path).unwrap(),
+        &dir.path().join("infeasible80"),
+        None,
+        1,
+        false,
+        &Silent,
+    );
+    let best = o.optimum.unwrap();
+    assert!(best.best_design.is_none());
+    assert!(best.nearest_infeasible_design.is_some());
+    assert!(
+        best.at_bounds.len() == 1 && best.at_bounds[0].ends_with("(lower bound)"),
+        "{:?}",
+        best.at_bounds
     );
 }
 

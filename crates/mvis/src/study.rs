@@ -322,10 +322,17 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
                         outln!("  {k} = {v}");
                     }
                 }
-                None => outln!(
-                    "no evaluated design meets the constraints ({})",
-                    opt.termination
-                ),
+                None => {
+                    outln!(
+                        "no evaluated design meets the constraints ({})",
+                        opt.termination
+                    );
+                    if let Some(d) = opt.nearest_infeasible_design {
+                        outln!(
+                            "  the nearest is design {d} (the least summed violation; its row is in study.csv)"
+                        );
+                    }
+                }
             }
             for b in &opt.at_bounds {
                 outln!(
