@@ -587,6 +587,18 @@ max = {max:?}
 "#
         )
     };
+    // The study of `text` run into a folder of `name`.
+    let optimise = |name: &str, text: &str| {
+        let path = write_study(dir.path(), &format!("{name}.toml"), text);
+        run_into(
+            &Study::load(&path).unwrap(),
+            &dir.path().join(name),
+            None,
+            1,
+            false,
+            &Silent,
+        )
+    };
     // Unconstrained optimum first, then a bound on the attenuation tighter than it meets.
     let free = write_study(dir.path(), "free.toml", &study_text(100.0));
     let o = run_into(
@@ -625,15 +637,7 @@ max = {max:?}
     let low_box = study_text(100.0)
         .replace("low = 20.0", &format!("low = {:?}", c_free / 4.0))
         .replace("high = 2000.0", &format!("high = {:?}", c_free / 2.0));
-    let path = write_study(dir.path(), "low_box.toml", &low_box);
-    let o = run_into(
-        &Study::load(&path).unwrap(),
-        &dir.path().join("low_box"),
-        None,
-        1,
-        false,
-        &Silent,
-    );
+    let o = optimise("low_box", &low_box);
     let best = o.optimum.unwrap();
     assert_eq!(best.at_bounds.len(), 1, "{:?}", best.at_bounds);
     assert!(
@@ -645,15 +649,7 @@ max = {max:?}
     // Pins a review finding: a stop at max_evaluations = 15 after 13 designs (the
     // optimiser asked for two points again) read as if 15 had run.
     let infeasible = study_text(-300.0).replace("max_evaluations = 80", "max_evaluations = 15");
-    let path = write_study(dir.path(), "infeasible.toml", &infeasible);
-    let o = run_into(
-        &Study::load(&path).unwrap(),
-        &dir.path().join("infeasible"),
-        None,
-        1,
-        false,
-        &Silent,
-    );
+    let o = optimise("infeasible", &infeasible);
     let best = o.optimum.unwrap();
     assert!(best.best_design.is_none());
     assert!(best.nearest_infeasible_design.is_some());
@@ -671,15 +667,7 @@ max = {max:?}
     // A second review: an infeasible study said nothing of the box. att_100 falls with the
     // damping here, so with evaluations enough the search ends on the box's lower bound,
     // and the design nearest to feasibility is said to sit there.
-    let path = write_study(dir.path(), "infeasible80.toml", &study_text(-300.0));
-    let o = run_into(
-        &Study::load(&path).unwrap(),
-        &dir.path().join("infeasible80"),
-        None,
-        1,
-        false,
-        &Silent,
-    );
+    let o = optimise("infeasible80", &study_text(-300.0));
     let best = o.optimum.unwrap();
     assert!(best.best_design.is_none());
     assert!(best.nearest_infeasible_design.is_some());
