@@ -212,6 +212,12 @@ fn bad_disturbance_input_is_rejected_clearly() {
             "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[[disturbance.harmonic]]\nharmonic = 2.0\ncoefficient = 1e150\nkind = \"radial_force\"\n",
             vec!["disturbance.harmonic", "beyond the 1e6 of any wheel"],
         ),
+        // The sine's twin of the bound (it was only a finite sum of squares, which 1e150 N
+        // passed, to overflow the fit after the CSVs were written).
+        (
+            "[disturbance]\nkind = \"sine\"\nfrequency_hz = 50.0\nforce_n = [1e150, 0.0, 0.0]\n",
+            vec!["disturbance.force_n", "beyond the 1e6 of any disturbance"],
+        ),
         (
             "[disturbance]\nkind = \"cmg\"\npreset = \"hr16_100\"\n[disturbance.broadband]\nforce_psd_n2_per_hz = 1e300\nband_hz = [10.0, 100.0]\n",
             vec![

@@ -229,31 +229,6 @@ pub fn check_disturbance(
             ),
         ));
     }
-    // Lines whose amplitudes overflow (a coefficient of 1e300 N/Hz²): the history, spectrum
-    // and RMS would be ±inf (the CSVs and figures were written, then summary.json refused).
-    let lines = crate::run_plan::lines_at_top_speed(&sc.disturbance);
-    let power: f64 = lines.iter().map(|l| l.amplitude * l.amplitude).sum();
-    if !power.is_finite() {
-        let worst = lines
-            .iter()
-            .max_by(|a, b| a.amplitude.total_cmp(&b.amplitude))
-            .map(|l| {
-                format!(
-                    "the {} {} line at {:.1} Hz is {:e}",
-                    l.source,
-                    l.kind.as_str(),
-                    l.frequency_hz,
-                    l.amplitude
-                )
-            })
-            .unwrap_or_default();
-        return Err(locate(
-            "disturbance",
-            format!(
-                "the lines' amplitudes at the top speed overflow ({worst} N or N·m): their sum of squares is not a finite number; check the harmonic coefficients and imbalances"
-            ),
-        ));
-    }
     // Broadband noise above Nyquist folds into the band below it, as `mvis run` refuses
     // (the spectrum of a 10–6000 Hz band at 10 kHz read √2 too high over 4–5 kHz).
     if let Disturbance::Cmg(m) = &sc.disturbance

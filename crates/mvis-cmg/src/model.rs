@@ -30,8 +30,9 @@ use crate::rng::SplitMix64;
 pub const MAX_SPEED_RPM: f64 = 1e6;
 
 /// The largest line amplitude (and broadband RMS) at the top speed a wheel may have [N or
-/// N·m]: far beyond any wheel's (a large CMG's imbalance is tens of N), so that a unit slip
-/// is caught and the history, its spectra and fits stay far from overflow.
+/// N·m], and a sine disturbance's amplitude: far beyond any wheel's (a large CMG's imbalance
+/// is tens of N), so that a unit slip is caught and the history, its spectra and fits stay
+/// far from overflow.
 pub const MAX_LINE_AMPLITUDE: f64 = 1e6;
 
 /// The fastest gimbal rate mvis accepts \[rad/s\] (a hundred times a fast CMG's gimbal).

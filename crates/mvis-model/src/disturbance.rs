@@ -298,6 +298,24 @@ pub fn resolve(
                     "force and torque must be finite",
                 ));
             }
+            // The bound a CMG's lines have (`CmgSpec::build`): a 1e150 N sine passed check and
+            // overflowed `mvis disturbance`'s fit after its CSVs were written.
+            for (key, v) in [
+                ("disturbance.force_n", force),
+                ("disturbance.torque_n_m", torque),
+            ] {
+                if !(v.norm() <= mvis_cmg::model::MAX_LINE_AMPLITUDE) {
+                    return Err(ModelError::invalid(
+                        path,
+                        key,
+                        format!(
+                            "|{:.3e}| N or N·m is beyond the {:e} of any disturbance mvis models (a unit slip?)",
+                            v.norm(),
+                            mvis_cmg::model::MAX_LINE_AMPLITUDE
+                        ),
+                    ));
+                }
+            }
             Ok(Disturbance::Sine {
                 force_n: force,
                 torque_n_m: torque,
