@@ -356,10 +356,10 @@ impl<R: BufRead> CsvReader<R> {
                 }
             };
             // An unstable periodic solution (`stable = false`) is not a response the system
-            // settles on: it counts as unsettled.
-            let settled = match stable_cell {
-                "" | "true" => settled,
-                "false" => false,
+            // settles on: a status of its own, compared with the golden's.
+            let unstable = match stable_cell {
+                "" | "true" => false,
+                "false" => true,
                 other => {
                     return Err(bad(
                         &self.path,
@@ -383,9 +383,9 @@ impl<R: BufRead> CsvReader<R> {
                 Ok(v)
             };
             // A failed point (harmonic balance without convergence) has no numbers and
-            // `settled = false`: it counts as unsettled (a regression), never as a value.
+            // `settled = false`: a status of its own, never a value.
             let failed = c[6].is_empty() && c[7].is_empty() && c[8].is_empty();
-            if failed && settled {
+            if failed && settled && !unstable {
                 return Err(bad(
                     path,
                     n,
@@ -395,7 +395,7 @@ impl<R: BufRead> CsvReader<R> {
             let value = |s: &str, what: &str| if failed { Ok(0.0) } else { num(s, what) };
             let status = if failed {
                 Status::Failed
-            } else if stable_cell == "false" {
+            } else if unstable {
                 Status::Unstable
             } else if settled {
                 Status::Settled
@@ -615,31 +615,24 @@ impl Golden {
                 start = i;
             }
         }
-        let mut peak: HashMap<(String, u64), f64> = HashMap::new();
+        // Each input column's peak over its frequencies (the magnitude floor's reference) and
+        // at each frequency (the THD floor's), in one pass.
+        let mut peak: HashMap<(&str, u64), f64> = HashMap::new();
+        let mut here: HashMap<(&str, u64, u64), f64> = HashMap::new();
         for row in &rows {
-            let e = peak
-                .entry((pairs.column(row.pair).to_string(), row.amplitude.to_bits()))
-                .or_insert(0.0);
-            *e = e.max(row.magnitude);
-        }
-        let mut here: HashMap<(String, u64, u64), f64> = HashMap::new();
-        for row in &rows {
-            let e = here
-                .entry((
-                    pairs.column(row.pair).to_string(),
-                    row.amplitude.to_bits(),
-                    row.frequency_hz.to_bits(),
-                ))
-                .or_insert(0.0);
-            *e = e.max(row.magnitude);
+            let (col, amp) = (pairs.column(row.pair), row.amplitude.to_bits());
+            for e in [
+                peak.entry((col, amp)).or_insert(0.0),
+                here.entry((col, amp, row.frequency_hz.to_bits()))
+                    .or_insert(0.0),
+            ] {
+                *e = e.max(row.magnitude);
+            }
         }
         for row in &mut rows {
-            row.peak_here = here[&(
-                pairs.column(row.pair).to_string(),
-                row.amplitude.to_bits(),
-                row.frequency_hz.to_bits(),
-            )];
-            row.peak = peak[&(pairs.column(row.pair).to_string(), row.amplitude.to_bits())];
+            let (col, amp) = (pairs.column(row.pair), row.amplitude.to_bits());
+            row.peak = peak[&(col, amp)];
+            row.peak_here = here[&(col, amp, row.frequency_hz.to_bits())];
         }
         let n = rows.len();
         Ok((
