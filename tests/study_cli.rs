@@ -499,3 +499,40 @@ fn the_slurm_scripts_carry_the_site_options_and_cancel_the_merge_on_a_failed_tas
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// The range warnings reach both the console (before the run) and study.json, from one
+/// evaluation (oil at 2000 °C: its rows are `ok` all the same).
+#[test]
+fn range_warnings_are_printed_and_kept_in_study_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("hot.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[study]\nscenario = {:?}\nkind = \"grid\"\n[[parameter]]\nkey = \"strut.damper.temperature_c\"\nvalues = [25.0, 2000.0]\n[[metric]]\nname = \"f1\"\nkind = \"mode_hz\"\nindex = 1\n",
+            repo_path("scenarios/default.toml").display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("o");
+    let o = run_mvis(EXE, &["study", s(&study), "--out", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("study.json")).unwrap()).unwrap();
+    let kept: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert_eq!(kept.len(), 1, "{kept:?}");
+    assert!(
+        kept[0].starts_with("at strut.damper.temperature_c = 2000: "),
+        "{kept:?}"
+    );
+    assert!(
+        stderr(&o).contains(&format!("warning: {}: {}", s(&study), kept[0])),
+        "{}",
+        stderr(&o)
+    );
+}

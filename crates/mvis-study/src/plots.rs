@@ -329,11 +329,13 @@ pub struct Counts {
     pub evaluated: u64,
 }
 
-/// The summary of a run.
+/// The summary of a run. `warnings`: [`crate::evaluate::range_warnings`] of the study, which
+/// the caller has (it prints them before the run).
 pub fn summary<'a>(
     study: &'a Study,
     outcome: &'a RunOutcome,
     files: &[PathBuf],
+    warnings: Vec<String>,
 ) -> Result<Summary<'a>, StudyError> {
     let axes = study.request.as_ref().map(|r| r.kind.axes());
     let parameters = study
@@ -418,7 +420,7 @@ pub fn summary<'a>(
         optimum: outcome.optimum.as_ref(),
         best,
         statistics: statistics(study, &outcome.csv)?,
-        warnings: crate::evaluate::range_warnings(study),
+        warnings,
         files: files
             .iter()
             .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))

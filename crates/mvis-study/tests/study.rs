@@ -790,7 +790,9 @@ fn warnings_the_parameters_reach_are_kept() {
     // In study.json.
     let out = dir.path().join("hot");
     let o = run_into(&hot, &out, None, 1, false, &Silent);
-    let summary = mvis_study::plots::summary(&hot, &o, &[]).unwrap();
+    let summary =
+        mvis_study::plots::summary(&hot, &o, &[], mvis_study::evaluate::range_warnings(&hot))
+            .unwrap();
     assert_eq!(summary.warnings, w);
 }
 

@@ -180,10 +180,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
             "note: an optimize study evaluates one design at a time: --threads does not apply"
         );
     }
+    // What the scenario warns about at the ends of the parameters' ranges (each design's row
+    // is `ok` all the same): said before the run, and kept in study.json.
+    let range_warnings = mvis_study::evaluate::range_warnings(&study);
     if !cli.quiet {
-        // What the scenario warns about at the ends of the parameters' ranges (each design's
-        // row is `ok` all the same; study.json keeps these too).
-        for w in mvis_study::evaluate::range_warnings(&study) {
+        for w in &range_warnings {
             eprintln!("warning: {}: {w}", path.display());
         }
         eprintln!(
@@ -247,8 +248,11 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
             evaluated: outcome.evaluated,
         };
         write_json(&dir.join(record_name(s.index, s.count)), &record)?;
-        serde_json::to_value(mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?)
-            .context("serialising the summary")?
+        serde_json::to_value(
+            mvis_study::plots::summary(&study, &outcome, &files, range_warnings)
+                .map_err(failure)?,
+        )
+        .context("serialising the summary")?
     } else {
         if outcome.complete {
             files.extend(
@@ -256,7 +260,8 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
                     .map_err(failure)?,
             );
         }
-        let summary = mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?;
+        let summary = mvis_study::plots::summary(&study, &outcome, &files, range_warnings)
+            .map_err(failure)?;
         write_json(&dir.join("study.json"), &summary)?;
         serde_json::to_value(&summary).context("serialising the summary")?
     };
@@ -334,9 +339,14 @@ fn run(cli: &Cli, path: &Path, args: &StudyArgs) -> Result<(), Failure> {
                     }
                 }
             }
+            let which = if opt.best_design.is_some() {
+                "best"
+            } else {
+                "nearest"
+            };
             for b in &opt.at_bounds {
                 outln!(
-                    "note: {b}: the best design sits on its box, and the optimum may lie beyond it; widen the parameter's low/high"
+                    "note: {b}: the {which} design sits on its box, and the optimum may lie beyond it; widen the parameter's low/high"
                 );
             }
         }
@@ -405,7 +415,13 @@ fn merge(cli: &Cli, dir: &Path, json: bool) -> Result<(), Failure> {
         threads: 0,
         optimum: None,
     };
-    let mut summary = mvis_study::plots::summary(&study, &outcome, &files).map_err(failure)?;
+    let mut summary = mvis_study::plots::summary(
+        &study,
+        &outcome,
+        &files,
+        mvis_study::evaluate::range_warnings(&study),
+    )
+    .map_err(failure)?;
     summary.shard = Some(format!("merged from {} shards", m.shards));
     summary.designs_per_second = if m.shard_wall_time_s > 0.0 {
         m.designs as f64 / m.shard_wall_time_s
