@@ -97,6 +97,8 @@ fn plot_max_hz(run: &DisturbanceRun) -> f64 {
 
 /// Builds the summary.
 pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSummary {
+    let spectral_lines =
+        mvis_analysis::cmg_run::merge_lines(&run.lines.iter().map(|(l, _)| *l).collect::<Vec<_>>());
     let n = run.samples.len().max(1) as f64;
     let f_rms = (run
         .samples
@@ -139,17 +141,15 @@ pub fn summary(sc: &DisturbanceScenario, run: &DisturbanceRun) -> DisturbanceSum
             .lines
             .iter()
             .map(|(l, m)| {
+                // The lines the fit measures together: those of its spectral line
+                // (`merge_lines`, the fit's own grouping) of the same kind, a sine's apart.
                 let sine = |s: &str| s.starts_with("sine_");
-                let same: Vec<&mvis_cmg::Line> = run
-                    .lines
+                let same: Vec<&mvis_cmg::Line> = spectral_lines
                     .iter()
-                    .map(|(o, _)| o)
-                    .filter(|o| {
-                        o.kind == l.kind
-                            && sine(o.source) == sine(l.source)
-                            && (o.frequency_hz - l.frequency_hz).abs()
-                                <= 1e-9 * l.frequency_hz.abs().max(1.0)
-                    })
+                    .find(|g| g.contains(l))
+                    .into_iter()
+                    .flatten()
+                    .filter(|o| o.kind == l.kind && sine(o.source) == sine(l.source))
                     .collect();
                 let combined = (same.len() > 1).then(|| {
                     let (re, im) = same.iter().fold((0.0, 0.0), |(re, im), o| {
