@@ -1062,7 +1062,7 @@ impl IsolatorScenario {
             let unheld: Vec<usize> = (0..6)
                 .filter(|&i| isolator.struts[i].parallel_stiffness_n_per_m == 0.0)
                 .collect();
-            let overrides = text.contains("strut.override");
+            let overrides = !file.strut.overrides.is_empty();
             let too_light = f_max > 1e6 || f_min.is_nan() || f_min < 0.0;
             let (field, why) = if unheld.len() == 6 && !overrides {
                 (

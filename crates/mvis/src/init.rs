@@ -13,10 +13,11 @@ pub fn init(cli: &Cli, dir: Option<&Path>, force: bool) -> Result<(), Failure> {
     let dir = dir.unwrap_or(Path::new("."));
     // Named as init's own (the output folder's message names --out, which init has not).
     // The folder, or the first of its parents that exists (`afile/sub` under a file).
-    if let Some(blocker) = dir
+    if let Some((blocker, _)) = dir
         .ancestors()
-        .find(|a| !a.as_os_str().is_empty() && std::fs::metadata(a).is_ok())
-        .filter(|a| std::fs::metadata(a).is_ok_and(|m| !m.is_dir()))
+        .filter(|a| !a.as_os_str().is_empty())
+        .find_map(|a| std::fs::metadata(a).ok().map(|m| (a, m)))
+        .filter(|(_, m)| !m.is_dir())
     {
         return Err(Failure::bad_input(anyhow::anyhow!(
             "{}: is not a folder: give mvis init a folder to write scenario.toml into",
