@@ -280,39 +280,8 @@ impl Scenario {
         })
         .map(|(_, sc)| Scenario { sc })
         .map_err(|e| {
-            // Its line and column are the edited text's, not the file's: name the edit.
-            let e = match e {
-                mvis_model::ModelError::Invalid {
-                    path,
-                    field,
-                    reason,
-                    ..
-                } => mvis_model::ModelError::Invalid {
-                    path,
-                    field,
-                    reason,
-                    location: None,
-                },
-                // The parser's line, column and snippet are the rewritten text's (comments
-                // gone): "line 39" of a file whose key is on line 34. Keep its reason and
-                // field; the edit is named below.
-                mvis_model::ModelError::Parse { path, message } => mvis_model::ModelError::Parse {
-                    path,
-                    message: message
-                        .lines()
-                        .filter(|l| {
-                            let t = l.trim_start();
-                            !(t.starts_with("TOML parse error at line")
-                                || t.starts_with('|')
-                                || t.split_once(" |").is_some_and(|(n, _)| {
-                                    n.trim().chars().all(|c| c.is_ascii_digit())
-                                }))
-                        })
-                        .collect::<Vec<_>>()
-                        .join("\n"),
-                },
-                e => e,
-            };
+            // The edit's errors carry no location (`edit::with_values`: it would be the
+            // rewritten text's): name the edit.
             let edits: Vec<String> = values.iter().map(|(k, x)| format!("{k} = {x}")).collect();
             ScenarioError::new_err(format!(
                 "{} (with_values {})",

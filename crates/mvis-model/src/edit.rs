@@ -15,7 +15,8 @@ use crate::ModelError;
 
 /// The scenario text with `values` set, validated as an isolator scenario (relative paths in
 /// it resolve against `path`, the base scenario's file). Returns the edited text and the
-/// validated scenario.
+/// validated scenario. An error of the edited scenario carries no line and column (they
+/// would be the rewritten text's); one of the base text as read keeps its own.
 pub fn with_values(
     path: &Path,
     text: &str,
@@ -90,7 +91,7 @@ fn validate(
             format!("the edited scenario cannot be written: {e}"),
         )
     })?;
-    match crate::IsolatorScenario::from_toml(path, &edited) {
+    match crate::IsolatorScenario::from_toml(path, &edited).map_err(unlocated) {
         Ok(sc) => Ok((edited, sc)),
         Err(ModelError::Parse { message, .. }) if message.contains("unknown field") => {
             let key = values
@@ -111,6 +112,40 @@ fn validate(
             ))
         }
         Err(e) => Err(e),
+    }
+}
+
+/// An error of the rewritten text without its location: its line and column (and a parser's
+/// snippet) are that text's, comments gone, not the file's ("line 39" for a key on line 34).
+/// The reason, and a parser's `field:` note, stay.
+fn unlocated(e: ModelError) -> ModelError {
+    match e {
+        ModelError::Invalid {
+            path,
+            field,
+            reason,
+            ..
+        } => ModelError::Invalid {
+            path,
+            field,
+            reason,
+            location: None,
+        },
+        ModelError::Parse { path, message } => ModelError::Parse {
+            path,
+            message: message
+                .lines()
+                .filter(|l| {
+                    let t = l.trim_start();
+                    !(t.starts_with("TOML parse error at line")
+                        || t.starts_with('|')
+                        || t.split_once(" |")
+                            .is_some_and(|(n, _)| n.trim().chars().all(|c| c.is_ascii_digit())))
+                })
+                .collect::<Vec<_>>()
+                .join("\n"),
+        },
+        e => e,
     }
 }
 
